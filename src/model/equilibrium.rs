@@ -1,0 +1,437 @@
+//! The articulated vehicle's equilibrium system: unknowns, residuals (spec §5.1–5.3) and the
+//! whole-vehicle balance post-check (§5.5(5)). Canonical left turn.
+
+use super::inputs::{AzimuthMode, Closure, GRAVITY, Problem, Steer, Turn};
+use super::kinematics::{self, cg_acceleration, rear_centre, rot};
+use super::loads::LoadFailure;
+use super::newton::{MAX_DIM, System, Vector};
+use super::track::{self, TrackForces, UnitModel, UnitState};
+
+/// Why one evaluation of the residuals failed (spec §5.5(2)): the iterate is rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EvalFailure {
+    /// Unit `k` (0 front, 1 rear) has no admissible load distribution.
+    Load(usize, LoadFailure),
+    /// Mode B: `|Y_1| ≥ R`, no front-unit position on the circle.
+    Geometry,
+}
+
+/// The steer input, canonical sign (β > 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Mode {
+    /// β given, rad.
+    Articulation(f64),
+    /// `R_1` given, m.
+    Radius(f64),
+}
+
+/// Everything fixed for one solve, resolved from a [`Problem`] (mirrored for right turns).
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The canonical (left-turn) problem.
+    pub problem: Problem,
+    /// The two units' constants.
+    pub units: [UnitModel; 2],
+    /// Heading `θ` in [0, 2π), rad.
+    pub theta: f64,
+    /// Steer input.
+    pub mode: Mode,
+    /// `g cos α`, m/s².
+    pub g_normal: f64,
+    /// `g sin α`, m/s².
+    pub g_slope: f64,
+    /// `J`, `M_J` eliminated from the front-unit equations (possible when χ = 0).
+    pub eliminate: bool,
+    /// Number of closure parameters in the unknown vector.
+    pub closure_params: usize,
+    /// Number of unknowns.
+    pub dim: usize,
+    /// Kinematic front radius at the input β (mode A) or the given radius (mode B), m.
+    pub r_ref: f64,
+    /// Load state of each unit when it does not depend on the unknowns.
+    pub fixed: [Option<Result<UnitState, LoadFailure>>; 2],
+}
+
+/// Unknowns decoded into geometry and forces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Config {
+    /// Turning centre in each unit's axes `(X_k, Y_k)`, m.
+    pub centre: [[f64; 2]; 2],
+    /// Articulation β, rad.
+    pub beta: f64,
+    /// Front radius `R_1`, m.
+    pub r1: f64,
+    /// `λ_i = v_i/Ω` of tracks 1–4, m.
+    pub lambda: [f64; 4],
+    /// Joint force on the front unit `J`, front axes, N.
+    pub joint: [f64; 2],
+    /// Steering moment on the front unit `M_J`, N m.
+    pub m_j: f64,
+}
+
+/// One full evaluation at an iterate.
+#[derive(Debug, Clone, Copy)]
+pub struct Eval {
+    /// Decoded unknowns (with `J`, `M_J` from the elimination where used).
+    pub cfg: Config,
+    /// Unit headings used for gravity `ψ_k`, rad.
+    pub psi: [f64; 2],
+    /// Yaw rate Ω and yaw acceleration ε.
+    pub omega: f64,
+    /// Yaw acceleration ε, rad/s².
+    pub eps: f64,
+    /// CG accelerations used in the loads (model), unit axes, m/s².
+    pub a_g: [[f64; 2]; 2],
+    /// Load-dependent states.
+    pub states: [UnitState; 2],
+    /// Ground forces on tracks 1–4.
+    pub tracks: [TrackForces; 4],
+    /// External in-plane force on each unit without the joint, unit axes, N.
+    pub external: [[f64; 3]; 2],
+    /// Scaled residuals.
+    pub residual: Vector,
+}
+
+impl Setup {
+    /// Resolves a validated problem (mirroring right turns, spec §2.6).
+    pub fn new(p: &Problem) -> Setup {
+        let mut problem = *p;
+        if p.operating_point.turn == Turn::Right {
+            problem.vehicle.front.cg_lateral_offset = -p.vehicle.front.cg_lateral_offset;
+            problem.vehicle.rear.cg_lateral_offset = -p.vehicle.rear.cg_lateral_offset;
+            std::mem::swap(
+                &mut problem.vehicle.steering.left,
+                &mut problem.vehicle.steering.right,
+            );
+        }
+        let v = &problem.vehicle;
+        let m = &problem.model;
+        let soil = problem.terrain.soil;
+        let alpha = problem.terrain.slope;
+        let unit = |u: &super::inputs::UnitParams| UnitModel {
+            mass: u.mass,
+            yaw_inertia: u.yaw_inertia,
+            cg_height: u.cg_height,
+            cg_offset: [u.cg_lateral_offset, u.cg_longitudinal_offset],
+            length: v.track.contact_length,
+            width: v.track.width,
+            gauge: v.track.gauge,
+            mu2: v.track.internal_resistance,
+            joint_height: if m.joint_load_transfer {
+                v.joint.height
+            } else {
+                0.0
+            },
+            soil,
+            law: track::law(m.shear_law, &soil),
+            bulldozing: m.bulldozing && !soil.rigid,
+            compaction: m.compaction && !soil.rigid,
+            sinkage_mode: m.sinkage_mode,
+            quadrature: None,
+        };
+        let units = [unit(&v.front), unit(&v.rear)];
+        let theta = p.operating_point.heading.rem_euclid(std::f64::consts::TAU);
+        let (l1, l2) = (v.front.joint_distance, v.rear.joint_distance);
+        let (mode, r_ref) = match p.operating_point.steer {
+            Steer::Articulation(b) => (
+                Mode::Articulation(b),
+                kinematics::kinematic_radius(b, l1, l2),
+            ),
+            Steer::Radius(r) => (Mode::Radius(r), r),
+        };
+        let eliminate = !m.joint_load_transfer;
+        let closure_params = match m.closure {
+            Closure::Diff => 3,
+            _ => 1,
+        };
+        let dim = 2 + closure_params + if eliminate { 0 } else { 3 };
+        let mut s = Setup {
+            problem,
+            units,
+            theta,
+            mode,
+            g_normal: GRAVITY * alpha.cos(),
+            g_slope: GRAVITY * alpha.sin(),
+            eliminate,
+            closure_params,
+            dim,
+            r_ref,
+            fixed: [None, None],
+        };
+        // Loads are fixed when nothing in them depends on the unknowns.
+        let op = &problem.operating_point;
+        let loads_fixed = op.acceleration == 0.0 && !m.centripetal && !m.joint_load_transfer;
+        if loads_fixed {
+            let psi2_fixed =
+                matches!(mode, Mode::Articulation(_)) || m.azimuth_mode == AzimuthMode::Paper;
+            let beta = match mode {
+                Mode::Articulation(b) => b,
+                Mode::Radius(_) => 0.0,
+            };
+            let psi = s.headings(beta);
+            s.fixed[0] = Some(s.units[0].state(s.g_normal, s.gravity(psi[0]), [0.0; 2]));
+            if psi2_fixed {
+                s.fixed[1] = Some(s.units[1].state(s.g_normal, s.gravity(psi[1]), [0.0; 2]));
+            }
+        }
+        s
+    }
+
+    /// Joint distances `(l1, l2)`, m.
+    pub fn arms(&self) -> (f64, f64) {
+        (
+            self.problem.vehicle.front.joint_distance,
+            self.problem.vehicle.rear.joint_distance,
+        )
+    }
+
+    /// Headings used for gravity (spec §2.1).
+    pub fn headings(&self, beta: f64) -> [f64; 2] {
+        kinematics::headings(
+            self.theta,
+            beta,
+            self.problem.model.azimuth_mode == AzimuthMode::Exact,
+        )
+    }
+
+    /// In-plane gravity per unit mass in unit axes at heading ψ, (L1), m/s².
+    pub fn gravity(&self, psi: f64) -> [f64; 2] {
+        let (s, c) = psi.sin_cos();
+        [-self.g_slope * s, -self.g_slope * c]
+    }
+
+    /// Kinematic initial guess (spec §5.5(1)).
+    pub fn initial_guess(&self) -> Vector {
+        let (l1, l2) = self.arms();
+        let mut u = [0.0; MAX_DIM];
+        let (x1, beta) = match self.mode {
+            Mode::Articulation(b) => {
+                u[0] = -self.r_ref;
+                (-self.r_ref, b)
+            }
+            Mode::Radius(r) => {
+                let b = kinematics::kinematic_articulation(r, l1, l2);
+                u[0] = b;
+                (-r, b)
+            }
+        };
+        u[1] = 0.0;
+        let half_b = self.problem.vehicle.track.gauge / 2.0;
+        let (x2, _) = rear_centre(x1, 0.0, beta, l1, l2);
+        match self.problem.model.closure {
+            Closure::Lock => u[2] = -x1,
+            Closure::Diff => {
+                u[2] = -half_b - x1;
+                u[3] = half_b - x1;
+                u[4] = -half_b - x2;
+            }
+            Closure::Slip => u[2] = 0.0,
+            Closure::Prescribed(_) => u[2] = -half_b - x1,
+        }
+        u
+    }
+
+    /// Typical magnitude of unknown `j` (spec §5.5(2)).
+    pub fn scale_of(&self, j: usize) -> f64 {
+        let mg = self.units[0].mass * GRAVITY;
+        let l = self.units[0].length;
+        let r = self.r_ref.max(l);
+        match j {
+            0 => match self.mode {
+                Mode::Articulation(_) => r,
+                Mode::Radius(_) => 0.1,
+            },
+            1 => l,
+            j if j < 2 + self.closure_params => match self.problem.model.closure {
+                Closure::Slip => 1.0,
+                _ => r,
+            },
+            j if j == 2 + self.closure_params + 2 => mg * l,
+            _ => mg,
+        }
+    }
+
+    /// Geometry and belt speeds from the unknowns.
+    pub fn decode(&self, u: &Vector) -> Result<Config, EvalFailure> {
+        let (l1, l2) = self.arms();
+        let y1 = u[1];
+        let (x1, beta) = match self.mode {
+            Mode::Articulation(b) => (u[0], b),
+            Mode::Radius(r) => {
+                if !(y1.abs() < r) {
+                    return Err(EvalFailure::Geometry);
+                }
+                (-(r * r - y1 * y1).sqrt(), u[0])
+            }
+        };
+        let (x2, y2) = rear_centre(x1, y1, beta, l1, l2);
+        let lines = track::track_lines(self.problem.vehicle.track.gauge);
+        let lambda = match self.problem.model.closure {
+            Closure::Lock => [u[2]; 4],
+            Closure::Diff => [u[2], u[3], u[4], u[2] + u[3] - u[4]],
+            Closure::Slip => {
+                let k = 1.0 + u[2];
+                [
+                    k * (lines[0] - x1),
+                    k * (lines[1] - x1),
+                    k * (lines[0] - x2),
+                    k * (lines[1] - x2),
+                ]
+            }
+            Closure::Prescribed(rho) => [u[2], rho[0] * u[2], rho[1] * u[2], rho[2] * u[2]],
+        };
+        let j0 = 2 + self.closure_params;
+        let (joint, m_j) = if self.eliminate {
+            ([0.0; 2], 0.0)
+        } else {
+            ([u[j0], u[j0 + 1]], u[j0 + 2])
+        };
+        Ok(Config {
+            centre: [[x1, y1], [x2, y2]],
+            beta,
+            r1: x1.hypot(y1),
+            lambda,
+            joint,
+            m_j,
+        })
+    }
+
+    /// Evaluates every force and the scaled residuals at `u` (spec §5.2, Appendix A).
+    pub fn evaluate(&self, u: &Vector) -> Result<Eval, EvalFailure> {
+        let mut cfg = self.decode(u)?;
+        let op = &self.problem.operating_point;
+        let m = &self.problem.model;
+        let omega = op.speed / cfg.r1;
+        let eps = op.acceleration / cfg.r1;
+        let psi = self.headings(cfg.beta);
+        let joint_on = [cfg.joint, neg(rot(cfg.beta, cfg.joint))];
+        let mut states = [None, None];
+        let mut a_g = [[0.0; 2]; 2];
+        let mut tracks = [TrackForces::default(); 4];
+        let mut external = [[0.0; 3]; 2];
+        for k in 0..2 {
+            let um = &self.units[k];
+            let c = cfg.centre[k];
+            let r_g = [um.cg_offset[0] - c[0], um.cg_offset[1] - c[1]];
+            a_g[k] = cg_acceleration(r_g, omega, eps, m.centripetal);
+            let st = match &self.fixed[k] {
+                Some(fixed) => (*fixed).map_err(|f| EvalFailure::Load(k, f))?,
+                None => {
+                    let g = self.gravity(psi[k]);
+                    let f = [g[0] - a_g[k][0], g[1] - a_g[k][1]];
+                    let jl = if m.joint_load_transfer {
+                        joint_on[k]
+                    } else {
+                        [0.0; 2]
+                    };
+                    um.state(self.g_normal, f, jl)
+                        .map_err(|e| EvalFailure::Load(k, e))?
+                }
+            };
+            let lam = [cfg.lambda[2 * k], cfg.lambda[2 * k + 1]];
+            let tf = um.forces(&st, c[0], c[1], lam);
+            let lines = track::track_lines(um.gauge);
+            let mut e = [0.0; 3];
+            for i in 0..2 {
+                let t = &tf[i];
+                e[0] += t.friction.fx + t.fbx;
+                e[1] += t.friction.fy - t.rc;
+                e[2] += t.friction.m_o + t.mb - lines[i] * t.rc;
+            }
+            let (mass, f) = (um.mass, st.f);
+            e[0] += mass * f[0];
+            e[1] += mass * f[1];
+            e[2] += mass * (um.cg_offset[0] * f[1] - um.cg_offset[1] * f[0]) - um.yaw_inertia * eps;
+            external[k] = e;
+            tracks[2 * k] = tf[0];
+            tracks[2 * k + 1] = tf[1];
+            states[k] = Some(st);
+        }
+        let (l1, l2) = self.arms();
+        if self.eliminate {
+            cfg.joint = [-external[0][0], -external[0][1]];
+            cfg.m_j = -(external[0][2] + l1 * cfg.joint[0]);
+        }
+        let j2 = neg(rot(cfg.beta, cfg.joint));
+        let mut residual = [0.0; MAX_DIM];
+        let mut n = 0;
+        let s = |k: usize| {
+            let um = &self.units[k];
+            (um.mass * GRAVITY, um.mass * GRAVITY * um.length)
+        };
+        if !self.eliminate {
+            let (f, mm) = s(0);
+            residual[0] = (external[0][0] + cfg.joint[0]) / f;
+            residual[1] = (external[0][1] + cfg.joint[1]) / f;
+            residual[2] = (external[0][2] + l1 * cfg.joint[0] + cfg.m_j) / mm;
+            n = 3;
+        }
+        let (f, mm) = s(1);
+        residual[n] = (external[1][0] + j2[0]) / f;
+        residual[n + 1] = (external[1][1] + j2[1]) / f;
+        residual[n + 2] = (external[1][2] - l2 * j2[0] - cfg.m_j) / mm;
+        n += 3;
+        let st = [
+            states[0].expect("unit 0 evaluated"),
+            states[1].expect("unit 1 evaluated"),
+        ];
+        if let Closure::Diff = m.closure {
+            let ft = |i: usize| tracks[i].friction.fy + st[i / 2].internal[i % 2];
+            residual[n] = (ft(0) - ft(1)) / s(0).0;
+            residual[n + 1] = (ft(2) - ft(3)) / s(1).0;
+        }
+        Ok(Eval {
+            cfg,
+            psi,
+            omega,
+            eps,
+            a_g,
+            states: st,
+            tracks,
+            external,
+            residual,
+        })
+    }
+
+    /// Whole-vehicle in-plane balance about `O_s` in front-unit (slope-rotated) axes, where the
+    /// joint terms cancel (spec §5.5(5)): `max(|ΣF|, |ΣM|/L)`, N.
+    pub fn balance_check(&self, ev: &Eval) -> f64 {
+        let mut fx = 0.0;
+        let mut fy = 0.0;
+        let mut mz = 0.0;
+        for k in 0..2 {
+            let [ex, ey, m_ok] = ev.external[k];
+            let c = ev.cfg.centre[k];
+            // Moment about O_s: M about O_k plus r(O_s→O_k) × F with r = (−X_k, −Y_k).
+            mz += m_ok - c[0] * ey + c[1] * ex;
+            // Unit-2 components back into unit-1 axes: v1 = Rz(−β) v2.
+            let v = if k == 0 {
+                [ex, ey]
+            } else {
+                rot(-ev.cfg.beta, [ex, ey])
+            };
+            fx += v[0];
+            fy += v[1];
+        }
+        fx.hypot(fy).max(mz.abs() / self.units[0].length)
+    }
+}
+
+fn neg(v: [f64; 2]) -> [f64; 2] {
+    [-v[0], -v[1]]
+}
+
+impl System for Setup {
+    type Failure = EvalFailure;
+    fn dim(&self) -> usize {
+        self.dim
+    }
+    fn scale(&self, j: usize) -> f64 {
+        self.scale_of(j)
+    }
+    fn residual(&self, u: &Vector, r: &mut Vector) -> Result<(), EvalFailure> {
+        let ev = self.evaluate(u)?;
+        *r = ev.residual;
+        Ok(())
+    }
+}

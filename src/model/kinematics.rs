@@ -1,0 +1,100 @@
+//! Frames and steady-turn kinematics (spec §2), canonical left turn.
+
+/// 2-D rotation `Rz(β)` applied to `v`: unit-1 components → unit-2 components (spec §2.3).
+#[inline]
+pub fn rot(beta: f64, v: [f64; 2]) -> [f64; 2] {
+    let (s, c) = beta.sin_cos();
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+/// Turning-centre coordinates in the rear unit from those in the front unit, (G1):
+/// `X_2 = X_1 cos β − (Y_1 + l1) sin β`, `Y_2 = l2 + X_1 sin β + (Y_1 + l1) cos β`. m.
+#[inline]
+pub fn rear_centre(x1: f64, y1: f64, beta: f64, l1: f64, l2: f64) -> (f64, f64) {
+    let (s, c) = beta.sin_cos();
+    (x1 * c - (y1 + l1) * s, l2 + x1 * s + (y1 + l1) * c)
+}
+
+/// Kinematic (no-skid) front-unit radius at articulation `β`, (G2), m.
+pub fn kinematic_radius(beta: f64, l1: f64, l2: f64) -> f64 {
+    (l1 * beta.cos() + l2) / beta.sin()
+}
+
+/// Kinematic rear-unit radius at articulation `β`, (G2), m.
+pub fn kinematic_rear_radius(beta: f64, l1: f64, l2: f64) -> f64 {
+    (l1 + l2 * beta.cos()) / beta.sin()
+}
+
+/// Kinematic articulation angle for front-unit radius `R_1`, (G3), rad.
+pub fn kinematic_articulation(r1: f64, l1: f64, l2: f64) -> f64 {
+    l1.atan2(r1) + (l2 / (r1 * r1 + l1 * l1).sqrt()).asin()
+}
+
+/// Headings `(ψ_1, ψ_2)` used for gravity (spec §2.1): exact `ψ_2 = θ − β`, or the paper's
+/// `ψ_1 = ψ_2 = θ`.
+pub fn headings(theta: f64, beta: f64, exact: bool) -> [f64; 2] {
+    [theta, if exact { theta - beta } else { theta }]
+}
+
+/// Acceleration of the CG of a unit in its own axes (spec §2.4):
+/// `a_G = (−ε r_Gy − κΩ² r_Gx, ε r_Gx − κΩ² r_Gy)`, `r_G = (c_x0 − X_k, c_y0 − Y_k)`. m/s².
+#[inline]
+pub fn cg_acceleration(r_g: [f64; 2], omega: f64, eps: f64, centripetal: bool) -> [f64; 2] {
+    let k = if centripetal { omega * omega } else { 0.0 };
+    [-eps * r_g[1] - k * r_g[0], eps * r_g[0] - k * r_g[1]]
+}
+
+/// Velocity of a point at `r` from the turning centre, unit axes: `Ω ẑ × r`. m/s.
+#[inline]
+pub fn point_velocity(r: [f64; 2], omega: f64) -> [f64; 2] {
+    [-omega * r[1], omega * r[0]]
+}
+
+/// Unit-axes in-plane vector → world axes (X contour, Y horizontal up the fall line, Z up):
+/// rotate by `ψ` about the slope normal, then by `α` about X (spec §2.2, `M_α M_θ`).
+pub fn to_world(v: [f64; 2], psi: f64, alpha: f64) -> [f64; 3] {
+    let (s, c) = psi.sin_cos();
+    let slope = [c * v[0] - s * v[1], s * v[0] + c * v[1]];
+    let (sa, ca) = alpha.sin_cos();
+    [slope[0], ca * slope[1], sa * slope[1]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kinematic_radius_and_angle_are_inverse() {
+        for b in [5f64, 20.0, 35.0, 60.0] {
+            let beta = b.to_radians();
+            let r = kinematic_radius(beta, 1.8, 1.3);
+            assert!((kinematic_articulation(r, 1.8, 1.3) - beta).abs() < 1e-12);
+            // (G1) with Y1 = 0, X1 = −R_kin puts the rear IC on the rear axle line (Y2 = 0).
+            let (x2, y2) = rear_centre(-r, 0.0, beta, 1.8, 1.3);
+            assert!(y2.abs() < 1e-12);
+            assert!((-x2 - kinematic_rear_radius(beta, 1.8, 1.3)).abs() < 1e-12);
+        }
+        // Equal arms: R_kin = l cot(β/2) (spec §2.3).
+        let beta = 35f64.to_radians();
+        assert!((kinematic_radius(beta, 1.8, 1.8) - 1.8 / (beta / 2.0).tan()).abs() < 1e-12);
+        assert!((kinematic_radius(beta, 1.8, 1.8) - 5.709).abs() < 1e-3);
+    }
+
+    #[test]
+    fn joint_is_one_point_in_both_frames() {
+        let (x1, y1, beta, l1, l2) = (-11.0, 0.3, 0.4, 1.8, 1.6);
+        let (x2, y2) = rear_centre(x1, y1, beta, l1, l2);
+        // Joint relative to O_s: frame 1 (−X1, −l1 − Y1); frame 2 (−X2, l2 − Y2) = Rz(β)·frame 1.
+        let j2 = rot(beta, [-x1, -l1 - y1]);
+        assert!((j2[0] + x2).abs() < 1e-12 && (j2[1] - (l2 - y2)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn world_frame_maps_uphill_heading_to_fall_line() {
+        let a = 10f64.to_radians();
+        let w = to_world([0.0, 1.0], 0.0, a); // forward, heading up-slope
+        assert!((w[1] - a.cos()).abs() < 1e-15 && (w[2] - a.sin()).abs() < 1e-15);
+        let w = to_world([0.0, 1.0], std::f64::consts::FRAC_PI_2, a); // along the contour, left turn
+        assert!((w[0] + 1.0).abs() < 1e-15 && w[2].abs() < 1e-15);
+    }
+}

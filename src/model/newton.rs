@@ -1,0 +1,273 @@
+//! Damped Newton solver with a backtracking line search (spec §5.5).
+//!
+//! Written for systems of at most [`MAX_DIM`] unknowns on fixed-size nalgebra storage (no
+//! allocation per iteration). Non-convergence is a reported [`Termination`], never a panic.
+
+use nalgebra::{SMatrix, SVector};
+
+/// Largest system the solver handles (mode A, DIFF, full joint unknowns: 8; 9 is the spec's max).
+pub const MAX_DIM: usize = 9;
+
+/// Fixed-size state vector; entries past `dim` are unused.
+pub type Vector = [f64; MAX_DIM];
+
+/// A square nonlinear system `r(u) = 0` (scaled residuals).
+pub trait System {
+    /// Why one evaluation has no value (e.g. a track load ≤ 0 at this iterate).
+    type Failure: Copy;
+    /// Number of unknowns and equations.
+    fn dim(&self) -> usize;
+    /// Typical magnitude of each unknown: finite-difference steps and the step test use it.
+    fn scale(&self, j: usize) -> f64;
+    /// Scaled residuals at `u` into `r[..dim]`.
+    fn residual(&self, u: &Vector, r: &mut Vector) -> Result<(), Self::Failure>;
+}
+
+/// Solver settings (spec §5.5 defaults).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonConfig {
+    /// Convergence: `‖r‖∞ ≤ tol` and `‖Δ/scale‖∞ ≤ tol`.
+    pub tol: f64,
+    /// Iteration cap.
+    pub max_iterations: usize,
+    /// Relative finite-difference step (`h_j = fd_step × scale_j`).
+    pub fd_step: f64,
+    /// Smallest line-search fraction before giving up.
+    pub min_step: f64,
+}
+
+impl Default for NewtonConfig {
+    fn default() -> Self {
+        Self {
+            tol: 1e-9,
+            max_iterations: 50,
+            fd_step: 1e-6,
+            min_step: 1e-3,
+        }
+    }
+}
+
+/// Why the iteration stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Termination {
+    /// Residual and step below tolerance.
+    Converged,
+    /// Iteration cap reached.
+    MaxIterations,
+    /// The line search found no acceptable step.
+    Stalled,
+    /// The Newton matrix could not be factorised.
+    SingularJacobian,
+    /// The starting point itself could not be evaluated.
+    InvalidStart,
+}
+
+/// Outcome of one Newton solve.
+#[derive(Debug, Clone, Copy)]
+pub struct Report<F> {
+    /// Last accepted iterate.
+    pub u: Vector,
+    /// Scaled residual at `u`.
+    pub r: Vector,
+    /// `‖r‖∞`.
+    pub residual_inf: f64,
+    /// Newton iterations taken.
+    pub iterations: usize,
+    /// Residual evaluations, including the Jacobian's.
+    pub evaluations: usize,
+    /// Why it stopped.
+    pub termination: Termination,
+    /// The last evaluation failure met (rejected trial points), if any.
+    pub last_failure: Option<F>,
+}
+
+fn norm_inf(r: &Vector, n: usize) -> f64 {
+    r[..n].iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+fn norm2(r: &Vector, n: usize) -> f64 {
+    r[..n].iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Solves `sys` from `u0` by damped Newton with a central-difference Jacobian.
+pub fn solve<S: System>(sys: &S, u0: &Vector, cfg: &NewtonConfig) -> Report<S::Failure> {
+    let n = sys.dim();
+    debug_assert!(n >= 1 && n <= MAX_DIM);
+    let mut u = *u0;
+    let mut r = [0.0; MAX_DIM];
+    let mut evaluations = 1;
+    let mut last_failure = None;
+    let report = |u: Vector, r: Vector, it, ev, t, lf| Report {
+        u,
+        r,
+        residual_inf: norm_inf(&r, n),
+        iterations: it,
+        evaluations: ev,
+        termination: t,
+        last_failure: lf,
+    };
+    if let Err(f) = sys.residual(&u, &mut r) {
+        return report(
+            u,
+            [f64::INFINITY; MAX_DIM],
+            0,
+            1,
+            Termination::InvalidStart,
+            Some(f),
+        );
+    }
+    if r[..n].iter().any(|x| !x.is_finite()) {
+        return report(u, r, 0, 1, Termination::InvalidStart, None);
+    }
+    let mut jac = SMatrix::<f64, MAX_DIM, MAX_DIM>::identity();
+    for it in 0..cfg.max_iterations {
+        // Central differences; one-sided where a neighbour cannot be evaluated.
+        for j in 0..n {
+            let h = cfg.fd_step * sys.scale(j);
+            let mut up = u;
+            up[j] += h;
+            let mut dn = u;
+            dn[j] -= h;
+            let (mut rp, mut rm) = ([0.0; MAX_DIM], [0.0; MAX_DIM]);
+            let okp = sys.residual(&up, &mut rp).is_ok();
+            let okm = sys.residual(&dn, &mut rm).is_ok();
+            evaluations += 2;
+            for i in 0..n {
+                jac[(i, j)] = match (okp, okm) {
+                    (true, true) => (rp[i] - rm[i]) / (2.0 * h),
+                    (true, false) => (rp[i] - r[i]) / h,
+                    (false, true) => (r[i] - rm[i]) / h,
+                    (false, false) => f64::NAN,
+                };
+            }
+        }
+        let mut rhs = SVector::<f64, MAX_DIM>::zeros();
+        for i in 0..n {
+            rhs[i] = -r[i];
+        }
+        let delta = match jac.lu().solve(&rhs) {
+            Some(d) if d.iter().all(|x| x.is_finite()) => d,
+            _ => {
+                return report(
+                    u,
+                    r,
+                    it,
+                    evaluations,
+                    Termination::SingularJacobian,
+                    last_failure,
+                );
+            }
+        };
+        let step_inf = (0..n)
+            .map(|j| (delta[j] / sys.scale(j)).abs())
+            .fold(0.0, f64::max);
+        // Converged: the residual is at tolerance and the Newton correction is negligible.
+        if norm_inf(&r, n) <= cfg.tol && step_inf <= cfg.tol {
+            return report(u, r, it, evaluations, Termination::Converged, last_failure);
+        }
+        // Backtracking: t = 1, ½, ¼, … accepted on sufficient decrease of ‖r‖₂.
+        let r0 = norm2(&r, n);
+        let mut t = 1.0;
+        let mut accepted = false;
+        while t >= cfg.min_step {
+            let mut trial = u;
+            for j in 0..n {
+                trial[j] += t * delta[j];
+            }
+            let mut rt = [0.0; MAX_DIM];
+            evaluations += 1;
+            match sys.residual(&trial, &mut rt) {
+                Ok(()) if rt[..n].iter().all(|x| x.is_finite()) => {
+                    if norm2(&rt, n) <= (1.0 - 1e-4 * t) * r0 {
+                        u = trial;
+                        r = rt;
+                        accepted = true;
+                        break;
+                    }
+                }
+                Ok(()) => {}
+                Err(f) => last_failure = Some(f),
+            }
+            t *= 0.5;
+        }
+        if !accepted {
+            // At round-off level the line search can fail although the point is a solution.
+            let t = if norm_inf(&r, n) <= cfg.tol && step_inf <= 1e3 * cfg.tol {
+                Termination::Converged
+            } else {
+                Termination::Stalled
+            };
+            return report(u, r, it + 1, evaluations, t, last_failure);
+        }
+        if norm_inf(&r, n) <= cfg.tol && t * step_inf <= cfg.tol {
+            return report(
+                u,
+                r,
+                it + 1,
+                evaluations,
+                Termination::Converged,
+                last_failure,
+            );
+        }
+    }
+    report(
+        u,
+        r,
+        cfg.max_iterations,
+        evaluations,
+        Termination::MaxIterations,
+        last_failure,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Rosen;
+    impl System for Rosen {
+        type Failure = ();
+        fn dim(&self) -> usize {
+            2
+        }
+        fn scale(&self, _: usize) -> f64 {
+            1.0
+        }
+        fn residual(&self, u: &Vector, r: &mut Vector) -> Result<(), ()> {
+            r[0] = 10.0 * (u[1] - u[0] * u[0]);
+            r[1] = 1.0 - u[0];
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn converges_on_rosenbrock_system() {
+        let mut u0 = [0.0; MAX_DIM];
+        u0[0] = -1.2;
+        u0[1] = 1.0;
+        let rep = solve(&Rosen, &u0, &NewtonConfig::default());
+        assert_eq!(rep.termination, Termination::Converged);
+        assert!((rep.u[0] - 1.0).abs() < 1e-9 && (rep.u[1] - 1.0).abs() < 1e-9);
+    }
+
+    struct NoRoot;
+    impl System for NoRoot {
+        type Failure = ();
+        fn dim(&self) -> usize {
+            1
+        }
+        fn scale(&self, _: usize) -> f64 {
+            1.0
+        }
+        fn residual(&self, u: &Vector, r: &mut Vector) -> Result<(), ()> {
+            r[0] = u[0] * u[0] + 1.0;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn reports_failure_without_panicking() {
+        let rep = solve(&NoRoot, &[0.5; MAX_DIM], &NewtonConfig::default());
+        assert_ne!(rep.termination, Termination::Converged);
+        assert!(rep.iterations <= 50);
+    }
+}

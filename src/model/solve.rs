@@ -1,0 +1,619 @@
+//! One steady slope-steering solve: pre-checks, Newton with continuation, classification
+//! (spec §5.5–5.6) and the outputs of spec §6.
+
+use super::equilibrium::{Eval, EvalFailure, Mode, Setup};
+use super::error::ModelError;
+use super::friction::quadrature::Resolution;
+use super::hydraulics;
+use super::inputs::{Closure, GRAVITY, Problem, Steer, Turn};
+use super::kinematics::{self, cg_acceleration, point_velocity, rot, to_world};
+use super::loads::{self, Contact, LoadFailure, Pressure, UnitLoads};
+use super::newton::{self, NewtonConfig, Report, Termination, Vector};
+use super::output::*;
+use super::track;
+
+/// Factor on the kinematic radius beyond which a converged turn counts as sliding (spec §5.6,
+/// a [D] choice).
+pub const SLIDE_RADIUS_FACTOR: f64 = 3.0;
+
+/// Solver options beyond the problem itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveOptions {
+    /// Newton settings.
+    pub newton: NewtonConfig,
+    /// Use Gauss–Legendre quadrature for the Coulomb law too (the reference path).
+    pub quadrature: Option<Resolution>,
+    /// Allow continuation in slope and articulation when the direct solve fails (spec §5.5(4)).
+    pub continuation: bool,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        Self {
+            newton: NewtonConfig::default(),
+            quadrature: None,
+            continuation: true,
+        }
+    }
+}
+
+/// A converged state to start a neighbouring solve from (sweeps, continuation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WarmStart {
+    u: Vector,
+    layout: (usize, bool, bool, bool),
+}
+
+fn layout(s: &Setup) -> (usize, bool, bool, bool) {
+    (
+        s.dim,
+        matches!(s.mode, Mode::Articulation(_)),
+        matches!(s.problem.model.closure, Closure::Slip),
+        s.eliminate,
+    )
+}
+
+/// Solves one question with default options.
+pub fn solve(p: &Problem) -> Result<Solution, ModelError> {
+    solve_with(p, &SolveOptions::default(), None).map(|(s, _)| s)
+}
+
+/// Solves one question; `warm` (from a neighbouring solve) replaces the kinematic guess.
+/// Returns the answer and, when it converged, a warm start for the next neighbour.
+pub fn solve_with(
+    p: &Problem,
+    opts: &SolveOptions,
+    warm: Option<&WarmStart>,
+) -> Result<(Solution, Option<WarmStart>), ModelError> {
+    p.validate()?;
+    let setup = make_setup(p, opts);
+    let u0 = setup.initial_guess();
+    let soil = &setup.problem.terrain.soil;
+    let tan_a = setup.problem.terrain.slope.tan();
+
+    // Pre-checks at the kinematic guess: loads are exact there unless they depend on the
+    // solution (acceleration, centripetal, joint load transfer).
+    let pre = PreLoads::at(&setup, &u0);
+    let mut status = pre.tip_status();
+    let mut warnings = Vec::new();
+    if status.is_none() {
+        if let Mode::Articulation(b) = setup.mode {
+            if b > setup.problem.vehicle.joint.max_articulation {
+                status = Some(Status::SteerAngleLimit);
+            }
+        }
+    }
+    if tan_a >= soil.track_friction {
+        match status {
+            None => status = Some(Status::Slide),
+            Some(s) if s != Status::Slide => warnings.push(Warning::Also(Status::Slide)),
+            _ => {}
+        }
+    }
+    if let Some(st) = status {
+        let sol = build(
+            &setup,
+            st,
+            warnings,
+            None,
+            &pre,
+            SolverInfo {
+                iterations: 0,
+                evaluations: 0,
+                residual_inf: None,
+                balance_check: None,
+                termination: None,
+                continuation_stages: 0,
+            },
+        );
+        return Ok((sol, None));
+    }
+
+    // Newton: warm start, then the kinematic guess, then continuation.
+    let mut iterations = 0;
+    let mut evaluations = 0;
+    let mut stages = 0;
+    let start = match warm {
+        Some(w) if w.layout == layout(&setup) => w.u,
+        _ => u0,
+    };
+    let mut rep = newton::solve(&setup, &start, &opts.newton);
+    iterations += rep.iterations;
+    evaluations += rep.evaluations;
+    if rep.termination != Termination::Converged && start != u0 {
+        rep = newton::solve(&setup, &u0, &opts.newton);
+        iterations += rep.iterations;
+        evaluations += rep.evaluations;
+    }
+    if rep.termination != Termination::Converged && opts.continuation {
+        if let Some((r, n, it, ev)) = continuation(p, opts) {
+            // Finish on the target problem itself.
+            rep = newton::solve(&setup, &r.u, &opts.newton);
+            iterations += it + rep.iterations;
+            evaluations += ev + rep.evaluations;
+            stages = n;
+        }
+    }
+
+    let converged = rep.termination == Termination::Converged;
+    let eval = if converged {
+        setup.evaluate(&rep.u).ok()
+    } else {
+        None
+    };
+    let mut info = SolverInfo {
+        iterations,
+        evaluations,
+        residual_inf: Some(if rep.residual_inf.is_finite() {
+            rep.residual_inf
+        } else {
+            f64::MAX
+        }),
+        balance_check: None,
+        termination: Some(rep.termination),
+        continuation_stages: stages,
+    };
+    let Some(ev) = eval else {
+        let st = classify_failure(&setup, &rep);
+        // Loads at the last iterate when they depend on the solution.
+        let pre = match setup.decode(&rep.u) {
+            Ok(_) => PreLoads::at(&setup, &rep.u),
+            Err(_) => pre,
+        };
+        if rep.residual_inf.is_finite() {
+            info.residual_inf = Some(rep.residual_inf);
+        } else {
+            info.residual_inf = None;
+        }
+        return Ok((build(&setup, st, warnings, None, &pre, info), None));
+    };
+    let balance = setup.balance_check(&ev);
+    info.balance_check = Some(balance);
+    let total_mass = setup.units[0].mass + setup.units[1].mass;
+    let mut failed = Vec::new();
+    if balance > 1e-6 * total_mass * GRAVITY {
+        failed.push(Status::NoConvergence);
+    }
+    let beta = ev.cfg.beta;
+    let (l1, l2) = setup.arms();
+    if let Mode::Radius(_) = setup.mode {
+        if beta.abs() > setup.problem.vehicle.joint.max_articulation {
+            failed.push(Status::SteerAngleLimit);
+        }
+    }
+    let r_kin = kinematics::kinematic_radius(beta, l1, l2);
+    if !(ev.cfg.r1 <= SLIDE_RADIUS_FACTOR * r_kin) || beta <= 0.0 {
+        failed.push(Status::Slide);
+    }
+    let st = &setup.problem.vehicle.steering;
+    let demand = hydraulics::demand(st, &st.left, &st.right, beta.abs(), ev.cfg.m_j);
+    if demand.pressure > st.max_pressure {
+        failed.push(Status::SteerPressure);
+    }
+    let status = failed.first().copied().unwrap_or(Status::Ok);
+    warnings.extend(failed.iter().skip(1).map(|s| Warning::Also(*s)));
+    let pre = PreLoads::from_eval(&setup, &ev);
+    let sol = build(&setup, status, warnings, Some(&ev), &pre, info);
+    Ok((
+        sol,
+        Some(WarmStart {
+            u: rep.u,
+            layout: layout(&setup),
+        }),
+    ))
+}
+
+fn make_setup(p: &Problem, opts: &SolveOptions) -> Setup {
+    let mut s = Setup::new(p);
+    if opts.quadrature.is_some() {
+        for u in &mut s.units {
+            u.quadrature = opts.quadrature;
+        }
+    }
+    s
+}
+
+/// Why a failed solve failed (spec §5.6): a radius running away is sliding, an iterate stopped
+/// by a tip boundary is a tip, anything else is numerical.
+fn classify_failure(setup: &Setup, rep: &Report<EvalFailure>) -> Status {
+    if let Ok(cfg) = setup.decode(&rep.u) {
+        let (l1, l2) = setup.arms();
+        let r_kin = if cfg.beta > 0.0 {
+            kinematics::kinematic_radius(cfg.beta, l1, l2)
+        } else {
+            f64::INFINITY
+        };
+        if cfg.r1 > SLIDE_RADIUS_FACTOR * r_kin.min(setup.r_ref) || cfg.beta <= 0.0 {
+            return Status::Slide;
+        }
+    }
+    match rep.last_failure {
+        Some(EvalFailure::Load(_, LoadFailure::Lateral(_))) => Status::TipLateral,
+        Some(EvalFailure::Load(_, LoadFailure::Pitch)) => Status::TipPitch,
+        _ => Status::NoConvergence,
+    }
+}
+
+/// Continuation (spec §5.5(4)): solve on level ground (stepping β up when needed), then step the
+/// slope up to the target, halving a step that fails. Returns the last stage's report, the
+/// number of stages and their iteration and evaluation counts. Bounded at 40 stages.
+fn continuation(
+    p: &Problem,
+    opts: &SolveOptions,
+) -> Option<(Report<EvalFailure>, usize, usize, usize)> {
+    const MAX_STAGES: usize = 40;
+    let mut stages = 0;
+    let (mut it, mut ev) = (0, 0);
+    let at = |alpha: f64, steer: Steer| {
+        let mut q = *p;
+        q.terrain.slope = alpha;
+        q.operating_point.steer = steer;
+        make_setup(&q, opts)
+    };
+    let target = p.terrain.slope;
+    let steer = p.operating_point.steer;
+    // Level ground first; articulation stepped up from a gentle turn if that fails.
+    let level = at(0.0, steer);
+    let mut rep = newton::solve(&level, &level.initial_guess(), &opts.newton);
+    stages += 1;
+    it += rep.iterations;
+    ev += rep.evaluations;
+    if rep.termination != Termination::Converged {
+        let Steer::Articulation(b) = steer else {
+            return None;
+        };
+        let mut u: Option<Vector> = None;
+        for k in 1..=4 {
+            let s = at(0.0, Steer::Articulation(b * k as f64 / 4.0));
+            let start = u.unwrap_or_else(|| s.initial_guess());
+            let r = newton::solve(&s, &start, &opts.newton);
+            stages += 1;
+            it += r.iterations;
+            ev += r.evaluations;
+            if r.termination != Termination::Converged {
+                return None;
+            }
+            u = Some(r.u);
+            rep = r;
+        }
+    }
+    let mut alpha = 0.0;
+    let mut step = target / 4.0;
+    while alpha < target && stages < MAX_STAGES {
+        let next = (alpha + step).min(target);
+        let s = at(next, steer);
+        let r = newton::solve(&s, &rep.u, &opts.newton);
+        stages += 1;
+        it += r.iterations;
+        ev += r.evaluations;
+        if r.termination == Termination::Converged {
+            alpha = next;
+            rep = r;
+        } else {
+            step /= 2.0;
+            if step < target / 256.0 {
+                return None;
+            }
+        }
+    }
+    (alpha >= target).then_some((rep, stages, it, ev))
+}
+
+/// Loads and pressures of both units at one iterate (always defined; pressures may fail).
+struct PreLoads {
+    loads: [UnitLoads; 2],
+    pressure: [Result<[Pressure; 2], LoadFailure>; 2],
+    psi: [f64; 2],
+}
+
+impl PreLoads {
+    fn at(setup: &Setup, u: &Vector) -> PreLoads {
+        let cfg = setup.decode(u).unwrap_or_else(|_| {
+            setup
+                .decode(&setup.initial_guess())
+                .expect("kinematic guess decodes")
+        });
+        let op = &setup.problem.operating_point;
+        let m = &setup.problem.model;
+        let omega = op.speed / cfg.r1;
+        let eps = op.acceleration / cfg.r1;
+        let psi = setup.headings(cfg.beta);
+        let joint = [cfg.joint, neg(rot(cfg.beta, cfg.joint))];
+        let mut loads = [None, None];
+        let mut pressure = [Err(LoadFailure::Pitch), Err(LoadFailure::Pitch)];
+        for k in 0..2 {
+            let um = &setup.units[k];
+            let c = cfg.centre[k];
+            let a = cg_acceleration(
+                [um.cg_offset[0] - c[0], um.cg_offset[1] - c[1]],
+                omega,
+                eps,
+                m.centripetal,
+            );
+            let g = setup.gravity(psi[k]);
+            let jl = if m.joint_load_transfer {
+                joint[k]
+            } else {
+                [0.0; 2]
+            };
+            let l = um.loads(setup.g_normal, [g[0] - a[0], g[1] - a[1]], jl);
+            pressure[k] = loads::pressures(&l, um.width, um.length);
+            loads[k] = Some(l);
+        }
+        PreLoads {
+            loads: [loads[0].expect("front"), loads[1].expect("rear")],
+            pressure,
+            psi,
+        }
+    }
+
+    fn from_eval(_setup: &Setup, ev: &Eval) -> PreLoads {
+        PreLoads {
+            loads: [ev.states[0].loads, ev.states[1].loads],
+            pressure: [Ok(ev.states[0].pressure), Ok(ev.states[1].pressure)],
+            psi: ev.psi,
+        }
+    }
+
+    /// TIP_LATERAL on any of the four tracks first, then TIP_PITCH on either unit (spec §5.6).
+    fn tip_status(&self) -> Option<Status> {
+        if self
+            .loads
+            .iter()
+            .any(|l| l.track_loads.iter().any(|f| !(*f > 0.0)))
+        {
+            return Some(Status::TipLateral);
+        }
+        if self
+            .pressure
+            .iter()
+            .any(|p| matches!(p, Err(LoadFailure::Pitch)))
+        {
+            return Some(Status::TipPitch);
+        }
+        None
+    }
+}
+
+fn neg(v: [f64; 2]) -> [f64; 2] {
+    [-v[0], -v[1]]
+}
+
+/// Assembles the answer from what was computed.
+fn build(
+    setup: &Setup,
+    status: Status,
+    mut warnings: Vec<Warning>,
+    ev: Option<&Eval>,
+    pre: &PreLoads,
+    solver: SolverInfo,
+) -> Solution {
+    let p = &setup.problem;
+    let v = &p.vehicle;
+    let (l1, l2) = setup.arms();
+    let lines = track::track_lines(v.track.gauge);
+    let half_l = v.track.contact_length / 2.0;
+    let mu1 = p.terrain.soil.track_friction;
+    let alpha = p.terrain.slope;
+
+    // Units and tracks from the loads.
+    let mut units = [UnitResult {
+        normal_load: 0.0,
+        pressure_center: [0.0; 2],
+        gravity_force: [0.0; 3],
+        style: None,
+        radius: None,
+        turning_centre: None,
+        side_slip: None,
+        inertial_force: None,
+        inertial_moment: None,
+        cg_velocity_world: None,
+        cg_acceleration_world: None,
+    }; 2];
+    let mut tracks = [TrackResult {
+        vertical_load: 0.0,
+        internal_resistance: 0.0,
+        pressure: None,
+        forces: None,
+    }; 4];
+    let mut min_ratio = f64::INFINITY;
+    let mut max_e = 0.0f64;
+    for k in 0..2 {
+        let um = &setup.units[k];
+        let l = &pre.loads[k];
+        let g = setup.gravity(pre.psi[k]);
+        units[k].normal_load = l.normal;
+        units[k].pressure_center = [l.cx, l.cy];
+        units[k].gravity_force = [um.mass * g[0], um.mass * g[1], -um.mass * setup.g_normal];
+        for i in 0..2 {
+            let t = &mut tracks[2 * k + i];
+            t.vertical_load = l.track_loads[i];
+            t.internal_resistance = um.mu2 * l.track_loads[i];
+            min_ratio = min_ratio.min(l.track_loads[i] / (l.normal / 2.0));
+        }
+        match &pre.pressure[k] {
+            Ok(pr) => {
+                units[k].style = Some(loads::style(pr));
+                for i in 0..2 {
+                    let q = &pr[i];
+                    let sinkage = match ev {
+                        Some(e) => e.states[k].sinkage[i],
+                        None => {
+                            let soil = &p.terrain.soil;
+                            let k_eq =
+                                super::soil::equivalent_modulus(soil, um.width, q.contact_length());
+                            super::soil::sinkage(soil, k_eq, q.mean(um.width))
+                        }
+                    };
+                    tracks[2 * k + i].pressure = Some(TrackPressure {
+                        offset: q.offset,
+                        front: q.at(half_l),
+                        rear: q.at(-half_l),
+                        contact_length: q.contact_length(),
+                        contact: q.contact,
+                        sinkage,
+                    });
+                    max_e = max_e.max(q.offset.abs());
+                }
+            }
+            Err(_) => max_e = max_e.max(l.cy.abs()),
+        }
+    }
+    if tracks
+        .iter()
+        .any(|t| t.pressure.is_some_and(|q| q.contact != Contact::Trapezoid))
+    {
+        warnings.push(Warning::PartialContact);
+    }
+    let mut margins = Margins {
+        min_load_ratio: min_ratio,
+        pitch_margin: Some(v.track.contact_length / 6.0 - max_e),
+        lateral_reserve: None,
+        friction_reserve: None,
+        pressure_margin: None,
+        slope_friction_margin: mu1 - alpha.tan(),
+    };
+    let (kin_beta, r_kin_input) = match setup.mode {
+        Mode::Articulation(b) => (None, kinematics::kinematic_radius(b, l1, l2)),
+        Mode::Radius(r) => (Some(kinematics::kinematic_articulation(r, l1, l2)), r),
+    };
+    let mut vehicle = VehicleResult {
+        kinematic_radius: match setup.mode {
+            Mode::Articulation(_) => r_kin_input,
+            Mode::Radius(_) => kinematics::kinematic_radius(kin_beta.expect("mode B"), l1, l2),
+        },
+        kinematic_articulation: kin_beta,
+        radius: None,
+        rear_radius: None,
+        joint_radius: None,
+        understeer_ratio: None,
+        articulation: match setup.mode {
+            Mode::Articulation(b) => Some(b),
+            Mode::Radius(_) => None,
+        },
+        yaw_rate: None,
+        yaw_acceleration: None,
+        joint_force: None,
+        joint_force_rear: None,
+        pin_force: None,
+        steering_moment: None,
+        hydraulics: None,
+        total_tractive_force: None,
+        drive_power: None,
+    };
+
+    if let Some(ev) = ev {
+        let cfg = &ev.cfg;
+        let beta = cfg.beta;
+        let r_kin = kinematics::kinematic_radius(beta, l1, l2);
+        vehicle.kinematic_radius = r_kin;
+        vehicle.radius = Some(cfg.r1);
+        vehicle.rear_radius = Some(cfg.centre[1][0].hypot(cfg.centre[1][1]));
+        vehicle.joint_radius = Some(cfg.centre[0][0].hypot(cfg.centre[0][1] + l1));
+        vehicle.understeer_ratio = Some(match setup.mode {
+            Mode::Articulation(_) => cfg.r1 / r_kin,
+            Mode::Radius(_) => beta / kin_beta.expect("mode B"),
+        });
+        vehicle.articulation = Some(beta);
+        vehicle.yaw_rate = Some(ev.omega);
+        vehicle.yaw_acceleration = Some(ev.eps);
+        vehicle.joint_force = Some(cfg.joint);
+        vehicle.joint_force_rear = Some(neg(rot(beta, cfg.joint)));
+        vehicle.steering_moment = Some(cfg.m_j);
+        let st = &v.steering;
+        let d = hydraulics::demand(st, &st.left, &st.right, beta.abs(), cfg.m_j);
+        vehicle.pin_force = Some([
+            cfg.joint[0] - d.cylinder_force[0],
+            cfg.joint[1] - d.cylinder_force[1],
+        ]);
+        vehicle.hydraulics = Some(Hydraulics {
+            pressure: d.pressure,
+            turn_direction: d.turn_direction,
+            capacity_turn: d.capacity_turn,
+            capacity_counter: d.capacity_counter,
+            cylinder_lengths: d.geometry.lengths,
+            arms: [d.geometry.h1, d.geometry.h2],
+        });
+        margins.pressure_margin = Some(st.max_pressure - d.pressure);
+        let true_psi = [setup.theta, setup.theta - beta];
+        let mut sum_ft = 0.0;
+        let mut power = 0.0;
+        let mut max_eta = 0.0f64;
+        let mut max_y = 0.0f64;
+        for k in 0..2 {
+            let um = &setup.units[k];
+            let c = cfg.centre[k];
+            let r_g = [um.cg_offset[0] - c[0], um.cg_offset[1] - c[1]];
+            let u = &mut units[k];
+            u.radius = Some(c[0].hypot(c[1]));
+            u.turning_centre = Some(c);
+            u.side_slip = Some(c[1].atan2(-c[0]));
+            u.inertial_force = Some([-um.mass * ev.a_g[k][0], -um.mass * ev.a_g[k][1]]);
+            u.inertial_moment = Some(-um.yaw_inertia * ev.eps);
+            u.cg_velocity_world = Some(to_world(point_velocity(r_g, ev.omega), true_psi[k], alpha));
+            let a_true = cg_acceleration(r_g, ev.omega, ev.eps, true);
+            u.cg_acceleration_world = Some(to_world(a_true, true_psi[k], alpha));
+            max_y = max_y.max(c[1].abs());
+            for i in 0..2 {
+                let idx = 2 * k + i;
+                let tf = &ev.tracks[idx];
+                let lam = cfg.lambda[idx];
+                let x_i = lines[i];
+                let fz = ev.states[k].loads.track_loads[i];
+                let f_r = ev.states[k].internal[i];
+                let ft = tf.friction.fy + f_r;
+                let s = lam / (x_i - c[0]) - 1.0;
+                let m_c = tf.friction.m_o - x_i * tf.friction.fy;
+                let eta = tf.friction.fx.hypot(tf.friction.fy) / (mu1 * fz);
+                max_eta = max_eta.max(eta);
+                sum_ft += ft;
+                power += ft * ev.omega * lam;
+                tracks[idx].forces = Some(TrackEquilibrium {
+                    ic_lateral_offset: c[0] + lam - x_i,
+                    ic_longitudinal_offset: c[1],
+                    belt_speed: ev.omega * lam,
+                    slip: s,
+                    wong_slip: s / (1.0 + s),
+                    lateral_force: tf.friction.fx,
+                    longitudinal_force: tf.friction.fy,
+                    bulldozing_force: tf.fbx,
+                    bulldozing_moment: tf.mb,
+                    compaction_resistance: tf.rc,
+                    resisting_moment: -tf.friction.m_ic,
+                    yaw_moment: tf.friction.m_o,
+                    centre_moment: m_c,
+                    tractive_force: ft,
+                    sprocket_torque: v.track.sprocket_radius * ft,
+                    paper41_moment: m_c + x_i * ft,
+                    friction_utilisation: eta,
+                });
+            }
+        }
+        vehicle.total_tractive_force = Some(sum_ft);
+        vehicle.drive_power = Some(power);
+        margins.lateral_reserve = Some(half_l - max_y);
+        margins.friction_reserve = Some(1.0 - max_eta);
+        if max_y > half_l {
+            warnings.push(Warning::FullLateralSkid);
+        }
+        let op = &p.operating_point;
+        if !p.model.centripetal && op.speed * op.speed / cfg.r1 > 0.05 * GRAVITY {
+            warnings.push(Warning::CentripetalNeglected);
+        }
+    }
+    let mut sol = Solution {
+        status,
+        feasible: status == Status::Ok,
+        warnings,
+        turn: p.operating_point.turn,
+        vehicle,
+        units,
+        tracks,
+        margins,
+        solver,
+    };
+    if p.operating_point.turn == Turn::Right {
+        sol.mirror();
+    }
+    sol
+}

@@ -1,0 +1,289 @@
+//! One unit's two tracks: load-dependent state (pressures, sinkage, wedge) and the ground forces
+//! for a given slip state (spec §3–§4). Shared by the articulated and single-unit systems.
+
+use super::friction::{self, Friction, Law, Patch, Slip, quadrature::Resolution};
+use super::inputs::{ShearLaw, SinkageMode, Soil};
+use super::loads::{self, LoadFailure, Pressure, UnitLoads};
+use super::soil;
+
+/// Constants of one unit and its tracks, resolved from the inputs (canonical left turn).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnitModel {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Yaw inertia, kg m².
+    pub yaw_inertia: f64,
+    /// CG height, m.
+    pub cg_height: f64,
+    /// Static CG offsets `(c_x0, c_y0)`, m.
+    pub cg_offset: [f64; 2],
+    /// Contact length `L`, m.
+    pub length: f64,
+    /// Shoe width `b`, m.
+    pub width: f64,
+    /// Gauge `B`, m.
+    pub gauge: f64,
+    /// Internal resistance `μ2`.
+    pub mu2: f64,
+    /// Joint height used for load transfer (`χ h_J`), m.
+    pub joint_height: f64,
+    /// Soil.
+    pub soil: Soil,
+    /// Shear law with its parameters.
+    pub law: Law,
+    /// Bulldozing on (and soil not rigid).
+    pub bulldozing: bool,
+    /// Compaction on (and soil not rigid).
+    pub compaction: bool,
+    /// Sinkage model.
+    pub sinkage_mode: SinkageMode,
+    /// Force the quadrature path even for Coulomb (reference/testing).
+    pub quadrature: Option<Resolution>,
+}
+
+/// Track centre-lines `x_i`: inner (left) `−B/2`, outer (right) `+B/2`.
+pub fn track_lines(gauge: f64) -> [f64; 2] {
+    [-gauge / 2.0, gauge / 2.0]
+}
+
+/// Shear law parameters from the soil (spec §4.3).
+pub fn law(shear: ShearLaw, s: &Soil) -> Law {
+    match shear {
+        ShearLaw::Coulomb => Law::Coulomb {
+            mu: s.track_friction,
+        },
+        ShearLaw::Fjh => Law::Fjh {
+            mu: s.track_friction,
+            k: s.shear_modulus,
+        },
+        ShearLaw::Mcjh => Law::Mcjh {
+            c: s.cohesion,
+            tan_phi: s.friction_angle.tan(),
+            k: s.shear_modulus,
+        },
+    }
+}
+
+/// Load-dependent state of a unit: everything that depends on its effective gravity and joint
+/// load, not on the slip state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnitState {
+    /// In-plane effective gravity per unit mass `f = g − a_G`, unit axes, m/s².
+    pub f: [f64; 2],
+    /// Loads and pressure centre (spec §3.3).
+    pub loads: UnitLoads,
+    /// Pressure of the inner and outer track (spec §3.4).
+    pub pressure: [Pressure; 2],
+    /// Friction patches.
+    pub patch: [Patch; 2],
+    /// Bekker `k_eq` per track.
+    pub k_eq: [f64; 2],
+    /// Sinkage per track (MEAN: from the mean pressure; LOCAL: the deepest rut), m.
+    pub sinkage: [f64; 2],
+    /// Bulldozing resistance per unit length `R'_b` (MEAN mode), N/m.
+    pub bulldoze: [f64; 2],
+    /// Compaction resistance `R_c` (0 when off), N.
+    pub compaction: [f64; 2],
+    /// Internal resistance `F_R = μ2 F_z`, N.
+    pub internal: [f64; 2],
+}
+
+/// Ground forces on one track for a slip state (spec §4.4–4.6).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TrackForces {
+    /// Shear resultants.
+    pub friction: Friction,
+    /// Bulldozing lateral force `F_bx`, N.
+    pub fbx: f64,
+    /// Bulldozing moment about the unit centre `M_b`, N m.
+    pub mb: f64,
+    /// Compaction resistance `R_c`, N (acts along −y).
+    pub rc: f64,
+}
+
+impl UnitModel {
+    /// Loads (L2) only, without the pressure distribution: always defined.
+    pub fn loads(&self, g_normal: f64, f: [f64; 2], joint: [f64; 2]) -> UnitLoads {
+        loads::unit_loads(
+            self.mass,
+            g_normal,
+            self.cg_height,
+            self.cg_offset,
+            f,
+            joint,
+            self.joint_height,
+            self.gauge,
+        )
+    }
+
+    /// Full load-dependent state; fails when the unit tips (spec §5.6).
+    pub fn state(
+        &self,
+        g_normal: f64,
+        f: [f64; 2],
+        joint: [f64; 2],
+    ) -> Result<UnitState, LoadFailure> {
+        let loads = self.loads(g_normal, f, joint);
+        let pressure = loads::pressures(&loads, self.width, self.length)?;
+        let lines = track_lines(self.gauge);
+        let mut st = UnitState {
+            f,
+            loads,
+            pressure,
+            patch: [Patch {
+                x: [0.0; 2],
+                y: [0.0; 2],
+                p0: 0.0,
+                p1: 0.0,
+            }; 2],
+            k_eq: [0.0; 2],
+            sinkage: [0.0; 2],
+            bulldoze: [0.0; 2],
+            compaction: [0.0; 2],
+            internal: [0.0; 2],
+        };
+        for i in 0..2 {
+            let p = &pressure[i];
+            st.patch[i] = Patch {
+                x: [lines[i] - self.width / 2.0, lines[i] + self.width / 2.0],
+                y: [p.y_lo, p.y_hi],
+                p0: p.p0,
+                p1: p.p1,
+            };
+            st.internal[i] = self.mu2 * p.load;
+            if self.soil.rigid {
+                continue;
+            }
+            let lc = p.contact_length();
+            let k_eq = soil::equivalent_modulus(&self.soil, self.width, lc);
+            st.k_eq[i] = k_eq;
+            st.sinkage[i] = match self.sinkage_mode {
+                SinkageMode::Mean => soil::sinkage(&self.soil, k_eq, p.mean(self.width)),
+                // The rut is as deep as the largest local pressure pushed it.
+                SinkageMode::Local => {
+                    soil::sinkage(&self.soil, k_eq, p.at(p.y_lo).max(p.at(p.y_hi)))
+                }
+            };
+            if self.bulldozing && self.sinkage_mode == SinkageMode::Mean {
+                st.bulldoze[i] = soil::bulldozing_per_length(&self.soil, st.sinkage[i]);
+            }
+            if self.compaction {
+                st.compaction[i] =
+                    soil::compaction_resistance(&self.soil, self.width, k_eq, st.sinkage[i]);
+            }
+        }
+        Ok(st)
+    }
+
+    /// Ground forces on both tracks with the turning centre at `(x_k, y_k)` and belt `λ`s.
+    pub fn forces(&self, st: &UnitState, x_k: f64, y_k: f64, lambda: [f64; 2]) -> [TrackForces; 2] {
+        let mut out = [TrackForces::default(); 2];
+        for i in 0..2 {
+            let slip = Slip {
+                xi: x_k + lambda[i],
+                d: y_k,
+                x_k,
+                lambda: lambda[i],
+            };
+            let patch = &st.patch[i];
+            let fr = match (self.law, self.quadrature) {
+                (Law::Coulomb { mu }, None) => {
+                    friction::closed_form::coulomb(patch, mu, slip.xi, slip.d)
+                }
+                (law, res) => friction::quadrature::integrate(
+                    patch,
+                    &law,
+                    &slip,
+                    res.unwrap_or(Resolution::REFERENCE),
+                ),
+            };
+            let (fbx, mb) = if !self.bulldozing || self.soil.rigid {
+                (0.0, 0.0)
+            } else {
+                match self.sinkage_mode {
+                    SinkageMode::Mean => bulldozing_mean(st.bulldoze[i], patch.y, y_k),
+                    SinkageMode::Local => self.bulldozing_local(st, i, y_k),
+                }
+            };
+            out[i] = TrackForces {
+                friction: fr,
+                fbx,
+                mb,
+                rc: st.compaction[i],
+            };
+        }
+        out
+    }
+
+    /// LOCAL sinkage: `∫ R'_b(z(y)) sgn(y − D) dy` by Gauss–Legendre, split at `D` (spec §4.5).
+    fn bulldozing_local(&self, st: &UnitState, i: usize, d: f64) -> (f64, f64) {
+        let p = &st.pressure[i];
+        let (lo, hi) = (p.y_lo, p.y_hi);
+        let mut fx = 0.0;
+        let mut m = 0.0;
+        let pieces = if d > lo && d < hi {
+            vec![(lo, d), (d, hi)]
+        } else {
+            vec![(lo, hi)]
+        };
+        for (a, b) in pieces {
+            let sign = if 0.5 * (a + b) > d { 1.0 } else { -1.0 };
+            let (h, c) = (0.5 * (b - a), 0.5 * (a + b));
+            for &(t, w) in gauss16() {
+                let y = c + h * t;
+                let z = soil::sinkage(&self.soil, st.k_eq[i], p.at(y));
+                let rb = soil::bulldozing_per_length(&self.soil, z);
+                fx += sign * rb * w * h;
+                m -= sign * rb * y * w * h;
+            }
+        }
+        (fx, m)
+    }
+}
+
+fn gauss16() -> &'static [(f64, f64)] {
+    static RULE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    RULE.get_or_init(|| {
+        gauss_quad::GaussLegendre::new(std::num::NonZeroUsize::new(16).expect("16 > 0"))
+            .as_node_weight_pairs()
+            .to_vec()
+    })
+}
+
+/// Uniform-sinkage bulldozing force and moment about the unit centre (spec §4.5): the part ahead
+/// of the IC (`y > D`) is pushed toward `+x`, the part behind toward `−x`.
+pub fn bulldozing_mean(rb: f64, y: [f64; 2], d: f64) -> (f64, f64) {
+    let (lo, hi) = (y[0], y[1]);
+    let (a1, a2) = (d.max(lo), hi);
+    let (b1, b2) = (lo, d.min(hi));
+    let ahead = if a2 > a1 {
+        (a2 - a1, (a2 * a2 - a1 * a1) / 2.0)
+    } else {
+        (0.0, 0.0)
+    };
+    let behind = if b2 > b1 {
+        (b2 - b1, (b2 * b2 - b1 * b1) / 2.0)
+    } else {
+        (0.0, 0.0)
+    };
+    (rb * (ahead.0 - behind.0), -rb * (ahead.1 - behind.1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bulldozing_full_contact_closed_form() {
+        // Full contact, |D| ≤ L/2: F_bx = −2 R'_b D, M_b = −R'_b (L²/4 − D²) (spec §4.5).
+        let (rb, l) = (73.38, 1.9);
+        for d in [-0.9, -0.3, 0.0, 0.42] {
+            let (f, m) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], d);
+            assert!((f + 2.0 * rb * d).abs() < 1e-12);
+            assert!((m + rb * (l * l / 4.0 - d * d)).abs() < 1e-12);
+        }
+        // IC outside the contact: the whole track slides one way.
+        let (f, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], 2.0);
+        assert!((f + rb * l).abs() < 1e-12);
+    }
+}
