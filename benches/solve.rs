@@ -1,1 +1,72 @@
-fn main() {}
+//! Criterion benchmarks of the physics core (issue 2 targets): one equilibrium (paper preset,
+//! RV-5), one with FJH shear, the reference quadrature path, and a 360-point heading sweep on one
+//! and on two threads.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use slopesteer::model::sweep::{SweepParameter, SweepValue, sweep};
+use slopesteer::model::*;
+use std::hint::black_box;
+
+fn rv5() -> Problem {
+    Problem {
+        vehicle: presets::bv206_class(),
+        terrain: Terrain {
+            slope: 10f64.to_radians(),
+            soil: presets::soil("dry_sand").unwrap(),
+        },
+        operating_point: OperatingPoint {
+            heading: 60f64.to_radians(),
+            steer: Steer::Articulation(20f64.to_radians()),
+            speed: 2.0,
+            acceleration: 0.0,
+            turn: Turn::Left,
+        },
+        model: presets::model("paper").unwrap(),
+    }
+}
+
+fn single(c: &mut Criterion) {
+    let p = rv5();
+    c.bench_function("solve/rv5_paper_coulomb_closed_form", |b| {
+        b.iter(|| solve(black_box(&p)).unwrap())
+    });
+    let mut f = p;
+    f.model.shear_law = ShearLaw::Fjh;
+    c.bench_function("solve/rv5_fjh_quadrature", |b| {
+        b.iter(|| solve(black_box(&f)).unwrap())
+    });
+    let quad = SolveOptions {
+        quadrature: Some(friction::quadrature::Resolution::REFERENCE),
+        ..SolveOptions::default()
+    };
+    c.bench_function("solve/rv5_paper_coulomb_quadrature_64x6", |b| {
+        b.iter(|| solve_with(black_box(&p), &quad, None).unwrap())
+    });
+    let mut phys = p;
+    phys.model = presets::model("physical").unwrap();
+    c.bench_function("solve/rv5_physical_preset", |b| {
+        b.iter(|| solve(black_box(&phys)).unwrap())
+    });
+}
+
+fn sweeps(c: &mut Criterion) {
+    let p = rv5();
+    let values: Vec<SweepValue> = (0..360)
+        .map(|d| SweepValue::Number((d as f64).to_radians()))
+        .collect();
+    let opts = SolveOptions::default();
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        c.bench_function(&format!("sweep/heading_360x1deg_{threads}_threads"), |b| {
+            b.iter(|| {
+                pool.install(|| sweep(black_box(&p), SweepParameter::Heading, &values, &opts, true))
+            })
+        });
+    }
+}
+
+criterion_group!(benches, single, sweeps);
+criterion_main!(benches);

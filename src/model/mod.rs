@@ -20,6 +20,7 @@ pub mod track;
 
 pub use error::{ModelError, Violation};
 pub use inputs::*;
+pub use loads::{Contact, PressureStyle};
 pub use output::*;
 pub use solve::{SolveOptions, WarmStart, solve, solve_with};
 

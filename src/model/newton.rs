@@ -91,7 +91,7 @@ fn norm2(r: &Vector, n: usize) -> f64 {
 /// Solves `sys` from `u0` by damped Newton with a central-difference Jacobian.
 pub fn solve<S: System>(sys: &S, u0: &Vector, cfg: &NewtonConfig) -> Report<S::Failure> {
     let n = sys.dim();
-    debug_assert!(n >= 1 && n <= MAX_DIM);
+    debug_assert!((1..=MAX_DIM).contains(&n));
     let mut u = *u0;
     let mut r = [0.0; MAX_DIM];
     let mut evaluations = 1;

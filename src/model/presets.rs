@@ -102,7 +102,10 @@ pub fn model(name: &str) -> Option<ModelOptions> {
 
 /// Soil preset rows: name, n, k_c (kN/m^(n+1)), k_φ (kN/m^(n+2)), c (kPa), φ (°), K (m),
 /// γ_s (kN/m³), φ_w (°). Spec §7.4.
-const SOIL_ROWS: [(&str, f64, f64, f64, f64, f64, f64, f64, f64); 14] = [
+/// One row: name, n, k_c, k_φ, c, φ, K, γ_s, φ_w (units as above).
+type SoilRow = (&'static str, f64, f64, f64, f64, f64, f64, f64, f64);
+
+const SOIL_ROWS: [SoilRow; 14] = [
     (
         "dry_sand", 1.1, 0.99, 1528.43, 1.04, 28.0, 0.025, 15.7, 15.0,
     ),

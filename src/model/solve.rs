@@ -76,12 +76,11 @@ pub fn solve_with(
     let pre = PreLoads::at(&setup, &u0);
     let mut status = pre.tip_status();
     let mut warnings = Vec::new();
-    if status.is_none() {
-        if let Mode::Articulation(b) = setup.mode {
-            if b > setup.problem.vehicle.joint.max_articulation {
-                status = Some(Status::SteerAngleLimit);
-            }
-        }
+    if status.is_none()
+        && let Mode::Articulation(b) = setup.mode
+        && b > setup.problem.vehicle.joint.max_articulation
+    {
+        status = Some(Status::SteerAngleLimit);
     }
     if tan_a >= soil.track_friction {
         match status {
@@ -125,14 +124,15 @@ pub fn solve_with(
         iterations += rep.iterations;
         evaluations += rep.evaluations;
     }
-    if rep.termination != Termination::Converged && opts.continuation {
-        if let Some((r, n, it, ev)) = continuation(p, opts) {
-            // Finish on the target problem itself.
-            rep = newton::solve(&setup, &r.u, &opts.newton);
-            iterations += it + rep.iterations;
-            evaluations += ev + rep.evaluations;
-            stages = n;
-        }
+    if rep.termination != Termination::Converged
+        && opts.continuation
+        && let Some((r, n, it, ev)) = continuation(p, opts)
+    {
+        // Finish on the target problem itself.
+        rep = newton::solve(&setup, &r.u, &opts.newton);
+        iterations += it + rep.iterations;
+        evaluations += ev + rep.evaluations;
+        stages = n;
     }
 
     let converged = rep.termination == Termination::Converged;
@@ -176,10 +176,10 @@ pub fn solve_with(
     }
     let beta = ev.cfg.beta;
     let (l1, l2) = setup.arms();
-    if let Mode::Radius(_) = setup.mode {
-        if beta.abs() > setup.problem.vehicle.joint.max_articulation {
-            failed.push(Status::SteerAngleLimit);
-        }
+    if let Mode::Radius(_) = setup.mode
+        && beta.abs() > setup.problem.vehicle.joint.max_articulation
+    {
+        failed.push(Status::SteerAngleLimit);
     }
     let r_kin = kinematics::kinematic_radius(beta, l1, l2);
     if !(ev.cfg.r1 <= SLIDE_RADIUS_FACTOR * r_kin) || beta <= 0.0 {

@@ -1,0 +1,142 @@
+//! The wire's error shape (api.md "Errors"), shared by the CLI and both transports.
+
+use serde::Serialize;
+
+use crate::model::{ModelError, Violation};
+
+/// Error classes of api.md; each transport maps them to its status in one place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ErrorKind {
+    /// Bad JSON, unknown field, missing field, out-of-range value.
+    InvalidArgument,
+    /// Unknown route or preset path.
+    NotFound,
+    /// Wrong HTTP method.
+    MethodNotAllowed,
+    /// Body or batch too large.
+    PayloadTooLarge,
+    /// Wrong content type.
+    UnsupportedMediaType,
+    /// Load shed.
+    Overloaded,
+    /// Deadline passed.
+    DeadlineExceeded,
+    /// A bug.
+    Internal,
+}
+
+impl ErrorKind {
+    /// The api.md `error` code.
+    pub fn code(self) -> &'static str {
+        match self {
+            ErrorKind::InvalidArgument => "invalid_argument",
+            ErrorKind::NotFound => "not_found",
+            ErrorKind::MethodNotAllowed => "method_not_allowed",
+            ErrorKind::PayloadTooLarge => "payload_too_large",
+            ErrorKind::UnsupportedMediaType => "unsupported_media_type",
+            ErrorKind::Overloaded => "overloaded",
+            ErrorKind::DeadlineExceeded => "deadline_exceeded",
+            ErrorKind::Internal => "internal",
+        }
+    }
+}
+
+/// One field violation on the wire.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct ViolationDto {
+    /// Dotted JSON path.
+    pub field: String,
+    /// The rule broken.
+    pub reason: String,
+}
+
+/// An error with its kind, message and field violations.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WireError {
+    /// Class.
+    pub kind: ErrorKind,
+    /// Human-readable message.
+    pub message: String,
+    /// Field violations (empty for malformed JSON).
+    pub violations: Vec<ViolationDto>,
+}
+
+/// The JSON body of every error (api.md).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct ErrorBody {
+    /// api.md error code.
+    pub error: &'static str,
+    /// Message.
+    pub message: String,
+    /// Violations.
+    pub violations: Vec<ViolationDto>,
+}
+
+impl WireError {
+    /// An error of `kind` without violations.
+    pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
+        Self {
+            kind,
+            message: message.into(),
+            violations: Vec::new(),
+        }
+    }
+
+    /// Invalid input with one field violation.
+    pub fn field(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        let v = ViolationDto {
+            field: field.into(),
+            reason: reason.into(),
+        };
+        Self {
+            kind: ErrorKind::InvalidArgument,
+            message: format!("{}: {}", v.field, v.reason),
+            violations: vec![v],
+        }
+    }
+
+    /// Prefixes every violation path with `prefix` (e.g. `cells[3]`).
+    pub fn within(mut self, prefix: &str) -> Self {
+        for v in &mut self.violations {
+            v.field = if v.field.is_empty() {
+                prefix.to_string()
+            } else {
+                format!("{prefix}.{}", v.field)
+            };
+        }
+        self.message = format!("{prefix}: {}", self.message);
+        self
+    }
+
+    /// The JSON body.
+    pub fn body(&self) -> ErrorBody {
+        ErrorBody {
+            error: self.kind.code(),
+            message: self.message.clone(),
+            violations: self.violations.clone(),
+        }
+    }
+}
+
+impl From<ModelError> for WireError {
+    fn from(e: ModelError) -> Self {
+        let violations = e
+            .violations()
+            .into_iter()
+            .map(|Violation { field, reason }| ViolationDto { field, reason })
+            .collect();
+        WireError {
+            kind: ErrorKind::InvalidArgument,
+            message: e.to_string(),
+            violations,
+        }
+    }
+}
+
+impl std::fmt::Display for WireError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.kind.code(), self.message)
+    }
+}
+
+impl std::error::Error for WireError {}

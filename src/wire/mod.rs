@@ -1,0 +1,9 @@
+//! The JSON wire contract of api.md: request/response DTOs and the error shape, shared by the
+//! CLI and the transports. Degrees and wire names live here; the core is SI.
+
+pub mod error;
+pub mod request;
+pub mod response;
+pub mod sweep;
+
+pub use error::{ErrorBody, ErrorKind, WireError};

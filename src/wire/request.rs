@@ -1,0 +1,595 @@
+//! Request DTOs of api.md, preset merging (RFC 7396 merge patch over the named preset) and the
+//! conversion to the core's typed [`Problem`] (degrees → radians here, nowhere else).
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use super::error::{ErrorKind, WireError};
+use crate::model::{self, presets};
+
+/// One unit of the vehicle (api.md `vehicle.front` / `vehicle.rear`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UnitDto {
+    /// kg.
+    pub mass_kg: f64,
+    /// kg m².
+    pub yaw_inertia_kg_m2: f64,
+    /// m.
+    pub cg_height_m: f64,
+    /// m, + right.
+    pub cg_lateral_offset_m: f64,
+    /// m, + forward.
+    pub cg_longitudinal_offset_m: f64,
+    /// m.
+    pub joint_distance_m: f64,
+}
+
+/// Track geometry (api.md `vehicle.track`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackDto {
+    /// m.
+    pub contact_length_m: f64,
+    /// m.
+    pub width_m: f64,
+    /// m.
+    pub gauge_m: f64,
+    /// m.
+    pub sprocket_radius_m: f64,
+    /// μ2.
+    pub internal_resistance_coefficient: f64,
+}
+
+/// Joint (api.md `vehicle.joint`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointDto {
+    /// m.
+    pub height_m: f64,
+    /// degrees.
+    pub max_articulation_deg: f64,
+}
+
+/// Steering hydraulics (api.md `vehicle.steering`); both cylinders alike.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SteeringDto {
+    /// m.
+    pub bore_m: f64,
+    /// m.
+    pub rod_m: f64,
+    /// Pa.
+    pub max_pressure_pa: f64,
+    /// m.
+    pub anchor_lateral_m: f64,
+    /// m.
+    pub anchor_front_m: f64,
+    /// m.
+    pub anchor_rear_m: f64,
+}
+
+/// Vehicle (after the preset merge).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleDto {
+    /// Front unit.
+    pub front: UnitDto,
+    /// Rear unit.
+    pub rear: UnitDto,
+    /// Tracks.
+    pub track: TrackDto,
+    /// Joint.
+    pub joint: JointDto,
+    /// Steering.
+    pub steering: SteeringDto,
+}
+
+/// Soil (after the preset merge).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SoilDto {
+    /// Bekker n.
+    pub n: f64,
+    /// N/m^(n+1).
+    pub kc: f64,
+    /// N/m^(n+2).
+    pub kphi: f64,
+    /// Pa.
+    pub cohesion_pa: f64,
+    /// degrees.
+    pub friction_angle_deg: f64,
+    /// m.
+    pub shear_modulus_m: f64,
+    /// N/m³.
+    pub unit_weight_n_per_m3: f64,
+    /// degrees.
+    pub shoe_friction_angle_deg: f64,
+    /// μ1.
+    pub track_friction_coefficient: f64,
+    /// Hard surface.
+    pub rigid: bool,
+}
+
+/// Terrain.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TerrainDto {
+    /// degrees; may be omitted when swept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slope_deg: Option<f64>,
+    /// Soil.
+    pub soil: SoilDto,
+}
+
+/// Turn direction on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TurnDto {
+    /// Left (default).
+    #[default]
+    Left,
+    /// Right.
+    Right,
+}
+
+fn default_speed() -> f64 {
+    2.0
+}
+
+/// Operating point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperatingPointDto {
+    /// degrees; may be omitted when swept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading_deg: Option<f64>,
+    /// degrees (mode A).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub articulation_deg: Option<f64>,
+    /// m (mode B).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius_m: Option<f64>,
+    /// m/s, default 2.
+    #[serde(default = "default_speed")]
+    pub speed_m_per_s: f64,
+    /// m/s², default 0.
+    #[serde(default)]
+    pub acceleration_m_per_s2: f64,
+    /// Default left.
+    #[serde(default)]
+    pub turn: TurnDto,
+}
+
+/// Closure names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ClosureDto {
+    /// LOCK.
+    Lock,
+    /// DIFF.
+    Diff,
+    /// SLIP.
+    Slip,
+    /// PRESCRIBED (needs `prescribed_ratios`).
+    Prescribed,
+}
+
+/// Shear law names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ShearLawDto {
+    /// Coulomb.
+    Coulomb,
+    /// FJH.
+    Fjh,
+    /// MCJH.
+    Mcjh,
+}
+
+/// Azimuth mode names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AzimuthDto {
+    /// Exact.
+    Exact,
+    /// Paper.
+    Paper,
+}
+
+/// Sinkage mode names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SinkageDto {
+    /// Mean (default).
+    #[default]
+    Mean,
+    /// Local.
+    Local,
+}
+
+/// Model switches (after the preset merge).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelDto {
+    /// Closure.
+    pub closure: ClosureDto,
+    /// Shear law.
+    pub shear_law: ShearLawDto,
+    /// Bulldozing.
+    pub bulldozing: bool,
+    /// Compaction.
+    pub compaction: bool,
+    /// Centripetal.
+    pub centripetal: bool,
+    /// Joint load transfer.
+    pub joint_load_transfer: bool,
+    /// Azimuth mode.
+    pub azimuth_mode: AzimuthDto,
+    /// Sinkage mode (our addition; default mean).
+    #[serde(default)]
+    pub sinkage_mode: SinkageDto,
+    /// `ρ_2, ρ_3, ρ_4` of the prescribed closure.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prescribed_ratios: Option<[f64; 3]>,
+}
+
+/// A SolveRequest after preset resolution.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolveRequestDto {
+    /// Vehicle.
+    pub vehicle: VehicleDto,
+    /// Terrain.
+    pub terrain: TerrainDto,
+    /// Operating point.
+    pub operating_point: OperatingPointDto,
+    /// Model.
+    pub model: ModelDto,
+}
+
+impl From<&model::UnitParams> for UnitDto {
+    fn from(u: &model::UnitParams) -> Self {
+        UnitDto {
+            mass_kg: u.mass,
+            yaw_inertia_kg_m2: u.yaw_inertia,
+            cg_height_m: u.cg_height,
+            cg_lateral_offset_m: u.cg_lateral_offset,
+            cg_longitudinal_offset_m: u.cg_longitudinal_offset,
+            joint_distance_m: u.joint_distance,
+        }
+    }
+}
+
+impl From<&model::Vehicle> for VehicleDto {
+    fn from(v: &model::Vehicle) -> Self {
+        VehicleDto {
+            front: (&v.front).into(),
+            rear: (&v.rear).into(),
+            track: TrackDto {
+                contact_length_m: v.track.contact_length,
+                width_m: v.track.width,
+                gauge_m: v.track.gauge,
+                sprocket_radius_m: v.track.sprocket_radius,
+                internal_resistance_coefficient: v.track.internal_resistance,
+            },
+            joint: JointDto {
+                height_m: v.joint.height,
+                max_articulation_deg: v.joint.max_articulation.to_degrees(),
+            },
+            steering: SteeringDto {
+                bore_m: v.steering.left.bore,
+                rod_m: v.steering.left.rod,
+                max_pressure_pa: v.steering.max_pressure,
+                anchor_lateral_m: v.steering.anchor_lateral,
+                anchor_front_m: v.steering.anchor_front,
+                anchor_rear_m: v.steering.anchor_rear,
+            },
+        }
+    }
+}
+
+impl From<&model::Soil> for SoilDto {
+    fn from(s: &model::Soil) -> Self {
+        SoilDto {
+            n: s.n,
+            kc: s.kc,
+            kphi: s.kphi,
+            cohesion_pa: s.cohesion,
+            friction_angle_deg: s.friction_angle.to_degrees(),
+            shear_modulus_m: s.shear_modulus,
+            unit_weight_n_per_m3: s.unit_weight,
+            shoe_friction_angle_deg: s.shoe_friction_angle.to_degrees(),
+            track_friction_coefficient: s.track_friction,
+            rigid: s.rigid,
+        }
+    }
+}
+
+impl From<&model::ModelOptions> for ModelDto {
+    fn from(m: &model::ModelOptions) -> Self {
+        let (closure, prescribed_ratios) = match m.closure {
+            model::Closure::Lock => (ClosureDto::Lock, None),
+            model::Closure::Diff => (ClosureDto::Diff, None),
+            model::Closure::Slip => (ClosureDto::Slip, None),
+            model::Closure::Prescribed(r) => (ClosureDto::Prescribed, Some(r)),
+        };
+        ModelDto {
+            closure,
+            shear_law: match m.shear_law {
+                model::ShearLaw::Coulomb => ShearLawDto::Coulomb,
+                model::ShearLaw::Fjh => ShearLawDto::Fjh,
+                model::ShearLaw::Mcjh => ShearLawDto::Mcjh,
+            },
+            bulldozing: m.bulldozing,
+            compaction: m.compaction,
+            centripetal: m.centripetal,
+            joint_load_transfer: m.joint_load_transfer,
+            azimuth_mode: match m.azimuth_mode {
+                model::AzimuthMode::Exact => AzimuthDto::Exact,
+                model::AzimuthMode::Paper => AzimuthDto::Paper,
+            },
+            sinkage_mode: match m.sinkage_mode {
+                model::SinkageMode::Mean => SinkageDto::Mean,
+                model::SinkageMode::Local => SinkageDto::Local,
+            },
+            prescribed_ratios,
+        }
+    }
+}
+
+/// The preset as JSON, for kind `vehicle`, `soil` or `model`.
+pub fn preset_json(kind: &str, name: &str) -> Option<Value> {
+    let v = match kind {
+        "vehicle" => serde_json::to_value(VehicleDto::from(&presets::vehicle(name)?)),
+        "soil" => serde_json::to_value(SoilDto::from(&presets::soil(name)?)),
+        "model" => serde_json::to_value(ModelDto::from(&presets::model(name)?)),
+        _ => return None,
+    };
+    v.ok()
+}
+
+/// Names of the presets of each kind.
+pub fn preset_names(kind: &str) -> Vec<&'static str> {
+    match kind {
+        "vehicle" => presets::VEHICLE_PRESETS.to_vec(),
+        "soil" => presets::soil_names(),
+        "model" => presets::MODEL_PRESETS.to_vec(),
+        _ => Vec::new(),
+    }
+}
+
+/// Replaces `{ "preset": name, ...overrides }` at `path` by the preset merged with the overrides
+/// (RFC 7396 via the json-patch crate).
+fn resolve_preset(obj: &mut Value, kind: &str, path: &str) -> Result<(), WireError> {
+    let Some(map) = obj.as_object_mut() else {
+        return Ok(());
+    };
+    let Some(name) = map.remove("preset") else {
+        return Ok(());
+    };
+    let field = if path.is_empty() {
+        "preset".to_string()
+    } else {
+        format!("{path}.preset")
+    };
+    let name = name
+        .as_str()
+        .ok_or_else(|| WireError::field(&field, "must be a preset name (string)"))?
+        .to_string();
+    let mut base = preset_json(kind, &name).ok_or_else(|| {
+        WireError::field(
+            &field,
+            format!(
+                "unknown {kind} preset `{name}`; known: {}",
+                preset_names(kind).join(", ")
+            ),
+        )
+    })?;
+    json_patch::merge(&mut base, obj);
+    *obj = base;
+    Ok(())
+}
+
+/// Resolves the `vehicle`, `terrain.soil` and `model` presets of a request-shaped object.
+pub fn resolve_presets(root: &mut Value) -> Result<(), WireError> {
+    if let Some(v) = root.get_mut("vehicle") {
+        resolve_preset(v, "vehicle", "vehicle")?;
+    }
+    if let Some(s) = root.get_mut("terrain").and_then(|t| t.get_mut("soil")) {
+        resolve_preset(s, "soil", "terrain.soil")?;
+    }
+    if let Some(m) = root.get_mut("model") {
+        resolve_preset(m, "model", "model")?;
+    }
+    Ok(())
+}
+
+/// Parses JSON text; a syntax error names its line and column (api.md: no violations).
+pub fn parse_json(text: &[u8]) -> Result<Value, WireError> {
+    serde_json::from_slice(text).map_err(|e| {
+        WireError::new(
+            ErrorKind::InvalidArgument,
+            format!(
+                "malformed JSON at line {} column {}: {e}",
+                e.line(),
+                e.column()
+            ),
+        )
+    })
+}
+
+/// Deserialises a typed DTO, naming the dotted path of the offending field.
+pub fn typed<T: DeserializeOwned>(v: Value) -> Result<T, WireError> {
+    serde_path_to_error::deserialize::<_, T>(v).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner().to_string();
+        // serde names an unknown field inside its message; make it the field's own path.
+        let field = match inner
+            .strip_prefix("unknown field `")
+            .and_then(|r| r.split('`').next())
+        {
+            Some(name) if path.ends_with(name) => path,
+            Some(name) if path == "." => name.to_string(),
+            Some(name) => format!("{path}.{name}"),
+            None if path == "." => String::new(),
+            None => path,
+        };
+        let field = field.trim_start_matches('.').to_string();
+        let reason = inner
+            .split(" at line ")
+            .next()
+            .unwrap_or(&inner)
+            .to_string();
+        WireError::field(field, reason)
+    })
+}
+
+impl SolveRequestDto {
+    /// Parses and resolves a SolveRequest from a JSON value.
+    pub fn from_value(mut v: Value) -> Result<Self, WireError> {
+        resolve_presets(&mut v)?;
+        typed(v)
+    }
+
+    /// The core problem. `heading`/`slope`/steer may be missing only when `swept` supplies them.
+    pub fn to_problem(&self, swept: Option<&str>) -> Result<model::Problem, WireError> {
+        let v = &self.vehicle;
+        let unit = |u: &UnitDto| model::UnitParams {
+            mass: u.mass_kg,
+            yaw_inertia: u.yaw_inertia_kg_m2,
+            cg_height: u.cg_height_m,
+            cg_lateral_offset: u.cg_lateral_offset_m,
+            cg_longitudinal_offset: u.cg_longitudinal_offset_m,
+            joint_distance: u.joint_distance_m,
+        };
+        let cyl = model::Cylinder {
+            bore: v.steering.bore_m,
+            rod: v.steering.rod_m,
+        };
+        let vehicle = model::Vehicle {
+            front: unit(&v.front),
+            rear: unit(&v.rear),
+            track: model::TrackParams {
+                contact_length: v.track.contact_length_m,
+                width: v.track.width_m,
+                gauge: v.track.gauge_m,
+                sprocket_radius: v.track.sprocket_radius_m,
+                internal_resistance: v.track.internal_resistance_coefficient,
+            },
+            joint: model::JointParams {
+                height: v.joint.height_m,
+                max_articulation: v.joint.max_articulation_deg.to_radians(),
+            },
+            steering: model::SteeringParams {
+                left: cyl,
+                right: cyl,
+                max_pressure: v.steering.max_pressure_pa,
+                anchor_lateral: v.steering.anchor_lateral_m,
+                anchor_front: v.steering.anchor_front_m,
+                anchor_rear: v.steering.anchor_rear_m,
+            },
+        };
+        let s = &self.terrain.soil;
+        let soil = model::Soil {
+            n: s.n,
+            kc: s.kc,
+            kphi: s.kphi,
+            cohesion: s.cohesion_pa,
+            friction_angle: s.friction_angle_deg.to_radians(),
+            shear_modulus: s.shear_modulus_m,
+            unit_weight: s.unit_weight_n_per_m3,
+            shoe_friction_angle: s.shoe_friction_angle_deg.to_radians(),
+            track_friction: s.track_friction_coefficient,
+            rigid: s.rigid,
+        };
+        let is = |name: &str| swept == Some(name);
+        let slope = match self.terrain.slope_deg {
+            Some(x) => x.to_radians(),
+            None if is("slope_deg") => 0.0,
+            None => return Err(WireError::field("terrain.slope_deg", "missing field")),
+        };
+        let op = &self.operating_point;
+        let heading = match op.heading_deg {
+            Some(x) => x.to_radians(),
+            None if is("heading_deg") => 0.0,
+            None => {
+                return Err(WireError::field(
+                    "operating_point.heading_deg",
+                    "missing field",
+                ));
+            }
+        };
+        let steer = match (op.articulation_deg, op.radius_m) {
+            (Some(b), None) => model::Steer::Articulation(b.to_radians()),
+            (None, Some(r)) => model::Steer::Radius(r),
+            (None, None) if is("articulation_deg") => model::Steer::Articulation(0.1),
+            (None, None) if is("radius_m") => model::Steer::Radius(10.0),
+            _ => {
+                return Err(WireError::field(
+                    "operating_point",
+                    "exactly one of articulation_deg and radius_m is required",
+                ));
+            }
+        };
+        let m = &self.model;
+        let closure = match m.closure {
+            ClosureDto::Lock => model::Closure::Lock,
+            ClosureDto::Diff => model::Closure::Diff,
+            ClosureDto::Slip => model::Closure::Slip,
+            ClosureDto::Prescribed => {
+                model::Closure::Prescribed(m.prescribed_ratios.ok_or_else(|| {
+                    WireError::field(
+                        "model.prescribed_ratios",
+                        "required with closure prescribed",
+                    )
+                })?)
+            }
+        };
+        let model = model::ModelOptions {
+            closure,
+            shear_law: match m.shear_law {
+                ShearLawDto::Coulomb => model::ShearLaw::Coulomb,
+                ShearLawDto::Fjh => model::ShearLaw::Fjh,
+                ShearLawDto::Mcjh => model::ShearLaw::Mcjh,
+            },
+            bulldozing: m.bulldozing,
+            compaction: m.compaction,
+            centripetal: m.centripetal,
+            joint_load_transfer: m.joint_load_transfer,
+            azimuth_mode: match m.azimuth_mode {
+                AzimuthDto::Exact => model::AzimuthMode::Exact,
+                AzimuthDto::Paper => model::AzimuthMode::Paper,
+            },
+            sinkage_mode: match m.sinkage_mode {
+                SinkageDto::Mean => model::SinkageMode::Mean,
+                SinkageDto::Local => model::SinkageMode::Local,
+            },
+        };
+        Ok(model::Problem {
+            vehicle,
+            terrain: model::Terrain { slope, soil },
+            operating_point: model::OperatingPoint {
+                heading,
+                steer,
+                speed: op.speed_m_per_s,
+                acceleration: op.acceleration_m_per_s2,
+                turn: match op.turn {
+                    TurnDto::Left => model::Turn::Left,
+                    TurnDto::Right => model::Turn::Right,
+                },
+            },
+            model,
+        })
+    }
+}
+
+/// Parses a SolveRequest (JSON text) into a validated core problem.
+pub fn parse_solve_request(text: &[u8]) -> Result<model::Problem, WireError> {
+    let v = parse_json(text)?;
+    let dto = SolveRequestDto::from_value(v)?;
+    let p = dto.to_problem(None)?;
+    p.validate()?;
+    Ok(p)
+}

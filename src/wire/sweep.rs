@@ -1,0 +1,193 @@
+//! Sweep requests (api.md "Sweeps"): a SolveRequest plus `sweep` with a grid or a list.
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use super::error::WireError;
+use super::request::{SolveRequestDto, typed};
+use super::response::SolveResponse;
+use crate::model::sweep::{SweepParameter, SweepValue};
+use crate::model::{Problem, presets};
+
+/// Default cap on the points of one sweep.
+pub const DEFAULT_MAX_POINTS: usize = 10_000;
+
+/// The `sweep` object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Parameter name (api.md list).
+    pub parameter: String,
+    /// Grid start (wire units).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<f64>,
+    /// Grid end, included when on the grid.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to: Option<f64>,
+    /// Grid step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step: Option<f64>,
+    /// Explicit values (numbers, or preset names for `soil_preset`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub values: Option<Vec<Value>>,
+}
+
+/// One swept point on the wire: the value as given and the core problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepPoint {
+    /// The value in wire units (number or preset name).
+    pub value: Value,
+    /// The problem at this point.
+    pub problem: Problem,
+}
+
+/// A parsed, validated sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParsedSweep {
+    /// The parameter's wire name.
+    pub parameter: String,
+    /// The points in order.
+    pub points: Vec<SweepPoint>,
+}
+
+/// One answered point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepPointOut {
+    /// The swept value.
+    pub value: Value,
+    /// The answer.
+    pub result: SolveResponse,
+}
+
+/// The whole sweep answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepResponse {
+    /// Parameter name.
+    pub parameter: String,
+    /// Points in order.
+    pub points: Vec<SweepPointOut>,
+}
+
+/// Wire name → core parameter, and whether values are degrees.
+fn parameter(name: &str) -> Option<(SweepParameter, bool)> {
+    Some(match name {
+        "heading_deg" => (SweepParameter::Heading, true),
+        "slope_deg" => (SweepParameter::Slope, true),
+        "articulation_deg" => (SweepParameter::Articulation, true),
+        "radius_m" => (SweepParameter::Radius, false),
+        "cg_height_m" => (SweepParameter::CgHeight, false),
+        "contact_length_m" => (SweepParameter::ContactLength, false),
+        "width_m" => (SweepParameter::Width, false),
+        "gauge_m" => (SweepParameter::Gauge, false),
+        "acceleration_m_per_s2" => (SweepParameter::Acceleration, false),
+        "speed_m_per_s" => (SweepParameter::Speed, false),
+        "soil_preset" => (SweepParameter::Soil, false),
+        _ => return None,
+    })
+}
+
+/// Every sweepable parameter name.
+pub const PARAMETERS: [&str; 11] = [
+    "heading_deg",
+    "slope_deg",
+    "articulation_deg",
+    "radius_m",
+    "cg_height_m",
+    "contact_length_m",
+    "width_m",
+    "gauge_m",
+    "acceleration_m_per_s2",
+    "speed_m_per_s",
+    "soil_preset",
+];
+
+/// The grid `from, from + step, …` up to `to` (included when on the grid, to 1e-9 of a step).
+fn grid(from: f64, to: f64, step: f64, max: usize) -> Result<Vec<f64>, WireError> {
+    if !(from.is_finite() && to.is_finite()) {
+        return Err(WireError::field("sweep", "from and to must be finite"));
+    }
+    if !(step.is_finite() && step != 0.0 && (to - from) * step >= 0.0) {
+        return Err(WireError::field(
+            "sweep.step",
+            "must be a finite non-zero number with the sign of to - from",
+        ));
+    }
+    let n = ((to - from) / step + 1e-9).floor();
+    if !(n < max as f64) {
+        return Err(WireError::field("sweep", format!("at most {max} points")));
+    }
+    Ok((0..=n as usize).map(|k| from + k as f64 * step).collect())
+}
+
+/// Parses a sweep request and validates every point (errors name `sweep.values[i]`).
+pub fn parse_sweep_request(text: &[u8], max_points: usize) -> Result<ParsedSweep, WireError> {
+    let mut v = super::request::parse_json(text)?;
+    let spec = v
+        .as_object_mut()
+        .and_then(|o| o.remove("sweep"))
+        .ok_or_else(|| WireError::field("sweep", "missing field"))?;
+    let spec: SweepSpec = typed(spec).map_err(|e| e.within("sweep"))?;
+    let Some((param, degrees)) = parameter(&spec.parameter) else {
+        return Err(WireError::field(
+            "sweep.parameter",
+            format!("must be one of {}", PARAMETERS.join(", ")),
+        ));
+    };
+    let dto = SolveRequestDto::from_value(v)?;
+    let base = dto.to_problem(Some(&spec.parameter))?;
+    let raw: Vec<Value> = match (&spec.values, spec.from, spec.to, spec.step) {
+        (Some(vals), None, None, None) => {
+            if vals.len() > max_points {
+                return Err(WireError::field(
+                    "sweep.values",
+                    format!("at most {max_points} points"),
+                ));
+            }
+            if vals.is_empty() {
+                return Err(WireError::field("sweep.values", "must not be empty"));
+            }
+            vals.clone()
+        }
+        (None, Some(f), Some(t), Some(s)) => grid(f, t, s, max_points)?
+            .into_iter()
+            .map(Value::from)
+            .collect(),
+        _ => {
+            return Err(WireError::field(
+                "sweep",
+                "give either values, or from, to and step (not both)",
+            ));
+        }
+    };
+    let mut points = Vec::with_capacity(raw.len());
+    for (i, value) in raw.into_iter().enumerate() {
+        let field = format!("sweep.values[{i}]");
+        let sv =
+            if param == SweepParameter::Soil {
+                let name = value
+                    .as_str()
+                    .ok_or_else(|| WireError::field(&field, "must be a soil preset name"))?;
+                SweepValue::Soil(presets::soil(name).ok_or_else(|| {
+                    WireError::field(&field, format!("unknown soil preset `{name}`"))
+                })?)
+            } else {
+                let x = value
+                    .as_f64()
+                    .ok_or_else(|| WireError::field(&field, "must be a number"))?;
+                SweepValue::Number(if degrees { x.to_radians() } else { x })
+            };
+        let problem = param.apply(&base, sv);
+        problem.validate().map_err(|e| {
+            let mut w = WireError::from(e);
+            for v in &mut w.violations {
+                v.reason = format!("{} (at {field})", v.reason);
+            }
+            w
+        })?;
+        points.push(SweepPoint { value, problem });
+    }
+    Ok(ParsedSweep {
+        parameter: spec.parameter,
+        points,
+    })
+}

@@ -1,0 +1,63 @@
+//! Shared builders for the model tests: the spec §8.2 reference settings.
+#![allow(dead_code)]
+
+use slopesteer::model::*;
+
+/// Proposed vehicle, dry sand, `paper` preset (LOCK), v = 2 m/s, a = 0 (spec §8.2 settings).
+pub fn reference(slope_deg: f64, heading_deg: f64, beta_deg: f64) -> Problem {
+    Problem {
+        vehicle: presets::bv206_class(),
+        terrain: Terrain {
+            slope: slope_deg.to_radians(),
+            soil: presets::soil("dry_sand").unwrap(),
+        },
+        operating_point: OperatingPoint {
+            heading: heading_deg.to_radians(),
+            steer: Steer::Articulation(beta_deg.to_radians()),
+            speed: 2.0,
+            acceleration: 0.0,
+            turn: Turn::Left,
+        },
+        model: presets::model("paper").unwrap(),
+    }
+}
+
+/// Solves and insists on an answer (not an input error).
+pub fn solved(p: &Problem) -> Solution {
+    solve(p).expect("valid input")
+}
+
+/// Tractive forces F_T,1…4 of a converged answer.
+pub fn tractive(s: &Solution) -> [f64; 4] {
+    let mut out = [0.0; 4];
+    for (i, t) in s.tracks.iter().enumerate() {
+        out[i] = t.forces.expect("solved").tractive_force;
+    }
+    out
+}
+
+/// Spec §8.2 tolerance: 0.5 % relative or an absolute floor, whichever is larger.
+pub fn close(got: f64, want: f64, floor: f64) -> bool {
+    (got - want).abs() <= (0.005 * want.abs()).max(floor)
+}
+
+/// Asserts [`close`] with a message naming the quantity.
+#[track_caller]
+pub fn assert_close(got: f64, want: f64, floor: f64, what: &str) {
+    assert!(
+        close(got, want, floor),
+        "{what}: got {got}, want {want} (±max(0.5%, {floor}))"
+    );
+}
+
+/// Max − min.
+pub fn amplitude(v: &[f64]) -> f64 {
+    v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
+}
+
+/// Headings 0, step, … < 360.
+pub fn headings(step: f64) -> Vec<f64> {
+    (0..((360.0 / step) as usize))
+        .map(|k| k as f64 * step)
+        .collect()
+}
