@@ -4,7 +4,7 @@
 use super::inputs::{AzimuthMode, Closure, GRAVITY, Problem, Steer, Turn};
 use super::kinematics::{self, cg_acceleration, rear_centre, rot};
 use super::loads::LoadFailure;
-use super::newton::{MAX_DIM, System, Vector};
+use super::newton::{MAX_DIM, Matrix, System, Vector};
 use super::track::{self, TrackForces, UnitModel, UnitState};
 
 /// Why one evaluation of the residuals failed (spec §5.5(2)): the iterate is rejected.
@@ -50,6 +50,9 @@ pub struct Setup {
     pub r_ref: f64,
     /// Load state of each unit when it does not depend on the unknowns.
     pub fixed: [Option<Result<UnitState, LoadFailure>>; 2],
+    /// Use the Coulomb closed-form Jacobian as an approximate Jacobian for the Janosi–Hanamoto
+    /// laws (a chord iteration: each step costs one quadrature evaluation).
+    pub approximate_jacobian: bool,
 }
 
 /// Unknowns decoded into geometry and forces.
@@ -157,6 +160,7 @@ impl Setup {
             dim,
             r_ref,
             fixed: [None, None],
+            approximate_jacobian: false,
         };
         // Loads are fixed when nothing in them depends on the unknowns.
         let op = &problem.operating_point;
@@ -347,39 +351,15 @@ impl Setup {
             tracks[2 * k + 1] = tf[1];
             states[k] = Some(st);
         }
-        let (l1, l2) = self.arms();
-        if self.eliminate {
-            cfg.joint = [-external[0][0], -external[0][1]];
-            cfg.m_j = -(external[0][2] + l1 * cfg.joint[0]);
-        }
-        let j2 = neg(rot(cfg.beta, cfg.joint));
-        let mut residual = [0.0; MAX_DIM];
-        let mut n = 0;
-        let s = |k: usize| {
-            let um = &self.units[k];
-            (um.mass * GRAVITY, um.mass * GRAVITY * um.length)
-        };
-        if !self.eliminate {
-            let (f, mm) = s(0);
-            residual[0] = (external[0][0] + cfg.joint[0]) / f;
-            residual[1] = (external[0][1] + cfg.joint[1]) / f;
-            residual[2] = (external[0][2] + l1 * cfg.joint[0] + cfg.m_j) / mm;
-            n = 3;
-        }
-        let (f, mm) = s(1);
-        residual[n] = (external[1][0] + j2[0]) / f;
-        residual[n + 1] = (external[1][1] + j2[1]) / f;
-        residual[n + 2] = (external[1][2] - l2 * j2[0] - cfg.m_j) / mm;
-        n += 3;
+        let ft = [0, 1, 2, 3]
+            .map(|i| tracks[i].friction.fy + states[i / 2].map_or(0.0, |s| s.internal[i % 2]));
+        let (residual, joint, m_j) = self.assemble(&external, &ft, cfg.joint, cfg.m_j, cfg.beta);
+        cfg.joint = joint;
+        cfg.m_j = m_j;
         let st = [
             states[0].expect("unit 0 evaluated"),
             states[1].expect("unit 1 evaluated"),
         ];
-        if let Closure::Diff = m.closure {
-            let ft = |i: usize| tracks[i].friction.fy + st[i / 2].internal[i % 2];
-            residual[n] = (ft(0) - ft(1)) / s(0).0;
-            residual[n + 1] = (ft(2) - ft(3)) / s(1).0;
-        }
         Ok(Eval {
             cfg,
             psi,
@@ -391,6 +371,152 @@ impl Setup {
             external,
             residual,
         })
+    }
+
+    /// Scaled residuals from the units' external loads and the tracks' tractive forces
+    /// (spec §5.2–5.3). Linear in `(external, ft)` when `J`, `M_J` are eliminated, so the same
+    /// code maps Jacobian columns. Returns the residuals and the joint force and moment.
+    fn assemble(
+        &self,
+        external: &[[f64; 3]; 2],
+        ft: &[f64; 4],
+        joint: [f64; 2],
+        m_j: f64,
+        beta: f64,
+    ) -> (Vector, [f64; 2], f64) {
+        let (l1, l2) = self.arms();
+        let (joint, m_j) = if self.eliminate {
+            let j = [-external[0][0], -external[0][1]];
+            (j, -(external[0][2] + l1 * j[0]))
+        } else {
+            (joint, m_j)
+        };
+        let j2 = neg(rot(beta, joint));
+        let mut residual = [0.0; MAX_DIM];
+        let mut n = 0;
+        let s = |k: usize| {
+            let um = &self.units[k];
+            (um.mass * GRAVITY, um.mass * GRAVITY * um.length)
+        };
+        if !self.eliminate {
+            let (f, mm) = s(0);
+            residual[0] = (external[0][0] + joint[0]) / f;
+            residual[1] = (external[0][1] + joint[1]) / f;
+            residual[2] = (external[0][2] + l1 * joint[0] + m_j) / mm;
+            n = 3;
+        }
+        let (f, mm) = s(1);
+        residual[n] = (external[1][0] + j2[0]) / f;
+        residual[n + 1] = (external[1][1] + j2[1]) / f;
+        residual[n + 2] = (external[1][2] - l2 * j2[0] - m_j) / mm;
+        n += 3;
+        if let Closure::Diff = self.problem.model.closure {
+            residual[n] = (ft[0] - ft[1]) / s(0).0;
+            residual[n + 1] = (ft[2] - ft[3]) / s(1).0;
+        }
+        (residual, joint, m_j)
+    }
+
+    /// True when the closed-form Jacobian applies: mode A, loads fixed, Coulomb closed form,
+    /// MEAN sinkage, `J` and `M_J` eliminated.
+    fn analytic_jacobian(&self) -> bool {
+        matches!(self.mode, Mode::Articulation(_))
+            && self.eliminate
+            && self.fixed.iter().all(|f| matches!(f, Some(Ok(_))))
+            && self.units.iter().all(|u| {
+                let coulomb = matches!(u.law, super::friction::Law::Coulomb { .. });
+                (coulomb && u.quadrature.is_none() || !coulomb && self.approximate_jacobian)
+                    && u.sinkage_mode == super::inputs::SinkageMode::Mean
+            })
+    }
+
+    /// Closed-form Jacobian (see [`Setup::analytic_jacobian`]): chain rule from the tracks'
+    /// `∂(F_x, F_y, M_O)/∂(ξ, D)` through the geometry (G1) and the closure's `λ` map.
+    fn jacobian_into(&self, u: &Vector, jac: &mut Matrix) -> bool {
+        if !self.analytic_jacobian() {
+            return false;
+        }
+        let Ok(cfg) = self.decode(u) else {
+            return false;
+        };
+        let n = self.dim;
+        let (sb, cb) = cfg.beta.sin_cos();
+        // ∂(X_k, Y_k)/∂(u0, u1): identity for the front unit, (G1) rotation for the rear.
+        let dxy = [[[1.0, 0.0], [0.0, 1.0]], [[cb, -sb], [sb, cb]]];
+        let lines = track::track_lines(self.problem.vehicle.track.gauge);
+        let closure = self.problem.model.closure;
+        let mut dext = [[[0.0; MAX_DIM]; 3]; 2];
+        let mut dft = [[0.0; MAX_DIM]; 4];
+        for k in 0..2 {
+            let Some(Ok(st)) = &self.fixed[k] else {
+                return false;
+            };
+            let um = &self.units[k];
+            let [xk, yk] = cfg.centre[k];
+            for i in 0..2 {
+                let idx = 2 * k + i;
+                // Coulomb-equivalent μ (exact for Coulomb; the fully mobilised limit otherwise).
+                let mu = match um.law {
+                    super::friction::Law::Coulomb { mu } | super::friction::Law::Fjh { mu, .. } => {
+                        mu
+                    }
+                    super::friction::Law::Mcjh { c, tan_phi, .. } => {
+                        tan_phi + c / st.pressure[i].mean(um.width)
+                    }
+                };
+                let xi = xk + cfg.lambda[idx];
+                let [_, gx, gd] =
+                    super::friction::closed_form::coulomb_with_gradient(&st.patch[i], mu, xi, yk);
+                let (mut dfb, mut dmb) = (0.0, 0.0);
+                let [lo, hi] = st.patch[i].y;
+                if um.bulldozing && yk > lo && yk < hi {
+                    dfb = -2.0 * st.bulldoze[i];
+                    dmb = 2.0 * st.bulldoze[i] * yk;
+                }
+                let dq_xi = [gx.fx, gx.fy, gx.m_o];
+                let dq_d = [gd.fx + dfb, gd.fy, gd.m_o + dmb];
+                for j in 0..n {
+                    let dx = if j < 2 { dxy[k][0][j] } else { 0.0 };
+                    let dy = if j < 2 { dxy[k][1][j] } else { 0.0 };
+                    let dlam = match closure {
+                        Closure::Lock => f64::from(j == 2),
+                        Closure::Diff => match (idx, j) {
+                            (0, 2) | (1, 3) | (2, 4) | (3, 2) | (3, 3) => 1.0,
+                            (3, 4) => -1.0,
+                            _ => 0.0,
+                        },
+                        Closure::Slip => {
+                            if j == 2 {
+                                lines[i] - xk
+                            } else {
+                                -(1.0 + u[2]) * dx
+                            }
+                        }
+                        Closure::Prescribed(rho) => {
+                            if j == 2 {
+                                if idx == 0 { 1.0 } else { rho[idx - 1] }
+                            } else {
+                                0.0
+                            }
+                        }
+                    };
+                    let dxi = dx + dlam;
+                    for c in 0..3 {
+                        dext[k][c][j] += dq_xi[c] * dxi + dq_d[c] * dy;
+                    }
+                    dft[idx][j] = gx.fy * dxi + gd.fy * dy;
+                }
+            }
+        }
+        for j in 0..n {
+            let ext = [0, 1].map(|k| [dext[k][0][j], dext[k][1][j], dext[k][2][j]]);
+            let ft = [0, 1, 2, 3].map(|i| dft[i][j]);
+            let (col, _, _) = self.assemble(&ext, &ft, [0.0; 2], 0.0, cfg.beta);
+            for r in 0..n {
+                jac[(r, j)] = col[r];
+            }
+        }
+        true
     }
 
     /// Whole-vehicle in-plane balance about `O_s` in front-unit (slope-rotated) axes, where the
@@ -433,5 +559,73 @@ impl System for Setup {
         let ev = self.evaluate(u)?;
         *r = ev.residual;
         Ok(())
+    }
+    fn jacobian(&self, u: &Vector, jac: &mut Matrix) -> bool {
+        self.jacobian_into(u, jac)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::inputs::*;
+    use crate::model::presets;
+
+    fn problem(closure: Closure) -> Problem {
+        let mut m = presets::model("paper").unwrap();
+        m.closure = closure;
+        Problem {
+            vehicle: presets::bv206_class(),
+            terrain: Terrain {
+                slope: 12f64.to_radians(),
+                soil: presets::soil("dry_sand").unwrap(),
+            },
+            operating_point: OperatingPoint {
+                heading: 75f64.to_radians(),
+                steer: Steer::Articulation(22f64.to_radians()),
+                speed: 2.0,
+                acceleration: 0.0,
+                turn: Turn::Left,
+            },
+            model: m,
+        }
+    }
+
+    /// The closed-form Jacobian equals central differences of the residuals, every closure.
+    #[test]
+    fn analytic_jacobian_matches_finite_differences() {
+        for closure in [
+            Closure::Lock,
+            Closure::Diff,
+            Closure::Slip,
+            Closure::Prescribed([1.05, 0.98, 1.02]),
+        ] {
+            let s = Setup::new(&problem(closure));
+            let mut u = s.initial_guess();
+            u[1] = 0.13; // off the kinematic point so every term is exercised
+            u[0] *= 1.08;
+            let mut jac = Matrix::identity();
+            assert!(
+                s.jacobian(&u, &mut jac),
+                "{closure:?}: analytic path applies"
+            );
+            for j in 0..s.dim {
+                let h = 1e-6 * s.scale_of(j);
+                let (mut up, mut dn) = (u, u);
+                up[j] += h;
+                dn[j] -= h;
+                let rp = s.evaluate(&up).unwrap().residual;
+                let rm = s.evaluate(&dn).unwrap().residual;
+                for i in 0..s.dim {
+                    let fd = (rp[i] - rm[i]) / (2.0 * h);
+                    let tol = 1e-6 * (1.0 + fd.abs());
+                    assert!(
+                        (jac[(i, j)] - fd).abs() < tol,
+                        "{closure:?} [{i},{j}]: {} vs {fd}",
+                        jac[(i, j)]
+                    );
+                }
+            }
+        }
     }
 }

@@ -21,7 +21,15 @@ pub trait System {
     fn scale(&self, j: usize) -> f64;
     /// Scaled residuals at `u` into `r[..dim]`.
     fn residual(&self, u: &Vector, r: &mut Vector) -> Result<(), Self::Failure>;
+    /// The Jacobian `∂r/∂u` at `u` into `jac[..dim, ..dim]` when the system has it in closed
+    /// form; `false` (the default) falls back to central differences.
+    fn jacobian(&self, _u: &Vector, _jac: &mut Matrix) -> bool {
+        false
+    }
 }
+
+/// Fixed-size Newton matrix; rows/columns past `dim` stay identity.
+pub type Matrix = SMatrix<f64, MAX_DIM, MAX_DIM>;
 
 /// Solver settings (spec §5.5 defaults).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,6 +42,9 @@ pub struct NewtonConfig {
     pub fd_step: f64,
     /// Smallest line-search fraction before giving up.
     pub min_step: f64,
+    /// Keep the finite-difference Jacobian while full steps contract the residual at least
+    /// fourfold (a chord/Shamanskii step); for systems whose evaluations are expensive.
+    pub reuse_jacobian: bool,
 }
 
 impl Default for NewtonConfig {
@@ -43,6 +54,7 @@ impl Default for NewtonConfig {
             max_iterations: 50,
             fd_step: 1e-6,
             min_step: 1e-3,
+            reuse_jacobian: false,
         }
     }
 }
@@ -118,10 +130,15 @@ pub fn solve<S: System>(sys: &S, u0: &Vector, cfg: &NewtonConfig) -> Report<S::F
     if r[..n].iter().any(|x| !x.is_finite()) {
         return report(u, r, 0, 1, Termination::InvalidStart, None);
     }
-    let mut jac = SMatrix::<f64, MAX_DIM, MAX_DIM>::identity();
+    let mut jac = Matrix::identity();
+    let mut fresh_needed = true;
     for it in 0..cfg.max_iterations {
-        // Central differences; one-sided where a neighbour cannot be evaluated.
-        for j in 0..n {
+        // Closed-form Jacobian when the system has one; else central differences, one-sided
+        // where a neighbour cannot be evaluated (or the previous one, when it still contracts).
+        let analytic = sys.jacobian(&u, &mut jac);
+        let reuse = !analytic && cfg.reuse_jacobian && !fresh_needed;
+        fresh_needed = true;
+        for j in (0..n).filter(|_| !analytic && !reuse) {
             let h = cfg.fd_step * sys.scale(j);
             let mut up = u;
             up[j] += h;

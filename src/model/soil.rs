@@ -37,7 +37,7 @@ pub fn bulldozing_per_length(soil: &Soil, z0: f64) -> f64 {
         return 0.0;
     }
     let hi = std::f64::consts::FRAC_PI_2 - soil.friction_angle - soil.shoe_friction_angle;
-    let (_, p) = brent_min(|e| wedge(soil, z0, e), 1e-9 * hi, hi * (1.0 - 1e-9), 1e-12);
+    let (_, p) = brent_min(|e| wedge(soil, z0, e), 1e-9 * hi, hi * (1.0 - 1e-9), 1e-8);
     soil.shoe_friction_angle.cos() * p
 }
 

@@ -5,7 +5,7 @@ use super::equilibrium::{Eval, EvalFailure, Mode, Setup};
 use super::error::ModelError;
 use super::friction::quadrature::Resolution;
 use super::hydraulics;
-use super::inputs::{Closure, GRAVITY, Problem, Steer, Turn};
+use super::inputs::{Closure, GRAVITY, Problem, ShearLaw, Steer, Turn};
 use super::kinematics::{self, cg_acceleration, point_velocity, rot, to_world};
 use super::loads::{self, Contact, LoadFailure, Pressure, UnitLoads};
 use super::newton::{self, NewtonConfig, Report, Termination, Vector};
@@ -112,13 +112,51 @@ pub fn solve_with(
     let mut iterations = 0;
     let mut evaluations = 0;
     let mut stages = 0;
-    let start = match warm {
+    let mut start = match warm {
         Some(w) if w.layout == layout(&setup) => w.u,
         _ => u0,
     };
-    let mut rep = newton::solve(&setup, &start, &opts.newton);
+    let janosi = p.model.shear_law != ShearLaw::Coulomb;
+    // Quadrature-based evaluations are expensive: keep a Jacobian while it contracts.
+    let opts = &SolveOptions {
+        newton: NewtonConfig {
+            reuse_jacobian: janosi || opts.quadrature.is_some(),
+            ..opts.newton
+        },
+        ..*opts
+    };
+    // Janosi–Hanamoto laws approach Coulomb as the shear displacement grows: start from the
+    // Coulomb answer (closed form, cheap), then iterate on the Coulomb Jacobian (a chord step
+    // costs one quadrature); plain Newton takes over when the chord does not converge.
+    if warm.is_none() && janosi {
+        let mut q = *p;
+        q.model.shear_law = ShearLaw::Coulomb;
+        let r = newton::solve(&Setup::new(&q), &u0, &opts.newton);
+        iterations += r.iterations;
+        evaluations += r.evaluations;
+        if r.termination == Termination::Converged {
+            start = r.u;
+        }
+    }
+    let mut rep = if janosi {
+        let mut chord = setup.clone();
+        chord.approximate_jacobian = true;
+        newton::solve(&chord, &start, &opts.newton)
+    } else {
+        newton::solve(&setup, &start, &opts.newton)
+    };
     iterations += rep.iterations;
     evaluations += rep.evaluations;
+    if rep.termination != Termination::Converged && janosi {
+        let from = if setup.evaluate(&rep.u).is_ok() {
+            rep.u
+        } else {
+            start
+        };
+        rep = newton::solve(&setup, &from, &opts.newton);
+        iterations += rep.iterations;
+        evaluations += rep.evaluations;
+    }
     if rep.termination != Termination::Converged && start != u0 {
         rep = newton::solve(&setup, &u0, &opts.newton);
         iterations += rep.iterations;

@@ -37,6 +37,96 @@ fn corner(u: f64, w: f64) -> [f64; 6] {
     [gw, gw2, gu, guw, grho - e2 * g1, gwrho - e2 * gw]
 }
 
+/// Partial derivatives `∂G/∂u` and `∂G/∂w` of the six corner functions at `(u, w)`: the single
+/// integrals of each integrand along `w` and along `u` (same order as [`corner`]). They reuse
+/// the corner's square root and logarithms, so the gradient costs little more than the value.
+#[inline]
+fn corner_with_gradient(u: f64, w: f64) -> ([f64; 6], [f64; 6], [f64; 6]) {
+    let e2 = EPS * EPS;
+    let a2w = w * w + e2;
+    let a2u = u * u + e2;
+    let r = (u * u + a2w).sqrt();
+    let lw = ln_plus(u, r, a2w); // ln(u + ρ)
+    let lu = ln_plus(w, r, a2u); // ln(w + ρ)
+    let g1 = u * lu + w * lw - EPS * (u * w / (EPS * r)).atan();
+    let gw = 0.5 * (u * r + a2w * lw);
+    let gu = 0.5 * (w * r + a2u * lu);
+    let guw = r * r * r / 3.0;
+    let grho = (u * w * r + 0.5 * u * a2u * lu + 0.5 * w * a2w * lw + e2 * g1) / 3.0;
+    let gw2 = w * gw - grho;
+    let gwrho = ((u / 8.0) * (2.0 * u * u + 5.0 * a2w) * r + 0.375 * a2w * a2w * lw) / 3.0;
+    let value = [gw, gw2, gu, guw, grho - e2 * g1, gwrho - e2 * gw];
+    // ∂/∂u = ∫ integrand dw
+    let du = [
+        r,
+        0.5 * (w * r - a2u * lu),
+        u * lu,
+        u * r,
+        0.5 * w * r + 0.5 * (u * u - e2) * lu,
+        r * r * r / 3.0 - e2 * r,
+    ];
+    // ∂/∂w = ∫ integrand du
+    let half = 0.5 * u * r + 0.5 * (w * w - e2) * lw;
+    let dw = [w * lw, w * w * lw, r, w * r, half, w * half];
+    (value, du, dw)
+}
+
+/// Coulomb resultants and their derivatives with respect to the IC position `ξ` and `D`:
+/// `(value, ∂/∂ξ, ∂/∂D)`. Used for the solver's analytic Jacobian.
+pub fn coulomb_with_gradient(patch: &Patch, mu: f64, xi: f64, d: f64) -> [Friction; 3] {
+    let us = [patch.x[0] - xi, patch.x[1] - xi];
+    let ws = [patch.y[0] - d, patch.y[1] - d];
+    let mut i = [0.0; 6];
+    let mut di_u = [0.0; 6];
+    let mut di_w = [0.0; 6];
+    for (a, u) in us.iter().enumerate() {
+        for (b, w) in ws.iter().enumerate() {
+            let sign = if a == b { 1.0 } else { -1.0 };
+            let (v, gu, gw) = corner_with_gradient(*u, *w);
+            for k in 0..6 {
+                i[k] += sign * v[k];
+                di_u[k] += sign * gu[k];
+                di_w[k] += sign * gw[k];
+            }
+        }
+    }
+    let big_p = patch.p0 + patch.p1 * d;
+    let p1 = patch.p1;
+    let fx = mu * (big_p * i[0] + p1 * i[1]);
+    let fy = -mu * (big_p * i[2] + p1 * i[3]);
+    let m_ic = -mu * (big_p * i[4] + p1 * i[5]);
+    let value = Friction {
+        fx,
+        fy,
+        m_o: m_ic + xi * fy - d * fx,
+        m_ic,
+    };
+    // Moving ξ (D) by +h moves u (w) by −h at every corner; P = p0 + p1 D also moves with D.
+    let dxi = {
+        let fx_ = -mu * (big_p * di_u[0] + p1 * di_u[1]);
+        let fy_ = mu * (big_p * di_u[2] + p1 * di_u[3]);
+        let mic_ = mu * (big_p * di_u[4] + p1 * di_u[5]);
+        Friction {
+            fx: fx_,
+            fy: fy_,
+            m_o: mic_ + fy + xi * fy_ - d * fx_,
+            m_ic: mic_,
+        }
+    };
+    let dd = {
+        let fx_ = mu * (-big_p * di_w[0] - p1 * di_w[1] + p1 * i[0]);
+        let fy_ = -mu * (-big_p * di_w[2] - p1 * di_w[3] + p1 * i[2]);
+        let mic_ = -mu * (-big_p * di_w[4] - p1 * di_w[5] + p1 * i[4]);
+        Friction {
+            fx: fx_,
+            fy: fy_,
+            m_o: mic_ + xi * fy_ - fx - d * fx_,
+            m_ic: mic_,
+        }
+    };
+    [value, dxi, dd]
+}
+
 /// Coulomb (`τ = μ p`) friction resultants of one track with IC at `(xi, d)`.
 pub fn coulomb(patch: &Patch, mu: f64, xi: f64, d: f64) -> Friction {
     let (u1, u2) = (patch.x[0] - xi, patch.x[1] - xi);
@@ -59,5 +149,112 @@ pub fn coulomb(patch: &Patch, mu: f64, xi: f64, d: f64) -> Friction {
         fy,
         m_o: m_ic + xi * fy - d * fx,
         m_ic,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::quadrature::{Resolution, integrate};
+    use super::super::{Law, Slip};
+    use super::*;
+
+    fn patches() -> Vec<(Patch, f64, f64)> {
+        let tr = |x: f64, y: [f64; 2], p0: f64, p1: f64| Patch {
+            x: [x - 0.31, x + 0.31],
+            y,
+            p0,
+            p1,
+        };
+        vec![
+            (tr(-0.625, [-0.95, 0.95], 12_000.0, 3_000.0), 0.16, -0.07),
+            (tr(0.625, [-0.95, 0.95], 8_000.0, -5_000.0), 0.16, 0.42),
+            (tr(-0.625, [-0.95, 0.917], 11_000.0, -11_800.0), -0.40, -1.3),
+            (tr(0.625, [-0.95, 0.95], 5_000.0, 0.0), 14.0, 0.0),
+            (tr(0.625, [-0.95, 0.95], 5_000.0, 900.0), 0.625, 0.0),
+        ]
+    }
+
+    /// The closed form agrees with a converged quadrature of the same integrals to 1e-6 relative
+    /// (issue 2: closed forms checked against the spec's quadrature).
+    #[test]
+    fn closed_form_matches_quadrature() {
+        let res = Resolution {
+            y_points: 256,
+            x_points: 64,
+        };
+        for (patch, xi, d) in patches() {
+            let cf = coulomb(&patch, 0.5, xi, d);
+            let slip = Slip {
+                xi,
+                d,
+                x_k: -12.0,
+                lambda: 12.0,
+            };
+            let q = integrate(&patch, &Law::Coulomb { mu: 0.5 }, &slip, res);
+            let scale = cf.fx.abs().max(cf.fy.abs()).max(1.0);
+            for (a, b, what) in [(cf.fx, q.fx, "fx"), (cf.fy, q.fy, "fy")] {
+                assert!(
+                    (a - b).abs() <= 1e-6 * scale,
+                    "{what}: {a} vs {b} at {xi}, {d}"
+                );
+            }
+            let ms = cf.m_ic.abs().max(1.0);
+            assert!(
+                (cf.m_ic - q.m_ic).abs() <= 1e-6 * ms,
+                "m_ic {} vs {}",
+                cf.m_ic,
+                q.m_ic
+            );
+            assert!(
+                (cf.m_o - q.m_o).abs() <= 1e-6 * ms,
+                "m_o {} vs {}",
+                cf.m_o,
+                q.m_o
+            );
+            assert!(cf.m_ic <= 0.0);
+        }
+    }
+
+    /// The analytic gradient matches central differences of the closed form.
+    #[test]
+    fn gradient_matches_finite_differences() {
+        for (patch, xi, d) in patches() {
+            let [v, dxi, dd] = coulomb_with_gradient(&patch, 0.5, xi, d);
+            let c = coulomb(&patch, 0.5, xi, d);
+            for (a, b) in [(v.fx, c.fx), (v.fy, c.fy), (v.m_o, c.m_o), (v.m_ic, c.m_ic)] {
+                assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
+            }
+            // h large enough that the corner sums' round-off does not swamp the difference.
+            let h = 1e-4;
+            let fd = |a: Friction, b: Friction| {
+                [
+                    (a.fx - b.fx) / (2.0 * h),
+                    (a.fy - b.fy) / (2.0 * h),
+                    (a.m_o - b.m_o) / (2.0 * h),
+                ]
+            };
+            let gx = fd(
+                coulomb(&patch, 0.5, xi + h, d),
+                coulomb(&patch, 0.5, xi - h, d),
+            );
+            let gd = fd(
+                coulomb(&patch, 0.5, xi, d + h),
+                coulomb(&patch, 0.5, xi, d - h),
+            );
+            for (an, num) in [
+                ([dxi.fx, dxi.fy, dxi.m_o], gx),
+                ([dd.fx, dd.fy, dd.m_o], gd),
+            ] {
+                for k in 0..3 {
+                    let tol = 1e-5 * (1.0 + num[k].abs());
+                    assert!(
+                        (an[k] - num[k]).abs() <= tol,
+                        "{k}: {} vs {} at {xi}, {d}",
+                        an[k],
+                        num[k]
+                    );
+                }
+            }
+        }
     }
 }
