@@ -246,6 +246,9 @@ pub struct SolverInfo {
     pub termination: Option<Termination>,
     /// Continuation stages used (0 = direct solve).
     pub continuation_stages: usize,
+    /// When the continuation found the equilibrium branch ending (a fold) below the requested
+    /// slope: the largest slope at which it still converged, rad.
+    pub continuation_slope: Option<f64>,
 }
 
 /// The answer to one question.

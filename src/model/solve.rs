@@ -103,6 +103,7 @@ pub fn solve_with(
                 balance_check: None,
                 termination: None,
                 continuation_stages: 0,
+                continuation_slope: None,
             },
         );
         return Ok((sol, None));
@@ -162,15 +163,20 @@ pub fn solve_with(
         iterations += rep.iterations;
         evaluations += rep.evaluations;
     }
-    if rep.termination != Termination::Converged
-        && opts.continuation
-        && let Some((r, n, it, ev)) = continuation(p, opts)
-    {
-        // Finish on the target problem itself.
-        rep = newton::solve(&setup, &r.u, &opts.newton);
-        iterations += it + rep.iterations;
-        evaluations += ev + rep.evaluations;
-        stages = n;
+    let mut fold = None;
+    if rep.termination != Termination::Converged && opts.continuation {
+        let c = continuation(p, opts);
+        iterations += c.iterations;
+        evaluations += c.evaluations;
+        stages = c.stages;
+        if let Some(r) = c.report {
+            // Finish on the target problem itself.
+            rep = newton::solve(&setup, &r.u, &opts.newton);
+            iterations += rep.iterations;
+            evaluations += rep.evaluations;
+        } else if c.fold {
+            fold = Some((c.reached.unwrap_or(0.0), c.last_failure));
+        }
     }
 
     let converged = rep.termination == Termination::Converged;
@@ -190,9 +196,22 @@ pub fn solve_with(
         balance_check: None,
         termination: Some(rep.termination),
         continuation_stages: stages,
+        continuation_slope: None,
     };
     let Some(ev) = eval else {
-        let st = classify_failure(&setup, &rep);
+        let st = match fold {
+            // The equilibrium branch from level ground ends below the requested slope: no
+            // steady turn exists there. A tip boundary met on the way is a tip; else it slides.
+            Some((reached, failure)) => {
+                info.continuation_slope = Some(reached);
+                match failure {
+                    Some(EvalFailure::Load(_, LoadFailure::Lateral(_))) => Status::TipLateral,
+                    Some(EvalFailure::Load(_, LoadFailure::Pitch)) => Status::TipPitch,
+                    _ => Status::Slide,
+                }
+            }
+            None => classify_failure(&setup, &rep),
+        };
         // Loads at the last iterate when they depend on the solution.
         let pre = match setup.decode(&rep.u) {
             Ok(_) => PreLoads::at(&setup, &rep.u),
@@ -272,69 +291,94 @@ fn classify_failure(setup: &Setup, rep: &Report<EvalFailure>) -> Status {
     }
 }
 
+/// Outcome of a continuation run.
+struct Continued {
+    /// Converged report at the target slope.
+    report: Option<Report<EvalFailure>>,
+    /// Largest slope with a converged equilibrium on the branch from level ground, rad.
+    reached: Option<f64>,
+    /// The slope step shrank below its floor: the branch turns back (a fold) below the target.
+    fold: bool,
+    /// The last evaluation failure met on the way (a tip boundary, say).
+    last_failure: Option<EvalFailure>,
+    stages: usize,
+    iterations: usize,
+    evaluations: usize,
+}
+
 /// Continuation (spec §5.5(4)): solve on level ground (stepping β up when needed), then step the
-/// slope up to the target, halving a step that fails. Returns the last stage's report, the
-/// number of stages and their iteration and evaluation counts. Bounded at 40 stages.
-fn continuation(
-    p: &Problem,
-    opts: &SolveOptions,
-) -> Option<(Report<EvalFailure>, usize, usize, usize)> {
+/// slope up to the target, halving a step that fails. Bounded at 40 stages.
+fn continuation(p: &Problem, opts: &SolveOptions) -> Continued {
     const MAX_STAGES: usize = 40;
-    let mut stages = 0;
-    let (mut it, mut ev) = (0, 0);
+    let mut c = Continued {
+        report: None,
+        reached: None,
+        fold: false,
+        last_failure: None,
+        stages: 0,
+        iterations: 0,
+        evaluations: 0,
+    };
     let at = |alpha: f64, steer: Steer| {
         let mut q = *p;
         q.terrain.slope = alpha;
         q.operating_point.steer = steer;
         make_setup(&q, opts)
     };
+    let run = |c: &mut Continued, s: &Setup, u: &Vector| {
+        let r = newton::solve(s, u, &opts.newton);
+        c.stages += 1;
+        c.iterations += r.iterations;
+        c.evaluations += r.evaluations;
+        if r.last_failure.is_some() {
+            c.last_failure = r.last_failure;
+        }
+        r
+    };
     let target = p.terrain.slope;
     let steer = p.operating_point.steer;
     // Level ground first; articulation stepped up from a gentle turn if that fails.
     let level = at(0.0, steer);
-    let mut rep = newton::solve(&level, &level.initial_guess(), &opts.newton);
-    stages += 1;
-    it += rep.iterations;
-    ev += rep.evaluations;
+    let mut rep = run(&mut c, &level, &level.initial_guess());
     if rep.termination != Termination::Converged {
         let Steer::Articulation(b) = steer else {
-            return None;
+            return c;
         };
         let mut u: Option<Vector> = None;
         for k in 1..=4 {
             let s = at(0.0, Steer::Articulation(b * k as f64 / 4.0));
             let start = u.unwrap_or_else(|| s.initial_guess());
-            let r = newton::solve(&s, &start, &opts.newton);
-            stages += 1;
-            it += r.iterations;
-            ev += r.evaluations;
+            let r = run(&mut c, &s, &start);
             if r.termination != Termination::Converged {
-                return None;
+                return c;
             }
             u = Some(r.u);
             rep = r;
         }
     }
     let mut alpha = 0.0;
+    c.reached = Some(0.0);
     let mut step = target / 4.0;
-    while alpha < target && stages < MAX_STAGES {
+    while alpha < target && c.stages < MAX_STAGES {
         let next = (alpha + step).min(target);
         let s = at(next, steer);
-        let r = newton::solve(&s, &rep.u, &opts.newton);
-        stages += 1;
-        it += r.iterations;
-        ev += r.evaluations;
+        let r = run(&mut c, &s, &rep.u);
         if r.termination == Termination::Converged {
             alpha = next;
+            c.reached = Some(alpha);
             rep = r;
         } else {
             step /= 2.0;
             if step < target / 256.0 {
-                return None;
+                c.fold = true;
+                return c;
             }
         }
     }
-    (alpha >= target).then_some((rep, stages, it, ev))
+    if alpha >= target {
+        c.report = Some(rep);
+    }
+    c
 }
 
 /// Loads and pressures of both units at one iterate (always defined; pressures may fail).

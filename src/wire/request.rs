@@ -512,7 +512,8 @@ impl SolveRequestDto {
         };
         let op = &self.operating_point;
         let heading = match op.heading_deg {
-            Some(x) => x.to_radians(),
+            // Taken modulo 360 in degrees, so that 360 is exactly 0 (api.md).
+            Some(x) => x.rem_euclid(360.0).to_radians(),
             None if is("heading_deg") => 0.0,
             None => {
                 return Err(WireError::field(

@@ -215,6 +215,8 @@ wire_struct!(
         termination: String,
         /// Continuation stages.
         continuation_stages: u64,
+        /// Largest slope reached by continuation when the branch ended below the request, deg.
+        continuation_slope_deg: f64,
     }
 );
 
@@ -393,6 +395,7 @@ impl From<&Solution> for SolveResponse {
                 balance_check_n: fino(s.solver.balance_check),
                 termination: s.solver.termination.map(|t| termination_name(t).into()),
                 continuation_stages: Some(s.solver.continuation_stages as u64),
+                continuation_slope_deg: fino(s.solver.continuation_slope.map(f64::to_degrees)),
             },
         }
     }

@@ -174,6 +174,11 @@ pub fn parse_sweep_request(text: &[u8], max_points: usize) -> Result<ParsedSweep
                 let x = value
                     .as_f64()
                     .ok_or_else(|| WireError::field(&field, "must be a number"))?;
+                let x = if param == SweepParameter::Heading {
+                    x.rem_euclid(360.0)
+                } else {
+                    x
+                };
                 SweepValue::Number(if degrees { x.to_radians() } else { x })
             };
         let problem = param.apply(&base, sv);

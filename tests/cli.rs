@@ -1,0 +1,96 @@
+//! Black-box tests of the `slopesteer` binary: solve, sweep, exit codes and error JSON.
+
+use serde_json::Value;
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+fn run(args: &[&str], stdin: &str) -> (i32, Value, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_slopesteer"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let v = serde_json::from_str(&stdout).unwrap_or(Value::Null);
+    (
+        out.status.code().unwrap(),
+        v,
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn solve_answers_the_api_example() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/solve_request.json");
+    let (code, v, _) = run(&["solve", path], "");
+    assert_eq!(code, 0);
+    assert_eq!(v["status"], "ok");
+    assert_eq!(v["feasible"], true);
+    let ft: Vec<f64> = v["tracks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["tractive_force_n"].as_f64().unwrap())
+        .collect();
+    for (g, w) in ft.iter().zip([8421.4, -3075.4, 6242.6, -1406.0]) {
+        assert!((g - w).abs() < 5.0, "{g} vs {w}");
+    }
+    assert!((v["vehicle"]["steering_moment_n_m"].as_f64().unwrap() - 3249.4).abs() < 5.0);
+    assert_eq!(v["tracks"][0]["track"], "front_inner");
+    assert_eq!(v["units"][1]["unit"], "rear");
+}
+
+#[test]
+fn infeasible_turn_exits_zero() {
+    let req = r#"{"vehicle":{"preset":"bv206_class"},"terrain":{"slope_deg":40,"soil":{"preset":"dry_sand"}},
+                 "operating_point":{"heading_deg":0,"articulation_deg":20},"model":{"preset":"paper"}}"#;
+    let (code, v, _) = run(&["solve", "-"], req);
+    assert_eq!(code, 0);
+    assert_eq!(v["status"], "slide");
+    assert_eq!(v["feasible"], false);
+}
+
+#[test]
+fn invalid_input_exits_two_with_error_json() {
+    let req = r#"{"vehicle":{"preset":"bv206_class","front":{"mass_kg":-1}},"terrain":{"slope_deg":10,"soil":{"preset":"dry_sand"}},
+                 "operating_point":{"heading_deg":90,"articulation_deg":20},"model":{"preset":"paper"}}"#;
+    let (code, v, stderr) = run(&["solve"], req);
+    assert_eq!(code, 2);
+    assert_eq!(v, Value::Null, "nothing on stdout");
+    let e: Value = serde_json::from_str(&stderr).unwrap();
+    assert_eq!(e["error"], "invalid_argument");
+    assert_eq!(e["violations"][0]["field"], "vehicle.front.mass_kg");
+}
+
+#[test]
+fn sweep_streams_points_in_order() {
+    let req = r#"{"vehicle":{"preset":"bv206_class"},"terrain":{"slope_deg":10,"soil":{"preset":"dry_sand"}},
+                 "operating_point":{"articulation_deg":20},"model":{"preset":"paper"},
+                 "sweep":{"parameter":"heading_deg","from":0,"to":360,"step":30}}"#;
+    let (code, v, _) = run(&["sweep"], req);
+    assert_eq!(code, 0);
+    let pts = v["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 13, "360 is on the grid and included");
+    for (k, p) in pts.iter().enumerate() {
+        assert_eq!(p["value"].as_f64().unwrap(), 30.0 * k as f64);
+        assert_eq!(p["result"]["status"], "ok");
+    }
+    // θ = 0 and 360 are the same turn (solved cold and warm: equal to solver tolerance).
+    let r = |i: usize| pts[i]["result"]["vehicle"]["radius_m"].as_f64().unwrap();
+    assert!((r(0) - r(12)).abs() < 1e-9 * r(0));
+    let soils = r#"{"vehicle":{"preset":"bv206_class"},"terrain":{"slope_deg":10,"soil":{"preset":"dry_sand"}},
+                 "operating_point":{"heading_deg":0,"articulation_deg":20},"model":{"preset":"paper"},
+                 "sweep":{"parameter":"soil_preset","values":["hard_surface","snow_us"]}}"#;
+    let (code, v, _) = run(&["sweep"], soils);
+    assert_eq!(code, 0);
+    assert_eq!(v["points"][1]["value"], "snow_us");
+}

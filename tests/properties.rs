@@ -1,0 +1,157 @@
+//! Property tests over random valid inputs (issue 2): no panic, finite outputs, residual and
+//! balance at tolerance whenever the status is `ok`, mirror symmetry, θ-independence at α = 0,
+//! and parallel sweeps identical to sequential ones.
+
+mod common;
+use common::*;
+use proptest::prelude::*;
+use slopesteer::model::sweep::{SweepParameter, SweepValue, solve_all, sweep};
+use slopesteer::model::*;
+use slopesteer::wire::response::SolveResponse;
+
+fn closure() -> impl Strategy<Value = Closure> {
+    prop_oneof![
+        Just(Closure::Lock),
+        Just(Closure::Diff),
+        Just(Closure::Slip),
+        (0.9..1.1f64, 0.9..1.1f64, 0.9..1.1f64)
+            .prop_map(|(a, b, c)| Closure::Prescribed([a, b, c])),
+    ]
+}
+
+prop_compose! {
+    fn problem()(
+        slope in 0.0..35.0f64,
+        heading in -360.0..720.0f64,
+        beta in 2.0..40.0f64,
+        radius in prop::option::of(6.0..60.0f64),
+        closure in closure(),
+        physical in any::<bool>(),
+        h in 0.3..1.6f64,
+        cx in -0.2..0.2f64,
+        cy in -0.2..0.2f64,
+        accel in -1.5..1.5f64,
+        speed in 0.0..8.0f64,
+        right in any::<bool>(),
+        soil in prop::sample::select(presets::soil_names()),
+    ) -> Problem {
+        let mut p = reference(slope, heading, beta);
+        if let Some(r) = radius { p.operating_point.steer = Steer::Radius(r); }
+        if physical { p.model = presets::model("physical").unwrap(); }
+        p.model.closure = closure;
+        p.vehicle.front.cg_height = h;
+        p.vehicle.rear.cg_height = h * 0.9;
+        p.vehicle.front.cg_lateral_offset = cx;
+        p.vehicle.rear.cg_longitudinal_offset = cy;
+        p.operating_point.acceleration = accel;
+        p.operating_point.speed = speed;
+        p.operating_point.turn = if right { Turn::Right } else { Turn::Left };
+        p.terrain.soil = presets::soil(soil).unwrap();
+        p
+    }
+}
+
+/// Every number in the JSON answer is finite (serde_json writes NaN/∞ as `null`).
+fn assert_finite_json(v: &serde_json::Value, path: &str) {
+    match v {
+        serde_json::Value::Null => panic!("null at {path}"),
+        serde_json::Value::Number(n) => assert!(n.as_f64().unwrap().is_finite(), "{path}"),
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .for_each(|(i, x)| assert_finite_json(x, &format!("{path}[{i}]"))),
+        serde_json::Value::Object(o) => o
+            .iter()
+            .for_each(|(k, x)| assert_finite_json(x, &format!("{path}.{k}"))),
+        _ => {}
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    #[test]
+    fn answers_are_finite_and_converged_when_ok(p in problem()) {
+        let s = solve(&p).expect("valid input");
+        let json = serde_json::to_value(SolveResponse::from(&s)).unwrap();
+        assert_finite_json(&json, "");
+        prop_assert_eq!(s.feasible, s.status == Status::Ok);
+        if s.status == Status::Ok {
+            let mg = (p.vehicle.front.mass + p.vehicle.rear.mass) * 9.8;
+            prop_assert!(s.solver.residual_inf.unwrap() <= 1e-9, "{:?}", s.solver);
+            prop_assert!(s.solver.balance_check.unwrap() <= 1e-6 * mg, "{:?}", s.solver);
+            for t in &s.tracks {
+                prop_assert!(t.vertical_load > 0.0);
+                prop_assert!(t.forces.unwrap().resisting_moment >= 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn right_turn_mirrors_left_turn(p in problem()) {
+        let mut left = p;
+        left.operating_point.turn = Turn::Left;
+        let mut right = left;
+        right.operating_point.turn = Turn::Right;
+        right.vehicle.front.cg_lateral_offset = -left.vehicle.front.cg_lateral_offset;
+        right.vehicle.rear.cg_lateral_offset = -left.vehicle.rear.cg_lateral_offset;
+        let (l, r) = (solve(&left).unwrap(), solve(&right).unwrap());
+        prop_assert_eq!(l.status, r.status);
+        for (a, b) in l.tracks.iter().zip(&r.tracks) {
+            prop_assert!((a.vertical_load - b.vertical_load).abs() <= 1e-9 * a.vertical_load.abs().max(1.0));
+            if let (Some(fa), Some(fb)) = (a.forces, b.forces) {
+                prop_assert!((fa.tractive_force - fb.tractive_force).abs() <= 1e-9 * fa.tractive_force.abs().max(1.0));
+                prop_assert!((fa.lateral_force + fb.lateral_force).abs() <= 1e-9 * fa.lateral_force.abs().max(1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn level_ground_does_not_depend_on_heading(p in problem(), h2 in 0.0..360.0f64) {
+        let mut a = p;
+        a.terrain.slope = 0.0;
+        let mut b = a;
+        b.operating_point.heading = h2.to_radians();
+        let (sa, sb) = (solve(&a).unwrap(), solve(&b).unwrap());
+        prop_assert_eq!(sa.status, sb.status);
+        if let (Some(ra), Some(rb)) = (sa.vehicle.radius, sb.vehicle.radius) {
+            prop_assert!((ra - rb).abs() <= 1e-8 * ra);
+            let (ta, tb) = (sa.vehicle.total_tractive_force.unwrap(), sb.vehicle.total_tractive_force.unwrap());
+            prop_assert!((ta - tb).abs() <= 1e-6 * ta.abs().max(1.0), "{} vs {}", ta, tb);
+        }
+    }
+}
+
+/// Parallel chunks give the same answers as the sequential run, bit for bit, and warm starts
+/// agree with cold solves to solver tolerance.
+#[test]
+fn parallel_sweep_equals_sequential() {
+    let base = reference(12.0, 0.0, 20.0);
+    let values: Vec<SweepValue> = (0..100)
+        .map(|d| SweepValue::Number((d as f64 * 3.6).to_radians()))
+        .collect();
+    let opts = SolveOptions::default();
+    let seq = sweep(&base, SweepParameter::Heading, &values, &opts, false);
+    let par = sweep(&base, SweepParameter::Heading, &values, &opts, true);
+    assert_eq!(seq.len(), 100);
+    for (i, (a, b)) in seq.iter().zip(&par).enumerate() {
+        assert_eq!(a.as_ref().unwrap(), b.as_ref().unwrap(), "point {i}");
+        let cold = solve(&SweepParameter::Heading.apply(&base, values[i])).unwrap();
+        let (x, y) = (
+            a.as_ref().unwrap().vehicle.total_tractive_force.unwrap(),
+            cold.vehicle.total_tractive_force.unwrap(),
+        );
+        assert!(
+            (x - y).abs() < 1e-5 * x.abs().max(1.0),
+            "point {i}: {x} vs {y}"
+        );
+    }
+    // A sweep across an infeasible stretch keeps going and keeps order.
+    let slopes: Vec<Problem> = (0..40)
+        .map(|d| SweepParameter::Slope.apply(&base, SweepValue::Number((d as f64).to_radians())))
+        .collect();
+    let out = solve_all(&slopes, &opts, true);
+    assert_eq!(out.len(), 40);
+    assert_eq!(out[0].as_ref().unwrap().status, Status::Ok);
+    assert_eq!(out[39].as_ref().unwrap().status, Status::Slide);
+}
