@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use slopesteer::model::single_unit::{SingleUnit, solve_single_unit};
+use slopesteer::model::single_unit::solve_single_unit;
 use slopesteer::model::*;
 
 /// RV-1: loads of the front unit at α = 15° (exact).
@@ -174,28 +174,6 @@ fn steeds(mu: f64, f: f64, l: f64, a: f64) -> (f64, f64) {
     (fy, mc)
 }
 
-fn single_unit(gauge: f64, width: f64, radius: f64, law: ShearLaw) -> SingleUnit {
-    SingleUnit {
-        mass: 20_000.0 / 9.8,
-        yaw_inertia: 2000.0,
-        cg_height: 0.9,
-        length: 1.9,
-        width,
-        gauge,
-        mu2: 0.0,
-        soil: presets::soil("dry_sand").unwrap(),
-        slope: 0.0,
-        heading: 0.0,
-        radius,
-        speed: 2.0,
-        shear_law: law,
-        bulldozing: false,
-        compaction: false,
-        centripetal: false,
-        quadrature: None,
-    }
-}
-
 /// RV-4 (and H7): single unit, W = 20 kN, μ1 = 0.5, L = 1.9, narrow track (b = 0.01).
 #[test]
 fn rv4_single_unit_matches_table_and_steeds() {
@@ -205,8 +183,13 @@ fn rv4_single_unit_matches_table_and_steeds() {
         (5.0, 499.0, 500.0, 0.0211, 2380.9),
     ];
     for (ratio, f_o, wong, a, m_r) in rows {
-        let s =
-            solve_single_unit(&single_unit(ratio * 1.9, 0.01, 10.0, ShearLaw::Coulomb)).unwrap();
+        let s = solve_single_unit(&common::single_unit(
+            ratio * 1.9,
+            0.01,
+            10.0,
+            ShearLaw::Coulomb,
+        ))
+        .unwrap();
         assert_eq!(
             s.termination,
             slopesteer::model::newton::Termination::Converged

@@ -4,7 +4,7 @@ mod common;
 use common::*;
 use slopesteer::model::friction::quadrature::Resolution;
 use slopesteer::model::kinematics::rot;
-use slopesteer::model::single_unit::{SingleUnit, solve_single_unit};
+use slopesteer::model::single_unit::solve_single_unit;
 use slopesteer::model::*;
 
 fn cases() -> Vec<Problem> {
@@ -242,28 +242,6 @@ fn h6_pressure_styles() {
     assert!(s.warnings.contains(&Warning::PartialContact));
 }
 
-fn unit(gauge: f64, width: f64, radius: f64, law: ShearLaw) -> SingleUnit {
-    SingleUnit {
-        mass: 20_000.0 / 9.8,
-        yaw_inertia: 2000.0,
-        cg_height: 0.9,
-        length: 1.9,
-        width,
-        gauge,
-        mu2: 0.0,
-        soil: presets::soil("dry_sand").unwrap(),
-        slope: 0.0,
-        heading: 0.0,
-        radius,
-        speed: 2.0,
-        shear_law: law,
-        bulldozing: false,
-        compaction: false,
-        centripetal: false,
-        quadrature: None,
-    }
-}
-
 /// The Steeds equilibrium of a narrow single unit, by bisection on the IC offset `a`:
 /// `B F_y(a) = 2 |M_c(a)|`. Returns `F_o`.
 fn steeds_equilibrium(mu: f64, w: f64, l: f64, b: f64) -> f64 {
@@ -291,7 +269,7 @@ fn h7_single_unit_wong_limit() {
         (5.0, 499.02, 0.003),
     ] {
         let b = ratio * 1.9;
-        let s = solve_single_unit(&unit(b, 0.01, 10.0, ShearLaw::Coulomb)).unwrap();
+        let s = solve_single_unit(&common::single_unit(b, 0.01, 10.0, ShearLaw::Coulomb)).unwrap();
         let fo = s.tracks[1].friction.fy;
         let eq = steeds_equilibrium(0.5, 20_000.0, 1.9, b);
         assert!(
@@ -306,7 +284,7 @@ fn h7_single_unit_wong_limit() {
         );
     }
     // With internal resistance: F_T,o/i = μ2 W/2 ± μ1 W L/(4B) as B/L → ∞.
-    let mut u = unit(5.0 * 1.9, 0.01, 10.0, ShearLaw::Coulomb);
+    let mut u = common::single_unit(5.0 * 1.9, 0.01, 10.0, ShearLaw::Coulomb);
     u.mu2 = 0.05;
     let s = solve_single_unit(&u).unwrap();
     let w = 20_000.0;
@@ -320,10 +298,11 @@ fn h7_single_unit_wong_limit() {
 /// H8: Coulomb, centripetal off: single-unit forces do not depend on R or v.
 #[test]
 fn h8_steeds_radius_independence() {
-    let base = solve_single_unit(&unit(1.25, 0.62, 10.0, ShearLaw::Coulomb)).unwrap();
+    let base =
+        solve_single_unit(&common::single_unit(1.25, 0.62, 10.0, ShearLaw::Coulomb)).unwrap();
     for r in [3.0, 5.0, 20.0, 50.0] {
         for v in [0.5, 2.0, 8.0] {
-            let mut u = unit(1.25, 0.62, r, ShearLaw::Coulomb);
+            let mut u = common::single_unit(1.25, 0.62, r, ShearLaw::Coulomb);
             u.speed = v;
             let s = solve_single_unit(&u).unwrap();
             for i in 0..2 {
@@ -344,7 +323,7 @@ fn h8_steeds_radius_independence() {
 fn h9_wong_chiang_trend() {
     let mut last = f64::INFINITY;
     for r in [3.0, 5.0, 10.0, 20.0, 50.0] {
-        let s = solve_single_unit(&unit(1.25, 0.01, r, ShearLaw::Fjh)).unwrap();
+        let s = solve_single_unit(&common::single_unit(1.25, 0.01, r, ShearLaw::Fjh)).unwrap();
         assert_eq!(
             s.termination,
             slopesteer::model::newton::Termination::Converged

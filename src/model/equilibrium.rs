@@ -334,18 +334,7 @@ impl Setup {
             };
             let lam = [cfg.lambda[2 * k], cfg.lambda[2 * k + 1]];
             let tf = um.forces(&st, c[0], c[1], lam);
-            let lines = track::track_lines(um.gauge);
-            let mut e = [0.0; 3];
-            for i in 0..2 {
-                let t = &tf[i];
-                e[0] += t.friction.fx + t.fbx;
-                e[1] += t.friction.fy - t.rc;
-                e[2] += t.friction.m_o + t.mb - lines[i] * t.rc;
-            }
-            let (mass, f) = (um.mass, st.f);
-            e[0] += mass * f[0];
-            e[1] += mass * f[1];
-            e[2] += mass * (um.cg_offset[0] * f[1] - um.cg_offset[1] * f[0]) - um.yaw_inertia * eps;
+            let e = um.external(&st, &tf, eps);
             external[k] = e;
             tracks[2 * k] = tf[0];
             tracks[2 * k + 1] = tf[1];

@@ -107,16 +107,7 @@ impl Sys {
             self.state?
         };
         let tf = m.forces(&st, x1, y1, [u[1], u[2]]);
-        let lines = track::track_lines(m.gauge);
-        let mut e = [0.0; 3];
-        for i in 0..2 {
-            let t = &tf[i];
-            e[0] += t.friction.fx + t.fbx;
-            e[1] += t.friction.fy - t.rc;
-            e[2] += t.friction.m_o + t.mb - lines[i] * t.rc;
-        }
-        e[0] += m.mass * st.f[0];
-        e[1] += m.mass * st.f[1];
+        let e = m.external(&st, &tf, 0.0);
         let w = m.mass * GRAVITY;
         let mut r = [0.0; MAX_DIM];
         r[0] = e[0] / w;

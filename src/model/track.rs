@@ -215,6 +215,24 @@ impl UnitModel {
         out
     }
 
+    /// External in-plane load on the unit without the joint, about its centre (spec §5.2):
+    /// `(Σ(F_x + F_bx) + m f_x, Σ(F_y − R_c) + m f_y, Σ(M_O + M_b − x_i R_c) + m(c_x0 f_y − c_y0 f_x) − I ε)`.
+    pub fn external(&self, st: &UnitState, tf: &[TrackForces; 2], eps: f64) -> [f64; 3] {
+        let lines = track_lines(self.gauge);
+        let mut e = [0.0; 3];
+        for i in 0..2 {
+            let t = &tf[i];
+            e[0] += t.friction.fx + t.fbx;
+            e[1] += t.friction.fy - t.rc;
+            e[2] += t.friction.m_o + t.mb - lines[i] * t.rc;
+        }
+        let (m, f, c) = (self.mass, st.f, self.cg_offset);
+        e[0] += m * f[0];
+        e[1] += m * f[1];
+        e[2] += m * (c[0] * f[1] - c[1] * f[0]) - self.yaw_inertia * eps;
+        e
+    }
+
     /// LOCAL sinkage: `∫ R'_b(z(y)) sgn(y − D) dy` by Gauss–Legendre, split at `D` (spec §4.5).
     fn bulldozing_local(&self, st: &UnitState, i: usize, d: f64) -> (f64, f64) {
         let p = &st.pressure[i];

@@ -61,3 +61,26 @@ pub fn headings(step: f64) -> Vec<f64> {
         .map(|k| k as f64 * step)
         .collect()
 }
+
+/// Single unit of the spec's validation cases: W = 20 kN, L = 1.9 m, level, Coulomb-ready.
+pub fn single_unit(gauge: f64, width: f64, radius: f64, law: ShearLaw) -> single_unit::SingleUnit {
+    single_unit::SingleUnit {
+        mass: 20_000.0 / 9.8,
+        yaw_inertia: 2000.0,
+        cg_height: 0.9,
+        length: 1.9,
+        width,
+        gauge,
+        mu2: 0.0,
+        soil: presets::soil("dry_sand").unwrap(),
+        slope: 0.0,
+        heading: 0.0,
+        radius,
+        speed: 2.0,
+        shear_law: law,
+        bulldozing: false,
+        compaction: false,
+        centripetal: false,
+        quadrature: None,
+    }
+}
