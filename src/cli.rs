@@ -26,6 +26,8 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run the HTTP/JSON + gRPC service (one port; see README for flags and SLOPESTEER_* vars).
+    Serve(crate::api::config::ServeConfig),
     /// Solve one SolveRequest (api.md) and print the SolveResponse.
     Solve {
         /// Request file, or `-` (default) for standard input.
@@ -81,6 +83,7 @@ pub fn sweep_json(text: &[u8], max_points: usize) -> Result<SweepResponse, WireE
 /// Runs the CLI; returns the process exit code.
 pub fn run(cli: Cli) -> i32 {
     let (path, out) = match &cli.command {
+        Command::Serve(config) => return serve(config.clone()),
         Command::Solve { input } => (input, None),
         Command::Sweep { input, max_points } => (input, Some(*max_points)),
     };
@@ -113,4 +116,26 @@ pub fn run(cli: Cli) -> i32 {
 fn to_json<T: serde::Serialize>(v: &T) -> Result<String, WireError> {
     serde_json::to_string_pretty(v)
         .map_err(|e| WireError::new(crate::wire::ErrorKind::Internal, e.to_string()))
+}
+
+/// `slopesteer serve`: logging, a multi-threaded runtime, the server until SIGTERM/SIGINT.
+fn serve(config: crate::api::config::ServeConfig) -> i32 {
+    crate::telemetry::init(&config.log, config.log_format);
+    let rt = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("cannot start the runtime: {e}");
+            return 1;
+        }
+    };
+    match rt.block_on(crate::api::server::run(config)) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("slopesteer serve: {e}");
+            1
+        }
+    }
 }

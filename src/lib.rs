@@ -6,3 +6,14 @@
 pub mod cli;
 pub mod model;
 pub mod wire;
+
+/// Generated protobuf and gRPC code for `proto/slopesteer/v1/slopesteer.proto`.
+#[allow(missing_docs, clippy::all)]
+pub mod pb {
+    tonic::include_proto!("slopesteer.v1");
+    /// Encoded descriptor set, for gRPC server reflection.
+    pub const FILE_DESCRIPTOR_SET: &[u8] =
+        tonic::include_file_descriptor_set!("slopesteer_descriptor");
+}
+pub mod api;
+pub mod telemetry;

@@ -1,0 +1,87 @@
+//! Service configuration: one typed struct, read once at start from flags and `SLOPESTEER_*`
+//! environment variables (clap).
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use clap::{Args, ValueEnum};
+
+/// Log output format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LogFormat {
+    /// Human-readable.
+    Pretty,
+    /// One JSON object per line.
+    Json,
+}
+
+/// `slopesteer serve` settings.
+#[derive(Debug, Clone, Args)]
+pub struct ServeConfig {
+    /// HTTP/1.1 JSON and h2c gRPC listen address (one port).
+    #[arg(long, env = "SLOPESTEER_LISTEN", default_value = "127.0.0.1:8080")]
+    pub listen: SocketAddr,
+    /// Optional separate gRPC listen address (gRPC stays on the main port too).
+    #[arg(long, env = "SLOPESTEER_GRPC_LISTEN")]
+    pub grpc_listen: Option<SocketAddr>,
+    /// Cache capacity in MiB (weighed by entry size).
+    #[arg(long, env = "SLOPESTEER_CACHE_MIB", default_value_t = 64)]
+    pub cache_mib: u64,
+    /// Solver threads (concurrent solves); 0 = one per CPU.
+    #[arg(long, env = "SLOPESTEER_WORKERS", default_value_t = 0)]
+    pub workers: usize,
+    /// Solves allowed to wait for a solver thread before new ones are shed (503).
+    #[arg(long, env = "SLOPESTEER_QUEUE_DEPTH", default_value_t = 64)]
+    pub queue_depth: usize,
+    /// Largest request body, bytes.
+    #[arg(long, env = "SLOPESTEER_MAX_BODY_BYTES", default_value_t = 1 << 20)]
+    pub max_body_bytes: usize,
+    /// Most points in one sweep.
+    #[arg(long, env = "SLOPESTEER_MAX_SWEEP_POINTS", default_value_t = 10_000)]
+    pub max_sweep_points: usize,
+    /// Default per-request deadline for HTTP (gRPC honours `grpc-timeout`), ms.
+    #[arg(long, env = "SLOPESTEER_REQUEST_TIMEOUT_MS", default_value_t = 10_000)]
+    pub request_timeout_ms: u64,
+    /// Time allowed for in-flight requests after SIGTERM/SIGINT, ms.
+    #[arg(long, env = "SLOPESTEER_DRAIN_TIMEOUT_MS", default_value_t = 20_000)]
+    pub drain_timeout_ms: u64,
+    /// Log format.
+    #[arg(long, env = "SLOPESTEER_LOG_FORMAT", value_enum, default_value_t = LogFormat::Pretty)]
+    pub log_format: LogFormat,
+    /// Log filter (tracing env-filter syntax).
+    #[arg(long, env = "SLOPESTEER_LOG", default_value = "info")]
+    pub log: String,
+}
+
+impl ServeConfig {
+    /// Defaults as if no flag or variable were given (tests start from this).
+    pub fn default_for_tests() -> Self {
+        ServeConfig {
+            listen: "127.0.0.1:0".parse().expect("literal address"),
+            grpc_listen: None,
+            cache_mib: 64,
+            workers: 0,
+            queue_depth: 64,
+            max_body_bytes: 1 << 20,
+            max_sweep_points: 10_000,
+            request_timeout_ms: 10_000,
+            drain_timeout_ms: 20_000,
+            log_format: LogFormat::Pretty,
+            log: "warn".into(),
+        }
+    }
+
+    /// Effective solver threads.
+    pub fn solver_threads(&self) -> usize {
+        if self.workers == 0 {
+            std::thread::available_parallelism().map_or(2, |n| n.get())
+        } else {
+            self.workers
+        }
+    }
+
+    /// HTTP deadline.
+    pub fn request_timeout(&self) -> Duration {
+        Duration::from_millis(self.request_timeout_ms)
+    }
+}

@@ -1,0 +1,115 @@
+//! The one error type of the transports and its two mappings: HTTP status + api.md JSON body,
+//! and gRPC status + `google.rpc.BadRequest` details. Both matches are exhaustive.
+
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use tonic_types::{ErrorDetails, StatusExt};
+
+use crate::wire::{ErrorKind, WireError};
+
+/// Seconds a shed client is told to wait.
+pub const RETRY_AFTER_S: u64 = 1;
+
+/// HTTP status of an error kind (api.md table).
+pub fn http_status(kind: ErrorKind) -> StatusCode {
+    match kind {
+        ErrorKind::InvalidArgument => StatusCode::BAD_REQUEST,
+        ErrorKind::NotFound => StatusCode::NOT_FOUND,
+        ErrorKind::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
+        ErrorKind::PayloadTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
+        ErrorKind::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        ErrorKind::Overloaded => StatusCode::SERVICE_UNAVAILABLE,
+        ErrorKind::DeadlineExceeded => StatusCode::GATEWAY_TIMEOUT,
+        ErrorKind::Internal => StatusCode::INTERNAL_SERVER_ERROR,
+    }
+}
+
+/// gRPC code of an error kind (api.md table).
+pub fn grpc_code(kind: ErrorKind) -> tonic::Code {
+    match kind {
+        ErrorKind::InvalidArgument => tonic::Code::InvalidArgument,
+        ErrorKind::NotFound => tonic::Code::NotFound,
+        ErrorKind::MethodNotAllowed => tonic::Code::Unimplemented,
+        ErrorKind::PayloadTooLarge => tonic::Code::InvalidArgument,
+        ErrorKind::UnsupportedMediaType => tonic::Code::InvalidArgument,
+        ErrorKind::Overloaded => tonic::Code::ResourceExhausted,
+        ErrorKind::DeadlineExceeded => tonic::Code::DeadlineExceeded,
+        ErrorKind::Internal => tonic::Code::Internal,
+    }
+}
+
+/// Transport error: a wire error on its way out.
+#[derive(Debug, Clone)]
+pub struct ApiError(pub WireError);
+
+impl From<WireError> for ApiError {
+    fn from(e: WireError) -> Self {
+        ApiError(e)
+    }
+}
+
+impl ApiError {
+    /// Shorthand.
+    pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
+        ApiError(WireError::new(kind, message))
+    }
+
+    /// The gRPC status with BadRequest field violations.
+    pub fn to_status(&self) -> tonic::Status {
+        let e = &self.0;
+        let code = grpc_code(e.kind);
+        if e.violations.is_empty() {
+            return tonic::Status::new(code, e.message.clone());
+        }
+        let mut details = ErrorDetails::new();
+        for v in &e.violations {
+            details.add_bad_request_violation(v.field.clone(), v.reason.clone());
+        }
+        tonic::Status::with_error_details(code, e.message.clone(), details)
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let status = http_status(self.0.kind);
+        if status.is_server_error() && self.0.kind == ErrorKind::Internal {
+            tracing::error!(message = %self.0.message, "internal error");
+        }
+        let mut resp = (status, axum::Json(self.0.body())).into_response();
+        if self.0.kind == ErrorKind::Overloaded {
+            resp.headers_mut().insert(
+                header::RETRY_AFTER,
+                HeaderValue::from_str(&RETRY_AFTER_S.to_string()).expect("digits"),
+            );
+        }
+        resp
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_kind_maps_on_both_transports() {
+        for k in [
+            ErrorKind::InvalidArgument,
+            ErrorKind::NotFound,
+            ErrorKind::MethodNotAllowed,
+            ErrorKind::PayloadTooLarge,
+            ErrorKind::UnsupportedMediaType,
+            ErrorKind::Overloaded,
+            ErrorKind::DeadlineExceeded,
+            ErrorKind::Internal,
+        ] {
+            let s = http_status(k);
+            assert!(s.is_client_error() || s.is_server_error());
+            assert_ne!(grpc_code(k), tonic::Code::Ok);
+            // Only a bug is a 500.
+            assert_eq!(
+                s == StatusCode::INTERNAL_SERVER_ERROR,
+                k == ErrorKind::Internal
+            );
+        }
+    }
+}

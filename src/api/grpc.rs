@@ -1,0 +1,462 @@
+//! gRPC transport (tonic): the generated `Slopesteer` service over the same [`Service`].
+//!
+//! Requests are converted to the api.md JSON shape (only the fields that were set) and go
+//! through the very same preset merge and validation as HTTP, so both transports accept and
+//! reject the same inputs with the same field paths. Responses are copied field by field from the
+//! wire DTOs, which carry the same names.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use serde_json::{Map, Value, json};
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::{Request, Response, Status};
+
+use super::error::ApiError;
+use super::{Service, with_deadline};
+use crate::pb;
+use crate::wire::request::{preset_json, preset_names};
+use crate::wire::response::{SolveResponse, TrackOut, UnitOut};
+use crate::wire::sweep::parse_sweep_request;
+use crate::wire::{ErrorKind, WireError};
+
+macro_rules! put {
+    ($map:expr, $src:expr, [$($f:ident),* $(,)?]) => {
+        $( if let Some(x) = $src.$f { $map.insert(stringify!($f).into(), json!(x)); } )*
+    };
+}
+
+fn obj(m: Map<String, Value>) -> Value {
+    Value::Object(m)
+}
+
+fn unit(u: &pb::Unit) -> Value {
+    let mut m = Map::new();
+    put!(
+        m,
+        u,
+        [
+            mass_kg,
+            yaw_inertia_kg_m2,
+            cg_height_m,
+            cg_lateral_offset_m,
+            cg_longitudinal_offset_m,
+            joint_distance_m
+        ]
+    );
+    obj(m)
+}
+
+/// Name of a proto enum value (1-based in `names`; 0 = unspecified = take the preset's).
+fn enum_name(field: &str, v: i32, names: &[&str]) -> Result<Option<String>, WireError> {
+    match usize::try_from(v) {
+        Ok(0) => Ok(None),
+        Ok(k) if k <= names.len() => Ok(Some(names[k - 1].to_string())),
+        _ => Err(WireError::field(
+            field,
+            format!("unknown enumeration value {v}"),
+        )),
+    }
+}
+
+/// A protobuf SolveRequest as api.md JSON (only the fields that were given).
+pub fn request_json(r: &pb::SolveRequest) -> Result<Value, WireError> {
+    let mut root = Map::new();
+    if let Some(v) = &r.vehicle {
+        let mut m = Map::new();
+        if let Some(p) = &v.preset {
+            m.insert("preset".into(), json!(p));
+        }
+        if let Some(u) = &v.front {
+            m.insert("front".into(), unit(u));
+        }
+        if let Some(u) = &v.rear {
+            m.insert("rear".into(), unit(u));
+        }
+        if let Some(t) = &v.track {
+            let mut x = Map::new();
+            put!(
+                x,
+                t,
+                [
+                    contact_length_m,
+                    width_m,
+                    gauge_m,
+                    sprocket_radius_m,
+                    internal_resistance_coefficient
+                ]
+            );
+            m.insert("track".into(), obj(x));
+        }
+        if let Some(j) = &v.joint {
+            let mut x = Map::new();
+            put!(x, j, [height_m, max_articulation_deg]);
+            m.insert("joint".into(), obj(x));
+        }
+        if let Some(s) = &v.steering {
+            let mut x = Map::new();
+            put!(
+                x,
+                s,
+                [
+                    bore_m,
+                    rod_m,
+                    max_pressure_pa,
+                    anchor_lateral_m,
+                    anchor_front_m,
+                    anchor_rear_m
+                ]
+            );
+            m.insert("steering".into(), obj(x));
+        }
+        root.insert("vehicle".into(), obj(m));
+    }
+    if let Some(t) = &r.terrain {
+        let mut m = Map::new();
+        put!(m, t, [slope_deg]);
+        if let Some(s) = &t.soil {
+            let mut x = Map::new();
+            if let Some(p) = &s.preset {
+                x.insert("preset".into(), json!(p));
+            }
+            put!(
+                x,
+                s,
+                [
+                    n,
+                    kc,
+                    kphi,
+                    cohesion_pa,
+                    friction_angle_deg,
+                    shear_modulus_m,
+                    unit_weight_n_per_m3,
+                    shoe_friction_angle_deg,
+                    track_friction_coefficient,
+                    rigid
+                ]
+            );
+            m.insert("soil".into(), obj(x));
+        }
+        root.insert("terrain".into(), obj(m));
+    }
+    if let Some(o) = &r.operating_point {
+        let mut m = Map::new();
+        put!(
+            m,
+            o,
+            [
+                heading_deg,
+                articulation_deg,
+                radius_m,
+                speed_m_per_s,
+                acceleration_m_per_s2
+            ]
+        );
+        if let Some(t) = enum_name("operating_point.turn", o.turn, &["left", "right"])? {
+            m.insert("turn".into(), json!(t));
+        }
+        root.insert("operating_point".into(), obj(m));
+    }
+    if let Some(md) = &r.model {
+        let mut m = Map::new();
+        if let Some(p) = &md.preset {
+            m.insert("preset".into(), json!(p));
+        }
+        let enums = [
+            (
+                "closure",
+                md.closure,
+                &["lock", "diff", "slip", "prescribed"][..],
+            ),
+            ("shear_law", md.shear_law, &["coulomb", "fjh", "mcjh"][..]),
+            ("azimuth_mode", md.azimuth_mode, &["exact", "paper"][..]),
+            ("sinkage_mode", md.sinkage_mode, &["mean", "local"][..]),
+        ];
+        for (name, v, names) in enums {
+            if let Some(x) = enum_name(&format!("model.{name}"), v, names)? {
+                m.insert(name.into(), json!(x));
+            }
+        }
+        put!(
+            m,
+            md,
+            [bulldozing, compaction, centripetal, joint_load_transfer]
+        );
+        if !md.prescribed_ratios.is_empty() {
+            m.insert("prescribed_ratios".into(), json!(md.prescribed_ratios));
+        }
+        root.insert("model".into(), obj(m));
+    }
+    Ok(obj(root))
+}
+
+macro_rules! copy {
+    ($src:expr, $($ty:ident)::+ { $($f:ident),* $(,)? } $(, $extra:ident : $val:expr)*) => {
+        $($ty)::+ { $($f: $src.$f.clone(),)* $($extra: $val,)* }
+    };
+}
+
+fn unit_out(u: &UnitOut) -> pb::UnitResult {
+    copy!(u, pb::UnitResult {
+        unit, normal_load_n, pressure_center_lateral_m, pressure_center_longitudinal_m, radius_m,
+        ic_longitudinal_offset_m, turning_centre_lateral_m, side_slip_deg, pressure_style,
+        gravity_force_lateral_n, gravity_force_longitudinal_n, gravity_force_normal_n,
+        inertial_force_lateral_n, inertial_force_longitudinal_n, inertial_moment_n_m,
+    }, cg_velocity_world_m_per_s: u.cg_velocity_world_m_per_s.map(|a| a.to_vec()).unwrap_or_default(),
+       cg_acceleration_world_m_per_s2: u.cg_acceleration_world_m_per_s2.map(|a| a.to_vec()).unwrap_or_default())
+}
+
+fn track_out(t: &TrackOut) -> pb::TrackResult {
+    copy!(
+        t,
+        pb::TrackResult {
+            track,
+            vertical_load_n,
+            load_offset_m,
+            front_pressure_pa,
+            rear_pressure_pa,
+            contact_length_m,
+            contact,
+            ic_lateral_offset_m,
+            ic_longitudinal_offset_m,
+            belt_speed_m_per_s,
+            slip,
+            wong_slip,
+            sinkage_m,
+            lateral_force_n,
+            longitudinal_force_n,
+            bulldozing_force_n,
+            bulldozing_moment_n_m,
+            compaction_resistance_n,
+            resisting_moment_n_m,
+            internal_resistance_n,
+            tractive_force_n,
+            driving_moment_n_m,
+            sprocket_torque_n_m,
+            yaw_moment_n_m,
+            centre_moment_n_m,
+            paper41_moment_n_m,
+            friction_utilisation,
+        }
+    )
+}
+
+/// The protobuf SolveResponse of a wire SolveResponse (same names, same numbers).
+pub fn response_pb(r: &SolveResponse) -> pb::SolveResponse {
+    let v = &r.vehicle;
+    pb::SolveResponse {
+        status: r.status.clone(),
+        feasible: r.feasible,
+        warnings: r.warnings.clone(),
+        model_version: r.model_version.clone(),
+        vehicle: Some(copy!(
+            v,
+            pb::VehicleResult {
+                radius_m,
+                rear_radius_m,
+                joint_radius_m,
+                kinematic_radius_m,
+                kinematic_articulation_deg,
+                understeer_ratio,
+                articulation_deg,
+                yaw_rate_rad_per_s,
+                yaw_acceleration_rad_per_s2,
+                joint_force_lateral_n,
+                joint_force_longitudinal_n,
+                joint_force_rear_lateral_n,
+                joint_force_rear_longitudinal_n,
+                pin_force_lateral_n,
+                pin_force_longitudinal_n,
+                steering_moment_n_m,
+                steering_pressure_pa,
+                steering_direction,
+                steering_capacity_turn_n_m,
+                steering_capacity_counter_n_m,
+                inner_cylinder_length_m,
+                outer_cylinder_length_m,
+                inner_cylinder_arm_m,
+                outer_cylinder_arm_m,
+                total_tractive_force_n,
+                drive_power_w,
+            }
+        )),
+        units: r.units.iter().map(unit_out).collect(),
+        tracks: r.tracks.iter().map(track_out).collect(),
+        margins: Some(copy!(
+            r.margins,
+            pb::Margins {
+                min_load_ratio,
+                pitch_margin_m,
+                lateral_reserve_m,
+                friction_reserve,
+                pressure_margin_pa,
+                slope_friction_margin,
+            }
+        )),
+        solver: Some(copy!(
+            r.solver,
+            pb::SolverInfo {
+                iterations,
+                evaluations,
+                residual_inf,
+                balance_check_n,
+                termination,
+                continuation_stages,
+                continuation_slope_deg,
+            }
+        )),
+    }
+}
+
+/// Parses the `grpc-timeout` header (`<digits><H|M|S|m|u|n>`, gRPC over HTTP/2 spec). Written by
+/// hand: tonic parses it only inside its own transport, which the one-port router bypasses.
+pub fn grpc_timeout(md: &tonic::metadata::MetadataMap) -> Option<Duration> {
+    let v = md.get("grpc-timeout")?.to_str().ok()?;
+    let (digits, unit) = v.split_at(v.len().checked_sub(1)?);
+    let n: u64 = digits.parse().ok()?;
+    Some(match unit {
+        "H" => Duration::from_secs(n.saturating_mul(3600)),
+        "M" => Duration::from_secs(n.saturating_mul(60)),
+        "S" => Duration::from_secs(n),
+        "m" => Duration::from_millis(n),
+        "u" => Duration::from_micros(n),
+        "n" => Duration::from_nanos(n),
+        _ => return None,
+    })
+}
+
+/// The gRPC service.
+#[derive(Debug, Clone)]
+pub struct Grpc {
+    svc: Arc<Service>,
+}
+
+impl Grpc {
+    /// Wraps the shared service.
+    pub fn new(svc: Arc<Service>) -> Self {
+        Grpc { svc }
+    }
+
+    fn deadline<T>(&self, r: &Request<T>) -> Duration {
+        grpc_timeout(r.metadata()).unwrap_or(self.svc.config.request_timeout())
+    }
+}
+
+fn status(e: impl Into<ApiError>) -> Status {
+    e.into().to_status()
+}
+
+#[tonic::async_trait]
+impl pb::slopesteer_server::Slopesteer for Grpc {
+    async fn solve(
+        &self,
+        req: Request<pb::SolveRequest>,
+    ) -> Result<Response<pb::SolveResponse>, Status> {
+        let deadline = self.deadline(&req);
+        let v = request_json(req.get_ref()).map_err(status)?;
+        let bytes = serde_json::to_vec(&v)
+            .map_err(|e| status(WireError::new(ErrorKind::Internal, e.to_string())))?;
+        let problem = crate::wire::request::parse_solve_request(&bytes).map_err(status)?;
+        let (sol, cache) = with_deadline(deadline, self.svc.solve(problem))
+            .await
+            .map_err(status)?;
+        let mut resp = Response::new(response_pb(&SolveResponse::from(&*sol)));
+        resp.metadata_mut()
+            .insert("x-cache", cache.as_str().parse().expect("ascii"));
+        Ok(resp)
+    }
+
+    type SweepStream = ReceiverStream<Result<pb::SweepPoint, Status>>;
+
+    async fn sweep(
+        &self,
+        req: Request<pb::SweepRequest>,
+    ) -> Result<Response<Self::SweepStream>, Status> {
+        let deadline = self.deadline(&req);
+        let r = req.into_inner();
+        let mut v = request_json(&r.base.unwrap_or_default()).map_err(status)?;
+        let spec = r.sweep.unwrap_or_default();
+        let mut s = Map::new();
+        s.insert("parameter".into(), json!(spec.parameter));
+        put!(s, spec, [from, to, step]);
+        if !spec.values.is_empty() {
+            s.insert("values".into(), json!(spec.values));
+        } else if !spec.preset_values.is_empty() {
+            s.insert("values".into(), json!(spec.preset_values));
+        }
+        v.as_object_mut()
+            .expect("object")
+            .insert("sweep".into(), obj(s));
+        let bytes = serde_json::to_vec(&v)
+            .map_err(|e| status(WireError::new(ErrorKind::Internal, e.to_string())))?;
+        let parsed =
+            parse_sweep_request(&bytes, self.svc.config.max_sweep_points).map_err(status)?;
+        let (tx, rx) = tokio::sync::mpsc::channel(64);
+        let svc = self.svc.clone();
+        tokio::spawn(async move {
+            let started = std::time::Instant::now();
+            let mut index = 0u32;
+            for chunk in parsed.points.chunks(crate::model::sweep::CHUNK) {
+                let left = deadline.saturating_sub(started.elapsed());
+                let problems = chunk.iter().map(|p| p.problem).collect();
+                match with_deadline(left, svc.solve_points(problems)).await {
+                    Ok(solved) => {
+                        for (p, (sol, _)) in chunk.iter().zip(solved) {
+                            let value = match &p.value {
+                                Value::String(s) => pb::sweep_point::Value::Preset(s.clone()),
+                                other => {
+                                    pb::sweep_point::Value::Number(other.as_f64().unwrap_or(0.0))
+                                }
+                            };
+                            let msg = pb::SweepPoint {
+                                index,
+                                value: Some(value),
+                                result: Some(response_pb(&SolveResponse::from(&*sol))),
+                            };
+                            index += 1;
+                            if tx.send(Ok(msg)).await.is_err() {
+                                return; // client went away
+                            }
+                        }
+                    }
+                    Err(e) => {
+                        let _ = tx.send(Err(e.to_status())).await;
+                        return;
+                    }
+                }
+            }
+        });
+        Ok(Response::new(ReceiverStream::new(rx)))
+    }
+
+    async fn list_presets(
+        &self,
+        req: Request<pb::ListPresetsRequest>,
+    ) -> Result<Response<pb::ListPresetsResponse>, Status> {
+        let kind = req.into_inner().kind;
+        let kinds: Vec<&str> = match kind.as_str() {
+            "" => vec!["vehicle", "soil", "model"],
+            "vehicle" | "soil" | "model" => vec![kind.as_str()],
+            _ => {
+                return Err(status(WireError::field(
+                    "kind",
+                    "must be vehicle, soil, model or empty",
+                )));
+            }
+        };
+        let mut presets = Vec::new();
+        for k in kinds {
+            for name in preset_names(k) {
+                let json = preset_json(k, name)
+                    .map(|v| v.to_string())
+                    .unwrap_or_default();
+                presets.push(pb::Preset {
+                    kind: k.into(),
+                    name: name.into(),
+                    json,
+                });
+            }
+        }
+        Ok(Response::new(pb::ListPresetsResponse { presets }))
+    }
+}

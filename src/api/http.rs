@@ -1,0 +1,278 @@
+//! HTTP/JSON transport (axum): decode, validate, call the [`Service`], encode.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use axum::body::{Body, Bytes};
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{MatchedPath, Path, Request, State};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use futures::StreamExt;
+use serde_json::{Value, json};
+
+use super::error::ApiError;
+use super::{CacheStatus, Service, metrics, with_deadline};
+use crate::wire::request::{parse_solve_request, preset_json, preset_names};
+use crate::wire::response::SolveResponse;
+use crate::wire::sweep::{SweepPointOut, SweepResponse, parse_sweep_request};
+use crate::wire::{ErrorKind, WireError};
+
+/// The OpenAPI 3.1 document of the HTTP API, generated from the handlers.
+#[derive(utoipa::OpenApi)]
+#[openapi(
+    info(
+        title = "slopesteer",
+        description = "Steady slope steering of articulated tracked vehicles. Bodies follow ../shared/model/api.md."
+    ),
+    paths(solve, sweep, presets, preset, healthz, readyz, metrics_text)
+)]
+pub struct ApiDoc;
+
+/// NDJSON media type.
+pub const NDJSON: &str = "application/x-ndjson";
+
+/// The HTTP routes (without gRPC, OpenAPI and the fallbacks; see `server`).
+pub fn routes(svc: Arc<Service>) -> Router {
+    Router::new()
+        .route("/v1/solve", post(solve))
+        .route("/v1/sweep", post(sweep))
+        .route("/v1/presets", get(presets))
+        .route("/v1/presets/{kind}/{name}", get(preset))
+        .route("/healthz", get(healthz))
+        .route("/readyz", get(readyz))
+        .route("/metrics", get(metrics_text))
+        .with_state(svc)
+}
+
+/// Body must be JSON; its size is limited by the router's body limit.
+fn json_body(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<Bytes, ApiError> {
+    let ct = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("");
+    if !ct.starts_with("application/json") {
+        return Err(ApiError::new(
+            ErrorKind::UnsupportedMediaType,
+            format!("content-type must be application/json, got `{ct}`"),
+        ));
+    }
+    body.map_err(|e| {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::new(ErrorKind::PayloadTooLarge, "request body too large")
+        } else {
+            ApiError::new(ErrorKind::InvalidArgument, format!("cannot read body: {e}"))
+        }
+    })
+}
+
+fn with_cache_header(mut resp: Response, status: CacheStatus) -> Response {
+    resp.headers_mut()
+        .insert("x-cache", HeaderValue::from_static(status.as_str()));
+    resp
+}
+
+#[utoipa::path(post, path = "/v1/solve", tag = "solve",
+    request_body(content = Object, description = "SolveRequest (api.md)", content_type = "application/json"),
+    responses((status = 200, description = "SolveResponse; infeasible turns are answers", body = Object),
+              (status = 400, description = "invalid input", body = Object),
+              (status = 503, description = "overloaded"), (status = 504, description = "deadline exceeded")))]
+async fn solve(
+    State(svc): State<Arc<Service>>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    let body = json_body(&headers, body)?;
+    let problem = parse_solve_request(&body)?;
+    let (sol, cache) = with_deadline(svc.config.request_timeout(), svc.solve(problem)).await?;
+    let resp = Json(SolveResponse::from(&*sol)).into_response();
+    Ok(with_cache_header(resp, cache))
+}
+
+#[utoipa::path(post, path = "/v1/sweep", tag = "solve",
+    request_body(content = Object, description = "SolveRequest plus `sweep` (api.md)", content_type = "application/json"),
+    responses((status = 200, description = "{ parameter, points } or NDJSON lines { value, result }", body = Object),
+              (status = 400, description = "invalid input", body = Object)))]
+async fn sweep(
+    State(svc): State<Arc<Service>>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    let body = json_body(&headers, body)?;
+    let parsed = parse_sweep_request(&body, svc.config.max_sweep_points)?;
+    let ndjson = headers
+        .get(header::ACCEPT)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|a| a.contains(NDJSON));
+    let deadline = svc.config.request_timeout();
+    if !ndjson {
+        let problems = parsed.points.iter().map(|p| p.problem).collect();
+        let solved = with_deadline(deadline, svc.solve_points(problems)).await?;
+        let points = parsed
+            .points
+            .into_iter()
+            .zip(solved)
+            .map(|(p, (s, _))| SweepPointOut {
+                value: p.value,
+                result: SolveResponse::from(&*s),
+            })
+            .collect();
+        return Ok(Json(SweepResponse {
+            parameter: parsed.parameter,
+            points,
+        })
+        .into_response());
+    }
+    // NDJSON: chunk by chunk, one line per point in order; a failure after the start is a last
+    // line `{ "error": … }`.
+    let started = Instant::now();
+    let chunks: Vec<Vec<_>> = parsed
+        .points
+        .chunks(crate::model::sweep::CHUNK)
+        .map(|c| c.to_vec())
+        .collect();
+    let stream = futures::stream::iter(chunks)
+        .then(move |chunk| {
+            let svc = svc.clone();
+            async move {
+                let left = deadline.saturating_sub(started.elapsed());
+                let problems = chunk.iter().map(|p| p.problem).collect();
+                let r = with_deadline(left, svc.solve_points(problems)).await;
+                (chunk, r)
+            }
+        })
+        .scan(false, |failed, (chunk, r)| {
+            if *failed {
+                return futures::future::ready(None);
+            }
+            let text = match r {
+                Ok(solved) => {
+                    let mut s = String::new();
+                    for (p, (sol, _)) in chunk.into_iter().zip(solved) {
+                        let line = SweepPointOut {
+                            value: p.value,
+                            result: SolveResponse::from(&*sol),
+                        };
+                        s.push_str(&serde_json::to_string(&line).unwrap_or_default());
+                        s.push('\n');
+                    }
+                    s
+                }
+                Err(e) => {
+                    *failed = true;
+                    format!("{}\n", json!({ "error": e.0.body() }))
+                }
+            };
+            futures::future::ready(Some(Ok::<_, std::convert::Infallible>(Bytes::from(text))))
+        });
+    let mut resp = Response::new(Body::from_stream(stream));
+    resp.headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(NDJSON));
+    Ok(resp)
+}
+
+/// All presets by kind, with their values.
+fn all_presets() -> Value {
+    let mut out = serde_json::Map::new();
+    for kind in ["vehicle", "soil", "model"] {
+        let mut m = serde_json::Map::new();
+        for name in preset_names(kind) {
+            if let Some(v) = preset_json(kind, name) {
+                m.insert(name.to_string(), v);
+            }
+        }
+        out.insert(kind.to_string(), Value::Object(m));
+    }
+    Value::Object(out)
+}
+
+#[utoipa::path(get, path = "/v1/presets", tag = "presets",
+    responses((status = 200, description = "{ vehicle: {name: values}, soil: {...}, model: {...} }", body = Object)))]
+async fn presets() -> Json<Value> {
+    Json(all_presets())
+}
+
+#[utoipa::path(get, path = "/v1/presets/{kind}/{name}", tag = "presets",
+    params(("kind" = String, Path, description = "vehicle, soil or model"), ("name" = String, Path, description = "preset name")),
+    responses((status = 200, description = "the preset's values", body = Object), (status = 404, description = "no such preset", body = Object)))]
+async fn preset(Path((kind, name)): Path<(String, String)>) -> Result<Json<Value>, ApiError> {
+    preset_json(&kind, &name).map(Json).ok_or_else(|| {
+        ApiError(WireError::new(
+            ErrorKind::NotFound,
+            format!("no {kind} preset `{name}`"),
+        ))
+    })
+}
+
+#[utoipa::path(get, path = "/healthz", tag = "health", responses((status = 200, description = "alive")))]
+async fn healthz() -> Json<Value> {
+    Json(json!({ "status": "ok" }))
+}
+
+#[utoipa::path(get, path = "/readyz", tag = "health",
+    responses((status = 200, description = "ready"), (status = 503, description = "draining")))]
+async fn readyz(State(svc): State<Arc<Service>>) -> Response {
+    if svc.is_ready() {
+        Json(json!({ "status": "ready" })).into_response()
+    } else {
+        (
+            StatusCode::SERVICE_UNAVAILABLE,
+            Json(json!({ "status": "draining" })),
+        )
+            .into_response()
+    }
+}
+
+#[utoipa::path(get, path = "/metrics", tag = "health", responses((status = 200, description = "Prometheus text")))]
+async fn metrics_text(State(svc): State<Arc<Service>>) -> Response {
+    let (entries, bytes) = svc.cache_stats().await;
+    metrics::cache_size(entries, bytes);
+    (
+        [(header::CONTENT_TYPE, "text/plain; version=0.0.4")],
+        metrics::handle().render(),
+    )
+        .into_response()
+}
+
+/// Per-request span, latency histogram and counter, for both transports.
+pub async fn observe(req: Request, next: Next) -> Response {
+    let started = Instant::now();
+    let grpc = req
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|c| c.starts_with("application/grpc"));
+    let route = req
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|m| m.as_str().to_string())
+        .unwrap_or_else(|| {
+            // gRPC paths are a fixed set; any other unmatched path is one label (bounded).
+            if grpc {
+                req.uri().path().to_string()
+            } else {
+                "unmatched".to_string()
+            }
+        });
+    let transport = if grpc { "grpc" } else { "http" };
+    let span = tracing::info_span!("request", transport, route = %route, method = %req.method());
+    let resp = {
+        let _e = span.enter();
+        next.run(req)
+    }
+    .await;
+    let status = resp.status().as_u16().to_string();
+    let secs = started.elapsed().as_secs_f64();
+    let cache = resp
+        .headers()
+        .get("x-cache")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("-")
+        .to_string();
+    tracing::info!(parent: &span, status = %status, latency_ms = secs * 1e3, cache = %cache, "done");
+    metrics::request(transport, route, status, secs);
+    resp
+}

@@ -1,0 +1,212 @@
+//! The service: one shared state and one set of operations behind two transports (`http`,
+//! `grpc`). Transports decode and validate (via `crate::wire`), call [`Service`], and encode.
+
+pub mod config;
+pub mod error;
+pub mod grpc;
+pub mod http;
+pub mod metrics;
+pub mod server;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use moka::future::Cache;
+use tokio::sync::Semaphore;
+
+use crate::model::{self, Problem, Solution, SolveOptions};
+use crate::wire::ErrorKind;
+use config::ServeConfig;
+use error::ApiError;
+
+/// Whether an answer came from the cache.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CacheStatus {
+    /// Served from the cache (or from a concurrent identical solve).
+    Hit,
+    /// Solved for this request.
+    Miss,
+}
+
+impl CacheStatus {
+    /// `hit` / `miss` for the `x-cache` header and metadata.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CacheStatus::Hit => "hit",
+            CacheStatus::Miss => "miss",
+        }
+    }
+}
+
+/// Cache key: the canonical validated problem (after preset merge and unit conversion), written
+/// with Rust's round-trip float formatting, so two requests that mean the same thing share it.
+pub fn cache_key(p: &Problem) -> String {
+    // −0 and +0 mean the same input.
+    let mut p = *p;
+    p.operating_point.heading += 0.0;
+    format!("{p:?}")
+}
+
+/// Shared state of one running service.
+#[derive(Debug)]
+pub struct Service {
+    /// Settings.
+    pub config: ServeConfig,
+    cache: Cache<String, Arc<Solution>>,
+    /// Admission: solves running or waiting. Full = shed.
+    admission: Arc<Semaphore>,
+    /// Solver threads.
+    workers: Arc<Semaphore>,
+    ready: AtomicBool,
+}
+
+/// Approximate in-memory size of one cached answer, bytes.
+const SOLUTION_WEIGHT: u32 = std::mem::size_of::<Solution>() as u32 + 64;
+
+impl Service {
+    /// Builds the state from the configuration.
+    pub fn new(config: ServeConfig) -> Arc<Self> {
+        let threads = config.solver_threads();
+        let cache = Cache::builder()
+            .max_capacity(config.cache_mib * 1024 * 1024)
+            .weigher(|k: &String, _v: &Arc<Solution>| k.len() as u32 + SOLUTION_WEIGHT)
+            .build();
+        Arc::new(Service {
+            admission: Arc::new(Semaphore::new(threads + config.queue_depth)),
+            workers: Arc::new(Semaphore::new(threads)),
+            cache,
+            config,
+            ready: AtomicBool::new(true),
+        })
+    }
+
+    /// Readiness (false while draining).
+    pub fn is_ready(&self) -> bool {
+        self.ready.load(Ordering::SeqCst)
+    }
+
+    /// Marks the service as draining.
+    pub fn set_draining(&self) {
+        self.ready.store(false, Ordering::SeqCst);
+    }
+
+    /// Cache entries and weighted size in bytes.
+    pub async fn cache_stats(&self) -> (u64, u64) {
+        self.cache.run_pending_tasks().await;
+        (self.cache.entry_count(), self.cache.weighted_size())
+    }
+
+    /// Runs CPU work on a solver thread, bounded: sheds at once when the queue is full.
+    pub async fn run_blocking<T: Send + 'static>(
+        &self,
+        f: impl FnOnce() -> T + Send + 'static,
+    ) -> Result<T, ApiError> {
+        let Ok(admit) = self.admission.clone().try_acquire_owned() else {
+            metrics::shed();
+            return Err(ApiError::new(
+                ErrorKind::Overloaded,
+                "the solver queue is full; retry later",
+            ));
+        };
+        let worker = self
+            .workers
+            .clone()
+            .acquire_owned()
+            .await
+            .map_err(|_| ApiError::new(ErrorKind::Internal, "solver pool closed"))?;
+        metrics::in_flight(1.0);
+        let task = tokio::task::spawn_blocking(move || {
+            // The permits live as long as the CPU work, even if the caller gave up.
+            let _permits = (admit, worker);
+            let out = f();
+            metrics::in_flight(-1.0);
+            out
+        });
+        task.await
+            .map_err(|e| ApiError::new(ErrorKind::Internal, format!("solver task failed: {e}")))
+    }
+
+    /// One solve through the cache; concurrent identical requests are solved once.
+    pub async fn solve(&self, p: Problem) -> Result<(Arc<Solution>, CacheStatus), ApiError> {
+        let key = cache_key(&p);
+        let entry = self
+            .cache
+            .entry(key)
+            .or_try_insert_with(async {
+                let sol = self
+                    .run_blocking(move || model::solve(&p))
+                    .await?
+                    .map_err(|e| ApiError(e.into()))?;
+                metrics::solved(&sol);
+                Ok::<_, ApiError>(Arc::new(sol))
+            })
+            .await
+            .map_err(|e: Arc<ApiError>| (*e).clone())?;
+        let status = if entry.is_fresh() {
+            CacheStatus::Miss
+        } else {
+            CacheStatus::Hit
+        };
+        metrics::cache(status);
+        Ok((entry.into_value(), status))
+    }
+
+    /// A run of sweep points: cached points are taken from the cache, the rest are solved
+    /// together on one solver thread with warm starts (spec §5.5(4)) and cached one by one.
+    pub async fn solve_points(
+        &self,
+        problems: Vec<Problem>,
+    ) -> Result<Vec<(Arc<Solution>, CacheStatus)>, ApiError> {
+        let keys: Vec<String> = problems.iter().map(cache_key).collect();
+        let mut out: Vec<Option<(Arc<Solution>, CacheStatus)>> = Vec::with_capacity(keys.len());
+        let mut missing = Vec::new();
+        for (i, k) in keys.iter().enumerate() {
+            match self.cache.get(k).await {
+                Some(s) => out.push(Some((s, CacheStatus::Hit))),
+                None => {
+                    out.push(None);
+                    missing.push(i);
+                }
+            }
+        }
+        if !missing.is_empty() {
+            let todo: Vec<Problem> = missing.iter().map(|i| problems[*i]).collect();
+            let solved = self
+                .run_blocking(move || {
+                    model::sweep::solve_all(&todo, &SolveOptions::default(), false)
+                })
+                .await?;
+            for (i, r) in missing.iter().zip(solved) {
+                let sol = Arc::new(r.map_err(|e| ApiError(e.into()))?);
+                metrics::solved(&sol);
+                self.cache.insert(keys[*i].clone(), sol.clone()).await;
+                out[*i] = Some((sol, CacheStatus::Miss));
+            }
+        }
+        for o in out.iter().flatten() {
+            metrics::cache(o.1);
+        }
+        Ok(out
+            .into_iter()
+            .map(|o| o.expect("every point filled"))
+            .collect())
+    }
+}
+
+/// Runs `fut` with a deadline; past it the answer is `deadline_exceeded`.
+pub async fn with_deadline<T>(
+    deadline: Duration,
+    fut: impl std::future::Future<Output = Result<T, ApiError>>,
+) -> Result<T, ApiError> {
+    match tokio::time::timeout(deadline, fut).await {
+        Ok(r) => r,
+        Err(_) => {
+            metrics::deadline();
+            Err(ApiError::new(
+                ErrorKind::DeadlineExceeded,
+                format!("no answer within {} ms", deadline.as_millis()),
+            ))
+        }
+    }
+}

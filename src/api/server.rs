@@ -1,0 +1,237 @@
+//! Assembles both transports on one port (HTTP/1.1 JSON and h2c gRPC, optional separate gRPC
+//! port), health, reflection, grpc-web with CORS, OpenAPI + Swagger UI, and graceful shutdown.
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::extract::DefaultBodyLimit;
+use axum::http::{HeaderName, Request, header};
+use axum::response::{IntoResponse, Response};
+use axum::{Router, middleware};
+use tokio::net::TcpListener;
+use tokio::sync::watch;
+use tonic_health::ServingStatus;
+use tower_http::cors::CorsLayer;
+use utoipa::OpenApi;
+use utoipa_swagger_ui::SwaggerUi;
+
+use super::config::ServeConfig;
+use super::error::ApiError;
+use super::grpc::Grpc;
+use super::{Service, http};
+use crate::pb;
+use crate::pb::slopesteer_server::SlopesteerServer;
+use crate::wire::ErrorKind;
+
+/// Name of our gRPC service for health checks.
+pub const SERVICE_NAME: &str = "slopesteer.v1.Slopesteer";
+
+async fn fallback(req: Request<axum::body::Body>) -> Response {
+    let grpc = req
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|c| c.starts_with("application/grpc"));
+    if grpc {
+        tonic::Status::unimplemented(format!("no method {}", req.uri().path())).into_http()
+    } else {
+        ApiError::new(
+            ErrorKind::NotFound,
+            format!("no route {}", req.uri().path()),
+        )
+        .into_response()
+    }
+}
+
+async fn method_not_allowed(req: Request<axum::body::Body>) -> Response {
+    ApiError::new(
+        ErrorKind::MethodNotAllowed,
+        format!(
+            "method {} not allowed on {}",
+            req.method(),
+            req.uri().path()
+        ),
+    )
+    .into_response()
+}
+
+/// gRPC routes: our service, health, reflection v1 and v1alpha, each behind grpc-web.
+fn grpc_routes<H>(svc: Arc<Service>, health: H) -> tonic::service::Routes
+where
+    H: tower::Service<
+            axum::http::Request<tonic::body::Body>,
+            Response = axum::http::Response<tonic::body::Body>,
+            Error = std::convert::Infallible,
+        > + tonic::server::NamedService
+        + Clone
+        + Send
+        + Sync
+        + 'static,
+    H::Future: Send + 'static,
+{
+    use tower::Layer;
+    let web = tonic_web::GrpcWebLayer::new();
+    let reflection_v1 = tonic_reflection::server::Builder::configure()
+        .register_encoded_file_descriptor_set(pb::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .build_v1()
+        .expect("descriptor set is valid");
+    let reflection_v1alpha = tonic_reflection::server::Builder::configure()
+        .register_encoded_file_descriptor_set(pb::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .build_v1alpha()
+        .expect("descriptor set is valid");
+    tonic::service::Routes::new(web.layer(SlopesteerServer::new(Grpc::new(svc))))
+        .add_service(web.layer(reflection_v1))
+        .add_service(web.layer(reflection_v1alpha))
+        .add_service(web.layer(health))
+}
+
+/// The whole application router.
+pub fn app(svc: Arc<Service>, grpc: tonic::service::Routes) -> Router {
+    let cors = CorsLayer::permissive().expose_headers([
+        HeaderName::from_static("grpc-status"),
+        HeaderName::from_static("grpc-message"),
+        HeaderName::from_static("x-cache"),
+    ]);
+    let http = http::routes(svc.clone())
+        .layer(DefaultBodyLimit::max(svc.config.max_body_bytes))
+        .merge(SwaggerUi::new("/docs").url("/openapi.json", http::ApiDoc::openapi()));
+    http.merge(grpc.prepare().into_axum_router())
+        .fallback(fallback)
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(middleware::from_fn(http::observe))
+        .layer(cors)
+}
+
+/// A running server.
+#[derive(Debug)]
+pub struct Running {
+    /// Main (HTTP + gRPC) address actually bound.
+    pub addr: SocketAddr,
+    /// Separate gRPC address, when configured.
+    pub grpc_addr: Option<SocketAddr>,
+    /// The shared service state.
+    pub service: Arc<Service>,
+    stop: watch::Sender<bool>,
+    done: tokio::task::JoinHandle<()>,
+}
+
+impl Running {
+    /// Starts draining: readiness and gRPC health go NOT_SERVING, listeners stop accepting,
+    /// in-flight requests and streams finish within the drain deadline.
+    pub fn shutdown(&self) {
+        let _ = self.stop.send(true);
+    }
+
+    /// Waits until the server has stopped.
+    pub async fn stopped(self) {
+        let _ = self.done.await;
+    }
+}
+
+/// Binds and starts serving in the background.
+pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
+    super::metrics::handle();
+    let drain = Duration::from_millis(config.drain_timeout_ms);
+    let listener = TcpListener::bind(config.listen).await?;
+    let addr = listener.local_addr()?;
+    let grpc_listener = match config.grpc_listen {
+        Some(a) => Some(TcpListener::bind(a).await?),
+        None => None,
+    };
+    let grpc_addr = grpc_listener.as_ref().map(|l| l.local_addr()).transpose()?;
+    let svc = Service::new(config);
+    let (reporter, health_service) = tonic_health::server::health_reporter();
+    reporter.set_serving::<SlopesteerServer<Grpc>>().await;
+    let grpc = grpc_routes(svc.clone(), health_service);
+    let router = app(svc.clone(), grpc.clone());
+    let (stop, stop_rx) = watch::channel(false);
+    let wait = |mut rx: watch::Receiver<bool>| async move {
+        let _ = rx.wait_for(|s| *s).await;
+    };
+    let main = axum::serve(listener, router).with_graceful_shutdown(wait(stop_rx.clone()));
+    let second = grpc_listener.map(|l| {
+        let r = Router::new()
+            .merge(grpc.prepare().into_axum_router())
+            .fallback(fallback)
+            .layer(middleware::from_fn(http::observe));
+        axum::serve(l, r).with_graceful_shutdown(wait(stop_rx.clone()))
+    });
+    let svc2 = svc.clone();
+    let mut on_stop = stop_rx.clone();
+    let done = tokio::spawn(async move {
+        let drainer = async {
+            let _ = on_stop.wait_for(|s| *s).await;
+            svc2.set_draining();
+            reporter
+                .set_service_status("", ServingStatus::NotServing)
+                .await;
+            reporter.set_not_serving::<SlopesteerServer<Grpc>>().await;
+            tracing::info!("draining");
+        };
+        let serve = async {
+            match second {
+                Some(s) => {
+                    let (a, b) = tokio::join!(main.into_future(), s.into_future());
+                    a.and(b)
+                }
+                None => main.await,
+            }
+        };
+        let serve = async {
+            tokio::pin!(serve);
+            // Serve until stopped; then give in-flight work the drain deadline.
+            tokio::select! {
+                r = &mut serve => r,
+                _ = drainer => match tokio::time::timeout(drain, &mut serve).await {
+                    Ok(r) => r,
+                    Err(_) => { tracing::warn!("drain deadline passed"); Ok(()) }
+                },
+            }
+        };
+        if let Err(e) = serve.await {
+            tracing::error!(error = %e, "server error");
+        }
+    });
+    Ok(Running {
+        addr,
+        grpc_addr,
+        service: svc,
+        stop,
+        done,
+    })
+}
+
+/// Runs until SIGTERM or SIGINT, then drains (`slopesteer serve`).
+pub async fn run(config: ServeConfig) -> std::io::Result<()> {
+    let running = start(config).await?;
+    tracing::info!(addr = %running.addr, grpc = ?running.grpc_addr, "listening");
+    eprintln!(
+        "slopesteer listening on http://{} (HTTP/JSON and gRPC)",
+        running.addr
+    );
+    shutdown_signal().await;
+    running.shutdown();
+    running.stopped().await;
+    Ok(())
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! { _ = ctrl_c => {}, _ = term => {} }
+}
