@@ -86,6 +86,11 @@ impl Service {
         self.ready.load(Ordering::SeqCst)
     }
 
+    /// Solves admitted and not yet finished (running or waiting for a solver thread).
+    pub fn admitted(&self) -> usize {
+        self.config.solver_threads() + self.config.queue_depth - self.admission.available_permits()
+    }
+
     /// Marks the service as draining.
     pub fn set_draining(&self) {
         self.ready.store(false, Ordering::SeqCst);

@@ -1,0 +1,24 @@
+# Multi-stage build: Rust builder, then a small non-root runtime.
+# Build from the repository root:  docker build -f deploy/Dockerfile -t slopesteer .
+FROM rust:1.95-slim-bookworm AS builder
+WORKDIR /src
+# Dependencies first, for layer caching.
+COPY Cargo.toml Cargo.lock build.rs ./
+COPY proto ./proto
+COPY src ./src
+COPY benches ./benches
+COPY examples ./examples
+RUN cargo build --release --locked --bin slopesteer
+
+FROM debian:bookworm-slim AS runtime
+RUN apt-get update && apt-get install -y --no-install-recommends curl ca-certificates \
+    && rm -rf /var/lib/apt/lists/* \
+    && useradd --system --uid 10001 --no-create-home slopesteer
+COPY --from=builder /src/target/release/slopesteer /usr/local/bin/slopesteer
+USER 10001
+ENV SLOPESTEER_LISTEN=0.0.0.0:8080 \
+    SLOPESTEER_LOG_FORMAT=json
+EXPOSE 8080
+HEALTHCHECK --interval=10s --timeout=2s --retries=3 CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
+ENTRYPOINT ["/usr/local/bin/slopesteer"]
+CMD ["serve"]

@@ -1,0 +1,18 @@
+services:
+  slopesteer:
+    build:
+      context: ..
+      dockerfile: deploy/Dockerfile
+    image: slopesteer:latest
+    ports:
+      - "8080:8080"
+    environment:
+      SLOPESTEER_LISTEN: "0.0.0.0:8080"
+      SLOPESTEER_LOG_FORMAT: "json"
+      SLOPESTEER_CACHE_MIB: "64"
+    healthcheck:
+      test: ["CMD", "curl", "-fsS", "http://127.0.0.1:8080/healthz"]
+      interval: 10s
+      timeout: 2s
+      retries: 3
+    stop_grace_period: 25s

@@ -1,0 +1,44 @@
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: slopesteer
+  labels: { app: slopesteer }
+spec:
+  replicas: 2
+  selector:
+    matchLabels: { app: slopesteer }
+  template:
+    metadata:
+      labels: { app: slopesteer }
+    spec:
+      terminationGracePeriodSeconds: 30   # > SLOPESTEER_DRAIN_TIMEOUT_MS (20 s)
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+      containers:
+        - name: slopesteer
+          image: slopesteer:latest
+          args: ["serve"]
+          env:
+            - { name: SLOPESTEER_LISTEN, value: "0.0.0.0:8080" }
+            - { name: SLOPESTEER_LOG_FORMAT, value: "json" }
+            - { name: SLOPESTEER_WORKERS, value: "2" }
+            - { name: SLOPESTEER_DRAIN_TIMEOUT_MS, value: "20000" }
+          ports:
+            - { name: http, containerPort: 8080, protocol: TCP }
+          # Sized for two solver threads; refine from the load-test suite (issue 5).
+          resources:
+            requests: { cpu: "1", memory: "128Mi" }
+            limits: { cpu: "2", memory: "512Mi" }
+          readinessProbe:
+            httpGet: { path: /readyz, port: 8080 }
+            periodSeconds: 5
+            failureThreshold: 2
+          livenessProbe:
+            httpGet: { path: /healthz, port: 8080 }
+            periodSeconds: 10
+            failureThreshold: 3
+          startupProbe:
+            grpc: { port: 8080 }
+            periodSeconds: 2
+            failureThreshold: 15

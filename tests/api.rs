@@ -1,0 +1,522 @@
+//! Black-box tests of the running service: the real server on an ephemeral loopback port, real
+//! HTTP (reqwest) and gRPC (generated tonic client) calls.
+
+use std::time::Duration;
+
+use serde_json::{Value, json};
+use slopesteer::api::config::ServeConfig;
+use slopesteer::api::server::{Running, start};
+use slopesteer::pb;
+use slopesteer::pb::slopesteer_client::SlopesteerClient;
+use tonic::transport::Channel;
+use tonic_types::StatusExt;
+
+async fn spawn(f: impl FnOnce(&mut ServeConfig)) -> Running {
+    let mut c = ServeConfig::default_for_tests();
+    f(&mut c);
+    start(c).await.expect("server starts")
+}
+
+fn url(s: &Running, path: &str) -> String {
+    format!("http://{}{}", s.addr, path)
+}
+
+async fn grpc(s: &Running) -> SlopesteerClient<Channel> {
+    SlopesteerClient::connect(format!("http://{}", s.addr))
+        .await
+        .expect("gRPC connects")
+}
+
+fn request(slope: f64, heading: f64) -> Value {
+    json!({
+        "vehicle": { "preset": "bv206_class" },
+        "terrain": { "slope_deg": slope, "soil": { "preset": "dry_sand" } },
+        "operating_point": { "heading_deg": heading, "articulation_deg": 20 },
+        "model": { "preset": "paper" }
+    })
+}
+
+fn pb_request(slope: f64, heading: f64) -> pb::SolveRequest {
+    pb::SolveRequest {
+        vehicle: Some(pb::Vehicle {
+            preset: Some("bv206_class".into()),
+            ..Default::default()
+        }),
+        terrain: Some(pb::Terrain {
+            slope_deg: Some(slope),
+            soil: Some(pb::Soil {
+                preset: Some("dry_sand".into()),
+                ..Default::default()
+            }),
+        }),
+        operating_point: Some(pb::OperatingPoint {
+            heading_deg: Some(heading),
+            articulation_deg: Some(20.0),
+            ..Default::default()
+        }),
+        model: Some(pb::Model {
+            preset: Some("paper".into()),
+            ..Default::default()
+        }),
+    }
+}
+
+async fn post(s: &Running, path: &str, body: &Value) -> reqwest::Response {
+    reqwest::Client::new()
+        .post(url(s, path))
+        .json(body)
+        .send()
+        .await
+        .unwrap()
+}
+
+/// A long uncached job: a 3000-point FJH sweep (each point a quadrature solve).
+fn slow_sweep() -> Value {
+    let mut r = request(10.0, 0.0);
+    r["model"]["shear_law"] = json!("fjh");
+    r["operating_point"]
+        .as_object_mut()
+        .unwrap()
+        .remove("heading_deg");
+    r["sweep"] = json!({ "parameter": "heading_deg", "from": 0.0, "to": 359.0, "step": 0.12 });
+    r
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn http_solve_then_cache_hit() {
+    let s = spawn(|_| {}).await;
+    // Arrange / Act
+    let r1 = post(&s, "/v1/solve", &request(10.0, 60.0)).await;
+    assert_eq!(r1.status(), 200);
+    assert_eq!(r1.headers()["x-cache"], "miss");
+    let b1: Value = r1.json().await.unwrap();
+    let r2 = post(&s, "/v1/solve", &request(10.0, 60.0)).await;
+    assert_eq!(r2.headers()["x-cache"], "hit");
+    let b2: Value = r2.json().await.unwrap();
+    // Assert
+    assert_eq!(b1, b2);
+    assert_eq!(b1["status"], "ok");
+    assert!((b1["tracks"][0]["tractive_force_n"].as_f64().unwrap() - 8421.4).abs() < 5.0);
+    // The same meaning written out in full shares the entry.
+    let full: Value = serde_json::from_str(include_str!("../examples/solve_request.json")).unwrap();
+    assert_eq!(
+        post(&s, "/v1/solve", &full).await.headers()["x-cache"],
+        "hit"
+    );
+    let m = reqwest::get(url(&s, "/metrics"))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(
+        m.contains("slopesteer_cache_requests_total{result=\"hit\"}"),
+        "{m}"
+    );
+    assert!(m.contains("slopesteer_request_duration_seconds"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn grpc_and_http_give_identical_numbers() {
+    let s = spawn(|_| {}).await;
+    let mut c = grpc(&s).await;
+    for (slope, heading) in [(10.0, 60.0), (15.0, 200.0), (40.0, 0.0)] {
+        let g = c.solve(pb_request(slope, heading)).await.unwrap();
+        let cache = g
+            .metadata()
+            .get("x-cache")
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .to_string();
+        let g = g.into_inner();
+        let h: Value = post(&s, "/v1/solve", &request(slope, heading))
+            .await
+            .json()
+            .await
+            .unwrap();
+        assert_eq!(h["status"], g.status.as_str());
+        assert_eq!(h["feasible"], g.feasible);
+        assert!(cache == "miss" || cache == "hit");
+        if g.status == "ok" {
+            for (i, t) in g.tracks.iter().enumerate() {
+                assert_eq!(
+                    h["tracks"][i]["tractive_force_n"].as_f64(),
+                    t.tractive_force_n
+                );
+                assert_eq!(
+                    h["tracks"][i]["lateral_force_n"].as_f64(),
+                    t.lateral_force_n
+                );
+            }
+            let v = g.vehicle.unwrap();
+            assert_eq!(
+                h["vehicle"]["steering_moment_n_m"].as_f64(),
+                v.steering_moment_n_m
+            );
+            assert_eq!(h["vehicle"]["radius_m"].as_f64(), v.radius_m);
+        } else {
+            assert!(g.tracks[0].tractive_force_n.is_none());
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sweeps_keep_order_on_both_transports() {
+    let s = spawn(|_| {}).await;
+    let mut r = request(10.0, 0.0);
+    r["sweep"] = json!({ "parameter": "heading_deg", "from": 0, "to": 360, "step": 15 });
+    let b: Value = post(&s, "/v1/sweep", &r).await.json().await.unwrap();
+    let pts = b["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 25);
+    // NDJSON, streamed point by point; overlapping points now come from the cache.
+    let resp = reqwest::Client::new()
+        .post(url(&s, "/v1/sweep"))
+        .header("accept", "application/x-ndjson")
+        .json(&r)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(resp.headers()["content-type"], "application/x-ndjson");
+    let text = resp.text().await.unwrap();
+    let lines: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 25);
+    for (k, l) in lines.iter().enumerate() {
+        assert_eq!(l["value"].as_f64().unwrap(), 15.0 * k as f64);
+        assert_eq!(l["result"], pts[k]["result"]);
+    }
+    let mut c = grpc(&s).await;
+    let req = pb::SweepRequest {
+        base: Some(pb_request(10.0, 0.0)),
+        sweep: Some(pb::SweepSpec {
+            parameter: "heading_deg".into(),
+            from: Some(0.0),
+            to: Some(360.0),
+            step: Some(15.0),
+            ..Default::default()
+        }),
+    };
+    let mut stream = c.sweep(req).await.unwrap().into_inner();
+    let mut k = 0;
+    while let Some(p) = stream.message().await.unwrap() {
+        assert_eq!(p.index, k);
+        assert_eq!(
+            p.value,
+            Some(pb::sweep_point::Value::Number(15.0 * k as f64))
+        );
+        let res = p.result.unwrap();
+        assert_eq!(
+            pts[k as usize]["result"]["vehicle"]["radius_m"].as_f64(),
+            res.vehicle.unwrap().radius_m
+        );
+        k += 1;
+    }
+    assert_eq!(k, 25);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn presets_health_and_reflection() {
+    let s = spawn(|_| {}).await;
+    let p: Value = reqwest::get(url(&s, "/v1/presets"))
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(p["vehicle"]["bv206_class"]["front"]["mass_kg"], 3000.0);
+    assert_eq!(p["soil"].as_object().unwrap().len(), 15);
+    let one = reqwest::get(url(&s, "/v1/presets/soil/snow_us"))
+        .await
+        .unwrap();
+    assert_eq!(one.status(), 200);
+    let missing = reqwest::get(url(&s, "/v1/presets/soil/mud")).await.unwrap();
+    assert_eq!(missing.status(), 404);
+    assert_eq!(missing.json::<Value>().await.unwrap()["error"], "not_found");
+    assert_eq!(
+        reqwest::get(url(&s, "/healthz")).await.unwrap().status(),
+        200
+    );
+    assert_eq!(
+        reqwest::get(url(&s, "/readyz")).await.unwrap().status(),
+        200
+    );
+    let docs = reqwest::get(url(&s, "/docs/")).await.unwrap();
+    assert_eq!(docs.status(), 200);
+    assert!(docs.text().await.unwrap().contains("swagger"));
+    let api: Value = reqwest::get(url(&s, "/openapi.json"))
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(api["openapi"], "3.1.0");
+    assert!(api["paths"]["/v1/solve"]["post"].is_object());
+
+    let mut c = grpc(&s).await;
+    let l = c
+        .list_presets(pb::ListPresetsRequest {
+            kind: "model".into(),
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(l.presets.len(), 2);
+
+    let ch = Channel::from_shared(format!("http://{}", s.addr))
+        .unwrap()
+        .connect()
+        .await
+        .unwrap();
+    let mut health = tonic_health::pb::health_client::HealthClient::new(ch.clone());
+    for service in ["", "slopesteer.v1.Slopesteer"] {
+        let r = health
+            .check(tonic_health::pb::HealthCheckRequest {
+                service: service.into(),
+            })
+            .await
+            .unwrap()
+            .into_inner();
+        assert_eq!(
+            r.status,
+            tonic_health::pb::health_check_response::ServingStatus::Serving as i32
+        );
+    }
+    use tonic_reflection::pb::v1::server_reflection_client::ServerReflectionClient;
+    use tonic_reflection::pb::v1::{
+        ServerReflectionRequest, server_reflection_request::MessageRequest,
+        server_reflection_response::MessageResponse,
+    };
+    let mut refl = ServerReflectionClient::new(ch);
+    let req = ServerReflectionRequest {
+        host: String::new(),
+        message_request: Some(MessageRequest::ListServices(String::new())),
+    };
+    let mut resp = refl
+        .server_reflection_info(futures::stream::iter([req]))
+        .await
+        .unwrap()
+        .into_inner();
+    let msg = resp.message().await.unwrap().unwrap();
+    let Some(MessageResponse::ListServicesResponse(list)) = msg.message_response else {
+        panic!("list")
+    };
+    let names: Vec<String> = list.service.into_iter().map(|s| s.name).collect();
+    assert!(
+        names.contains(&"slopesteer.v1.Slopesteer".to_string()),
+        "{names:?}"
+    );
+    assert!(
+        names.contains(&"grpc.health.v1.Health".to_string()),
+        "{names:?}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_error_class_on_both_transports() {
+    let s = spawn(|c| c.max_body_bytes = 4096).await;
+    let client = reqwest::Client::new();
+    // 400 with the violated field.
+    let mut bad = request(10.0, 0.0);
+    bad["terrain"]["slope_deg"] = json!(75);
+    let r = post(&s, "/v1/solve", &bad).await;
+    assert_eq!(r.status(), 400);
+    let e: Value = r.json().await.unwrap();
+    assert_eq!(e["error"], "invalid_argument");
+    assert_eq!(e["violations"][0]["field"], "terrain.slope_deg");
+    // Malformed JSON: 400, a position, no violations.
+    let r = client
+        .post(url(&s, "/v1/solve"))
+        .header("content-type", "application/json")
+        .body("{\"vehicle\":")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 400);
+    let e: Value = r.json().await.unwrap();
+    assert!(e["message"].as_str().unwrap().contains("line 1"));
+    assert_eq!(e["violations"], json!([]));
+    // 415, 413, 404, 405: all in the error shape.
+    let r = client
+        .post(url(&s, "/v1/solve"))
+        .header("content-type", "text/plain")
+        .body("{}")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 415);
+    assert_eq!(
+        r.json::<Value>().await.unwrap()["error"],
+        "unsupported_media_type"
+    );
+    let big = json!({ "pad": "x".repeat(8000) });
+    let r = post(&s, "/v1/solve", &big).await;
+    assert_eq!(r.status(), 413);
+    assert_eq!(
+        r.json::<Value>().await.unwrap()["error"],
+        "payload_too_large"
+    );
+    let r = client.get(url(&s, "/v2/nothing")).send().await.unwrap();
+    assert_eq!(r.status(), 404);
+    assert_eq!(r.json::<Value>().await.unwrap()["error"], "not_found");
+    let r = client.delete(url(&s, "/v1/solve")).send().await.unwrap();
+    assert_eq!(r.status(), 405);
+    assert_eq!(
+        r.json::<Value>().await.unwrap()["error"],
+        "method_not_allowed"
+    );
+    // gRPC: INVALID_ARGUMENT with BadRequest field violations.
+    let mut c = grpc(&s).await;
+    let mut req = pb_request(75.0, 0.0);
+    req.operating_point.as_mut().unwrap().radius_m = Some(10.0);
+    let st = c.solve(req).await.unwrap_err();
+    assert_eq!(st.code(), tonic::Code::InvalidArgument);
+    let br = st.get_details_bad_request().expect("BadRequest details");
+    let fields: Vec<&str> = br
+        .field_violations
+        .iter()
+        .map(|v| v.field.as_str())
+        .collect();
+    assert_eq!(fields, ["operating_point"], "both modes given");
+    let st = c.solve(pb_request(75.0, 0.0)).await.unwrap_err();
+    let br = st.get_details_bad_request().unwrap();
+    assert_eq!(br.field_violations[0].field, "terrain.slope_deg");
+    assert!(br.field_violations[0].description.contains("[0, 60)"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn saturated_pool_sheds_with_503_and_resource_exhausted() {
+    let s = spawn(|c| {
+        c.workers = 1;
+        c.queue_depth = 0;
+    })
+    .await;
+    let slow = tokio::spawn({
+        let u = url(&s, "/v1/sweep");
+        async move {
+            reqwest::Client::new()
+                .post(u)
+                .json(&slow_sweep())
+                .send()
+                .await
+                .unwrap()
+                .status()
+        }
+    });
+    // Wait (bounded) until the slow sweep holds the only solver slot, then ask something new.
+    for _ in 0..500 {
+        if s.service.admitted() > 0 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+    assert_eq!(s.service.admitted(), 1, "the slow sweep is running");
+    let r = post(&s, "/v1/solve", &request(11.0, 33.0)).await;
+    assert_eq!(r.status(), 503);
+    assert_eq!(r.headers()["retry-after"], "1");
+    assert_eq!(r.json::<Value>().await.unwrap()["error"], "overloaded");
+    let mut c = grpc(&s).await;
+    let st = c.solve(pb_request(11.5, 34.0)).await.unwrap_err();
+    assert_eq!(st.code(), tonic::Code::ResourceExhausted);
+    assert_eq!(
+        slow.await.unwrap(),
+        200,
+        "the accepted request still gets its answer"
+    );
+    // And the service recovers.
+    assert_eq!(
+        post(&s, "/v1/solve", &request(11.0, 33.0)).await.status(),
+        200
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn deadlines_give_504_and_deadline_exceeded() {
+    let s = spawn(|c| c.request_timeout_ms = 50).await;
+    let r = post(&s, "/v1/sweep", &slow_sweep()).await;
+    assert_eq!(r.status(), 504);
+    assert_eq!(
+        r.json::<Value>().await.unwrap()["error"],
+        "deadline_exceeded"
+    );
+    let s2 = spawn(|_| {}).await;
+    let mut c = grpc(&s2).await;
+    let mut req = tonic::Request::new(pb::SweepRequest {
+        base: Some(pb_request(10.0, 0.0)),
+        sweep: Some(pb::SweepSpec {
+            parameter: "speed_m_per_s".into(),
+            from: Some(0.0),
+            to: Some(10.0),
+            step: Some(0.002),
+            ..Default::default()
+        }),
+    });
+    req.get_mut()
+        .base
+        .as_mut()
+        .unwrap()
+        .model
+        .as_mut()
+        .unwrap()
+        .shear_law = pb::ShearLaw::Fjh as i32;
+    req.set_timeout(Duration::from_millis(50));
+    let res = c.sweep(req).await;
+    let code = match res {
+        Err(st) => st.code(),
+        Ok(stream) => {
+            let mut stream = stream.into_inner();
+            loop {
+                match stream.message().await {
+                    Ok(Some(_)) => continue,
+                    Ok(None) => panic!("a 5000-point FJH sweep cannot finish in 50 ms"),
+                    Err(st) => break st.code(),
+                }
+            }
+        }
+    };
+    assert_eq!(code, tonic::Code::DeadlineExceeded);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn shutdown_lets_in_flight_requests_finish() {
+    let s = spawn(|c| c.drain_timeout_ms = 20_000).await;
+    let u = url(&s, "/v1/sweep");
+    let mut inflight = Vec::new();
+    for k in 0..3 {
+        let u = u.clone();
+        let mut body = slow_sweep();
+        let step = 1.0 + k as f64 * 0.01;
+        body["sweep"]["step"] = json!(step);
+        let expected = (359.0f64 / step + 1e-9).floor() as usize + 1;
+        inflight.push(tokio::spawn(async move {
+            let r = reqwest::Client::new()
+                .post(u)
+                .json(&body)
+                .send()
+                .await
+                .unwrap();
+            let status = r.status();
+            let v: Value = r.json().await.unwrap();
+            (
+                status,
+                v["points"].as_array().map(|a| a.len()).unwrap_or(0),
+                expected,
+            )
+        }));
+    }
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let svc = s.service.clone();
+    s.shutdown();
+    tokio::time::sleep(Duration::from_millis(20)).await;
+    assert!(!svc.is_ready(), "readiness goes false while draining");
+    for h in inflight {
+        let (status, n, expected) = h.await.unwrap();
+        assert_eq!(status, 200);
+        assert_eq!(n, expected, "the full answer");
+    }
+    tokio::time::timeout(Duration::from_secs(30), s.stopped())
+        .await
+        .expect("stops after draining");
+}
