@@ -8,6 +8,7 @@ use std::time::Duration;
 use axum::extract::DefaultBodyLimit;
 use axum::http::{HeaderName, Request, header};
 use axum::response::{IntoResponse, Response};
+use axum::serve::ListenerExt;
 use axum::{Router, middleware};
 use tokio::net::TcpListener;
 use tokio::sync::watch;
@@ -151,13 +152,19 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
     let wait = |mut rx: watch::Receiver<bool>| async move {
         let _ = rx.wait_for(|s| *s).await;
     };
-    let main = axum::serve(listener, router).with_graceful_shutdown(wait(stop_rx.clone()));
+    // TCP_NODELAY: small gRPC frames must not wait for Nagle/delayed-ACK (~40 ms on loopback).
+    let nodelay = |l: TcpListener| {
+        l.tap_io(|tcp| {
+            let _ = tcp.set_nodelay(true);
+        })
+    };
+    let main = axum::serve(nodelay(listener), router).with_graceful_shutdown(wait(stop_rx.clone()));
     let second = grpc_listener.map(|l| {
         let r = Router::new()
             .merge(grpc.prepare().into_axum_router())
             .fallback(fallback)
             .layer(middleware::from_fn(http::observe));
-        axum::serve(l, r).with_graceful_shutdown(wait(stop_rx.clone()))
+        axum::serve(nodelay(l), r).with_graceful_shutdown(wait(stop_rx.clone()))
     });
     let svc2 = svc.clone();
     let mut on_stop = stop_rx.clone();
