@@ -520,3 +520,47 @@ async fn shutdown_lets_in_flight_requests_finish() {
         .await
         .expect("stops after draining");
 }
+
+/// grpc-web over HTTP/1.1 (what a browser sends): a length-prefixed protobuf frame in, the
+/// answer frame and a trailer frame with `grpc-status: 0` out, with CORS headers exposed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn grpc_web_over_http1() {
+    use prost::Message;
+    let s = spawn(|_| {}).await;
+    let msg = pb_request(10.0, 60.0).encode_to_vec();
+    let mut frame = vec![0u8];
+    frame.extend_from_slice(&(msg.len() as u32).to_be_bytes());
+    frame.extend_from_slice(&msg);
+    let r = reqwest::Client::builder()
+        .http1_only()
+        .build()
+        .unwrap()
+        .post(url(&s, "/slopesteer.v1.Slopesteer/Solve"))
+        .header("content-type", "application/grpc-web+proto")
+        .header("x-grpc-web", "1")
+        .header("origin", "http://example.test")
+        .body(frame)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    assert_eq!(r.headers()["access-control-allow-origin"], "*");
+    assert!(
+        r.headers()["access-control-expose-headers"]
+            .to_str()
+            .unwrap()
+            .contains("grpc-status")
+    );
+    let body = r.bytes().await.unwrap();
+    assert_eq!(body[0], 0, "first a data frame");
+    let len = u32::from_be_bytes(body[1..5].try_into().unwrap()) as usize;
+    let answer = pb::SolveResponse::decode(&body[5..5 + len]).unwrap();
+    assert_eq!(answer.status, "ok");
+    let trailer = &body[5 + len..];
+    assert_eq!(trailer[0] & 0x80, 0x80, "then a trailer frame");
+    let text = String::from_utf8_lossy(&trailer[5..]).to_lowercase();
+    assert!(
+        text.contains("grpc-status:0") || text.contains("grpc-status: 0"),
+        "{text}"
+    );
+}

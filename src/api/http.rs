@@ -13,6 +13,7 @@ use axum::routing::{get, post};
 use axum::{Json, Router};
 use futures::StreamExt;
 use serde_json::{Value, json};
+use tracing::Instrument;
 
 use super::error::ApiError;
 use super::{CacheStatus, Service, metrics, with_deadline};
@@ -259,11 +260,7 @@ pub async fn observe(req: Request, next: Next) -> Response {
         });
     let transport = if grpc { "grpc" } else { "http" };
     let span = tracing::info_span!("request", transport, route = %route, method = %req.method());
-    let resp = {
-        let _e = span.enter();
-        next.run(req)
-    }
-    .await;
+    let resp = next.run(req).instrument(span.clone()).await;
     let status = resp.status().as_u16().to_string();
     let secs = started.elapsed().as_secs_f64();
     let cache = resp

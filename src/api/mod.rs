@@ -144,6 +144,12 @@ impl Service {
                     .await?
                     .map_err(|e| ApiError(e.into()))?;
                 metrics::solved(&sol);
+                tracing::info!(
+                    status = sol.status.name(),
+                    iterations = sol.solver.iterations,
+                    evaluations = sol.solver.evaluations,
+                    "solved"
+                );
                 Ok::<_, ApiError>(Arc::new(sol))
             })
             .await
