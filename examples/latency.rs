@@ -29,28 +29,7 @@ fn body(heading: f64) -> serde_json::Value {
 }
 
 fn pb_req(heading: f64) -> pb::SolveRequest {
-    pb::SolveRequest {
-        vehicle: Some(pb::Vehicle {
-            preset: Some("bv206_class".into()),
-            ..Default::default()
-        }),
-        terrain: Some(pb::Terrain {
-            slope_deg: Some(10.0),
-            soil: Some(pb::Soil {
-                preset: Some("dry_sand".into()),
-                ..Default::default()
-            }),
-        }),
-        operating_point: Some(pb::OperatingPoint {
-            heading_deg: Some(heading),
-            articulation_deg: Some(20.0),
-            ..Default::default()
-        }),
-        model: Some(pb::Model {
-            preset: Some("paper".into()),
-            ..Default::default()
-        }),
-    }
+    slopesteer::api::grpc::preset_request("bv206_class", "dry_sand", "paper", 10.0, heading, 20.0)
 }
 
 #[tokio::main(flavor = "current_thread")]

@@ -37,28 +37,7 @@ fn request(slope: f64, heading: f64) -> Value {
 }
 
 fn pb_request(slope: f64, heading: f64) -> pb::SolveRequest {
-    pb::SolveRequest {
-        vehicle: Some(pb::Vehicle {
-            preset: Some("bv206_class".into()),
-            ..Default::default()
-        }),
-        terrain: Some(pb::Terrain {
-            slope_deg: Some(slope),
-            soil: Some(pb::Soil {
-                preset: Some("dry_sand".into()),
-                ..Default::default()
-            }),
-        }),
-        operating_point: Some(pb::OperatingPoint {
-            heading_deg: Some(heading),
-            articulation_deg: Some(20.0),
-            ..Default::default()
-        }),
-        model: Some(pb::Model {
-            preset: Some("paper".into()),
-            ..Default::default()
-        }),
-    }
+    slopesteer::api::grpc::preset_request("bv206_class", "dry_sand", "paper", slope, heading, 20.0)
 }
 
 async fn post(s: &Running, path: &str, body: &Value) -> reqwest::Response {

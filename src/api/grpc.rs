@@ -59,6 +59,40 @@ fn enum_name(field: &str, v: i32, names: &[&str]) -> Result<Option<String>, Wire
     }
 }
 
+/// A protobuf SolveRequest built from preset names and a mode-A operating point (for clients:
+/// the load generator, examples, tests).
+pub fn preset_request(
+    vehicle: &str,
+    soil: &str,
+    model: &str,
+    slope_deg: f64,
+    heading_deg: f64,
+    articulation_deg: f64,
+) -> pb::SolveRequest {
+    pb::SolveRequest {
+        vehicle: Some(pb::Vehicle {
+            preset: Some(vehicle.into()),
+            ..Default::default()
+        }),
+        terrain: Some(pb::Terrain {
+            slope_deg: Some(slope_deg),
+            soil: Some(pb::Soil {
+                preset: Some(soil.into()),
+                ..Default::default()
+            }),
+        }),
+        operating_point: Some(pb::OperatingPoint {
+            heading_deg: Some(heading_deg),
+            articulation_deg: Some(articulation_deg),
+            ..Default::default()
+        }),
+        model: Some(pb::Model {
+            preset: Some(model.into()),
+            ..Default::default()
+        }),
+    }
+}
+
 /// A protobuf SolveRequest as api.md JSON (only the fields that were given).
 pub fn request_json(r: &pb::SolveRequest) -> Result<Value, WireError> {
     let mut root = Map::new();
