@@ -1,6 +1,6 @@
-//! Command line: `slopesteer solve [FILE|-]` and `slopesteer sweep [FILE|-]` (issue 2).
+//! Command line: `slopesteer solve|sweep|traverse|envelope|costmap [FILE|-]`.
 //!
-//! Both read api.md JSON and print the answer JSON on stdout. Exit 0 when the question was
+//! Each reads api.md JSON and prints the answer JSON on stdout. Exit 0 when the question was
 //! answered (an infeasible turn is an answer), 2 with the api.md error JSON on stderr for invalid
 //! input, 1 when the input cannot be read.
 
@@ -12,6 +12,11 @@ use clap::{Parser, Subcommand};
 use crate::model::{self, SolveOptions};
 use crate::wire::response::SolveResponse;
 use crate::wire::sweep::{DEFAULT_MAX_POINTS, SweepPointOut, SweepResponse, parse_sweep_request};
+use crate::wire::traverse::{
+    CellOut, DEFAULT_MAX_CELLS, EnvelopeResponse, TraversabilityResponse, costgrid_binary,
+    costgrid_response, envelope_response, parse_costgrid_request, parse_envelope_request,
+    parse_traversability_request,
+};
 use crate::wire::{WireError, request::parse_solve_request};
 
 /// Steady slope steering of articulated tracked vehicles.
@@ -42,6 +47,35 @@ pub enum Command {
         /// Most points allowed.
         #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
         max_points: usize,
+    },
+    /// Verdicts for a traversability request `{ vehicle, terrain: { soil }, model, cells,
+    /// soil_uncertainty? }`: prints `{ cells }` in request order.
+    Traverse {
+        /// Request file, or `-` (default) for standard input.
+        #[arg(default_value = "-")]
+        input: PathBuf,
+        /// Most cells allowed (and cells × (samples + 1) under uncertain soil).
+        #[arg(long, default_value_t = DEFAULT_MAX_CELLS)]
+        max_cells: usize,
+    },
+    /// Envelope: per heading the largest feasible slope (or, with `"quantity": "min_radius"`,
+    /// the smallest feasible radius); prints `{ quantity, points }`.
+    Envelope {
+        /// Request file, or `-` (default) for standard input.
+        #[arg(default_value = "-")]
+        input: PathBuf,
+    },
+    /// Cost layer: a heading × slope grid; prints the JSON grid, or writes the binary grid.
+    Costmap {
+        /// Request file, or `-` (default) for standard input.
+        #[arg(default_value = "-")]
+        input: PathBuf,
+        /// Write the binary grid (float32, NaN = lethal) to this file instead of JSON to stdout.
+        #[arg(long)]
+        binary: Option<PathBuf>,
+        /// Most cells allowed.
+        #[arg(long, default_value_t = DEFAULT_MAX_CELLS)]
+        max_cells: usize,
     },
 }
 
@@ -80,12 +114,50 @@ pub fn sweep_json(text: &[u8], max_points: usize) -> Result<SweepResponse, WireE
     })
 }
 
+/// Verdicts of a traversability request given as JSON text (parallel chunks).
+pub fn traverse_json(text: &[u8], max_cells: usize) -> Result<TraversabilityResponse, WireError> {
+    let parsed = parse_traversability_request(text, max_cells)?;
+    let opts = SolveOptions::default();
+    let cells = match &parsed.setup.uncertainty {
+        None => model::traverse::verdicts(&parsed.cells, &opts, true)
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| v.map(|v| CellOut::of(i, &v)).map_err(WireError::from))
+            .collect::<Result<Vec<_>, _>>()?,
+        Some(u) => model::uncertain::probabilities(&parsed.cells, u, &opts, true)?
+            .iter()
+            .enumerate()
+            .map(|(i, p)| CellOut::of_probability(i, p))
+            .collect(),
+    };
+    Ok(TraversabilityResponse { cells })
+}
+
+/// The envelope of a request given as JSON text (headings in parallel).
+pub fn envelope_json(text: &[u8]) -> Result<EnvelopeResponse, WireError> {
+    use crate::wire::traverse::Quantity;
+    let parsed = parse_envelope_request(text)?;
+    let h = parsed.headings_rad();
+    let b = match parsed.quantity {
+        Quantity::MaxSlope => {
+            model::envelope::slope_envelope(&parsed.base, &h, &parsed.options, true)?
+        }
+        Quantity::MinRadius => {
+            model::envelope::radius_envelope(&parsed.base, &h, &parsed.options, true)?
+        }
+    };
+    Ok(envelope_response(parsed.quantity, &parsed.headings_deg, &b))
+}
+
 /// Runs the CLI; returns the process exit code.
 pub fn run(cli: Cli) -> i32 {
-    let (path, out) = match &cli.command {
+    let path = match &cli.command {
         Command::Serve(config) => return serve(config.clone()),
-        Command::Solve { input } => (input, None),
-        Command::Sweep { input, max_points } => (input, Some(*max_points)),
+        Command::Solve { input }
+        | Command::Sweep { input, .. }
+        | Command::Traverse { input, .. }
+        | Command::Envelope { input }
+        | Command::Costmap { input, .. } => input,
     };
     let text = match read_input(path) {
         Ok(t) => t,
@@ -94,13 +166,25 @@ pub fn run(cli: Cli) -> i32 {
             return 1;
         }
     };
-    let answer = match out {
-        None => solve_json(&text).and_then(|r| to_json(&r)),
-        Some(max) => sweep_json(&text, max).and_then(|r| to_json(&r)),
+    let answer = match &cli.command {
+        Command::Serve(_) => unreachable!("handled above"),
+        Command::Solve { .. } => solve_json(&text).and_then(|r| to_json(&r)),
+        Command::Sweep { max_points, .. } => {
+            sweep_json(&text, *max_points).and_then(|r| to_json(&r))
+        }
+        Command::Traverse { max_cells, .. } => {
+            traverse_json(&text, *max_cells).and_then(|r| to_json(&r))
+        }
+        Command::Envelope { .. } => envelope_json(&text).and_then(|r| to_json(&r)),
+        Command::Costmap {
+            binary, max_cells, ..
+        } => costmap(&text, *max_cells, binary.as_ref()),
     };
     match answer {
         Ok(json) => {
-            println!("{json}");
+            use std::io::Write;
+            // A closed pipe (`| head`) is not a failure of the answer.
+            let _ = writeln!(std::io::stdout().lock(), "{json}");
             0
         }
         Err(e) => {
@@ -109,6 +193,37 @@ pub fn run(cli: Cli) -> i32 {
                 serde_json::to_string_pretty(&e.body()).unwrap_or_else(|_| e.to_string())
             );
             2
+        }
+    }
+}
+
+/// The cost layer: JSON text, or the binary grid written to `binary` (then a one-line summary).
+fn costmap(text: &[u8], max_cells: usize, binary: Option<&PathBuf>) -> Result<String, WireError> {
+    let parsed = parse_costgrid_request(text, max_cells)?;
+    let g = model::costgrid::cost_grid(
+        &parsed.base,
+        &parsed.headings_rad(),
+        &parsed.slopes_rad(),
+        parsed.kind,
+        &SolveOptions::default(),
+        true,
+    )?;
+    match binary {
+        None => to_json(&costgrid_response(&parsed, &g)),
+        Some(path) => {
+            let bytes = costgrid_binary(&parsed, &g);
+            std::fs::write(path, &bytes).map_err(|e| {
+                WireError::new(
+                    crate::wire::ErrorKind::Internal,
+                    format!("cannot write {}: {e}", path.display()),
+                )
+            })?;
+            to_json(&serde_json::json!({
+                "written": path.display().to_string(),
+                "bytes": bytes.len(),
+                "rows": parsed.headings_deg.len(),
+                "cols": parsed.slopes_deg.len(),
+            }))
         }
     }
 }

@@ -1,31 +1,16 @@
 //! Black-box tests of the running service: the real server on an ephemeral loopback port, real
 //! HTTP (reqwest) and gRPC (generated tonic client) calls.
 
+mod common;
+
 use std::time::Duration;
 
+use common::server::{grpc, post, spawn, url};
+
 use serde_json::{Value, json};
-use slopesteer::api::config::ServeConfig;
-use slopesteer::api::server::{Running, start};
 use slopesteer::pb;
-use slopesteer::pb::slopesteer_client::SlopesteerClient;
 use tonic::transport::Channel;
 use tonic_types::StatusExt;
-
-async fn spawn(f: impl FnOnce(&mut ServeConfig)) -> Running {
-    let mut c = ServeConfig::default_for_tests();
-    f(&mut c);
-    start(c).await.expect("server starts")
-}
-
-fn url(s: &Running, path: &str) -> String {
-    format!("http://{}{}", s.addr, path)
-}
-
-async fn grpc(s: &Running) -> SlopesteerClient<Channel> {
-    SlopesteerClient::connect(format!("http://{}", s.addr))
-        .await
-        .expect("gRPC connects")
-}
 
 fn request(slope: f64, heading: f64) -> Value {
     json!({
@@ -38,15 +23,6 @@ fn request(slope: f64, heading: f64) -> Value {
 
 fn pb_request(slope: f64, heading: f64) -> pb::SolveRequest {
     slopesteer::api::grpc::preset_request("bv206_class", "dry_sand", "paper", slope, heading, 20.0)
-}
-
-async fn post(s: &Running, path: &str, body: &Value) -> reqwest::Response {
-    reqwest::Client::new()
-        .post(url(s, path))
-        .json(body)
-        .send()
-        .await
-        .unwrap()
 }
 
 /// A long uncached job: a 3000-point FJH sweep (each point a quadrature solve).

@@ -94,3 +94,57 @@ fn sweep_streams_points_in_order() {
     assert_eq!(code, 0);
     assert_eq!(v["points"][1]["value"], "snow_us");
 }
+
+fn example(name: &str) -> String {
+    format!("{}/examples/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn traverse_envelope_and_costmap_answer_their_examples() {
+    let (code, v, _) = run(&["traverse", &example("traverse_request.json")], "");
+    assert_eq!(code, 0);
+    let factors: Vec<&str> = v["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["limiting_factor"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        factors,
+        ["none", "slide", "slide", "steer_angle_limit", "none"]
+    );
+
+    let (code, v, _) = run(&["envelope", &example("envelope_request.json")], "");
+    assert_eq!(code, 0);
+    assert_eq!(v["quantity"], "max_slope");
+    assert_eq!(v["points"].as_array().unwrap().len(), 72);
+
+    let out = std::env::temp_dir().join(format!("slopesteer-cli-{}.bin", std::process::id()));
+    let out_s = out.to_str().unwrap();
+    let (code, v, _) = run(
+        &[
+            "costmap",
+            &example("costmap_request.json"),
+            "--binary",
+            out_s,
+        ],
+        "",
+    );
+    assert_eq!(code, 0);
+    let bytes = std::fs::read(&out).unwrap();
+    let _ = std::fs::remove_file(&out);
+    assert_eq!(v["bytes"].as_u64(), Some(bytes.len() as u64));
+    let (header, costs) = slopesteer::wire::traverse::read_costgrid_binary(&bytes).unwrap();
+    assert_eq!(costs.len(), 72 * 31);
+    assert_eq!(header["cost"], "traction_effort");
+}
+
+#[test]
+fn traverse_rejects_a_bad_cell_with_exit_2() {
+    let body = r#"{"vehicle":{"preset":"bv206_class"},"terrain":{"soil":{"preset":"dry_sand"}},
+        "model":{"preset":"paper"},"cells":[{"slope_deg":5,"heading_deg":0}]}"#;
+    let (code, _, err) = run(&["traverse"], body);
+    assert_eq!(code, 2);
+    let e: Value = serde_json::from_str(&err).unwrap();
+    assert_eq!(e["violations"][0]["field"], "cells[0]");
+}

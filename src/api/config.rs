@@ -39,6 +39,13 @@ pub struct ServeConfig {
     /// Most points in one sweep.
     #[arg(long, env = "SLOPESTEER_MAX_SWEEP_POINTS", default_value_t = 10_000)]
     pub max_sweep_points: usize,
+    /// Most cells in one traversability request or stream (and `cells × (samples + 1)` under
+    /// uncertain soil, and headings × slopes of a cost layer).
+    #[arg(long, env = "SLOPESTEER_MAX_BATCH_CELLS", default_value_t = 100_000)]
+    pub max_batch_cells: usize,
+    /// Largest body of a traversability request (HTTP) or gRPC message, bytes.
+    #[arg(long, env = "SLOPESTEER_MAX_BATCH_BODY_BYTES", default_value_t = 32 << 20)]
+    pub max_batch_body_bytes: usize,
     /// Default per-request deadline for HTTP (gRPC honours `grpc-timeout`), ms.
     #[arg(long, env = "SLOPESTEER_REQUEST_TIMEOUT_MS", default_value_t = 10_000)]
     pub request_timeout_ms: u64,
@@ -64,6 +71,8 @@ impl ServeConfig {
             queue_depth: 64,
             max_body_bytes: 1 << 20,
             max_sweep_points: 10_000,
+            max_batch_cells: 100_000,
+            max_batch_body_bytes: 32 << 20,
             request_timeout_ms: 10_000,
             drain_timeout_ms: 20_000,
             log_format: LogFormat::Pretty,

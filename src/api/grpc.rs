@@ -8,6 +8,7 @@
 use std::sync::Arc;
 use std::time::Duration;
 
+use futures::StreamExt;
 use serde_json::{Map, Value, json};
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status};
@@ -18,6 +19,11 @@ use crate::pb;
 use crate::wire::request::{preset_json, preset_names};
 use crate::wire::response::{SolveResponse, TrackOut, UnitOut};
 use crate::wire::sweep::parse_sweep_request;
+use crate::wire::traverse::{
+    CellOut, EnvelopeResponse, costgrid_header, envelope_response, limiting_name, parse_cells,
+    parse_costgrid_request, parse_envelope_request, parse_traversability_request,
+    parse_traversability_setup,
+};
 use crate::wire::{ErrorKind, WireError};
 
 macro_rules! put {
@@ -342,6 +348,219 @@ pub fn response_pb(r: &SolveResponse) -> pb::SolveResponse {
     }
 }
 
+/// The shared `vehicle`, `terrain` and `model` of a request as api.md JSON.
+fn setup_json(
+    vehicle: &Option<pb::Vehicle>,
+    terrain: &Option<pb::Terrain>,
+    model: &Option<pb::Model>,
+) -> Result<Map<String, Value>, WireError> {
+    let v = request_json(&pb::SolveRequest {
+        vehicle: vehicle.clone(),
+        terrain: terrain.clone(),
+        operating_point: None,
+        model: model.clone(),
+    })?;
+    match v {
+        Value::Object(m) => Ok(m),
+        _ => Ok(Map::new()),
+    }
+}
+
+fn turn_json(m: &mut Map<String, Value>, field: &str, turn: i32) -> Result<(), WireError> {
+    if let Some(t) = enum_name(field, turn, &["left", "right"])? {
+        m.insert("turn".into(), json!(t));
+    }
+    Ok(())
+}
+
+fn cells_json(cells: &[pb::Cell], first: usize) -> Result<Value, WireError> {
+    let mut out = Vec::with_capacity(cells.len());
+    for (k, c) in cells.iter().enumerate() {
+        let mut m = Map::new();
+        put!(
+            m,
+            c,
+            [
+                slope_deg,
+                heading_deg,
+                articulation_deg,
+                radius_m,
+                speed_m_per_s,
+                acceleration_m_per_s2
+            ]
+        );
+        turn_json(&mut m, &format!("cells[{}].turn", first + k), c.turn)?;
+        out.push(obj(m));
+    }
+    Ok(Value::Array(out))
+}
+
+fn uncertainty_json(u: &pb::SoilUncertainty) -> Result<Value, WireError> {
+    let mut params = Map::new();
+    for (name, d) in &u.parameters {
+        let mut m = Map::new();
+        put!(m, d, [min, max, mean, sd]);
+        params.insert(name.clone(), obj(m));
+    }
+    let mut m = Map::new();
+    if let Some(x) = enum_name(
+        "soil_uncertainty.method",
+        u.method,
+        &["latin_hypercube", "monte_carlo"],
+    )? {
+        m.insert("method".into(), json!(x));
+    }
+    m.insert("samples".into(), json!(u.samples));
+    m.insert("seed".into(), json!(u.seed));
+    m.insert("parameters".into(), obj(params));
+    Ok(obj(m))
+}
+
+/// A protobuf TraversabilityRequest as api.md JSON.
+pub fn traversability_json(r: &pb::TraversabilityRequest) -> Result<Value, WireError> {
+    let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
+    m.insert("cells".into(), cells_json(&r.cells, 0)?);
+    if let Some(u) = &r.soil_uncertainty {
+        m.insert("soil_uncertainty".into(), uncertainty_json(u)?);
+    }
+    Ok(obj(m))
+}
+
+fn grid_json(g: &pb::Grid) -> Value {
+    json!({ "from": g.from, "to": g.to, "step": g.step })
+}
+
+/// A protobuf EnvelopeRequest as api.md JSON.
+pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, WireError> {
+    let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
+    put!(
+        m,
+        r,
+        [
+            articulation_deg,
+            radius_m,
+            speed_m_per_s,
+            acceleration_m_per_s2
+        ]
+    );
+    turn_json(&mut m, "turn", r.turn)?;
+    if let Some(g) = &r.headings {
+        m.insert("headings".into(), grid_json(g));
+    }
+    if let Some(q) = enum_name("quantity", r.quantity, &["max_slope", "min_radius"])? {
+        m.insert("quantity".into(), json!(q));
+    }
+    if !r.radius_range_m.is_empty() {
+        m.insert("radius_range_m".into(), json!(r.radius_range_m));
+    }
+    Ok(obj(m))
+}
+
+/// A protobuf CostLayerRequest as api.md JSON.
+pub fn cost_layer_json(r: &pb::CostLayerRequest) -> Result<Value, WireError> {
+    let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
+    put!(
+        m,
+        r,
+        [
+            articulation_deg,
+            radius_m,
+            speed_m_per_s,
+            acceleration_m_per_s2
+        ]
+    );
+    turn_json(&mut m, "turn", r.turn)?;
+    if let Some(g) = &r.headings {
+        m.insert("headings".into(), grid_json(g));
+    }
+    if let Some(g) = &r.slopes {
+        m.insert("slopes".into(), grid_json(g));
+    }
+    if let Some(c) = &r.cost {
+        m.insert("cost".into(), json!(c));
+    }
+    Ok(obj(m))
+}
+
+fn u32_of(x: usize) -> u32 {
+    u32::try_from(x).unwrap_or(u32::MAX)
+}
+
+/// The protobuf CellVerdict of a wire cell.
+pub fn cell_pb(c: &CellOut) -> pb::CellVerdict {
+    let m = &c.margins;
+    pb::CellVerdict {
+        index: u32_of(c.index),
+        feasible: c.feasible,
+        status: c.status.clone(),
+        limiting_factor: c.limiting_factor.clone(),
+        warnings: c.warnings.clone(),
+        margins: Some(copy!(
+            m,
+            pb::Margins {
+                min_load_ratio,
+                pitch_margin_m,
+                lateral_reserve_m,
+                friction_reserve,
+                pressure_margin_pa,
+                slope_friction_margin,
+            }
+        )),
+        steering_pressure_pa: c.steering_pressure_pa,
+        total_tractive_force_n: c.total_tractive_force_n,
+        drive_power_w: c.drive_power_w,
+        traction_effort: c.traction_effort,
+        warm_start_cell: c.warm_start_cell.map(u32_of),
+        probability_feasible: c.probability_feasible,
+        probability_interval: c
+            .probability_interval
+            .map(|i| i.to_vec())
+            .unwrap_or_default(),
+        samples: c.samples.map(u32_of),
+        sample_statuses: c
+            .sample_statuses
+            .iter()
+            .flatten()
+            .map(|(k, v)| (k.clone(), u32_of(*v)))
+            .collect(),
+    }
+}
+
+/// The protobuf EnvelopeResponse of a wire one.
+pub fn envelope_pb(r: &EnvelopeResponse) -> pb::EnvelopeResponse {
+    let bands = |b: &Option<Vec<[f64; 2]>>| {
+        b.iter()
+            .flatten()
+            .map(|[a, b]| pb::Band { from: *a, to: *b })
+            .collect()
+    };
+    pb::EnvelopeResponse {
+        quantity: match r.quantity {
+            crate::wire::traverse::Quantity::MaxSlope => "max_slope".into(),
+            crate::wire::traverse::Quantity::MinRadius => "min_radius".into(),
+        },
+        points: r
+            .points
+            .iter()
+            .map(|p| pb::EnvelopePoint {
+                heading_deg: p.heading_deg,
+                max_slope_deg: p.max_slope_deg,
+                min_radius_m: p.min_radius_m,
+                articulation_deg: p.articulation_deg,
+                limiting_factor: p.limiting_factor.clone(),
+                non_monotonic: p.non_monotonic,
+                feasible_slope_bands_deg: bands(&p.feasible_slope_bands_deg),
+                feasible_radius_bands_m: bands(&p.feasible_radius_bands_m),
+                solves: u32_of(p.solves),
+            })
+            .collect(),
+    }
+}
+
+fn internal(e: impl std::fmt::Display) -> Status {
+    status(WireError::new(ErrorKind::Internal, e.to_string()))
+}
+
 /// Parses the `grpc-timeout` header (`<digits><H|M|S|m|u|n>`, gRPC over HTTP/2 spec). Written by
 /// hand: tonic parses it only inside its own transport, which the one-port router bypasses.
 pub fn grpc_timeout(md: &tonic::metadata::MetadataMap) -> Option<Duration> {
@@ -461,6 +680,197 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             }
         });
         Ok(Response::new(ReceiverStream::new(rx)))
+    }
+
+    async fn traversability(
+        &self,
+        req: Request<pb::TraversabilityRequest>,
+    ) -> Result<Response<pb::TraversabilityResponse>, Status> {
+        let deadline = self.deadline(&req);
+        let v = traversability_json(req.get_ref()).map_err(status)?;
+        let bytes = serde_json::to_vec(&v).map_err(internal)?;
+        let parsed = parse_traversability_request(&bytes, self.svc.config.max_batch_cells)
+            .map_err(status)?;
+        let stream = self
+            .svc
+            .batch_stream(parsed.cells, parsed.setup.uncertainty, 0);
+        let collect = async {
+            let mut cells = Vec::new();
+            futures::pin_mut!(stream);
+            while let Some(r) = stream.next().await {
+                let (first, chunk) = r?;
+                cells.extend(super::chunk_cells(first, &chunk).iter().map(cell_pb));
+            }
+            Ok::<_, ApiError>(cells)
+        };
+        let cells = with_deadline(deadline, collect).await.map_err(status)?;
+        Ok(Response::new(pb::TraversabilityResponse { cells }))
+    }
+
+    type TraversabilityStreamStream = ReceiverStream<Result<pb::CellVerdict, Status>>;
+
+    async fn traversability_stream(
+        &self,
+        req: Request<tonic::Streaming<pb::TraversabilityRequest>>,
+    ) -> Result<Response<Self::TraversabilityStreamStream>, Status> {
+        // The whole stream honours grpc-timeout when the client sets one; without it a planner
+        // may keep the stream open, bounded by the cell limit.
+        let deadline = grpc_timeout(req.metadata());
+        let mut inbound = req.into_inner();
+        let svc = self.svc.clone();
+        let (tx, rx) = tokio::sync::mpsc::channel(256);
+        tokio::spawn(async move {
+            let started = std::time::Instant::now();
+            let max = svc.config.max_batch_cells;
+            let mut setup = None;
+            let mut next = 0usize;
+            loop {
+                let msg = match deadline {
+                    Some(d) => {
+                        match tokio::time::timeout(
+                            d.saturating_sub(started.elapsed()),
+                            inbound.message(),
+                        )
+                        .await
+                        {
+                            Ok(m) => m,
+                            Err(_) => {
+                                super::metrics::deadline();
+                                let _ = tx
+                                    .send(Err(status(ApiError::new(
+                                        ErrorKind::DeadlineExceeded,
+                                        format!("stream not finished within {} ms", d.as_millis()),
+                                    ))))
+                                    .await;
+                                return;
+                            }
+                        }
+                    }
+                    None => inbound.message().await,
+                };
+                let msg = match msg {
+                    Ok(Some(m)) => m,
+                    Ok(None) => return,
+                    Err(e) => {
+                        let _ = tx.send(Err(e)).await;
+                        return;
+                    }
+                };
+                let fail = |e: WireError| status(e);
+                let step = (|| {
+                    if setup.is_none() {
+                        let mut m = setup_json(&msg.vehicle, &msg.terrain, &msg.model)?;
+                        if let Some(u) = &msg.soil_uncertainty {
+                            m.insert("soil_uncertainty".into(), uncertainty_json(u)?);
+                        }
+                        setup = Some(parse_traversability_setup(m, 1, max)?);
+                    } else if msg.vehicle.is_some()
+                        || msg.terrain.is_some()
+                        || msg.model.is_some()
+                        || msg.soil_uncertainty.is_some()
+                    {
+                        return Err(WireError::field(
+                            "vehicle",
+                            "only the first message of a stream carries vehicle, terrain, model and soil_uncertainty",
+                        ));
+                    }
+                    let s = setup.as_ref().expect("set above");
+                    let per_cell = s.uncertainty.as_ref().map_or(1, |u| u.samples + 1);
+                    if (next + msg.cells.len()).saturating_mul(per_cell) > max {
+                        return Err(WireError::field(
+                            "cells",
+                            format!(
+                                "at most {max} cells (× (samples + 1) under uncertain soil) per stream"
+                            ),
+                        ));
+                    }
+                    let cells = parse_cells(&s.base, cells_json(&msg.cells, next)?, next)?;
+                    Ok((cells, s.uncertainty.clone()))
+                })();
+                let (cells, uncertainty) = match step {
+                    Ok(x) => x,
+                    Err(e) => {
+                        let _ = tx.send(Err(fail(e))).await;
+                        return;
+                    }
+                };
+                let n = cells.len();
+                let chunks = svc.batch_stream(cells, uncertainty, next);
+                futures::pin_mut!(chunks);
+                while let Some(r) = chunks.next().await {
+                    match r {
+                        Ok((first, chunk)) => {
+                            for c in super::chunk_cells(first, &chunk) {
+                                if tx.send(Ok(cell_pb(&c))).await.is_err() {
+                                    return; // client went away
+                                }
+                            }
+                        }
+                        Err(e) => {
+                            let _ = tx.send(Err(e.to_status())).await;
+                            return;
+                        }
+                    }
+                }
+                next += n;
+            }
+        });
+        Ok(Response::new(ReceiverStream::new(rx)))
+    }
+
+    async fn envelope(
+        &self,
+        req: Request<pb::EnvelopeRequest>,
+    ) -> Result<Response<pb::EnvelopeResponse>, Status> {
+        let deadline = self.deadline(&req);
+        let v = envelope_json(req.get_ref()).map_err(status)?;
+        let bytes = serde_json::to_vec(&v).map_err(internal)?;
+        let parsed = parse_envelope_request(&bytes).map_err(status)?;
+        let headings = parsed.headings_rad();
+        let b = with_deadline(
+            deadline,
+            self.svc
+                .envelope(parsed.base, &headings, parsed.quantity, parsed.options),
+        )
+        .await
+        .map_err(status)?;
+        let r = envelope_response(parsed.quantity, &parsed.headings_deg, &b);
+        Ok(Response::new(envelope_pb(&r)))
+    }
+
+    async fn cost_layer(
+        &self,
+        req: Request<pb::CostLayerRequest>,
+    ) -> Result<Response<pb::CostLayerResponse>, Status> {
+        let deadline = self.deadline(&req);
+        let v = cost_layer_json(req.get_ref()).map_err(status)?;
+        let bytes = serde_json::to_vec(&v).map_err(internal)?;
+        let parsed =
+            parse_costgrid_request(&bytes, self.svc.config.max_batch_cells).map_err(status)?;
+        let g = with_deadline(
+            deadline,
+            self.svc.cost_grid(
+                parsed.base,
+                &parsed.headings_rad(),
+                parsed.slopes_rad(),
+                parsed.kind,
+            ),
+        )
+        .await
+        .map_err(status)?;
+        Ok(Response::new(pb::CostLayerResponse {
+            header_json: costgrid_header(&parsed, &g).to_string(),
+            costs: g
+                .costs
+                .iter()
+                .map(|c| c.map_or(f32::NAN, |x| x as f32))
+                .collect(),
+            limiting_factors: g
+                .cells
+                .iter()
+                .map(|v| limiting_name(v.limiting_factor).to_string())
+                .collect(),
+        }))
     }
 
     async fn list_presets(

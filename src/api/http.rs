@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use axum::body::{Body, Bytes};
 use axum::extract::rejection::BytesRejection;
-use axum::extract::{MatchedPath, Path, Request, State};
+use axum::extract::{DefaultBodyLimit, MatchedPath, Path, Request, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
@@ -20,6 +20,11 @@ use super::{CacheStatus, Service, metrics, with_deadline};
 use crate::wire::request::{parse_solve_request, preset_json, preset_names};
 use crate::wire::response::SolveResponse;
 use crate::wire::sweep::{SweepPointOut, SweepResponse, parse_sweep_request};
+use crate::wire::traverse::{
+    COSTGRID_MEDIA_TYPE, TraversabilityResponse, costgrid_binary, costgrid_response,
+    envelope_response, parse_costgrid_request, parse_envelope_request,
+    parse_traversability_request,
+};
 use crate::wire::{ErrorKind, WireError};
 
 /// The OpenAPI 3.1 document of the HTTP API, generated from the handlers.
@@ -29,7 +34,18 @@ use crate::wire::{ErrorKind, WireError};
         title = "slopesteer",
         description = "Steady slope steering of articulated tracked vehicles. Bodies follow ../shared/model/api.md."
     ),
-    paths(solve, sweep, presets, preset, healthz, readyz, metrics_text)
+    paths(
+        solve,
+        sweep,
+        traversability,
+        envelope,
+        costmap,
+        presets,
+        preset,
+        healthz,
+        readyz,
+        metrics_text
+    )
 )]
 pub struct ApiDoc;
 
@@ -41,6 +57,12 @@ pub fn routes(svc: Arc<Service>) -> Router {
     Router::new()
         .route("/v1/solve", post(solve))
         .route("/v1/sweep", post(sweep))
+        .route(
+            "/v1/traversability",
+            post(traversability).layer(DefaultBodyLimit::max(svc.config.max_batch_body_bytes)),
+        )
+        .route("/v1/envelope", post(envelope))
+        .route("/v1/costmap", post(costmap))
         .route("/v1/presets", get(presets))
         .route("/v1/presets/{kind}/{name}", get(preset))
         .route("/healthz", get(healthz))
@@ -173,6 +195,131 @@ async fn sweep(
     resp.headers_mut()
         .insert(header::CONTENT_TYPE, HeaderValue::from_static(NDJSON));
     Ok(resp)
+}
+
+fn accepts(headers: &HeaderMap, media: &str) -> bool {
+    headers
+        .get(header::ACCEPT)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|a| a.contains(media))
+}
+
+#[utoipa::path(post, path = "/v1/traversability", tag = "traversability",
+    request_body(content = Object, description = "{ vehicle, terrain: { soil }, model, cells: [...], soil_uncertainty? } (api.md)", content_type = "application/json"),
+    responses((status = 200, description = "{ cells: [...] } in request order, or NDJSON lines (one cell each) with Accept: application/x-ndjson", body = Object),
+              (status = 400, description = "invalid input", body = Object), (status = 413, description = "body too large", body = Object),
+              (status = 503, description = "overloaded"), (status = 504, description = "deadline exceeded")))]
+async fn traversability(
+    State(svc): State<Arc<Service>>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    let body = json_body(&headers, body)?;
+    let parsed = parse_traversability_request(&body, svc.config.max_batch_cells)?;
+    let deadline = svc.config.request_timeout();
+    let stream = svc.batch_stream(parsed.cells, parsed.setup.uncertainty, 0);
+    if !accepts(&headers, NDJSON) {
+        let collect = async {
+            let mut cells = Vec::new();
+            futures::pin_mut!(stream);
+            while let Some(r) = stream.next().await {
+                let (first, chunk) = r?;
+                cells.extend(super::chunk_cells(first, &chunk));
+            }
+            Ok::<_, ApiError>(cells)
+        };
+        let cells = with_deadline(deadline, collect).await?;
+        return Ok(Json(TraversabilityResponse { cells }).into_response());
+    }
+    let started = Instant::now();
+    let lines = stream.map(move |r| (r, started.elapsed() > deadline)).scan(
+        false,
+        move |failed, (r, late)| {
+            if *failed {
+                return futures::future::ready(None);
+            }
+            let text = match (r, late) {
+                (Ok((first, chunk)), false) => {
+                    let mut s = String::new();
+                    for c in super::chunk_cells(first, &chunk) {
+                        s.push_str(&serde_json::to_string(&c).unwrap_or_default());
+                        s.push('\n');
+                    }
+                    s
+                }
+                (Err(e), _) => {
+                    *failed = true;
+                    format!("{}\n", json!({ "error": e.0.body() }))
+                }
+                (Ok(_), true) => {
+                    *failed = true;
+                    metrics::deadline();
+                    let e = WireError::new(
+                        ErrorKind::DeadlineExceeded,
+                        format!("no answer within {} ms", deadline.as_millis()),
+                    );
+                    format!("{}\n", json!({ "error": e.body() }))
+                }
+            };
+            futures::future::ready(Some(Ok::<_, std::convert::Infallible>(Bytes::from(text))))
+        },
+    );
+    let mut resp = Response::new(Body::from_stream(lines));
+    resp.headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(NDJSON));
+    Ok(resp)
+}
+
+#[utoipa::path(post, path = "/v1/envelope", tag = "traversability",
+    request_body(content = Object, description = "{ vehicle, terrain: { soil, slope_deg? }, model, articulation_deg | radius_m, headings?, quantity?: max_slope | min_radius } (api.md)", content_type = "application/json"),
+    responses((status = 200, description = "{ quantity, points: [ { heading_deg, max_slope_deg | min_radius_m, limiting_factor, non_monotonic, ... } ] }", body = Object),
+              (status = 400, description = "invalid input", body = Object)))]
+async fn envelope(
+    State(svc): State<Arc<Service>>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    let body = json_body(&headers, body)?;
+    let parsed = parse_envelope_request(&body)?;
+    let headings = parsed.headings_rad();
+    let b = with_deadline(
+        svc.config.request_timeout(),
+        svc.envelope(parsed.base, &headings, parsed.quantity, parsed.options),
+    )
+    .await?;
+    Ok(Json(envelope_response(parsed.quantity, &parsed.headings_deg, &b)).into_response())
+}
+
+#[utoipa::path(post, path = "/v1/costmap", tag = "traversability",
+    request_body(content = Object, description = "{ vehicle, terrain: { soil }, model, articulation_deg | radius_m, headings?, slopes?, cost? } (api.md)", content_type = "application/json"),
+    responses((status = 200, description = "heading × slope grid: JSON { headings_deg, slopes_deg, cells }, or with Accept: application/octet-stream the binary grid (u32 LE header length, JSON header, float32 LE row-major costs, NaN = lethal)", body = Object),
+              (status = 400, description = "invalid input", body = Object)))]
+async fn costmap(
+    State(svc): State<Arc<Service>>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    let body = json_body(&headers, body)?;
+    let parsed = parse_costgrid_request(&body, svc.config.max_batch_cells)?;
+    let g = with_deadline(
+        svc.config.request_timeout(),
+        svc.cost_grid(
+            parsed.base,
+            &parsed.headings_rad(),
+            parsed.slopes_rad(),
+            parsed.kind,
+        ),
+    )
+    .await?;
+    if accepts(&headers, COSTGRID_MEDIA_TYPE) {
+        let mut resp = Response::new(Body::from(costgrid_binary(&parsed, &g)));
+        resp.headers_mut().insert(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static(COSTGRID_MEDIA_TYPE),
+        );
+        return Ok(resp);
+    }
+    Ok(Json(costgrid_response(&parsed, &g)).into_response())
 }
 
 /// All presets by kind, with their values.

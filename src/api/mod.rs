@@ -15,8 +15,15 @@ use std::time::Duration;
 use moka::future::Cache;
 use tokio::sync::Semaphore;
 
+use futures::{Stream, StreamExt};
+
+use crate::model::costgrid::{CostGrid, CostKind};
+use crate::model::envelope::{Boundary, EnvelopeOptions};
+use crate::model::traverse::{CELL_CHUNK, Verdict, solve_cells};
+use crate::model::uncertain::{CellProbability, SoilUncertainty};
 use crate::model::{self, Problem, Solution, SolveOptions};
 use crate::wire::ErrorKind;
+use crate::wire::traverse::Quantity;
 use config::ServeConfig;
 use error::ApiError;
 
@@ -202,6 +209,215 @@ impl Service {
             .into_iter()
             .map(|o| o.expect("every point filled"))
             .collect())
+    }
+}
+
+impl Service {
+    /// Verdicts of one chunk of cells (at most [`CELL_CHUNK`] for good parallelism): cached cells
+    /// from the cache, the rest solved together on one solver thread, cold exactly as single
+    /// solves (so the cache is shared with `/v1/solve`), a non-converged cell retried from its
+    /// nearest converged neighbour in the chunk (`warm_start_cell`; such answers are not cached,
+    /// as they depend on the neighbours).
+    pub async fn traverse_chunk(
+        &self,
+        cells: Vec<Problem>,
+        first_index: usize,
+    ) -> Result<Vec<Verdict>, ApiError> {
+        let keys: Vec<String> = cells.iter().map(cache_key).collect();
+        let mut out: Vec<Option<Verdict>> = Vec::with_capacity(cells.len());
+        let mut missing = Vec::new();
+        for (i, k) in keys.iter().enumerate() {
+            match self.cache.get(k).await {
+                Some(s) => {
+                    metrics::cache(CacheStatus::Hit);
+                    out.push(Some(Verdict::of(&cells[i], &s)));
+                }
+                None => {
+                    out.push(None);
+                    missing.push(i);
+                }
+            }
+        }
+        if missing.is_empty() {
+            return Ok(out.into_iter().flatten().collect());
+        }
+        let todo: Vec<Problem> = missing.iter().map(|i| cells[*i]).collect();
+        let solved = self
+            .run_blocking(move || solve_cells(&todo, &SolveOptions::default()))
+            .await?;
+        for (m, r) in missing.iter().zip(solved) {
+            let (sol, neighbour) = r.map_err(|e| ApiError(e.into()))?;
+            metrics::solved(&sol);
+            metrics::cache(CacheStatus::Miss);
+            let mut v = Verdict::of(&cells[*m], &sol);
+            match neighbour {
+                None => self.cache.insert(keys[*m].clone(), Arc::new(sol)).await,
+                Some(j) => v.warm_start_cell = Some(first_index + missing[j]),
+            }
+            out[*m] = Some(v);
+        }
+        Ok(out
+            .into_iter()
+            .map(|o| o.expect("every cell filled"))
+            .collect())
+    }
+
+    /// Probabilistic verdicts of one group of cells under uncertain soil (not cached: the
+    /// samples are particular to the request).
+    pub async fn probability_chunk(
+        &self,
+        cells: Vec<Problem>,
+        uncertainty: Arc<SoilUncertainty>,
+    ) -> Result<Vec<CellProbability>, ApiError> {
+        self.run_blocking(move || {
+            model::uncertain::probabilities(&cells, &uncertainty, &SolveOptions::default(), false)
+        })
+        .await?
+        .map_err(|e| ApiError(e.into()))
+    }
+
+    /// Cells per group of an uncertain-soil batch: about one [`CELL_CHUNK`] of solves.
+    pub fn probability_group(samples: usize) -> usize {
+        (CELL_CHUNK / (samples + 1)).max(1)
+    }
+
+    /// The answers of a batch as an ordered stream of chunks, computed up to `solver_threads`
+    /// chunks at a time, each with the index of its first cell (`first_index` for the first).
+    pub fn batch_stream(
+        self: &Arc<Self>,
+        cells: Vec<Problem>,
+        uncertainty: Option<SoilUncertainty>,
+        first_index: usize,
+    ) -> impl Stream<Item = Result<(usize, BatchChunk), ApiError>> + Send + 'static {
+        let size = match &uncertainty {
+            None => CELL_CHUNK,
+            Some(u) => Self::probability_group(u.samples),
+        };
+        let chunks: Vec<(usize, Vec<Problem>)> = cells
+            .chunks(size)
+            .enumerate()
+            .map(|(k, c)| (first_index + k * size, c.to_vec()))
+            .collect();
+        let uncertainty = uncertainty.map(Arc::new);
+        let svc = self.clone();
+        let threads = self.config.solver_threads();
+        futures::stream::iter(chunks)
+            .map(move |(first, c)| {
+                let svc = svc.clone();
+                let u = uncertainty.clone();
+                async move {
+                    let chunk = match u {
+                        None => BatchChunk::Verdicts(svc.traverse_chunk(c, first).await?),
+                        Some(u) => BatchChunk::Probabilities(svc.probability_chunk(c, u).await?),
+                    };
+                    Ok((first, chunk))
+                }
+            })
+            .buffered(threads)
+    }
+}
+
+impl Service {
+    /// Runs `f` over groups of `items` (one group per solver thread), in order.
+    async fn per_thread<I, T>(
+        &self,
+        items: &[I],
+        f: impl Fn(Vec<I>) -> T + Send + Sync + 'static,
+    ) -> Result<Vec<T>, ApiError>
+    where
+        I: Clone + Send + 'static,
+        T: Send + 'static,
+    {
+        let threads = self.config.solver_threads().max(1);
+        let size = items.len().div_ceil(threads).max(1);
+        let f = Arc::new(f);
+        let jobs = items.chunks(size).map(|c| {
+            let c = c.to_vec();
+            let f = f.clone();
+            self.run_blocking(move || f(c))
+        });
+        futures::future::try_join_all(jobs).await
+    }
+
+    /// Envelope over `headings` (rad): headings split over the solver threads.
+    pub async fn envelope(
+        &self,
+        base: Problem,
+        headings: &[f64],
+        quantity: Quantity,
+        opts: EnvelopeOptions,
+    ) -> Result<Vec<Boundary>, ApiError> {
+        let parts = self
+            .per_thread(headings, move |h| match quantity {
+                Quantity::MaxSlope => model::envelope::slope_envelope(&base, &h, &opts, false),
+                Quantity::MinRadius => model::envelope::radius_envelope(&base, &h, &opts, false),
+            })
+            .await?;
+        let mut out = Vec::with_capacity(headings.len());
+        for p in parts {
+            out.extend(p.map_err(|e| ApiError(e.into()))?);
+        }
+        Ok(out)
+    }
+
+    /// Cost layer: heading rows split over the solver threads.
+    pub async fn cost_grid(
+        &self,
+        base: Problem,
+        headings: &[f64],
+        slopes: Vec<f64>,
+        kind: CostKind,
+    ) -> Result<CostGrid, ApiError> {
+        let parts = self
+            .per_thread(headings, move |h| {
+                model::costgrid::cost_grid(
+                    &base,
+                    &h,
+                    &slopes,
+                    kind,
+                    &SolveOptions::default(),
+                    false,
+                )
+            })
+            .await?;
+        let mut grid: Option<CostGrid> = None;
+        for p in parts {
+            let p = p.map_err(|e| ApiError(e.into()))?;
+            match &mut grid {
+                None => grid = Some(p),
+                Some(g) => {
+                    g.headings.extend(p.headings);
+                    g.cells.extend(p.cells);
+                    g.costs.extend(p.costs);
+                }
+            }
+        }
+        grid.ok_or_else(|| ApiError::new(ErrorKind::InvalidArgument, "no headings"))
+    }
+}
+
+/// The answers of one chunk of a batch.
+#[derive(Debug, Clone)]
+pub enum BatchChunk {
+    /// Deterministic soil.
+    Verdicts(Vec<Verdict>),
+    /// Uncertain soil.
+    Probabilities(Vec<CellProbability>),
+}
+
+/// The wire cells of one answered chunk.
+pub fn chunk_cells(first: usize, chunk: &BatchChunk) -> Vec<crate::wire::traverse::CellOut> {
+    match chunk {
+        BatchChunk::Verdicts(v) => v
+            .iter()
+            .enumerate()
+            .map(|(k, v)| crate::wire::traverse::CellOut::of(first + k, v))
+            .collect(),
+        BatchChunk::Probabilities(p) => p
+            .iter()
+            .enumerate()
+            .map(|(k, p)| crate::wire::traverse::CellOut::of_probability(first + k, p))
+            .collect(),
     }
 }
 

@@ -83,7 +83,15 @@ where
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
         .build_v1alpha()
         .expect("descriptor set is valid");
-    tonic::service::Routes::new(web.layer(SlopesteerServer::new(Grpc::new(svc))))
+    // Batch requests and answers (100 000 cells) exceed tonic's 4 MiB default.
+    let limit = svc
+        .config
+        .max_batch_body_bytes
+        .max(svc.config.max_body_bytes);
+    let server = SlopesteerServer::new(Grpc::new(svc))
+        .max_decoding_message_size(limit)
+        .max_encoding_message_size(limit);
+    tonic::service::Routes::new(web.layer(server))
         .add_service(web.layer(reflection_v1))
         .add_service(web.layer(reflection_v1alpha))
         .add_service(web.layer(health))

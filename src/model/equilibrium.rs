@@ -12,7 +12,9 @@ use super::track::{self, TrackForces, UnitModel, UnitState};
 pub enum EvalFailure {
     /// Unit `k` (0 front, 1 rear) has no admissible load distribution.
     Load(usize, LoadFailure),
-    /// Mode B: `|Y_1| ≥ R`, no front-unit position on the circle.
+    /// Mode B: `|Y_1| ≥ R` (no front-unit position on the circle), or `|β| ≥ 89°` (the units
+    /// would fold onto each other: no physical articulated pair; without this a warm start from a
+    /// distant radius can converge to a spurious `β` near 180° + the true one).
     Geometry,
 }
 
@@ -263,6 +265,9 @@ impl Setup {
             Mode::Articulation(b) => (u[0], b),
             Mode::Radius(r) => {
                 if !(y1.abs() < r) {
+                    return Err(EvalFailure::Geometry);
+                }
+                if !(u[0].abs() < super::inputs::MAX_ARTICULATION_INPUT) {
                     return Err(EvalFailure::Geometry);
                 }
                 (-(r * r - y1 * y1).sqrt(), u[0])

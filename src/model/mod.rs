@@ -2,6 +2,8 @@
 //! (`../shared/model/spec.md`). Plain synchronous functions over typed SI inputs; no transport,
 //! async or serialisation types inside.
 
+pub mod costgrid;
+pub mod envelope;
 pub mod equilibrium;
 pub mod error;
 pub mod friction;
@@ -17,6 +19,8 @@ pub mod soil;
 pub mod solve;
 pub mod sweep;
 pub mod track;
+pub mod traverse;
+pub mod uncertain;
 
 pub use error::{ModelError, Violation};
 pub use inputs::*;

@@ -5,5 +5,6 @@ pub mod error;
 pub mod request;
 pub mod response;
 pub mod sweep;
+pub mod traverse;
 
 pub use error::{ErrorBody, ErrorKind, WireError};

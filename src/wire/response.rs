@@ -6,11 +6,11 @@ use serde::{Deserialize, Serialize};
 use crate::model::{self, Contact, MODEL_VERSION, PressureStyle, Solution};
 
 /// `Some(x)` when `x` is finite.
-fn fin(x: f64) -> Option<f64> {
+pub(crate) fn fin(x: f64) -> Option<f64> {
     // `+ 0.0` turns −0 into 0 so that JSON shows no "-0.0".
     x.is_finite().then_some(x + 0.0)
 }
-fn fino(x: Option<f64>) -> Option<f64> {
+pub(crate) fn fino(x: Option<f64>) -> Option<f64> {
     x.and_then(fin)
 }
 
@@ -220,6 +220,19 @@ wire_struct!(
     }
 );
 
+impl From<&model::Margins> for MarginsOut {
+    fn from(m: &model::Margins) -> Self {
+        MarginsOut {
+            min_load_ratio: fin(m.min_load_ratio),
+            pitch_margin_m: fino(m.pitch_margin),
+            lateral_reserve_m: fino(m.lateral_reserve),
+            friction_reserve: fino(m.friction_reserve),
+            pressure_margin_pa: fino(m.pressure_margin),
+            slope_friction_margin: fin(m.slope_friction_margin),
+        }
+    }
+}
+
 /// SolveResponse (api.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SolveResponse {
@@ -380,14 +393,7 @@ impl From<&Solution> for SolveResponse {
             vehicle,
             units,
             tracks,
-            margins: MarginsOut {
-                min_load_ratio: fin(m.min_load_ratio),
-                pitch_margin_m: fino(m.pitch_margin),
-                lateral_reserve_m: fino(m.lateral_reserve),
-                friction_reserve: fino(m.friction_reserve),
-                pressure_margin_pa: fino(m.pressure_margin),
-                slope_friction_margin: fin(m.slope_friction_margin),
-            },
+            margins: MarginsOut::from(m),
             solver: SolverOut {
                 iterations: Some(s.solver.iterations as u64),
                 evaluations: Some(s.solver.evaluations as u64),

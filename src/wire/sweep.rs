@@ -101,20 +101,27 @@ pub const PARAMETERS: [&str; 11] = [
     "soil_preset",
 ];
 
-/// The grid `from, from + step, …` up to `to` (included when on the grid, to 1e-9 of a step).
-fn grid(from: f64, to: f64, step: f64, max: usize) -> Result<Vec<f64>, WireError> {
+/// The grid `from, from + step, …` up to `to` (included when on the grid, to 1e-9 of a step);
+/// errors name `field` (the grid object) and `field.step`.
+pub(crate) fn grid(
+    field: &str,
+    from: f64,
+    to: f64,
+    step: f64,
+    max: usize,
+) -> Result<Vec<f64>, WireError> {
     if !(from.is_finite() && to.is_finite()) {
-        return Err(WireError::field("sweep", "from and to must be finite"));
+        return Err(WireError::field(field, "from and to must be finite"));
     }
     if !(step.is_finite() && step != 0.0 && (to - from) * step >= 0.0) {
         return Err(WireError::field(
-            "sweep.step",
+            format!("{field}.step"),
             "must be a finite non-zero number with the sign of to - from",
         ));
     }
     let n = ((to - from) / step + 1e-9).floor();
     if !(n < max as f64) {
-        return Err(WireError::field("sweep", format!("at most {max} points")));
+        return Err(WireError::field(field, format!("at most {max} points")));
     }
     Ok((0..=n as usize).map(|k| from + k as f64 * step).collect())
 }
@@ -148,7 +155,7 @@ pub fn parse_sweep_request(text: &[u8], max_points: usize) -> Result<ParsedSweep
             }
             vals.clone()
         }
-        (None, Some(f), Some(t), Some(s)) => grid(f, t, s, max_points)?
+        (None, Some(f), Some(t), Some(s)) => grid("sweep", f, t, s, max_points)?
             .into_iter()
             .map(Value::from)
             .collect(),
