@@ -8,21 +8,7 @@ use slopesteer::model::*;
 use std::hint::black_box;
 
 fn rv5() -> Problem {
-    Problem {
-        vehicle: presets::bv206_class(),
-        terrain: Terrain {
-            slope: 10f64.to_radians(),
-            soil: presets::soil("dry_sand").unwrap(),
-        },
-        operating_point: OperatingPoint {
-            heading: 60f64.to_radians(),
-            steer: Steer::Articulation(20f64.to_radians()),
-            speed: 2.0,
-            acceleration: 0.0,
-            turn: Turn::Left,
-        },
-        model: presets::model("paper").unwrap(),
-    }
+    presets::reference_problem(10.0, 60.0, 20.0)
 }
 
 fn single(c: &mut Criterion) {

@@ -108,26 +108,11 @@ pub fn cost_grid(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::inputs::{OperatingPoint, Steer, Terrain, Turn};
     use crate::model::presets;
 
     #[test]
     fn grid_is_row_major_and_lethal_where_infeasible() {
-        let base = Problem {
-            vehicle: presets::bv206_class(),
-            terrain: Terrain {
-                slope: 0.0,
-                soil: presets::soil("dry_sand").expect("preset"),
-            },
-            operating_point: OperatingPoint {
-                heading: 0.0,
-                steer: Steer::Articulation(20f64.to_radians()),
-                speed: 2.0,
-                acceleration: 0.0,
-                turn: Turn::Left,
-            },
-            model: presets::model("paper").expect("preset"),
-        };
+        let base = presets::reference_problem(0.0, 0.0, 20.0);
         let h: Vec<f64> = [0.0f64, 90.0, 180.0]
             .iter()
             .map(|d| d.to_radians())

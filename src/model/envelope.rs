@@ -355,25 +355,10 @@ pub fn radius_envelope(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::inputs::{OperatingPoint, Terrain, Turn};
     use crate::model::presets;
 
     fn base(beta_deg: f64) -> Problem {
-        Problem {
-            vehicle: presets::bv206_class(),
-            terrain: Terrain {
-                slope: 0.0,
-                soil: presets::soil("dry_sand").expect("preset"),
-            },
-            operating_point: OperatingPoint {
-                heading: 0.0,
-                steer: Steer::Articulation(beta_deg.to_radians()),
-                speed: 2.0,
-                acceleration: 0.0,
-                turn: Turn::Left,
-            },
-            model: presets::model("paper").expect("preset"),
-        }
+        presets::reference_problem(0.0, 0.0, beta_deg)
     }
 
     /// Feasible on `[0, 10.37] ∪ [20.52, 24]` (degrees), sliding elsewhere.

@@ -566,23 +566,9 @@ mod tests {
     use crate::model::presets;
 
     fn problem(closure: Closure) -> Problem {
-        let mut m = presets::model("paper").unwrap();
-        m.closure = closure;
-        Problem {
-            vehicle: presets::bv206_class(),
-            terrain: Terrain {
-                slope: 12f64.to_radians(),
-                soil: presets::soil("dry_sand").unwrap(),
-            },
-            operating_point: OperatingPoint {
-                heading: 75f64.to_radians(),
-                steer: Steer::Articulation(22f64.to_radians()),
-                speed: 2.0,
-                acceleration: 0.0,
-                turn: Turn::Left,
-            },
-            model: m,
-        }
+        let mut p = presets::reference_problem(12.0, 75.0, 22.0);
+        p.model.closure = closure;
+        p
     }
 
     /// The closed-form Jacobian equals central differences of the residuals, every closure.

@@ -4,9 +4,29 @@
 //! 1–4 are lost); the soils are Wong's Table 2.3 rows with our `K`, `γ_s`, `φ_w` (spec §7.4).
 
 use super::inputs::{
-    AzimuthMode, Closure, Cylinder, JointParams, ModelOptions, ShearLaw, SinkageMode, Soil,
-    SteeringParams, TrackParams, UnitParams, Vehicle,
+    AzimuthMode, Closure, Cylinder, JointParams, ModelOptions, OperatingPoint, Problem, ShearLaw,
+    SinkageMode, Soil, SteeringParams, Steer, Terrain, TrackParams, Turn, UnitParams, Vehicle,
 };
+
+/// The spec §8.2 reference question: Bv206-class vehicle, dry sand, `paper` preset (LOCK),
+/// left turn at v = 2 m/s, a = 0, at the given slope, heading and articulation (degrees).
+pub fn reference_problem(slope_deg: f64, heading_deg: f64, beta_deg: f64) -> Problem {
+    Problem {
+        vehicle: bv206_class(),
+        terrain: Terrain {
+            slope: slope_deg.to_radians(),
+            soil: soil("dry_sand").expect("dry_sand is a preset"),
+        },
+        operating_point: OperatingPoint {
+            heading: heading_deg.to_radians(),
+            steer: Steer::Articulation(beta_deg.to_radians()),
+            speed: 2.0,
+            acceleration: 0.0,
+            turn: Turn::Left,
+        },
+        model: model("paper").expect("paper is a preset"),
+    }
+}
 
 /// Names of the vehicle presets.
 pub const VEHICLE_PRESETS: [&str; 2] = ["bv206_class", "compact"];

@@ -188,25 +188,11 @@ pub fn verdicts(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::inputs::{OperatingPoint, Terrain, Turn};
+    use crate::model::inputs::Turn;
     use crate::model::presets;
 
     fn cell(slope: f64, heading: f64, beta: f64) -> Problem {
-        Problem {
-            vehicle: presets::bv206_class(),
-            terrain: Terrain {
-                slope: slope.to_radians(),
-                soil: presets::soil("dry_sand").expect("preset"),
-            },
-            operating_point: OperatingPoint {
-                heading: heading.to_radians(),
-                steer: Steer::Articulation(beta.to_radians()),
-                speed: 2.0,
-                acceleration: 0.0,
-                turn: Turn::Left,
-            },
-            model: presets::model("paper").expect("preset"),
-        }
+        presets::reference_problem(slope, heading, beta)
     }
 
     #[test]

@@ -7,21 +7,7 @@ pub mod server;
 
 /// Proposed vehicle, dry sand, `paper` preset (LOCK), v = 2 m/s, a = 0 (spec §8.2 settings).
 pub fn reference(slope_deg: f64, heading_deg: f64, beta_deg: f64) -> Problem {
-    Problem {
-        vehicle: presets::bv206_class(),
-        terrain: Terrain {
-            slope: slope_deg.to_radians(),
-            soil: presets::soil("dry_sand").unwrap(),
-        },
-        operating_point: OperatingPoint {
-            heading: heading_deg.to_radians(),
-            steer: Steer::Articulation(beta_deg.to_radians()),
-            speed: 2.0,
-            acceleration: 0.0,
-            turn: Turn::Left,
-        },
-        model: presets::model("paper").unwrap(),
-    }
+    presets::reference_problem(slope_deg, heading_deg, beta_deg)
 }
 
 /// Solves and insists on an answer (not an input error).
