@@ -5,7 +5,7 @@
 
 use super::inputs::{
     AzimuthMode, Closure, Cylinder, JointParams, ModelOptions, OperatingPoint, Problem, ShearLaw,
-    SinkageMode, Soil, SteeringParams, Steer, Terrain, TrackParams, Turn, UnitParams, Vehicle,
+    SinkageMode, Soil, Steer, SteeringParams, Terrain, TrackParams, Turn, UnitParams, Vehicle,
 };
 
 /// The spec §8.2 reference question: Bv206-class vehicle, dry sand, `paper` preset (LOCK),
