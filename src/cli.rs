@@ -33,6 +33,8 @@ pub struct Cli {
 pub enum Command {
     /// Run the HTTP/JSON + gRPC service (one port; see README for flags and SLOPESTEER_* vars).
     Serve(crate::api::config::ServeConfig),
+    /// Run the load-test suite (starts and stops its own server unless --target is given).
+    Loadtest(crate::loadtest::LoadtestConfig),
     /// Solve one SolveRequest (api.md) and print the SolveResponse.
     Solve {
         /// Request file, or `-` (default) for standard input.
@@ -153,6 +155,7 @@ pub fn envelope_json(text: &[u8]) -> Result<EnvelopeResponse, WireError> {
 pub fn run(cli: Cli) -> i32 {
     let path = match &cli.command {
         Command::Serve(config) => return serve(config.clone()),
+        Command::Loadtest(config) => return crate::loadtest::run(config.clone()),
         Command::Solve { input }
         | Command::Sweep { input, .. }
         | Command::Traverse { input, .. }
@@ -167,7 +170,7 @@ pub fn run(cli: Cli) -> i32 {
         }
     };
     let answer = match &cli.command {
-        Command::Serve(_) => unreachable!("handled above"),
+        Command::Serve(_) | Command::Loadtest(_) => unreachable!("handled above"),
         Command::Solve { .. } => solve_json(&text).and_then(|r| to_json(&r)),
         Command::Sweep { max_points, .. } => {
             sweep_json(&text, *max_points).and_then(|r| to_json(&r))

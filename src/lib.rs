@@ -16,4 +16,5 @@ pub mod pb {
         tonic::include_file_descriptor_set!("slopesteer_descriptor");
 }
 pub mod api;
+pub mod loadtest;
 pub mod telemetry;

@@ -52,6 +52,10 @@ pub struct ServeConfig {
     /// Time allowed for in-flight requests after SIGTERM/SIGINT, ms.
     #[arg(long, env = "SLOPESTEER_DRAIN_TIMEOUT_MS", default_value_t = 20_000)]
     pub drain_timeout_ms: u64,
+    /// Also serve the load-test ceiling (`POST /v1/ceiling`, gRPC `slopesteer.v1.Ceiling/Solve`):
+    /// a fixed answer of a real answer's size, no parsing and no solving.
+    #[arg(long, env = "SLOPESTEER_LOADTEST_CEILING")]
+    pub loadtest_ceiling: bool,
     /// Log format.
     #[arg(long, env = "SLOPESTEER_LOG_FORMAT", value_enum, default_value_t = LogFormat::Pretty)]
     pub log_format: LogFormat,
@@ -75,6 +79,7 @@ impl ServeConfig {
             max_batch_body_bytes: 32 << 20,
             request_timeout_ms: 10_000,
             drain_timeout_ms: 20_000,
+            loadtest_ceiling: false,
             log_format: LogFormat::Pretty,
             log: "warn".into(),
         }

@@ -606,14 +606,23 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         req: Request<pb::SolveRequest>,
     ) -> Result<Response<pb::SolveResponse>, Status> {
         let deadline = self.deadline(&req);
-        let v = request_json(req.get_ref()).map_err(status)?;
-        let bytes = serde_json::to_vec(&v)
-            .map_err(|e| status(WireError::new(ErrorKind::Internal, e.to_string())))?;
-        let problem = crate::wire::request::parse_solve_request(&bytes).map_err(status)?;
-        let (sol, cache) = with_deadline(deadline, self.svc.solve(problem))
-            .await
-            .map_err(status)?;
-        let mut resp = Response::new(response_pb(&SolveResponse::from(&*sol)));
+        let raw = prost::Message::encode_to_vec(req.get_ref());
+        let (answer, cache) = match self.svc.grpc_answer(&raw).await {
+            Some(a) => (a, super::CacheStatus::Hit),
+            None => {
+                let v = request_json(req.get_ref()).map_err(status)?;
+                let bytes = serde_json::to_vec(&v)
+                    .map_err(|e| status(WireError::new(ErrorKind::Internal, e.to_string())))?;
+                let problem = crate::wire::request::parse_solve_request(&bytes).map_err(status)?;
+                let (sol, cache) = with_deadline(deadline, self.svc.solve(problem))
+                    .await
+                    .map_err(status)?;
+                let a = Arc::new(response_pb(&SolveResponse::from(&*sol)));
+                self.svc.remember_grpc_answer(raw, a.clone()).await;
+                (a, cache)
+            }
+        };
+        let mut resp = Response::new((*answer).clone());
         resp.metadata_mut()
             .insert("x-cache", cache.as_str().parse().expect("ascii"));
         Ok(resp)

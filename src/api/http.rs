@@ -92,6 +92,10 @@ fn json_body(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result
     })
 }
 
+fn json_bytes(b: Bytes) -> Response {
+    ([(header::CONTENT_TYPE, "application/json")], b).into_response()
+}
+
 fn with_cache_header(mut resp: Response, status: CacheStatus) -> Response {
     resp.headers_mut()
         .insert("x-cache", HeaderValue::from_static(status.as_str()));
@@ -109,10 +113,17 @@ async fn solve(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     let body = json_body(&headers, body)?;
+    if let Some(answer) = svc.http_answer(&body).await {
+        return Ok(with_cache_header(json_bytes(answer), CacheStatus::Hit));
+    }
     let problem = parse_solve_request(&body)?;
     let (sol, cache) = with_deadline(svc.config.request_timeout(), svc.solve(problem)).await?;
-    let resp = Json(SolveResponse::from(&*sol)).into_response();
-    Ok(with_cache_header(resp, cache))
+    let answer = Bytes::from(
+        serde_json::to_vec(&SolveResponse::from(&*sol))
+            .map_err(|e| ApiError::new(ErrorKind::Internal, e.to_string()))?,
+    );
+    svc.remember_http_answer(body, answer.clone()).await;
+    Ok(with_cache_header(json_bytes(answer), cache))
 }
 
 #[utoipa::path(post, path = "/v1/sweep", tag = "solve",

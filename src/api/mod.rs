@@ -1,6 +1,7 @@
 //! The service: one shared state and one set of operations behind two transports (`http`,
 //! `grpc`). Transports decode and validate (via `crate::wire`), call [`Service`], and encode.
 
+pub mod ceiling;
 pub mod config;
 pub mod error;
 pub mod grpc;
@@ -15,6 +16,7 @@ use std::time::Duration;
 use moka::future::Cache;
 use tokio::sync::Semaphore;
 
+use axum::body::Bytes;
 use futures::{Stream, StreamExt};
 
 use crate::model::costgrid::{CostGrid, CostKind};
@@ -61,6 +63,10 @@ pub struct Service {
     /// Settings.
     pub config: ServeConfig,
     cache: Cache<String, Arc<Solution>>,
+    /// Encoded answers by the exact request: HTTP body bytes → SolveResponse JSON.
+    http_answers: Cache<Bytes, Bytes>,
+    /// Encoded answers by the exact request: protobuf-encoded SolveRequest → SolveResponse.
+    grpc_answers: Cache<Vec<u8>, Arc<crate::pb::SolveResponse>>,
     /// Admission: solves running or waiting. Full = shed.
     admission: Arc<Semaphore>,
     /// Solver threads.
@@ -79,7 +85,21 @@ impl Service {
             .max_capacity(config.cache_mib * 1024 * 1024)
             .weigher(|k: &String, _v: &Arc<Solution>| k.len() as u32 + SOLUTION_WEIGHT)
             .build();
+        // A quarter of the budget again for encoded answers of repeated identical requests.
+        let answers = config.cache_mib * 1024 * 1024 / 4;
+        let http_answers = Cache::builder()
+            .max_capacity(answers)
+            .weigher(|k: &Bytes, v: &Bytes| (k.len() + v.len()) as u32)
+            .build();
+        let grpc_answers = Cache::builder()
+            .max_capacity(answers)
+            .weigher(|k: &Vec<u8>, v: &Arc<crate::pb::SolveResponse>| {
+                (k.len() + prost::Message::encoded_len(&**v)) as u32
+            })
+            .build();
         Arc::new(Service {
+            http_answers,
+            grpc_answers,
             admission: Arc::new(Semaphore::new(threads + config.queue_depth)),
             workers: Arc::new(Semaphore::new(threads)),
             cache,
@@ -168,6 +188,41 @@ impl Service {
         };
         metrics::cache(status);
         Ok((entry.into_value(), status))
+    }
+
+    /// The encoded answer to an HTTP solve request with exactly these body bytes, if one was
+    /// given before. Parsing is deterministic, so equal bytes mean an equal answer; this skips
+    /// the parse, validation and encoding of a repeated request (the hot path of a planner).
+    pub async fn http_answer(&self, body: &Bytes) -> Option<Bytes> {
+        let a = self.http_answers.get(body).await;
+        if a.is_some() {
+            metrics::cache(CacheStatus::Hit);
+        }
+        a
+    }
+
+    /// Remembers the encoded answer to an HTTP solve request.
+    pub async fn remember_http_answer(&self, body: Bytes, answer: Bytes) {
+        self.http_answers.insert(body, answer).await;
+    }
+
+    /// The answer to a gRPC solve request with exactly this protobuf encoding, if one was
+    /// given before (see [`Service::http_answer`]).
+    pub async fn grpc_answer(&self, request: &[u8]) -> Option<Arc<crate::pb::SolveResponse>> {
+        let a = self.grpc_answers.get(request).await;
+        if a.is_some() {
+            metrics::cache(CacheStatus::Hit);
+        }
+        a
+    }
+
+    /// Remembers the answer to a gRPC solve request.
+    pub async fn remember_grpc_answer(
+        &self,
+        request: Vec<u8>,
+        answer: Arc<crate::pb::SolveResponse>,
+    ) {
+        self.grpc_answers.insert(request, answer).await;
     }
 
     /// A run of sweep points: cached points are taken from the cache, the rest are solved

@@ -83,6 +83,7 @@ where
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
         .build_v1alpha()
         .expect("descriptor set is valid");
+    let svc_ceiling = svc.config.loadtest_ceiling;
     // Batch requests and answers (100 000 cells) exceed tonic's 4 MiB default.
     let limit = svc
         .config
@@ -91,10 +92,18 @@ where
     let server = SlopesteerServer::new(Grpc::new(svc))
         .max_decoding_message_size(limit)
         .max_encoding_message_size(limit);
-    tonic::service::Routes::new(web.layer(server))
+    let ceiling = svc_ceiling;
+    let routes = tonic::service::Routes::new(web.layer(server))
         .add_service(web.layer(reflection_v1))
         .add_service(web.layer(reflection_v1alpha))
-        .add_service(web.layer(health))
+        .add_service(web.layer(health));
+    if ceiling {
+        routes.add_service(web.layer(pb::ceiling_server::CeilingServer::new(
+            super::ceiling::CeilingGrpc::default(),
+        )))
+    } else {
+        routes
+    }
 }
 
 /// The whole application router.
@@ -104,7 +113,11 @@ pub fn app(svc: Arc<Service>, grpc: tonic::service::Routes) -> Router {
         HeaderName::from_static("grpc-message"),
         HeaderName::from_static("x-cache"),
     ]);
-    let http = http::routes(svc.clone())
+    let mut http = http::routes(svc.clone());
+    if svc.config.loadtest_ceiling {
+        http = http.merge(super::ceiling::http_routes());
+    }
+    let http = http
         .layer(DefaultBodyLimit::max(svc.config.max_body_bytes))
         .merge(SwaggerUi::new("/docs").url("/openapi.json", http::ApiDoc::openapi()));
     http.merge(grpc.prepare().into_axum_router())

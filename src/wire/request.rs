@@ -339,8 +339,7 @@ impl From<&model::ModelOptions> for ModelDto {
     }
 }
 
-/// The preset as JSON, for kind `vehicle`, `soil` or `model`.
-pub fn preset_json(kind: &str, name: &str) -> Option<Value> {
+fn build_preset_json(kind: &str, name: &str) -> Option<Value> {
     let v = match kind {
         "vehicle" => serde_json::to_value(VehicleDto::from(&presets::vehicle(name)?)),
         "soil" => serde_json::to_value(SoilDto::from(&presets::soil(name)?)),
@@ -348,6 +347,26 @@ pub fn preset_json(kind: &str, name: &str) -> Option<Value> {
         _ => return None,
     };
     v.ok()
+}
+
+/// The preset as JSON, for kind `vehicle`, `soil` or `model`. Built once per process: every
+/// request that names a preset merges into a copy of it.
+pub fn preset_json(kind: &str, name: &str) -> Option<Value> {
+    static ALL: std::sync::OnceLock<
+        std::collections::HashMap<(&'static str, &'static str), Value>,
+    > = std::sync::OnceLock::new();
+    let all = ALL.get_or_init(|| {
+        let mut m = std::collections::HashMap::new();
+        for k in ["vehicle", "soil", "model"] {
+            for n in preset_names(k) {
+                if let Some(v) = build_preset_json(k, n) {
+                    m.insert((k, n), v);
+                }
+            }
+        }
+        m
+    });
+    all.get(&(kind, name)).cloned()
 }
 
 /// Names of the presets of each kind.

@@ -1,0 +1,254 @@
+//! Load drivers: closed loop (N clients, each sends its next request when the last is answered)
+//! and open loop (requests released at a fixed rate, latency measured from each request's
+//! intended start, so a slow server cannot hide its queueing: no coordinated omission). Both are
+//! bounded in time and in request count and stop by themselves.
+
+use std::future::Future;
+use std::pin::Pin;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use hdrhistogram::Histogram;
+
+/// How one request ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Outcome {
+    /// A valid answer.
+    Ok,
+    /// Shed: HTTP 503 with `retry-after`, or gRPC RESOURCE_EXHAUSTED.
+    Shed,
+    /// HTTP 504 or gRPC DEADLINE_EXCEEDED.
+    Deadline,
+    /// Anything else: another status, an invalid body, a transport error, a client time-out.
+    Other(String),
+}
+
+/// A request maker: the `k`-th request of a run.
+pub type Call = Arc<dyn Fn(u64) -> Pin<Box<dyn Future<Output = Outcome> + Send>> + Send + Sync>;
+
+/// A duration in whole µs within the histograms' range.
+fn us(d: Duration) -> u64 {
+    (d.as_micros() as u64).clamp(1, 120_000_000)
+}
+
+/// Counters and latency histograms of one run.
+#[derive(Debug, Clone)]
+pub struct Stats {
+    /// Valid answers.
+    pub ok: u64,
+    /// Shed answers.
+    pub shed: u64,
+    /// Deadline answers.
+    pub deadline: u64,
+    /// Unexpected outcomes.
+    pub other: u64,
+    /// The first few unexpected outcomes.
+    pub other_examples: Vec<String>,
+    /// Latency of valid answers, µs.
+    pub ok_us: Histogram<u64>,
+    /// Latency of shed answers, µs.
+    pub shed_us: Histogram<u64>,
+    /// Open loop: latency of valid answers from the moment the request was sent (the server's
+    /// and the transport's share, without the wait for a free sender), µs.
+    pub ok_sent_us: Histogram<u64>,
+    /// Open loop: how late requests were sent after their due time, µs (the generator's lag).
+    pub lag_us: Histogram<u64>,
+    /// Wall time of the run, s.
+    pub seconds: f64,
+}
+
+impl Stats {
+    fn new() -> Stats {
+        let h = || Histogram::new_with_bounds(1, 120_000_000, 3).expect("valid bounds");
+        Stats {
+            ok: 0,
+            shed: 0,
+            deadline: 0,
+            other: 0,
+            other_examples: Vec::new(),
+            ok_us: h(),
+            shed_us: h(),
+            ok_sent_us: h(),
+            lag_us: h(),
+            seconds: 0.0,
+        }
+    }
+
+    fn record(&mut self, o: Outcome, latency: Duration) {
+        let us = us(latency);
+        match o {
+            Outcome::Ok => {
+                self.ok += 1;
+                let _ = self.ok_us.record(us);
+            }
+            Outcome::Shed => {
+                self.shed += 1;
+                let _ = self.shed_us.record(us);
+            }
+            Outcome::Deadline => self.deadline += 1,
+            Outcome::Other(why) => {
+                self.other += 1;
+                if self.other_examples.len() < 5 {
+                    self.other_examples.push(why);
+                }
+            }
+        }
+    }
+
+    fn merge(&mut self, o: &Stats) {
+        self.ok += o.ok;
+        self.shed += o.shed;
+        self.deadline += o.deadline;
+        self.other += o.other;
+        for e in &o.other_examples {
+            if self.other_examples.len() < 5 {
+                self.other_examples.push(e.clone());
+            }
+        }
+        let _ = self.ok_us.add(&o.ok_us);
+        let _ = self.shed_us.add(&o.shed_us);
+        let _ = self.ok_sent_us.add(&o.ok_sent_us);
+        let _ = self.lag_us.add(&o.lag_us);
+    }
+
+    /// Requests answered (any outcome).
+    pub fn answered(&self) -> u64 {
+        self.ok + self.shed + self.deadline + self.other
+    }
+}
+
+/// Closed loop: `clients` concurrent clients for `duration` or `max_requests` requests.
+pub async fn closed(clients: usize, duration: Duration, max_requests: u64, call: Call) -> Stats {
+    let started = Instant::now();
+    let end = started + duration;
+    let next = Arc::new(AtomicU64::new(0));
+    let mut tasks = Vec::new();
+    for _ in 0..clients.max(1) {
+        let next = next.clone();
+        let call = call.clone();
+        tasks.push(tokio::spawn(async move {
+            let mut s = Stats::new();
+            while Instant::now() < end {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                if k >= max_requests {
+                    break;
+                }
+                let t0 = Instant::now();
+                let o = call(k).await;
+                s.record(o, t0.elapsed());
+            }
+            s
+        }));
+    }
+    let mut total = Stats::new();
+    for t in tasks {
+        match t.await {
+            Ok(s) => total.merge(&s),
+            Err(e) => total.record(Outcome::Other(format!("client task: {e}")), Duration::ZERO),
+        }
+    }
+    total.seconds = started.elapsed().as_secs_f64();
+    total
+}
+
+/// Open loop (wrk2-style): requests are due every `1/rate` s for `duration` (at most
+/// `max_requests`), dealt round-robin to `connections` senders (like independent users over a
+/// fixed set of connections). A sender sends each of its requests at its due time, or at once
+/// when it is already late; every latency runs from the due time, so a slow answer delays the
+/// sender's next requests and that wait counts (no coordinated omission). The lag (send − due)
+/// and the latency from the actual send are recorded apart. Stops by itself after the last due
+/// time (each request bounded by the client's time-out).
+pub async fn open(
+    rate: f64,
+    duration: Duration,
+    max_requests: u64,
+    connections: usize,
+    call: Call,
+) -> Stats {
+    let started = Instant::now();
+    let period = Duration::from_secs_f64(1.0 / rate.max(1e-3));
+    let n = ((duration.as_secs_f64() * rate).ceil() as u64).min(max_requests);
+    let senders = (connections.max(1) as u64).min(n.max(1));
+    let mut tasks = Vec::new();
+    for i in 0..senders {
+        let call = call.clone();
+        tasks.push(tokio::spawn(async move {
+            let mut s = Stats::new();
+            let mut k = i;
+            while k < n {
+                let due = started + period.mul_f64(k as f64);
+                tokio::time::sleep_until(due.into()).await;
+                let sent = Instant::now();
+                let _ = s.lag_us.record(us(sent - due));
+                let o = call(k).await;
+                if o == Outcome::Ok {
+                    let _ = s.ok_sent_us.record(us(sent.elapsed()));
+                }
+                s.record(o, due.elapsed());
+                k += senders;
+            }
+            s
+        }));
+    }
+    let mut total = Stats::new();
+    for t in tasks {
+        match t.await {
+            Ok(s) => total.merge(&s),
+            Err(e) => total.record(Outcome::Other(format!("sender task: {e}")), Duration::ZERO),
+        }
+    }
+    total.seconds = started.elapsed().as_secs_f64();
+    total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn call(o: Outcome, delay_ms: u64) -> Call {
+        Arc::new(move |_k| {
+            let o = o.clone();
+            Box::pin(async move {
+                tokio::time::sleep(Duration::from_millis(delay_ms)).await;
+                o
+            })
+        })
+    }
+
+    #[tokio::test]
+    async fn closed_loop_stops_at_the_request_bound() {
+        let s = closed(4, Duration::from_secs(10), 40, call(Outcome::Ok, 1)).await;
+        assert_eq!(s.ok, 40);
+        assert_eq!(s.ok_us.len(), 40);
+        assert!(s.seconds < 5.0);
+    }
+
+    #[tokio::test]
+    async fn open_loop_sends_rate_times_duration_and_counts_kinds() {
+        let s = open(
+            200.0,
+            Duration::from_millis(100),
+            1000,
+            8,
+            call(Outcome::Shed, 1),
+        )
+        .await;
+        assert_eq!(s.shed, 20);
+        assert_eq!(s.answered(), 20);
+        // Two senders of 200 ms requests at 100/s for 50 ms: 5 requests; the 5th is due at
+        // 40 ms but its sender is busy until 400 ms: that wait is in its latency.
+        let s = open(
+            100.0,
+            Duration::from_millis(50),
+            1000,
+            2,
+            call(Outcome::Ok, 200),
+        )
+        .await;
+        assert_eq!(s.ok, 5);
+        assert!(s.ok_us.max() >= 500_000, "{}", s.ok_us.max());
+        assert!(s.ok_sent_us.max() < 400_000, "{}", s.ok_sent_us.max());
+        assert!(s.lag_us.max() >= 300_000, "{}", s.lag_us.max());
+    }
+}

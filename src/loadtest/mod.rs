@@ -1,0 +1,545 @@
+//! `slopesteer loadtest` (issue 5): a bounded load-test suite for a 2-core machine, on the
+//! project's own HTTP and gRPC clients, with a ceiling measured in the same run.
+//!
+//! Without `--target` it starts this binary's `serve --loadtest-ceiling` on an ephemeral
+//! loopback port (optionally pinned with `taskset`), runs every scenario on both transports,
+//! checks the server's health, stops it with SIGTERM and writes `report.json` and `report.md`.
+//! A target must be a loopback address unless `--allow-remote` is given.
+
+pub mod drive;
+pub mod report;
+pub mod scenario;
+
+use std::io::{BufRead, BufReader};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use clap::Args;
+
+use drive::Stats;
+use report::{Report, Row, Target};
+use scenario::{Clients, Scenario, Transport};
+
+/// `slopesteer loadtest` settings.
+#[derive(Debug, Clone, Args)]
+pub struct LoadtestConfig {
+    /// Base URL of a running server (`http://127.0.0.1:8080`, started with
+    /// `--loadtest-ceiling`); without it the suite starts and stops its own.
+    #[arg(long)]
+    pub target: Option<String>,
+    /// Allow a target that is not a loopback address.
+    #[arg(long)]
+    pub allow_remote: bool,
+    /// Short correctness-only run (well under 60 s): exits 1 on any unexpected error, invalid
+    /// answer, dropped request, missing shedding under overload or unhealthy server; asserts no
+    /// timing. Its server runs with one solver thread and a queue of 2, so overload sheds.
+    #[arg(long)]
+    pub smoke: bool,
+    /// Seconds per scenario and transport (default 3; 0.4 with --smoke).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Most requests per scenario and transport.
+    #[arg(long, default_value_t = 200_000)]
+    pub max_requests: u64,
+    /// Concurrent clients of the closed-loop solve scenarios (sweeps and batches use a quarter).
+    #[arg(long, default_value_t = 16)]
+    pub concurrency: usize,
+    /// CPUs for the server the suite starts (`taskset -c` list, e.g. `0`); default unpinned.
+    #[arg(long)]
+    pub server_cpus: Option<String>,
+    /// CPUs for the generator itself (e.g. `1`); default unpinned.
+    #[arg(long)]
+    pub client_cpus: Option<String>,
+    /// Transports, comma separated.
+    #[arg(long, value_delimiter = ',', default_values = ["http", "grpc"])]
+    pub transports: Vec<Transport>,
+    /// Scenarios, comma separated (default all).
+    #[arg(long, value_delimiter = ',')]
+    pub scenarios: Vec<Scenario>,
+    /// Directory of report.json and report.md.
+    #[arg(long, default_value = "target/loadtest")]
+    pub out: PathBuf,
+    /// Client time-out of one request, ms.
+    #[arg(long, default_value_t = 5_000)]
+    pub request_timeout_ms: u64,
+}
+
+/// The server the suite started.
+struct OwnServer {
+    child: Child,
+    addr: SocketAddr,
+}
+
+impl OwnServer {
+    fn start(cfg: &LoadtestConfig) -> Result<OwnServer, String> {
+        let exe = std::env::current_exe().map_err(|e| format!("own executable: {e}"))?;
+        let mut args: Vec<String> = vec![
+            "serve".into(),
+            "--listen".into(),
+            "127.0.0.1:0".into(),
+            "--loadtest-ceiling".into(),
+            "--log".into(),
+            "warn".into(),
+        ];
+        if cfg.smoke {
+            args.extend(["--workers", "1", "--queue-depth", "2"].map(String::from));
+        }
+        let mut cmd = match &cfg.server_cpus {
+            Some(cpus) => {
+                let mut c = Command::new("taskset");
+                c.arg("-c").arg(cpus).arg(&exe);
+                c
+            }
+            None => Command::new(&exe),
+        };
+        let mut child = cmd
+            .args(&args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("starting the server: {e}"))?;
+        let stderr = child.stderr.take().ok_or("no server stderr")?;
+        let (tx, rx) = std::sync::mpsc::channel();
+        // Reads the address line, then keeps draining the pipe so the server never blocks on it.
+        std::thread::spawn(move || {
+            let mut lines = BufReader::new(stderr).lines();
+            let mut sent = false;
+            for line in lines.by_ref().map_while(Result::ok) {
+                if !sent && let Some(rest) = line.split("listening on http://").nth(1) {
+                    let addr = rest.split_whitespace().next().unwrap_or("").to_string();
+                    let _ = tx.send(addr);
+                    sent = true;
+                } else if !sent {
+                    eprintln!("server: {line}");
+                }
+            }
+        });
+        let addr = rx
+            .recv_timeout(Duration::from_secs(30))
+            .map_err(|_| "the server did not report its address within 30 s".to_string())?
+            .parse()
+            .map_err(|e| format!("server address: {e}"))?;
+        Ok(OwnServer { child, addr })
+    }
+
+    fn rss_kb(&self) -> Option<u64> {
+        let s = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).ok()?;
+        s.lines()
+            .find(|l| l.starts_with("VmRSS:"))?
+            .split_whitespace()
+            .nth(1)?
+            .parse()
+            .ok()
+    }
+
+    /// SIGTERM, then up to 30 s for the drain, then SIGKILL.
+    fn stop(mut self) {
+        let _ = Command::new("kill")
+            .arg("-TERM")
+            .arg(self.child.id().to_string())
+            .status();
+        let until = Instant::now() + Duration::from_secs(30);
+        while Instant::now() < until {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Every address of `base`'s host is loopback.
+async fn is_loopback(base: &str) -> Result<bool, String> {
+    let url = reqwest::Url::parse(base).map_err(|e| format!("--target: {e}"))?;
+    let host = url.host_str().ok_or("--target has no host")?;
+    let port = url.port_or_known_default().unwrap_or(80);
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    let addrs: Vec<SocketAddr> = tokio::net::lookup_host((host, port))
+        .await
+        .map_err(|e| format!("resolving {host}: {e}"))?
+        .collect();
+    Ok(!addrs.is_empty() && addrs.iter().all(|a| a.ip().is_loopback()))
+}
+
+fn machine() -> String {
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let n = std::thread::available_parallelism().map_or(0, |n| n.get());
+    format!("{n} × {model}")
+}
+
+async fn healthy(c: &Clients) -> bool {
+    let http = matches!(
+        c.http.get(format!("{}/healthz", c.base)).send().await,
+        Ok(r) if r.status() == 200
+    );
+    let mut h = tonic_health::pb::health_client::HealthClient::new(c.grpc[0].clone());
+    let grpc = matches!(
+        h.check(tonic_health::pb::HealthCheckRequest {
+            service: crate::api::server::SERVICE_NAME.into(),
+        })
+        .await,
+        Ok(r) if r.get_ref().status == tonic_health::pb::health_check_response::ServingStatus::Serving as i32
+    );
+    http && grpc
+}
+
+/// Runs the suite; returns the process exit code.
+pub fn run(cfg: LoadtestConfig) -> i32 {
+    if let Some(cpus) = &cfg.client_cpus {
+        // Before any thread exists, so that every thread of the generator inherits it.
+        let ok = Command::new("taskset")
+            .args(["-a", "-p", "-c", cpus, &std::process::id().to_string()])
+            .stdout(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if !ok {
+            eprintln!("loadtest: cannot pin the generator to CPUs {cpus} (taskset)");
+            return 1;
+        }
+    }
+    let rt = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("loadtest: runtime: {e}");
+            return 1;
+        }
+    };
+    match rt.block_on(suite(&cfg)) {
+        Ok(report) => {
+            println!("{}", report.table());
+            for t in &report.targets {
+                println!(
+                    "{}: {:.3} (target {}) {}",
+                    t.what,
+                    t.value,
+                    t.target,
+                    if t.met { "met" } else { "not met" }
+                );
+            }
+            if let Err(e) = write_report(&cfg.out, &report) {
+                eprintln!("loadtest: {e}");
+                return 1;
+            }
+            println!(
+                "report: {} and {}",
+                cfg.out.join("report.json").display(),
+                cfg.out.join("report.md").display()
+            );
+            match smoke_failures(&cfg, &report) {
+                failures if failures.is_empty() => 0,
+                failures => {
+                    for f in failures {
+                        eprintln!("loadtest: FAILED: {f}");
+                    }
+                    1
+                }
+            }
+        }
+        Err(e) => {
+            eprintln!("loadtest: {e}");
+            1
+        }
+    }
+}
+
+fn write_report(dir: &PathBuf, r: &Report) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("report.json"), json).map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("report.md"), r.markdown()).map_err(|e| e.to_string())
+}
+
+/// The correctness checks (every run reports them; `--smoke` fails on them).
+pub fn smoke_failures(cfg: &LoadtestConfig, r: &Report) -> Vec<String> {
+    let mut f = Vec::new();
+    for row in &r.rows {
+        let what = format!("{} over {:?}", row.scenario.name(), row.transport);
+        if row.other > 0 {
+            f.push(format!(
+                "{what}: {} unexpected outcomes, e.g. {:?}",
+                row.other, row.other_examples
+            ));
+        }
+        if row.ok == 0 && row.scenario != Scenario::Overload {
+            f.push(format!("{what}: no valid answer at all"));
+        }
+        if cfg.smoke && row.scenario == Scenario::Overload && row.shed == 0 {
+            f.push(format!("{what}: nothing shed at 3× capacity"));
+        }
+    }
+    if !r.healthy_after {
+        f.push("the server is not healthy after the run".into());
+    }
+    if !cfg.smoke {
+        // A full run reports; only a broken server fails it.
+        f.retain(|m| m.contains("not healthy"));
+    }
+    f
+}
+
+async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
+    let seconds = cfg.seconds.unwrap_or(if cfg.smoke { 0.4 } else { 3.0 });
+    if !(seconds > 0.0 && seconds <= 600.0) {
+        return Err("--seconds must be in (0, 600]".into());
+    }
+    let duration = Duration::from_secs_f64(seconds);
+    let concurrency = if cfg.smoke {
+        cfg.concurrency.min(4)
+    } else {
+        cfg.concurrency
+    }
+    .max(1);
+    let own = match &cfg.target {
+        Some(_) => None,
+        None => Some(OwnServer::start(cfg)?),
+    };
+    let base = match (&cfg.target, &own) {
+        (Some(t), _) => t.trim_end_matches('/').to_string(),
+        (None, Some(s)) => format!("http://{}", s.addr),
+        (None, None) => unreachable!("own server started above"),
+    };
+    let result = async {
+        if !cfg.allow_remote && !is_loopback(&base).await? {
+            return Err(format!(
+                "--target {base} is not a loopback address; pass --allow-remote to load it"
+            ));
+        }
+        let timeout = Duration::from_millis(cfg.request_timeout_ms);
+        let http = reqwest::Client::builder()
+            .http1_only()
+            .tcp_nodelay(true)
+            .pool_max_idle_per_host(concurrency * 2)
+            .timeout(timeout)
+            .build()
+            .map_err(|e| e.to_string())?;
+        let mut channels = Vec::new();
+        for _ in 0..4 {
+            channels.push(scenario::channel(&base, timeout).await?);
+        }
+        let clients = Clients::new(base.clone(), http, channels, cfg.smoke);
+        // Ready (bounded wait), and the ceiling must be there.
+        let until = Instant::now() + Duration::from_secs(10);
+        while !healthy(&clients).await {
+            if Instant::now() > until {
+                return Err(format!("{base} is not healthy"));
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        let rss = || own.as_ref().and_then(|s| s.rss_kb());
+        let scenarios: Vec<Scenario> = if cfg.scenarios.is_empty() {
+            Scenario::ALL.to_vec()
+        } else {
+            Scenario::ALL
+                .iter()
+                .copied()
+                .filter(|s| cfg.scenarios.contains(s))
+                .collect()
+        };
+        let mut rows = Vec::new();
+        for &t in &cfg.transports {
+            clients.warm(t).await?;
+            let mut rate_of = std::collections::HashMap::new();
+            for &s in &scenarios {
+                let before = rss();
+                let call = clients.call(s, t);
+                let (stats, clients_n, target): (Stats, Option<usize>, Option<f64>) = match s {
+                    Scenario::CachedHalfRate | Scenario::Overload => {
+                        let (of, factor) = if s == Scenario::Overload {
+                            (Scenario::UncachedSolve, 3.0)
+                        } else {
+                            (Scenario::CachedSolve, 0.5)
+                        };
+                        let base_rate = match rate_of.get(&of) {
+                            Some(r) => *r,
+                            None => {
+                                // Measure the capacity it is relative to, briefly.
+                                let st = drive::closed(
+                                    concurrency,
+                                    duration / 2,
+                                    cfg.max_requests,
+                                    clients.call(of, t),
+                                )
+                                .await;
+                                st.ok as f64 / st.seconds.max(1e-9)
+                            }
+                        };
+                        let rate = (base_rate * factor).max(10.0);
+                        // Overload needs more senders than the server admits (workers + queue)
+                        // so that it has something to shed.
+                        let senders = if s == Scenario::Overload { 256 } else { 64 };
+                        let st = drive::open(rate, duration, cfg.max_requests, senders, call).await;
+                        (st, None, Some(rate))
+                    }
+                    Scenario::SweepStream | Scenario::Batch => {
+                        let n = (concurrency / 4).max(1);
+                        (
+                            drive::closed(n, duration, cfg.max_requests, call).await,
+                            Some(n),
+                            None,
+                        )
+                    }
+                    _ => (
+                        drive::closed(concurrency, duration, cfg.max_requests, call).await,
+                        Some(concurrency),
+                        None,
+                    ),
+                };
+                let row = Row::new(s, t, clients_n, target, &stats, (before, rss()));
+                rate_of.insert(s, row.ok_rate);
+                rows.push(row);
+            }
+        }
+        // Ratios to the ceiling of the same transport.
+        let ceilings: Vec<(Transport, f64)> = rows
+            .iter()
+            .filter(|r| r.scenario == Scenario::Ceiling)
+            .map(|r| (r.transport, r.ok_rate))
+            .collect();
+        for r in &mut rows {
+            if let Some((_, c)) = ceilings.iter().find(|(t, _)| *t == r.transport)
+                && *c > 0.0
+            {
+                r.ratio_to_ceiling = Some(r.ok_rate / c);
+            }
+        }
+        let healthy_after = healthy(&clients).await;
+        let solve_us = scenario::solve_time_us(500);
+        Ok(Report {
+            machine: machine(),
+            server: match (&cfg.target, &cfg.server_cpus) {
+                (Some(t), _) => format!("external {t}"),
+                (None, Some(c)) => format!(
+                    "own, taskset -c {c}{}",
+                    if cfg.smoke {
+                        ", --workers 1 --queue-depth 2"
+                    } else {
+                        ""
+                    }
+                ),
+                (None, None) => format!(
+                    "own, unpinned{}",
+                    if cfg.smoke {
+                        ", --workers 1 --queue-depth 2"
+                    } else {
+                        ""
+                    }
+                ),
+            },
+            client: cfg
+                .client_cpus
+                .as_ref()
+                .map_or("unpinned".into(), |c| format!("taskset -c {c}")),
+            smoke: cfg.smoke,
+            targets: targets(&rows, solve_us, server_cores(cfg)),
+            rows,
+            healthy_after,
+        })
+    }
+    .await;
+    if let Some(s) = own {
+        s.stop();
+    }
+    result
+}
+
+/// CPUs the server may use: its `taskset` list, else the machine's.
+fn server_cores(cfg: &LoadtestConfig) -> usize {
+    let all = std::fs::read_to_string("/proc/cpuinfo")
+        .map(|s| s.lines().filter(|l| l.starts_with("processor")).count())
+        .unwrap_or(2)
+        .max(1);
+    let Some(list) = &cfg.server_cpus else {
+        return all;
+    };
+    list.split(',')
+        .map(|part| match part.split_once('-') {
+            Some((a, b)) => match (a.trim().parse::<usize>(), b.trim().parse::<usize>()) {
+                (Ok(a), Ok(b)) if b >= a => b - a + 1,
+                _ => 1,
+            },
+            None => 1,
+        })
+        .sum::<usize>()
+        .max(1)
+}
+
+/// Issue 5's targets, from the rows of this run; `solve_us` is the mean in-process solve time
+/// of the uncached scenario's problems, measured here.
+fn targets(rows: &[Row], solve_us: f64, server_cores: usize) -> Vec<Target> {
+    let mut out = Vec::new();
+    let find =
+        |s: Scenario, t: Transport| rows.iter().find(|r| r.scenario == s && r.transport == t);
+    let cores = server_cores as f64;
+    for t in [Transport::Http, Transport::Grpc] {
+        if let Some(r) = find(Scenario::UncachedSolve, t) {
+            let bound = cores * 1e6 / solve_us.max(1e-3);
+            out.push(Target {
+                what: format!(
+                    "{t:?} uncached solve rate / {cores} cores of pure solving ({bound:.0}/s at {solve_us:.1} µs a solve)"
+                ),
+                value: r.ok_rate / bound,
+                target: "close to 1 (informational)".into(),
+                met: r.ok_rate / bound >= 0.5,
+            });
+        }
+        if let Some(r) = find(Scenario::CachedSolve, t)
+            && let Some(x) = r.ratio_to_ceiling
+        {
+            out.push(Target {
+                what: format!("{t:?} cached solve rate / ceiling rate"),
+                value: x,
+                target: ">= 0.60".into(),
+                met: x >= 0.6,
+            });
+        }
+        if let Some(r) = find(Scenario::CachedHalfRate, t)
+            && let Some(l) = r.latency_us
+        {
+            // From the due time (open loop, no coordinated omission).
+            let ms = l.p99 as f64 / 1000.0;
+            out.push(Target {
+                what: format!("{t:?} cached solve p99 at half the maximum rate, ms"),
+                value: ms,
+                target: "<= 2".into(),
+                met: ms <= 2.0,
+            });
+        }
+        if let Some(r) = find(Scenario::Overload, t) {
+            // From the actual send: under overload the generator shares the cores and lags
+            // its schedule (reported apart as the lag); the server's handling is this.
+            let ms = r.sent_latency_us.map_or(0.0, |l| l.p99 as f64 / 1000.0);
+            out.push(Target {
+                what: format!("{t:?} accepted p99 under 3× overload (from send), ms"),
+                value: ms,
+                target: "< 50".into(),
+                met: ms < 50.0 && r.other == 0,
+            });
+            if let (Some(a), Some(b)) = (r.rss_kb_before, r.rss_kb_after) {
+                let growth = b as f64 / a.max(1) as f64;
+                out.push(Target {
+                    what: format!("{t:?} server RSS after / before overload"),
+                    value: growth,
+                    target: "bounded (< 2)".into(),
+                    met: growth < 2.0,
+                });
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,534 @@
+//! The requests of each scenario on each transport, sent with the project's own clients (reqwest
+//! for HTTP/JSON, the generated tonic client for gRPC), and the check of every answer.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use axum::body::Bytes;
+use serde_json::{Value, json};
+use tonic::transport::Channel;
+
+use super::drive::{Call, Outcome};
+use crate::pb;
+use crate::pb::ceiling_client::CeilingClient;
+use crate::pb::slopesteer_client::SlopesteerClient;
+
+/// Transport of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Transport {
+    /// HTTP/1.1 JSON.
+    Http,
+    /// gRPC (h2c).
+    Grpc,
+}
+
+/// A scenario of the suite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+#[value(rename_all = "snake_case")]
+pub enum Scenario {
+    /// The bare endpoint: same stack, fixed answer of a real answer's size, no solving.
+    Ceiling,
+    /// Solves from a hot set of 16 requests (cache hits).
+    CachedSolve,
+    /// Cached solves, open loop at half the closed-loop rate just measured.
+    CachedHalfRate,
+    /// Every request unique (a solve each).
+    UncachedSolve,
+    /// 80 % cached solves, 15 % uncached, 5 % 72-point sweeps.
+    Mixed,
+    /// Uncached 72-point heading sweeps, streamed (NDJSON / server streaming).
+    SweepStream,
+    /// Traversability batches of 500 uncached cells.
+    Batch,
+    /// Uncached solves, open loop at 3× the uncached closed-loop rate.
+    Overload,
+}
+
+impl Scenario {
+    /// Every scenario, in the order the suite runs them (the open-loop ones need the rate of
+    /// an earlier closed-loop one).
+    pub const ALL: [Scenario; 8] = [
+        Scenario::Ceiling,
+        Scenario::CachedSolve,
+        Scenario::CachedHalfRate,
+        Scenario::UncachedSolve,
+        Scenario::Mixed,
+        Scenario::SweepStream,
+        Scenario::Batch,
+        Scenario::Overload,
+    ];
+
+    /// Wire name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scenario::Ceiling => "ceiling",
+            Scenario::CachedSolve => "cached_solve",
+            Scenario::CachedHalfRate => "cached_half_rate",
+            Scenario::UncachedSolve => "uncached_solve",
+            Scenario::Mixed => "mixed",
+            Scenario::SweepStream => "sweep_stream",
+            Scenario::Batch => "batch",
+            Scenario::Overload => "overload",
+        }
+    }
+}
+
+/// Points of a sweep request.
+pub const SWEEP_POINTS: usize = 72;
+/// Cells of a batch request.
+pub const BATCH_CELLS: usize = 500;
+/// Requests in the hot (cached) set.
+pub const HOT: usize = 16;
+
+/// The clients, shared by every request of a run.
+#[derive(Clone)]
+pub struct Clients {
+    /// Base URL, `http://host:port`.
+    pub base: String,
+    /// HTTP client (connection pool, keep-alive).
+    pub http: reqwest::Client,
+    /// gRPC channels (HTTP/2 connections), used round-robin.
+    pub grpc: Arc<Vec<Channel>>,
+    /// Check every answer in full (smoke) rather than by its shape.
+    pub strict: bool,
+    /// Source of unique request numbers, shared by every scenario and transport so no
+    /// "uncached" request is ever repeated.
+    pub unique: Arc<AtomicU64>,
+    /// The hot set, serialised once (the generator should spend its CPU on sending).
+    hot_json: Arc<Vec<Bytes>>,
+    hot_pb: Arc<Vec<pb::SolveRequest>>,
+}
+
+/// A mode-A solve request (api.md JSON) at a slope, heading and articulation.
+fn solve_json(slope: f64, heading: f64, beta: f64) -> Value {
+    json!({
+        "vehicle": { "preset": "bv206_class" },
+        "terrain": { "slope_deg": slope, "soil": { "preset": "dry_sand" } },
+        "operating_point": { "heading_deg": heading, "articulation_deg": beta },
+        "model": { "preset": "paper" },
+    })
+}
+
+fn solve_pb(slope: f64, heading: f64, beta: f64) -> pb::SolveRequest {
+    crate::api::grpc::preset_request("bv206_class", "dry_sand", "paper", slope, heading, beta)
+}
+
+/// The `k`-th member of the hot set.
+fn hot(k: u64) -> (f64, f64) {
+    (10.0, (k % HOT as u64) as f64 * 15.0)
+}
+
+/// A slope and heading never asked before in this run (2–20° by 0.01°, 0.1° heading steps).
+fn unique(u: u64) -> (f64, f64) {
+    (
+        2.0 + (u % 1800) as f64 * 0.01,
+        ((u / 1800) % 3600) as f64 * 0.1,
+    )
+}
+
+fn grpc_status(s: &tonic::Status) -> Outcome {
+    match s.code() {
+        tonic::Code::ResourceExhausted => Outcome::Shed,
+        tonic::Code::DeadlineExceeded => Outcome::Deadline,
+        c => Outcome::Other(format!("gRPC {c:?}: {}", s.message())),
+    }
+}
+
+/// Outcome of a non-200 HTTP answer.
+fn http_status(r: &reqwest::Response) -> Outcome {
+    match r.status().as_u16() {
+        503 if r.headers().contains_key("retry-after") => Outcome::Shed,
+        503 => Outcome::Other("503 without retry-after".into()),
+        504 => Outcome::Deadline,
+        s => Outcome::Other(format!("HTTP {s}")),
+    }
+}
+
+const STATUSES: [&str; 7] = [
+    "ok",
+    "tip_lateral",
+    "tip_pitch",
+    "slide",
+    "steer_angle_limit",
+    "steer_pressure",
+    "no_convergence",
+];
+
+/// A SolveResponse body: in full when strict, else by its shape.
+fn check_solve(body: &[u8], strict: bool) -> Outcome {
+    if strict {
+        let v: Value = match serde_json::from_slice(body) {
+            Ok(v) => v,
+            Err(e) => return Outcome::Other(format!("body is not JSON: {e}")),
+        };
+        let st = v["status"].as_str().unwrap_or("");
+        if !STATUSES.contains(&st)
+            || !v["feasible"].is_boolean()
+            || v["tracks"].as_array().map(Vec::len) != Some(4)
+        {
+            return Outcome::Other(format!(
+                "not a SolveResponse: {}",
+                &v.to_string()[..80.min(v.to_string().len())]
+            ));
+        }
+        return Outcome::Ok;
+    }
+    let ok = body.first() == Some(&b'{') && body.windows(10).any(|w| w == b"\"status\":\"");
+    if ok {
+        Outcome::Ok
+    } else {
+        Outcome::Other("body is not a SolveResponse".into())
+    }
+}
+
+fn check_solve_pb(r: &pb::SolveResponse) -> Outcome {
+    if STATUSES.contains(&r.status.as_str()) && r.tracks.len() == 4 {
+        Outcome::Ok
+    } else {
+        Outcome::Other(format!("not a SolveResponse: status `{}`", r.status))
+    }
+}
+
+impl Clients {
+    /// Clients for `base`.
+    pub fn new(base: String, http: reqwest::Client, grpc: Vec<Channel>, strict: bool) -> Clients {
+        let hot_json = (0..HOT as u64)
+            .map(|k| {
+                let (s, h) = hot(k);
+                Bytes::from(serde_json::to_vec(&solve_json(s, h, 20.0)).unwrap_or_default())
+            })
+            .collect();
+        let hot_pb = (0..HOT as u64)
+            .map(|k| {
+                let (s, h) = hot(k);
+                solve_pb(s, h, 20.0)
+            })
+            .collect();
+        Clients {
+            base,
+            http,
+            grpc: Arc::new(grpc),
+            strict,
+            unique: Arc::new(AtomicU64::new(0)),
+            hot_json: Arc::new(hot_json),
+            hot_pb: Arc::new(hot_pb),
+        }
+    }
+
+    fn channel(&self, k: u64) -> Channel {
+        self.grpc[(k % self.grpc.len() as u64) as usize].clone()
+    }
+
+    fn next_unique(&self) -> u64 {
+        self.unique.fetch_add(1, Ordering::Relaxed)
+    }
+
+    async fn post(
+        &self,
+        path: &str,
+        body: impl Into<reqwest::Body>,
+        accept: Option<&str>,
+    ) -> Result<reqwest::Response, Outcome> {
+        let mut r = self
+            .http
+            .post(format!("{}{path}", self.base))
+            .header("content-type", "application/json")
+            .body(body);
+        if let Some(a) = accept {
+            r = r.header("accept", a);
+        }
+        r.send()
+            .await
+            .map_err(|e| Outcome::Other(format!("HTTP transport: {e}")))
+    }
+
+    async fn http_solve(&self, path: &str, body: Bytes) -> Outcome {
+        let r = match self.post(path, body, None).await {
+            Ok(r) => r,
+            Err(o) => return o,
+        };
+        if r.status() != 200 {
+            return http_status(&r);
+        }
+        match r.bytes().await {
+            Ok(b) => check_solve(&b, self.strict),
+            Err(e) => Outcome::Other(format!("HTTP body: {e}")),
+        }
+    }
+
+    async fn grpc_solve(&self, k: u64, req: pb::SolveRequest, ceiling: bool) -> Outcome {
+        let ch = self.channel(k);
+        let r = if ceiling {
+            CeilingClient::new(ch).solve(req).await
+        } else {
+            SlopesteerClient::new(ch).solve(req).await
+        };
+        match r {
+            Ok(r) => check_solve_pb(r.get_ref()),
+            Err(s) => grpc_status(&s),
+        }
+    }
+
+    async fn solve(&self, t: Transport, k: u64, (slope, heading): (f64, f64)) -> Outcome {
+        match t {
+            Transport::Http => {
+                let body =
+                    serde_json::to_vec(&solve_json(slope, heading, 20.0)).unwrap_or_default();
+                self.http_solve("/v1/solve", body.into()).await
+            }
+            Transport::Grpc => {
+                self.grpc_solve(k, solve_pb(slope, heading, 20.0), false)
+                    .await
+            }
+        }
+    }
+
+    /// A member of the hot set, on the solve route or on the ceiling.
+    async fn hot(&self, t: Transport, k: u64, ceiling: bool) -> Outcome {
+        let i = (k % HOT as u64) as usize;
+        match t {
+            Transport::Http => {
+                let path = if ceiling { "/v1/ceiling" } else { "/v1/solve" };
+                self.http_solve(path, self.hot_json[i].clone()).await
+            }
+            Transport::Grpc => self.grpc_solve(k, self.hot_pb[i].clone(), ceiling).await,
+        }
+    }
+
+    /// A 72-point heading sweep at a slope never swept before (β = 21°, apart from the solves).
+    async fn sweep(&self, t: Transport, k: u64) -> Outcome {
+        let (slope, _) = unique(self.next_unique());
+        match t {
+            Transport::Http => {
+                let mut v = solve_json(slope, 0.0, 21.0);
+                v["operating_point"]
+                    .as_object_mut()
+                    .map(|o| o.remove("heading_deg"));
+                v["sweep"] = json!({ "parameter": "heading_deg", "from": 0, "to": 355, "step": 5 });
+                let r = match self
+                    .post(
+                        "/v1/sweep",
+                        serde_json::to_vec(&v).unwrap_or_default(),
+                        Some(crate::api::http::NDJSON),
+                    )
+                    .await
+                {
+                    Ok(r) => r,
+                    Err(o) => return o,
+                };
+                if r.status() != 200 {
+                    return http_status(&r);
+                }
+                let text = match r.text().await {
+                    Ok(t) => t,
+                    Err(e) => return Outcome::Other(format!("HTTP body: {e}")),
+                };
+                let lines: Vec<&str> = text.lines().collect();
+                if let Some(last) = lines.last()
+                    && last.starts_with("{\"error\"")
+                {
+                    return if last.contains("overloaded") {
+                        Outcome::Shed
+                    } else if last.contains("deadline_exceeded") {
+                        Outcome::Deadline
+                    } else {
+                        Outcome::Other(format!("stream error line: {last}"))
+                    };
+                }
+                if lines.len() != SWEEP_POINTS {
+                    return Outcome::Other(format!(
+                        "{} NDJSON lines, want {SWEEP_POINTS}",
+                        lines.len()
+                    ));
+                }
+                if self.strict {
+                    for l in lines {
+                        let v: Value = match serde_json::from_str(l) {
+                            Ok(v) => v,
+                            Err(e) => return Outcome::Other(format!("NDJSON line: {e}")),
+                        };
+                        if !v["result"]["status"].is_string() {
+                            return Outcome::Other("NDJSON line without result.status".into());
+                        }
+                    }
+                }
+                Outcome::Ok
+            }
+            Transport::Grpc => {
+                let base = pb::SolveRequest {
+                    operating_point: Some(pb::OperatingPoint {
+                        heading_deg: None,
+                        articulation_deg: Some(21.0),
+                        ..Default::default()
+                    }),
+                    ..solve_pb(slope, 0.0, 21.0)
+                };
+                let req = pb::SweepRequest {
+                    base: Some(base),
+                    sweep: Some(pb::SweepSpec {
+                        parameter: "heading_deg".into(),
+                        from: Some(0.0),
+                        to: Some(355.0),
+                        step: Some(5.0),
+                        ..Default::default()
+                    }),
+                };
+                let mut s = match SlopesteerClient::new(self.channel(k)).sweep(req).await {
+                    Ok(s) => s.into_inner(),
+                    Err(e) => return grpc_status(&e),
+                };
+                let mut n = 0;
+                loop {
+                    match s.message().await {
+                        Ok(Some(p)) => {
+                            if p.result.as_ref().map(check_solve_pb) != Some(Outcome::Ok) {
+                                return Outcome::Other("sweep point without a valid result".into());
+                            }
+                            n += 1;
+                        }
+                        Ok(None) => break,
+                        Err(e) => return grpc_status(&e),
+                    }
+                }
+                if n == SWEEP_POINTS {
+                    Outcome::Ok
+                } else {
+                    Outcome::Other(format!("{n} sweep points, want {SWEEP_POINTS}"))
+                }
+            }
+        }
+    }
+
+    /// A traversability batch of never-asked cells (β = 19°, apart from the solves).
+    async fn batch(&self, t: Transport, k: u64) -> Outcome {
+        let cells: Vec<(f64, f64)> = (0..BATCH_CELLS)
+            .map(|_| unique(self.next_unique()))
+            .collect();
+        match t {
+            Transport::Http => {
+                let v = json!({
+                    "vehicle": { "preset": "bv206_class" },
+                    "terrain": { "soil": { "preset": "dry_sand" } },
+                    "model": { "preset": "paper" },
+                    "cells": cells.iter().map(|(s, h)| json!({ "slope_deg": s, "heading_deg": h, "articulation_deg": 19 })).collect::<Vec<_>>(),
+                });
+                let r = match self
+                    .post(
+                        "/v1/traversability",
+                        serde_json::to_vec(&v).unwrap_or_default(),
+                        None,
+                    )
+                    .await
+                {
+                    Ok(r) => r,
+                    Err(o) => return o,
+                };
+                if r.status() != 200 {
+                    return http_status(&r);
+                }
+                match r.json::<Value>().await {
+                    Ok(v) if v["cells"].as_array().map(Vec::len) == Some(BATCH_CELLS) => {
+                        Outcome::Ok
+                    }
+                    Ok(_) => Outcome::Other("batch answer without every cell".into()),
+                    Err(e) => Outcome::Other(format!("batch body: {e}")),
+                }
+            }
+            Transport::Grpc => {
+                let s = solve_pb(0.0, 0.0, 19.0);
+                let req = pb::TraversabilityRequest {
+                    vehicle: s.vehicle,
+                    terrain: Some(pb::Terrain {
+                        slope_deg: None,
+                        soil: s.terrain.and_then(|t| t.soil),
+                    }),
+                    model: s.model,
+                    cells: cells
+                        .iter()
+                        .map(|(sl, h)| pb::Cell {
+                            slope_deg: Some(*sl),
+                            heading_deg: Some(*h),
+                            articulation_deg: Some(19.0),
+                            ..Default::default()
+                        })
+                        .collect(),
+                    soil_uncertainty: None,
+                };
+                match SlopesteerClient::new(self.channel(k))
+                    .traversability(req)
+                    .await
+                {
+                    Ok(r) if r.get_ref().cells.len() == BATCH_CELLS => Outcome::Ok,
+                    Ok(_) => Outcome::Other("batch answer without every cell".into()),
+                    Err(e) => grpc_status(&e),
+                }
+            }
+        }
+    }
+
+    /// The request maker of a scenario on a transport.
+    pub fn call(&self, s: Scenario, t: Transport) -> Call {
+        let c = self.clone();
+        Arc::new(move |k| {
+            let c = c.clone();
+            Box::pin(async move {
+                match s {
+                    Scenario::Ceiling => c.hot(t, k, true).await,
+                    Scenario::CachedSolve | Scenario::CachedHalfRate => c.hot(t, k, false).await,
+                    Scenario::UncachedSolve | Scenario::Overload => {
+                        let u = c.next_unique();
+                        c.solve(t, k, unique(u)).await
+                    }
+                    Scenario::Mixed => match k % 20 {
+                        0..16 => c.hot(t, k, false).await,
+                        16..19 => {
+                            let u = c.next_unique();
+                            c.solve(t, k, unique(u)).await
+                        }
+                        _ => c.sweep(t, k).await,
+                    },
+                    Scenario::SweepStream => c.sweep(t, k).await,
+                    Scenario::Batch => c.batch(t, k).await,
+                }
+            })
+        })
+    }
+
+    /// Solves the hot set once, so that the cached scenarios hit the cache.
+    pub async fn warm(&self, t: Transport) -> Result<(), String> {
+        for k in 0..HOT as u64 {
+            match self.hot(t, k, false).await {
+                Outcome::Ok => {}
+                o => return Err(format!("warming the hot set: {o:?}")),
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Mean in-process solve time of the first `n` uncached problems, µs (the same questions as
+/// the uncached requests: `presets::reference_problem` is what their JSON means).
+pub fn solve_time_us(n: u64) -> f64 {
+    let t0 = std::time::Instant::now();
+    for u in 0..n {
+        let (slope, heading) = unique(u);
+        let _ = crate::model::solve(&crate::model::presets::reference_problem(
+            slope, heading, 20.0,
+        ));
+    }
+    t0.elapsed().as_secs_f64() * 1e6 / n.max(1) as f64
+}
+
+/// A gRPC channel to `base` (loopback h2c), with TCP_NODELAY and a per-request time-out.
+pub async fn channel(base: &str, timeout: Duration) -> Result<Channel, String> {
+    tonic::transport::Endpoint::from_shared(base.to_string())
+        .map_err(|e| e.to_string())?
+        .tcp_nodelay(true)
+        .timeout(timeout)
+        .connect()
+        .await
+        .map_err(|e| format!("gRPC connect {base}: {e}"))
+}

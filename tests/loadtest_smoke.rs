@@ -1,0 +1,30 @@
+//! The load-test suite's smoke run (issue 5), black box: the real binary starts its own server
+//! on a loopback port, drives every scenario over HTTP and gRPC for a moment, checks every
+//! answer, and exits 0 only when nothing unexpected happened (asserts no timing).
+
+use std::process::Command;
+
+#[test]
+fn loadtest_smoke_passes_and_writes_its_report() {
+    let out = std::env::temp_dir().join(format!("slopesteer-loadtest-{}", std::process::id()));
+    let status = Command::new(env!("CARGO_BIN_EXE_slopesteer"))
+        .args(["loadtest", "--smoke", "--out"])
+        .arg(&out)
+        .status()
+        .expect("the binary runs");
+    assert!(status.success(), "loadtest --smoke failed: {status}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).expect("report.json"))
+            .expect("JSON report");
+    let _ = std::fs::remove_dir_all(&out);
+    let rows = report["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 16, "8 scenarios × 2 transports");
+    for r in rows {
+        assert_eq!(r["other"], 0, "{r}");
+    }
+    // Overload was shed, not dropped: every sent request got an answer.
+    for r in rows.iter().filter(|r| r["scenario"] == "overload") {
+        assert!(r["shed"].as_u64().unwrap() > 0, "{r}");
+    }
+    assert_eq!(report["healthy_after"], true);
+}
