@@ -27,8 +27,10 @@ spec:
           ports:
             - { name: http, containerPort: 8080, protocol: TCP }
           # Sized for two solver threads; refine from the load-test suite (issue 5).
+          # Sized from `slopesteer loadtest` (README "Load tests"): RSS ~225 MB with the default
+          # caches full after a minute of mixed and uncached load, flat under 3x overload.
           resources:
-            requests: { cpu: "1", memory: "128Mi" }
+            requests: { cpu: "1", memory: "256Mi" }
             limits: { cpu: "2", memory: "512Mi" }
           readinessProbe:
             httpGet: { path: /readyz, port: 8080 }
