@@ -26,7 +26,6 @@ spec:
             - { name: SLOPESTEER_DRAIN_TIMEOUT_MS, value: "20000" }
           ports:
             - { name: http, containerPort: 8080, protocol: TCP }
-          # Sized for two solver threads; refine from the load-test suite (issue 5).
           # Sized from `slopesteer loadtest` (README "Load tests"): RSS ~225 MB with the default
           # caches full after a minute of mixed and uncached load, flat under 3x overload.
           resources:
