@@ -610,6 +610,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         let (answer, cache) = match self.svc.grpc_answer(&raw).await {
             Some(a) => (a, super::CacheStatus::Hit),
             None => {
+                self.svc.shed_early().map_err(status)?;
                 let v = request_json(req.get_ref()).map_err(status)?;
                 let bytes = serde_json::to_vec(&v)
                     .map_err(|e| status(WireError::new(ErrorKind::Internal, e.to_string())))?;

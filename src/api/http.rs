@@ -116,6 +116,7 @@ async fn solve(
     if let Some(answer) = svc.http_answer(&body).await {
         return Ok(with_cache_header(json_bytes(answer), CacheStatus::Hit));
     }
+    svc.shed_early()?;
     let problem = parse_solve_request(&body)?;
     let (sol, cache) = with_deadline(svc.config.request_timeout(), svc.solve(problem)).await?;
     let answer = Bytes::from(

@@ -129,6 +129,20 @@ impl Service {
         (self.cache.entry_count(), self.cache.weighted_size())
     }
 
+    /// Sheds before any parsing when the solver queue is already full: under overload a request
+    /// that would be shed anyway should cost as little as possible (answers of repeated requests
+    /// are looked up before this, and still served).
+    pub fn shed_early(&self) -> Result<(), ApiError> {
+        if self.admission.available_permits() == 0 {
+            metrics::shed();
+            return Err(ApiError::new(
+                ErrorKind::Overloaded,
+                "the solver queue is full; retry later",
+            ));
+        }
+        Ok(())
+    }
+
     /// Runs CPU work on a solver thread, bounded: sheds at once when the queue is full.
     pub async fn run_blocking<T: Send + 'static>(
         &self,

@@ -187,6 +187,15 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
             .layer(middleware::from_fn(http::observe));
         axum::serve(nodelay(l), r).with_graceful_shutdown(wait(stop_rx.clone()))
     });
+    // install_recorder spawns no upkeep: without it, histogram samples pile up between scrapes
+    // (memory grows with the request count when nobody scrapes /metrics).
+    let upkeep = tokio::spawn(async {
+        let mut tick = tokio::time::interval(Duration::from_secs(5));
+        loop {
+            tick.tick().await;
+            super::metrics::handle().run_upkeep();
+        }
+    });
     let svc2 = svc.clone();
     let mut on_stop = stop_rx.clone();
     let done = tokio::spawn(async move {
@@ -222,6 +231,7 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
         if let Err(e) = serve.await {
             tracing::error!(error = %e, "server error");
         }
+        upkeep.abort();
     });
     Ok(Running {
         addr,

@@ -196,6 +196,28 @@ async fn healthy(c: &Clients) -> bool {
     http && grpc
 }
 
+/// How much this machine pauses a busy thread: a 1 s spin that records every gap of more than
+/// 5 ms between two clock reads (a shared VM's steal time, the scheduler). These pauses bound
+/// what any tail latency measured here can mean.
+pub fn machine_pauses(spin: Duration) -> report::Pauses {
+    let start = Instant::now();
+    let mut last = start;
+    let mut p = report::Pauses::default();
+    // Bounded by `spin`.
+    while last - start < spin {
+        let now = Instant::now();
+        let gap = now - last;
+        if gap > Duration::from_millis(5) {
+            p.count += 1;
+            p.longest_ms = p.longest_ms.max(gap.as_secs_f64() * 1e3);
+            p.total_ms += gap.as_secs_f64() * 1e3;
+        }
+        last = now;
+    }
+    p.seconds = spin.as_secs_f64();
+    p
+}
+
 /// Runs the suite; returns the process exit code.
 pub fn run(cfg: LoadtestConfig) -> i32 {
     if let Some(cpus) = &cfg.client_cpus {
@@ -220,8 +242,14 @@ pub fn run(cfg: LoadtestConfig) -> i32 {
             return 1;
         }
     };
+    let pauses = machine_pauses(Duration::from_secs(1));
     match rt.block_on(suite(&cfg)) {
-        Ok(report) => {
+        Ok(mut report) => {
+            report.pauses = pauses;
+            println!(
+                "machine pauses of a busy thread: {} gaps > 5 ms in {} s, longest {:.1} ms, {:.0} ms in all",
+                pauses.count, pauses.seconds, pauses.longest_ms, pauses.total_ms
+            );
             println!("{}", report.table());
             for t in &report.targets {
                 println!(
@@ -449,6 +477,7 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
             targets: targets(&rows, solve_us, server_cores(cfg)),
             rows,
             healthy_after,
+            pauses: report::Pauses::default(),
         })
     }
     .await;

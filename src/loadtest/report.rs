@@ -136,6 +136,19 @@ pub struct Target {
     pub met: bool,
 }
 
+/// Pauses of a busy thread on this machine, measured before the run.
+#[derive(Debug, Clone, Copy, Serialize, Default)]
+pub struct Pauses {
+    /// Spin time, s.
+    pub seconds: f64,
+    /// Gaps longer than 5 ms.
+    pub count: u64,
+    /// Longest gap, ms.
+    pub longest_ms: f64,
+    /// Sum of the gaps, ms.
+    pub total_ms: f64,
+}
+
 /// The whole report.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
@@ -153,6 +166,8 @@ pub struct Report {
     pub targets: Vec<Target>,
     /// `/healthz` and gRPC health after the run.
     pub healthy_after: bool,
+    /// Machine pauses (see [`super::machine_pauses`]).
+    pub pauses: Pauses,
 }
 
 fn p(x: Option<Percentiles>, f: impl Fn(Percentiles) -> u64) -> String {
@@ -200,11 +215,14 @@ impl Report {
     /// The markdown summary.
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "# slopesteer load test{}\n\nMachine: {}. Server: {}. Generator: {}.\n\n",
+            "# slopesteer load test{}\n\nMachine: {}. Server: {}. Generator: {}.\nA busy thread on this machine was paused {} times for more than 5 ms in {} s (longest {:.1} ms): tail latencies below that are not measurable here.\n\n",
             if self.smoke { " (smoke)" } else { "" },
             self.machine,
             self.server,
-            self.client
+            self.client,
+            self.pauses.count,
+            self.pauses.seconds,
+            self.pauses.longest_ms
         );
         s.push_str(&self.table());
         s.push_str("\nTargets (issue 5; figures of this run, not assertions):\n\n");
