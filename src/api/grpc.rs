@@ -430,23 +430,47 @@ fn grid_json(g: &pb::Grid) -> Value {
     json!({ "from": g.from, "to": g.to, "step": g.step })
 }
 
+/// The steer input, speed, acceleration, turn and heading grid shared by the envelope and
+/// cost-layer requests, as top-level api.md JSON keys.
+#[allow(clippy::too_many_arguments)]
+fn steer_json(
+    m: &mut Map<String, Value>,
+    articulation_deg: Option<f64>,
+    radius_m: Option<f64>,
+    speed_m_per_s: Option<f64>,
+    acceleration_m_per_s2: Option<f64>,
+    turn: i32,
+    headings: &Option<pb::Grid>,
+) -> Result<(), WireError> {
+    for (k, v) in [
+        ("articulation_deg", articulation_deg),
+        ("radius_m", radius_m),
+        ("speed_m_per_s", speed_m_per_s),
+        ("acceleration_m_per_s2", acceleration_m_per_s2),
+    ] {
+        if let Some(x) = v {
+            m.insert(k.into(), json!(x));
+        }
+    }
+    turn_json(m, "turn", turn)?;
+    if let Some(g) = headings {
+        m.insert("headings".into(), grid_json(g));
+    }
+    Ok(())
+}
+
 /// A protobuf EnvelopeRequest as api.md JSON.
 pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, WireError> {
     let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
-    put!(
-        m,
-        r,
-        [
-            articulation_deg,
-            radius_m,
-            speed_m_per_s,
-            acceleration_m_per_s2
-        ]
-    );
-    turn_json(&mut m, "turn", r.turn)?;
-    if let Some(g) = &r.headings {
-        m.insert("headings".into(), grid_json(g));
-    }
+    steer_json(
+        &mut m,
+        r.articulation_deg,
+        r.radius_m,
+        r.speed_m_per_s,
+        r.acceleration_m_per_s2,
+        r.turn,
+        &r.headings,
+    )?;
     if let Some(q) = enum_name("quantity", r.quantity, &["max_slope", "min_radius"])? {
         m.insert("quantity".into(), json!(q));
     }
@@ -459,20 +483,15 @@ pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, WireError> {
 /// A protobuf CostLayerRequest as api.md JSON.
 pub fn cost_layer_json(r: &pb::CostLayerRequest) -> Result<Value, WireError> {
     let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
-    put!(
-        m,
-        r,
-        [
-            articulation_deg,
-            radius_m,
-            speed_m_per_s,
-            acceleration_m_per_s2
-        ]
-    );
-    turn_json(&mut m, "turn", r.turn)?;
-    if let Some(g) = &r.headings {
-        m.insert("headings".into(), grid_json(g));
-    }
+    steer_json(
+        &mut m,
+        r.articulation_deg,
+        r.radius_m,
+        r.speed_m_per_s,
+        r.acceleration_m_per_s2,
+        r.turn,
+        &r.headings,
+    )?;
     if let Some(g) = &r.slopes {
         m.insert("slopes".into(), grid_json(g));
     }

@@ -274,18 +274,9 @@ pub fn slope_envelope(
         solves: 0,
     };
     let level = level.at(0.0, None)?;
-    let one = |&h: &f64| {
-        let mut b = *base;
-        b.operating_point.heading = h;
-        let mut scan = Scan {
-            base: b,
-            set: &set,
-            opts: &opts.solve,
-            warm_first: true,
-            solves: 0,
-        };
+    per_heading(base, headings, opts, true, &set, parallel, |scan, h| {
         boundary(
-            &mut scan,
+            scan,
             h,
             &grid,
             Some(level.clone()),
@@ -293,6 +284,31 @@ pub fn slope_envelope(
             &bisect_mid,
             &done,
         )
+    })
+}
+
+/// Runs `f` on a fresh scan of `base` at each heading, in parallel when `parallel`; each
+/// heading is computed on its own, so the answer does not depend on it.
+fn per_heading(
+    base: &Problem,
+    headings: &[f64],
+    opts: &EnvelopeOptions,
+    warm_first: bool,
+    set: &(dyn Fn(&mut Problem, f64) + Sync),
+    parallel: bool,
+    f: impl Fn(&mut Scan<'_>, f64) -> Result<Boundary, ModelError> + Sync,
+) -> Result<Vec<Boundary>, ModelError> {
+    let one = |&h: &f64| {
+        let mut b = *base;
+        b.operating_point.heading = h;
+        let mut scan = Scan {
+            base: b,
+            set,
+            opts: &opts.solve,
+            warm_first,
+            solves: 0,
+        };
+        f(&mut scan, h)
     };
     if parallel {
         headings.par_iter().map(one).collect()
@@ -333,23 +349,9 @@ pub fn radius_envelope(
     let tol = opts.radius_tolerance;
     let done = move |a: f64, b: f64| (a / b).ln().abs() <= tol;
     let mid = |a: f64, b: f64| (a * b).sqrt();
-    let one = |&h: &f64| {
-        let mut b = *base;
-        b.operating_point.heading = h;
-        let mut scan = Scan {
-            base: b,
-            set: &set,
-            opts: &opts.solve,
-            warm_first: false,
-            solves: 0,
-        };
-        boundary(&mut scan, h, &grid, None, None, &mid, &done)
-    };
-    if parallel {
-        headings.par_iter().map(one).collect()
-    } else {
-        headings.iter().map(one).collect()
-    }
+    per_heading(base, headings, opts, false, &set, parallel, |scan, h| {
+        boundary(scan, h, &grid, None, None, &mid, &done)
+    })
 }
 
 #[cfg(test)]
