@@ -138,12 +138,8 @@ async fn sweep(
 ) -> Result<Response, ApiError> {
     let body = json_body(&headers, body)?;
     let parsed = parse_sweep_request(&body, svc.config.max_sweep_points)?;
-    let ndjson = headers
-        .get(header::ACCEPT)
-        .and_then(|v| v.to_str().ok())
-        .is_some_and(|a| a.contains(NDJSON));
     let deadline = svc.config.request_timeout();
-    if !ndjson {
+    if !accepts(&headers, NDJSON) {
         let problems = parsed.points.iter().map(|p| p.problem).collect();
         let solved = with_deadline(deadline, svc.solve_points(problems)).await?;
         let points = parsed
@@ -161,52 +157,81 @@ async fn sweep(
         })
         .into_response());
     }
-    // NDJSON: chunk by chunk, one line per point in order; a failure after the start is a last
-    // line `{ "error": … }`.
-    let started = Instant::now();
+    // NDJSON: chunk by chunk, one line per point in order.
     let chunks: Vec<Vec<_>> = parsed
         .points
         .chunks(crate::model::sweep::CHUNK)
         .map(|c| c.to_vec())
         .collect();
-    let stream = futures::stream::iter(chunks)
-        .then(move |chunk| {
-            let svc = svc.clone();
-            async move {
-                let left = deadline.saturating_sub(started.elapsed());
-                let problems = chunk.iter().map(|p| p.problem).collect();
-                let r = with_deadline(left, svc.solve_points(problems)).await;
-                (chunk, r)
+    let lines = futures::stream::iter(chunks).then(move |chunk| {
+        let svc = svc.clone();
+        async move {
+            let problems = chunk.iter().map(|p| p.problem).collect();
+            let solved = svc.solve_points(problems).await?;
+            Ok(ndjson_lines(chunk.into_iter().zip(solved).map(
+                |(p, (sol, _))| SweepPointOut {
+                    value: p.value,
+                    result: SolveResponse::from(&*sol),
+                },
+            )))
+        }
+    });
+    Ok(ndjson_response(until(lines, deadline)))
+}
+
+/// One JSON object per line.
+fn ndjson_lines<T: serde::Serialize>(items: impl IntoIterator<Item = T>) -> String {
+    let mut s = String::new();
+    for item in items {
+        s.push_str(&serde_json::to_string(&item).unwrap_or_default());
+        s.push('\n');
+    }
+    s
+}
+
+/// Ends `s` with a `deadline_exceeded` item once `deadline` has passed, also while an item is
+/// being computed.
+fn until<T: Send + 'static>(
+    s: impl futures::Stream<Item = Result<T, ApiError>> + Send + 'static,
+    deadline: std::time::Duration,
+) -> impl futures::Stream<Item = Result<T, ApiError>> + Send + 'static {
+    let end = tokio::time::Instant::now() + deadline;
+    futures::stream::unfold(Some(Box::pin(s)), move |state| async move {
+        let mut s = state?;
+        match tokio::time::timeout_at(end, s.next()).await {
+            Ok(Some(item)) => Some((item, Some(s))),
+            Ok(None) => None,
+            Err(_) => {
+                metrics::deadline();
+                let e = ApiError::new(
+                    ErrorKind::DeadlineExceeded,
+                    format!("no answer within {} ms", deadline.as_millis()),
+                );
+                Some((Err(e), None))
             }
-        })
-        .scan(false, |failed, (chunk, r)| {
-            if *failed {
-                return futures::future::ready(None);
-            }
-            let text = match r {
-                Ok(solved) => {
-                    let mut s = String::new();
-                    for (p, (sol, _)) in chunk.into_iter().zip(solved) {
-                        let line = SweepPointOut {
-                            value: p.value,
-                            result: SolveResponse::from(&*sol),
-                        };
-                        s.push_str(&serde_json::to_string(&line).unwrap_or_default());
-                        s.push('\n');
-                    }
-                    s
-                }
-                Err(e) => {
-                    *failed = true;
-                    format!("{}\n", json!({ "error": e.0.body() }))
-                }
-            };
-            futures::future::ready(Some(Ok::<_, std::convert::Infallible>(Bytes::from(text))))
+        }
+    })
+}
+
+/// An NDJSON response of `chunks` of lines, in order; a failure after the start is a last line
+/// `{ "error": … }` in the api.md error shape.
+fn ndjson_response(
+    chunks: impl futures::Stream<Item = Result<String, ApiError>> + Send + 'static,
+) -> Response {
+    let body = chunks.scan(false, |failed, r| {
+        if *failed {
+            return futures::future::ready(None);
+        }
+        let text = r.unwrap_or_else(|e| {
+            *failed = true;
+            format!("{}\n", json!({ "error": e.0.body() }))
         });
-    let mut resp = Response::new(Body::from_stream(stream));
+        futures::future::ready(Some(Ok::<_, std::convert::Infallible>(Bytes::from(text))))
+    });
+    let mut resp = Response::new(Body::from_stream(body));
     resp.headers_mut()
         .insert(header::CONTENT_TYPE, HeaderValue::from_static(NDJSON));
-    Ok(resp)
+    resp
 }
 
 fn accepts(headers: &HeaderMap, media: &str) -> bool {
@@ -243,43 +268,9 @@ async fn traversability(
         let cells = with_deadline(deadline, collect).await?;
         return Ok(Json(TraversabilityResponse { cells }).into_response());
     }
-    let started = Instant::now();
-    let lines = stream.map(move |r| (r, started.elapsed() > deadline)).scan(
-        false,
-        move |failed, (r, late)| {
-            if *failed {
-                return futures::future::ready(None);
-            }
-            let text = match (r, late) {
-                (Ok((first, chunk)), false) => {
-                    let mut s = String::new();
-                    for c in super::chunk_cells(first, &chunk) {
-                        s.push_str(&serde_json::to_string(&c).unwrap_or_default());
-                        s.push('\n');
-                    }
-                    s
-                }
-                (Err(e), _) => {
-                    *failed = true;
-                    format!("{}\n", json!({ "error": e.0.body() }))
-                }
-                (Ok(_), true) => {
-                    *failed = true;
-                    metrics::deadline();
-                    let e = WireError::new(
-                        ErrorKind::DeadlineExceeded,
-                        format!("no answer within {} ms", deadline.as_millis()),
-                    );
-                    format!("{}\n", json!({ "error": e.body() }))
-                }
-            };
-            futures::future::ready(Some(Ok::<_, std::convert::Infallible>(Bytes::from(text))))
-        },
-    );
-    let mut resp = Response::new(Body::from_stream(lines));
-    resp.headers_mut()
-        .insert(header::CONTENT_TYPE, HeaderValue::from_static(NDJSON));
-    Ok(resp)
+    let lines =
+        stream.map(|r| r.map(|(first, chunk)| ndjson_lines(super::chunk_cells(first, &chunk))));
+    Ok(ndjson_response(until(lines, deadline)))
 }
 
 #[utoipa::path(post, path = "/v1/envelope", tag = "traversability",

@@ -169,10 +169,8 @@ fn check_solve(body: &[u8], strict: bool) -> Outcome {
             || !v["feasible"].is_boolean()
             || v["tracks"].as_array().map(Vec::len) != Some(4)
         {
-            return Outcome::Other(format!(
-                "not a SolveResponse: {}",
-                &v.to_string()[..80.min(v.to_string().len())]
-            ));
+            let head: String = v.to_string().chars().take(80).collect();
+            return Outcome::Other(format!("not a SolveResponse: {head}"));
         }
         return Outcome::Ok;
     }

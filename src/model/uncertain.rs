@@ -315,19 +315,29 @@ pub fn probabilities(
     let n = u.samples.max(1);
     // Sample-major: the cells of one soil are neighbours (warm-start rescue needs equal soils).
     let mut problems = Vec::with_capacity(cells.len() * (n + 1));
-    let mut soil_sets: Vec<Vec<Soil>> = Vec::with_capacity(cells.len());
+    // The samples of each distinct base soil, drawn once (a request's cells share one soil).
+    let mut sets: Vec<(Soil, Soil, Vec<Soil>)> = Vec::new();
+    let mut set_of = Vec::with_capacity(cells.len());
     for c in cells {
-        soil_sets.push(u.soils(&c.terrain.soil));
+        let base = c.terrain.soil;
+        let k = match sets.iter().position(|(b, _, _)| *b == base) {
+            Some(k) => k,
+            None => {
+                sets.push((base, u.mean_soil(&base), u.soils(&base)));
+                sets.len() - 1
+            }
+        };
+        set_of.push(k);
     }
-    for c in cells {
+    for (c, &k) in cells.iter().zip(&set_of) {
         let mut p = *c;
-        p.terrain.soil = u.mean_soil(&c.terrain.soil);
+        p.terrain.soil = sets[k].1;
         problems.push(p);
     }
     for s in 0..n {
-        for (c, soils) in cells.iter().zip(&soil_sets) {
+        for (c, &k) in cells.iter().zip(&set_of) {
             let mut p = *c;
-            p.terrain.soil = soils[s];
+            p.terrain.soil = sets[k].2[s];
             problems.push(p);
         }
     }

@@ -108,6 +108,21 @@ impl WireError {
         self
     }
 
+    /// Renames every violation's field with `f` (e.g. core paths to a request's own) and
+    /// rewrites the message from the renamed violations.
+    pub fn map_fields(mut self, f: impl Fn(&str) -> String) -> Self {
+        for v in &mut self.violations {
+            v.field = f(&v.field);
+        }
+        self.message = self
+            .violations
+            .iter()
+            .map(|v| format!("{}: {}", v.field, v.reason))
+            .collect::<Vec<_>>()
+            .join("; ");
+        self
+    }
+
     /// The JSON body.
     pub fn body(&self) -> ErrorBody {
         ErrorBody {

@@ -50,11 +50,6 @@ pub struct CellDto {
     pub turn: Option<TurnDto>,
 }
 
-/// Takes `key` out of a JSON object.
-fn take(obj: &mut Map<String, Value>, key: &str) -> Option<Value> {
-    obj.remove(key)
-}
-
 /// The request's top-level object.
 fn object(v: Value) -> Result<Map<String, Value>, WireError> {
     match v {
@@ -65,27 +60,22 @@ fn object(v: Value) -> Result<Map<String, Value>, WireError> {
 
 /// Renames core field paths of the operating point to the request's own (`cells[3].slope_deg`,
 /// or top-level `articulation_deg`).
-fn rename(mut e: WireError, slope: &str, op_prefix: &str) -> WireError {
-    for v in &mut e.violations {
-        if v.field == "terrain.slope_deg" {
-            v.field = slope.to_string();
-        } else if let Some(rest) = v.field.strip_prefix("operating_point") {
-            let rest = rest.trim_start_matches('.');
-            v.field = match (op_prefix.is_empty(), rest.is_empty()) {
-                (true, true) => "operating_point".into(),
-                (true, false) => rest.into(),
-                (false, true) => op_prefix.into(),
-                (false, false) => format!("{op_prefix}.{rest}"),
-            };
+fn rename(e: WireError, slope: &str, op_prefix: &str) -> WireError {
+    e.map_fields(|field| {
+        if field == "terrain.slope_deg" {
+            return slope.to_string();
         }
-    }
-    e.message = e
-        .violations
-        .iter()
-        .map(|v| format!("{}: {}", v.field, v.reason))
-        .collect::<Vec<_>>()
-        .join("; ");
-    e
+        let Some(rest) = field.strip_prefix("operating_point") else {
+            return field.to_string();
+        };
+        let rest = rest.trim_start_matches('.');
+        match (op_prefix.is_empty(), rest.is_empty()) {
+            (true, true) => "operating_point".into(),
+            (true, false) => rest.into(),
+            (false, true) => op_prefix.into(),
+            (false, false) => format!("{op_prefix}.{rest}"),
+        }
+    })
 }
 
 /// Builds and validates a problem from the shared `vehicle`, `terrain.soil` and `model` plus
@@ -96,13 +86,13 @@ fn base_problem(
     op: Map<String, Value>,
     allowed: &str,
 ) -> Result<Problem, WireError> {
-    let vehicle = take(&mut root, "vehicle").unwrap_or(Value::Null);
-    let mut terrain = match take(&mut root, "terrain") {
+    let vehicle = root.remove("vehicle").unwrap_or(Value::Null);
+    let mut terrain = match root.remove("terrain") {
         Some(Value::Object(t)) => t,
         Some(_) => return Err(WireError::field("terrain", "must be an object")),
         None => return Err(WireError::field("terrain", "missing field")),
     };
-    let model = take(&mut root, "model").unwrap_or(Value::Null);
+    let model = root.remove("model").unwrap_or(Value::Null);
     if let Some(k) = root.keys().next() {
         return Err(WireError::field(
             k.as_str(),
@@ -280,7 +270,8 @@ pub fn parse_traversability_setup(
     max_cells: usize,
 ) -> Result<TraversabilitySetup, WireError> {
     no_terrain_slope(&root, "slopes are given per cell")?;
-    let uncertainty = take(&mut root, "soil_uncertainty")
+    let uncertainty = root
+        .remove("soil_uncertainty")
         .map(|u| parse_uncertainty(u, cells, max_cells))
         .transpose()?;
     let mut op = Map::new();
@@ -293,27 +284,18 @@ pub fn parse_traversability_setup(
 /// The problems of a `cells` array; errors name `cells[i].…` with `first` added to `i`.
 pub fn parse_cells(base: &Problem, cells: Value, first: usize) -> Result<Vec<Problem>, WireError> {
     let dtos: Vec<CellDto> = typed(cells).map_err(|e| {
-        let mut e = e;
-        for v in &mut e.violations {
-            // serde_path_to_error writes `[3].slope_deg`.
-            let f = v.field.trim_start_matches('.');
-            let f = match f.strip_prefix('[').and_then(|r| r.split_once(']')) {
+        // serde_path_to_error writes `[3].slope_deg`.
+        e.map_fields(|field| {
+            let f = field.trim_start_matches('.');
+            match f.strip_prefix('[').and_then(|r| r.split_once(']')) {
                 Some((i, rest)) => {
                     let i = i.parse::<usize>().map_or(0, |i| i + first);
                     format!("cells[{i}]{rest}")
                 }
                 None if f.is_empty() => "cells".into(),
                 None => format!("cells.{f}"),
-            };
-            v.field = f;
-        }
-        e.message = e
-            .violations
-            .iter()
-            .map(|v| format!("{}: {}", v.field, v.reason))
-            .collect::<Vec<_>>()
-            .join("; ");
-        e
+            }
+        })
     })?;
     let mut out = Vec::with_capacity(dtos.len());
     for (k, c) in dtos.iter().enumerate() {
@@ -356,8 +338,9 @@ pub fn parse_traversability_request(
     max_cells: usize,
 ) -> Result<ParsedTraversability, WireError> {
     let mut root = object(parse_json(text)?)?;
-    let cells =
-        take(&mut root, "cells").ok_or_else(|| WireError::field("cells", "missing field"))?;
+    let cells = root
+        .remove("cells")
+        .ok_or_else(|| WireError::field("cells", "missing field"))?;
     let n = match &cells {
         Value::Array(a) if a.is_empty() => {
             return Err(WireError::field("cells", "must not be empty"));
@@ -509,7 +492,7 @@ pub struct ParsedEnvelope {
 
 /// Heading grid, default 0–355° in 5° steps (72 headings, 360 ≡ 0).
 fn headings(root: &mut Map<String, Value>, max: usize) -> Result<Vec<f64>, WireError> {
-    match take(root, "headings") {
+    match root.remove("headings") {
         None => grid("headings", 0.0, 355.0, 5.0, max),
         Some(v) => {
             let g: GridDto = typed(v).map_err(|e| e.within("headings"))?;
@@ -522,7 +505,7 @@ fn headings(root: &mut Map<String, Value>, max: usize) -> Result<Vec<f64>, WireE
 fn top_level_op(root: &mut Map<String, Value>, keys: &[&str]) -> Map<String, Value> {
     let mut op = Map::new();
     for k in keys {
-        if let Some(v) = take(root, k) {
+        if let Some(v) = root.remove(*k) {
             op.insert((*k).into(), v);
         }
     }
@@ -543,13 +526,14 @@ const OP_KEYS: [&str; 5] = [
 /// quantity?: max_slope | min_radius, radius_range_m?: [min, max] }`.
 pub fn parse_envelope_request(text: &[u8]) -> Result<ParsedEnvelope, WireError> {
     let mut root = object(parse_json(text)?)?;
-    let quantity: Quantity = take(&mut root, "quantity")
+    let quantity: Quantity = root
+        .remove("quantity")
         .map(|q| typed(q).map_err(|e| WireError::field("quantity", e.message)))
         .transpose()?
         .unwrap_or_default();
     let headings_deg = headings(&mut root, MAX_HEADINGS)?;
     let mut options = EnvelopeOptions::default();
-    if let Some(r) = take(&mut root, "radius_range_m") {
+    if let Some(r) = root.remove("radius_range_m") {
         if quantity != Quantity::MinRadius {
             return Err(WireError::field(
                 "radius_range_m",
@@ -740,7 +724,7 @@ pub fn parse_costgrid_request(text: &[u8], max_cells: usize) -> Result<ParsedCos
         &root,
         "the grid's columns are the slopes; give slopes instead",
     )?;
-    let kind = match take(&mut root, "cost") {
+    let kind = match root.remove("cost") {
         None => CostKind::default(),
         Some(Value::String(s)) if s == "traction_effort" => CostKind::TractionEffort,
         Some(Value::String(s)) if s == "steering_pressure_ratio" => CostKind::SteeringPressure,
@@ -752,7 +736,7 @@ pub fn parse_costgrid_request(text: &[u8], max_cells: usize) -> Result<ParsedCos
         }
     };
     let headings_deg = headings(&mut root, MAX_HEADINGS)?;
-    let slopes_deg = match take(&mut root, "slopes") {
+    let slopes_deg = match root.remove("slopes") {
         None => grid("slopes", 0.0, 30.0, 1.0, max_cells)?,
         Some(v) => {
             let g: GridDto = typed(v).map_err(|e| e.within("slopes"))?;
