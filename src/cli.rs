@@ -2,7 +2,8 @@
 //!
 //! Each reads api.md JSON and prints the answer JSON on stdout. Exit 0 when the question was
 //! answered (an infeasible turn is an answer), 2 with the api.md error JSON on stderr for invalid
-//! input, 1 when the input cannot be read.
+//! input, 1 for anything else (the input cannot be read, an output file cannot be written, an
+//! internal error), also with the error JSON on stderr when there is one.
 
 use std::io::Read;
 use std::path::PathBuf;
@@ -195,8 +196,16 @@ pub fn run(cli: Cli) -> i32 {
                 "{}",
                 serde_json::to_string_pretty(&e.body()).unwrap_or_else(|_| e.to_string())
             );
-            2
+            exit_code(&e)
         }
+    }
+}
+
+/// 2 for invalid input (the client's to fix), 1 for anything else (a failed write, a bug).
+fn exit_code(e: &WireError) -> i32 {
+    match e.kind {
+        crate::wire::ErrorKind::InvalidArgument => 2,
+        _ => 1,
     }
 }
 

@@ -637,7 +637,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                 let (sol, cache) = with_deadline(deadline, self.svc.solve(problem))
                     .await
                     .map_err(status)?;
-                let a = Arc::new(response_pb(&SolveResponse::from(&*sol)));
+                let a = Arc::new(response_pb(&SolveResponse::from(&sol.0)));
                 self.svc.remember_grpc_answer(raw, a.clone()).await;
                 (a, cache)
             }
@@ -683,17 +683,27 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                 let problems = chunk.iter().map(|p| p.problem).collect();
                 match with_deadline(left, svc.solve_points(problems)).await {
                     Ok(solved) => {
-                        for (p, (sol, _)) in chunk.iter().zip(solved) {
+                        for (p, sol) in chunk.iter().zip(solved) {
                             let value = match &p.value {
                                 Value::String(s) => pb::sweep_point::Value::Preset(s.clone()),
-                                other => {
-                                    pb::sweep_point::Value::Number(other.as_f64().unwrap_or(0.0))
-                                }
+                                other => match other.as_f64() {
+                                    Some(x) => pb::sweep_point::Value::Number(x),
+                                    None => {
+                                        let e = ApiError::new(
+                                            ErrorKind::Internal,
+                                            format!(
+                                                "sweep value {other} is neither a number nor a preset"
+                                            ),
+                                        );
+                                        let _ = tx.send(Err(e.to_status())).await;
+                                        return;
+                                    }
+                                },
                             };
                             let msg = pb::SweepPoint {
                                 index,
                                 value: Some(value),
-                                result: Some(response_pb(&SolveResponse::from(&*sol))),
+                                result: Some(response_pb(&SolveResponse::from(&sol))),
                             };
                             index += 1;
                             if tx.send(Ok(msg)).await.is_err() {

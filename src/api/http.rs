@@ -120,7 +120,7 @@ async fn solve(
     let problem = parse_solve_request(&body)?;
     let (sol, cache) = with_deadline(svc.config.request_timeout(), svc.solve(problem)).await?;
     let answer = Bytes::from(
-        serde_json::to_vec(&SolveResponse::from(&*sol))
+        serde_json::to_vec(&SolveResponse::from(&sol.0))
             .map_err(|e| ApiError::new(ErrorKind::Internal, e.to_string()))?,
     );
     svc.remember_http_answer(body, answer.clone()).await;
@@ -146,9 +146,9 @@ async fn sweep(
             .points
             .into_iter()
             .zip(solved)
-            .map(|(p, (s, _))| SweepPointOut {
+            .map(|(p, s)| SweepPointOut {
                 value: p.value,
-                result: SolveResponse::from(&*s),
+                result: SolveResponse::from(&s),
             })
             .collect();
         return Ok(Json(SweepResponse {
@@ -168,25 +168,28 @@ async fn sweep(
         async move {
             let problems = chunk.iter().map(|p| p.problem).collect();
             let solved = svc.solve_points(problems).await?;
-            Ok(ndjson_lines(chunk.into_iter().zip(solved).map(
-                |(p, (sol, _))| SweepPointOut {
-                    value: p.value,
-                    result: SolveResponse::from(&*sol),
-                },
-            )))
+            ndjson_lines(chunk.into_iter().zip(solved).map(|(p, sol)| SweepPointOut {
+                value: p.value,
+                result: SolveResponse::from(&sol),
+            }))
         }
     });
     Ok(ndjson_response(until(lines, deadline)))
 }
 
-/// One JSON object per line.
-fn ndjson_lines<T: serde::Serialize>(items: impl IntoIterator<Item = T>) -> String {
+/// One JSON object per line; a value that cannot be written fails the stream (its last line is
+/// then the `{ "error" }` line), never an empty line.
+fn ndjson_lines<T: serde::Serialize>(
+    items: impl IntoIterator<Item = T>,
+) -> Result<String, ApiError> {
     let mut s = String::new();
     for item in items {
-        s.push_str(&serde_json::to_string(&item).unwrap_or_default());
+        let line = serde_json::to_string(&item)
+            .map_err(|e| ApiError::new(ErrorKind::Internal, format!("cannot encode: {e}")))?;
+        s.push_str(&line);
         s.push('\n');
     }
-    s
+    Ok(s)
 }
 
 /// Ends `s` with a `deadline_exceeded` item once `deadline` has passed, also while an item is
@@ -268,8 +271,8 @@ async fn traversability(
         let cells = with_deadline(deadline, collect).await?;
         return Ok(Json(TraversabilityResponse { cells }).into_response());
     }
-    let lines =
-        stream.map(|r| r.map(|(first, chunk)| ndjson_lines(super::chunk_cells(first, &chunk))));
+    let lines = stream
+        .map(|r| r.and_then(|(first, chunk)| ndjson_lines(super::chunk_cells(first, &chunk))));
     Ok(ndjson_response(until(lines, deadline)))
 }
 

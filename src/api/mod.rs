@@ -21,7 +21,7 @@ use futures::{Stream, StreamExt};
 
 use crate::model::costgrid::{CostGrid, CostKind};
 use crate::model::envelope::{Boundary, EnvelopeOptions};
-use crate::model::traverse::{CELL_CHUNK, Verdict, solve_cells};
+use crate::model::traverse::{CELL_CHUNK, ColdSolve, Verdict, cold_solves, rescue};
 use crate::model::uncertain::{CellProbability, SoilUncertainty};
 use crate::model::{self, Problem, Solution, SolveOptions};
 use crate::wire::ErrorKind;
@@ -62,7 +62,9 @@ pub fn cache_key(p: &Problem) -> String {
 pub struct Service {
     /// Settings.
     pub config: ServeConfig,
-    cache: Cache<String, Arc<Solution>>,
+    /// Cold solves (what `/v1/solve` answers) by [`cache_key`]; nothing warm-started is kept
+    /// here, so an answer never depends on what was asked before.
+    cache: Cache<String, Arc<ColdSolve>>,
     /// Encoded answers by the exact request: HTTP body bytes → SolveResponse JSON.
     http_answers: Cache<Bytes, Bytes>,
     /// Encoded answers by the exact request: protobuf-encoded SolveRequest → SolveResponse.
@@ -75,7 +77,7 @@ pub struct Service {
 }
 
 /// Approximate in-memory size of one cached answer, bytes.
-const SOLUTION_WEIGHT: u32 = std::mem::size_of::<Solution>() as u32 + 64;
+const SOLUTION_WEIGHT: u32 = std::mem::size_of::<ColdSolve>() as u32 + 64;
 
 impl Service {
     /// Builds the state from the configuration.
@@ -83,7 +85,7 @@ impl Service {
         let threads = config.solver_threads();
         let cache = Cache::builder()
             .max_capacity(config.cache_mib * 1024 * 1024)
-            .weigher(|k: &String, _v: &Arc<Solution>| k.len() as u32 + SOLUTION_WEIGHT)
+            .weigher(|k: &String, _v: &Arc<ColdSolve>| k.len() as u32 + SOLUTION_WEIGHT)
             .build();
         // A quarter of the budget again for encoded answers of repeated identical requests.
         let answers = config.cache_mib * 1024 * 1024 / 4;
@@ -174,24 +176,25 @@ impl Service {
     }
 
     /// One solve through the cache; concurrent identical requests are solved once.
-    pub async fn solve(&self, p: Problem) -> Result<(Arc<Solution>, CacheStatus), ApiError> {
+    pub async fn solve(&self, p: Problem) -> Result<(Arc<ColdSolve>, CacheStatus), ApiError> {
         let key = cache_key(&p);
         let entry = self
             .cache
             .entry(key)
             .or_try_insert_with(async {
-                let sol = self
-                    .run_blocking(move || model::solve(&p))
+                let solved = self
+                    .run_blocking(move || model::solve_with(&p, &SolveOptions::default(), None))
                     .await?
                     .map_err(|e| ApiError(e.into()))?;
-                metrics::solved(&sol);
+                let sol = &solved.0;
+                metrics::solved(sol);
                 tracing::info!(
                     status = sol.status.name(),
                     iterations = sol.solver.iterations,
                     evaluations = sol.solver.evaluations,
                     "solved"
                 );
-                Ok::<_, ApiError>(Arc::new(sol))
+                Ok::<_, ApiError>(Arc::new(solved))
             })
             .await
             .map_err(|e: Arc<ApiError>| (*e).clone())?;
@@ -239,96 +242,73 @@ impl Service {
         self.grpc_answers.insert(request, answer).await;
     }
 
-    /// A run of sweep points: cached points are taken from the cache, the rest are solved
-    /// together on one solver thread with warm starts (spec §5.5(4)) and cached one by one.
-    pub async fn solve_points(
-        &self,
-        problems: Vec<Problem>,
-    ) -> Result<Vec<(Arc<Solution>, CacheStatus)>, ApiError> {
-        let keys: Vec<String> = problems.iter().map(cache_key).collect();
-        let mut out: Vec<Option<(Arc<Solution>, CacheStatus)>> = Vec::with_capacity(keys.len());
-        let mut missing = Vec::new();
-        for (i, k) in keys.iter().enumerate() {
-            match self.cache.get(k).await {
-                Some(s) => out.push(Some((s, CacheStatus::Hit))),
-                None => {
-                    out.push(None);
-                    missing.push(i);
-                }
-            }
-        }
-        if !missing.is_empty() {
-            let todo: Vec<Problem> = missing.iter().map(|i| problems[*i]).collect();
-            let solved = self
-                .run_blocking(move || {
-                    model::sweep::solve_all(&todo, &SolveOptions::default(), false)
-                })
-                .await?;
-            for (i, r) in missing.iter().zip(solved) {
-                let sol = Arc::new(r.map_err(|e| ApiError(e.into()))?);
-                metrics::solved(&sol);
-                self.cache.insert(keys[*i].clone(), sol.clone()).await;
-                out[*i] = Some((sol, CacheStatus::Miss));
-            }
-        }
-        for o in out.iter().flatten() {
-            metrics::cache(o.1);
-        }
-        Ok(out
+    /// A run of sweep points, solved together on one solver thread in the fixed chunks of
+    /// [`model::sweep::CHUNK`], each warm-started from its predecessor (spec §5.5(4)). Sweeps
+    /// neither read nor fill the solve cache: a warm-started point can differ from the cold
+    /// solve in the last bits, and the same sweep must give the same bytes whatever came
+    /// before.
+    pub async fn solve_points(&self, problems: Vec<Problem>) -> Result<Vec<Solution>, ApiError> {
+        let solved = self
+            .run_blocking(move || {
+                model::sweep::solve_all(&problems, &SolveOptions::default(), false)
+            })
+            .await?;
+        solved
             .into_iter()
-            .map(|o| o.expect("every point filled"))
-            .collect())
+            .map(|r| {
+                let sol = r.map_err(|e| ApiError(e.into()))?;
+                metrics::solved(&sol);
+                Ok(sol)
+            })
+            .collect()
     }
 }
 
 impl Service {
-    /// Verdicts of one chunk of cells (at most [`CELL_CHUNK`] for good parallelism): cached cells
-    /// from the cache, the rest solved together on one solver thread, cold exactly as single
-    /// solves (so the cache is shared with `/v1/solve`), a non-converged cell retried from its
-    /// nearest converged neighbour in the chunk (`warm_start_cell`; such answers are not cached,
-    /// as they depend on the neighbours).
+    /// Verdicts of one chunk of cells (at most [`CELL_CHUNK`] for good parallelism), on one
+    /// solver thread: each cell's cold solve from the cache or solved (exactly a single solve,
+    /// so the cache is shared with `/v1/solve`); a cell whose cold solve ends `no_convergence`
+    /// is retried from its nearest converged neighbours among all the chunk's cells
+    /// (`warm_start_cell`). Only cold solves are cached, so the verdicts depend on the request
+    /// alone, never on what was cached before.
     pub async fn traverse_chunk(
         &self,
         cells: Vec<Problem>,
         first_index: usize,
     ) -> Result<Vec<Verdict>, ApiError> {
         let keys: Vec<String> = cells.iter().map(cache_key).collect();
-        let mut out: Vec<Option<Verdict>> = Vec::with_capacity(cells.len());
-        let mut missing = Vec::new();
-        for (i, k) in keys.iter().enumerate() {
-            match self.cache.get(k).await {
-                Some(s) => {
-                    metrics::cache(CacheStatus::Hit);
-                    out.push(Some(Verdict::of(&cells[i], &s)));
-                }
-                None => {
-                    out.push(None);
-                    missing.push(i);
-                }
-            }
+        let mut known = Vec::with_capacity(cells.len());
+        for k in &keys {
+            let c = self.cache.get(k).await;
+            metrics::cache(if c.is_some() {
+                CacheStatus::Hit
+            } else {
+                CacheStatus::Miss
+            });
+            known.push(c);
         }
-        if missing.is_empty() {
-            return Ok(out.into_iter().flatten().collect());
-        }
-        let todo: Vec<Problem> = missing.iter().map(|i| cells[*i]).collect();
-        let solved = self
-            .run_blocking(move || solve_cells(&todo, &SolveOptions::default()))
+        let fresh: Vec<bool> = known.iter().map(Option::is_none).collect();
+        let (cold, answers, cells) = self
+            .run_blocking(move || {
+                let opts = SolveOptions::default();
+                let cold = cold_solves(&cells, known, &opts);
+                let answers = rescue(&cells, &cold, &opts);
+                (cold, answers, cells)
+            })
             .await?;
-        for (m, r) in missing.iter().zip(solved) {
-            let (sol, neighbour) = r.map_err(|e| ApiError(e.into()))?;
-            metrics::solved(&sol);
-            metrics::cache(CacheStatus::Miss);
-            let mut v = Verdict::of(&cells[*m], &sol);
-            match neighbour {
-                None => self.cache.insert(keys[*m].clone(), Arc::new(sol)).await,
-                Some(j) => v.warm_start_cell = Some(first_index + missing[j]),
+        let mut out = Vec::with_capacity(cells.len());
+        for (i, (c, a)) in cold.into_iter().zip(answers).enumerate() {
+            let c = c.map_err(|e| ApiError(e.into()))?;
+            let (sol, neighbour) = a.map_err(|e| ApiError(e.into()))?;
+            if fresh[i] {
+                metrics::solved(&c.0);
+                self.cache.insert(keys[i].clone(), c).await;
             }
-            out[*m] = Some(v);
+            let mut v = Verdict::of(&cells[i], &sol);
+            v.warm_start_cell = neighbour.map(|j| first_index + j);
+            out.push(v);
         }
-        Ok(out
-            .into_iter()
-            .map(|o| o.expect("every cell filled"))
-            .collect())
+        Ok(out)
     }
 
     /// Probabilistic verdicts of one group of cells under uncertain soil (not cached: the

@@ -74,6 +74,23 @@ pub struct Config {
     pub m_j: f64,
 }
 
+/// The inputs of the unit loads at one configuration (see [`Setup::load_inputs`]).
+#[derive(Debug, Clone, Copy)]
+pub struct LoadInputs {
+    /// Yaw rate Ω, rad/s.
+    pub omega: f64,
+    /// Yaw acceleration ε, rad/s².
+    pub eps: f64,
+    /// Unit headings used for gravity `ψ_k`, rad.
+    pub psi: [f64; 2],
+    /// CG accelerations used in the loads (model), unit axes, m/s².
+    pub a_g: [[f64; 2]; 2],
+    /// Effective in-plane gravity per unit mass `f = g − a_G`, unit axes, m/s².
+    pub f: [[f64; 2]; 2],
+    /// Joint force entering each unit's loads (zero without joint load transfer), unit axes, N.
+    pub joint: [[f64; 2]; 2],
+}
+
 /// One full evaluation at an iterate.
 #[derive(Debug, Clone, Copy)]
 pub struct Eval {
@@ -257,21 +274,29 @@ impl Setup {
         }
     }
 
-    /// Geometry and belt speeds from the unknowns.
+    /// Geometry and belt speeds from the unknowns; an iterate with no physical articulated
+    /// pair (mode B: `|Y_1| ≥ R` or `|β| ≥ 89°`) is an evaluation failure.
     pub fn decode(&self, u: &Vector) -> Result<Config, EvalFailure> {
+        if let Mode::Radius(r) = self.mode
+            && !(u[1].abs() < r && u[0].abs() < super::inputs::MAX_ARTICULATION_INPUT)
+        {
+            return Err(EvalFailure::Geometry);
+        }
+        Ok(self.decode_unchecked(u))
+    }
+
+    /// The configuration of the kinematic guess (spec §5.5(1)). Always defined, also where the
+    /// guess is no physical pair (mode B with `β_kin ≥ 89°`): the pre-checks read loads from it.
+    pub fn kinematic_config(&self) -> Config {
+        self.decode_unchecked(&self.initial_guess())
+    }
+
+    fn decode_unchecked(&self, u: &Vector) -> Config {
         let (l1, l2) = self.arms();
         let y1 = u[1];
         let (x1, beta) = match self.mode {
             Mode::Articulation(b) => (u[0], b),
-            Mode::Radius(r) => {
-                if !(y1.abs() < r) {
-                    return Err(EvalFailure::Geometry);
-                }
-                if !(u[0].abs() < super::inputs::MAX_ARTICULATION_INPUT) {
-                    return Err(EvalFailure::Geometry);
-                }
-                (-(r * r - y1 * y1).sqrt(), u[0])
-            }
+            Mode::Radius(r) => (-(r * r - y1 * y1).max(0.0).sqrt(), u[0]),
         };
         let (x2, y2) = rear_centre(x1, y1, beta, l1, l2);
         let lines = track::track_lines(self.problem.vehicle.track.gauge);
@@ -295,47 +320,67 @@ impl Setup {
         } else {
             ([u[j0], u[j0 + 1]], u[j0 + 2])
         };
-        Ok(Config {
+        Config {
             centre: [[x1, y1], [x2, y2]],
             beta,
             r1: x1.hypot(y1),
             lambda,
             joint,
             m_j,
-        })
+        }
     }
 
-    /// Evaluates every force and the scaled residuals at `u` (spec §5.2, Appendix A).
-    pub fn evaluate(&self, u: &Vector) -> Result<Eval, EvalFailure> {
-        let mut cfg = self.decode(u)?;
+    /// What the unit loads depend on at `cfg` (spec §3.1–3.3): yaw rate and acceleration, the
+    /// gravity headings, each unit's CG acceleration, its effective in-plane gravity per unit
+    /// mass `f = g − a_G` and the joint force that enters its loads. The one place these are
+    /// assembled, for the residuals and for the classification of a failed solve alike.
+    pub fn load_inputs(&self, cfg: &Config) -> LoadInputs {
         let op = &self.problem.operating_point;
         let m = &self.problem.model;
         let omega = op.speed / cfg.r1;
         let eps = op.acceleration / cfg.r1;
         let psi = self.headings(cfg.beta);
         let joint_on = [cfg.joint, neg(rot(cfg.beta, cfg.joint))];
-        let mut states = [None, None];
         let mut a_g = [[0.0; 2]; 2];
-        let mut tracks = [TrackForces::default(); 4];
-        let mut external = [[0.0; 3]; 2];
+        let mut f = [[0.0; 2]; 2];
+        let mut joint = [[0.0; 2]; 2];
         for k in 0..2 {
             let um = &self.units[k];
             let c = cfg.centre[k];
             let r_g = [um.cg_offset[0] - c[0], um.cg_offset[1] - c[1]];
             a_g[k] = cg_acceleration(r_g, omega, eps, m.centripetal);
+            let g = self.gravity(psi[k]);
+            f[k] = [g[0] - a_g[k][0], g[1] - a_g[k][1]];
+            if m.joint_load_transfer {
+                joint[k] = joint_on[k];
+            }
+        }
+        LoadInputs {
+            omega,
+            eps,
+            psi,
+            a_g,
+            f,
+            joint,
+        }
+    }
+
+    /// Evaluates every force and the scaled residuals at `u` (spec §5.2, Appendix A).
+    pub fn evaluate(&self, u: &Vector) -> Result<Eval, EvalFailure> {
+        let mut cfg = self.decode(u)?;
+        let li = self.load_inputs(&cfg);
+        let (omega, eps, psi, a_g) = (li.omega, li.eps, li.psi, li.a_g);
+        let mut states = [None, None];
+        let mut tracks = [TrackForces::default(); 4];
+        let mut external = [[0.0; 3]; 2];
+        for k in 0..2 {
+            let um = &self.units[k];
+            let c = cfg.centre[k];
             let st = match &self.fixed[k] {
                 Some(fixed) => (*fixed).map_err(|f| EvalFailure::Load(k, f))?,
-                None => {
-                    let g = self.gravity(psi[k]);
-                    let f = [g[0] - a_g[k][0], g[1] - a_g[k][1]];
-                    let jl = if m.joint_load_transfer {
-                        joint_on[k]
-                    } else {
-                        [0.0; 2]
-                    };
-                    um.state(self.g_normal, f, jl)
-                        .map_err(|e| EvalFailure::Load(k, e))?
-                }
+                None => um
+                    .state(self.g_normal, li.f[k], li.joint[k])
+                    .map_err(|e| EvalFailure::Load(k, e))?,
             };
             let lam = [cfg.lambda[2 * k], cfg.lambda[2 * k + 1]];
             let tf = um.forces(&st, c[0], c[1], lam);

@@ -109,6 +109,26 @@ pub fn demand(
     }
 }
 
+/// [`demand`] at a signed articulation (canonical left turn): at `β < 0` (counter-steer, the
+/// joint folded against the turn) the arrangement is the mirror image of the one at `|β|`, so the
+/// cylinders swap roles, `M_J` changes sign and lateral components flip. Lengths stay in
+/// (left, right) order; `turn_direction` then means "the cylinders hold the fold in the
+/// direction of the articulation".
+pub fn demand_signed(s: &SteeringParams, beta: f64, m_j: f64) -> SteeringDemand {
+    if beta >= 0.0 {
+        return demand(s, &s.left, &s.right, beta, m_j);
+    }
+    let mut d = demand(s, &s.right, &s.left, -beta, -m_j);
+    d.cylinder_force[0] = -d.cylinder_force[0];
+    let g = &mut d.geometry;
+    g.lengths.swap(0, 1);
+    g.directions.swap(0, 1);
+    for u in &mut g.directions {
+        u[0] = -u[0];
+    }
+    d
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,7 +1,7 @@
 //! One steady slope-steering solve: pre-checks, Newton with continuation, classification
 //! (spec §5.5–5.6) and the outputs of spec §6.
 
-use super::equilibrium::{Eval, EvalFailure, Mode, Setup};
+use super::equilibrium::{Config, Eval, EvalFailure, Mode, Setup};
 use super::error::ModelError;
 use super::friction::quadrature::Resolution;
 use super::hydraulics;
@@ -60,6 +60,10 @@ pub fn solve(p: &Problem) -> Result<Solution, ModelError> {
 
 /// Solves one question; `warm` (from a neighbouring solve) replaces the kinematic guess.
 /// Returns the answer and, when it converged, a warm start for the next neighbour.
+///
+/// Order (spec §5.6): the checks that need no solve (tips at the kinematic guess, the steer
+/// angle, `tan α ≥ μ1`), then the Newton cascade ([`equilibrium_search`]), then the
+/// classification of its outcome ([`classify_converged`] / [`classify_failed`]).
 pub fn solve_with(
     p: &Problem,
     opts: &SolveOptions,
@@ -67,194 +71,40 @@ pub fn solve_with(
 ) -> Result<(Solution, Option<WarmStart>), ModelError> {
     p.validate()?;
     let setup = make_setup(p, opts);
-    let u0 = setup.initial_guess();
-    let soil = &setup.problem.terrain.soil;
-    let tan_a = setup.problem.terrain.slope.tan();
-
-    // Pre-checks at the kinematic guess: loads are exact there unless they depend on the
-    // solution (acceleration, centripetal, joint load transfer).
-    let pre = PreLoads::at(&setup, &u0);
-    let mut status = pre.tip_status();
-    let mut warnings = Vec::new();
-    if status.is_none()
-        && let Mode::Articulation(b) = setup.mode
-        && b > setup.problem.vehicle.joint.max_articulation
-    {
-        status = Some(Status::SteerAngleLimit);
-    }
-    if tan_a >= soil.track_friction {
-        match status {
-            None => status = Some(Status::Slide),
-            Some(s) if s != Status::Slide => warnings.push(Warning::Also(Status::Slide)),
-            _ => {}
-        }
-    }
-    if let Some(st) = status {
-        let sol = build(
-            &setup,
-            st,
-            warnings,
-            None,
-            &pre,
-            SolverInfo {
-                iterations: 0,
-                evaluations: 0,
-                residual_inf: None,
-                balance_check: None,
-                termination: None,
-                continuation_stages: 0,
-                continuation_slope: None,
-            },
-        );
+    if let Some(sol) = pre_check(&setup) {
         return Ok((sol, None));
     }
-
-    // Newton: warm start, then the kinematic guess, then continuation.
-    let mut iterations = 0;
-    let mut evaluations = 0;
-    let mut stages = 0;
-    let mut start = match warm {
-        Some(w) if w.layout == layout(&setup) => w.u,
-        _ => u0,
-    };
-    let janosi = p.model.shear_law != ShearLaw::Coulomb;
-    // Quadrature-based evaluations are expensive: keep a Jacobian while it contracts.
-    let opts = &SolveOptions {
-        newton: NewtonConfig {
-            reuse_jacobian: janosi || opts.quadrature.is_some(),
-            ..opts.newton
-        },
-        ..*opts
-    };
-    // Janosi–Hanamoto laws approach Coulomb as the shear displacement grows: start from the
-    // Coulomb answer (closed form, cheap), then iterate on the Coulomb Jacobian (a chord step
-    // costs one quadrature); plain Newton takes over when the chord does not converge.
-    if warm.is_none() && janosi {
-        let mut q = *p;
-        q.model.shear_law = ShearLaw::Coulomb;
-        let r = newton::solve(&Setup::new(&q), &u0, &opts.newton);
-        iterations += r.iterations;
-        evaluations += r.evaluations;
-        if r.termination == Termination::Converged {
-            start = r.u;
-        }
-    }
-    let mut rep = if janosi {
-        let mut chord = setup.clone();
-        chord.approximate_jacobian = true;
-        newton::solve(&chord, &start, &opts.newton)
-    } else {
-        newton::solve(&setup, &start, &opts.newton)
-    };
-    iterations += rep.iterations;
-    evaluations += rep.evaluations;
-    if rep.termination != Termination::Converged && janosi {
-        let from = if setup.evaluate(&rep.u).is_ok() {
-            rep.u
-        } else {
-            start
-        };
-        rep = newton::solve(&setup, &from, &opts.newton);
-        iterations += rep.iterations;
-        evaluations += rep.evaluations;
-    }
-    if rep.termination != Termination::Converged && start != u0 {
-        rep = newton::solve(&setup, &u0, &opts.newton);
-        iterations += rep.iterations;
-        evaluations += rep.evaluations;
-    }
-    let mut fold = None;
-    if rep.termination != Termination::Converged && opts.continuation {
-        let c = continuation(p, opts);
-        iterations += c.iterations;
-        evaluations += c.evaluations;
-        stages = c.stages;
-        if let Some(r) = c.report {
-            // Finish on the target problem itself.
-            rep = newton::solve(&setup, &r.u, &opts.newton);
-            iterations += rep.iterations;
-            evaluations += rep.evaluations;
-        } else if c.fold {
-            fold = Some((c.reached.unwrap_or(0.0), c.last_failure));
-        }
-    }
-
-    let converged = rep.termination == Termination::Converged;
-    let eval = if converged {
-        setup.evaluate(&rep.u).ok()
-    } else {
-        None
-    };
+    let search = equilibrium_search(&setup, p, opts, warm);
     let mut info = SolverInfo {
-        iterations,
-        evaluations,
-        residual_inf: Some(if rep.residual_inf.is_finite() {
-            rep.residual_inf
-        } else {
-            f64::MAX
-        }),
+        iterations: search.iterations,
+        evaluations: search.evaluations,
+        residual_inf: search
+            .report
+            .residual_inf
+            .is_finite()
+            .then_some(search.report.residual_inf),
         balance_check: None,
-        termination: Some(rep.termination),
-        continuation_stages: stages,
+        termination: Some(search.report.termination),
+        continuation_stages: search.stages,
         continuation_slope: None,
     };
-    let Some(ev) = eval else {
-        let st = match fold {
-            // The equilibrium branch from level ground ends below the requested slope: no
-            // steady turn exists there. A tip boundary met on the way is a tip; else it slides.
-            Some((reached, failure)) => {
-                info.continuation_slope = Some(reached);
-                match failure {
-                    Some(EvalFailure::Load(_, LoadFailure::Lateral(_))) => Status::TipLateral,
-                    Some(EvalFailure::Load(_, LoadFailure::Pitch)) => Status::TipPitch,
-                    _ => Status::Slide,
-                }
-            }
-            None => classify_failure(&setup, &rep),
-        };
-        // Loads at the last iterate when they depend on the solution.
-        let pre = match setup.decode(&rep.u) {
-            Ok(_) => PreLoads::at(&setup, &rep.u),
-            Err(_) => pre,
-        };
-        if rep.residual_inf.is_finite() {
-            info.residual_inf = Some(rep.residual_inf);
-        } else {
-            info.residual_inf = None;
-        }
-        return Ok((build(&setup, st, warnings, None, &pre, info), None));
+    let ev = (search.report.termination == Termination::Converged)
+        .then(|| setup.evaluate(&search.report.u).ok())
+        .flatten();
+    let Some(ev) = ev else {
+        let (status, pre) = classify_failed(&setup, &search);
+        info.continuation_slope = search.fold;
+        return Ok((build(&setup, status, Vec::new(), None, &pre, info), None));
     };
     let balance = setup.balance_check(&ev);
     info.balance_check = Some(balance);
-    let total_mass = setup.units[0].mass + setup.units[1].mass;
-    let mut failed = Vec::new();
-    if balance > 1e-6 * total_mass * GRAVITY {
-        failed.push(Status::NoConvergence);
-    }
-    let beta = ev.cfg.beta;
-    let (l1, l2) = setup.arms();
-    if let Mode::Radius(_) = setup.mode
-        && beta.abs() > setup.problem.vehicle.joint.max_articulation
-    {
-        failed.push(Status::SteerAngleLimit);
-    }
-    let r_kin = kinematics::kinematic_radius(beta, l1, l2);
-    if !(ev.cfg.r1 <= SLIDE_RADIUS_FACTOR * r_kin) || beta <= 0.0 {
-        failed.push(Status::Slide);
-    }
-    let st = &setup.problem.vehicle.steering;
-    let demand = hydraulics::demand(st, &st.left, &st.right, beta.abs(), ev.cfg.m_j);
-    if demand.pressure > st.max_pressure {
-        failed.push(Status::SteerPressure);
-    }
-    let status = failed.first().copied().unwrap_or(Status::Ok);
-    warnings.extend(failed.iter().skip(1).map(|s| Warning::Also(*s)));
-    let pre = PreLoads::from_eval(&setup, &ev);
+    let (status, warnings) = classify_converged(&setup, &ev, balance);
+    let pre = PreLoads::from_eval(&ev);
     let sol = build(&setup, status, warnings, Some(&ev), &pre, info);
     Ok((
         sol,
         Some(WarmStart {
-            u: rep.u,
+            u: search.report.u,
             layout: layout(&setup),
         }),
     ))
@@ -270,51 +120,250 @@ fn make_setup(p: &Problem, opts: &SolveOptions) -> Setup {
     s
 }
 
-/// Why a failed solve failed (spec §5.6): a radius running away is sliding, an iterate stopped
-/// by a tip boundary is a tip, anything else is numerical.
-fn classify_failure(setup: &Setup, rep: &Report<EvalFailure>) -> Status {
-    if let Ok(cfg) = setup.decode(&rep.u) {
-        let (l1, l2) = setup.arms();
-        let r_kin = if cfg.beta > 0.0 {
-            kinematics::kinematic_radius(cfg.beta, l1, l2)
-        } else {
-            f64::INFINITY
-        };
-        if cfg.r1 > SLIDE_RADIUS_FACTOR * r_kin.min(setup.r_ref) || cfg.beta <= 0.0 {
-            return Status::Slide;
+/// The checks of spec §5.6 that come before any solve: tips at the kinematic guess (exact
+/// unless the loads depend on the solution), the steer angle (mode A: `β > β_max`; mode B:
+/// `β_kin(R) ≥ β_max`, which also covers radii whose no-skid articulation reaches 89°, where
+/// no articulated pair exists), and `tan α ≥ μ1`. Returns the answer when one fires.
+fn pre_check(setup: &Setup) -> Option<Solution> {
+    let pre = PreLoads::at(setup, &setup.kinematic_config());
+    let mut status = pre.tip_status();
+    let mut warnings = Vec::new();
+    let beta_max = setup.problem.vehicle.joint.max_articulation;
+    let steer_limit = match setup.mode {
+        Mode::Articulation(b) => b > beta_max,
+        Mode::Radius(r) => {
+            let (l1, l2) = setup.arms();
+            kinematics::kinematic_articulation(r, l1, l2) >= beta_max
+        }
+    };
+    if steer_limit {
+        match status {
+            None => status = Some(Status::SteerAngleLimit),
+            Some(_) => warnings.push(Warning::Also(Status::SteerAngleLimit)),
         }
     }
-    match rep.last_failure {
-        Some(EvalFailure::Load(_, LoadFailure::Lateral(_))) => Status::TipLateral,
-        Some(EvalFailure::Load(_, LoadFailure::Pitch)) => Status::TipPitch,
-        _ => Status::NoConvergence,
+    let soil = &setup.problem.terrain.soil;
+    if setup.problem.terrain.slope.tan() >= soil.track_friction {
+        match status {
+            None => status = Some(Status::Slide),
+            Some(_) => warnings.push(Warning::Also(Status::Slide)),
+        }
     }
+    let info = SolverInfo {
+        iterations: 0,
+        evaluations: 0,
+        residual_inf: None,
+        balance_check: None,
+        termination: None,
+        continuation_stages: 0,
+        continuation_slope: None,
+    };
+    status.map(|st| build(setup, st, warnings, None, &pre, info))
+}
+
+/// What the Newton cascade found.
+struct Search {
+    /// The converged report, or the iterate of the target problem closest to equilibrium.
+    report: Report<EvalFailure>,
+    /// The continuation branch ended (a fold) at this slope, below the target, rad.
+    fold: Option<f64>,
+    /// When it folded: the last converged state on the branch (same layout as the target).
+    branch_end: Option<Vector>,
+    iterations: usize,
+    evaluations: usize,
+    stages: usize,
+}
+
+impl Search {
+    /// Keeps `r` as the answer when it converged or is closer to equilibrium than the last.
+    fn offer(&mut self, setup: &Setup, r: Report<EvalFailure>) {
+        self.iterations += r.iterations;
+        self.evaluations += r.evaluations;
+        let better = r.termination == Termination::Converged
+            || (self.report.termination != Termination::Converged
+                && setup.decode(&r.u).is_ok()
+                && !(r.residual_inf >= self.report.residual_inf));
+        if better {
+            self.report = r;
+        }
+    }
+
+    fn converged(&self) -> bool {
+        self.report.termination == Termination::Converged
+    }
+}
+
+/// Newton on the target problem (spec §5.5): from the warm start, then the kinematic guess,
+/// then continuation in slope from an anchor that solves cold; Janosi–Hanamoto laws start from
+/// the Coulomb answer and a chord iteration first.
+fn equilibrium_search(
+    setup: &Setup,
+    p: &Problem,
+    opts: &SolveOptions,
+    warm: Option<&WarmStart>,
+) -> Search {
+    let u0 = setup.initial_guess();
+    let mut start = match warm {
+        Some(w) if w.layout == layout(setup) => w.u,
+        _ => u0,
+    };
+    let janosi = p.model.shear_law != ShearLaw::Coulomb;
+    // Quadrature-based evaluations are expensive: keep a Jacobian while it contracts.
+    let opts = &SolveOptions {
+        newton: NewtonConfig {
+            reuse_jacobian: janosi || opts.quadrature.is_some(),
+            ..opts.newton
+        },
+        ..*opts
+    };
+    let mut search = Search {
+        report: Report {
+            u: u0,
+            r: [f64::INFINITY; newton::MAX_DIM],
+            residual_inf: f64::INFINITY,
+            iterations: 0,
+            evaluations: 0,
+            termination: Termination::InvalidStart,
+            last_failure: None,
+        },
+        fold: None,
+        branch_end: None,
+        iterations: 0,
+        evaluations: 0,
+        stages: 0,
+    };
+    // Janosi–Hanamoto laws approach Coulomb as the shear displacement grows: start from the
+    // Coulomb answer (closed form, cheap), then iterate on the Coulomb Jacobian (a chord step
+    // costs one quadrature); plain Newton takes over when the chord does not converge.
+    if warm.is_none() && janosi {
+        let mut q = *p;
+        q.model.shear_law = ShearLaw::Coulomb;
+        let r = newton::solve(&Setup::new(&q), &u0, &opts.newton);
+        search.iterations += r.iterations;
+        search.evaluations += r.evaluations;
+        if r.termination == Termination::Converged {
+            start = r.u;
+        }
+    }
+    if janosi {
+        let mut chord = setup.clone();
+        chord.approximate_jacobian = true;
+        search.offer(setup, newton::solve(&chord, &start, &opts.newton));
+        if !search.converged() {
+            let from = if setup.evaluate(&search.report.u).is_ok() {
+                search.report.u
+            } else {
+                start
+            };
+            search.offer(setup, newton::solve(setup, &from, &opts.newton));
+        }
+    } else {
+        search.offer(setup, newton::solve(setup, &start, &opts.newton));
+    }
+    if !search.converged() && start != u0 {
+        search.offer(setup, newton::solve(setup, &u0, &opts.newton));
+    }
+    if !search.converged() && opts.continuation {
+        let c = continuation(p, opts);
+        search.iterations += c.iterations;
+        search.evaluations += c.evaluations;
+        search.stages = c.stages;
+        if let Some(u) = c.reached_target {
+            // Finish on the target problem itself.
+            search.offer(setup, newton::solve(setup, &u, &opts.newton));
+        } else if let Some((alpha, u)) = c.branch_end {
+            search.fold = Some(alpha);
+            search.branch_end = Some(u);
+        }
+    }
+    search
+}
+
+/// Status and warnings of a converged answer (spec §5.6). The loads there are positive and the
+/// pressure centres inside the footprints (else it would not have evaluated). Mode B allows
+/// counter-steer (`β < 0`); the `R_1 > 3 R_kin` slide rule is mode A's.
+fn classify_converged(setup: &Setup, ev: &Eval, balance: f64) -> (Status, Vec<Warning>) {
+    let total_mass = setup.units[0].mass + setup.units[1].mass;
+    let mut failed = Vec::new();
+    if balance > 1e-6 * total_mass * GRAVITY {
+        failed.push(Status::NoConvergence);
+    }
+    let beta = ev.cfg.beta;
+    let (l1, l2) = setup.arms();
+    match setup.mode {
+        Mode::Radius(_) => {
+            if beta.abs() > setup.problem.vehicle.joint.max_articulation {
+                failed.push(Status::SteerAngleLimit);
+            }
+        }
+        Mode::Articulation(_) => {
+            if !(ev.cfg.r1 <= SLIDE_RADIUS_FACTOR * kinematics::kinematic_radius(beta, l1, l2)) {
+                failed.push(Status::Slide);
+            }
+        }
+    }
+    let st = &setup.problem.vehicle.steering;
+    if hydraulics::demand_signed(st, beta, ev.cfg.m_j).pressure > st.max_pressure {
+        failed.push(Status::SteerPressure);
+    }
+    let status = failed.first().copied().unwrap_or(Status::Ok);
+    let warnings = failed.iter().skip(1).map(|s| Warning::Also(*s)).collect();
+    (status, warnings)
+}
+
+/// Why a failed solve failed (spec §5.6), from the loads at its last iterate: the end of the
+/// continuation branch when it folded below the target, else the iterate of the target problem
+/// closest to equilibrium (never a rejected line-search trial). A tip there is a tip; a branch
+/// that ends below the target, or an iterate whose radius (mode A) or articulation (mode B) ran
+/// away past three times the kinematic range, slides; anything else is numerical.
+fn classify_failed(setup: &Setup, search: &Search) -> (Status, PreLoads) {
+    let u = search.branch_end.unwrap_or(search.report.u);
+    let cfg = setup
+        .decode(&u)
+        .unwrap_or_else(|_| setup.kinematic_config());
+    let pre = PreLoads::at(setup, &cfg);
+    if let Some(tip) = pre.tip_status() {
+        return (tip, pre);
+    }
+    if search.fold.is_some() {
+        return (Status::Slide, pre);
+    }
+    let (l1, l2) = setup.arms();
+    let runaway = setup.decode(&u).is_ok()
+        && cfg.beta != 0.0
+        && cfg.r1 > SLIDE_RADIUS_FACTOR * kinematics::kinematic_radius(cfg.beta.abs(), l1, l2);
+    let status = if runaway {
+        Status::Slide
+    } else {
+        Status::NoConvergence
+    };
+    (status, pre)
 }
 
 /// Outcome of a continuation run.
 struct Continued {
-    /// Converged report at the target slope.
-    report: Option<Report<EvalFailure>>,
-    /// Largest slope with a converged equilibrium on the branch from level ground, rad.
-    reached: Option<f64>,
-    /// The slope step shrank below its floor: the branch turns back (a fold) below the target.
-    fold: bool,
-    /// The last evaluation failure met on the way (a tip boundary, say).
-    last_failure: Option<EvalFailure>,
+    /// A converged state at the target slope.
+    reached_target: Option<Vector>,
+    /// The branch ended (the slope step shrank below its floor, a fold) at this slope with this
+    /// converged state.
+    branch_end: Option<(f64, Vector)>,
     stages: usize,
     iterations: usize,
     evaluations: usize,
 }
 
-/// Continuation (spec §5.5(4)): solve on level ground (stepping β up when needed), then step the
-/// slope up to the target, halving a step that fails. Bounded at 40 stages.
+/// Slope fractions tried cold as anchors of the continuation, after level ground.
+const ANCHORS: [f64; 3] = [0.5, 0.25, 0.75];
+
+/// Continuation (spec §5.5(4)): find an anchor slope that solves cold (level ground first,
+/// stepping β up when that fails in mode A; then half, a quarter and three quarters of the
+/// slope: gravity can make a turn easier to find than on level ground), then step the slope up
+/// to the target, halving a step that fails. Bounded at 40 stages.
 fn continuation(p: &Problem, opts: &SolveOptions) -> Continued {
     const MAX_STAGES: usize = 40;
     let mut c = Continued {
-        report: None,
-        reached: None,
-        fold: false,
-        last_failure: None,
+        reached_target: None,
+        branch_end: None,
         stages: 0,
         iterations: 0,
         evaluations: 0,
@@ -330,58 +379,62 @@ fn continuation(p: &Problem, opts: &SolveOptions) -> Continued {
         c.stages += 1;
         c.iterations += r.iterations;
         c.evaluations += r.evaluations;
-        if r.last_failure.is_some() {
-            c.last_failure = r.last_failure;
-        }
-        r
+        (r.termination == Termination::Converged).then_some(r.u)
     };
     let target = p.terrain.slope;
     let steer = p.operating_point.steer;
-    // Level ground first; articulation stepped up from a gentle turn if that fails.
     let level = at(0.0, steer);
-    let mut rep = run(&mut c, &level, &level.initial_guess());
-    if rep.termination != Termination::Converged {
-        let Steer::Articulation(b) = steer else {
-            return c;
-        };
+    let mut anchor = run(&mut c, &level, &level.initial_guess()).map(|u| (0.0, u));
+    if anchor.is_none()
+        && let Steer::Articulation(b) = steer
+    {
+        // Articulation stepped up from a gentle turn on level ground.
         let mut u: Option<Vector> = None;
         for k in 1..=4 {
             let s = at(0.0, Steer::Articulation(b * k as f64 / 4.0));
             let start = u.unwrap_or_else(|| s.initial_guess());
-            let r = run(&mut c, &s, &start);
-            if r.termination != Termination::Converged {
-                return c;
+            u = run(&mut c, &s, &start);
+            if u.is_none() {
+                break;
             }
-            u = Some(r.u);
-            rep = r;
         }
+        anchor = u.map(|u| (0.0, u));
     }
-    let mut alpha = 0.0;
-    c.reached = Some(0.0);
-    let mut step = target / 4.0;
+    for f in ANCHORS {
+        if anchor.is_some() || target == 0.0 {
+            break;
+        }
+        let s = at(f * target, steer);
+        anchor = run(&mut c, &s, &s.initial_guess()).map(|u| (f * target, u));
+    }
+    let Some((mut alpha, mut u)) = anchor else {
+        return c;
+    };
+    let mut step = (target - alpha) / 4.0;
     while alpha < target && c.stages < MAX_STAGES {
         let next = (alpha + step).min(target);
-        let s = at(next, steer);
-        let r = run(&mut c, &s, &rep.u);
-        if r.termination == Termination::Converged {
-            alpha = next;
-            c.reached = Some(alpha);
-            rep = r;
-        } else {
-            step /= 2.0;
-            if step < target / 256.0 {
-                c.fold = true;
-                return c;
+        match run(&mut c, &at(next, steer), &u) {
+            Some(v) => {
+                alpha = next;
+                u = v;
+            }
+            None => {
+                step /= 2.0;
+                if step < target / 256.0 {
+                    break;
+                }
             }
         }
     }
     if alpha >= target {
-        c.report = Some(rep);
+        c.reached_target = Some(u);
+    } else {
+        c.branch_end = Some((alpha, u));
     }
     c
 }
 
-/// Loads and pressures of both units at one iterate (always defined; pressures may fail).
+/// Loads and pressures of both units at one configuration (always defined; pressures may fail).
 struct PreLoads {
     loads: [UnitLoads; 2],
     pressure: [Result<[Pressure; 2], LoadFailure>; 2],
@@ -389,47 +442,22 @@ struct PreLoads {
 }
 
 impl PreLoads {
-    fn at(setup: &Setup, u: &Vector) -> PreLoads {
-        let cfg = setup.decode(u).unwrap_or_else(|_| {
-            setup
-                .decode(&setup.initial_guess())
-                .expect("kinematic guess decodes")
-        });
-        let op = &setup.problem.operating_point;
-        let m = &setup.problem.model;
-        let omega = op.speed / cfg.r1;
-        let eps = op.acceleration / cfg.r1;
-        let psi = setup.headings(cfg.beta);
-        let joint = [cfg.joint, neg(rot(cfg.beta, cfg.joint))];
-        let mut loads = [None, None];
-        let mut pressure = [Err(LoadFailure::Pitch), Err(LoadFailure::Pitch)];
-        for k in 0..2 {
+    fn at(setup: &Setup, cfg: &Config) -> PreLoads {
+        let li = setup.load_inputs(cfg);
+        let load = |k: usize| setup.units[k].loads(setup.g_normal, li.f[k], li.joint[k]);
+        let loads = [load(0), load(1)];
+        let pressure = [0, 1].map(|k| {
             let um = &setup.units[k];
-            let c = cfg.centre[k];
-            let a = cg_acceleration(
-                [um.cg_offset[0] - c[0], um.cg_offset[1] - c[1]],
-                omega,
-                eps,
-                m.centripetal,
-            );
-            let g = setup.gravity(psi[k]);
-            let jl = if m.joint_load_transfer {
-                joint[k]
-            } else {
-                [0.0; 2]
-            };
-            let l = um.loads(setup.g_normal, [g[0] - a[0], g[1] - a[1]], jl);
-            pressure[k] = loads::pressures(&l, um.width, um.length);
-            loads[k] = Some(l);
-        }
+            loads::pressures(&loads[k], um.width, um.length)
+        });
         PreLoads {
-            loads: [loads[0].expect("front"), loads[1].expect("rear")],
+            loads,
             pressure,
-            psi,
+            psi: li.psi,
         }
     }
 
-    fn from_eval(_setup: &Setup, ev: &Eval) -> PreLoads {
+    fn from_eval(ev: &Eval) -> PreLoads {
         PreLoads {
             loads: [ev.states[0].loads, ev.states[1].loads],
             pressure: [Ok(ev.states[0].pressure), Ok(ev.states[1].pressure)],
@@ -603,7 +631,7 @@ fn build(
         vehicle.joint_force_rear = Some(neg(rot(beta, cfg.joint)));
         vehicle.steering_moment = Some(cfg.m_j);
         let st = &v.steering;
-        let d = hydraulics::demand(st, &st.left, &st.right, beta.abs(), cfg.m_j);
+        let d = hydraulics::demand_signed(st, beta, cfg.m_j);
         vehicle.pin_force = Some([
             cfg.joint[0] - d.cylinder_force[0],
             cfg.joint[1] - d.cylinder_force[1],

@@ -2,6 +2,8 @@
 //! steady turn can be held, the binding constraint when it cannot, the margins of spec §5.6 and
 //! the effort it costs; and batches of cells solved in parallel.
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 
 use super::error::ModelError;
@@ -103,6 +105,10 @@ fn distance(a: &Problem, b: &Problem) -> Option<f64> {
     )
 }
 
+/// A cold solve: the answer and, when it converged, its warm start. This is what a single solve
+/// gives for the cell, whatever else was asked before (the service caches exactly this).
+pub type ColdSolve = (Solution, Option<WarmStart>);
+
 /// Solves the cells of one chunk: each cold, exactly as a single solve (so batch answers equal
 /// single answers); a cell that ends `no_convergence` is retried from the equilibria of its
 /// nearest converged neighbours in the chunk, and keeps the first answer that is not
@@ -111,12 +117,38 @@ pub fn solve_cells(
     problems: &[Problem],
     opts: &SolveOptions,
 ) -> Vec<Result<(Solution, Option<usize>), ModelError>> {
-    let cold: Vec<Result<(Solution, Option<WarmStart>), ModelError>> =
-        problems.iter().map(|p| solve_with(p, opts, None)).collect();
+    let cold = cold_solves(problems, vec![None; problems.len()], opts);
+    rescue(problems, &cold, opts)
+}
+
+/// The cold solve of every cell; a cell whose cold solve is already `known` (from a cache) is
+/// taken as given, which changes nothing since cold solves are deterministic.
+pub fn cold_solves(
+    problems: &[Problem],
+    known: Vec<Option<Arc<ColdSolve>>>,
+    opts: &SolveOptions,
+) -> Vec<Result<Arc<ColdSolve>, ModelError>> {
+    problems
+        .iter()
+        .zip(known)
+        .map(|(p, k)| match k {
+            Some(c) => Ok(c),
+            None => solve_with(p, opts, None).map(Arc::new),
+        })
+        .collect()
+}
+
+/// Each cell's answer from the chunk's cold solves (see [`solve_cells`]): the neighbourhood of
+/// a rescue is every cell of the chunk, so the answer depends on the request alone.
+pub fn rescue(
+    problems: &[Problem],
+    cold: &[Result<Arc<ColdSolve>, ModelError>],
+    opts: &SolveOptions,
+) -> Vec<Result<(Solution, Option<usize>), ModelError>> {
     let mut out = Vec::with_capacity(problems.len());
     for (i, r) in cold.iter().enumerate() {
-        let (sol, _) = match r {
-            Ok(x) => x,
+        let sol = match r {
+            Ok(c) => &c.0,
             Err(e) => {
                 out.push(Err(e.clone()));
                 continue;
@@ -130,9 +162,9 @@ pub fn solve_cells(
             .iter()
             .enumerate()
             .filter_map(|(j, r)| {
-                let (s, w) = r.as_ref().ok()?;
-                let w = w.as_ref()?;
-                (j != i && s.solver.termination == Some(Termination::Converged)).then_some(())?;
+                let c = r.as_ref().ok()?;
+                let w = c.1.as_ref()?;
+                (j != i && c.0.solver.termination == Some(Termination::Converged)).then_some(())?;
                 Some((distance(&problems[i], &problems[j])?, j, w))
             })
             .collect();
