@@ -92,7 +92,8 @@ async fn grpc_and_http_give_identical_numbers() {
             .unwrap();
         assert_eq!(h["status"], g.status.as_str());
         assert_eq!(h["feasible"], g.feasible);
-        assert!(cache == "miss" || cache == "hit");
+        // Each (slope, heading) is new to this server: gRPC solves it, HTTP then hits.
+        assert_eq!(cache, "miss");
         if g.status == "ok" {
             for (i, t) in g.tracks.iter().enumerate() {
                 assert_eq!(

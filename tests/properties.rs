@@ -9,46 +9,17 @@ use slopesteer::model::sweep::{SweepParameter, SweepValue, solve_all, sweep};
 use slopesteer::model::*;
 use slopesteer::wire::response::SolveResponse;
 
-fn closure() -> impl Strategy<Value = Closure> {
-    prop_oneof![
-        Just(Closure::Lock),
-        Just(Closure::Diff),
-        Just(Closure::Slip),
-        (0.9..1.1f64, 0.9..1.1f64, 0.9..1.1f64)
-            .prop_map(|(a, b, c)| Closure::Prescribed([a, b, c])),
-    ]
-}
-
-prop_compose! {
-    fn problem()(
-        slope in 0.0..35.0f64,
-        heading in -360.0..720.0f64,
-        beta in 2.0..40.0f64,
-        radius in prop::option::of(6.0..60.0f64),
-        closure in closure(),
-        physical in any::<bool>(),
-        h in 0.3..1.6f64,
-        cx in -0.2..0.2f64,
-        cy in -0.2..0.2f64,
-        accel in -1.5..1.5f64,
-        speed in 0.0..8.0f64,
-        right in any::<bool>(),
-        soil in prop::sample::select(presets::soil_names()),
-    ) -> Problem {
-        let mut p = reference(slope, heading, beta);
-        if let Some(r) = radius { p.operating_point.steer = Steer::Radius(r); }
-        if physical { p.model = presets::model("physical").unwrap(); }
-        p.model.closure = closure;
-        p.vehicle.front.cg_height = h;
-        p.vehicle.rear.cg_height = h * 0.9;
-        p.vehicle.front.cg_lateral_offset = cx;
-        p.vehicle.rear.cg_longitudinal_offset = cy;
-        p.operating_point.acceleration = accel;
-        p.operating_point.speed = speed;
-        p.operating_point.turn = if right { Turn::Right } else { Turn::Left };
-        p.terrain.soil = presets::soil(soil).unwrap();
-        p
-    }
+/// A random valid problem over the whole validated domain (see `common::domain`): both
+/// vehicles with random geometry and high CGs, every soil, model preset, switch, closure and
+/// shear law, modes A and B down to 0.5 m, slopes up to 60°, left and right.
+fn problem() -> impl Strategy<Value = Problem> {
+    any::<u64>().prop_map(|seed| {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let req = common::domain::random_request(&mut rng);
+        slopesteer::wire::request::parse_solve_request(req.to_string().as_bytes())
+            .expect("the generator makes valid requests")
+    })
 }
 
 /// Every number in the JSON answer is finite (serde_json writes NaN/∞ as `null`).
@@ -73,6 +44,8 @@ proptest! {
     #[test]
     fn answers_are_finite_and_converged_when_ok(p in problem()) {
         let s = solve(&p).expect("valid input");
+        // Finiteness on the core's own values, before any wire code could drop a NaN.
+        prop_assert_eq!(common::domain::non_finite(&format!("{s:?}")), None);
         let json = serde_json::to_value(SolveResponse::from(&s)).unwrap();
         assert_finite_json(&json, "");
         prop_assert_eq!(s.feasible, s.status == Status::Ok);

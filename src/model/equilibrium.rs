@@ -233,7 +233,8 @@ impl Setup {
                 (-self.r_ref, b)
             }
             Mode::Radius(r) => {
-                let b = kinematics::kinematic_articulation(r, l1, l2);
+                let b = kinematics::kinematic_articulation(r, l1, l2)
+                    .unwrap_or(super::inputs::MAX_ARTICULATION_INPUT);
                 u[0] = b;
                 (-r, b)
             }
@@ -558,9 +559,34 @@ impl Setup {
         true
     }
 
-    /// Whole-vehicle in-plane balance about `O_s` in front-unit (slope-rotated) axes, where the
-    /// joint terms cancel (spec §5.5(5)): `max(|ΣF|, |ΣM|/L)`, N.
+    /// Whole-vehicle in-plane balance in front-unit (slope-rotated) axes, where the joint terms
+    /// cancel (spec §5.5(5)): `max(|ΣF|, |ΣM|/L)`, N.
+    ///
+    /// The spec takes the moments about `O_s`. Once the forces balance the point does not
+    /// matter, but about `O_s` every force carries the arm `R`: at `R` = 10 km, forces of 10 kN
+    /// give moments of 1e8 N m, whose round-off alone exceeds the tolerance `1e-6 m g` times
+    /// `L`. So the moments are taken about `O_1`, where the arms are the vehicle's own
+    /// dimensions (a test pins the two equal on a tight turn and this one clean on a wide one).
     pub fn balance_check(&self, ev: &Eval) -> f64 {
+        let (l1, l2) = self.arms();
+        let beta = ev.cfg.beta;
+        let [ex1, ey1, m1] = ev.external[0];
+        let [ex2, ey2, m2] = ev.external[1];
+        // Unit-2 components back into unit-1 axes: v1 = Rz(−β) v2.
+        let f2 = rot(-beta, [ex2, ey2]);
+        // O_2 from O_1 in unit-1 axes: to the joint (0, −l1), then −l2 along unit 2's axis.
+        let r12 = {
+            let d = rot(-beta, [0.0, -l2]);
+            [d[0], -l1 + d[1]]
+        };
+        let fx = ex1 + f2[0];
+        let fy = ey1 + f2[1];
+        let mz = m1 + m2 + r12[0] * f2[1] - r12[1] * f2[0];
+        fx.hypot(fy).max(mz.abs() / self.units[0].length)
+    }
+
+    /// The same balance with the moments about `O_s`, as spec §5.5(5) writes it (for tests).
+    pub fn balance_about_turning_centre(&self, ev: &Eval) -> f64 {
         let mut fx = 0.0;
         let mut fy = 0.0;
         let mut mz = 0.0;
@@ -569,7 +595,6 @@ impl Setup {
             let c = ev.cfg.centre[k];
             // Moment about O_s: M about O_k plus r(O_s→O_k) × F with r = (−X_k, −Y_k).
             mz += m_ok - c[0] * ey + c[1] * ex;
-            // Unit-2 components back into unit-1 axes: v1 = Rz(−β) v2.
             let v = if k == 0 {
                 [ex, ey]
             } else {

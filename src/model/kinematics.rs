@@ -25,9 +25,12 @@ pub fn kinematic_rear_radius(beta: f64, l1: f64, l2: f64) -> f64 {
     (l1 + l2 * beta.cos()) / beta.sin()
 }
 
-/// Kinematic articulation angle for front-unit radius `R_1`, (G3), rad.
-pub fn kinematic_articulation(r1: f64, l1: f64, l2: f64) -> f64 {
-    l1.atan2(r1) + (l2 / (r1 * r1 + l1 * l1).sqrt()).asin()
+/// Kinematic articulation angle for front-unit radius `R_1`, (G3), rad. `None` when no no-skid
+/// configuration exists: the rear arm `l2` reaches at least as far as the turning centre is
+/// from the joint (`l2 ≥ sqrt(R_1² + l1²)`), where (G3) would need `β ≥ 90° + atan(l1/R_1)`.
+pub fn kinematic_articulation(r1: f64, l1: f64, l2: f64) -> Option<f64> {
+    let s = l2 / (r1 * r1 + l1 * l1).sqrt();
+    (s < 1.0).then(|| l1.atan2(r1) + s.asin())
 }
 
 /// Headings `(ψ_1, ψ_2)` used for gravity (spec §2.1): exact `ψ_2 = θ − β`, or the paper's
@@ -68,12 +71,15 @@ mod tests {
         for b in [5f64, 20.0, 35.0, 60.0] {
             let beta = b.to_radians();
             let r = kinematic_radius(beta, 1.8, 1.3);
-            assert!((kinematic_articulation(r, 1.8, 1.3) - beta).abs() < 1e-12);
+            assert!((kinematic_articulation(r, 1.8, 1.3).unwrap() - beta).abs() < 1e-12);
             // (G1) with Y1 = 0, X1 = −R_kin puts the rear IC on the rear axle line (Y2 = 0).
             let (x2, y2) = rear_centre(-r, 0.0, beta, 1.8, 1.3);
             assert!(y2.abs() < 1e-12);
             assert!((-x2 - kinematic_rear_radius(beta, 1.8, 1.3)).abs() < 1e-12);
         }
+        // A rear arm longer than the joint's distance from the centre: no no-skid pair.
+        assert_eq!(kinematic_articulation(1.0, 1.2, 1.7), None);
+        assert!(kinematic_articulation(1.0, 1.2, 1.5).unwrap() > 80f64.to_radians());
         // Equal arms: R_kin = l cot(β/2) (spec §2.3).
         let beta = 35f64.to_radians();
         assert!((kinematic_radius(beta, 1.8, 1.8) - 1.8 / (beta / 2.0).tan()).abs() < 1e-12);

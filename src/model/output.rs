@@ -180,9 +180,13 @@ pub struct Hydraulics {
 /// Whole-vehicle results (spec §6.3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VehicleResult {
-    /// Kinematic front radius at the (input or solved) articulation, m.
+    /// Kinematic (no-skid) front radius (G2) at the solved articulation; without a solution
+    /// at the input articulation (mode A) or the input radius itself (mode B). m. Negative
+    /// when a mode-B answer counter-steers (`β < 0`): the no-skid turn at that articulation
+    /// would go the other way.
     pub kinematic_radius: f64,
-    /// Kinematic articulation for the radius (mode B), rad.
+    /// Kinematic articulation for the radius (mode B), rad; absent where no no-skid pair exists
+    /// (`l2 ≥ sqrt(R² + l1²)`).
     pub kinematic_articulation: Option<f64>,
     /// Front radius `R_1`, m.
     pub radius: Option<f64>,

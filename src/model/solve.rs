@@ -133,7 +133,7 @@ fn pre_check(setup: &Setup) -> Option<Solution> {
         Mode::Articulation(b) => b > beta_max,
         Mode::Radius(r) => {
             let (l1, l2) = setup.arms();
-            kinematics::kinematic_articulation(r, l1, l2) >= beta_max
+            kinematics::kinematic_articulation(r, l1, l2).is_none_or(|b| b >= beta_max)
         }
     };
     if steer_limit {
@@ -276,7 +276,71 @@ fn equilibrium_search(
             search.branch_end = Some(u);
         }
     }
+    let op = &p.operating_point;
+    if !search.converged() && opts.continuation && (op.speed != 0.0 || op.acceleration != 0.0) {
+        let c = motion_continuation(p, opts);
+        search.iterations += c.iterations;
+        search.evaluations += c.evaluations;
+        search.stages += c.stages;
+        if let Some(u) = c.reached_target {
+            search.offer(setup, newton::solve(setup, &u, &opts.newton));
+            if search.converged() {
+                // The branch from rest reaches the target: no fold on it.
+                search.fold = None;
+                search.branch_end = None;
+            }
+        }
+    }
     search
+}
+
+/// Continuation in the motion (spec §5.5(4) extended): the centripetal and inertial loads grow
+/// with `v²` and `a`, so solve the turn at rest on the target slope first, then scale speed and
+/// acceleration up to the target, halving a step that fails. Bounded at 24 stages.
+fn motion_continuation(p: &Problem, opts: &SolveOptions) -> Continued {
+    const MAX_STAGES: usize = 24;
+    let mut c = Continued {
+        reached_target: None,
+        branch_end: None,
+        stages: 0,
+        iterations: 0,
+        evaluations: 0,
+    };
+    let at = |f: f64| {
+        let mut q = *p;
+        q.operating_point.speed *= f;
+        q.operating_point.acceleration *= f;
+        make_setup(&q, opts)
+    };
+    let rest = at(0.0);
+    let r = newton::solve(&rest, &rest.initial_guess(), &opts.newton);
+    c.stages += 1;
+    c.iterations += r.iterations;
+    c.evaluations += r.evaluations;
+    if r.termination != Termination::Converged {
+        return c;
+    }
+    let (mut f, mut u, mut step): (f64, Vector, f64) = (0.0, r.u, 0.25);
+    while f < 1.0 && c.stages < MAX_STAGES {
+        let next = (f + step).min(1.0);
+        let r = newton::solve(&at(next), &u, &opts.newton);
+        c.stages += 1;
+        c.iterations += r.iterations;
+        c.evaluations += r.evaluations;
+        if r.termination == Termination::Converged {
+            (f, u) = (next, r.u);
+            step = (step * 1.5).min(0.5);
+        } else {
+            step /= 2.0;
+            if step < 1.0 / 256.0 {
+                break;
+            }
+        }
+    }
+    if f >= 1.0 {
+        c.reached_target = Some(u);
+    }
+    c
 }
 
 /// Status and warnings of a converged answer (spec §5.6). The loads there are positive and the
@@ -585,13 +649,11 @@ fn build(
     };
     let (kin_beta, r_kin_input) = match setup.mode {
         Mode::Articulation(b) => (None, kinematics::kinematic_radius(b, l1, l2)),
-        Mode::Radius(r) => (Some(kinematics::kinematic_articulation(r, l1, l2)), r),
+        Mode::Radius(r) => (kinematics::kinematic_articulation(r, l1, l2), r),
     };
     let mut vehicle = VehicleResult {
-        kinematic_radius: match setup.mode {
-            Mode::Articulation(_) => r_kin_input,
-            Mode::Radius(_) => kinematics::kinematic_radius(kin_beta.expect("mode B"), l1, l2),
-        },
+        // Mode B: (G2) at β_kin(R) is R itself.
+        kinematic_radius: r_kin_input,
         kinematic_articulation: kin_beta,
         radius: None,
         rear_radius: None,
@@ -620,10 +682,10 @@ fn build(
         vehicle.radius = Some(cfg.r1);
         vehicle.rear_radius = Some(cfg.centre[1][0].hypot(cfg.centre[1][1]));
         vehicle.joint_radius = Some(cfg.centre[0][0].hypot(cfg.centre[0][1] + l1));
-        vehicle.understeer_ratio = Some(match setup.mode {
-            Mode::Articulation(_) => cfg.r1 / r_kin,
-            Mode::Radius(_) => beta / kin_beta.expect("mode B"),
-        });
+        vehicle.understeer_ratio = match setup.mode {
+            Mode::Articulation(_) => Some(cfg.r1 / r_kin),
+            Mode::Radius(_) => kin_beta.map(|k| beta / k),
+        };
         vehicle.articulation = Some(beta);
         vehicle.yaw_rate = Some(ev.omega);
         vehicle.yaw_acceleration = Some(ev.eps);
@@ -726,4 +788,41 @@ fn build(
         sol.mirror();
     }
     sol
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::presets;
+
+    /// The whole-vehicle balance (spec §5.5(5)) about `O_1` and about `O_s` both close on a
+    /// tight turn; on a near-straight one (`O_s` 9 km away) the moments about `O_s` lose the
+    /// tolerance to round-off while those about `O_1` close (the issue 9 census found such turns
+    /// answered `no_convergence`).
+    #[test]
+    fn balance_check_about_o1_survives_wide_turns() {
+        for r in [12.0, 9000.0] {
+            let mut p = presets::reference_problem(10.0, 60.0, 20.0);
+            p.operating_point.steer = Steer::Radius(r);
+            p.operating_point.acceleration = -1.5;
+            p.operating_point.speed = 9.5;
+            let (s, warm) = solve_with(&p, &SolveOptions::default(), None).unwrap();
+            assert_eq!(s.status, Status::Ok, "R {r}");
+            let setup = Setup::new(&p);
+            let ev = setup.evaluate(&warm.unwrap().u).unwrap();
+            let mg = (p.vehicle.front.mass + p.vehicle.rear.mass) * GRAVITY;
+            assert!(setup.balance_check(&ev) <= 1e-6 * mg, "R {r}");
+            if r < 100.0 {
+                assert!(setup.balance_about_turning_centre(&ev) <= 1e-6 * mg);
+            }
+        }
+        // Off equilibrium the two differ by the moment of the net force: both see it.
+        let p = presets::reference_problem(10.0, 60.0, 20.0);
+        let setup = Setup::new(&p);
+        let mut u = setup.initial_guess();
+        u[1] = 0.3;
+        let ev = setup.evaluate(&u).unwrap();
+        assert!(setup.balance_check(&ev) > 1.0);
+        assert!(setup.balance_about_turning_centre(&ev) > 1.0);
+    }
 }

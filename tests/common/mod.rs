@@ -3,6 +3,7 @@
 
 use slopesteer::model::*;
 
+pub mod domain;
 pub mod server;
 
 /// Proposed vehicle, dry sand, `paper` preset (LOCK), v = 2 m/s, a = 0 (spec §8.2 settings).
