@@ -520,3 +520,89 @@ async fn grpc_web_over_http1() {
         "{text}"
     );
 }
+
+/// Issue 9 item 5: the same request gives the same bytes whatever was asked before. Sweeps
+/// (warm-started) neither read nor fill the solve cache, and a batch's rescue neighbourhood is
+/// its own cells, cached or not.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn answers_do_not_depend_on_cache_history() {
+    let s = spawn(|_| {}).await;
+    let http = reqwest::Client::new();
+    let ndjson = |body: Value| {
+        let http = http.clone();
+        let u = url(&s, "/v1/sweep");
+        async move {
+            let r = http
+                .post(u)
+                .header("accept", "application/x-ndjson")
+                .json(&body)
+                .send()
+                .await
+                .unwrap();
+            assert_eq!(r.status(), 200);
+            r.text().await.unwrap()
+        }
+    };
+    // A heading sweep over 0..=360° (0° and 360° are the same question) through 60°.
+    let mut sweep = request(12.0, 0.0);
+    sweep["operating_point"]
+        .as_object_mut()
+        .unwrap()
+        .remove("heading_deg");
+    sweep["sweep"] = json!({ "parameter": "heading_deg", "from": 0.0, "to": 360.0, "step": 7.5 });
+    let first = ndjson(sweep.clone()).await;
+    let second = ndjson(sweep.clone()).await;
+    assert_eq!(first.lines().count(), 49);
+    assert!(
+        first.lines().all(|l| l.starts_with("{\"value\"")),
+        "{first}"
+    );
+    assert_eq!(first, second, "two identical NDJSON sweeps");
+    // The JSON sweep gives the same points as the NDJSON one.
+    let json_sweep: Value = post(&s, "/v1/sweep", &sweep).await.json().await.unwrap();
+    let lines: Vec<Value> = first
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(json_sweep["points"].as_array().unwrap(), &lines);
+    // A batch that overlaps it, twice, and on a fresh server: the same bytes.
+    let cells: Vec<Value> = (0..40)
+        .map(
+            |k| json!({ "slope_deg": 12.0, "heading_deg": 7.5 * k as f64, "articulation_deg": 20 }),
+        )
+        .collect();
+    let batch = json!({ "vehicle": { "preset": "bv206_class" },
+                        "terrain": { "soil": { "preset": "dry_sand" } },
+                        "model": { "preset": "paper" }, "cells": cells });
+    let b1 = post(&s, "/v1/traversability", &batch)
+        .await
+        .text()
+        .await
+        .unwrap();
+    let b2 = post(&s, "/v1/traversability", &batch)
+        .await
+        .text()
+        .await
+        .unwrap();
+    let fresh = spawn(|_| {}).await;
+    let b3 = post(&fresh, "/v1/traversability", &batch)
+        .await
+        .text()
+        .await
+        .unwrap();
+    assert_eq!(b1, b2);
+    assert_eq!(b1, b3, "a batch on a fresh server");
+    // The single solve at 60° after all that is the cold solve's encoding, byte for byte.
+    let req = request(12.0, 60.0);
+    let r = post(&s, "/v1/solve", &req).await;
+    assert_eq!(
+        r.headers()["x-cache"],
+        "hit",
+        "the batch filled the cache with cold solves"
+    );
+    let bytes = r.bytes().await.unwrap();
+    let p = slopesteer::wire::request::parse_solve_request(req.to_string().as_bytes()).unwrap();
+    let cold = slopesteer::model::solve(&p).unwrap();
+    let want = serde_json::to_vec(&slopesteer::wire::response::SolveResponse::from(&cold)).unwrap();
+    assert_eq!(bytes.as_ref(), want.as_slice());
+}

@@ -148,3 +148,26 @@ fn traverse_rejects_a_bad_cell_with_exit_2() {
     let e: Value = serde_json::from_str(&err).unwrap();
     assert_eq!(e["violations"][0]["field"], "cells[0]");
 }
+
+/// Exit codes (issue 9 item 7): 0 answered, 2 invalid input, 1 anything else. A cost layer
+/// whose output file cannot be written is not invalid input; and the panic that a tight radius
+/// used to cause (exit 101) is an answer.
+#[test]
+fn exit_codes_tell_invalid_input_from_other_failures() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/costmap_request.json");
+    let (code, _, err) = run(
+        &["costmap", path, "--binary", "/nonexistent-dir/grid.bin"],
+        "",
+    );
+    assert_eq!(code, 1, "{err}");
+    let e: Value = serde_json::from_str(&err).expect("error JSON on stderr");
+    assert_eq!(e["error"], "internal", "{err}");
+    let (code, v, err) = run(
+        &["solve"],
+        r#"{"vehicle":{"preset":"bv206_class"},"terrain":{"slope_deg":0,"soil":{"preset":"dry_sand"}},"operating_point":{"heading_deg":0,"radius_m":1.5},"model":{"preset":"paper"}}"#,
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(v["status"], "steer_angle_limit");
+    let (code, _, _) = run(&["solve", "/nonexistent-dir/request.json"], "");
+    assert_eq!(code, 1);
+}

@@ -198,7 +198,17 @@ fn rv4_single_unit_matches_table_and_steeds() {
         let fi = s.tracks[0].friction.fy;
         assert_close(fo, f_o, 0.5, "F_o");
         assert!((fo + fi).abs() < 1e-6, "F_o = −F_i");
-        assert!((0.5 * 20_000.0 * 1.9 / (4.0 * ratio * 1.9) - wong).abs() < 0.1);
+        // Wong's simplified result μ1 W L/(4B) is the limit B/L → ∞: the solver's F_o is
+        // below it by 17 % at B/L = 0.65, 1.6 % at 2 and 0.2 % at 5 (spec H7).
+        let wong_formula = 0.5 * 20_000.0 * 1.9 / (4.0 * ratio * 1.9);
+        assert!((wong_formula - wong).abs() < 0.1, "table column");
+        let below = (wong_formula - fo) / wong_formula;
+        let want_below = (wong - f_o) / wong;
+        assert!(fo < wong_formula, "B/L {ratio}: {fo}");
+        assert!(
+            (below - want_below).abs() < 2e-4,
+            "B/L {ratio}: {below} vs {want_below}"
+        );
         assert_close(s.ic_lateral_offset[1], a, 5e-5, "IC offset a");
         assert_close(-s.tracks[1].friction.m_ic, m_r, 0.5, "M_r");
         // H7: the Steeds closed form with the solver's own IC offset, to 5e-3 relative.
@@ -408,7 +418,12 @@ fn rv8_soils() {
                 .map(|s| s.vehicle.total_tractive_force.unwrap())
                 .sum::<f64>()
                 / sols.len() as f64;
-            assert_close(mean, want, 5.0, name);
+            // To the table's printed precision (0.1 N): the compaction-off soils differ by a
+            // few N, which a 0.5 % tolerance (±21 N) could not tell apart.
+            assert!(
+                (mean - want).abs() <= 0.05 + 1e-9,
+                "{name} (compaction {compaction}): {mean} vs {want}"
+            );
         }
     }
 }

@@ -3,7 +3,6 @@
 mod common;
 use common::*;
 use slopesteer::model::friction::quadrature::Resolution;
-use slopesteer::model::kinematics::rot;
 use slopesteer::model::single_unit::solve_single_unit;
 use slopesteer::model::*;
 
@@ -67,16 +66,27 @@ fn h2_joint_action_reaction() {
     {
         let s = solved(&p);
         let v = &s.vehicle;
-        let (j, j2, beta) = (
-            v.joint_force.unwrap(),
-            v.joint_force_rear.unwrap(),
-            v.articulation.unwrap(),
-        );
-        let back = rot(-beta, j2);
-        assert!(
-            (back[0] + j[0]).abs() < 1e-9 * (1.0 + j[0].abs())
-                && (back[1] + j[1]).abs() < 1e-9 * (1.0 + j[1].abs())
-        );
+        let (j, j2) = (v.joint_force.unwrap(), v.joint_force_rear.unwrap());
+        // Each unit's own in-plane force balance from the outputs (spec §5.2 E_kx, E_ky): ground
+        // forces, gravity, d'Alembert force and the joint force that unit receives (J on the
+        // front, the reported rear-unit force on the rear), so the rear force is −J seen from
+        // the front only if the rear unit balances with it.
+        for (k, joint) in [(0, j), (1, j2)] {
+            let u = &s.units[k];
+            let (g, inertia) = (u.gravity_force, u.inertial_force.unwrap());
+            let mut fx = g[0] + inertia[0] + joint[0];
+            let mut fy = g[1] + inertia[1] + joint[1];
+            for i in 0..2 {
+                let f = s.tracks[2 * k + i].forces.unwrap();
+                fx += f.lateral_force + f.bulldozing_force;
+                fy += f.longitudinal_force - f.compaction_resistance;
+            }
+            let scale = p.vehicle.front.mass * 9.8;
+            assert!(
+                fx.abs() < 1e-8 * scale && fy.abs() < 1e-8 * scale,
+                "unit {k}: {fx}, {fy}"
+            );
+        }
         // Yaw balance of each unit from the outputs (c_x0 = c_y0 = 0, a = 0 here).
         let lines = [-p.vehicle.track.gauge / 2.0, p.vehicle.track.gauge / 2.0];
         let m_j = v.steering_moment.unwrap();
@@ -318,18 +328,28 @@ fn h8_steeds_radius_independence() {
     }
 }
 
-/// H9: with FJH shear the turning resistance moment falls monotonically with R.
+/// H9: with FJH shear the turning resistance moment falls monotonically with R, with the
+/// prototype's values (spec §8.1: 6102, 5736, 4885, 3647, 2004 N m, printed to 1 N m). The
+/// spec names W and B only; the values are those of the vehicle's own track width b = 0.62 m
+/// (the narrow b = 0.01 of H7 gives 5578 … 1592 N m).
 #[test]
 fn h9_wong_chiang_trend() {
     let mut last = f64::INFINITY;
-    for r in [3.0, 5.0, 10.0, 20.0, 50.0] {
-        let s = solve_single_unit(&common::single_unit(1.25, 0.01, r, ShearLaw::Fjh)).unwrap();
+    for (r, want) in [
+        (3.0, 6102.0),
+        (5.0, 5736.0),
+        (10.0, 4885.0),
+        (20.0, 3647.0),
+        (50.0, 2004.0),
+    ] {
+        let s = solve_single_unit(&common::single_unit(1.25, 0.62, r, ShearLaw::Fjh)).unwrap();
         assert_eq!(
             s.termination,
             slopesteer::model::newton::Termination::Converged
         );
         let m: f64 = s.tracks.iter().map(|t| -t.friction.m_ic).sum();
         assert!(m < last, "R {r}: {m} !< {last}");
+        assert!((m - want).abs() <= 0.5, "R {r}: {m} vs {want}");
         last = m;
     }
 }
@@ -406,24 +426,66 @@ fn h11_understeer_reference_cases() {
     p.model.closure = Closure::Diff;
     let ratio = solved(&p).vehicle.understeer_ratio.unwrap();
     assert!((ratio - 0.9986).abs() < 0.005, "{ratio}");
+    // And the second: SLIP, α = 20°, θ = 330°, β = 30° gives 0.952.
+    let mut p = reference(20.0, 330.0, 30.0);
+    p.model.closure = Closure::Slip;
+    let ratio = solved(&p).vehicle.understeer_ratio.unwrap();
+    assert!((ratio - 0.952).abs() < 0.005, "{ratio}");
 }
 
-/// H12 at the solution: p_req times the capacity per pascal gives back |M_J|.
+/// H12 at the solution, independently of the arm formulas: at `p_req` the cylinder forces,
+/// applied at the front anchors along the lines to the rear anchors (spec §6.4 geometry, built
+/// here from the anchor coordinates), have the moment `M_J` about the joint; and their sum is
+/// the reported net cylinder force `J − pin`.
 #[test]
 fn h12_required_pressure_reproduces_moment() {
-    for theta in [0.0, 60.0, 270.0] {
-        let s = solved(&reference(10.0, theta, 20.0));
+    use std::f64::consts::PI;
+    let mut checked = 0;
+    for (theta, beta) in [(0.0, 20.0), (60.0, 20.0), (270.0, 30.0), (120.0, 10.0)] {
+        let p = reference(10.0, theta, beta);
+        let s = solved(&p);
+        let st = &p.vehicle.steering;
         let h = s.vehicle.hydraulics.unwrap();
-        let cap = if h.turn_direction {
-            h.capacity_turn
-        } else {
-            h.capacity_counter
-        };
-        let m = h.pressure * cap / 14e6;
-        let mj = s.vehicle.steering_moment.unwrap().abs();
-        assert!((m - mj).abs() < 1e-9 * mj.max(1.0), "{m} vs {mj}");
-        assert_eq!(h.turn_direction, s.vehicle.steering_moment.unwrap() >= 0.0);
+        let b = s.vehicle.articulation.unwrap();
+        let m_j = s.vehicle.steering_moment.unwrap();
+        let (sb, cb) = b.sin_cos();
+        let mut moment = 0.0;
+        let mut net = [0.0; 2];
+        for (i, side) in [-1.0, 1.0].into_iter().enumerate() {
+            let pf = [side * st.anchor_lateral, st.anchor_front];
+            let q = [side * st.anchor_lateral, -st.anchor_rear];
+            let pr = [cb * q[0] + sb * q[1], -sb * q[0] + cb * q[1]];
+            let d = [pr[0] - pf[0], pr[1] - pf[1]];
+            let len = d[0].hypot(d[1]);
+            let u = [d[0] / len, d[1] / len];
+            assert!((len - h.cylinder_lengths[i]).abs() < 1e-12);
+            let cyl = if i == 0 { &st.left } else { &st.right };
+            let piston = PI / 4.0 * cyl.bore * cyl.bore;
+            let annulus = PI / 4.0 * (cyl.bore * cyl.bore - cyl.rod * cyl.rod);
+            // Turn direction: inner (left) pulled on its rod side, outer pushed on its piston
+            // side; the counter direction the other chambers.
+            let f = match (h.turn_direction, i) {
+                (true, 0) => h.pressure * annulus,
+                (true, _) => -h.pressure * piston,
+                (false, 0) => -h.pressure * piston,
+                (false, _) => h.pressure * annulus,
+            };
+            let force = [f * u[0], f * u[1]];
+            moment += pf[0] * force[1] - pf[1] * force[0];
+            net = [net[0] + force[0], net[1] + force[1]];
+        }
+        assert!(
+            (moment - m_j).abs() < 1e-9 * m_j.abs().max(1.0),
+            "θ {theta}: {moment} vs {m_j}"
+        );
+        let j = s.vehicle.joint_force.unwrap();
+        let pin = s.vehicle.pin_force.unwrap();
+        for c in 0..2 {
+            assert!((j[c] - pin[c] - net[c]).abs() < 1e-9 * j[c].abs().max(1.0));
+        }
+        checked += 1;
     }
+    assert_eq!(checked, 4);
 }
 
 /// H13: doubling the quadrature points changes the forces by < 0.1 % (Coulomb and FJH).

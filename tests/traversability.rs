@@ -269,6 +269,7 @@ fn left_and_right_envelopes_are_mirror_images() {
     let opts = EnvelopeOptions::default();
     let left = slope_envelope(&envelope_base(sand(), "left"), &h, &opts, true).expect("valid");
     let right = slope_envelope(&envelope_base(sand(), "right"), &h, &opts, true).expect("valid");
+    assert_eq!((left.len(), right.len()), (h.len(), h.len()));
     for (l, r) in left.iter().zip(&right) {
         assert_eq!(l.limit, r.limit);
         assert_eq!(l.limiting_factor, r.limiting_factor);
@@ -290,8 +291,10 @@ fn the_envelope_is_the_boundary_of_single_solves_on_a_weak_soil() {
     let parsed = parse_envelope_request(body.to_string().as_bytes()).expect("valid");
     let env =
         slope_envelope(&parsed.base, &parsed.headings_rad(), &parsed.options, true).expect("valid");
+    let (mut at_limit, mut beyond) = (0, 0);
     for e in &env {
         let Some(lim) = e.limit else { continue };
+        at_limit += 1;
         let mut p = parsed.base;
         p.operating_point.heading = e.heading;
         p.terrain.slope = lim;
@@ -307,8 +310,12 @@ fn the_envelope_is_the_boundary_of_single_solves_on_a_weak_soil() {
                 "heading {}",
                 e.heading.to_degrees()
             );
+            beyond += 1;
         }
     }
+    // Both checks ran, at every heading with a limit (a loop that skipped all would pass).
+    assert_eq!(at_limit, env.len(), "every heading has a limit here");
+    assert!(beyond >= env.len() / 2, "{beyond} of {}", env.len());
 }
 
 fn uncertain(cells: Value, parameters: Value, samples: usize, method: &str) -> Vec<u8> {
