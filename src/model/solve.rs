@@ -179,6 +179,11 @@ impl Search {
     fn offer(&mut self, setup: &Setup, r: Report<EvalFailure>) {
         self.iterations += r.iterations;
         self.evaluations += r.evaluations;
+        self.keep_if_better(setup, r);
+    }
+
+    /// Keeps `r` (already counted) when it converged or is closer to equilibrium.
+    fn keep_if_better(&mut self, setup: &Setup, r: Report<EvalFailure>) {
         let better = r.termination == Termination::Converged
             || (self.report.termination != Termination::Converged
                 && setup.decode(&r.u).is_ok()
@@ -260,8 +265,17 @@ fn equilibrium_search(
     } else {
         search.offer(setup, newton::solve(setup, &start, &opts.newton));
     }
-    if !search.converged() && start != u0 {
-        search.offer(setup, newton::solve(setup, &u0, &opts.newton));
+    if !search.converged() && warm.is_some() {
+        // A warm start that fails must leave the point no worse off than a cold solve: run the
+        // whole cold cascade (with the Coulomb start of the Janosi–Hanamoto laws).
+        let cold = equilibrium_search(setup, p, opts, None);
+        search.iterations += cold.iterations;
+        search.evaluations += cold.evaluations;
+        search.stages += cold.stages;
+        search.fold = cold.fold;
+        search.branch_end = cold.branch_end;
+        search.keep_if_better(setup, cold.report);
+        return search;
     }
     if !search.converged() && opts.continuation {
         let c = continuation(p, opts);
@@ -299,13 +313,7 @@ fn equilibrium_search(
 /// acceleration up to the target, halving a step that fails. Bounded at 24 stages.
 fn motion_continuation(p: &Problem, opts: &SolveOptions) -> Continued {
     const MAX_STAGES: usize = 24;
-    let mut c = Continued {
-        reached_target: None,
-        branch_end: None,
-        stages: 0,
-        iterations: 0,
-        evaluations: 0,
-    };
+    let mut c = Continued::default();
     let at = |f: f64| {
         let mut q = *p;
         q.operating_point.speed *= f;
@@ -405,6 +413,7 @@ fn classify_failed(setup: &Setup, search: &Search) -> (Status, PreLoads) {
 }
 
 /// Outcome of a continuation run.
+#[derive(Default)]
 struct Continued {
     /// A converged state at the target slope.
     reached_target: Option<Vector>,
@@ -417,21 +426,15 @@ struct Continued {
 }
 
 /// Slope fractions tried cold as anchors of the continuation, after level ground.
-const ANCHORS: [f64; 3] = [0.5, 0.25, 0.75];
+const ANCHORS: [f64; 6] = [0.5, 0.25, 0.75, 0.125, 0.0625, 0.875];
 
 /// Continuation (spec §5.5(4)): find an anchor slope that solves cold (level ground first,
-/// stepping β up when that fails in mode A; then half, a quarter and three quarters of the
-/// slope: gravity can make a turn easier to find than on level ground), then step the slope up
-/// to the target, halving a step that fails. Bounded at 40 stages.
+/// stepping β up when that fails in mode A; then fractions of the slope: gravity can make a
+/// turn easier to find than on level ground; last, level ground reached from the turn at rest),
+/// then step the slope up to the target, halving a step that fails. Bounded at 40 stages.
 fn continuation(p: &Problem, opts: &SolveOptions) -> Continued {
     const MAX_STAGES: usize = 40;
-    let mut c = Continued {
-        reached_target: None,
-        branch_end: None,
-        stages: 0,
-        iterations: 0,
-        evaluations: 0,
-    };
+    let mut c = Continued::default();
     let at = |alpha: f64, steer: Steer| {
         let mut q = *p;
         q.terrain.slope = alpha;
@@ -470,6 +473,17 @@ fn continuation(p: &Problem, opts: &SolveOptions) -> Continued {
         }
         let s = at(f * target, steer);
         anchor = run(&mut c, &s, &s.initial_guess()).map(|u| (f * target, u));
+    }
+    let op = &p.operating_point;
+    if anchor.is_none() && (op.speed != 0.0 || op.acceleration != 0.0) {
+        // Last resort: level ground reached from the turn at rest.
+        let mut q = *p;
+        q.terrain.slope = 0.0;
+        let m = motion_continuation(&q, opts);
+        c.stages += m.stages;
+        c.iterations += m.iterations;
+        c.evaluations += m.evaluations;
+        anchor = m.reached_target.map(|u| (0.0, u));
     }
     let Some((mut alpha, mut u)) = anchor else {
         return c;
