@@ -258,11 +258,14 @@ fn serve(config: crate::api::config::ServeConfig) -> i32 {
             return 1;
         }
     };
-    match rt.block_on(crate::api::server::run(config)) {
+    let code = match rt.block_on(crate::api::server::run(config)) {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("slopesteer serve: {e}");
             1
         }
-    }
+    };
+    // Cancelled solver jobs end within one solve; never wait on a blocking thread for long.
+    rt.shutdown_timeout(std::time::Duration::from_secs(2));
+    code
 }

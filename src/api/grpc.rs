@@ -681,7 +681,12 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             for chunk in parsed.points.chunks(crate::model::sweep::CHUNK) {
                 let left = deadline.saturating_sub(started.elapsed());
                 let problems = chunk.iter().map(|p| p.problem).collect();
-                match with_deadline(left, svc.solve_points(problems)).await {
+                // A client that goes away cancels the chunk in flight (issue 10).
+                let solved = tokio::select! {
+                    r = with_deadline(left, svc.solve_points(problems)) => r,
+                    _ = tx.closed() => return,
+                };
+                match solved {
                     Ok(solved) => {
                         for (p, sol) in chunk.iter().zip(solved) {
                             let value = match &p.value {
@@ -836,7 +841,13 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                 let n = cells.len();
                 let chunks = svc.batch_stream(cells, uncertainty, next);
                 futures::pin_mut!(chunks);
-                while let Some(r) = chunks.next().await {
+                loop {
+                    // A client that goes away cancels the chunks in flight (issue 10).
+                    let r = tokio::select! {
+                        r = chunks.next() => r,
+                        _ = tx.closed() => return,
+                    };
+                    let Some(r) = r else { break };
                     match r {
                         Ok((first, chunk)) => {
                             for c in super::chunk_cells(first, &chunk) {

@@ -19,6 +19,7 @@ use tokio::sync::Semaphore;
 use axum::body::Bytes;
 use futures::{Stream, StreamExt};
 
+use crate::model::cancel::Cancel;
 use crate::model::costgrid::{CostGrid, CostKind};
 use crate::model::envelope::{Boundary, EnvelopeOptions};
 use crate::model::traverse::{CELL_CHUNK, ColdSolve, Verdict, cold_solves, rescue};
@@ -74,6 +75,18 @@ pub struct Service {
     /// Solver threads.
     workers: Arc<Semaphore>,
     ready: AtomicBool,
+    /// Parent of every job's cancellation flag: set when the drain deadline passes.
+    shutdown: Cancel,
+}
+
+/// Cancels a job's flag when the request's future is dropped: by its deadline, by a client that
+/// went away, or after it finished (harmless then).
+struct CancelOnDrop(Cancel);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.cancel();
+    }
 }
 
 /// Approximate in-memory size of one cached answer, bytes.
@@ -107,6 +120,7 @@ impl Service {
             cache,
             config,
             ready: AtomicBool::new(true),
+            shutdown: Cancel::new(),
         })
     }
 
@@ -123,6 +137,12 @@ impl Service {
     /// Marks the service as draining.
     pub fn set_draining(&self) {
         self.ready.store(false, Ordering::SeqCst);
+    }
+
+    /// Cancels every running and queued computation (the drain deadline has passed): each stops
+    /// within one solve and frees its solver thread.
+    pub fn cancel_all(&self) {
+        self.shutdown.cancel();
     }
 
     /// Cache entries and weighted size in bytes.
@@ -145,10 +165,13 @@ impl Service {
         Ok(())
     }
 
-    /// Runs CPU work on a solver thread, bounded: sheds at once when the queue is full.
+    /// Runs CPU work on a solver thread, bounded: sheds at once when the queue is full. `f` gets
+    /// the solver options to use, whose cancellation flag is set when this future is dropped
+    /// (deadline, client gone) or the server's drain deadline passes (issue 10): the work then
+    /// stops within one solve.
     pub async fn run_blocking<T: Send + 'static>(
         &self,
-        f: impl FnOnce() -> T + Send + 'static,
+        f: impl FnOnce(&SolveOptions) -> T + Send + 'static,
     ) -> Result<T, ApiError> {
         let Ok(admit) = self.admission.clone().try_acquire_owned() else {
             metrics::shed();
@@ -163,11 +186,18 @@ impl Service {
             .acquire_owned()
             .await
             .map_err(|_| ApiError::new(ErrorKind::Internal, "solver pool closed"))?;
+        let cancel = Cancel::child_of(&self.shutdown);
+        let _guard = CancelOnDrop(cancel.clone());
+        let opts = SolveOptions {
+            cancel: Some(cancel),
+            ..SolveOptions::default()
+        };
         metrics::in_flight(1.0);
         let task = tokio::task::spawn_blocking(move || {
-            // The permits live as long as the CPU work, even if the caller gave up.
+            // The permits live as long as the CPU work, even if the caller gave up; a cancelled
+            // job ends within one solve, so they are not held for long.
             let _permits = (admit, worker);
-            let out = f();
+            let out = f(&opts);
             metrics::in_flight(-1.0);
             out
         });
@@ -183,7 +213,7 @@ impl Service {
             .entry(key)
             .or_try_insert_with(async {
                 let solved = self
-                    .run_blocking(move || model::solve_with(&p, &SolveOptions::default(), None))
+                    .run_blocking(move |opts| model::solve_with(&p, opts, None))
                     .await?
                     .map_err(|e| ApiError(e.into()))?;
                 let sol = &solved.0;
@@ -249,9 +279,7 @@ impl Service {
     /// before.
     pub async fn solve_points(&self, problems: Vec<Problem>) -> Result<Vec<Solution>, ApiError> {
         let solved = self
-            .run_blocking(move || {
-                model::sweep::solve_all(&problems, &SolveOptions::default(), false)
-            })
+            .run_blocking(move |opts| model::sweep::solve_all(&problems, opts, false))
             .await?;
         solved
             .into_iter()
@@ -289,10 +317,9 @@ impl Service {
         }
         let fresh: Vec<bool> = known.iter().map(Option::is_none).collect();
         let (cold, answers, cells) = self
-            .run_blocking(move || {
-                let opts = SolveOptions::default();
-                let cold = cold_solves(&cells, known, &opts);
-                let answers = rescue(&cells, &cold, &opts);
+            .run_blocking(move |opts| {
+                let cold = cold_solves(&cells, known, opts);
+                let answers = rescue(&cells, &cold, opts);
                 (cold, answers, cells)
             })
             .await?;
@@ -318,8 +345,8 @@ impl Service {
         cells: Vec<Problem>,
         uncertainty: Arc<SoilUncertainty>,
     ) -> Result<Vec<CellProbability>, ApiError> {
-        self.run_blocking(move || {
-            model::uncertain::probabilities(&cells, &uncertainty, &SolveOptions::default(), false)
+        self.run_blocking(move |opts| {
+            model::uncertain::probabilities(&cells, &uncertainty, opts, false)
         })
         .await?
         .map_err(|e| ApiError(e.into()))
@@ -371,7 +398,7 @@ impl Service {
     async fn per_thread<I, T>(
         &self,
         items: &[I],
-        f: impl Fn(Vec<I>) -> T + Send + Sync + 'static,
+        f: impl Fn(Vec<I>, &SolveOptions) -> T + Send + Sync + 'static,
     ) -> Result<Vec<T>, ApiError>
     where
         I: Clone + Send + 'static,
@@ -383,7 +410,7 @@ impl Service {
         let jobs = items.chunks(size).map(|c| {
             let c = c.to_vec();
             let f = f.clone();
-            self.run_blocking(move || f(c))
+            self.run_blocking(move |opts| f(c, opts))
         });
         futures::future::try_join_all(jobs).await
     }
@@ -397,9 +424,17 @@ impl Service {
         opts: EnvelopeOptions,
     ) -> Result<Vec<Boundary>, ApiError> {
         let parts = self
-            .per_thread(headings, move |h| match quantity {
-                Quantity::MaxSlope => model::envelope::slope_envelope(&base, &h, &opts, false),
-                Quantity::MinRadius => model::envelope::radius_envelope(&base, &h, &opts, false),
+            .per_thread(headings, move |h, solve| {
+                let opts = EnvelopeOptions {
+                    solve: solve.clone(),
+                    ..opts.clone()
+                };
+                match quantity {
+                    Quantity::MaxSlope => model::envelope::slope_envelope(&base, &h, &opts, false),
+                    Quantity::MinRadius => {
+                        model::envelope::radius_envelope(&base, &h, &opts, false)
+                    }
+                }
             })
             .await?;
         let mut out = Vec::with_capacity(headings.len());
@@ -418,15 +453,8 @@ impl Service {
         kind: CostKind,
     ) -> Result<CostGrid, ApiError> {
         let parts = self
-            .per_thread(headings, move |h| {
-                model::costgrid::cost_grid(
-                    &base,
-                    &h,
-                    &slopes,
-                    kind,
-                    &SolveOptions::default(),
-                    false,
-                )
+            .per_thread(headings, move |h, opts| {
+                model::costgrid::cost_grid(&base, &h, &slopes, kind, opts, false)
             })
             .await?;
         let mut grid: Option<CostGrid> = None;

@@ -197,6 +197,7 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
         }
     });
     let svc2 = svc.clone();
+    let svc3 = svc.clone();
     let mut on_stop = stop_rx.clone();
     let done = tokio::spawn(async move {
         let drainer = async {
@@ -224,7 +225,12 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
                 r = &mut serve => r,
                 _ = drainer => match tokio::time::timeout(drain, &mut serve).await {
                     Ok(r) => r,
-                    Err(_) => { tracing::warn!("drain deadline passed"); Ok(()) }
+                    Err(_) => {
+                        // Whatever still runs stops within one solve and frees its thread.
+                        tracing::warn!("drain deadline passed; cancelling running work");
+                        svc3.cancel_all();
+                        Ok(())
+                    }
                 },
             }
         };

@@ -17,7 +17,7 @@ use super::output::{Solution, Status};
 use super::solve::{SolveOptions, WarmStart, solve_with};
 
 /// Resolution of an envelope search.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct EnvelopeOptions {
     /// Coarse slope step, rad (default 1°). Feasible bands narrower than this may be missed.
     pub slope_step: f64,

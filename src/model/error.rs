@@ -1,7 +1,8 @@
 //! Typed errors of the physics core.
 //!
-//! Invalid input is the only error the core returns: a turn that the vehicle cannot hold is an
-//! answer (`Status`, spec §5.6), never an error.
+//! Invalid input is the only error the core returns for a question (a turn that the vehicle
+//! cannot hold is an answer, `Status`, spec §5.6, never an error); besides it, a computation can
+//! be cancelled from outside.
 
 use thiserror::Error;
 
@@ -41,6 +42,10 @@ pub enum ModelError {
         /// Dotted path of the preset field.
         field: String,
     },
+    /// The computation was cancelled (its deadline passed, its client went away or the server
+    /// is stopping) before it finished: not an answer, never cached.
+    #[error("cancelled before an answer was reached")]
+    Cancelled,
 }
 
 impl ModelError {
@@ -52,6 +57,7 @@ impl ModelError {
                 field.clone(),
                 format!("unknown {kind} preset `{name}`"),
             )],
+            ModelError::Cancelled => Vec::new(),
         }
     }
 }

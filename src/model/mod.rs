@@ -2,6 +2,7 @@
 //! (`../shared/model/spec.md`). Plain synchronous functions over typed SI inputs; no transport,
 //! async or serialisation types inside.
 
+pub mod cancel;
 pub mod costgrid;
 pub mod envelope;
 pub mod equilibrium;

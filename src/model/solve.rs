@@ -17,7 +17,7 @@ use super::track;
 pub const SLIDE_RADIUS_FACTOR: f64 = 3.0;
 
 /// Solver options beyond the problem itself.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SolveOptions {
     /// Newton settings.
     pub newton: NewtonConfig,
@@ -25,6 +25,15 @@ pub struct SolveOptions {
     pub quadrature: Option<Resolution>,
     /// Allow continuation in slope and articulation when the direct solve fails (spec §5.5(4)).
     pub continuation: bool,
+    /// Stop early (an `Err(ModelError::Cancelled)`) once this is cancelled (issue 10).
+    pub cancel: Option<super::cancel::Cancel>,
+}
+
+impl SolveOptions {
+    /// True once the caller cancelled.
+    pub fn cancelled(&self) -> bool {
+        self.cancel.as_ref().is_some_and(|c| c.is_cancelled())
+    }
 }
 
 impl Default for SolveOptions {
@@ -33,6 +42,7 @@ impl Default for SolveOptions {
             newton: NewtonConfig::default(),
             quadrature: None,
             continuation: true,
+            cancel: None,
         }
     }
 }
@@ -70,11 +80,18 @@ pub fn solve_with(
     warm: Option<&WarmStart>,
 ) -> Result<(Solution, Option<WarmStart>), ModelError> {
     p.validate()?;
+    if opts.cancelled() {
+        return Err(ModelError::Cancelled);
+    }
     let setup = make_setup(p, opts);
     if let Some(sol) = pre_check(&setup) {
         return Ok((sol, None));
     }
     let search = equilibrium_search(&setup, p, opts, warm);
+    if opts.cancelled() {
+        // The search may have been cut short: what it found is no answer.
+        return Err(ModelError::Cancelled);
+    }
     let mut info = SolverInfo {
         iterations: search.iterations,
         evaluations: search.evaluations,
@@ -219,7 +236,7 @@ fn equilibrium_search(
             reuse_jacobian: janosi || opts.quadrature.is_some(),
             ..opts.newton
         },
-        ..*opts
+        ..opts.clone()
     };
     let mut search = Search {
         report: Report {
@@ -329,7 +346,7 @@ fn motion_continuation(p: &Problem, opts: &SolveOptions) -> Continued {
         return c;
     }
     let (mut f, mut u, mut step): (f64, Vector, f64) = (0.0, r.u, 0.25);
-    while f < 1.0 && c.stages < MAX_STAGES {
+    while f < 1.0 && c.stages < MAX_STAGES && !opts.cancelled() {
         let next = (f + step).min(1.0);
         let r = newton::solve(&at(next), &u, &opts.newton);
         c.stages += 1;
@@ -442,6 +459,9 @@ fn continuation(p: &Problem, opts: &SolveOptions) -> Continued {
         make_setup(&q, opts)
     };
     let run = |c: &mut Continued, s: &Setup, u: &Vector| {
+        if opts.cancelled() {
+            return None;
+        }
         let r = newton::solve(s, u, &opts.newton);
         c.stages += 1;
         c.iterations += r.iterations;
@@ -489,7 +509,7 @@ fn continuation(p: &Problem, opts: &SolveOptions) -> Continued {
         return c;
     };
     let mut step = (target - alpha) / 4.0;
-    while alpha < target && c.stages < MAX_STAGES {
+    while alpha < target && c.stages < MAX_STAGES && !opts.cancelled() {
         let next = (alpha + step).min(target);
         match run(&mut c, &at(next, steer), &u) {
             Some(v) => {

@@ -135,6 +135,9 @@ impl WireError {
 
 impl From<ModelError> for WireError {
     fn from(e: ModelError) -> Self {
+        if e == ModelError::Cancelled {
+            return WireError::new(ErrorKind::DeadlineExceeded, e.to_string());
+        }
         let violations = e
             .violations()
             .into_iter()
