@@ -28,8 +28,23 @@ use crate::wire::{ErrorKind, WireError};
 
 macro_rules! put {
     ($map:expr, $src:expr, [$($f:ident),* $(,)?]) => {
-        $( if let Some(x) = $src.$f { $map.insert(stringify!($f).into(), json!(x)); } )*
+        $( if let Some(x) = $src.$f { $map.insert(stringify!($f).into(), wire_value(x)); } )*
     };
+}
+
+/// A protobuf value as JSON for the wire parser. JSON has no NaN or infinity (`json!` would make
+/// them `null`, which the parser then reports as a missing field): they go over as their text,
+/// so the parser names the field and says it wants a number (issue 10).
+fn wire_value<T: serde::Serialize + std::fmt::Debug>(x: T) -> Value {
+    match serde_json::to_value(&x) {
+        Ok(Value::Null) | Err(_) => Value::String(format!("{x:?}")),
+        Ok(v) => v,
+    }
+}
+
+/// [`wire_value`] of each element.
+fn wire_values<T: serde::Serialize + std::fmt::Debug + Copy>(xs: &[T]) -> Value {
+    Value::Array(xs.iter().map(|x| wire_value(*x)).collect())
 }
 
 fn obj(m: Map<String, Value>) -> Value {
@@ -223,7 +238,10 @@ pub fn request_json(r: &pb::SolveRequest) -> Result<Value, WireError> {
             [bulldozing, compaction, centripetal, joint_load_transfer]
         );
         if !md.prescribed_ratios.is_empty() {
-            m.insert("prescribed_ratios".into(), json!(md.prescribed_ratios));
+            m.insert(
+                "prescribed_ratios".into(),
+                wire_values(&md.prescribed_ratios),
+            );
         }
         root.insert("model".into(), obj(m));
     }
@@ -475,7 +493,7 @@ pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, WireError> {
         m.insert("quantity".into(), json!(q));
     }
     if !r.radius_range_m.is_empty() {
-        m.insert("radius_range_m".into(), json!(r.radius_range_m));
+        m.insert("radius_range_m".into(), wire_values(&r.radius_range_m));
     }
     Ok(obj(m))
 }
@@ -609,8 +627,13 @@ impl Grpc {
         Grpc { svc }
     }
 
+    /// The request's deadline, from its arrival: `grpc-timeout` when set, else the service's.
     fn deadline<T>(&self, r: &Request<T>) -> Duration {
-        grpc_timeout(r.metadata()).unwrap_or(self.svc.config.request_timeout())
+        let arrival = r.extensions().get::<super::Arrival>().copied();
+        match grpc_timeout(r.metadata()) {
+            Some(t) => arrival.map_or(t, |a| t.saturating_sub(a.0.elapsed())),
+            None => self.svc.deadline_from(arrival),
+        }
     }
 }
 
@@ -626,6 +649,15 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
     ) -> Result<Response<pb::SolveResponse>, Status> {
         let deadline = self.deadline(&req);
         let raw = prost::Message::encode_to_vec(req.get_ref());
+        // The same limit as the HTTP body of /v1/solve (the server's message limit is the
+        // batch routes' larger one).
+        let max = self.svc.config.max_body_bytes;
+        if raw.len() > max {
+            return Err(status(WireError::new(
+                ErrorKind::InvalidArgument,
+                format!("SolveRequest too large: {} bytes, at most {max}", raw.len()),
+            )));
+        }
         let (answer, cache) = match self.svc.grpc_answer(&raw).await {
             Some(a) => (a, super::CacheStatus::Hit),
             None => {
@@ -952,5 +984,23 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             }
         }
         Ok(Response::new(pb::ListPresetsResponse { presets }))
+    }
+}
+
+/// tonic answers a message it cannot decode with INTERNAL and one over the size limit with
+/// OUT_OF_RANGE; both are the client's input, so they become INVALID_ARGUMENT, as the README's
+/// code table says (INTERNAL is for our bugs). Applied to every response by the observing
+/// middleware; touches only trailers-only responses (status in the headers), which is how tonic
+/// answers a request it could not decode.
+pub fn remap_decode_status(headers: &mut axum::http::HeaderMap) {
+    let code = headers.get("grpc-status").and_then(|v| v.to_str().ok());
+    let message = headers
+        .get("grpc-message")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("");
+    let decode = code == Some("13") && message.starts_with("failed%20to%20decode");
+    let size = code == Some("11") && message.contains("message%20length%20too%20large");
+    if decode || size {
+        headers.insert("grpc-status", axum::http::HeaderValue::from_static("3"));
     }
 }

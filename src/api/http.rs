@@ -10,13 +10,13 @@ use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
-use axum::{Json, Router};
+use axum::{Extension, Json, Router};
 use futures::StreamExt;
 use serde_json::{Value, json};
 use tracing::Instrument;
 
 use super::error::ApiError;
-use super::{CacheStatus, Service, metrics, with_deadline};
+use super::{Arrival, CacheStatus, Service, metrics, with_deadline};
 use crate::wire::request::{parse_solve_request, preset_json, preset_names};
 use crate::wire::response::SolveResponse;
 use crate::wire::sweep::{SweepPointOut, SweepResponse, parse_sweep_request};
@@ -77,7 +77,10 @@ fn json_body(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
         .unwrap_or("");
-    if !ct.starts_with("application/json") {
+    // The media type's essence, case-insensitive (RFC 9110 §8.3.1); parameters such as
+    // `charset` may follow a `;`.
+    let essence = ct.split(';').next().unwrap_or("").trim();
+    if !essence.eq_ignore_ascii_case("application/json") {
         return Err(ApiError::new(
             ErrorKind::UnsupportedMediaType,
             format!("content-type must be application/json, got `{ct}`"),
@@ -109,6 +112,7 @@ fn with_cache_header(mut resp: Response, status: CacheStatus) -> Response {
               (status = 503, description = "overloaded"), (status = 504, description = "deadline exceeded")))]
 async fn solve(
     State(svc): State<Arc<Service>>,
+    arrival: Option<Extension<Arrival>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
@@ -118,7 +122,8 @@ async fn solve(
     }
     svc.shed_early()?;
     let problem = parse_solve_request(&body)?;
-    let (sol, cache) = with_deadline(svc.config.request_timeout(), svc.solve(problem)).await?;
+    let (sol, cache) =
+        with_deadline(svc.deadline_from(arrival.map(|a| a.0)), svc.solve(problem)).await?;
     let answer = Bytes::from(
         serde_json::to_vec(&SolveResponse::from(&sol.0))
             .map_err(|e| ApiError::new(ErrorKind::Internal, e.to_string()))?,
@@ -133,12 +138,13 @@ async fn solve(
               (status = 400, description = "invalid input", body = Object)))]
 async fn sweep(
     State(svc): State<Arc<Service>>,
+    arrival: Option<Extension<Arrival>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     let body = json_body(&headers, body)?;
     let parsed = parse_sweep_request(&body, svc.config.max_sweep_points)?;
-    let deadline = svc.config.request_timeout();
+    let deadline = svc.deadline_from(arrival.map(|a| a.0));
     if !accepts(&headers, NDJSON) {
         let problems = parsed.points.iter().map(|p| p.problem).collect();
         let solved = with_deadline(deadline, svc.solve_points(problems)).await?;
@@ -251,12 +257,13 @@ fn accepts(headers: &HeaderMap, media: &str) -> bool {
               (status = 503, description = "overloaded"), (status = 504, description = "deadline exceeded")))]
 async fn traversability(
     State(svc): State<Arc<Service>>,
+    arrival: Option<Extension<Arrival>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     let body = json_body(&headers, body)?;
     let parsed = parse_traversability_request(&body, svc.config.max_batch_cells)?;
-    let deadline = svc.config.request_timeout();
+    let deadline = svc.deadline_from(arrival.map(|a| a.0));
     let stream = svc.batch_stream(parsed.cells, parsed.setup.uncertainty, 0);
     if !accepts(&headers, NDJSON) {
         let collect = async {
@@ -282,6 +289,7 @@ async fn traversability(
               (status = 400, description = "invalid input", body = Object)))]
 async fn envelope(
     State(svc): State<Arc<Service>>,
+    arrival: Option<Extension<Arrival>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
@@ -289,7 +297,7 @@ async fn envelope(
     let parsed = parse_envelope_request(&body)?;
     let headings = parsed.headings_rad();
     let b = with_deadline(
-        svc.config.request_timeout(),
+        svc.deadline_from(arrival.map(|a| a.0)),
         svc.envelope(parsed.base, &headings, parsed.quantity, parsed.options),
     )
     .await?;
@@ -302,13 +310,14 @@ async fn envelope(
               (status = 400, description = "invalid input", body = Object)))]
 async fn costmap(
     State(svc): State<Arc<Service>>,
+    arrival: Option<Extension<Arrival>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     let body = json_body(&headers, body)?;
     let parsed = parse_costgrid_request(&body, svc.config.max_batch_cells)?;
     let g = with_deadline(
-        svc.config.request_timeout(),
+        svc.deadline_from(arrival.map(|a| a.0)),
         svc.cost_grid(
             parsed.base,
             &parsed.headings_rad(),
@@ -392,8 +401,10 @@ async fn metrics_text(State(svc): State<Arc<Service>>) -> Response {
 }
 
 /// Per-request span, latency histogram and counter, for both transports.
-pub async fn observe(req: Request, next: Next) -> Response {
+pub async fn observe(mut req: Request, next: Next) -> Response {
     let started = Instant::now();
+    // The deadline runs from here, the request's arrival, not from after its body was read.
+    req.extensions_mut().insert(Arrival(started));
     let grpc = req
         .headers()
         .get(header::CONTENT_TYPE)
@@ -403,17 +414,15 @@ pub async fn observe(req: Request, next: Next) -> Response {
         .extensions()
         .get::<MatchedPath>()
         .map(|m| m.as_str().to_string())
-        .unwrap_or_else(|| {
-            // gRPC paths are a fixed set; any other unmatched path is one label (bounded).
-            if grpc {
-                req.uri().path().to_string()
-            } else {
-                "unmatched".to_string()
-            }
-        });
+        // Labels come from a fixed set (issue 10): the router's routes, the served gRPC
+        // methods, and `unmatched` for any other path, so no request can add series.
+        .unwrap_or_else(|| metrics::grpc_route(req.uri().path()).to_string());
     let transport = if grpc { "grpc" } else { "http" };
     let span = tracing::info_span!("request", transport, route = %route, method = %req.method());
-    let resp = next.run(req).instrument(span.clone()).await;
+    let mut resp = next.run(req).instrument(span.clone()).await;
+    if grpc {
+        super::grpc::remap_decode_status(resp.headers_mut());
+    }
     let status = resp.status().as_u16().to_string();
     let secs = started.elapsed().as_secs_f64();
     let cache = resp

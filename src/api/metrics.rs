@@ -22,6 +22,32 @@ pub fn handle() -> &'static PrometheusHandle {
     })
 }
 
+/// Every gRPC method a server of ours can serve, the `route` label of its requests.
+pub const GRPC_ROUTES: &[&str] = &[
+    "/slopesteer.v1.Slopesteer/Solve",
+    "/slopesteer.v1.Slopesteer/Sweep",
+    "/slopesteer.v1.Slopesteer/Traversability",
+    "/slopesteer.v1.Slopesteer/TraversabilityStream",
+    "/slopesteer.v1.Slopesteer/Envelope",
+    "/slopesteer.v1.Slopesteer/CostLayer",
+    "/slopesteer.v1.Slopesteer/ListPresets",
+    "/slopesteer.v1.Ceiling/Solve",
+    "/grpc.health.v1.Health/Check",
+    "/grpc.health.v1.Health/Watch",
+    "/grpc.reflection.v1.ServerReflection/ServerReflectionInfo",
+    "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo",
+];
+
+/// The `route` label of a path the HTTP router did not match: the gRPC method when it is one
+/// of [`GRPC_ROUTES`], else `unmatched` (bounded cardinality, whatever the path).
+pub fn grpc_route(path: &str) -> &'static str {
+    GRPC_ROUTES
+        .iter()
+        .find(|r| **r == path)
+        .copied()
+        .unwrap_or("unmatched")
+}
+
 /// A request finished.
 pub fn request(transport: &'static str, route: String, status: String, seconds: f64) {
     metrics::counter!("slopesteer_requests_total", "transport" => transport, "route" => route.clone(), "status" => status).increment(1);
@@ -58,4 +84,36 @@ pub fn in_flight(delta: f64) {
 pub fn cache_size(entries: u64, bytes: u64) {
     metrics::gauge!("slopesteer_cache_entries").set(entries as f64);
     metrics::gauge!("slopesteer_cache_weight_bytes").set(bytes as f64);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The label set is exactly the proto's methods plus health and reflection.
+    #[test]
+    fn grpc_routes_are_the_protos_methods() {
+        let proto = include_str!("../../proto/slopesteer/v1/slopesteer.proto");
+        let mut from_proto = Vec::new();
+        let mut service = "";
+        for line in proto.lines().map(str::trim) {
+            if let Some(rest) = line.strip_prefix("service ") {
+                service = rest.split_whitespace().next().unwrap_or("");
+            } else if let Some(rest) = line.strip_prefix("rpc ") {
+                let method = rest.split('(').next().unwrap_or("").trim();
+                from_proto.push(format!("/slopesteer.v1.{service}/{method}"));
+            }
+        }
+        let ours: Vec<String> = GRPC_ROUTES
+            .iter()
+            .filter(|r| r.starts_with("/slopesteer."))
+            .map(|r| r.to_string())
+            .collect();
+        assert_eq!(ours, from_proto);
+        assert_eq!(
+            grpc_route("/slopesteer.v1.Slopesteer/Solve"),
+            "/slopesteer.v1.Slopesteer/Solve"
+        );
+        assert_eq!(grpc_route("/x/y"), "unmatched");
+    }
 }

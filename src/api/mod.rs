@@ -30,6 +30,10 @@ use crate::wire::traverse::Quantity;
 use config::ServeConfig;
 use error::ApiError;
 
+/// When a request arrived (set by the observing middleware): deadlines run from here.
+#[derive(Debug, Clone, Copy)]
+pub struct Arrival(pub std::time::Instant);
+
 /// Whether an answer came from the cache.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CacheStatus {
@@ -124,6 +128,13 @@ impl Service {
         })
     }
 
+    /// What is left of the request deadline for a request that arrived at `arrival` (the whole
+    /// deadline when unknown).
+    pub fn deadline_from(&self, arrival: Option<Arrival>) -> Duration {
+        let full = self.config.request_timeout();
+        arrival.map_or(full, |a| full.saturating_sub(a.0.elapsed()))
+    }
+
     /// Readiness (false while draining).
     pub fn is_ready(&self) -> bool {
         self.ready.load(Ordering::SeqCst)
@@ -201,8 +212,11 @@ impl Service {
             metrics::in_flight(-1.0);
             out
         });
-        task.await
-            .map_err(|e| ApiError::new(ErrorKind::Internal, format!("solver task failed: {e}")))
+        task.await.map_err(|e| {
+            // The panic's text and the task id are for the log, not for the client.
+            tracing::error!(error = %e, "solver task failed");
+            ApiError::new(ErrorKind::Internal, "internal error in the solver")
+        })
     }
 
     /// One solve through the cache; concurrent identical requests are solved once.
@@ -503,6 +517,14 @@ pub async fn with_deadline<T>(
     deadline: Duration,
     fut: impl std::future::Future<Output = Result<T, ApiError>>,
 ) -> Result<T, ApiError> {
+    // A deadline already spent (the body arrived too late) answers at once: a zero timeout
+    // would otherwise race a fast solve against the timer's 1 ms tick.
+    let fut = async {
+        if deadline.is_zero() {
+            std::future::pending::<()>().await;
+        }
+        fut.await
+    };
     match tokio::time::timeout(deadline, fut).await {
         Ok(r) => r,
         Err(_) => {

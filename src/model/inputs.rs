@@ -255,8 +255,9 @@ impl Checker {
                 .push(Violation::new(field, format!("must be in [{lo}, {hi}]")));
         }
     }
-    fn half_open(&mut self, field: &str, v: f64, lo: f64, hi: f64) {
-        if !(v >= lo && v < hi) {
+    /// `[lo, hi)` for an angle `v` in radians against bounds in degrees.
+    fn half_open_deg(&mut self, field: &str, v: f64, lo: f64, hi: f64) {
+        if !(v >= lo.to_radians() && v < hi.to_radians()) {
             self.out
                 .push(Violation::new(field, format!("must be in [{lo}, {hi})")));
         }
@@ -367,7 +368,9 @@ impl Problem {
         c.positive("vehicle.steering.anchor_rear_m", s.anchor_rear, 2.0);
 
         let tr = &self.terrain;
-        c.half_open("terrain.slope_deg", deg(tr.slope), 0.0, 60.0);
+        // Compared in radians: the wire converts degrees with `to_radians`, and back-converting
+        // 60° gives 59.999…, which a comparison in degrees would accept.
+        c.half_open_deg("terrain.slope_deg", tr.slope, 0.0, 60.0);
         let so = &tr.soil;
         c.closed(
             "terrain.soil.track_friction_coefficient",

@@ -4,6 +4,7 @@
 pub mod error;
 pub mod request;
 pub mod response;
+pub mod strict_json;
 pub mod sweep;
 pub mod traverse;
 

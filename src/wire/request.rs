@@ -425,9 +425,10 @@ pub fn resolve_presets(root: &mut Value) -> Result<(), WireError> {
     Ok(())
 }
 
-/// Parses JSON text; a syntax error names its line and column (api.md: no violations).
+/// Parses JSON text; a syntax error names its line and column (api.md: no violations), and so
+/// does a duplicate key (refused, see [`super::strict_json`]).
 pub fn parse_json(text: &[u8]) -> Result<Value, WireError> {
-    serde_json::from_slice(text).map_err(|e| {
+    super::strict_json::from_slice(text).map_err(|e| {
         WireError::new(
             ErrorKind::InvalidArgument,
             format!(

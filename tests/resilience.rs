@@ -1,0 +1,210 @@
+//! Issue 10: bounded metrics labels and the smaller items (gRPC status codes for undecodable
+//! and oversize messages, one Solve size limit on both transports, deadlines from arrival, the
+//! slope's open bound, duplicate JSON keys, media types, non-finite gRPC numbers). Loopback
+//! only; every loop bounded.
+
+mod common;
+
+use std::io::{Read, Write};
+use std::time::Duration;
+
+use common::server::{grpc, post, spawn, url};
+use serde_json::{Value, json};
+use tonic_types::StatusExt;
+
+fn request(slope: f64) -> Value {
+    json!({
+        "vehicle": { "preset": "bv206_class" },
+        "terrain": { "slope_deg": slope, "soil": { "preset": "dry_sand" } },
+        "operating_point": { "heading_deg": 60, "articulation_deg": 20 },
+        "model": { "preset": "paper" }
+    })
+}
+
+/// The metric series (names and labels, without values) of a `/metrics` text.
+fn series(text: &str) -> std::collections::BTreeSet<String> {
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.is_empty())
+        .filter_map(|l| l.rsplit_once(' ').map(|(k, _)| k.to_string()))
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn random_grpc_paths_do_not_grow_metrics() {
+    let s = spawn(|_| {}).await;
+    let h2 = reqwest::Client::builder()
+        .http2_prior_knowledge()
+        .build()
+        .unwrap();
+    let h1 = reqwest::Client::new();
+    let metrics = || async {
+        h1.get(url(&s, "/metrics"))
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap()
+    };
+    let hit = |k: usize| {
+        let c = if k.is_multiple_of(2) { h2.clone() } else { h1.clone() };
+        let u = url(&s, &format!("/x{k}.Svc/{}", "m".repeat(k % 50 + 1)));
+        async move {
+            let r = c
+                .post(u)
+                .header("content-type", "application/grpc")
+                .body(vec![0u8; 5])
+                .send()
+                .await
+                .unwrap();
+            r.status()
+        }
+    };
+    for k in 0..10 {
+        hit(k).await;
+    }
+    metrics().await; // the scrape's own series
+    let before = series(&metrics().await);
+    for k in 10..1010 {
+        let st = hit(k).await;
+        assert!(st.is_success() || st.is_client_error(), "{st}");
+    }
+    let after = series(&metrics().await);
+    let new: Vec<_> = after.difference(&before).collect();
+    assert!(
+        new.is_empty(),
+        "{} new series: {:?}",
+        new.len(),
+        new.iter()
+            .filter(|l| !l.contains("_bucket"))
+            .collect::<Vec<_>>()
+    );
+    assert!(after.iter().any(|l| l.contains("route=\"unmatched\"")));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn grpc_client_errors_are_invalid_argument() {
+    let s = spawn(|_| {}).await;
+    let h2 = reqwest::Client::builder()
+        .http2_prior_knowledge()
+        .build()
+        .unwrap();
+    let call = |body: Vec<u8>| {
+        let h2 = h2.clone();
+        let u = url(&s, "/slopesteer.v1.Slopesteer/Solve");
+        async move {
+            let r = h2
+                .post(u)
+                .header("content-type", "application/grpc")
+                .header("te", "trailers")
+                .body(body)
+                .send()
+                .await
+                .unwrap();
+            r.headers()
+                .get("grpc-status")
+                .map(|v| v.to_str().unwrap().to_string())
+        }
+    };
+    // An undecodable message (a field tag with wire type 7).
+    let garbage = [0u8, 0, 0, 0, 3, 0x0f, 0xff, 0xff];
+    assert_eq!(call(garbage.to_vec()).await.as_deref(), Some("3"));
+    // A length prefix over the 32 MiB message limit.
+    let mut big = vec![0u8];
+    big.extend_from_slice(&(40u32 << 20).to_be_bytes());
+    big.extend_from_slice(&[0u8; 16]);
+    assert_eq!(call(big).await.as_deref(), Some("3"));
+    // A SolveRequest over the HTTP body limit (1 MiB) of /v1/solve: the same limit.
+    let mut c = grpc(&s).await;
+    let mut req =
+        slopesteer::api::grpc::preset_request("bv206_class", "dry_sand", "paper", 10.0, 60.0, 20.0);
+    req.vehicle.as_mut().unwrap().preset = Some("x".repeat(2 << 20));
+    let st = c.solve(req).await.unwrap_err();
+    assert_eq!(st.code(), tonic::Code::InvalidArgument, "{st:?}");
+    assert!(st.message().contains("too large"), "{}", st.message());
+    // NaN: named as the field that is not a number, not as a missing field.
+    let mut req = slopesteer::api::grpc::preset_request(
+        "bv206_class",
+        "dry_sand",
+        "paper",
+        f64::NAN,
+        60.0,
+        20.0,
+    );
+    req.terrain.as_mut().unwrap().slope_deg = Some(f64::INFINITY);
+    let st = c.solve(req).await.unwrap_err();
+    assert_eq!(st.code(), tonic::Code::InvalidArgument);
+    let text = format!("{} {:?}", st.message(), st.get_details_bad_request());
+    assert!(text.contains("slope_deg"), "{text}");
+    assert!(!text.contains("missing"), "{text}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn http_input_rules() {
+    let s = spawn(|_| {}).await;
+    // [0, 60): 60 itself is out.
+    let r = post(&s, "/v1/solve", &request(60.0)).await;
+    assert_eq!(r.status(), 400);
+    let b: Value = r.json().await.unwrap();
+    assert_eq!(b["violations"][0]["field"], "terrain.slope_deg");
+    assert_eq!(post(&s, "/v1/solve", &request(59.9)).await.status(), 200);
+    // Duplicate keys are refused, naming the object.
+    let client = reqwest::Client::new();
+    let dup = r#"{"vehicle":{"preset":"bv206_class"},"terrain":{"slope_deg":5,"slope_deg":50,"soil":{"preset":"dry_sand"}},"operating_point":{"heading_deg":60,"articulation_deg":20},"model":{"preset":"paper"}}"#;
+    let send = |ct: &'static str, body: String| {
+        let c = client.clone();
+        let u = url(&s, "/v1/solve");
+        async move {
+            c.post(u)
+                .header("content-type", ct)
+                .body(body)
+                .send()
+                .await
+                .unwrap()
+        }
+    };
+    let r = send("application/json", dup.to_string()).await;
+    assert_eq!(r.status(), 400);
+    let text = r.text().await.unwrap();
+    assert!(
+        text.contains("duplicate key `slope_deg` in terrain"),
+        "{text}"
+    );
+    // Media types: the essence, case-insensitive, parameters allowed; nothing else.
+    let ok = request(10.0).to_string();
+    assert_eq!(send("APPLICATION/JSON", ok.clone()).await.status(), 200);
+    assert_eq!(
+        send("application/json; charset=utf-8", ok.clone())
+            .await
+            .status(),
+        200
+    );
+    assert_eq!(send("application/jsonx", ok.clone()).await.status(), 415);
+    assert_eq!(send("text/json", ok).await.status(), 415);
+}
+
+/// The deadline runs from the request's arrival: a body that trickles in past it is answered
+/// 504 at once, not given a full deadline of its own after it arrived.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn deadline_runs_from_arrival() {
+    let s = spawn(|c| c.request_timeout_ms = 800).await;
+    let addr = s.addr;
+    let status = tokio::task::spawn_blocking(move || {
+        let body = request(12.5).to_string();
+        let mut tcp = std::net::TcpStream::connect(addr).unwrap();
+        tcp.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+        let head = format!(
+            "POST /v1/solve HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n",
+            body.len()
+        );
+        tcp.write_all(head.as_bytes()).unwrap();
+        std::thread::sleep(Duration::from_millis(1200));
+        tcp.write_all(body.as_bytes()).unwrap();
+        let mut buf = [0u8; 64];
+        let n = tcp.read(&mut buf).unwrap();
+        String::from_utf8_lossy(&buf[..n]).to_string()
+    })
+    .await
+    .unwrap();
+    assert!(status.starts_with("HTTP/1.1 504"), "{status}");
+}
