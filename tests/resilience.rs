@@ -47,7 +47,11 @@ async fn random_grpc_paths_do_not_grow_metrics() {
             .unwrap()
     };
     let hit = |k: usize| {
-        let c = if k.is_multiple_of(2) { h2.clone() } else { h1.clone() };
+        let c = if k.is_multiple_of(2) {
+            h2.clone()
+        } else {
+            h1.clone()
+        };
         let u = url(&s, &format!("/x{k}.Svc/{}", "m".repeat(k % 50 + 1)));
         async move {
             let r = c
@@ -207,4 +211,110 @@ async fn deadline_runs_from_arrival() {
     .await
     .unwrap();
     assert!(status.starts_with("HTTP/1.1 504"), "{status}");
+}
+
+/// Reads until EOF or error; true when the server closed the connection within `within`.
+fn closed_within(tcp: &mut std::net::TcpStream, within: Duration) -> bool {
+    tcp.set_read_timeout(Some(within)).unwrap();
+    let mut buf = [0u8; 1024];
+    loop {
+        match tcp.read(&mut buf) {
+            Ok(0) => return true,
+            Ok(_) => continue, // e.g. a 408 before the close
+            Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => return true,
+            Err(_) => return false, // timed out: still open
+        }
+    }
+}
+
+/// Slowloris (a head that trickles in), silent and idle keep-alive connections are closed by
+/// the header-read time-out.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn header_read_timeout_closes_slow_silent_and_idle_connections() {
+    let s = spawn(|c| c.header_read_timeout_ms = 300).await;
+    let addr = s.addr;
+    let closed = tokio::task::spawn_blocking(move || {
+        let mut slow = Vec::new();
+        for _ in 0..20 {
+            let mut t = std::net::TcpStream::connect(addr).unwrap();
+            t.write_all(b"POST /v1/solve HTTP/1.1\r\nhost: x\r\n")
+                .unwrap();
+            slow.push(t);
+        }
+        // Keep trickling header bytes: a byte every 100 ms never completes the head.
+        for _ in 0..3 {
+            std::thread::sleep(Duration::from_millis(100));
+            for t in &mut slow {
+                let _ = t.write_all(b"x");
+            }
+        }
+        let mut silent = std::net::TcpStream::connect(addr).unwrap();
+        // An idle keep-alive connection after one complete request.
+        let mut idle = std::net::TcpStream::connect(addr).unwrap();
+        idle.write_all(b"GET /healthz HTTP/1.1\r\nhost: x\r\n\r\n")
+            .unwrap();
+        let mut n = 0;
+        for t in &mut slow {
+            n += usize::from(closed_within(t, Duration::from_secs(3)));
+        }
+        (
+            n,
+            closed_within(&mut silent, Duration::from_secs(3)),
+            closed_within(&mut idle, Duration::from_secs(3)),
+        )
+    })
+    .await
+    .unwrap();
+    assert_eq!(closed, (20, true, true));
+}
+
+/// The connection cap holds: past it a new connection is closed at once; when one closes, a
+/// new one is served again.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn connection_cap_holds() {
+    let s = spawn(|c| c.max_connections = 8).await;
+    let addr = s.addr;
+    let (over, served) = tokio::task::spawn_blocking(move || {
+        let mut held: Vec<_> = (0..8)
+            .map(|_| {
+                let mut t = std::net::TcpStream::connect(addr).unwrap();
+                // A complete request each, so the server has surely accepted all eight.
+                t.write_all(b"GET /healthz HTTP/1.1\r\nhost: x\r\n\r\n")
+                    .unwrap();
+                let mut buf = [0u8; 256];
+                t.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+                assert!(t.read(&mut buf).unwrap() > 0);
+                t
+            })
+            .collect();
+        let mut extra = std::net::TcpStream::connect(addr).unwrap();
+        let _ = extra.write_all(b"GET /healthz HTTP/1.1\r\nhost: x\r\n\r\n");
+        let over = closed_within(&mut extra, Duration::from_secs(3));
+        held.truncate(4);
+        std::thread::sleep(Duration::from_millis(200));
+        let mut again = std::net::TcpStream::connect(addr).unwrap();
+        again
+            .write_all(b"GET /healthz HTTP/1.1\r\nhost: x\r\n\r\n")
+            .unwrap();
+        again
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .unwrap();
+        let mut buf = [0u8; 64];
+        let n = again.read(&mut buf).unwrap_or(0);
+        (
+            over,
+            String::from_utf8_lossy(&buf[..n]).starts_with("HTTP/1.1 200"),
+        )
+    })
+    .await
+    .unwrap();
+    assert!(over, "the ninth connection must be closed");
+    assert!(served, "a freed slot serves again");
+    let m = reqwest::get(url(&s, "/metrics"))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(m.contains("slopesteer_connections_refused_total"), "{m}");
 }

@@ -52,6 +52,31 @@ pub struct ServeConfig {
     /// Time allowed for in-flight requests after SIGTERM/SIGINT, ms.
     #[arg(long, env = "SLOPESTEER_DRAIN_TIMEOUT_MS", default_value_t = 20_000)]
     pub drain_timeout_ms: u64,
+    /// Most connections open at once, per port; past it a new
+    /// connection is closed at once.
+    #[arg(long, env = "SLOPESTEER_MAX_CONNECTIONS", default_value_t = 1024)]
+    pub max_connections: usize,
+    /// Time for a request head to arrive, ms: closes slowloris, silent and idle HTTP/1.1
+    /// keep-alive connections.
+    #[arg(
+        long,
+        env = "SLOPESTEER_HEADER_READ_TIMEOUT_MS",
+        default_value_t = 10_000
+    )]
+    pub header_read_timeout_ms: u64,
+    /// HTTP/2 concurrent streams per connection.
+    #[arg(
+        long,
+        env = "SLOPESTEER_MAX_STREAMS_PER_CONNECTION",
+        default_value_t = 64
+    )]
+    pub max_streams_per_connection: u32,
+    /// HTTP/2 keep-alive ping interval, ms (a peer that does not answer in as long is closed).
+    #[arg(long, env = "SLOPESTEER_HTTP2_PING_MS", default_value_t = 20_000)]
+    pub http2_ping_ms: u64,
+    /// Largest request header block, bytes.
+    #[arg(long, env = "SLOPESTEER_MAX_HEADER_BYTES", default_value_t = 64 << 10)]
+    pub max_header_bytes: usize,
     /// Also serve the load-test ceiling (`POST /v1/ceiling`, gRPC `slopesteer.v1.Ceiling/Solve`):
     /// a fixed answer of a real answer's size, no parsing and no solving.
     #[arg(long, env = "SLOPESTEER_LOADTEST_CEILING")]
@@ -79,6 +104,11 @@ impl ServeConfig {
             max_batch_body_bytes: 32 << 20,
             request_timeout_ms: 10_000,
             drain_timeout_ms: 20_000,
+            max_connections: 1024,
+            header_read_timeout_ms: 10_000,
+            max_streams_per_connection: 64,
+            http2_ping_ms: 20_000,
+            max_header_bytes: 64 << 10,
             loadtest_ceiling: false,
             log_format: LogFormat::Pretty,
             log: "warn".into(),
@@ -91,6 +121,17 @@ impl ServeConfig {
             std::thread::available_parallelism().map_or(2, |n| n.get())
         } else {
             self.workers
+        }
+    }
+
+    /// Connection limits of the accept loop.
+    pub fn conn_limits(&self) -> super::listener::ConnLimits {
+        super::listener::ConnLimits {
+            max_connections: self.max_connections.max(1),
+            header_read_timeout: Duration::from_millis(self.header_read_timeout_ms.max(1)),
+            max_streams: self.max_streams_per_connection.max(1),
+            ping_interval: Duration::from_millis(self.http2_ping_ms.max(1)),
+            max_header_bytes: self.max_header_bytes.max(1024),
         }
     }
 

@@ -80,6 +80,16 @@ pub fn in_flight(delta: f64) {
     metrics::gauge!("slopesteer_solves_in_flight").increment(delta);
 }
 
+/// A connection was refused at the connection cap.
+pub fn connection_refused() {
+    metrics::counter!("slopesteer_connections_refused_total").increment(1);
+}
+
+/// Open connections.
+pub fn connections(delta: f64) {
+    metrics::gauge!("slopesteer_connections_open").increment(delta);
+}
+
 /// Cache size gauges.
 pub fn cache_size(entries: u64, bytes: u64) {
     metrics::gauge!("slopesteer_cache_entries").set(entries as f64);

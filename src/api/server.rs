@@ -8,7 +8,6 @@ use std::time::Duration;
 use axum::extract::DefaultBodyLimit;
 use axum::http::{HeaderName, Request, header};
 use axum::response::{IntoResponse, Response};
-use axum::serve::ListenerExt;
 use axum::{Router, middleware};
 use tokio::net::TcpListener;
 use tokio::sync::watch;
@@ -173,19 +172,14 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
     let wait = |mut rx: watch::Receiver<bool>| async move {
         let _ = rx.wait_for(|s| *s).await;
     };
-    // TCP_NODELAY: small gRPC frames must not wait for Nagle/delayed-ACK (~40 ms on loopback).
-    let nodelay = |l: TcpListener| {
-        l.tap_io(|tcp| {
-            let _ = tcp.set_nodelay(true);
-        })
-    };
-    let main = axum::serve(nodelay(listener), router).with_graceful_shutdown(wait(stop_rx.clone()));
+    let limits = svc.config.conn_limits();
+    let main = super::listener::serve(listener, router, limits, wait(stop_rx.clone()));
     let second = grpc_listener.map(|l| {
         let r = Router::new()
             .merge(grpc.prepare().into_axum_router())
             .fallback(fallback)
             .layer(middleware::from_fn(http::observe));
-        axum::serve(nodelay(l), r).with_graceful_shutdown(wait(stop_rx.clone()))
+        super::listener::serve(l, r, limits, wait(stop_rx.clone()))
     });
     // install_recorder spawns no upkeep: without it, histogram samples pile up between scrapes
     // (memory grows with the request count when nobody scrapes /metrics).
@@ -212,11 +206,11 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
         let serve = async {
             match second {
                 Some(s) => {
-                    let (a, b) = tokio::join!(main.into_future(), s.into_future());
-                    a.and(b)
+                    tokio::join!(main, s);
                 }
                 None => main.await,
             }
+            Ok::<(), std::io::Error>(())
         };
         let serve = async {
             tokio::pin!(serve);
