@@ -318,3 +318,101 @@ async fn connection_cap_holds() {
         .unwrap();
     assert!(m.contains("slopesteer_connections_refused_total"), "{m}");
 }
+
+fn batch(cells: usize, shear: &str) -> Value {
+    let cells: Vec<Value> = (0..cells)
+        .map(|k| json!({ "slope_deg": 5.0 + (k % 20) as f64, "heading_deg": (k * 7 % 360) as f64, "articulation_deg": 20 }))
+        .collect();
+    json!({ "vehicle": { "preset": "bv206_class" },
+            "terrain": { "soil": { "preset": "dry_sand" } },
+            "model": { "preset": "physical", "shear_law": shear }, "cells": cells })
+}
+
+/// The work budget: while a batch holds it, another batch is shed with 503 (HTTP) and
+/// RESOURCE_EXHAUSTED (gRPC) before any work starts; streams past `--max-streams` likewise;
+/// once the batch is done, the budget serves again.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn work_budget_and_stream_cap_shed_the_excess() {
+    use slopesteer::pb;
+    let s = spawn(|c| {
+        c.max_inflight_cells = 400;
+        c.max_streams = 1;
+        c.workers = 1;
+    })
+    .await;
+    // A slow batch (FJH, 400 cells) streamed as NDJSON holds the whole budget while it runs.
+    let http = reqwest::Client::new();
+    let mut slow = http
+        .post(url(&s, "/v1/traversability"))
+        .header("accept", "application/x-ndjson")
+        .json(&batch(400, "fjh"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(slow.status(), 200);
+    let r = post(&s, "/v1/traversability", &batch(3, "coulomb")).await;
+    assert_eq!(r.status(), 503);
+    assert!(r.headers().contains_key("retry-after"));
+    assert_eq!(r.json::<Value>().await.unwrap()["error"], "overloaded");
+    let mut c = grpc(&s).await;
+    let req = pb::TraversabilityRequest {
+        cells: vec![pb::Cell {
+            slope_deg: Some(5.0),
+            heading_deg: Some(0.0),
+            articulation_deg: Some(20.0),
+            ..Default::default()
+        }],
+        ..slopesteer_setup()
+    };
+    let st = c.traversability(req.clone()).await.unwrap_err();
+    assert_eq!(st.code(), tonic::Code::ResourceExhausted, "{st:?}");
+    // Drain the slow batch: then the budget serves again.
+    let mut lines = 0;
+    while let Some(chunk) = tokio::time::timeout(Duration::from_secs(120), slow.chunk())
+        .await
+        .unwrap()
+        .unwrap()
+    {
+        lines += chunk.iter().filter(|b| **b == b'\n').count();
+    }
+    assert_eq!(lines, 400);
+    assert_eq!(
+        post(&s, "/v1/traversability", &batch(3, "coulomb"))
+            .await
+            .status(),
+        200
+    );
+    // One stream is open (it waits for more cells); a second is refused.
+    let (tx, rx) = tokio::sync::mpsc::channel::<pb::TraversabilityRequest>(4);
+    tx.send(pb::TraversabilityRequest {
+        cells: req.cells.clone(),
+        ..slopesteer_setup()
+    })
+    .await
+    .unwrap();
+    let _open = c
+        .traversability_stream(tokio_stream::wrappers::ReceiverStream::new(rx))
+        .await
+        .unwrap();
+    let st = c
+        .traversability_stream(tokio_stream::iter(vec![req.clone()]))
+        .await
+        .unwrap_err();
+    assert_eq!(st.code(), tonic::Code::ResourceExhausted, "{st:?}");
+    drop(tx);
+}
+
+fn slopesteer_setup() -> slopesteer::pb::TraversabilityRequest {
+    let r =
+        slopesteer::api::grpc::preset_request("bv206_class", "dry_sand", "paper", 0.0, 0.0, 20.0);
+    slopesteer::pb::TraversabilityRequest {
+        vehicle: r.vehicle,
+        terrain: Some(slopesteer::pb::Terrain {
+            slope_deg: None,
+            soil: r.terrain.and_then(|t| t.soil),
+        }),
+        model: r.model,
+        cells: Vec::new(),
+        soil_uncertainty: None,
+    }
+}

@@ -52,6 +52,17 @@ pub struct ServeConfig {
     /// Time allowed for in-flight requests after SIGTERM/SIGINT, ms.
     #[arg(long, env = "SLOPESTEER_DRAIN_TIMEOUT_MS", default_value_t = 20_000)]
     pub drain_timeout_ms: u64,
+    /// Work budget: batch cells (× (samples + 1) under uncertain soil) in flight at once across
+    /// all requests and streams; a batch that does not fit is shed (503 / RESOURCE_EXHAUSTED).
+    #[arg(long, env = "SLOPESTEER_MAX_INFLIGHT_CELLS", default_value_t = 100_000)]
+    pub max_inflight_cells: usize,
+    /// Bidirectional traversability streams open at once.
+    #[arg(long, env = "SLOPESTEER_MAX_STREAMS", default_value_t = 16)]
+    pub max_streams: usize,
+    /// Batch requests (`/v1/traversability`) whose bodies are read at once (each up to
+    /// `--max-batch-body-bytes`); more are shed before their bodies are read.
+    #[arg(long, env = "SLOPESTEER_MAX_CONCURRENT_BATCHES", default_value_t = 4)]
+    pub max_concurrent_batches: usize,
     /// Most connections open at once, per port; past it a new
     /// connection is closed at once.
     #[arg(long, env = "SLOPESTEER_MAX_CONNECTIONS", default_value_t = 1024)]
@@ -104,6 +115,9 @@ impl ServeConfig {
             max_batch_body_bytes: 32 << 20,
             request_timeout_ms: 10_000,
             drain_timeout_ms: 20_000,
+            max_inflight_cells: 100_000,
+            max_streams: 16,
+            max_concurrent_batches: 4,
             max_connections: 1024,
             header_read_timeout_ms: 10_000,
             max_streams_per_connection: 64,

@@ -767,9 +767,18 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         let bytes = serde_json::to_vec(&v).map_err(internal)?;
         let parsed = parse_traversability_request(&bytes, self.svc.config.max_batch_cells)
             .map_err(status)?;
+        let per_cell = parsed
+            .setup
+            .uncertainty
+            .as_ref()
+            .map_or(1, |u| u.samples + 1);
+        let permit = self
+            .svc
+            .reserve_cells(parsed.cells.len(), per_cell)
+            .map_err(status)?;
         let stream = self
             .svc
-            .batch_stream(parsed.cells, parsed.setup.uncertainty, 0);
+            .batch_stream(parsed.cells, parsed.setup.uncertainty, 0, permit);
         let collect = async {
             let mut cells = Vec::new();
             futures::pin_mut!(stream);
@@ -794,8 +803,10 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         let deadline = grpc_timeout(req.metadata());
         let mut inbound = req.into_inner();
         let svc = self.svc.clone();
+        let stream_permit = svc.admit_stream().map_err(status)?;
         let (tx, rx) = tokio::sync::mpsc::channel(256);
         tokio::spawn(async move {
+            let _stream_permit = stream_permit;
             let started = std::time::Instant::now();
             let max = svc.config.max_batch_cells;
             let mut setup = None;
@@ -871,7 +882,15 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                     }
                 };
                 let n = cells.len();
-                let chunks = svc.batch_stream(cells, uncertainty, next);
+                let per_cell = uncertainty.as_ref().map_or(1, |u| u.samples + 1);
+                let permit = match svc.reserve_cells(n, per_cell) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        let _ = tx.send(Err(e.to_status())).await;
+                        return;
+                    }
+                };
+                let chunks = svc.batch_stream(cells, uncertainty, next, permit);
                 futures::pin_mut!(chunks);
                 loop {
                     // A client that goes away cancels the chunks in flight (issue 10).

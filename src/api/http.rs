@@ -59,7 +59,12 @@ pub fn routes(svc: Arc<Service>) -> Router {
         .route("/v1/sweep", post(sweep))
         .route(
             "/v1/traversability",
-            post(traversability).layer(DefaultBodyLimit::max(svc.config.max_batch_body_bytes)),
+            post(traversability)
+                .layer(DefaultBodyLimit::max(svc.config.max_batch_body_bytes))
+                .layer(axum::middleware::from_fn_with_state(
+                    svc.clone(),
+                    admit_batch_body,
+                )),
         )
         .route("/v1/envelope", post(envelope))
         .route("/v1/costmap", post(costmap))
@@ -183,6 +188,15 @@ async fn sweep(
     Ok(ndjson_response(until(lines, deadline)))
 }
 
+/// Sheds a batch request before its body (up to `--max-batch-body-bytes`) is read when
+/// `--max-concurrent-batches` bodies are already being read and parsed (issue 10).
+async fn admit_batch_body(State(svc): State<Arc<Service>>, req: Request, next: Next) -> Response {
+    match svc.admit_batch_body() {
+        Ok(_permit) => next.run(req).await,
+        Err(e) => e.into_response(),
+    }
+}
+
 /// One JSON object per line; a value that cannot be written fails the stream (its last line is
 /// then the `{ "error" }` line), never an empty line.
 fn ndjson_lines<T: serde::Serialize>(
@@ -264,7 +278,13 @@ async fn traversability(
     let body = json_body(&headers, body)?;
     let parsed = parse_traversability_request(&body, svc.config.max_batch_cells)?;
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
-    let stream = svc.batch_stream(parsed.cells, parsed.setup.uncertainty, 0);
+    let per_cell = parsed
+        .setup
+        .uncertainty
+        .as_ref()
+        .map_or(1, |u| u.samples + 1);
+    let permit = svc.reserve_cells(parsed.cells.len(), per_cell)?;
+    let stream = svc.batch_stream(parsed.cells, parsed.setup.uncertainty, 0, permit);
     if !accepts(&headers, NDJSON) {
         let collect = async {
             let mut cells = Vec::new();

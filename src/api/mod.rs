@@ -82,7 +82,18 @@ pub struct Service {
     ready: AtomicBool,
     /// Parent of every job's cancellation flag: set when the drain deadline passes.
     shutdown: Cancel,
+    /// Work budget (issue 10): batch cells (× (samples + 1)) admitted at once, across requests
+    /// and streams. What does not fit is shed before any work starts.
+    work: Arc<Semaphore>,
+    /// Bidirectional traversability streams open at once.
+    streams: Arc<Semaphore>,
+    /// Batch request bodies being read and parsed at once.
+    batch_bodies: Arc<Semaphore>,
 }
+
+/// A share of the work budget, held while a batch's cells are computed and answered.
+#[derive(Debug)]
+pub struct WorkPermit(#[allow(dead_code)] tokio::sync::OwnedSemaphorePermit);
 
 /// Cancels a job's flag when the request's future is dropped: by its deadline, by a client that
 /// went away, or after it finished (harmless then).
@@ -117,7 +128,13 @@ impl Service {
                 (k.len() + prost::Message::encoded_len(&**v)) as u32
             })
             .build();
+        let work = Arc::new(Semaphore::new(config.max_inflight_cells.max(1)));
+        let streams = Arc::new(Semaphore::new(config.max_streams.max(1)));
+        let batch_bodies = Arc::new(Semaphore::new(config.max_concurrent_batches.max(1)));
         Arc::new(Service {
+            work,
+            streams,
+            batch_bodies,
             http_answers,
             grpc_answers,
             admission: Arc::new(Semaphore::new(threads + config.queue_depth)),
@@ -149,6 +166,60 @@ impl Service {
     /// Marks the service as draining.
     pub fn set_draining(&self) {
         self.ready.store(false, Ordering::SeqCst);
+    }
+
+    /// Reserves `cells × per_cell` units of the work budget (a request larger than the whole
+    /// budget takes all of it), or sheds with 503 / RESOURCE_EXHAUSTED at once.
+    pub fn reserve_cells(&self, cells: usize, per_cell: usize) -> Result<WorkPermit, ApiError> {
+        let want = cells
+            .saturating_mul(per_cell.max(1))
+            .clamp(1, self.config.max_inflight_cells.max(1));
+        let want = u32::try_from(want).unwrap_or(u32::MAX);
+        match self.work.clone().try_acquire_many_owned(want) {
+            Ok(p) => Ok(WorkPermit(p)),
+            Err(_) => {
+                metrics::shed();
+                Err(ApiError::new(
+                    ErrorKind::Overloaded,
+                    format!(
+                        "the work budget ({} cells in flight) is taken; retry later",
+                        self.config.max_inflight_cells
+                    ),
+                ))
+            }
+        }
+    }
+
+    /// Admits one more batch body to be read and parsed, or sheds at once past
+    /// `--max-concurrent-batches` (before the body is read: up to 32 MiB each).
+    pub fn admit_batch_body(&self) -> Result<WorkPermit, ApiError> {
+        match self.batch_bodies.clone().try_acquire_owned() {
+            Ok(p) => Ok(WorkPermit(p)),
+            Err(_) => {
+                metrics::shed();
+                Err(ApiError::new(
+                    ErrorKind::Overloaded,
+                    format!(
+                        "{} batch requests are being read; retry later",
+                        self.config.max_concurrent_batches
+                    ),
+                ))
+            }
+        }
+    }
+
+    /// Admits one more bidirectional stream, or sheds at once past `--max-streams`.
+    pub fn admit_stream(&self) -> Result<WorkPermit, ApiError> {
+        match self.streams.clone().try_acquire_owned() {
+            Ok(p) => Ok(WorkPermit(p)),
+            Err(_) => {
+                metrics::shed();
+                Err(ApiError::new(
+                    ErrorKind::Overloaded,
+                    format!("{} streams are open; retry later", self.config.max_streams),
+                ))
+            }
+        }
     }
 
     /// Cancels every running and queued computation (the drain deadline has passed): each stops
@@ -379,6 +450,7 @@ impl Service {
         cells: Vec<Problem>,
         uncertainty: Option<SoilUncertainty>,
         first_index: usize,
+        permit: WorkPermit,
     ) -> impl Stream<Item = Result<(usize, BatchChunk), ApiError>> + Send + 'static {
         let size = match &uncertainty {
             None => CELL_CHUNK,
@@ -392,8 +464,11 @@ impl Service {
         let uncertainty = uncertainty.map(Arc::new);
         let svc = self.clone();
         let threads = self.config.solver_threads();
+        let permit = Arc::new(permit);
         futures::stream::iter(chunks)
             .map(move |(first, c)| {
+                // The budget share lives as long as the stream (dropped with it).
+                let _held = permit.clone();
                 let svc = svc.clone();
                 let u = uncertainty.clone();
                 async move {
