@@ -10,9 +10,17 @@ services:
       SLOPESTEER_LISTEN: "0.0.0.0:8080"
       SLOPESTEER_LOG_FORMAT: "json"
       SLOPESTEER_CACHE_MIB: "64"
+      # Bound to all interfaces in the container: require API keys (./api-keys, one per line).
+      SLOPESTEER_API_KEYS_FILE: "/run/secrets/slopesteer_api_keys"
+      SLOPESTEER_CORS_ORIGINS: "http://localhost:8080"
+    secrets:
+      - slopesteer_api_keys
     healthcheck:
       test: ["CMD", "curl", "-fsS", "http://127.0.0.1:8080/healthz"]
       interval: 10s
       timeout: 2s
       retries: 3
     stop_grace_period: 25s
+secrets:
+  slopesteer_api_keys:
+    file: ./api-keys

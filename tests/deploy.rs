@@ -59,10 +59,66 @@ async fn manifests_match_the_server() {
     assert!(dockerfile.contains("USER 10001") && dockerfile.contains("HEALTHCHECK"));
     assert!(dockerfile.contains(&format!("EXPOSE {port}")));
 
-    // The probed paths exist on the real server and answer 200; gRPC health answers SERVING.
-    let s = slopesteer::api::server::start(ServeConfig::default_for_tests())
+    // The deployment requires API keys from its Secret, with public metrics.
+    let env = |name: &str| {
+        c["env"]
+            .as_sequence()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"] == name)
+            .and_then(|e| e["value"].as_str())
+            .map(str::to_string)
+    };
+    let keys_file = env("SLOPESTEER_API_KEYS_FILE").expect("keys file set");
+    let mount = &c["volumeMounts"][0];
+    assert!(keys_file.starts_with(mount["mountPath"].as_str().unwrap()));
+    let secret = yaml("k8s/secret.example.yaml");
+    assert_eq!(
+        secret["metadata"]["name"],
+        d["spec"]["template"]["spec"]["volumes"][0]["secret"]["secretName"]
+    );
+    let key_name = keys_file.rsplit('/').next().unwrap();
+    let keys_text = secret["stringData"][key_name]
+        .as_str()
+        .expect("the file's key")
+        .to_string();
+    let local_keys =
+        std::env::temp_dir().join(format!("slopesteer-deploy-keys-{}", std::process::id()));
+    std::fs::write(&local_keys, &keys_text).unwrap();
+    let mut config = ServeConfig::default_for_tests();
+    config.api_keys_file = Some(local_keys.clone());
+    config.public_metrics = env("SLOPESTEER_PUBLIC_METRICS").as_deref() == Some("true");
+    config.cors_origins = env("SLOPESTEER_CORS_ORIGINS").expect("origins set");
+    // The probed paths exist on the real server and answer 200 without a key (as kubelet
+    // probes); gRPC health answers SERVING; the API itself wants the key.
+    let s = slopesteer::api::server::start(config).await.unwrap();
+    std::fs::remove_file(&local_keys).unwrap();
+    let r = reqwest::Client::new()
+        .post(format!("http://{}/v1/solve", s.addr))
+        .header("content-type", "application/json")
+        .body(include_str!("../examples/solve_request.json"))
+        .send()
         .await
         .unwrap();
+    assert_eq!(r.status(), 401);
+    let key = keys_text
+        .lines()
+        .find(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .unwrap()
+        .trim();
+    let r = reqwest::Client::new()
+        .post(format!("http://{}/v1/solve", s.addr))
+        .header("content-type", "application/json")
+        .header("authorization", format!("Bearer {key}"))
+        .body(include_str!("../examples/solve_request.json"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    let m = reqwest::get(format!("http://{}/metrics", s.addr))
+        .await
+        .unwrap();
+    assert_eq!(m.status(), 200, "Prometheus scrapes without a key");
     for path in [
         c["readinessProbe"]["httpGet"]["path"]
             .as_str()

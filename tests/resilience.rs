@@ -416,3 +416,112 @@ fn slopesteer_setup() -> slopesteer::pb::TraversabilityRequest {
         soil_uncertainty: None,
     }
 }
+
+/// API keys: with keys configured, requests without a valid one get 401 / UNAUTHENTICATED;
+/// health stays open; metrics too only with `--public-metrics`. CORS answers only the listed
+/// origins.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn api_keys_and_cors_origins() {
+    let s = spawn(|c| {
+        c.api_keys = Some("k-one, k-two".into());
+        c.cors_origins = "https://planner.example".into();
+    })
+    .await;
+    let http = reqwest::Client::new();
+    let solve = |auth: Option<(&'static str, &'static str)>| {
+        let mut r = http.post(url(&s, "/v1/solve")).json(&request(10.0));
+        if let Some((k, v)) = auth {
+            r = r.header(k, v);
+        }
+        async move { r.send().await.unwrap() }
+    };
+    let r = solve(None).await;
+    assert_eq!(r.status(), 401);
+    assert!(
+        r.headers()["www-authenticate"]
+            .to_str()
+            .unwrap()
+            .starts_with("Bearer")
+    );
+    assert_eq!(r.json::<Value>().await.unwrap()["error"], "unauthenticated");
+    assert_eq!(
+        solve(Some(("authorization", "Bearer k-wrong")))
+            .await
+            .status(),
+        401
+    );
+    assert_eq!(
+        solve(Some(("authorization", "Bearer k-one")))
+            .await
+            .status(),
+        200
+    );
+    assert_eq!(
+        solve(Some(("authorization", "bearer k-two")))
+            .await
+            .status(),
+        200
+    );
+    assert_eq!(solve(Some(("x-api-key", "k-two"))).await.status(), 200);
+    assert_eq!(
+        http.get(url(&s, "/healthz")).send().await.unwrap().status(),
+        200
+    );
+    assert_eq!(
+        http.get(url(&s, "/metrics")).send().await.unwrap().status(),
+        401
+    );
+    // gRPC: UNAUTHENTICATED without the key, answers with it; health is open.
+    let mut c = grpc(&s).await;
+    let req = || {
+        slopesteer::api::grpc::preset_request("bv206_class", "dry_sand", "paper", 10.0, 60.0, 20.0)
+    };
+    let st = c.solve(req()).await.unwrap_err();
+    assert_eq!(st.code(), tonic::Code::Unauthenticated);
+    let mut with_key = tonic::Request::new(req());
+    with_key
+        .metadata_mut()
+        .insert("authorization", "Bearer k-one".parse().unwrap());
+    assert_eq!(c.solve(with_key).await.unwrap().into_inner().status, "ok");
+    let ch = tonic::transport::Channel::from_shared(format!("http://{}", s.addr))
+        .unwrap()
+        .connect()
+        .await
+        .unwrap();
+    let health = tonic_health::pb::health_client::HealthClient::new(ch)
+        .check(tonic_health::pb::HealthCheckRequest {
+            service: String::new(),
+        })
+        .await
+        .unwrap();
+    assert_eq!(health.into_inner().status, 1);
+    // CORS: the listed origin is echoed, another gets no allow-origin header.
+    let pre = |origin: &'static str| {
+        let r = http
+            .request(reqwest::Method::OPTIONS, url(&s, "/v1/solve"))
+            .header("origin", origin)
+            .header("access-control-request-method", "POST");
+        async move { r.send().await.unwrap() }
+    };
+    let ok = pre("https://planner.example").await;
+    assert_eq!(
+        ok.headers()["access-control-allow-origin"],
+        "https://planner.example"
+    );
+    let other = pre("https://evil.example").await;
+    assert!(!other.headers().contains_key("access-control-allow-origin"));
+    // And with --public-metrics the scrape needs no key.
+    let open = spawn(|c| {
+        c.api_keys = Some("k".into());
+        c.public_metrics = true;
+    })
+    .await;
+    assert_eq!(
+        http.get(url(&open, "/metrics"))
+            .send()
+            .await
+            .unwrap()
+            .status(),
+        200
+    );
+}

@@ -24,6 +24,18 @@ spec:
             - { name: SLOPESTEER_LOG_FORMAT, value: "json" }
             - { name: SLOPESTEER_WORKERS, value: "2" }
             - { name: SLOPESTEER_DRAIN_TIMEOUT_MS, value: "20000" }
+            # Open by default only on loopback: here every request needs an API key from the
+            # Secret below (secret.example.yaml), except health; Prometheus scrapes /metrics
+            # without one inside the cluster. Browsers may call only from the planner's origin.
+            - { name: SLOPESTEER_API_KEYS_FILE, value: "/etc/slopesteer/keys/api-keys" }
+            - { name: SLOPESTEER_PUBLIC_METRICS, value: "true" }
+            - { name: SLOPESTEER_CORS_ORIGINS, value: "https://planner.example.org" }
+            # Limits sized for the 512 MiB limit (README "Limits").
+            - { name: SLOPESTEER_MAX_INFLIGHT_CELLS, value: "100000" }
+            - { name: SLOPESTEER_MAX_CONCURRENT_BATCHES, value: "4" }
+            - { name: SLOPESTEER_MAX_CONNECTIONS, value: "1024" }
+          volumeMounts:
+            - { name: api-keys, mountPath: /etc/slopesteer/keys, readOnly: true }
           ports:
             - { name: http, containerPort: 8080, protocol: TCP }
           # Sized from `slopesteer loadtest` (README "Load tests"): RSS ~225 MB with the default
@@ -43,3 +55,8 @@ spec:
             grpc: { port: 8080 }
             periodSeconds: 2
             failureThreshold: 15
+      volumes:
+        - name: api-keys
+          secret: { secretName: slopesteer-api-keys }
+# TLS: the service speaks plain HTTP/h2c; terminate TLS at the ingress (for example with a
+# cert-manager Certificate on the Ingress host) until the server's own TLS (issue 10) lands.

@@ -63,6 +63,18 @@ pub struct ServeConfig {
     /// `--max-batch-body-bytes`); more are shed before their bodies are read.
     #[arg(long, env = "SLOPESTEER_MAX_CONCURRENT_BATCHES", default_value_t = 4)]
     pub max_concurrent_batches: usize,
+    /// API keys, comma-separated (empty: authentication off). Prefer the file in deployments.
+    #[arg(long, env = "SLOPESTEER_API_KEYS", hide_env_values = true)]
+    pub api_keys: Option<String>,
+    /// File of API keys, one per line (`#` comments); e.g. a mounted Kubernetes Secret.
+    #[arg(long, env = "SLOPESTEER_API_KEYS_FILE")]
+    pub api_keys_file: Option<std::path::PathBuf>,
+    /// Serve `/metrics` without a key when keys are configured (health is always open).
+    #[arg(long, env = "SLOPESTEER_PUBLIC_METRICS")]
+    pub public_metrics: bool,
+    /// Origins allowed to call from a browser (CORS), comma-separated, or `*` for any.
+    #[arg(long, env = "SLOPESTEER_CORS_ORIGINS", default_value = "*")]
+    pub cors_origins: String,
     /// Most connections open at once, per port; past it a new
     /// connection is closed at once.
     #[arg(long, env = "SLOPESTEER_MAX_CONNECTIONS", default_value_t = 1024)]
@@ -115,6 +127,10 @@ impl ServeConfig {
             max_batch_body_bytes: 32 << 20,
             request_timeout_ms: 10_000,
             drain_timeout_ms: 20_000,
+            api_keys: None,
+            api_keys_file: None,
+            public_metrics: false,
+            cors_origins: "*".into(),
             max_inflight_cells: 100_000,
             max_streams: 16,
             max_concurrent_batches: 4,

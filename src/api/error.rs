@@ -20,6 +20,7 @@ pub fn http_status(kind: ErrorKind) -> StatusCode {
         ErrorKind::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
         ErrorKind::Overloaded => StatusCode::SERVICE_UNAVAILABLE,
         ErrorKind::DeadlineExceeded => StatusCode::GATEWAY_TIMEOUT,
+        ErrorKind::Unauthenticated => StatusCode::UNAUTHORIZED,
         ErrorKind::Internal => StatusCode::INTERNAL_SERVER_ERROR,
     }
 }
@@ -34,6 +35,7 @@ pub fn grpc_code(kind: ErrorKind) -> tonic::Code {
         ErrorKind::UnsupportedMediaType => tonic::Code::InvalidArgument,
         ErrorKind::Overloaded => tonic::Code::ResourceExhausted,
         ErrorKind::DeadlineExceeded => tonic::Code::DeadlineExceeded,
+        ErrorKind::Unauthenticated => tonic::Code::Unauthenticated,
         ErrorKind::Internal => tonic::Code::Internal,
     }
 }
@@ -76,6 +78,12 @@ impl IntoResponse for ApiError {
             tracing::error!(message = %self.0.message, "internal error");
         }
         let mut resp = (status, axum::Json(self.0.body())).into_response();
+        if self.0.kind == ErrorKind::Unauthenticated {
+            resp.headers_mut().insert(
+                header::WWW_AUTHENTICATE,
+                HeaderValue::from_static("Bearer realm=\"slopesteer\""),
+            );
+        }
         if self.0.kind == ErrorKind::Overloaded {
             resp.headers_mut().insert(
                 header::RETRY_AFTER,
@@ -100,6 +108,7 @@ mod tests {
             ErrorKind::UnsupportedMediaType,
             ErrorKind::Overloaded,
             ErrorKind::DeadlineExceeded,
+            ErrorKind::Unauthenticated,
             ErrorKind::Internal,
         ] {
             let s = http_status(k);

@@ -1,6 +1,7 @@
 //! The service: one shared state and one set of operations behind two transports (`http`,
 //! `grpc`). Transports decode and validate (via `crate::wire`), call [`Service`], and encode.
 
+pub mod auth;
 pub mod ceiling;
 pub mod config;
 pub mod error;

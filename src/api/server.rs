@@ -16,6 +16,7 @@ use tower_http::cors::CorsLayer;
 use utoipa::OpenApi;
 use utoipa_swagger_ui::SwaggerUi;
 
+use super::auth::{ApiKeys, require_key};
 use super::config::ServeConfig;
 use super::error::ApiError;
 use super::grpc::Grpc;
@@ -106,12 +107,8 @@ where
 }
 
 /// The whole application router.
-pub fn app(svc: Arc<Service>, grpc: tonic::service::Routes) -> Router {
-    let cors = CorsLayer::permissive().expose_headers([
-        HeaderName::from_static("grpc-status"),
-        HeaderName::from_static("grpc-message"),
-        HeaderName::from_static("x-cache"),
-    ]);
+pub fn app(svc: Arc<Service>, grpc: tonic::service::Routes, keys: Arc<ApiKeys>) -> Router {
+    let cors = cors_layer(&svc.config.cors_origins);
     let mut http = http::routes(svc.clone());
     if svc.config.loadtest_ceiling {
         http = http.merge(super::ceiling::http_routes());
@@ -122,8 +119,34 @@ pub fn app(svc: Arc<Service>, grpc: tonic::service::Routes) -> Router {
     http.merge(grpc.prepare().into_axum_router())
         .fallback(fallback)
         .method_not_allowed_fallback(method_not_allowed)
+        .layer(middleware::from_fn_with_state(keys, require_key))
         .layer(middleware::from_fn(http::observe))
         .layer(cors)
+}
+
+/// CORS for browsers (grpc-web, the JSON API): `*` for any origin, else the listed origins
+/// only. Headers a client needs to read (gRPC status, cache) are exposed.
+fn cors_layer(origins: &str) -> CorsLayer {
+    use tower_http::cors::{AllowHeaders, AllowMethods, AllowOrigin};
+    let expose = [
+        HeaderName::from_static("grpc-status"),
+        HeaderName::from_static("grpc-message"),
+        HeaderName::from_static("x-cache"),
+    ];
+    if origins.trim() == "*" {
+        return CorsLayer::permissive().expose_headers(expose);
+    }
+    let list: Vec<axum::http::HeaderValue> = origins
+        .split(',')
+        .map(str::trim)
+        .filter(|o| !o.is_empty())
+        .filter_map(|o| o.parse().ok())
+        .collect();
+    CorsLayer::new()
+        .allow_origin(AllowOrigin::list(list))
+        .allow_methods(AllowMethods::mirror_request())
+        .allow_headers(AllowHeaders::mirror_request())
+        .expose_headers(expose)
 }
 
 /// A running server.
@@ -163,11 +186,28 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
         None => None,
     };
     let grpc_addr = grpc_listener.as_ref().map(|l| l.local_addr()).transpose()?;
+    let config_keys = (
+        config.api_keys.clone(),
+        config.api_keys_file.clone(),
+        config.public_metrics,
+    );
     let svc = Service::new(config);
     let (reporter, health_service) = tonic_health::server::health_reporter();
     reporter.set_serving::<SlopesteerServer<Grpc>>().await;
     let grpc = grpc_routes(svc.clone(), health_service);
-    let router = app(svc.clone(), grpc.clone());
+    let keys = Arc::new(ApiKeys::load(
+        config_keys.0.as_deref(),
+        config_keys.1.as_deref(),
+        config_keys.2,
+    )?);
+    if !addr.ip().is_loopback() && !keys.enabled() {
+        tracing::warn!(
+            %addr,
+            "listening beyond loopback without API keys: anyone who reaches it can use it \
+             (set SLOPESTEER_API_KEYS_FILE)"
+        );
+    }
+    let router = app(svc.clone(), grpc.clone(), keys.clone());
     let (stop, stop_rx) = watch::channel(false);
     let wait = |mut rx: watch::Receiver<bool>| async move {
         let _ = rx.wait_for(|s| *s).await;
@@ -178,6 +218,7 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
         let r = Router::new()
             .merge(grpc.prepare().into_axum_router())
             .fallback(fallback)
+            .layer(middleware::from_fn_with_state(keys.clone(), require_key))
             .layer(middleware::from_fn(http::observe));
         super::listener::serve(l, r, limits, wait(stop_rx.clone()))
     });

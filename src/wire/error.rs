@@ -21,6 +21,8 @@ pub enum ErrorKind {
     Overloaded,
     /// Deadline passed.
     DeadlineExceeded,
+    /// No valid API key (when keys are configured).
+    Unauthenticated,
     /// A bug.
     Internal,
 }
@@ -36,6 +38,7 @@ impl ErrorKind {
             ErrorKind::UnsupportedMediaType => "unsupported_media_type",
             ErrorKind::Overloaded => "overloaded",
             ErrorKind::DeadlineExceeded => "deadline_exceeded",
+            ErrorKind::Unauthenticated => "unauthenticated",
             ErrorKind::Internal => "internal",
         }
     }
