@@ -92,6 +92,17 @@ pub struct Service {
     batch_bodies: Arc<Semaphore>,
 }
 
+/// One permit of `sem`, or `overloaded` (counted as shed) with `why` at once.
+fn admit(sem: &Arc<Semaphore>, why: impl FnOnce() -> String) -> Result<WorkPermit, ApiError> {
+    sem.clone()
+        .try_acquire_owned()
+        .map(WorkPermit)
+        .map_err(|_| {
+            metrics::shed();
+            ApiError::new(ErrorKind::Overloaded, why())
+        })
+}
+
 /// A share of the work budget, held while a batch's cells are computed and answered.
 #[derive(Debug)]
 pub struct WorkPermit(#[allow(dead_code)] tokio::sync::OwnedSemaphorePermit);
@@ -194,33 +205,19 @@ impl Service {
     /// Admits one more batch body to be read and parsed, or sheds at once past
     /// `--max-concurrent-batches` (before the body is read: up to 32 MiB each).
     pub fn admit_batch_body(&self) -> Result<WorkPermit, ApiError> {
-        match self.batch_bodies.clone().try_acquire_owned() {
-            Ok(p) => Ok(WorkPermit(p)),
-            Err(_) => {
-                metrics::shed();
-                Err(ApiError::new(
-                    ErrorKind::Overloaded,
-                    format!(
-                        "{} batch requests are being read; retry later",
-                        self.config.max_concurrent_batches
-                    ),
-                ))
-            }
-        }
+        admit(&self.batch_bodies, || {
+            format!(
+                "{} batch requests are being read; retry later",
+                self.config.max_concurrent_batches
+            )
+        })
     }
 
     /// Admits one more bidirectional stream, or sheds at once past `--max-streams`.
     pub fn admit_stream(&self) -> Result<WorkPermit, ApiError> {
-        match self.streams.clone().try_acquire_owned() {
-            Ok(p) => Ok(WorkPermit(p)),
-            Err(_) => {
-                metrics::shed();
-                Err(ApiError::new(
-                    ErrorKind::Overloaded,
-                    format!("{} streams are open; retry later", self.config.max_streams),
-                ))
-            }
-        }
+        admit(&self.streams, || {
+            format!("{} streams are open; retry later", self.config.max_streams)
+        })
     }
 
     /// Cancels every running and queued computation (the drain deadline has passed): each stops
