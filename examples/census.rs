@@ -18,6 +18,7 @@ fn main() {
         ("error", &c.errors),
         ("non-finite", &c.non_finite),
         ("null", &c.nulls),
+        ("contradiction", &c.contradictions),
         ("solve != sweep", &c.disagreements),
         ("distinct equilibria", &c.distinct_equilibria),
         ("no_convergence", &c.no_convergence),
@@ -31,6 +32,7 @@ fn main() {
         + c.errors.len()
         + c.non_finite.len()
         + c.nulls.len()
+        + c.contradictions.len()
         + c.disagreements.len();
     std::process::exit(i32::from(found > 0));
 }

@@ -32,6 +32,7 @@ fn census_of_random_valid_requests() {
     assert!(c.errors.is_empty(), "{:#?}", c.errors);
     assert!(c.non_finite.is_empty(), "{:#?}", c.non_finite);
     assert!(c.nulls.is_empty(), "{:#?}", c.nulls);
+    assert!(c.contradictions.is_empty(), "{:#?}", c.contradictions);
     assert!(c.disagreements.is_empty(), "{:#?}", c.disagreements);
     // The census must have exercised what it claims to.
     assert_eq!(c.requests, 250);

@@ -178,6 +178,9 @@ pub struct Census {
     pub non_finite: Vec<String>,
     /// `null` in the JSON answer.
     pub nulls: Vec<String>,
+    /// Answers whose status contradicts their own numbers (a `tip_lateral` with every reported
+    /// load positive, an `ok` with a load ≤ 0 or unconverged).
+    pub contradictions: Vec<String>,
     /// Answers by status.
     pub statuses: BTreeMap<&'static str, usize>,
     /// Cases where the direct solve and the slope sweep's last point were compared (either
@@ -198,13 +201,14 @@ impl Census {
     /// A one-screen summary.
     pub fn summary(&self) -> String {
         format!(
-            "{} requests: {} panics, {} errors, {} non-finite, {} nulls; statuses {:?}; \
+            "{} requests: {} panics, {} errors, {} non-finite, {} nulls, {} contradictions; statuses {:?}; \
              solve vs sweep compared on {} converged cases: {} disagree, {} distinct equilibria",
             self.requests,
             self.panics.len(),
             self.errors.len(),
             self.non_finite.len(),
             self.nulls.len(),
+            self.contradictions.len(),
             self.statuses,
             self.compared,
             self.disagreements.len(),
@@ -288,6 +292,16 @@ pub fn check(c: &mut Census, req: &Value) {
     *c.statuses.entry(s.status.name()).or_default() += 1;
     if s.status == Status::NoConvergence {
         c.no_convergence.push(text.clone());
+    }
+    let any_unloaded = s.tracks.iter().any(|t| !(t.vertical_load > 0.0));
+    let contradiction = match s.status {
+        Status::TipLateral => !any_unloaded,
+        Status::Ok => any_unloaded || !converged(&s),
+        _ => false,
+    };
+    if contradiction {
+        c.contradictions
+            .push(format!("{}: {text}", s.status.name()));
     }
     if let Some(at) = non_finite(&format!("{s:?}")) {
         c.non_finite.push(format!("{at} in the answer to {text}"));
