@@ -16,9 +16,12 @@ RUN apt-get update && apt-get install -y --no-install-recommends curl ca-certifi
     && useradd --system --uid 10001 --no-create-home slopesteer
 COPY --from=builder /src/target/release/slopesteer /usr/local/bin/slopesteer
 USER 10001
+# 8080: the API (HTTP/JSON + gRPC; TLS when SLOPESTEER_TLS_CERT/KEY are set). 9090: plain
+# health and metrics only, so the health check works whether or not the API port has TLS.
 ENV SLOPESTEER_LISTEN=0.0.0.0:8080 \
+    SLOPESTEER_OPS_LISTEN=0.0.0.0:9090 \
     SLOPESTEER_LOG_FORMAT=json
-EXPOSE 8080
-HEALTHCHECK --interval=10s --timeout=2s --retries=3 CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
+EXPOSE 8080 9090
+HEALTHCHECK --interval=10s --timeout=2s --retries=3 CMD curl -fsS http://127.0.0.1:9090/healthz || exit 1
 ENTRYPOINT ["/usr/local/bin/slopesteer"]
 CMD ["serve"]

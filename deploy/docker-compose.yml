@@ -5,9 +5,12 @@ services:
       dockerfile: deploy/Dockerfile
     image: slopesteer:latest
     ports:
-      - "8080:8080"
+      # Published on the host's loopback only; put TLS in front (or set SLOPESTEER_TLS_CERT and
+      # SLOPESTEER_TLS_KEY to mounted PEM files) before publishing it wider.
+      - "127.0.0.1:8080:8080"
     environment:
       SLOPESTEER_LISTEN: "0.0.0.0:8080"
+      SLOPESTEER_OPS_LISTEN: "0.0.0.0:9090"
       SLOPESTEER_LOG_FORMAT: "json"
       SLOPESTEER_CACHE_MIB: "64"
       # Bound to all interfaces in the container: require API keys (./api-keys, one per line).
@@ -16,7 +19,7 @@ services:
     secrets:
       - slopesteer_api_keys
     healthcheck:
-      test: ["CMD", "curl", "-fsS", "http://127.0.0.1:8080/healthz"]
+      test: ["CMD", "curl", "-fsS", "http://127.0.0.1:9090/healthz"]
       interval: 10s
       timeout: 2s
       retries: 3

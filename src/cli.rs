@@ -33,7 +33,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run the HTTP/JSON + gRPC service (one port; see README for flags and SLOPESTEER_* vars).
-    Serve(crate::api::config::ServeConfig),
+    Serve(Box<crate::api::config::ServeConfig>),
     /// Run the load-test suite (starts and stops its own server unless --target is given).
     Loadtest(crate::loadtest::LoadtestConfig),
     /// Solve one SolveRequest (api.md) and print the SolveResponse.
@@ -155,7 +155,7 @@ pub fn envelope_json(text: &[u8]) -> Result<EnvelopeResponse, WireError> {
 /// Runs the CLI; returns the process exit code.
 pub fn run(cli: Cli) -> i32 {
     let path = match &cli.command {
-        Command::Serve(config) => return serve(config.clone()),
+        Command::Serve(config) => return serve((**config).clone()),
         Command::Loadtest(config) => return crate::loadtest::run(config.clone()),
         Command::Solve { input }
         | Command::Sweep { input, .. }

@@ -4,8 +4,7 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::server::{post, spawn};
@@ -85,35 +84,13 @@ async fn a_deadline_frees_the_solver_threads() {
 /// here) plus one solve, not after the envelope.
 #[test]
 fn sigterm_during_long_work_exits_within_the_drain_deadline() {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_slopesteer"))
-        .args([
-            "serve",
-            "--listen",
-            "127.0.0.1:0",
-            "--drain-timeout-ms",
-            "2000",
-            "--request-timeout-ms",
-            "600000",
-            "--log",
-            "warn",
-        ])
-        .stderr(Stdio::piped())
-        .stdout(Stdio::null())
-        .spawn()
-        .unwrap();
-    let stderr = child.stderr.take().unwrap();
-    let mut lines = BufReader::new(stderr).lines();
-    let addr = loop {
-        let line = lines
-            .next()
-            .expect("the server prints its address")
-            .unwrap();
-        if let Some(rest) = line.split("listening on http://").nth(1) {
-            break rest.split_whitespace().next().unwrap().to_string();
-        }
-    };
-    // Drain stderr so the child never blocks on a full pipe.
-    std::thread::spawn(move || for _ in lines {});
+    let mut server = common::server::ServerProcess::start(&[
+        "--drain-timeout-ms",
+        "2000",
+        "--request-timeout-ms",
+        "600000",
+    ]);
+    let addr = server.addr.clone();
     let body = huge_envelope().to_string();
     std::thread::spawn(move || {
         use std::io::{Read, Write};
@@ -129,6 +106,7 @@ fn sigterm_during_long_work_exits_within_the_drain_deadline() {
         let _ = tcp.read(&mut sink);
     });
     std::thread::sleep(Duration::from_millis(1500));
+    let child = &mut server.child;
     let pid = child.id().to_string();
     assert!(
         Command::new("kill")

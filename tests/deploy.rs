@@ -1,6 +1,10 @@
 //! No container engine runs here, so the manifests are checked as data: they parse, and their
-//! probe paths and ports are served by the real server.
+//! probe paths and ports are served by the real server started with the manifest's settings
+//! (API keys from the Secret's shape, TLS from certificates made here, the ops port).
 
+mod common;
+
+use common::tls::{client, http1, pki, status};
 use serde_yaml_ng::Value;
 use slopesteer::api::config::ServeConfig;
 
@@ -10,33 +14,80 @@ fn yaml(path: &str) -> Value {
     serde_yaml_ng::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
+fn port_named(c: &Value, name: &str) -> u64 {
+    c["ports"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == name)
+        .unwrap_or_else(|| panic!("port {name}"))["containerPort"]
+        .as_u64()
+        .unwrap()
+}
+
+fn mount_for<'a>(c: &'a Value, file: &str) -> &'a Value {
+    c["volumeMounts"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .find(|m| file.starts_with(m["mountPath"].as_str().unwrap()))
+        .unwrap_or_else(|| panic!("no mount holds {file}"))
+}
+
+fn volume_secret<'a>(d: &'a Value, volume: &Value) -> &'a Value {
+    &d["spec"]["template"]["spec"]["volumes"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .find(|v| v["name"] == *volume)
+        .unwrap_or_else(|| panic!("volume {volume:?}"))["secret"]["secretName"]
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn manifests_match_the_server() {
     let d = yaml("k8s/deployment.yaml");
     let c = &d["spec"]["template"]["spec"]["containers"][0];
-    let port = c["ports"][0]["containerPort"].as_u64().unwrap();
-    let listen = c["env"]
-        .as_sequence()
-        .unwrap()
-        .iter()
-        .find(|e| e["name"] == "SLOPESTEER_LISTEN")
-        .unwrap()["value"]
-        .as_str()
-        .unwrap()
-        .to_string();
+    let env = |name: &str| {
+        c["env"]
+            .as_sequence()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"] == name)
+            .and_then(|e| e["value"].as_str())
+            .map(str::to_string)
+    };
+    let port = port_named(c, "https");
+    let ops_port = port_named(c, "ops");
+    let listen = env("SLOPESTEER_LISTEN").unwrap();
     assert!(
         listen.ends_with(&format!(":{port}")),
         "listen {listen} vs port {port}"
     );
-    assert_eq!(c["readinessProbe"]["httpGet"]["port"].as_u64(), Some(port));
-    assert_eq!(c["livenessProbe"]["httpGet"]["port"].as_u64(), Some(port));
-    assert_eq!(c["startupProbe"]["grpc"]["port"].as_u64(), Some(port));
+    let ops_listen = env("SLOPESTEER_OPS_LISTEN").expect("ops port set");
+    assert!(ops_listen.ends_with(&format!(":{ops_port}")));
+    // Probes go to the plain ops port; the Service exposes only the API port.
+    assert_eq!(
+        c["readinessProbe"]["httpGet"]["port"].as_u64(),
+        Some(ops_port)
+    );
+    assert_eq!(
+        c["livenessProbe"]["httpGet"]["port"].as_u64(),
+        Some(ops_port)
+    );
+    assert_eq!(c["startupProbe"]["grpc"]["port"].as_u64(), Some(ops_port));
+    let ann = &d["spec"]["template"]["metadata"]["annotations"];
+    assert_eq!(
+        ann["prometheus.io/port"].as_str(),
+        Some(&*ops_port.to_string())
+    );
     let grace = d["spec"]["template"]["spec"]["terminationGracePeriodSeconds"]
         .as_u64()
         .unwrap();
     assert!(grace * 1000 > ServeConfig::default_for_tests().drain_timeout_ms);
     let svc = yaml("k8s/service.yaml");
-    assert_eq!(svc["spec"]["ports"][0]["targetPort"].as_u64(), Some(port));
+    let svc_ports = svc["spec"]["ports"].as_sequence().unwrap();
+    assert_eq!(svc_ports.len(), 1, "the ops port is not exposed");
+    assert_eq!(svc_ports[0]["targetPort"].as_u64(), Some(port));
     assert_eq!(
         svc["spec"]["selector"],
         d["spec"]["selector"]["matchLabels"]
@@ -54,71 +105,83 @@ async fn manifests_match_the_server() {
         .as_sequence()
         .unwrap();
     let hc_url = hc.last().unwrap().as_str().unwrap().to_string();
+    assert!(hc_url.starts_with(&format!("http://127.0.0.1:{ops_port}/")));
     let dockerfile =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/deploy/Dockerfile")).unwrap();
     assert!(dockerfile.contains("USER 10001") && dockerfile.contains("HEALTHCHECK"));
-    assert!(dockerfile.contains(&format!("EXPOSE {port}")));
+    assert!(dockerfile.contains(&format!("EXPOSE {port} {ops_port}")));
+    assert!(dockerfile.contains(&format!("curl -fsS http://127.0.0.1:{ops_port}/healthz")));
 
-    // The deployment requires API keys from its Secret, with public metrics.
-    let env = |name: &str| {
-        c["env"]
-            .as_sequence()
-            .unwrap()
-            .iter()
-            .find(|e| e["name"] == name)
-            .and_then(|e| e["value"].as_str())
-            .map(str::to_string)
-    };
+    // TLS from the cert-manager Certificate's Secret, mounted where the env says.
+    let cert_file = env("SLOPESTEER_TLS_CERT").expect("TLS cert set");
+    let key_file = env("SLOPESTEER_TLS_KEY").expect("TLS key set");
+    let tls_mount = mount_for(c, &cert_file);
+    assert!(key_file.starts_with(tls_mount["mountPath"].as_str().unwrap()));
+    let certificate = yaml("k8s/certificate.yaml");
+    assert_eq!(certificate["kind"], "Certificate");
+    assert_eq!(
+        certificate["spec"]["secretName"],
+        *volume_secret(&d, &tls_mount["name"])
+    );
+    // cert-manager writes tls.crt and tls.key.
+    assert!(cert_file.ends_with("/tls.crt") && key_file.ends_with("/tls.key"));
+
+    // API keys from their Secret.
     let keys_file = env("SLOPESTEER_API_KEYS_FILE").expect("keys file set");
-    let mount = &c["volumeMounts"][0];
-    assert!(keys_file.starts_with(mount["mountPath"].as_str().unwrap()));
+    let keys_mount = mount_for(c, &keys_file);
     let secret = yaml("k8s/secret.example.yaml");
     assert_eq!(
         secret["metadata"]["name"],
-        d["spec"]["template"]["spec"]["volumes"][0]["secret"]["secretName"]
+        *volume_secret(&d, &keys_mount["name"])
     );
     let key_name = keys_file.rsplit('/').next().unwrap();
     let keys_text = secret["stringData"][key_name]
         .as_str()
         .expect("the file's key")
         .to_string();
-    let local_keys =
-        std::env::temp_dir().join(format!("slopesteer-deploy-keys-{}", std::process::id()));
-    std::fs::write(&local_keys, &keys_text).unwrap();
+    let dir = std::env::temp_dir().join(format!("slopesteer-deploy-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let local = |f: &str| dir.join(f.rsplit('/').next().unwrap());
+    let p = pki("cluster CA");
+    std::fs::write(local(&keys_file), &keys_text).unwrap();
+    std::fs::write(local(&cert_file), &p.server_cert).unwrap();
+    std::fs::write(local(&key_file), &p.server_key).unwrap();
     let mut config = ServeConfig::default_for_tests();
-    config.api_keys_file = Some(local_keys.clone());
+    config.api_keys_file = Some(local(&keys_file));
+    config.tls_cert = Some(local(&cert_file));
+    config.tls_key = Some(local(&key_file));
+    config.ops_listen = Some("127.0.0.1:0".parse().unwrap());
     config.public_metrics = env("SLOPESTEER_PUBLIC_METRICS").as_deref() == Some("true");
     config.cors_origins = env("SLOPESTEER_CORS_ORIGINS").expect("origins set");
-    // The probed paths exist on the real server and answer 200 without a key (as kubelet
-    // probes); gRPC health answers SERVING; the API itself wants the key.
     let s = slopesteer::api::server::start(config).await.unwrap();
-    std::fs::remove_file(&local_keys).unwrap();
-    let r = reqwest::Client::new()
-        .post(format!("http://{}/v1/solve", s.addr))
-        .header("content-type", "application/json")
-        .body(include_str!("../examples/solve_request.json"))
-        .send()
+    std::fs::remove_dir_all(&dir).unwrap();
+    let ops = s.ops_addr.expect("ops port");
+    let tls = client(&p.ca, None, b"http/1.1");
+    let solve = include_str!("../examples/solve_request.json");
+    let ct = ("content-type", "application/json");
+    let r = http1(s.addr, &tls, "POST", "/v1/solve", &[ct], solve)
         .await
         .unwrap();
-    assert_eq!(r.status(), 401);
+    assert_eq!(status(&r), Some(401), "{r}");
     let key = keys_text
         .lines()
         .find(|l| !l.trim().is_empty() && !l.starts_with('#'))
         .unwrap()
         .trim();
-    let r = reqwest::Client::new()
-        .post(format!("http://{}/v1/solve", s.addr))
-        .header("content-type", "application/json")
-        .header("authorization", format!("Bearer {key}"))
-        .body(include_str!("../examples/solve_request.json"))
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status(), 200);
-    let m = reqwest::get(format!("http://{}/metrics", s.addr))
-        .await
-        .unwrap();
-    assert_eq!(m.status(), 200, "Prometheus scrapes without a key");
+    let bearer = format!("Bearer {key}");
+    let r = http1(
+        s.addr,
+        &tls,
+        "POST",
+        "/v1/solve",
+        &[ct, ("authorization", &bearer)],
+        solve,
+    )
+    .await
+    .unwrap();
+    assert_eq!(status(&r), Some(200), "{r}");
+    // The probed paths and Prometheus's scrape answer 200 on the plain ops port without a key
+    // (as kubelet and Prometheus call them); gRPC health answers SERVING there.
     for path in [
         c["readinessProbe"]["httpGet"]["path"]
             .as_str()
@@ -128,16 +191,15 @@ async fn manifests_match_the_server() {
             .as_str()
             .unwrap()
             .to_string(),
+        ann["prometheus.io/path"].as_str().unwrap().to_string(),
         hc_url
-            .trim_start_matches("http://127.0.0.1:8080")
+            .trim_start_matches(&format!("http://127.0.0.1:{ops_port}"))
             .to_string(),
     ] {
-        let r = reqwest::get(format!("http://{}{}", s.addr, path))
-            .await
-            .unwrap();
+        let r = reqwest::get(format!("http://{ops}{path}")).await.unwrap();
         assert_eq!(r.status(), 200, "{path}");
     }
-    let ch = tonic::transport::Channel::from_shared(format!("http://{}", s.addr))
+    let ch = tonic::transport::Channel::from_shared(format!("http://{ops}"))
         .unwrap()
         .connect()
         .await

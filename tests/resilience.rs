@@ -402,6 +402,64 @@ async fn work_budget_and_stream_cap_shed_the_excess() {
     drop(tx);
 }
 
+/// The RSS target: while the resident set is above it, new batches and streams are shed with
+/// 503 / RESOURCE_EXHAUSTED naming memory; single solves still answer. Here the target (1 MiB)
+/// is below any real process, so the gate is closed from the start.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn rss_target_sheds_batches_and_streams_not_solves() {
+    use slopesteer::pb;
+    let s = spawn(|c| c.memory_target_mib = Some(1)).await;
+    assert_eq!(s.service.memory.target(), Some(1 << 20));
+    let r = post(&s, "/v1/traversability", &batch(3, "coulomb")).await;
+    assert_eq!(r.status(), 503);
+    assert!(r.headers().contains_key("retry-after"));
+    let body: Value = r.json().await.unwrap();
+    assert!(
+        body["message"].as_str().unwrap().contains("memory"),
+        "{body}"
+    );
+    let mut c = grpc(&s).await;
+    let req = pb::TraversabilityRequest {
+        cells: vec![pb::Cell {
+            slope_deg: Some(5.0),
+            heading_deg: Some(0.0),
+            articulation_deg: Some(20.0),
+            ..Default::default()
+        }],
+        ..slopesteer_setup()
+    };
+    let st = c.traversability(req.clone()).await.unwrap_err();
+    assert_eq!(st.code(), tonic::Code::ResourceExhausted, "{st:?}");
+    let st = c
+        .traversability_stream(tokio_stream::iter(vec![req]))
+        .await
+        .unwrap_err();
+    assert_eq!(st.code(), tonic::Code::ResourceExhausted, "{st:?}");
+    assert!(st.message().contains("memory"), "{st:?}");
+    assert_eq!(post(&s, "/v1/solve", &request(10.0)).await.status(), 200);
+    // The sampler publishes both figures (the target's value is not checked: the recorder is
+    // shared by the other tests' servers in this process, each with its own target).
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let m = reqwest::get(url(&s, "/metrics"))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(m.contains("slopesteer_memory_target_bytes "), "{m}");
+    let rss = m
+        .lines()
+        .find_map(|l| l.strip_prefix("slopesteer_memory_rss_bytes "))
+        .and_then(|v| v.parse::<f64>().ok())
+        .expect("RSS gauge");
+    assert!(rss > 1e6, "{rss}");
+    // Off (0): the same batch is served.
+    let s = spawn(|c| c.memory_target_mib = Some(0)).await;
+    assert_eq!(s.service.memory.target(), None);
+    let r = post(&s, "/v1/traversability", &batch(3, "coulomb")).await;
+    assert_eq!(r.status(), 200);
+}
+
 fn slopesteer_setup() -> slopesteer::pb::TraversabilityRequest {
     let r =
         slopesteer::api::grpc::preset_request("bv206_class", "dry_sand", "paper", 0.0, 0.0, 20.0);

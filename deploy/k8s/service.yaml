@@ -6,4 +6,5 @@ metadata:
 spec:
   selector: { app: slopesteer }
   ports:
-    - { name: http, port: 8080, targetPort: 8080, protocol: TCP, appProtocol: http }
+    # TLS (HTTP/1.1 JSON and gRPC by ALPN). The ops port 9090 stays pod-local on purpose.
+    - { name: https, port: 8080, targetPort: 8080, protocol: TCP, appProtocol: https }

@@ -63,6 +63,11 @@ pub struct ServeConfig {
     /// `--max-batch-body-bytes`); more are shed before their bodies are read.
     #[arg(long, env = "SLOPESTEER_MAX_CONCURRENT_BATCHES", default_value_t = 4)]
     pub max_concurrent_batches: usize,
+    /// Resident-memory target, MiB: above it, new batches and streams are shed (503 /
+    /// RESOURCE_EXHAUSTED). Unset: ¾ of the container's memory limit (cgroup), off without
+    /// one; 0: off.
+    #[arg(long, env = "SLOPESTEER_MEMORY_TARGET_MIB")]
+    pub memory_target_mib: Option<u64>,
     /// API keys, comma-separated (empty: authentication off). Prefer the file in deployments.
     #[arg(long, env = "SLOPESTEER_API_KEYS", hide_env_values = true)]
     pub api_keys: Option<String>,
@@ -100,6 +105,29 @@ pub struct ServeConfig {
     /// Largest request header block, bytes.
     #[arg(long, env = "SLOPESTEER_MAX_HEADER_BYTES", default_value_t = 64 << 10)]
     pub max_header_bytes: usize,
+    /// TLS certificate chain (PEM, leaf first); with `--tls-key`, every listener but the ops
+    /// port speaks TLS (ALPN h2 and http/1.1). Files are re-read when they change.
+    #[arg(long, env = "SLOPESTEER_TLS_CERT", requires = "tls_key")]
+    pub tls_cert: Option<std::path::PathBuf>,
+    /// TLS private key (PEM: PKCS#8, PKCS#1 or SEC1).
+    #[arg(long, env = "SLOPESTEER_TLS_KEY", requires = "tls_cert")]
+    pub tls_key: Option<std::path::PathBuf>,
+    /// CA bundle (PEM) for client certificates: clients must present one that chains to it.
+    #[arg(long, env = "SLOPESTEER_TLS_CLIENT_CA", requires = "tls_cert")]
+    pub tls_client_ca: Option<std::path::PathBuf>,
+    /// With `--tls-client-ca`: clients without a certificate are let in too (API keys then
+    /// decide); a certificate that is presented must still be valid.
+    #[arg(
+        long,
+        env = "SLOPESTEER_TLS_CLIENT_OPTIONAL",
+        requires = "tls_client_ca"
+    )]
+    pub tls_client_optional: bool,
+    /// Optional operations port: plain HTTP/h2c with `/healthz`, `/readyz`, `/metrics` and gRPC
+    /// health only, never behind API keys or TLS (for kubelet probes and Prometheus inside the
+    /// cluster). Those routes stay on the main port too.
+    #[arg(long, env = "SLOPESTEER_OPS_LISTEN")]
+    pub ops_listen: Option<SocketAddr>,
     /// Also serve the load-test ceiling (`POST /v1/ceiling`, gRPC `slopesteer.v1.Ceiling/Solve`):
     /// a fixed answer of a real answer's size, no parsing and no solving.
     #[arg(long, env = "SLOPESTEER_LOADTEST_CEILING")]
@@ -127,6 +155,7 @@ impl ServeConfig {
             max_batch_body_bytes: 32 << 20,
             request_timeout_ms: 10_000,
             drain_timeout_ms: 20_000,
+            memory_target_mib: None,
             api_keys: None,
             api_keys_file: None,
             public_metrics: false,
@@ -139,6 +168,11 @@ impl ServeConfig {
             max_streams_per_connection: 64,
             http2_ping_ms: 20_000,
             max_header_bytes: 64 << 10,
+            tls_cert: None,
+            tls_key: None,
+            tls_client_ca: None,
+            tls_client_optional: false,
+            ops_listen: None,
             loadtest_ceiling: false,
             log_format: LogFormat::Pretty,
             log: "warn".into(),
@@ -163,6 +197,16 @@ impl ServeConfig {
             ping_interval: Duration::from_millis(self.http2_ping_ms.max(1)),
             max_header_bytes: self.max_header_bytes.max(1024),
         }
+    }
+
+    /// TLS files, when TLS is on.
+    pub fn tls_files(&self) -> Option<super::tls::TlsFiles> {
+        Some(super::tls::TlsFiles {
+            cert: self.tls_cert.clone()?,
+            key: self.tls_key.clone()?,
+            client_ca: self.tls_client_ca.clone(),
+            client_optional: self.tls_client_optional,
+        })
     }
 
     /// HTTP deadline.

@@ -763,6 +763,11 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         req: Request<pb::TraversabilityRequest>,
     ) -> Result<Response<pb::TraversabilityResponse>, Status> {
         let deadline = self.deadline(&req);
+        // The cell count is known before any parsing: a batch that would be shed costs nothing.
+        let mut permit = self
+            .svc
+            .reserve_cells(req.get_ref().cells.len(), 1)
+            .map_err(status)?;
         let v = traversability_json(req.get_ref()).map_err(status)?;
         let bytes = serde_json::to_vec(&v).map_err(internal)?;
         let parsed = parse_traversability_request(&bytes, self.svc.config.max_batch_cells)
@@ -772,9 +777,8 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             .uncertainty
             .as_ref()
             .map_or(1, |u| u.samples + 1);
-        let permit = self
-            .svc
-            .reserve_cells(parsed.cells.len(), per_cell)
+        self.svc
+            .grow_cells(&mut permit, parsed.cells.len(), per_cell)
             .map_err(status)?;
         let stream = self
             .svc
@@ -844,6 +848,14 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                     }
                 };
                 let fail = |e: WireError| status(e);
+                // Reserve the message's cells before parsing them (a shed message costs nothing).
+                let mut permit = match svc.reserve_cells(msg.cells.len(), 1) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        let _ = tx.send(Err(e.to_status())).await;
+                        return;
+                    }
+                };
                 let step = (|| {
                     if setup.is_none() {
                         let mut m = setup_json(&msg.vehicle, &msg.terrain, &msg.model)?;
@@ -874,6 +886,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                     let cells = parse_cells(&s.base, cells_json(&msg.cells, next)?, next)?;
                     Ok((cells, s.uncertainty.clone()))
                 })();
+                drop(msg);
                 let (cells, uncertainty) = match step {
                     Ok(x) => x,
                     Err(e) => {
@@ -883,13 +896,10 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                 };
                 let n = cells.len();
                 let per_cell = uncertainty.as_ref().map_or(1, |u| u.samples + 1);
-                let permit = match svc.reserve_cells(n, per_cell) {
-                    Ok(p) => p,
-                    Err(e) => {
-                        let _ = tx.send(Err(e.to_status())).await;
-                        return;
-                    }
-                };
+                if let Err(e) = svc.grow_cells(&mut permit, n, per_cell) {
+                    let _ = tx.send(Err(e.to_status())).await;
+                    return;
+                }
                 let chunks = svc.batch_stream(cells, uncertainty, next, permit);
                 futures::pin_mut!(chunks);
                 loop {

@@ -23,7 +23,7 @@ use crate::wire::sweep::{SweepPointOut, SweepResponse, parse_sweep_request};
 use crate::wire::traverse::{
     COSTGRID_MEDIA_TYPE, TraversabilityResponse, costgrid_binary, costgrid_response,
     envelope_response, parse_costgrid_request, parse_envelope_request,
-    parse_traversability_request,
+    parse_traversability_admitted,
 };
 use crate::wire::{ErrorKind, WireError};
 
@@ -70,6 +70,15 @@ pub fn routes(svc: Arc<Service>) -> Router {
         .route("/v1/costmap", post(costmap))
         .route("/v1/presets", get(presets))
         .route("/v1/presets/{kind}/{name}", get(preset))
+        .route("/healthz", get(healthz))
+        .route("/readyz", get(readyz))
+        .route("/metrics", get(metrics_text))
+        .with_state(svc)
+}
+
+/// The operations port's routes (`--ops-listen`): health, readiness and metrics only.
+pub fn ops_routes(svc: Arc<Service>) -> Router {
+    Router::new()
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))
         .route("/metrics", get(metrics_text))
@@ -276,14 +285,18 @@ async fn traversability(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     let body = json_body(&headers, body)?;
-    let parsed = parse_traversability_request(&body, svc.config.max_batch_cells)?;
+    let (parsed, mut permit) =
+        parse_traversability_admitted(&body, svc.config.max_batch_cells, |n| {
+            svc.reserve_cells(n, 1)
+        })?;
+    drop(body);
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
     let per_cell = parsed
         .setup
         .uncertainty
         .as_ref()
         .map_or(1, |u| u.samples + 1);
-    let permit = svc.reserve_cells(parsed.cells.len(), per_cell)?;
+    svc.grow_cells(&mut permit, parsed.cells.len(), per_cell)?;
     let stream = svc.batch_stream(parsed.cells, parsed.setup.uncertainty, 0, permit);
     if !accepts(&headers, NDJSON) {
         let collect = async {

@@ -8,6 +8,8 @@
 //!   keep-alive connections;
 //! - HTTP/2: concurrent streams per connection, header-list size, pending-reset cap, and
 //!   keep-alive pings that close dead peers;
+//! - optional TLS ([`super::tls`]): the handshake runs in the connection's own task under the
+//!   header-read time-out, so a client that stalls it holds only its own connection slot;
 //! - graceful shutdown: stop accepting, let open connections finish, within the caller's drain.
 
 use std::convert::Infallible;
@@ -40,11 +42,13 @@ pub struct ConnLimits {
     pub max_header_bytes: usize,
 }
 
-/// Serves `router` on `listener` until `shutdown` resolves, then waits for open connections.
+/// Serves `router` on `listener` (over TLS when `tls` is given) until `shutdown` resolves, then
+/// waits for open connections.
 pub async fn serve(
     listener: TcpListener,
     router: Router,
     limits: ConnLimits,
+    tls: Option<Arc<super::tls::Tls>>,
     shutdown: impl Future<Output = ()>,
 ) {
     let mut builder = Builder::new(TokioExecutor::new());
@@ -98,14 +102,37 @@ pub async fn serve(
                 )
             }
         });
-        let conn = builder
-            .serve_connection_with_upgrades(TokioIo::new(tcp), service)
-            .into_owned();
-        let conn = graceful.watch(conn);
+        let builder = builder.clone();
+        let watcher = graceful.watcher();
+        let tls = tls.as_ref().map(|t| t.acceptor());
         super::metrics::connections(1.0);
         tokio::spawn(async move {
             let _permit = permit;
-            let _ = conn.await;
+            match tls {
+                None => {
+                    let conn = builder.serve_connection_with_upgrades(TokioIo::new(tcp), service);
+                    let _ = watcher.watch(conn.into_owned()).await;
+                }
+                Some(acceptor) => {
+                    let handshake =
+                        tokio::time::timeout(limits.header_read_timeout, acceptor.accept(tcp));
+                    match handshake.await {
+                        Ok(Ok(stream)) => {
+                            let conn = builder
+                                .serve_connection_with_upgrades(TokioIo::new(stream), service);
+                            let _ = watcher.watch(conn.into_owned()).await;
+                        }
+                        Ok(Err(e)) => {
+                            super::metrics::tls_handshake_failed();
+                            tracing::debug!(error = %e, "TLS handshake failed");
+                        }
+                        Err(_) => {
+                            super::metrics::tls_handshake_failed();
+                            tracing::debug!("TLS handshake timed out");
+                        }
+                    }
+                }
+            }
             super::metrics::connections(-1.0);
         });
     }

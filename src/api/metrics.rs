@@ -85,6 +85,18 @@ pub fn connection_refused() {
     metrics::counter!("slopesteer_connections_refused_total").increment(1);
 }
 
+/// A TLS handshake failed or timed out (bad or missing client certificate, plain text on a TLS
+/// port, a stalled client).
+pub fn tls_handshake_failed() {
+    metrics::counter!("slopesteer_tls_handshake_failures_total").increment(1);
+}
+
+/// The resident set and its target, bytes (0: no target).
+pub fn memory(rss: u64, target: u64) {
+    metrics::gauge!("slopesteer_memory_rss_bytes").set(rss as f64);
+    metrics::gauge!("slopesteer_memory_target_bytes").set(target as f64);
+}
+
 /// Open connections.
 pub fn connections(delta: f64) {
     metrics::gauge!("slopesteer_connections_open").increment(delta);

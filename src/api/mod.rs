@@ -8,8 +8,10 @@ pub mod error;
 pub mod grpc;
 pub mod http;
 pub mod listener;
+pub mod memory;
 pub mod metrics;
 pub mod server;
+pub mod tls;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -90,6 +92,8 @@ pub struct Service {
     streams: Arc<Semaphore>,
     /// Batch request bodies being read and parsed at once.
     batch_bodies: Arc<Semaphore>,
+    /// The RSS against its target.
+    pub memory: memory::MemoryGuard,
 }
 
 /// One permit of `sem`, or `overloaded` (counted as shed) with `why` at once.
@@ -143,7 +147,12 @@ impl Service {
         let work = Arc::new(Semaphore::new(config.max_inflight_cells.max(1)));
         let streams = Arc::new(Semaphore::new(config.max_streams.max(1)));
         let batch_bodies = Arc::new(Semaphore::new(config.max_concurrent_batches.max(1)));
+        let memory = memory::MemoryGuard::new(memory::resolve_target(
+            config.memory_target_mib,
+            memory::cgroup_limit_bytes(),
+        ));
         Arc::new(Service {
+            memory,
             work,
             streams,
             batch_bodies,
@@ -183,28 +192,58 @@ impl Service {
     /// Reserves `cells × per_cell` units of the work budget (a request larger than the whole
     /// budget takes all of it), or sheds with 503 / RESOURCE_EXHAUSTED at once.
     pub fn reserve_cells(&self, cells: usize, per_cell: usize) -> Result<WorkPermit, ApiError> {
+        self.memory_ok()?;
+        let want = self.budget_units(cells, per_cell);
+        match self.work.clone().try_acquire_many_owned(want) {
+            Ok(p) => Ok(WorkPermit(p)),
+            Err(_) => Err(self.budget_taken()),
+        }
+    }
+
+    /// Grows `permit` to `cells × per_cell` units (after parsing showed the samples per cell),
+    /// or sheds. Lets a caller reserve `cells × 1` before it parses anything.
+    pub fn grow_cells(
+        &self,
+        permit: &mut WorkPermit,
+        cells: usize,
+        per_cell: usize,
+    ) -> Result<(), ApiError> {
+        let want = self.budget_units(cells, per_cell) as usize;
+        let extra = want.saturating_sub(permit.0.num_permits());
+        if extra == 0 {
+            return Ok(());
+        }
+        let more = self
+            .work
+            .clone()
+            .try_acquire_many_owned(u32::try_from(extra).unwrap_or(u32::MAX))
+            .map_err(|_| self.budget_taken())?;
+        permit.0.merge(more);
+        Ok(())
+    }
+
+    fn budget_units(&self, cells: usize, per_cell: usize) -> u32 {
         let want = cells
             .saturating_mul(per_cell.max(1))
             .clamp(1, self.config.max_inflight_cells.max(1));
-        let want = u32::try_from(want).unwrap_or(u32::MAX);
-        match self.work.clone().try_acquire_many_owned(want) {
-            Ok(p) => Ok(WorkPermit(p)),
-            Err(_) => {
-                metrics::shed();
-                Err(ApiError::new(
-                    ErrorKind::Overloaded,
-                    format!(
-                        "the work budget ({} cells in flight) is taken; retry later",
-                        self.config.max_inflight_cells
-                    ),
-                ))
-            }
-        }
+        u32::try_from(want).unwrap_or(u32::MAX)
+    }
+
+    fn budget_taken(&self) -> ApiError {
+        metrics::shed();
+        ApiError::new(
+            ErrorKind::Overloaded,
+            format!(
+                "the work budget ({} cells in flight) is taken; retry later",
+                self.config.max_inflight_cells
+            ),
+        )
     }
 
     /// Admits one more batch body to be read and parsed, or sheds at once past
     /// `--max-concurrent-batches` (before the body is read: up to 32 MiB each).
     pub fn admit_batch_body(&self) -> Result<WorkPermit, ApiError> {
+        self.memory_ok()?;
         admit(&self.batch_bodies, || {
             format!(
                 "{} batch requests are being read; retry later",
@@ -215,9 +254,26 @@ impl Service {
 
     /// Admits one more bidirectional stream, or sheds at once past `--max-streams`.
     pub fn admit_stream(&self) -> Result<WorkPermit, ApiError> {
+        self.memory_ok()?;
         admit(&self.streams, || {
             format!("{} streams are open; retry later", self.config.max_streams)
         })
+    }
+
+    /// Sheds (503 / RESOURCE_EXHAUSTED) while the resident set is above its target.
+    pub fn memory_ok(&self) -> Result<(), ApiError> {
+        if !self.memory.over() {
+            return Ok(());
+        }
+        metrics::shed();
+        Err(ApiError::new(
+            ErrorKind::Overloaded,
+            format!(
+                "memory is above its target ({} MiB resident, target {} MiB); retry later",
+                self.memory.rss() >> 20,
+                self.memory.target().unwrap_or(0) >> 20
+            ),
+        ))
     }
 
     /// Cancels every running and queued computation (the drain deadline has passed): each stops
@@ -454,11 +510,16 @@ impl Service {
             None => CELL_CHUNK,
             Some(u) => Self::probability_group(u.samples),
         };
-        let chunks: Vec<(usize, Vec<Problem>)> = cells
-            .chunks(size)
-            .enumerate()
-            .map(|(k, c)| (first_index + k * size, c.to_vec()))
-            .collect();
+        // Chunks are cut as the stream reaches them, so the cells are not held twice.
+        let mut cells = cells.into_iter();
+        let mut first = first_index;
+        let chunks = std::iter::from_fn(move || {
+            let c: Vec<Problem> = cells.by_ref().take(size).collect();
+            (!c.is_empty()).then(|| {
+                first += c.len();
+                (first - c.len(), c)
+            })
+        });
         let uncertainty = uncertainty.map(Arc::new);
         let svc = self.clone();
         let threads = self.config.solver_threads();

@@ -156,6 +156,8 @@ pub struct Running {
     pub addr: SocketAddr,
     /// Separate gRPC address, when configured.
     pub grpc_addr: Option<SocketAddr>,
+    /// Operations (health and metrics) address, when configured.
+    pub ops_addr: Option<SocketAddr>,
     /// The shared service state.
     pub service: Arc<Service>,
     stop: watch::Sender<bool>,
@@ -186,6 +188,12 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
         None => None,
     };
     let grpc_addr = grpc_listener.as_ref().map(|l| l.local_addr()).transpose()?;
+    let ops_listener = match config.ops_listen {
+        Some(a) => Some(TcpListener::bind(a).await?),
+        None => None,
+    };
+    let ops_addr = ops_listener.as_ref().map(|l| l.local_addr()).transpose()?;
+    let tls = config.tls_files().map(super::tls::Tls::new).transpose()?;
     let config_keys = (
         config.api_keys.clone(),
         config.api_keys_file.clone(),
@@ -194,7 +202,7 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
     let svc = Service::new(config);
     let (reporter, health_service) = tonic_health::server::health_reporter();
     reporter.set_serving::<SlopesteerServer<Grpc>>().await;
-    let grpc = grpc_routes(svc.clone(), health_service);
+    let grpc = grpc_routes(svc.clone(), health_service.clone());
     let keys = Arc::new(ApiKeys::load(
         config_keys.0.as_deref(),
         config_keys.1.as_deref(),
@@ -207,20 +215,45 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
              (set SLOPESTEER_API_KEYS_FILE)"
         );
     }
+    match svc.memory.target() {
+        Some(t) => tracing::info!(target_mib = t >> 20, "RSS target"),
+        None => tracing::info!("no RSS target (no container memory limit, none set)"),
+    }
     let router = app(svc.clone(), grpc.clone(), keys.clone());
     let (stop, stop_rx) = watch::channel(false);
     let wait = |mut rx: watch::Receiver<bool>| async move {
         let _ = rx.wait_for(|s| *s).await;
     };
     let limits = svc.config.conn_limits();
-    let main = super::listener::serve(listener, router, limits, wait(stop_rx.clone()));
+    let main = super::listener::serve(listener, router, limits, tls.clone(), wait(stop_rx.clone()));
     let second = grpc_listener.map(|l| {
         let r = Router::new()
             .merge(grpc.prepare().into_axum_router())
             .fallback(fallback)
             .layer(middleware::from_fn_with_state(keys.clone(), require_key))
             .layer(middleware::from_fn(http::observe));
-        super::listener::serve(l, r, limits, wait(stop_rx.clone()))
+        super::listener::serve(l, r, limits, tls.clone(), wait(stop_rx.clone()))
+    });
+    // Probes and scrapes: plain text, no keys, not counted as requests.
+    let ops = ops_listener.map(|l| {
+        let r = http::ops_routes(svc.clone())
+            .merge(
+                tonic::service::Routes::new(health_service)
+                    .prepare()
+                    .into_axum_router(),
+            )
+            .fallback(fallback);
+        super::listener::serve(l, r, limits, None, wait(stop_rx.clone()))
+    });
+    let reload = tls.clone().map(|t| {
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(super::tls::Tls::RELOAD_EVERY);
+            tick.tick().await;
+            loop {
+                tick.tick().await;
+                t.reload_if_changed();
+            }
+        })
     });
     // install_recorder spawns no upkeep: without it, histogram samples pile up between scrapes
     // (memory grows with the request count when nobody scrapes /metrics).
@@ -229,6 +262,15 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
         loop {
             tick.tick().await;
             super::metrics::handle().run_upkeep();
+        }
+    });
+    let sampled = svc.clone();
+    let sampler = tokio::spawn(async move {
+        let mut tick = tokio::time::interval(super::memory::MemoryGuard::SAMPLE_EVERY);
+        loop {
+            tick.tick().await;
+            let rss = sampled.memory.sample();
+            super::metrics::memory(rss, sampled.memory.target().unwrap_or(0));
         }
     });
     let svc2 = svc.clone();
@@ -245,12 +287,17 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
             tracing::info!("draining");
         };
         let serve = async {
-            match second {
-                Some(s) => {
-                    tokio::join!(main, s);
+            let second = async {
+                if let Some(s) = second {
+                    s.await
                 }
-                None => main.await,
-            }
+            };
+            let ops = async {
+                if let Some(o) = ops {
+                    o.await
+                }
+            };
+            tokio::join!(main, second, ops);
             Ok::<(), std::io::Error>(())
         };
         let serve = async {
@@ -273,10 +320,15 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
             tracing::error!(error = %e, "server error");
         }
         upkeep.abort();
+        sampler.abort();
+        if let Some(r) = reload {
+            r.abort();
+        }
     });
     Ok(Running {
         addr,
         grpc_addr,
+        ops_addr,
         service: svc,
         stop,
         done,
@@ -286,9 +338,11 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
 /// Runs until SIGTERM or SIGINT, then drains (`slopesteer serve`).
 pub async fn run(config: ServeConfig) -> std::io::Result<()> {
     let running = start(config).await?;
-    tracing::info!(addr = %running.addr, grpc = ?running.grpc_addr, "listening");
+    let tls = running.service.config.tls_cert.is_some();
+    tracing::info!(addr = %running.addr, grpc = ?running.grpc_addr, ops = ?running.ops_addr, tls, "listening");
     eprintln!(
-        "slopesteer listening on http://{} (HTTP/JSON and gRPC)",
+        "slopesteer listening on {}://{} (HTTP/JSON and gRPC)",
+        if tls { "https" } else { "http" },
         running.addr
     );
     shutdown_signal().await;

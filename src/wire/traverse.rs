@@ -337,26 +337,35 @@ pub fn parse_traversability_request(
     text: &[u8],
     max_cells: usize,
 ) -> Result<ParsedTraversability, WireError> {
+    parse_traversability_admitted(text, max_cells, |_| Ok::<(), WireError>(())).map(|(p, ())| p)
+}
+
+/// [`parse_traversability_request`] that calls `admit` with the cell count as soon as it is
+/// known, before the cells are parsed into problems (the bulk of the memory): a batch that the
+/// service sheds costs only its JSON tree.
+pub fn parse_traversability_admitted<T, E: From<WireError>>(
+    text: &[u8],
+    max_cells: usize,
+    admit: impl FnOnce(usize) -> Result<T, E>,
+) -> Result<(ParsedTraversability, T), E> {
     let mut root = object(parse_json(text)?)?;
     let cells = root
         .remove("cells")
         .ok_or_else(|| WireError::field("cells", "missing field"))?;
     let n = match &cells {
         Value::Array(a) if a.is_empty() => {
-            return Err(WireError::field("cells", "must not be empty"));
+            return Err(WireError::field("cells", "must not be empty").into());
         }
         Value::Array(a) => a.len(),
-        _ => return Err(WireError::field("cells", "must be an array of cells")),
+        _ => return Err(WireError::field("cells", "must be an array of cells").into()),
     };
     if n > max_cells {
-        return Err(WireError::field(
-            "cells",
-            format!("at most {max_cells} cells"),
-        ));
+        return Err(WireError::field("cells", format!("at most {max_cells} cells")).into());
     }
+    let admitted = admit(n)?;
     let setup = parse_traversability_setup(root, n, max_cells)?;
     let cells = parse_cells(&setup.base, cells, 0)?;
-    Ok(ParsedTraversability { setup, cells })
+    Ok((ParsedTraversability { setup, cells }, admitted))
 }
 
 /// The wire name of a limiting factor (`none` when feasible).

@@ -5,6 +5,7 @@ use slopesteer::model::*;
 
 pub mod domain;
 pub mod server;
+pub mod tls;
 
 /// Proposed vehicle, dry sand, `paper` preset (LOCK), v = 2 m/s, a = 0 (spec §8.2 settings).
 pub fn reference(slope_deg: f64, heading_deg: f64, beta_deg: f64) -> Problem {

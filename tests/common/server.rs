@@ -34,3 +34,64 @@ pub async fn post(s: &Running, path: &str, body: &Value) -> reqwest::Response {
         .await
         .expect("HTTP answers")
 }
+
+/// The real `slopesteer serve` binary as a child process (for what must be measured or
+/// signalled from outside: RSS, SIGTERM). Killed when dropped.
+pub struct ServerProcess {
+    /// The child.
+    pub child: std::process::Child,
+    /// `host:port` it listens on.
+    pub addr: String,
+}
+
+impl ServerProcess {
+    /// Starts `slopesteer serve --listen 127.0.0.1:0 --log warn ARGS…` and waits (bounded by the
+    /// child's own output) for the address it prints.
+    pub fn start(args: &[&str]) -> Self {
+        use std::io::{BufRead, BufReader};
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_slopesteer"))
+            .args(["serve", "--listen", "127.0.0.1:0", "--log", "warn"])
+            .args(args)
+            .stderr(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .expect("the binary starts");
+        let stderr = child.stderr.take().expect("piped");
+        let mut lines = BufReader::new(stderr).lines();
+        let addr = loop {
+            let line = lines
+                .next()
+                .expect("the server prints its address")
+                .expect("utf-8");
+            if let Some(rest) = line.split("listening on http://").nth(1) {
+                break rest.split_whitespace().next().expect("address").to_string();
+            }
+        };
+        // Drain stderr so the child never blocks on a full pipe.
+        std::thread::spawn(move || for _ in lines {});
+        ServerProcess { child, addr }
+    }
+
+    /// A `/proc/PID/status` field in KiB (`VmHWM:`, `VmRSS:`).
+    pub fn status_kib(&self, field: &str) -> u64 {
+        let text = std::fs::read_to_string(format!("/proc/{}/status", self.child.id()))
+            .expect("/proc status");
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(field))
+            .expect("field present");
+        line[field.len()..]
+            .trim()
+            .trim_end_matches("kB")
+            .trim()
+            .parse()
+            .expect("a number")
+    }
+}
+
+impl Drop for ServerProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}

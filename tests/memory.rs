@@ -1,0 +1,185 @@
+//! Issue 10 item 2: unread bidirectional streams and concurrent huge batches keep the server's
+//! resident set under a 512 MiB container's limit, with the settings such a container gets
+//! (the RSS target is ¾ of the limit: 384 MiB), and the excess is shed with 503 /
+//! RESOURCE_EXHAUSTED before work starts. The server runs as its own process so that its RSS is
+//! read from `/proc/PID/status`. Loopback only; every wait bounded.
+
+mod common;
+
+use std::time::Duration;
+
+use common::server::ServerProcess;
+use serde_json::{Value, json};
+use slopesteer::pb;
+
+/// What a 512 MiB container allows.
+const CONTAINER_LIMIT_KIB: u64 = 512 * 1024;
+const CELLS: usize = 100_000;
+
+fn setup() -> pb::TraversabilityRequest {
+    pb::TraversabilityRequest {
+        vehicle: Some(pb::Vehicle {
+            preset: Some("bv206_class".into()),
+            ..Default::default()
+        }),
+        terrain: Some(pb::Terrain {
+            slope_deg: None,
+            soil: Some(pb::Soil {
+                preset: Some("dry_sand".into()),
+                ..Default::default()
+            }),
+        }),
+        model: Some(pb::Model {
+            preset: Some("paper".into()),
+            ..Default::default()
+        }),
+        ..Default::default()
+    }
+}
+
+fn pb_cells(n: usize, salt: usize) -> Vec<pb::Cell> {
+    (0..n)
+        .map(|k| pb::Cell {
+            slope_deg: Some(2.0 + (k % 25) as f64 + 1e-4 * salt as f64),
+            heading_deg: Some((k * 7 % 360) as f64),
+            articulation_deg: Some(20.0),
+            ..Default::default()
+        })
+        .collect()
+}
+
+fn json_batch(n: usize, salt: usize) -> Vec<u8> {
+    let cells: Vec<Value> = (0..n)
+        .map(|k| {
+            json!({ "slope_deg": 2.0 + (k % 25) as f64 + 1e-4 * salt as f64,
+                         "heading_deg": (k * 7 % 360) as f64, "articulation_deg": 20 })
+        })
+        .collect();
+    serde_json::to_vec(&json!({ "vehicle": { "preset": "bv206_class" },
+        "terrain": { "soil": { "preset": "dry_sand" } }, "model": { "preset": "paper" },
+        "cells": cells }))
+    .unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn unread_streams_and_huge_batches_stay_under_a_512_mib_container() {
+    let server = ServerProcess::start(&["--memory-target-mib", "384"]);
+    let addr = server.addr.clone();
+
+    // 24 streams that each send 100 000 cells and never read their answers.
+    let mut held = Vec::new();
+    for s in 0..24 {
+        let c = pb::slopesteer_client::SlopesteerClient::connect(format!("http://{addr}"))
+            .await
+            .unwrap();
+        let mut c = c
+            .max_decoding_message_size(64 << 20)
+            .max_encoding_message_size(64 << 20);
+        let (tx, rx) = tokio::sync::mpsc::channel(2);
+        tx.send(pb::TraversabilityRequest {
+            cells: pb_cells(CELLS, s),
+            ..setup()
+        })
+        .await
+        .unwrap();
+        let r = tokio::time::timeout(
+            Duration::from_secs(60),
+            c.traversability_stream(tokio_stream::wrappers::ReceiverStream::new(rx)),
+        )
+        .await
+        .expect("the stream answers within 60 s");
+        match r {
+            Ok(resp) => held.push((tx, resp, c)),
+            Err(st) => assert_eq!(st.code(), tonic::Code::ResourceExhausted, "{st:?}"),
+        }
+    }
+    // Let the admitted ones compute until their bounded buffers are full.
+    tokio::time::sleep(Duration::from_secs(5)).await;
+    let hwm_streams = server.status_kib("VmHWM:");
+    // Now read one answer from each: verdicts from the one that holds the work budget, shed
+    // answers (RESOURCE_EXHAUSTED) from the others.
+    let (mut computing, mut shed) = (0, 0);
+    for (_, resp, _) in held.iter_mut() {
+        let m = tokio::time::timeout(Duration::from_secs(60), resp.get_mut().message())
+            .await
+            .expect("a first answer within 60 s");
+        match m {
+            Ok(Some(v)) => {
+                assert_eq!(v.index, 0);
+                computing += 1;
+            }
+            Ok(None) => panic!("a stream ended without an answer"),
+            Err(st) => {
+                assert_eq!(st.code(), tonic::Code::ResourceExhausted, "{st:?}");
+                shed += 1;
+            }
+        }
+    }
+    let shed_streams = shed + (24 - held.len());
+    assert!(computing >= 1, "no stream was served");
+    assert!(shed_streams >= 1, "no stream was shed");
+    drop(held);
+
+    // 8 concurrent batches of 100 000 cells each (distinct bodies: no answer cache).
+    let http = reqwest::Client::new();
+    let jobs: Vec<_> = (0..8)
+        .map(|j| {
+            let http = http.clone();
+            let url = format!("http://{addr}/v1/traversability");
+            let body = json_batch(CELLS, 100 + j);
+            tokio::spawn(async move {
+                let r = http
+                    .post(url)
+                    .header("content-type", "application/json")
+                    .body(body)
+                    .timeout(Duration::from_secs(120))
+                    .send()
+                    .await
+                    .expect("an answer within 120 s");
+                let code = r.status().as_u16();
+                let retry = r.headers().contains_key("retry-after");
+                let body = r.bytes().await.expect("the whole body");
+                (code, retry, body.len())
+            })
+        })
+        .collect();
+    let (mut ok, mut busy) = (0, 0);
+    for j in jobs {
+        let (code, retry, len) = j.await.unwrap();
+        match code {
+            200 => {
+                assert!(len > CELLS * 50, "a whole answer: {len} bytes");
+                ok += 1;
+            }
+            503 => {
+                assert!(retry, "503 carries retry-after");
+                busy += 1;
+            }
+            other => panic!("batch answered {other}"),
+        }
+    }
+    assert!(ok >= 1 && busy >= 1, "{ok} served, {busy} shed");
+    let hwm = server.status_kib("VmHWM:");
+    assert!(
+        hwm < CONTAINER_LIMIT_KIB,
+        "peak RSS {} MiB (streams phase {} MiB) is over a 512 MiB container",
+        hwm / 1024,
+        hwm_streams / 1024
+    );
+    // And the server still answers an uncached solve.
+    let r = http
+        .post(format!("http://{addr}/v1/solve"))
+        .header("content-type", "application/json")
+        .body(include_str!("../examples/solve_request.json"))
+        .timeout(Duration::from_secs(10))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    eprintln!(
+        "streams: {computing} served, {shed_streams} shed; batches: {ok} served, {busy} shed; \
+         peak RSS {} MiB (after streams {} MiB)",
+        hwm / 1024,
+        hwm_streams / 1024
+    );
+}
