@@ -135,8 +135,21 @@ async fn streams(addr: &str, pid: u32, n: usize, per: usize) {
     }
     // Give the opened streams time to fill their buffers.
     tokio::time::sleep(Duration::from_secs(8)).await;
-    println!("streams: {codes:?}");
+    println!("streams (client side): {codes:?}");
     report(pid, "while held");
+    // Each held stream's first answer tells whether it was served or shed.
+    let mut first = std::collections::BTreeMap::<String, usize>::new();
+    for (_, resp, _) in held.iter_mut() {
+        let key =
+            match tokio::time::timeout(Duration::from_secs(30), resp.get_mut().message()).await {
+                Ok(Ok(Some(_))) => "served (verdicts)".to_string(),
+                Ok(Ok(None)) => "ended without an answer".to_string(),
+                Ok(Err(st)) => format!("{:?}", st.code()),
+                Err(_) => "no answer in 30 s".to_string(),
+            };
+        *first.entry(key).or_default() += 1;
+    }
+    println!("streams (first answer): {first:?}");
     drop(held);
     tokio::time::sleep(Duration::from_secs(3)).await;
     report(pid, "3 s after dropping them");
