@@ -3,7 +3,8 @@
 //! and on two threads.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use slopesteer::model::sweep::{SweepParameter, SweepValue, sweep};
+use slopesteer::model::physics::friction;
+use slopesteer::model::planning::sweep::{SweepParameter, SweepValue, sweep};
 use slopesteer::model::*;
 use std::hint::black_box;
 

@@ -3,9 +3,12 @@
 //! uncertain-soil batch. Threads = the rayon pool (all cores) unless named `1_thread`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use slopesteer::model::envelope::{EnvelopeOptions, radius_envelope, slope_envelope};
-use slopesteer::model::traverse::verdicts;
-use slopesteer::model::uncertain::{Distribution, Sampling, SoilParameter, SoilUncertainty};
+use slopesteer::model::planning::envelope::{EnvelopeOptions, radius_envelope, slope_envelope};
+use slopesteer::model::planning::traverse::verdicts;
+use slopesteer::model::planning::uncertain;
+use slopesteer::model::planning::uncertain::{
+    Distribution, Sampling, SoilParameter, SoilUncertainty,
+};
 use slopesteer::model::*;
 use std::hint::black_box;
 use std::time::Duration;

@@ -11,13 +11,13 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 use crate::model::{self, SolveOptions};
+use crate::wire::batch::{
+    CellOut, DEFAULT_MAX_CELLS, TraversabilityResponse, parse_traversability_request,
+};
+use crate::wire::costgrid::{costgrid_binary, costgrid_response, parse_costgrid_request};
+use crate::wire::envelope::{EnvelopeResponse, envelope_response, parse_envelope_request};
 use crate::wire::response::SolveResponse;
 use crate::wire::sweep::{DEFAULT_MAX_POINTS, SweepPointOut, SweepResponse, parse_sweep_request};
-use crate::wire::traverse::{
-    CellOut, DEFAULT_MAX_CELLS, EnvelopeResponse, TraversabilityResponse, costgrid_binary,
-    costgrid_response, envelope_response, parse_costgrid_request, parse_envelope_request,
-    parse_traversability_request,
-};
 use crate::wire::{WireError, request::parse_solve_request};
 
 /// Steady slope steering of articulated tracked vehicles.
@@ -103,7 +103,7 @@ pub fn solve_json(text: &[u8]) -> Result<SolveResponse, WireError> {
 pub fn sweep_json(text: &[u8], max_points: usize) -> Result<SweepResponse, WireError> {
     let parsed = parse_sweep_request(text, max_points)?;
     let problems: Vec<_> = parsed.points.iter().map(|p| p.problem).collect();
-    let results = model::sweep::solve_all(&problems, &SolveOptions::default(), true);
+    let results = model::planning::sweep::solve_all(&problems, &SolveOptions::default(), true);
     let mut points = Vec::with_capacity(results.len());
     for (p, r) in parsed.points.into_iter().zip(results) {
         points.push(SweepPointOut {
@@ -122,12 +122,12 @@ pub fn traverse_json(text: &[u8], max_cells: usize) -> Result<TraversabilityResp
     let parsed = parse_traversability_request(text, max_cells)?;
     let opts = SolveOptions::default();
     let cells = match &parsed.setup.uncertainty {
-        None => model::traverse::verdicts(&parsed.cells, &opts, true)
+        None => model::planning::traverse::verdicts(&parsed.cells, &opts, true)
             .into_iter()
             .enumerate()
             .map(|(i, v)| v.map(|v| CellOut::of(i, &v)).map_err(WireError::from))
             .collect::<Result<Vec<_>, _>>()?,
-        Some(u) => model::uncertain::probabilities(&parsed.cells, u, &opts, true)?
+        Some(u) => model::planning::uncertain::probabilities(&parsed.cells, u, &opts, true)?
             .iter()
             .enumerate()
             .map(|(i, p)| CellOut::of_probability(i, p))
@@ -138,15 +138,15 @@ pub fn traverse_json(text: &[u8], max_cells: usize) -> Result<TraversabilityResp
 
 /// The envelope of a request given as JSON text (headings in parallel).
 pub fn envelope_json(text: &[u8]) -> Result<EnvelopeResponse, WireError> {
-    use crate::wire::traverse::Quantity;
+    use crate::wire::envelope::Quantity;
     let parsed = parse_envelope_request(text)?;
     let h = parsed.headings_rad();
     let b = match parsed.quantity {
         Quantity::MaxSlope => {
-            model::envelope::slope_envelope(&parsed.base, &h, &parsed.options, true)?
+            model::planning::envelope::slope_envelope(&parsed.base, &h, &parsed.options, true)?
         }
         Quantity::MinRadius => {
-            model::envelope::radius_envelope(&parsed.base, &h, &parsed.options, true)?
+            model::planning::envelope::radius_envelope(&parsed.base, &h, &parsed.options, true)?
         }
     };
     Ok(envelope_response(parsed.quantity, &parsed.headings_deg, &b))
@@ -212,7 +212,7 @@ fn exit_code(e: &WireError) -> i32 {
 /// The cost layer: JSON text, or the binary grid written to `binary` (then a one-line summary).
 fn costmap(text: &[u8], max_cells: usize, binary: Option<&PathBuf>) -> Result<String, WireError> {
     let parsed = parse_costgrid_request(text, max_cells)?;
-    let g = model::costgrid::cost_grid(
+    let g = model::planning::costgrid::cost_grid(
         &parsed.base,
         &parsed.headings_rad(),
         &parsed.slopes_rad(),

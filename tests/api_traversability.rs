@@ -6,7 +6,7 @@ mod common;
 use common::server::{grpc, post, spawn, url};
 use serde_json::{Value, json};
 use slopesteer::pb;
-use slopesteer::wire::traverse::read_costgrid_binary;
+use slopesteer::wire::costgrid::read_costgrid_binary;
 use tonic_types::StatusExt;
 
 fn setup() -> Value {

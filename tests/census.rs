@@ -5,8 +5,8 @@ mod common;
 
 use common::domain::{census, non_finite};
 use serde_json::{Value, json};
-use slopesteer::model::newton::Termination;
-use slopesteer::model::sweep::{SweepParameter, SweepValue, sweep};
+use slopesteer::model::planning::sweep::{SweepParameter, SweepValue, sweep};
+use slopesteer::model::solver::newton::Termination;
 use slopesteer::model::*;
 use slopesteer::wire::request::parse_solve_request;
 

@@ -134,7 +134,7 @@ fn traverse_envelope_and_costmap_answer_their_examples() {
     let bytes = std::fs::read(&out).unwrap();
     let _ = std::fs::remove_file(&out);
     assert_eq!(v["bytes"].as_u64(), Some(bytes.len() as u64));
-    let (header, costs) = slopesteer::wire::traverse::read_costgrid_binary(&bytes).unwrap();
+    let (header, costs) = slopesteer::wire::costgrid::read_costgrid_binary(&bytes).unwrap();
     assert_eq!(costs.len(), 72 * 31);
     assert_eq!(header["cost"], "traction_effort");
 }

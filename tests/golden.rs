@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use slopesteer::model::single_unit::solve_single_unit;
+use slopesteer::model::solver::single_unit::solve_single_unit;
 use slopesteer::model::*;
 
 /// RV-1: loads of the front unit at α = 15° (exact).
@@ -73,7 +73,7 @@ fn rv1_front_unit_loads() {
 /// RV-2: sinkage, wedge resistance and compaction at p̄ = 12 053.6 Pa, b = 0.62.
 #[test]
 fn rv2_sinkage_wedge_compaction() {
-    use slopesteer::model::soil::*;
+    use slopesteer::model::physics::soil::*;
     let rows = [
         ("dry_sand", 0.01224, 73.38, 45.61, 43.55),
         ("snow_us", 0.17080, 759.4, 587.96, 490.9),
@@ -192,7 +192,7 @@ fn rv4_single_unit_matches_table_and_steeds() {
         .unwrap();
         assert_eq!(
             s.termination,
-            slopesteer::model::newton::Termination::Converged
+            slopesteer::model::solver::newton::Termination::Converged
         );
         let fo = s.tracks[1].friction.fy;
         let fi = s.tracks[0].friction.fy;
@@ -259,7 +259,7 @@ fn rv5_reference_point() {
 /// RV-5 with the 256 × 16 quadrature: the same values within 0.3 N (plus the table's rounding).
 #[test]
 fn rv5_fine_quadrature_agrees() {
-    use slopesteer::model::friction::quadrature::Resolution;
+    use slopesteer::model::physics::friction::quadrature::Resolution;
     let p = reference(10.0, 60.0, 20.0);
     let fine = SolveOptions {
         quadrature: Some(Resolution {

@@ -2,8 +2,8 @@
 
 mod common;
 use common::*;
-use slopesteer::model::friction::quadrature::Resolution;
-use slopesteer::model::single_unit::solve_single_unit;
+use slopesteer::model::physics::friction::quadrature::Resolution;
+use slopesteer::model::solver::single_unit::solve_single_unit;
 use slopesteer::model::*;
 
 fn cases() -> Vec<Problem> {
@@ -345,7 +345,7 @@ fn h9_wong_chiang_trend() {
         let s = solve_single_unit(&common::single_unit(1.25, 0.62, r, ShearLaw::Fjh)).unwrap();
         assert_eq!(
             s.termination,
-            slopesteer::model::newton::Termination::Converged
+            slopesteer::model::solver::newton::Termination::Converged
         );
         let m: f64 = s.tracks.iter().map(|t| -t.friction.m_ic).sum();
         assert!(m < last, "R {r}: {m} !< {last}");

@@ -5,7 +5,7 @@
 mod common;
 use common::*;
 use proptest::prelude::*;
-use slopesteer::model::sweep::{SweepParameter, SweepValue, solve_all, sweep};
+use slopesteer::model::planning::sweep::{SweepParameter, SweepValue, solve_all, sweep};
 use slopesteer::model::*;
 use slopesteer::wire::response::SolveResponse;
 

@@ -5,13 +5,13 @@
 mod common;
 
 use serde_json::{Value, json};
-use slopesteer::model::envelope::{EnvelopeOptions, slope_envelope};
-use slopesteer::model::newton::NewtonConfig;
-use slopesteer::model::traverse::{Verdict, verdicts};
+use slopesteer::model::planning::envelope::{EnvelopeOptions, slope_envelope};
+use slopesteer::model::planning::traverse::{Verdict, verdicts};
+use slopesteer::model::planning::uncertain;
+use slopesteer::model::solver::newton::NewtonConfig;
 use slopesteer::model::*;
-use slopesteer::wire::traverse::{
-    DEFAULT_MAX_CELLS, parse_envelope_request, parse_traversability_request,
-};
+use slopesteer::wire::batch::{DEFAULT_MAX_CELLS, parse_traversability_request};
+use slopesteer::wire::envelope::parse_envelope_request;
 
 fn request(vehicle: Value, soil: Value, cells: Value) -> Vec<u8> {
     json!({

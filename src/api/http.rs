@@ -17,14 +17,14 @@ use tracing::Instrument;
 
 use super::error::ApiError;
 use super::{Arrival, CacheStatus, Service, metrics, with_deadline};
+use crate::wire::batch::{TraversabilityResponse, parse_traversability_admitted};
+use crate::wire::costgrid::{
+    COSTGRID_MEDIA_TYPE, costgrid_binary, costgrid_response, parse_costgrid_request,
+};
+use crate::wire::envelope::{envelope_response, parse_envelope_request};
 use crate::wire::request::{parse_solve_request, preset_json, preset_names};
 use crate::wire::response::SolveResponse;
 use crate::wire::sweep::{SweepPointOut, SweepResponse, parse_sweep_request};
-use crate::wire::traverse::{
-    COSTGRID_MEDIA_TYPE, TraversabilityResponse, costgrid_binary, costgrid_response,
-    envelope_response, parse_costgrid_request, parse_envelope_request,
-    parse_traversability_admitted,
-};
 use crate::wire::{ErrorKind, WireError};
 
 /// The OpenAPI 3.1 document of the HTTP API, generated from the handlers.
@@ -180,7 +180,7 @@ async fn sweep(
     // NDJSON: chunk by chunk, one line per point in order.
     let chunks: Vec<Vec<_>> = parsed
         .points
-        .chunks(crate::model::sweep::CHUNK)
+        .chunks(crate::model::planning::sweep::CHUNK)
         .map(|c| c.to_vec())
         .collect();
     let lines = futures::stream::iter(chunks).then(move |chunk| {

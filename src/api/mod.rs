@@ -23,14 +23,14 @@ use tokio::sync::Semaphore;
 use axum::body::Bytes;
 use futures::{Stream, StreamExt};
 
-use crate::model::cancel::Cancel;
-use crate::model::costgrid::{CostGrid, CostKind};
-use crate::model::envelope::{Boundary, EnvelopeOptions};
-use crate::model::traverse::{CELL_CHUNK, ColdSolve, Verdict, cold_solves, rescue};
-use crate::model::uncertain::{CellProbability, SoilUncertainty};
+use crate::model::planning::costgrid::{CostGrid, CostKind};
+use crate::model::planning::envelope::{Boundary, EnvelopeOptions};
+use crate::model::planning::traverse::{CELL_CHUNK, ColdSolve, Verdict, cold_solves, rescue};
+use crate::model::planning::uncertain::{CellProbability, SoilUncertainty};
+use crate::model::solver::cancel::Cancel;
 use crate::model::{self, Problem, Solution, SolveOptions};
 use crate::wire::ErrorKind;
-use crate::wire::traverse::Quantity;
+use crate::wire::envelope::Quantity;
 use config::ServeConfig;
 use error::ApiError;
 
@@ -413,13 +413,13 @@ impl Service {
     }
 
     /// A run of sweep points, solved together on one solver thread in the fixed chunks of
-    /// [`model::sweep::CHUNK`], each warm-started from its predecessor (spec §5.5(4)). Sweeps
+    /// [`model::planning::sweep::CHUNK`], each warm-started from its predecessor (spec §5.5(4)). Sweeps
     /// neither read nor fill the solve cache: a warm-started point can differ from the cold
     /// solve in the last bits, and the same sweep must give the same bytes whatever came
     /// before.
     pub async fn solve_points(&self, problems: Vec<Problem>) -> Result<Vec<Solution>, ApiError> {
         let solved = self
-            .run_blocking(move |opts| model::sweep::solve_all(&problems, opts, false))
+            .run_blocking(move |opts| model::planning::sweep::solve_all(&problems, opts, false))
             .await?;
         solved
             .into_iter()
@@ -486,7 +486,7 @@ impl Service {
         uncertainty: Arc<SoilUncertainty>,
     ) -> Result<Vec<CellProbability>, ApiError> {
         self.run_blocking(move |opts| {
-            model::uncertain::probabilities(&cells, &uncertainty, opts, false)
+            model::planning::uncertain::probabilities(&cells, &uncertainty, opts, false)
         })
         .await?
         .map_err(|e| ApiError(e.into()))
@@ -579,9 +579,11 @@ impl Service {
                     ..opts.clone()
                 };
                 match quantity {
-                    Quantity::MaxSlope => model::envelope::slope_envelope(&base, &h, &opts, false),
+                    Quantity::MaxSlope => {
+                        model::planning::envelope::slope_envelope(&base, &h, &opts, false)
+                    }
                     Quantity::MinRadius => {
-                        model::envelope::radius_envelope(&base, &h, &opts, false)
+                        model::planning::envelope::radius_envelope(&base, &h, &opts, false)
                     }
                 }
             })
@@ -603,7 +605,7 @@ impl Service {
     ) -> Result<CostGrid, ApiError> {
         let parts = self
             .per_thread(headings, move |h, opts| {
-                model::costgrid::cost_grid(&base, &h, &slopes, kind, opts, false)
+                model::planning::costgrid::cost_grid(&base, &h, &slopes, kind, opts, false)
             })
             .await?;
         let mut grid: Option<CostGrid> = None;
@@ -632,17 +634,17 @@ pub enum BatchChunk {
 }
 
 /// The wire cells of one answered chunk.
-pub fn chunk_cells(first: usize, chunk: &BatchChunk) -> Vec<crate::wire::traverse::CellOut> {
+pub fn chunk_cells(first: usize, chunk: &BatchChunk) -> Vec<crate::wire::batch::CellOut> {
     match chunk {
         BatchChunk::Verdicts(v) => v
             .iter()
             .enumerate()
-            .map(|(k, v)| crate::wire::traverse::CellOut::of(first + k, v))
+            .map(|(k, v)| crate::wire::batch::CellOut::of(first + k, v))
             .collect(),
         BatchChunk::Probabilities(p) => p
             .iter()
             .enumerate()
-            .map(|(k, p)| crate::wire::traverse::CellOut::of_probability(first + k, p))
+            .map(|(k, p)| crate::wire::batch::CellOut::of_probability(first + k, p))
             .collect(),
     }
 }

@@ -1,33 +1,26 @@
 //! The physics core: steady slope steering of an articulated tracked vehicle
 //! (`../shared/model/spec.md`). Plain synchronous functions over typed SI inputs; no transport,
 //! async or serialisation types inside.
+//!
+//! - `physics/`: kinematics, loads, soil, friction, track, hydraulics (spec §2–§4, §6.4);
+//! - `solver/`: equilibrium system, Newton, solve (pre-checks, continuation, classification),
+//!   single unit, cancellation (spec §5);
+//! - `planning/`: sweeps, traversability, envelopes, cost grids, uncertain soil;
+//! - here: the typed inputs and their checks, the answer, the presets, the errors.
 
-pub mod cancel;
-pub mod costgrid;
-pub mod envelope;
-pub mod equilibrium;
 pub mod error;
-pub mod friction;
-pub mod hydraulics;
 pub mod inputs;
-pub mod kinematics;
-pub mod loads;
-pub mod newton;
 pub mod output;
+pub mod physics;
+pub mod planning;
 pub mod presets;
-pub mod single_unit;
-pub mod soil;
-pub mod solve;
-pub mod sweep;
-pub mod track;
-pub mod traverse;
-pub mod uncertain;
+pub mod solver;
 
 pub use error::{ModelError, Violation};
 pub use inputs::*;
-pub use loads::{Contact, PressureStyle};
 pub use output::*;
-pub use solve::{SolveOptions, WarmStart, solve, solve_with};
+pub use physics::loads::{Contact, PressureStyle};
+pub use solver::solve::{SolveOptions, WarmStart, solve, solve_with};
 
 /// Version of the model reported with every answer.
 pub const MODEL_VERSION: &str = "1.0.0";

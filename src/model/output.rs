@@ -2,8 +2,8 @@
 //! for an answer (e.g. forces when the unit tipped before the solve) are `None`.
 
 use super::inputs::Turn;
-use super::loads::{Contact, PressureStyle};
-use super::newton::Termination;
+use super::physics::loads::{Contact, PressureStyle};
+use super::solver::newton::Termination;
 
 /// Feasibility status (spec §5.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

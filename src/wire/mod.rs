@@ -1,11 +1,15 @@
 //! The JSON wire contract of api.md: request/response DTOs and the error shape, shared by the
 //! CLI and the transports. Degrees and wire names live here; the core is SI.
 
+pub mod batch;
+pub mod costgrid;
+pub mod envelope;
 pub mod error;
 pub mod request;
 pub mod response;
+pub mod setup;
 pub mod strict_json;
 pub mod sweep;
-pub mod traverse;
+pub mod uncertainty;
 
 pub use error::{ErrorBody, ErrorKind, WireError};

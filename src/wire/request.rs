@@ -608,7 +608,11 @@ impl SolveRequestDto {
 
 /// Parses a SolveRequest (JSON text) into a validated core problem.
 pub fn parse_solve_request(text: &[u8]) -> Result<model::Problem, WireError> {
-    let v = parse_json(text)?;
+    parse_solve_value(parse_json(text)?)
+}
+
+/// [`parse_solve_request`] of an already parsed JSON value (the gRPC conversion's output).
+pub fn parse_solve_value(v: Value) -> Result<model::Problem, WireError> {
     let dto = SolveRequestDto::from_value(v)?;
     let p = dto.to_problem(None)?;
     p.validate()?;

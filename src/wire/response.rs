@@ -272,8 +272,8 @@ fn style_name(s: PressureStyle) -> &'static str {
     }
 }
 
-fn termination_name(t: model::newton::Termination) -> &'static str {
-    use model::newton::Termination::*;
+fn termination_name(t: model::solver::newton::Termination) -> &'static str {
+    use model::solver::newton::Termination::*;
     match t {
         Converged => "converged",
         MaxIterations => "max_iterations",

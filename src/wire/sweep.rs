@@ -6,7 +6,7 @@ use serde_json::Value;
 use super::error::WireError;
 use super::request::{SolveRequestDto, typed};
 use super::response::SolveResponse;
-use crate::model::sweep::{SweepParameter, SweepValue};
+use crate::model::planning::sweep::{SweepParameter, SweepValue};
 use crate::model::{Problem, presets};
 
 /// Default cap on the points of one sweep.
@@ -128,7 +128,11 @@ pub(crate) fn grid(
 
 /// Parses a sweep request and validates every point (errors name `sweep.values[i]`).
 pub fn parse_sweep_request(text: &[u8], max_points: usize) -> Result<ParsedSweep, WireError> {
-    let mut v = super::request::parse_json(text)?;
+    parse_sweep_value(super::request::parse_json(text)?, max_points)
+}
+
+/// [`parse_sweep_request`] of an already parsed JSON value.
+pub fn parse_sweep_value(mut v: Value, max_points: usize) -> Result<ParsedSweep, WireError> {
     let spec = v
         .as_object_mut()
         .and_then(|o| o.remove("sweep"))

@@ -1,6 +1,7 @@
 //! Shared builders for the model tests: the spec §8.2 reference settings.
 #![allow(dead_code)]
 
+use slopesteer::model::solver::single_unit;
 use slopesteer::model::*;
 
 pub mod domain;

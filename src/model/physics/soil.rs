@@ -1,6 +1,6 @@
 //! Sinkage (spec §4.1), Coulomb-wedge bulldozing (§4.5) and compaction resistance (§4.6).
 
-use super::inputs::Soil;
+use crate::model::inputs::Soil;
 
 /// Bekker equivalent modulus `k_eq = k_c / min(b, L_c) + k_φ`, N/m^(n+2).
 pub fn equivalent_modulus(soil: &Soil, width: f64, contact_length: f64) -> f64 {

@@ -1,10 +1,10 @@
 //! One unit's two tracks: load-dependent state (pressures, sinkage, wedge) and the ground forces
 //! for a given slip state (spec §3–§4). Shared by the articulated and single-unit systems.
 
-use super::friction::{self, Friction, Law, Patch, Slip, quadrature::Resolution};
-use super::inputs::{ShearLaw, SinkageMode, Soil};
-use super::loads::{self, LoadFailure, Pressure, UnitLoads};
-use super::soil;
+use crate::model::inputs::{ShearLaw, SinkageMode, Soil};
+use crate::model::physics::friction::{self, Friction, Law, Patch, Slip, quadrature::Resolution};
+use crate::model::physics::loads::{self, LoadFailure, Pressure, UnitLoads};
+use crate::model::physics::soil;
 
 /// Constants of one unit and its tracks, resolved from the inputs (canonical left turn).
 #[derive(Debug, Clone, Copy, PartialEq)]

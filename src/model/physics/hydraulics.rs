@@ -1,7 +1,7 @@
 //! Steering hydraulics: cylinder arms from the anchor geometry, capacities and the pressure the
 //! steering moment needs (spec §6.4, paper formulas 1–2).
 
-use super::inputs::{Cylinder, SteeringParams};
+use crate::model::inputs::{Cylinder, SteeringParams};
 use std::f64::consts::PI;
 
 /// Geometry of the two cylinders at one articulation angle (canonical left turn, front axes,

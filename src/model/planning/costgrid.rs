@@ -3,11 +3,11 @@
 
 use rayon::prelude::*;
 
-use super::error::ModelError;
-use super::inputs::Problem;
-use super::solve::SolveOptions;
-use super::sweep::solve_all;
-use super::traverse::Verdict;
+use crate::model::error::ModelError;
+use crate::model::inputs::Problem;
+use crate::model::planning::sweep::solve_all;
+use crate::model::planning::traverse::Verdict;
+use crate::model::solver::solve::SolveOptions;
 
 /// What a feasible cell costs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]

@@ -14,11 +14,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use statrs::distribution::{ContinuousCDF, Normal};
 
-use super::error::{ModelError, Violation};
-use super::inputs::{Problem, Soil};
-use super::output::Status;
-use super::solve::SolveOptions;
-use super::traverse::{Verdict, verdicts};
+use crate::model::error::{ModelError, Violation};
+use crate::model::inputs::{Problem, Soil};
+use crate::model::output::Status;
+use crate::model::planning::traverse::{Verdict, verdicts};
+use crate::model::solver::solve::SolveOptions;
 
 /// A soil parameter that may be uncertain, with its wire name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

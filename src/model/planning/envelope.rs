@@ -10,11 +10,11 @@
 
 use rayon::prelude::*;
 
-use super::error::ModelError;
-use super::inputs::{MAX_RADIUS, MAX_SLOPE, Problem, Steer};
-use super::kinematics;
-use super::output::{Solution, Status};
-use super::solve::{SolveOptions, WarmStart, solve_with};
+use crate::model::error::ModelError;
+use crate::model::inputs::{MAX_RADIUS, MAX_SLOPE, Problem, Steer};
+use crate::model::output::{Solution, Status};
+use crate::model::physics::kinematics;
+use crate::model::solver::solve::{SolveOptions, WarmStart, solve_with};
 
 /// Resolution of an envelope search.
 #[derive(Debug, Clone, PartialEq)]

@@ -3,10 +3,10 @@
 
 use rayon::prelude::*;
 
-use super::error::ModelError;
-use super::inputs::{Problem, Soil, Steer};
-use super::output::Solution;
-use super::solve::{SolveOptions, WarmStart, solve_with};
+use crate::model::error::ModelError;
+use crate::model::inputs::{Problem, Soil, Steer};
+use crate::model::output::Solution;
+use crate::model::solver::solve::{SolveOptions, WarmStart, solve_with};
 
 /// Points per independent chunk. Each chunk starts cold and warm-starts point to point, so the
 /// answer depends only on the chunking, never on the thread count: parallel = sequential, bit

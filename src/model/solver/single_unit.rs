@@ -3,13 +3,13 @@
 //! One rigid unit on two tracks, no joint, turning radius `R` given (`X_1 = −sqrt(R² − Y_1²)`).
 //! Unknowns `(Y_1, λ_1, λ_2)`, residuals `(E_1x, E_1y, E_1z)`; the belt speeds are outputs.
 
-use super::error::{ModelError, Violation};
-use super::friction::quadrature::Resolution;
-use super::inputs::{GRAVITY, ShearLaw, SinkageMode, Soil};
-use super::kinematics::cg_acceleration;
-use super::loads::LoadFailure;
-use super::newton::{self, MAX_DIM, NewtonConfig, System, Termination, Vector};
-use super::track::{self, TrackForces, UnitModel};
+use crate::model::error::{ModelError, Violation};
+use crate::model::inputs::{GRAVITY, ShearLaw, SinkageMode, Soil};
+use crate::model::physics::friction::quadrature::Resolution;
+use crate::model::physics::kinematics::cg_acceleration;
+use crate::model::physics::loads::LoadFailure;
+use crate::model::physics::track::{self, TrackForces, UnitModel};
+use crate::model::solver::newton::{self, MAX_DIM, NewtonConfig, System, Termination, Vector};
 
 /// A single tracked unit turning on a slope.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -75,7 +75,7 @@ pub struct SingleUnitSolution {
 
 struct Sys {
     model: UnitModel,
-    state: Result<super::track::UnitState, LoadFailure>,
+    state: Result<crate::model::physics::track::UnitState, LoadFailure>,
     radius: f64,
     speed: f64,
     centripetal: bool,
@@ -87,7 +87,14 @@ impl Sys {
     fn eval(
         &self,
         u: &Vector,
-    ) -> Result<(super::track::UnitState, [TrackForces; 2], Vector), LoadFailure> {
+    ) -> Result<
+        (
+            crate::model::physics::track::UnitState,
+            [TrackForces; 2],
+            Vector,
+        ),
+        LoadFailure,
+    > {
         let y1 = u[0];
         if !(y1.abs() < self.radius) {
             return Err(LoadFailure::Pitch);

@@ -1,11 +1,11 @@
 //! The articulated vehicle's equilibrium system: unknowns, residuals (spec §5.1–5.3) and the
 //! whole-vehicle balance post-check (§5.5(5)). Canonical left turn.
 
-use super::inputs::{AzimuthMode, Closure, GRAVITY, Problem, Steer, Turn};
-use super::kinematics::{self, cg_acceleration, rear_centre, rot};
-use super::loads::LoadFailure;
-use super::newton::{MAX_DIM, Matrix, System, Vector};
-use super::track::{self, TrackForces, UnitModel, UnitState};
+use crate::model::inputs::{AzimuthMode, Closure, GRAVITY, Problem, Steer, Turn};
+use crate::model::physics::kinematics::{self, cg_acceleration, rear_centre, rot};
+use crate::model::physics::loads::LoadFailure;
+use crate::model::physics::track::{self, TrackForces, UnitModel, UnitState};
+use crate::model::solver::newton::{MAX_DIM, Matrix, System, Vector};
 
 /// Why one evaluation of the residuals failed (spec §5.5(2)): the iterate is rejected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -130,7 +130,7 @@ impl Setup {
         let m = &problem.model;
         let soil = problem.terrain.soil;
         let alpha = problem.terrain.slope;
-        let unit = |u: &super::inputs::UnitParams| UnitModel {
+        let unit = |u: &crate::model::inputs::UnitParams| UnitModel {
             mass: u.mass,
             yaw_inertia: u.yaw_inertia,
             cg_height: u.cg_height,
@@ -234,7 +234,7 @@ impl Setup {
             }
             Mode::Radius(r) => {
                 let b = kinematics::kinematic_articulation(r, l1, l2)
-                    .unwrap_or(super::inputs::MAX_ARTICULATION_INPUT);
+                    .unwrap_or(crate::model::inputs::MAX_ARTICULATION_INPUT);
                 u[0] = b;
                 (-r, b)
             }
@@ -279,7 +279,7 @@ impl Setup {
     /// pair (mode B: `|Y_1| ≥ R` or `|β| ≥ 89°`) is an evaluation failure.
     pub fn decode(&self, u: &Vector) -> Result<Config, EvalFailure> {
         if let Mode::Radius(r) = self.mode
-            && !(u[1].abs() < r && u[0].abs() < super::inputs::MAX_ARTICULATION_INPUT)
+            && !(u[1].abs() < r && u[0].abs() < crate::model::inputs::MAX_ARTICULATION_INPUT)
         {
             return Err(EvalFailure::Geometry);
         }
@@ -464,9 +464,9 @@ impl Setup {
             && self.eliminate
             && self.fixed.iter().all(|f| matches!(f, Some(Ok(_))))
             && self.units.iter().all(|u| {
-                let coulomb = matches!(u.law, super::friction::Law::Coulomb { .. });
+                let coulomb = matches!(u.law, crate::model::physics::friction::Law::Coulomb { .. });
                 (coulomb && u.quadrature.is_none() || !coulomb && self.approximate_jacobian)
-                    && u.sinkage_mode == super::inputs::SinkageMode::Mean
+                    && u.sinkage_mode == crate::model::inputs::SinkageMode::Mean
             })
     }
 
@@ -497,16 +497,20 @@ impl Setup {
                 let idx = 2 * k + i;
                 // Coulomb-equivalent μ (exact for Coulomb; the fully mobilised limit otherwise).
                 let mu = match um.law {
-                    super::friction::Law::Coulomb { mu } | super::friction::Law::Fjh { mu, .. } => {
-                        mu
-                    }
-                    super::friction::Law::Mcjh { c, tan_phi, .. } => {
+                    crate::model::physics::friction::Law::Coulomb { mu }
+                    | crate::model::physics::friction::Law::Fjh { mu, .. } => mu,
+                    crate::model::physics::friction::Law::Mcjh { c, tan_phi, .. } => {
                         tan_phi + c / st.pressure[i].mean(um.width)
                     }
                 };
                 let xi = xk + cfg.lambda[idx];
                 let [_, gx, gd] =
-                    super::friction::closed_form::coulomb_with_gradient(&st.patch[i], mu, xi, yk);
+                    crate::model::physics::friction::closed_form::coulomb_with_gradient(
+                        &st.patch[i],
+                        mu,
+                        xi,
+                        yk,
+                    );
                 let (mut dfb, mut dmb) = (0.0, 0.0);
                 let [lo, hi] = st.patch[i].y;
                 if um.bulldozing && yk > lo && yk < hi {

@@ -1,16 +1,16 @@
 //! One steady slope-steering solve: pre-checks, Newton with continuation, classification
 //! (spec §5.5–5.6) and the outputs of spec §6.
 
-use super::equilibrium::{Config, Eval, EvalFailure, Mode, Setup};
-use super::error::ModelError;
-use super::friction::quadrature::Resolution;
-use super::hydraulics;
-use super::inputs::{Closure, GRAVITY, Problem, ShearLaw, Steer, Turn};
-use super::kinematics::{self, cg_acceleration, point_velocity, rot, to_world};
-use super::loads::{self, Contact, LoadFailure, Pressure, UnitLoads};
-use super::newton::{self, NewtonConfig, Report, Termination, Vector};
-use super::output::*;
-use super::track;
+use crate::model::error::ModelError;
+use crate::model::inputs::{Closure, GRAVITY, Problem, ShearLaw, Steer, Turn};
+use crate::model::output::*;
+use crate::model::physics::friction::quadrature::Resolution;
+use crate::model::physics::hydraulics;
+use crate::model::physics::kinematics::{self, cg_acceleration, point_velocity, rot, to_world};
+use crate::model::physics::loads::{self, Contact, LoadFailure, Pressure, UnitLoads};
+use crate::model::physics::track;
+use crate::model::solver::equilibrium::{Config, Eval, EvalFailure, Mode, Setup};
+use crate::model::solver::newton::{self, NewtonConfig, Report, Termination, Vector};
 
 /// Factor on the kinematic radius beyond which a converged turn counts as sliding (spec §5.6,
 /// a [D] choice).
@@ -26,7 +26,7 @@ pub struct SolveOptions {
     /// Allow continuation in slope and articulation when the direct solve fails (spec §5.5(4)).
     pub continuation: bool,
     /// Stop early (an `Err(ModelError::Cancelled)`) once this is cancelled (issue 10).
-    pub cancel: Option<super::cancel::Cancel>,
+    pub cancel: Option<crate::model::solver::cancel::Cancel>,
 }
 
 impl SolveOptions {
@@ -648,9 +648,12 @@ fn build(
                         Some(e) => e.states[k].sinkage[i],
                         None => {
                             let soil = &p.terrain.soil;
-                            let k_eq =
-                                super::soil::equivalent_modulus(soil, um.width, q.contact_length());
-                            super::soil::sinkage(soil, k_eq, q.mean(um.width))
+                            let k_eq = crate::model::physics::soil::equivalent_modulus(
+                                soil,
+                                um.width,
+                                q.contact_length(),
+                            );
+                            crate::model::physics::soil::sinkage(soil, k_eq, q.mean(um.width))
                         }
                     };
                     tracks[2 * k + i].pressure = Some(TrackPressure {

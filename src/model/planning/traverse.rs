@@ -6,11 +6,11 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::error::ModelError;
-use super::inputs::{Problem, Steer};
-use super::newton::Termination;
-use super::output::{Margins, Solution, Status, Warning};
-use super::solve::{SolveOptions, WarmStart, solve_with};
+use crate::model::error::ModelError;
+use crate::model::inputs::{Problem, Steer};
+use crate::model::output::{Margins, Solution, Status, Warning};
+use crate::model::solver::newton::Termination;
+use crate::model::solver::solve::{SolveOptions, WarmStart, solve_with};
 
 /// The answer for one cell: a summary of its [`Solution`] for a planner.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,7 +52,7 @@ impl Verdict {
             steering_pressure: sol.vehicle.hydraulics.map(|h| h.pressure),
             total_tractive_force: sol.vehicle.total_tractive_force,
             drive_power: sol.vehicle.drive_power,
-            weight: (v.front.mass + v.rear.mass) * super::inputs::GRAVITY,
+            weight: (v.front.mass + v.rear.mass) * crate::model::inputs::GRAVITY,
             warm_start_cell: None,
         }
     }

@@ -1,0 +1,731 @@
+//! Protobuf ↔ api.md conversions, in one place. Requests become the api.md JSON shape (only
+//! the fields that were set) and go through the very same preset merge and validation as HTTP,
+//! so both transports accept and reject the same inputs with the same field paths. Responses
+//! are copied field by field from the wire DTOs, which carry the same names. Proto enums map to
+//! wire names through their own generated names (`TURN_LEFT` → `left`), never by position.
+
+use serde_json::{Map, Value, json};
+
+use crate::api::error::ApiError;
+use crate::pb;
+use crate::wire::batch::CellOut;
+use crate::wire::costgrid::costgrid_header;
+use crate::wire::envelope::EnvelopeResponse;
+use crate::wire::response::{SolveResponse, TrackOut, UnitOut};
+use crate::wire::setup::limiting_name;
+use crate::wire::{ErrorKind, WireError};
+
+macro_rules! put {
+    ($map:expr, $src:expr, [$($f:ident),* $(,)?]) => {
+        $( if let Some(x) = $src.$f { $map.insert(stringify!($f).into(), wire_value(x)); } )*
+    };
+}
+
+/// A protobuf value as JSON for the wire parser. JSON has no NaN or infinity (`json!` would make
+/// them `null`, which the parser then reports as a missing field): they go over as their text,
+/// so the parser names the field and says it wants a number (issue 10).
+fn wire_value<T: serde::Serialize + std::fmt::Debug>(x: T) -> Value {
+    match serde_json::to_value(&x) {
+        Ok(Value::Null) | Err(_) => Value::String(format!("{x:?}")),
+        Ok(v) => v,
+    }
+}
+
+/// [`wire_value`] of each element.
+fn wire_values<T: serde::Serialize + std::fmt::Debug + Copy>(xs: &[T]) -> Value {
+    Value::Array(xs.iter().map(|x| wire_value(*x)).collect())
+}
+
+fn obj(m: Map<String, Value>) -> Value {
+    Value::Object(m)
+}
+
+fn unit(u: &pb::Unit) -> Value {
+    let mut m = Map::new();
+    put!(
+        m,
+        u,
+        [
+            mass_kg,
+            yaw_inertia_kg_m2,
+            cg_height_m,
+            cg_lateral_offset_m,
+            cg_longitudinal_offset_m,
+            joint_distance_m
+        ]
+    );
+    obj(m)
+}
+
+/// A generated proto enum whose value names are `PREFIX` + the wire name in upper case
+/// (`TURN_LEFT` for `left`), with `PREFIX` + `UNSPECIFIED` at 0.
+trait WireEnum: TryFrom<i32> {
+    const PREFIX: &'static str;
+    fn proto_name(&self) -> &'static str;
+}
+
+macro_rules! wire_enums {
+    ($($t:ty => $prefix:literal),* $(,)?) => {
+        $(impl WireEnum for $t {
+            const PREFIX: &'static str = $prefix;
+            fn proto_name(&self) -> &'static str {
+                self.as_str_name()
+            }
+        })*
+    };
+}
+
+wire_enums!(
+    pb::Turn => "TURN_",
+    pb::Closure => "CLOSURE_",
+    pb::ShearLaw => "SHEAR_LAW_",
+    pb::AzimuthMode => "AZIMUTH_MODE_",
+    pb::SinkageMode => "SINKAGE_MODE_",
+    pb::SamplingMethod => "SAMPLING_METHOD_",
+    pb::EnvelopeQuantity => "ENVELOPE_QUANTITY_",
+);
+
+/// The wire name of proto enum value `v` of `E` (`None` for UNSPECIFIED: take the preset's or
+/// the default); an unknown number is an error naming `field`.
+fn enum_name<E: WireEnum>(field: &str, v: i32) -> Result<Option<String>, WireError> {
+    let unknown = || WireError::field(field, format!("unknown enumeration value {v}"));
+    let e = E::try_from(v).map_err(|_| unknown())?;
+    let name = e.proto_name().strip_prefix(E::PREFIX).ok_or_else(unknown)?;
+    Ok((name != "UNSPECIFIED").then(|| name.to_ascii_lowercase()))
+}
+
+/// A protobuf SolveRequest built from preset names and a mode-A operating point (for clients:
+/// the load generator, examples, tests).
+pub fn preset_request(
+    vehicle: &str,
+    soil: &str,
+    model: &str,
+    slope_deg: f64,
+    heading_deg: f64,
+    articulation_deg: f64,
+) -> pb::SolveRequest {
+    pb::SolveRequest {
+        vehicle: Some(pb::Vehicle {
+            preset: Some(vehicle.into()),
+            ..Default::default()
+        }),
+        terrain: Some(pb::Terrain {
+            slope_deg: Some(slope_deg),
+            soil: Some(pb::Soil {
+                preset: Some(soil.into()),
+                ..Default::default()
+            }),
+        }),
+        operating_point: Some(pb::OperatingPoint {
+            heading_deg: Some(heading_deg),
+            articulation_deg: Some(articulation_deg),
+            ..Default::default()
+        }),
+        model: Some(pb::Model {
+            preset: Some(model.into()),
+            ..Default::default()
+        }),
+    }
+}
+
+/// A protobuf SolveRequest as api.md JSON (only the fields that were given).
+pub fn request_json(r: &pb::SolveRequest) -> Result<Value, WireError> {
+    let mut root = Map::new();
+    if let Some(v) = &r.vehicle {
+        let mut m = Map::new();
+        if let Some(p) = &v.preset {
+            m.insert("preset".into(), json!(p));
+        }
+        if let Some(u) = &v.front {
+            m.insert("front".into(), unit(u));
+        }
+        if let Some(u) = &v.rear {
+            m.insert("rear".into(), unit(u));
+        }
+        if let Some(t) = &v.track {
+            let mut x = Map::new();
+            put!(
+                x,
+                t,
+                [
+                    contact_length_m,
+                    width_m,
+                    gauge_m,
+                    sprocket_radius_m,
+                    internal_resistance_coefficient
+                ]
+            );
+            m.insert("track".into(), obj(x));
+        }
+        if let Some(j) = &v.joint {
+            let mut x = Map::new();
+            put!(x, j, [height_m, max_articulation_deg]);
+            m.insert("joint".into(), obj(x));
+        }
+        if let Some(s) = &v.steering {
+            let mut x = Map::new();
+            put!(
+                x,
+                s,
+                [
+                    bore_m,
+                    rod_m,
+                    max_pressure_pa,
+                    anchor_lateral_m,
+                    anchor_front_m,
+                    anchor_rear_m
+                ]
+            );
+            m.insert("steering".into(), obj(x));
+        }
+        root.insert("vehicle".into(), obj(m));
+    }
+    if let Some(t) = &r.terrain {
+        let mut m = Map::new();
+        put!(m, t, [slope_deg]);
+        if let Some(s) = &t.soil {
+            let mut x = Map::new();
+            if let Some(p) = &s.preset {
+                x.insert("preset".into(), json!(p));
+            }
+            put!(
+                x,
+                s,
+                [
+                    n,
+                    kc,
+                    kphi,
+                    cohesion_pa,
+                    friction_angle_deg,
+                    shear_modulus_m,
+                    unit_weight_n_per_m3,
+                    shoe_friction_angle_deg,
+                    track_friction_coefficient,
+                    rigid
+                ]
+            );
+            m.insert("soil".into(), obj(x));
+        }
+        root.insert("terrain".into(), obj(m));
+    }
+    if let Some(o) = &r.operating_point {
+        let mut m = Map::new();
+        put!(
+            m,
+            o,
+            [
+                heading_deg,
+                articulation_deg,
+                radius_m,
+                speed_m_per_s,
+                acceleration_m_per_s2
+            ]
+        );
+        if let Some(t) = enum_name::<pb::Turn>("operating_point.turn", o.turn)? {
+            m.insert("turn".into(), json!(t));
+        }
+        root.insert("operating_point".into(), obj(m));
+    }
+    if let Some(md) = &r.model {
+        let mut m = Map::new();
+        if let Some(p) = &md.preset {
+            m.insert("preset".into(), json!(p));
+        }
+        let enums = [
+            (
+                "closure",
+                enum_name::<pb::Closure>("model.closure", md.closure)?,
+            ),
+            (
+                "shear_law",
+                enum_name::<pb::ShearLaw>("model.shear_law", md.shear_law)?,
+            ),
+            (
+                "azimuth_mode",
+                enum_name::<pb::AzimuthMode>("model.azimuth_mode", md.azimuth_mode)?,
+            ),
+            (
+                "sinkage_mode",
+                enum_name::<pb::SinkageMode>("model.sinkage_mode", md.sinkage_mode)?,
+            ),
+        ];
+        for (name, x) in enums {
+            if let Some(x) = x {
+                m.insert(name.into(), json!(x));
+            }
+        }
+        put!(
+            m,
+            md,
+            [bulldozing, compaction, centripetal, joint_load_transfer]
+        );
+        if !md.prescribed_ratios.is_empty() {
+            m.insert(
+                "prescribed_ratios".into(),
+                wire_values(&md.prescribed_ratios),
+            );
+        }
+        root.insert("model".into(), obj(m));
+    }
+    Ok(obj(root))
+}
+
+macro_rules! copy {
+    ($src:expr, $($ty:ident)::+ { $($f:ident),* $(,)? } $(, $extra:ident : $val:expr)*) => {
+        $($ty)::+ { $($f: $src.$f.clone(),)* $($extra: $val,)* }
+    };
+}
+
+fn unit_out(u: &UnitOut) -> pb::UnitResult {
+    copy!(u, pb::UnitResult {
+        unit, normal_load_n, pressure_center_lateral_m, pressure_center_longitudinal_m, radius_m,
+        ic_longitudinal_offset_m, turning_centre_lateral_m, side_slip_deg, pressure_style,
+        gravity_force_lateral_n, gravity_force_longitudinal_n, gravity_force_normal_n,
+        inertial_force_lateral_n, inertial_force_longitudinal_n, inertial_moment_n_m,
+    }, cg_velocity_world_m_per_s: u.cg_velocity_world_m_per_s.map(|a| a.to_vec()).unwrap_or_default(),
+       cg_acceleration_world_m_per_s2: u.cg_acceleration_world_m_per_s2.map(|a| a.to_vec()).unwrap_or_default())
+}
+
+fn track_out(t: &TrackOut) -> pb::TrackResult {
+    copy!(
+        t,
+        pb::TrackResult {
+            track,
+            vertical_load_n,
+            load_offset_m,
+            front_pressure_pa,
+            rear_pressure_pa,
+            contact_length_m,
+            contact,
+            ic_lateral_offset_m,
+            ic_longitudinal_offset_m,
+            belt_speed_m_per_s,
+            slip,
+            wong_slip,
+            sinkage_m,
+            lateral_force_n,
+            longitudinal_force_n,
+            bulldozing_force_n,
+            bulldozing_moment_n_m,
+            compaction_resistance_n,
+            resisting_moment_n_m,
+            internal_resistance_n,
+            tractive_force_n,
+            driving_moment_n_m,
+            sprocket_torque_n_m,
+            yaw_moment_n_m,
+            centre_moment_n_m,
+            paper41_moment_n_m,
+            friction_utilisation,
+        }
+    )
+}
+
+/// The protobuf SolveResponse of a wire SolveResponse (same names, same numbers).
+pub fn response_pb(r: &SolveResponse) -> pb::SolveResponse {
+    let v = &r.vehicle;
+    pb::SolveResponse {
+        status: r.status.clone(),
+        feasible: r.feasible,
+        warnings: r.warnings.clone(),
+        model_version: r.model_version.clone(),
+        vehicle: Some(copy!(
+            v,
+            pb::VehicleResult {
+                radius_m,
+                rear_radius_m,
+                joint_radius_m,
+                kinematic_radius_m,
+                kinematic_articulation_deg,
+                understeer_ratio,
+                articulation_deg,
+                yaw_rate_rad_per_s,
+                yaw_acceleration_rad_per_s2,
+                joint_force_lateral_n,
+                joint_force_longitudinal_n,
+                joint_force_rear_lateral_n,
+                joint_force_rear_longitudinal_n,
+                pin_force_lateral_n,
+                pin_force_longitudinal_n,
+                steering_moment_n_m,
+                steering_pressure_pa,
+                steering_direction,
+                steering_capacity_turn_n_m,
+                steering_capacity_counter_n_m,
+                inner_cylinder_length_m,
+                outer_cylinder_length_m,
+                inner_cylinder_arm_m,
+                outer_cylinder_arm_m,
+                total_tractive_force_n,
+                drive_power_w,
+            }
+        )),
+        units: r.units.iter().map(unit_out).collect(),
+        tracks: r.tracks.iter().map(track_out).collect(),
+        margins: Some(copy!(
+            r.margins,
+            pb::Margins {
+                min_load_ratio,
+                pitch_margin_m,
+                lateral_reserve_m,
+                friction_reserve,
+                pressure_margin_pa,
+                slope_friction_margin,
+            }
+        )),
+        solver: Some(copy!(
+            r.solver,
+            pb::SolverInfo {
+                iterations,
+                evaluations,
+                residual_inf,
+                balance_check_n,
+                termination,
+                continuation_stages,
+                continuation_slope_deg,
+            }
+        )),
+    }
+}
+
+/// The shared `vehicle`, `terrain` and `model` of a request as api.md JSON.
+pub(super) fn setup_json(
+    vehicle: &Option<pb::Vehicle>,
+    terrain: &Option<pb::Terrain>,
+    model: &Option<pb::Model>,
+) -> Result<Map<String, Value>, WireError> {
+    let v = request_json(&pb::SolveRequest {
+        vehicle: vehicle.clone(),
+        terrain: terrain.clone(),
+        operating_point: None,
+        model: model.clone(),
+    })?;
+    match v {
+        Value::Object(m) => Ok(m),
+        _ => Ok(Map::new()),
+    }
+}
+
+fn turn_json(m: &mut Map<String, Value>, field: &str, turn: i32) -> Result<(), WireError> {
+    if let Some(t) = enum_name::<pb::Turn>(field, turn)? {
+        m.insert("turn".into(), json!(t));
+    }
+    Ok(())
+}
+
+pub(super) fn cells_json(cells: &[pb::Cell], first: usize) -> Result<Value, WireError> {
+    let mut out = Vec::with_capacity(cells.len());
+    for (k, c) in cells.iter().enumerate() {
+        let mut m = Map::new();
+        put!(
+            m,
+            c,
+            [
+                slope_deg,
+                heading_deg,
+                articulation_deg,
+                radius_m,
+                speed_m_per_s,
+                acceleration_m_per_s2
+            ]
+        );
+        turn_json(&mut m, &format!("cells[{}].turn", first + k), c.turn)?;
+        out.push(obj(m));
+    }
+    Ok(Value::Array(out))
+}
+
+pub(super) fn uncertainty_json(u: &pb::SoilUncertainty) -> Result<Value, WireError> {
+    let mut params = Map::new();
+    for (name, d) in &u.parameters {
+        let mut m = Map::new();
+        put!(m, d, [min, max, mean, sd]);
+        params.insert(name.clone(), obj(m));
+    }
+    let mut m = Map::new();
+    if let Some(x) = enum_name::<pb::SamplingMethod>("soil_uncertainty.method", u.method)? {
+        m.insert("method".into(), json!(x));
+    }
+    m.insert("samples".into(), json!(u.samples));
+    m.insert("seed".into(), json!(u.seed));
+    m.insert("parameters".into(), obj(params));
+    Ok(obj(m))
+}
+
+/// A protobuf TraversabilityRequest as api.md JSON.
+pub fn traversability_json(r: &pb::TraversabilityRequest) -> Result<Value, WireError> {
+    let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
+    m.insert("cells".into(), cells_json(&r.cells, 0)?);
+    if let Some(u) = &r.soil_uncertainty {
+        m.insert("soil_uncertainty".into(), uncertainty_json(u)?);
+    }
+    Ok(obj(m))
+}
+
+fn grid_json(g: &pb::Grid) -> Value {
+    json!({ "from": g.from, "to": g.to, "step": g.step })
+}
+
+/// The steer input, speed, acceleration, turn and heading grid shared by the envelope and
+/// cost-layer requests, as top-level api.md JSON keys.
+#[allow(clippy::too_many_arguments)]
+fn steer_json(
+    m: &mut Map<String, Value>,
+    articulation_deg: Option<f64>,
+    radius_m: Option<f64>,
+    speed_m_per_s: Option<f64>,
+    acceleration_m_per_s2: Option<f64>,
+    turn: i32,
+    headings: &Option<pb::Grid>,
+) -> Result<(), WireError> {
+    for (k, v) in [
+        ("articulation_deg", articulation_deg),
+        ("radius_m", radius_m),
+        ("speed_m_per_s", speed_m_per_s),
+        ("acceleration_m_per_s2", acceleration_m_per_s2),
+    ] {
+        if let Some(x) = v {
+            m.insert(k.into(), json!(x));
+        }
+    }
+    turn_json(m, "turn", turn)?;
+    if let Some(g) = headings {
+        m.insert("headings".into(), grid_json(g));
+    }
+    Ok(())
+}
+
+/// A protobuf EnvelopeRequest as api.md JSON.
+pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, WireError> {
+    let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
+    steer_json(
+        &mut m,
+        r.articulation_deg,
+        r.radius_m,
+        r.speed_m_per_s,
+        r.acceleration_m_per_s2,
+        r.turn,
+        &r.headings,
+    )?;
+    if let Some(q) = enum_name::<pb::EnvelopeQuantity>("quantity", r.quantity)? {
+        m.insert("quantity".into(), json!(q));
+    }
+    if !r.radius_range_m.is_empty() {
+        m.insert("radius_range_m".into(), wire_values(&r.radius_range_m));
+    }
+    Ok(obj(m))
+}
+
+/// A protobuf CostLayerRequest as api.md JSON.
+pub fn cost_layer_json(r: &pb::CostLayerRequest) -> Result<Value, WireError> {
+    let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
+    steer_json(
+        &mut m,
+        r.articulation_deg,
+        r.radius_m,
+        r.speed_m_per_s,
+        r.acceleration_m_per_s2,
+        r.turn,
+        &r.headings,
+    )?;
+    if let Some(g) = &r.slopes {
+        m.insert("slopes".into(), grid_json(g));
+    }
+    if let Some(c) = &r.cost {
+        m.insert("cost".into(), json!(c));
+    }
+    Ok(obj(m))
+}
+
+fn u32_of(x: usize) -> u32 {
+    u32::try_from(x).unwrap_or(u32::MAX)
+}
+
+/// The protobuf CellVerdict of a wire cell.
+pub fn cell_pb(c: &CellOut) -> pb::CellVerdict {
+    let m = &c.margins;
+    pb::CellVerdict {
+        index: u32_of(c.index),
+        feasible: c.feasible,
+        status: c.status.clone(),
+        limiting_factor: c.limiting_factor.clone(),
+        warnings: c.warnings.clone(),
+        margins: Some(copy!(
+            m,
+            pb::Margins {
+                min_load_ratio,
+                pitch_margin_m,
+                lateral_reserve_m,
+                friction_reserve,
+                pressure_margin_pa,
+                slope_friction_margin,
+            }
+        )),
+        steering_pressure_pa: c.steering_pressure_pa,
+        total_tractive_force_n: c.total_tractive_force_n,
+        drive_power_w: c.drive_power_w,
+        traction_effort: c.traction_effort,
+        warm_start_cell: c.warm_start_cell.map(u32_of),
+        probability_feasible: c.probability_feasible,
+        probability_interval: c
+            .probability_interval
+            .map(|i| i.to_vec())
+            .unwrap_or_default(),
+        samples: c.samples.map(u32_of),
+        sample_statuses: c
+            .sample_statuses
+            .iter()
+            .flatten()
+            .map(|(k, v)| (k.clone(), u32_of(*v)))
+            .collect(),
+    }
+}
+
+/// The protobuf EnvelopeResponse of a wire one.
+pub fn envelope_pb(r: &EnvelopeResponse) -> pb::EnvelopeResponse {
+    let bands = |b: &Option<Vec<[f64; 2]>>| {
+        b.iter()
+            .flatten()
+            .map(|[a, b]| pb::Band { from: *a, to: *b })
+            .collect()
+    };
+    pb::EnvelopeResponse {
+        quantity: match r.quantity {
+            crate::wire::envelope::Quantity::MaxSlope => "max_slope".into(),
+            crate::wire::envelope::Quantity::MinRadius => "min_radius".into(),
+        },
+        points: r
+            .points
+            .iter()
+            .map(|p| pb::EnvelopePoint {
+                heading_deg: p.heading_deg,
+                max_slope_deg: p.max_slope_deg,
+                min_radius_m: p.min_radius_m,
+                articulation_deg: p.articulation_deg,
+                limiting_factor: p.limiting_factor.clone(),
+                non_monotonic: p.non_monotonic,
+                feasible_slope_bands_deg: bands(&p.feasible_slope_bands_deg),
+                feasible_radius_bands_m: bands(&p.feasible_radius_bands_m),
+                solves: u32_of(p.solves),
+            })
+            .collect(),
+    }
+}
+
+/// The answer to a solve as protobuf.
+pub fn solution_pb(sol: &crate::model::Solution) -> pb::SolveResponse {
+    response_pb(&SolveResponse::from(sol))
+}
+
+/// A protobuf SweepRequest as api.md JSON: the base request's fields plus `sweep`.
+pub fn sweep_json(r: pb::SweepRequest) -> Result<Value, WireError> {
+    let mut v = request_json(&r.base.unwrap_or_default())?;
+    let spec = r.sweep.unwrap_or_default();
+    let mut s = Map::new();
+    s.insert("parameter".into(), json!(spec.parameter));
+    put!(s, spec, [from, to, step]);
+    if !spec.values.is_empty() {
+        s.insert("values".into(), json!(spec.values));
+    } else if !spec.preset_values.is_empty() {
+        s.insert("values".into(), json!(spec.preset_values));
+    }
+    if let Value::Object(m) = &mut v {
+        m.insert("sweep".into(), obj(s));
+    }
+    Ok(v)
+}
+
+/// One sweep point as protobuf: its index, its value (a number or a preset name) and answer.
+pub fn sweep_point_pb(
+    index: u32,
+    value: &Value,
+    sol: &crate::model::Solution,
+) -> Result<pb::SweepPoint, ApiError> {
+    let value = match value {
+        Value::String(s) => pb::sweep_point::Value::Preset(s.clone()),
+        other => match other.as_f64() {
+            Some(x) => pb::sweep_point::Value::Number(x),
+            None => {
+                return Err(ApiError::new(
+                    ErrorKind::Internal,
+                    format!("sweep value {other} is neither a number nor a preset"),
+                ));
+            }
+        },
+    };
+    Ok(pb::SweepPoint {
+        index,
+        value: Some(value),
+        result: Some(solution_pb(sol)),
+    })
+}
+
+/// A cost layer as protobuf: the JSON header, float32 costs (NaN = lethal) and limiting factors.
+pub fn cost_layer_pb(
+    req: &crate::wire::costgrid::ParsedCostGrid,
+    g: &crate::model::planning::costgrid::CostGrid,
+) -> pb::CostLayerResponse {
+    pb::CostLayerResponse {
+        header_json: costgrid_header(req, g).to_string(),
+        costs: g
+            .costs
+            .iter()
+            .map(|c| c.map_or(f32::NAN, |x| x as f32))
+            .collect(),
+        limiting_factors: g
+            .cells
+            .iter()
+            .map(|v| limiting_name(v.limiting_factor).to_string())
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every value of every proto enum maps to its wire name by its own generated name, so a
+    /// reordered or extended enum cannot silently mean something else.
+    #[test]
+    fn proto_enums_map_by_name() {
+        fn all<E: WireEnum>(field: &str) -> Vec<String> {
+            (1..)
+                .map_while(|v| E::try_from(v).ok().map(|_| v))
+                .map(|v| enum_name::<E>(field, v).unwrap().expect("specified"))
+                .collect()
+        }
+        assert_eq!(all::<pb::Turn>("t"), ["left", "right"]);
+        assert_eq!(
+            all::<pb::Closure>("c"),
+            ["lock", "diff", "slip", "prescribed"]
+        );
+        assert_eq!(all::<pb::ShearLaw>("s"), ["coulomb", "fjh", "mcjh"]);
+        assert_eq!(all::<pb::AzimuthMode>("a"), ["exact", "paper"]);
+        assert_eq!(all::<pb::SinkageMode>("k"), ["mean", "local"]);
+        assert_eq!(
+            all::<pb::SamplingMethod>("m"),
+            ["latin_hypercube", "monte_carlo"]
+        );
+        assert_eq!(
+            all::<pb::EnvelopeQuantity>("q"),
+            ["max_slope", "min_radius"]
+        );
+        assert_eq!(enum_name::<pb::Turn>("t", 0).unwrap(), None);
+        let e = enum_name::<pb::Closure>("model.closure", 99).unwrap_err();
+        assert!(format!("{e:?}").contains("model.closure"), "{e:?}");
+        // The wire names are the ones the JSON parser takes.
+        for c in all::<pb::Closure>("c") {
+            let mut r = json!({
+                "vehicle": { "preset": "bv206_class" },
+                "terrain": { "slope_deg": 5, "soil": { "preset": "dry_sand" } },
+                "operating_point": { "heading_deg": 0, "articulation_deg": 20 },
+                "model": { "preset": "paper", "closure": c },
+            });
+            if c == "prescribed" {
+                r["model"]["prescribed_ratios"] = json!([1.0, 1.0, 1.0]);
+            }
+            crate::wire::request::parse_solve_request(r.to_string().as_bytes())
+                .unwrap_or_else(|e| panic!("{c}: {e:?}"));
+        }
+    }
+}

@@ -1,0 +1,414 @@
+//! gRPC transport (tonic): the generated `Slopesteer` service over the same [`Service`]. Each
+//! method decodes through [`convert`], calls the service, and encodes through [`convert`].
+
+pub mod convert;
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use futures::StreamExt;
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::{Request, Response, Status};
+
+pub use convert::*;
+
+use super::error::ApiError;
+use super::{Service, with_deadline};
+use crate::pb;
+use crate::wire::batch::{parse_cells, parse_traversability_setup, parse_traversability_value};
+use crate::wire::costgrid::parse_costgrid_value;
+use crate::wire::envelope::{envelope_response, parse_envelope_value};
+use crate::wire::request::{preset_json, preset_names};
+use crate::wire::sweep::parse_sweep_value;
+use crate::wire::{ErrorKind, WireError};
+
+/// Parses the `grpc-timeout` header (`<digits><H|M|S|m|u|n>`, gRPC over HTTP/2 spec). Written by
+/// hand: tonic parses it only inside its own transport, which the one-port router bypasses.
+pub fn grpc_timeout(md: &tonic::metadata::MetadataMap) -> Option<Duration> {
+    let v = md.get("grpc-timeout")?.to_str().ok()?;
+    let (digits, unit) = v.split_at(v.len().checked_sub(1)?);
+    let n: u64 = digits.parse().ok()?;
+    Some(match unit {
+        "H" => Duration::from_secs(n.saturating_mul(3600)),
+        "M" => Duration::from_secs(n.saturating_mul(60)),
+        "S" => Duration::from_secs(n),
+        "m" => Duration::from_millis(n),
+        "u" => Duration::from_micros(n),
+        "n" => Duration::from_nanos(n),
+        _ => return None,
+    })
+}
+
+/// The gRPC service.
+#[derive(Debug, Clone)]
+pub struct Grpc {
+    svc: Arc<Service>,
+}
+
+impl Grpc {
+    /// Wraps the shared service.
+    pub fn new(svc: Arc<Service>) -> Self {
+        Grpc { svc }
+    }
+
+    /// The request's deadline, from its arrival: `grpc-timeout` when set, else the service's.
+    fn deadline<T>(&self, r: &Request<T>) -> Duration {
+        let arrival = r.extensions().get::<super::Arrival>().copied();
+        match grpc_timeout(r.metadata()) {
+            Some(t) => arrival.map_or(t, |a| t.saturating_sub(a.0.elapsed())),
+            None => self.svc.deadline_from(arrival),
+        }
+    }
+}
+
+fn status(e: impl Into<ApiError>) -> Status {
+    e.into().to_status()
+}
+
+#[tonic::async_trait]
+impl pb::slopesteer_server::Slopesteer for Grpc {
+    async fn solve(
+        &self,
+        req: Request<pb::SolveRequest>,
+    ) -> Result<Response<pb::SolveResponse>, Status> {
+        let deadline = self.deadline(&req);
+        let raw = prost::Message::encode_to_vec(req.get_ref());
+        // The same limit as the HTTP body of /v1/solve (the server's message limit is the
+        // batch routes' larger one).
+        let max = self.svc.config.max_body_bytes;
+        if raw.len() > max {
+            return Err(status(WireError::new(
+                ErrorKind::InvalidArgument,
+                format!("SolveRequest too large: {} bytes, at most {max}", raw.len()),
+            )));
+        }
+        let (answer, cache) = match self.svc.grpc_answer(&raw).await {
+            Some(a) => (a, super::CacheStatus::Hit),
+            None => {
+                self.svc.shed_early().map_err(status)?;
+                let v = request_json(req.get_ref()).map_err(status)?;
+                let problem = crate::wire::request::parse_solve_value(v).map_err(status)?;
+                let (sol, cache) = with_deadline(deadline, self.svc.solve(problem))
+                    .await
+                    .map_err(status)?;
+                let a = Arc::new(solution_pb(&sol.0));
+                self.svc.remember_grpc_answer(raw, a.clone()).await;
+                (a, cache)
+            }
+        };
+        let mut resp = Response::new((*answer).clone());
+        resp.metadata_mut()
+            .insert("x-cache", cache.as_str().parse().expect("ascii"));
+        Ok(resp)
+    }
+
+    type SweepStream = ReceiverStream<Result<pb::SweepPoint, Status>>;
+
+    async fn sweep(
+        &self,
+        req: Request<pb::SweepRequest>,
+    ) -> Result<Response<Self::SweepStream>, Status> {
+        let deadline = self.deadline(&req);
+        let r = req.into_inner();
+        let v = sweep_json(r).map_err(status)?;
+        let parsed = parse_sweep_value(v, self.svc.config.max_sweep_points).map_err(status)?;
+        let (tx, rx) = tokio::sync::mpsc::channel(64);
+        let svc = self.svc.clone();
+        tokio::spawn(async move {
+            let started = std::time::Instant::now();
+            let mut index = 0u32;
+            for chunk in parsed.points.chunks(crate::model::planning::sweep::CHUNK) {
+                let left = deadline.saturating_sub(started.elapsed());
+                let problems = chunk.iter().map(|p| p.problem).collect();
+                // A client that goes away cancels the chunk in flight (issue 10).
+                let solved = tokio::select! {
+                    r = with_deadline(left, svc.solve_points(problems)) => r,
+                    _ = tx.closed() => return,
+                };
+                match solved {
+                    Ok(solved) => {
+                        for (p, sol) in chunk.iter().zip(solved) {
+                            let msg = match sweep_point_pb(index, &p.value, &sol) {
+                                Ok(m) => m,
+                                Err(e) => {
+                                    let _ = tx.send(Err(status(e))).await;
+                                    return;
+                                }
+                            };
+                            index += 1;
+                            if tx.send(Ok(msg)).await.is_err() {
+                                return; // client went away
+                            }
+                        }
+                    }
+                    Err(e) => {
+                        let _ = tx.send(Err(e.to_status())).await;
+                        return;
+                    }
+                }
+            }
+        });
+        Ok(Response::new(ReceiverStream::new(rx)))
+    }
+
+    async fn traversability(
+        &self,
+        req: Request<pb::TraversabilityRequest>,
+    ) -> Result<Response<pb::TraversabilityResponse>, Status> {
+        let deadline = self.deadline(&req);
+        // The cell count is known before any parsing: a batch that would be shed costs nothing.
+        let mut permit = self
+            .svc
+            .reserve_cells(req.get_ref().cells.len(), 1)
+            .map_err(status)?;
+        let v = traversability_json(req.get_ref()).map_err(status)?;
+        let (parsed, ()) = parse_traversability_value(v, self.svc.config.max_batch_cells, |_| {
+            Ok::<(), WireError>(())
+        })
+        .map_err(status)?;
+        let per_cell = parsed
+            .setup
+            .uncertainty
+            .as_ref()
+            .map_or(1, |u| u.samples + 1);
+        self.svc
+            .grow_cells(&mut permit, parsed.cells.len(), per_cell)
+            .map_err(status)?;
+        let stream = self
+            .svc
+            .batch_stream(parsed.cells, parsed.setup.uncertainty, 0, permit);
+        let collect = async {
+            let mut cells = Vec::new();
+            futures::pin_mut!(stream);
+            while let Some(r) = stream.next().await {
+                let (first, chunk) = r?;
+                cells.extend(super::chunk_cells(first, &chunk).iter().map(cell_pb));
+            }
+            Ok::<_, ApiError>(cells)
+        };
+        let cells = with_deadline(deadline, collect).await.map_err(status)?;
+        Ok(Response::new(pb::TraversabilityResponse { cells }))
+    }
+
+    type TraversabilityStreamStream = ReceiverStream<Result<pb::CellVerdict, Status>>;
+
+    async fn traversability_stream(
+        &self,
+        req: Request<tonic::Streaming<pb::TraversabilityRequest>>,
+    ) -> Result<Response<Self::TraversabilityStreamStream>, Status> {
+        // The whole stream honours grpc-timeout when the client sets one; without it a planner
+        // may keep the stream open, bounded by the cell limit.
+        let deadline = grpc_timeout(req.metadata());
+        let mut inbound = req.into_inner();
+        let svc = self.svc.clone();
+        let stream_permit = svc.admit_stream().map_err(status)?;
+        let (tx, rx) = tokio::sync::mpsc::channel(256);
+        tokio::spawn(async move {
+            let _stream_permit = stream_permit;
+            let started = std::time::Instant::now();
+            let max = svc.config.max_batch_cells;
+            let mut setup = None;
+            let mut next = 0usize;
+            loop {
+                let msg = match deadline {
+                    Some(d) => {
+                        match tokio::time::timeout(
+                            d.saturating_sub(started.elapsed()),
+                            inbound.message(),
+                        )
+                        .await
+                        {
+                            Ok(m) => m,
+                            Err(_) => {
+                                super::metrics::deadline();
+                                let _ = tx
+                                    .send(Err(status(ApiError::new(
+                                        ErrorKind::DeadlineExceeded,
+                                        format!("stream not finished within {} ms", d.as_millis()),
+                                    ))))
+                                    .await;
+                                return;
+                            }
+                        }
+                    }
+                    None => inbound.message().await,
+                };
+                let msg = match msg {
+                    Ok(Some(m)) => m,
+                    Ok(None) => return,
+                    Err(e) => {
+                        let _ = tx.send(Err(e)).await;
+                        return;
+                    }
+                };
+                let fail = |e: WireError| status(e);
+                // Reserve the message's cells before parsing them (a shed message costs nothing).
+                let mut permit = match svc.reserve_cells(msg.cells.len(), 1) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        let _ = tx.send(Err(e.to_status())).await;
+                        return;
+                    }
+                };
+                let step = (|| {
+                    if setup.is_none() {
+                        let mut m = setup_json(&msg.vehicle, &msg.terrain, &msg.model)?;
+                        if let Some(u) = &msg.soil_uncertainty {
+                            m.insert("soil_uncertainty".into(), uncertainty_json(u)?);
+                        }
+                        setup = Some(parse_traversability_setup(m, 1, max)?);
+                    } else if msg.vehicle.is_some()
+                        || msg.terrain.is_some()
+                        || msg.model.is_some()
+                        || msg.soil_uncertainty.is_some()
+                    {
+                        return Err(WireError::field(
+                            "vehicle",
+                            "only the first message of a stream carries vehicle, terrain, model and soil_uncertainty",
+                        ));
+                    }
+                    let s = setup.as_ref().expect("set above");
+                    let per_cell = s.uncertainty.as_ref().map_or(1, |u| u.samples + 1);
+                    if (next + msg.cells.len()).saturating_mul(per_cell) > max {
+                        return Err(WireError::field(
+                            "cells",
+                            format!(
+                                "at most {max} cells (× (samples + 1) under uncertain soil) per stream"
+                            ),
+                        ));
+                    }
+                    let cells = parse_cells(&s.base, cells_json(&msg.cells, next)?, next)?;
+                    Ok((cells, s.uncertainty.clone()))
+                })();
+                drop(msg);
+                let (cells, uncertainty) = match step {
+                    Ok(x) => x,
+                    Err(e) => {
+                        let _ = tx.send(Err(fail(e))).await;
+                        return;
+                    }
+                };
+                let n = cells.len();
+                let per_cell = uncertainty.as_ref().map_or(1, |u| u.samples + 1);
+                if let Err(e) = svc.grow_cells(&mut permit, n, per_cell) {
+                    let _ = tx.send(Err(e.to_status())).await;
+                    return;
+                }
+                let chunks = svc.batch_stream(cells, uncertainty, next, permit);
+                futures::pin_mut!(chunks);
+                loop {
+                    // A client that goes away cancels the chunks in flight (issue 10).
+                    let r = tokio::select! {
+                        r = chunks.next() => r,
+                        _ = tx.closed() => return,
+                    };
+                    let Some(r) = r else { break };
+                    match r {
+                        Ok((first, chunk)) => {
+                            for c in super::chunk_cells(first, &chunk) {
+                                if tx.send(Ok(cell_pb(&c))).await.is_err() {
+                                    return; // client went away
+                                }
+                            }
+                        }
+                        Err(e) => {
+                            let _ = tx.send(Err(e.to_status())).await;
+                            return;
+                        }
+                    }
+                }
+                next += n;
+            }
+        });
+        Ok(Response::new(ReceiverStream::new(rx)))
+    }
+
+    async fn envelope(
+        &self,
+        req: Request<pb::EnvelopeRequest>,
+    ) -> Result<Response<pb::EnvelopeResponse>, Status> {
+        let deadline = self.deadline(&req);
+        let v = envelope_json(req.get_ref()).map_err(status)?;
+        let parsed = parse_envelope_value(v).map_err(status)?;
+        let headings = parsed.headings_rad();
+        let b = with_deadline(
+            deadline,
+            self.svc
+                .envelope(parsed.base, &headings, parsed.quantity, parsed.options),
+        )
+        .await
+        .map_err(status)?;
+        let r = envelope_response(parsed.quantity, &parsed.headings_deg, &b);
+        Ok(Response::new(envelope_pb(&r)))
+    }
+
+    async fn cost_layer(
+        &self,
+        req: Request<pb::CostLayerRequest>,
+    ) -> Result<Response<pb::CostLayerResponse>, Status> {
+        let deadline = self.deadline(&req);
+        let v = cost_layer_json(req.get_ref()).map_err(status)?;
+        let parsed = parse_costgrid_value(v, self.svc.config.max_batch_cells).map_err(status)?;
+        let g = with_deadline(
+            deadline,
+            self.svc.cost_grid(
+                parsed.base,
+                &parsed.headings_rad(),
+                parsed.slopes_rad(),
+                parsed.kind,
+            ),
+        )
+        .await
+        .map_err(status)?;
+        Ok(Response::new(cost_layer_pb(&parsed, &g)))
+    }
+
+    async fn list_presets(
+        &self,
+        req: Request<pb::ListPresetsRequest>,
+    ) -> Result<Response<pb::ListPresetsResponse>, Status> {
+        let kind = req.into_inner().kind;
+        let kinds: Vec<&str> = match kind.as_str() {
+            "" => vec!["vehicle", "soil", "model"],
+            "vehicle" | "soil" | "model" => vec![kind.as_str()],
+            _ => {
+                return Err(status(WireError::field(
+                    "kind",
+                    "must be vehicle, soil, model or empty",
+                )));
+            }
+        };
+        let mut presets = Vec::new();
+        for k in kinds {
+            for name in preset_names(k) {
+                let json = preset_json(k, name)
+                    .map(|v| v.to_string())
+                    .unwrap_or_default();
+                presets.push(pb::Preset {
+                    kind: k.into(),
+                    name: name.into(),
+                    json,
+                });
+            }
+        }
+        Ok(Response::new(pb::ListPresetsResponse { presets }))
+    }
+}
+
+/// tonic answers a message it cannot decode with INTERNAL and one over the size limit with
+/// OUT_OF_RANGE; both are the client's input, so they become INVALID_ARGUMENT, as the README's
+/// code table says (INTERNAL is for our bugs). Applied to every response by the observing
+/// middleware; touches only trailers-only responses (status in the headers), which is how tonic
+/// answers a request it could not decode.
+pub fn remap_decode_status(headers: &mut axum::http::HeaderMap) {
+    let code = headers.get("grpc-status").and_then(|v| v.to_str().ok());
+    let message = headers
+        .get("grpc-message")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("");
+    let decode = code == Some("13") && message.starts_with("failed%20to%20decode");
+    let size = code == Some("11") && message.contains("message%20length%20too%20large");
+    if decode || size {
+        headers.insert("grpc-status", axum::http::HeaderValue::from_static("3"));
+    }
+}

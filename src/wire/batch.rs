@@ -1,0 +1,325 @@
+//! Traversability batches: cells in, verdicts (or probabilities) out (api.md "Sweeps,
+//! traversability, envelope"; issue 4).
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value, json};
+
+use super::error::WireError;
+use super::request::{TurnDto, parse_json, typed};
+use super::response::{MarginsOut, fin, fino};
+use crate::model::planning::traverse::Verdict;
+use crate::model::planning::uncertain::{CellProbability, SoilUncertainty};
+use crate::model::{Problem, Steer, Turn};
+
+use super::setup::*;
+use super::uncertainty::parse_uncertainty;
+
+/// Default cap on the cells of one traversability request (and on `cells × (samples + 1)`).
+pub const DEFAULT_MAX_CELLS: usize = 100_000;
+
+/// One cell of a traversability request.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellDto {
+    /// Slope, degrees.
+    pub slope_deg: f64,
+    /// Heading from up-slope, degrees (modulo 360).
+    pub heading_deg: f64,
+    /// Mode A, degrees.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub articulation_deg: Option<f64>,
+    /// Mode B, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius_m: Option<f64>,
+    /// Default 2 m/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_m_per_s: Option<f64>,
+    /// Default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub acceleration_m_per_s2: Option<f64>,
+    /// Default left.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn: Option<TurnDto>,
+}
+
+/// The shared part of a traversability request (everything but the cells).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TraversabilitySetup {
+    /// Vehicle, soil and model (its slope and operating point are placeholders).
+    pub base: Problem,
+    /// Uncertain soil, when given.
+    pub uncertainty: Option<SoilUncertainty>,
+}
+
+/// A parsed, validated traversability request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParsedTraversability {
+    /// Shared setup.
+    pub setup: TraversabilitySetup,
+    /// One problem per cell, in request order.
+    pub cells: Vec<Problem>,
+}
+
+const TRAVERSE_KEYS: &str = "vehicle, terrain, model, cells, soil_uncertainty";
+
+/// Parses the shared setup of a traversability request object (no `cells` key expected;
+/// `cells` is the number of cells it will serve, for the sampling bound).
+pub fn parse_traversability_setup(
+    mut root: Map<String, Value>,
+    cells: usize,
+    max_cells: usize,
+) -> Result<TraversabilitySetup, WireError> {
+    no_terrain_slope(&root, "slopes are given per cell")?;
+    let uncertainty = root
+        .remove("soil_uncertainty")
+        .map(|u| parse_uncertainty(u, cells, max_cells))
+        .transpose()?;
+    let mut op = Map::new();
+    op.insert("heading_deg".into(), json!(0.0));
+    op.insert("articulation_deg".into(), json!(10.0));
+    let base = base_problem(root, 0.0, op, TRAVERSE_KEYS)?;
+    Ok(TraversabilitySetup { base, uncertainty })
+}
+
+/// The problems of a `cells` array; errors name `cells[i].…` with `first` added to `i`.
+pub fn parse_cells(base: &Problem, cells: Value, first: usize) -> Result<Vec<Problem>, WireError> {
+    let dtos: Vec<CellDto> = typed(cells).map_err(|e| {
+        // serde_path_to_error writes `[3].slope_deg`.
+        e.map_fields(|field| {
+            let f = field.trim_start_matches('.');
+            match f.strip_prefix('[').and_then(|r| r.split_once(']')) {
+                Some((i, rest)) => {
+                    let i = i.parse::<usize>().map_or(0, |i| i + first);
+                    format!("cells[{i}]{rest}")
+                }
+                None if f.is_empty() => "cells".into(),
+                None => format!("cells.{f}"),
+            }
+        })
+    })?;
+    let mut out = Vec::with_capacity(dtos.len());
+    for (k, c) in dtos.iter().enumerate() {
+        let i = k + first;
+        let at = format!("cells[{i}]");
+        let steer = match (c.articulation_deg, c.radius_m) {
+            (Some(b), None) => Steer::Articulation(b.to_radians()),
+            (None, Some(r)) => Steer::Radius(r),
+            _ => {
+                return Err(WireError::field(
+                    at,
+                    "exactly one of articulation_deg and radius_m is required",
+                ));
+            }
+        };
+        let mut p = *base;
+        p.terrain.slope = c.slope_deg.to_radians();
+        p.operating_point.heading = if c.heading_deg.is_finite() {
+            c.heading_deg.rem_euclid(360.0).to_radians()
+        } else {
+            c.heading_deg
+        };
+        p.operating_point.steer = steer;
+        p.operating_point.speed = c.speed_m_per_s.unwrap_or(2.0);
+        p.operating_point.acceleration = c.acceleration_m_per_s2.unwrap_or(0.0);
+        p.operating_point.turn = match c.turn.unwrap_or_default() {
+            TurnDto::Left => Turn::Left,
+            TurnDto::Right => Turn::Right,
+        };
+        p.validate()
+            .map_err(|e| rename(e.into(), &format!("{at}.slope_deg"), &at))?;
+        out.push(p);
+    }
+    Ok(out)
+}
+
+/// Parses a traversability request: `{ vehicle, terrain: { soil }, model, cells, soil_uncertainty? }`.
+pub fn parse_traversability_request(
+    text: &[u8],
+    max_cells: usize,
+) -> Result<ParsedTraversability, WireError> {
+    parse_traversability_admitted(text, max_cells, |_| Ok::<(), WireError>(())).map(|(p, ())| p)
+}
+
+/// [`parse_traversability_request`] that calls `admit` with the cell count as soon as it is
+/// known, before the cells are parsed into problems (the bulk of the memory): a batch that the
+/// service sheds costs only its JSON tree.
+pub fn parse_traversability_admitted<T, E: From<WireError>>(
+    text: &[u8],
+    max_cells: usize,
+    admit: impl FnOnce(usize) -> Result<T, E>,
+) -> Result<(ParsedTraversability, T), E> {
+    parse_traversability_value(parse_json(text)?, max_cells, admit)
+}
+
+/// [`parse_traversability_admitted`] of an already parsed JSON value.
+pub fn parse_traversability_value<T, E: From<WireError>>(
+    v: Value,
+    max_cells: usize,
+    admit: impl FnOnce(usize) -> Result<T, E>,
+) -> Result<(ParsedTraversability, T), E> {
+    let mut root = object(v)?;
+    let cells = root
+        .remove("cells")
+        .ok_or_else(|| WireError::field("cells", "missing field"))?;
+    let n = match &cells {
+        Value::Array(a) if a.is_empty() => {
+            return Err(WireError::field("cells", "must not be empty").into());
+        }
+        Value::Array(a) => a.len(),
+        _ => return Err(WireError::field("cells", "must be an array of cells").into()),
+    };
+    if n > max_cells {
+        return Err(WireError::field("cells", format!("at most {max_cells} cells")).into());
+    }
+    let admitted = admit(n)?;
+    let setup = parse_traversability_setup(root, n, max_cells)?;
+    let cells = parse_cells(&setup.base, cells, 0)?;
+    Ok((ParsedTraversability { setup, cells }, admitted))
+}
+
+/// One answered cell.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellOut {
+    /// Position in the request (or in the stream).
+    pub index: usize,
+    /// Feasible (at the mean soil when the soil is uncertain).
+    pub feasible: bool,
+    /// Status.
+    pub status: String,
+    /// `none` or the infeasible status.
+    pub limiting_factor: String,
+    /// Warnings.
+    pub warnings: Vec<String>,
+    /// Margins (spec §5.6).
+    pub margins: MarginsOut,
+    /// `p_req`, Pa.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steering_pressure_pa: Option<f64>,
+    /// `ΣF_T`, N (+ drive, − brake).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub total_tractive_force_n: Option<f64>,
+    /// `Σ F_T,i v_i`, W.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drive_power_w: Option<f64>,
+    /// `|ΣF_T| / W`, the cost-layer cost (feasible cells only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub traction_effort: Option<f64>,
+    /// Index of the neighbouring cell whose equilibrium started this one, when the cold solve
+    /// did not converge.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_start_cell: Option<usize>,
+    /// Uncertain soil: fraction of the samples that are feasible.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probability_feasible: Option<f64>,
+    /// Its 95 % Wilson interval.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probability_interval: Option<[f64; 2]>,
+    /// Samples solved.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<usize>,
+    /// Samples per status.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_statuses: Option<BTreeMap<String, usize>>,
+}
+
+impl CellOut {
+    /// A deterministic verdict.
+    pub fn of(index: usize, v: &Verdict) -> CellOut {
+        CellOut {
+            index,
+            feasible: v.feasible,
+            status: v.status.name().into(),
+            limiting_factor: limiting_name(v.limiting_factor).into(),
+            warnings: v.warnings.iter().map(|w| w.name().to_string()).collect(),
+            margins: MarginsOut::from(&v.margins),
+            steering_pressure_pa: fino(v.steering_pressure),
+            total_tractive_force_n: fino(v.total_tractive_force),
+            drive_power_w: fino(v.drive_power),
+            traction_effort: fino(v.effort()),
+            warm_start_cell: v.warm_start_cell,
+            probability_feasible: None,
+            probability_interval: None,
+            samples: None,
+            sample_statuses: None,
+        }
+    }
+
+    /// A verdict under uncertain soil.
+    pub fn of_probability(index: usize, c: &CellProbability) -> CellOut {
+        CellOut {
+            probability_feasible: fin(c.probability),
+            probability_interval: Some(c.interval),
+            samples: Some(c.samples),
+            sample_statuses: Some(
+                c.statuses
+                    .iter()
+                    .map(|(s, n)| (s.name().to_string(), *n))
+                    .collect(),
+            ),
+            ..CellOut::of(index, &c.at_mean)
+        }
+    }
+}
+
+/// The whole traversability answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TraversabilityResponse {
+    /// Cells in request order.
+    pub cells: Vec<CellOut>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cells_request(cells: Value) -> Vec<u8> {
+        json!({
+            "vehicle": { "preset": "bv206_class" },
+            "terrain": { "soil": { "preset": "dry_sand" } },
+            "model": { "preset": "paper" },
+            "cells": cells,
+        })
+        .to_string()
+        .into_bytes()
+    }
+
+    #[test]
+    fn cell_errors_name_the_cell() {
+        let body = cells_request(json!([
+            { "slope_deg": 5, "heading_deg": 0, "articulation_deg": 20 },
+            { "slope_deg": 75, "heading_deg": 0, "articulation_deg": 20 },
+        ]));
+        let e = parse_traversability_request(&body, 100).expect_err("slope 75");
+        assert_eq!(e.violations[0].field, "cells[1].slope_deg");
+        let body = cells_request(json!([{ "slope_deg": 5, "heading_deg": 0 }]));
+        let e = parse_traversability_request(&body, 100).expect_err("no steer");
+        assert_eq!(e.violations[0].field, "cells[0]");
+        let body = cells_request(
+            json!([{ "slope_deg": 5, "heading_deg": 0, "articulation_deg": 20, "speed": 1 }]),
+        );
+        let e = parse_traversability_request(&body, 100).expect_err("unknown");
+        assert_eq!(e.violations[0].field, "cells[0].speed");
+        let body =
+            cells_request(json!([{ "slope_deg": "x", "heading_deg": 0, "articulation_deg": 20 }]));
+        let e = parse_traversability_request(&body, 100).expect_err("type");
+        assert_eq!(e.violations[0].field, "cells[0].slope_deg");
+        let body = cells_request(
+            json!([{ "slope_deg": 5, "heading_deg": 0, "articulation_deg": 20, "speed_m_per_s": 11 }]),
+        );
+        let e = parse_traversability_request(&body, 100).expect_err("speed");
+        assert_eq!(e.violations[0].field, "cells[0].speed_m_per_s");
+    }
+
+    #[test]
+    fn cell_limits_apply() {
+        let one = json!({ "slope_deg": 5, "heading_deg": 0, "articulation_deg": 20 });
+        let body = cells_request(json!([one, one, one]));
+        let e = parse_traversability_request(&body, 2).expect_err("too many");
+        assert_eq!(e.violations[0].field, "cells");
+        assert!(parse_traversability_request(&body, 3).is_ok());
+        let e = parse_traversability_request(&cells_request(json!([])), 3).expect_err("empty");
+        assert_eq!(e.violations[0].field, "cells");
+    }
+}

@@ -1,0 +1,178 @@
+//! `soil_uncertainty`: distributions of soil parameters for probability answers (api.md
+//! "Sweeps, traversability, envelope"; issue 4).
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use super::error::WireError;
+use super::request::typed;
+use crate::model::planning::uncertain::{Distribution, SOIL_PARAMETERS, Sampling, SoilUncertainty};
+
+/// Most soil samples per cell.
+pub const MAX_SAMPLES: usize = 1000;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+enum MethodDto {
+    #[default]
+    LatinHypercube,
+    MonteCarlo,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DistDto {
+    #[serde(default)]
+    min: Option<f64>,
+    #[serde(default)]
+    max: Option<f64>,
+    #[serde(default)]
+    mean: Option<f64>,
+    #[serde(default)]
+    sd: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UncertaintyDto {
+    #[serde(default)]
+    method: MethodDto,
+    samples: usize,
+    #[serde(default)]
+    seed: u64,
+    parameters: BTreeMap<String, DistDto>,
+}
+
+/// Parses `soil_uncertainty` (degrees for `*_deg` parameters). Normal distributions are
+/// truncated to the parameter's valid range unless `min`/`max` narrow it.
+pub fn parse_uncertainty(
+    v: Value,
+    cells: usize,
+    max_cells: usize,
+) -> Result<SoilUncertainty, WireError> {
+    let dto: UncertaintyDto = typed(v).map_err(|e| e.within("soil_uncertainty"))?;
+    if !(1..=MAX_SAMPLES).contains(&dto.samples) {
+        return Err(WireError::field(
+            "soil_uncertainty.samples",
+            format!("must be in [1, {MAX_SAMPLES}]"),
+        ));
+    }
+    if cells.saturating_mul(dto.samples + 1) > max_cells {
+        return Err(WireError::field(
+            "soil_uncertainty.samples",
+            format!("cells × (samples + 1) must not exceed {max_cells} (here {cells} cells)"),
+        ));
+    }
+    if dto.parameters.is_empty() {
+        return Err(WireError::field(
+            "soil_uncertainty.parameters",
+            "must name at least one soil parameter",
+        ));
+    }
+    let names: Vec<&str> = SOIL_PARAMETERS.iter().map(|(_, n)| *n).collect();
+    let mut parameters = Vec::new();
+    for (name, d) in &dto.parameters {
+        let field = format!("soil_uncertainty.parameters.{name}");
+        let Some((p, _)) = SOIL_PARAMETERS.iter().find(|(_, n)| n == name) else {
+            return Err(WireError::field(
+                field,
+                format!("unknown soil parameter; known: {}", names.join(", ")),
+            ));
+        };
+        let conv = |x: f64| {
+            if name.ends_with("_deg") {
+                x.to_radians()
+            } else {
+                x
+            }
+        };
+        let (lo, hi) = p.valid_range();
+        let dist = match (d.mean, d.sd, d.min, d.max) {
+            (None, None, Some(a), Some(b)) => Distribution::Uniform {
+                min: conv(a),
+                max: conv(b),
+            },
+            (Some(m), Some(s), a, b) => Distribution::Normal {
+                mean: conv(m),
+                sd: conv(s),
+                min: a.map_or(lo, conv),
+                max: b.map_or(hi, conv),
+            },
+            _ => {
+                return Err(WireError::field(
+                    field,
+                    "give either min and max (uniform), or mean and sd (normal, optionally truncated by min and max)",
+                ));
+            }
+        };
+        parameters.push((*p, dist));
+    }
+    let u = SoilUncertainty {
+        parameters,
+        samples: dto.samples,
+        seed: dto.seed,
+        method: match dto.method {
+            MethodDto::LatinHypercube => Sampling::LatinHypercube,
+            MethodDto::MonteCarlo => Sampling::MonteCarlo,
+        },
+    };
+    u.validate()?;
+    Ok(u)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn uncertainty_is_validated_with_field_paths() {
+        let u = |p: Value| json!({ "samples": 10, "seed": 1, "parameters": p });
+        let bad = [
+            (
+                json!({ "friction": { "min": 1, "max": 2 } }),
+                "soil_uncertainty.parameters.friction",
+            ),
+            (
+                json!({ "friction_angle_deg": { "min": 20, "max": 70 } }),
+                "soil_uncertainty.parameters.friction_angle_deg",
+            ),
+            (
+                json!({ "friction_angle_deg": { "min": 20 } }),
+                "soil_uncertainty.parameters.friction_angle_deg",
+            ),
+            (
+                json!({ "track_friction_coefficient": { "mean": 0.5, "sd": -1 } }),
+                "soil_uncertainty.parameters.track_friction_coefficient",
+            ),
+        ];
+        for (p, field) in bad {
+            let e = parse_uncertainty(u(p), 1, 1000).expect_err("invalid");
+            assert_eq!(e.violations[0].field, field);
+        }
+        let e =
+            parse_uncertainty(json!({ "samples": 0, "parameters": {} }), 1, 1000).expect_err("0");
+        assert_eq!(e.violations[0].field, "soil_uncertainty.samples");
+        let e = parse_uncertainty(
+            json!({ "samples": 100, "parameters": { "n": { "min": 1, "max": 1.2 } } }),
+            20,
+            1000,
+        )
+        .expect_err("too many solves");
+        assert_eq!(e.violations[0].field, "soil_uncertainty.samples");
+        let ok = parse_uncertainty(
+            json!({ "samples": 8, "method": "monte_carlo", "parameters": { "friction_angle_deg": { "mean": 28, "sd": 2 } } }),
+            1,
+            1000,
+        )
+        .expect("valid");
+        assert_eq!(ok.method, Sampling::MonteCarlo);
+        let Distribution::Normal { mean, max, .. } = ok.parameters[0].1 else {
+            panic!("normal")
+        };
+        assert!((mean - 28f64.to_radians()).abs() < 1e-15);
+        assert!((max - 50f64.to_radians()).abs() < 1e-15);
+    }
+}
