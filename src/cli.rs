@@ -4,16 +4,22 @@
 //! answered (an infeasible turn is an answer), 2 with the api.md error JSON on stderr for invalid
 //! input, 1 for anything else (the input cannot be read, an output file cannot be written, an
 //! internal error), also with the error JSON on stderr when there is one.
+//!
+//! The third face of the same use cases as HTTP and gRPC ([`crate::service`]): each command
+//! parses with `crate::wire`, calls the service, and prints the wire answer, so the command line
+//! answers exactly what the server would.
 
 use std::io::Read;
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
-use crate::model::{self, SolveOptions};
-use crate::wire::batch::{
-    CellOut, DEFAULT_MAX_CELLS, TraversabilityResponse, parse_traversability_request,
-};
+use std::sync::Arc;
+use std::time::Duration;
+
+use crate::service::Service;
+use crate::wire::ErrorKind;
+use crate::wire::batch::{DEFAULT_MAX_CELLS, TraversabilityResponse, parse_traversability_request};
 use crate::wire::costgrid::{costgrid_binary, costgrid_response, parse_costgrid_request};
 use crate::wire::envelope::{EnvelopeResponse, envelope_response, parse_envelope_request};
 use crate::wire::response::SolveResponse;
@@ -33,7 +39,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run the HTTP/JSON + gRPC service (one port; see README for flags and SLOPESTEER_* vars).
-    Serve(Box<crate::api::config::ServeConfig>),
+    Serve(Box<crate::config::ServeConfig>),
     /// Run the load-test suite (starts and stops its own server unless --target is given).
     Loadtest(crate::loadtest::LoadtestConfig),
     /// Solve one SolveRequest (api.md) and print the SolveResponse.
@@ -92,63 +98,84 @@ fn read_input(path: &PathBuf) -> std::io::Result<Vec<u8>> {
     }
 }
 
+/// The use cases with the CLI's settings: the service's defaults with the request limits the
+/// command allows, a work budget as large as them, and no deadline to speak of (30 days).
+fn service(max_cells: usize, max_points: usize) -> Arc<Service> {
+    let mut c = crate::config::ServeConfig::default_for_tests();
+    c.max_batch_cells = max_cells;
+    c.max_inflight_cells = max_cells;
+    c.max_sweep_points = max_points;
+    c.request_timeout_ms = CLI_DEADLINE.as_millis() as u64;
+    c.memory_target_mib = Some(0);
+    Service::new(c)
+}
+
+/// The CLI's deadline: a run is bounded by its input limits, not by time.
+const CLI_DEADLINE: Duration = Duration::from_secs(30 * 24 * 3600);
+
+/// Runs a use case on a runtime of its own (the solves run on its blocking pool).
+fn block_on<T>(f: impl std::future::Future<Output = Result<T, WireError>>) -> Result<T, WireError> {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .map_err(|e| {
+            WireError::new(
+                ErrorKind::Internal,
+                format!("cannot start the runtime: {e}"),
+            )
+        })?;
+    let out = rt.block_on(f);
+    rt.shutdown_timeout(Duration::from_secs(2));
+    out
+}
+
 /// Solves a SolveRequest given as JSON text.
 pub fn solve_json(text: &[u8]) -> Result<SolveResponse, WireError> {
     let problem = parse_solve_request(text)?;
-    let sol = model::solve(&problem)?;
-    Ok(SolveResponse::from(&sol))
+    let svc = service(DEFAULT_MAX_CELLS, DEFAULT_MAX_POINTS);
+    let (sol, _) = block_on(svc.solve(problem))?;
+    Ok(SolveResponse::from(&sol.0))
 }
 
-/// Solves a sweep request given as JSON text (parallel chunks).
+/// Solves a sweep request given as JSON text (chunks on every solver thread).
 pub fn sweep_json(text: &[u8], max_points: usize) -> Result<SweepResponse, WireError> {
     let parsed = parse_sweep_request(text, max_points)?;
-    let problems: Vec<_> = parsed.points.iter().map(|p| p.problem).collect();
-    let results = model::planning::sweep::solve_all(&problems, &SolveOptions::default(), true);
-    let mut points = Vec::with_capacity(results.len());
-    for (p, r) in parsed.points.into_iter().zip(results) {
-        points.push(SweepPointOut {
+    let svc = service(DEFAULT_MAX_CELLS, max_points);
+    let points = block_on(svc.sweep_all(parsed.points, CLI_DEADLINE))?
+        .into_iter()
+        .map(|(p, sol)| SweepPointOut {
             value: p.value,
-            result: SolveResponse::from(&r?),
-        });
-    }
+            result: SolveResponse::from(&sol),
+        })
+        .collect();
     Ok(SweepResponse {
         parameter: parsed.parameter,
         points,
     })
 }
 
-/// Verdicts of a traversability request given as JSON text (parallel chunks).
+/// Verdicts of a traversability request given as JSON text (chunks on every solver thread).
 pub fn traverse_json(text: &[u8], max_cells: usize) -> Result<TraversabilityResponse, WireError> {
     let parsed = parse_traversability_request(text, max_cells)?;
-    let opts = SolveOptions::default();
-    let cells = match &parsed.setup.uncertainty {
-        None => model::planning::traverse::verdicts(&parsed.cells, &opts, true)
-            .into_iter()
-            .enumerate()
-            .map(|(i, v)| v.map(|v| CellOut::of(i, &v)).map_err(WireError::from))
-            .collect::<Result<Vec<_>, _>>()?,
-        Some(u) => model::planning::uncertain::probabilities(&parsed.cells, u, &opts, true)?
-            .iter()
-            .enumerate()
-            .map(|(i, p)| CellOut::of_probability(i, p))
-            .collect(),
-    };
+    let svc = service(max_cells, DEFAULT_MAX_POINTS);
+    let per_cell = parsed
+        .setup
+        .uncertainty
+        .as_ref()
+        .map_or(1, |u| u.samples + 1);
+    let permit = svc.reserve_cells(parsed.cells.len(), per_cell)?;
+    let cells =
+        block_on(svc.batch_all(parsed.cells, parsed.setup.uncertainty, permit, CLI_DEADLINE))?;
     Ok(TraversabilityResponse { cells })
 }
 
-/// The envelope of a request given as JSON text (headings in parallel).
+/// The envelope of a request given as JSON text (headings on every solver thread).
 pub fn envelope_json(text: &[u8]) -> Result<EnvelopeResponse, WireError> {
-    use crate::wire::envelope::Quantity;
     let parsed = parse_envelope_request(text)?;
+    let svc = service(DEFAULT_MAX_CELLS, DEFAULT_MAX_POINTS);
     let h = parsed.headings_rad();
-    let b = match parsed.quantity {
-        Quantity::MaxSlope => {
-            model::planning::envelope::slope_envelope(&parsed.base, &h, &parsed.options, true)?
-        }
-        Quantity::MinRadius => {
-            model::planning::envelope::radius_envelope(&parsed.base, &h, &parsed.options, true)?
-        }
-    };
+    let b = block_on(svc.envelope(parsed.base, &h, parsed.quantity, parsed.options))?;
     Ok(envelope_response(parsed.quantity, &parsed.headings_deg, &b))
 }
 
@@ -212,14 +239,13 @@ fn exit_code(e: &WireError) -> i32 {
 /// The cost layer: JSON text, or the binary grid written to `binary` (then a one-line summary).
 fn costmap(text: &[u8], max_cells: usize, binary: Option<&PathBuf>) -> Result<String, WireError> {
     let parsed = parse_costgrid_request(text, max_cells)?;
-    let g = model::planning::costgrid::cost_grid(
-        &parsed.base,
+    let svc = service(max_cells, DEFAULT_MAX_POINTS);
+    let g = block_on(svc.cost_grid(
+        parsed.base,
         &parsed.headings_rad(),
-        &parsed.slopes_rad(),
+        parsed.slopes_rad(),
         parsed.kind,
-        &SolveOptions::default(),
-        true,
-    )?;
+    ))?;
     match binary {
         None => to_json(&costgrid_response(&parsed, &g)),
         Some(path) => {
@@ -246,7 +272,7 @@ fn to_json<T: serde::Serialize>(v: &T) -> Result<String, WireError> {
 }
 
 /// `slopesteer serve`: logging, a multi-threaded runtime, the server until SIGTERM/SIGINT.
-fn serve(config: crate::api::config::ServeConfig) -> i32 {
+fn serve(config: crate::config::ServeConfig) -> i32 {
     crate::telemetry::init(&config.log, config.log_format);
     let rt = match tokio::runtime::Builder::new_multi_thread()
         .enable_all()

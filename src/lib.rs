@@ -16,5 +16,8 @@ pub mod pb {
         tonic::include_file_descriptor_set!("slopesteer_descriptor");
 }
 pub mod api;
+pub mod config;
 pub mod loadtest;
+pub mod metrics;
+pub mod service;
 pub mod telemetry;

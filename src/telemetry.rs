@@ -2,7 +2,7 @@
 
 use tracing_subscriber::EnvFilter;
 
-use crate::api::config::LogFormat;
+use crate::config::LogFormat;
 
 /// Installs the global subscriber once (later calls are ignored). Noisy transport crates are
 /// held at `warn` unless the filter names them.

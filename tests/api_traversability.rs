@@ -158,7 +158,7 @@ async fn the_bidirectional_stream_answers_cells_as_they_come() {
         req.cells = cells.iter().map(pb_cell).collect();
         c.traversability(req).await.unwrap().into_inner().cells
     };
-    // Setup with the first cells, then two messages of cells only.
+    // EquilibriumSystem with the first cells, then two messages of cells only.
     let mut first = pb_setup();
     first.cells = cells[..5].iter().map(pb_cell).collect();
     let msgs = vec![

@@ -1,5 +1,7 @@
 //! Black-box tests of the `slopesteer` binary: solve, sweep, exit codes and error JSON.
 
+mod common;
+
 use serde_json::Value;
 use std::io::Write;
 use std::process::{Command, Stdio};
@@ -170,4 +172,57 @@ fn exit_codes_tell_invalid_input_from_other_failures() {
     assert_eq!(v["status"], "steer_angle_limit");
     let (code, _, _) = run(&["solve", "/nonexistent-dir/request.json"], "");
     assert_eq!(code, 1);
+}
+
+/// The command line is a third face of the same use cases: for every example request it
+/// prints exactly what the running server answers over HTTP (issue 15).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_command_line_answers_what_the_server_answers() {
+    let s = common::server::spawn(|_| {}).await;
+    let http = reqwest::Client::new();
+    let mut sweep: Value =
+        serde_json::from_str(&std::fs::read_to_string(example("solve_request.json")).unwrap())
+            .unwrap();
+    sweep["operating_point"]
+        .as_object_mut()
+        .unwrap()
+        .remove("heading_deg");
+    sweep["sweep"] =
+        serde_json::json!({ "parameter": "heading_deg", "from": 0, "to": 350, "step": 10 });
+    let sweep_path =
+        std::env::temp_dir().join(format!("slopesteer-cli-sweep-{}.json", std::process::id()));
+    std::fs::write(&sweep_path, sweep.to_string()).unwrap();
+    let cases = [
+        ("solve", example("solve_request.json"), "/v1/solve"),
+        ("sweep", sweep_path.display().to_string(), "/v1/sweep"),
+        (
+            "traverse",
+            example("traverse_request.json"),
+            "/v1/traversability",
+        ),
+        ("envelope", example("envelope_request.json"), "/v1/envelope"),
+        ("costmap", example("costmap_request.json"), "/v1/costmap"),
+    ];
+    for (cmd, path, route) in cases {
+        let (code, cli, err) = tokio::task::spawn_blocking({
+            let path = path.clone();
+            move || run(&[cmd, &path], "")
+        })
+        .await
+        .unwrap();
+        assert_eq!(code, 0, "{cmd}: {err}");
+        let body = std::fs::read(&path).unwrap();
+        let served: Value = http
+            .post(common::server::url(&s, route))
+            .header("content-type", "application/json")
+            .body(body)
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        assert_eq!(cli, served, "{cmd}: the CLI and the server differ");
+    }
+    std::fs::remove_file(&sweep_path).unwrap();
 }

@@ -6,7 +6,7 @@ mod common;
 
 use common::tls::{client, http1, pki, status};
 use serde_yaml_ng::Value;
-use slopesteer::api::config::ServeConfig;
+use slopesteer::config::ServeConfig;
 
 fn yaml(path: &str) -> Value {
     let text =

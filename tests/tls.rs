@@ -205,7 +205,7 @@ async fn a_missing_or_bad_tls_file_stops_the_start() {
         (cert.clone(), bad.clone()),
         (cert.with_extension("missing"), key.clone()),
     ] {
-        let mut config = slopesteer::api::config::ServeConfig::default_for_tests();
+        let mut config = slopesteer::config::ServeConfig::default_for_tests();
         config.tls_cert = Some(c.clone());
         config.tls_key = Some(k.clone());
         let e = slopesteer::api::server::start(config)

@@ -4,6 +4,7 @@
 //! key is 401 (`unauthenticated`, `www-authenticate: Bearer`) or gRPC UNAUTHENTICATED. Keys are
 //! compared in constant time (`subtle`), so the time of a refusal tells nothing of a key.
 
+use crate::wire::WireError;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -13,7 +14,6 @@ use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use subtle::ConstantTimeEq;
 
-use super::error::ApiError;
 use crate::wire::ErrorKind;
 
 /// The configured keys (empty: authentication off).
@@ -104,7 +104,7 @@ pub async fn require_key(State(keys): State<Arc<ApiKeys>>, req: Request, next: N
     if grpc {
         tonic::Status::unauthenticated(message).into_http()
     } else {
-        ApiError::new(ErrorKind::Unauthenticated, message).into_response()
+        WireError::new(ErrorKind::Unauthenticated, message).into_response()
     }
 }
 

@@ -1,5 +1,6 @@
-//! The one error type of the transports and its two mappings: HTTP status + api.md JSON body,
-//! and gRPC status + `google.rpc.BadRequest` details. Both matches are exhaustive.
+//! The two mappings of the one error type ([`WireError`], what the wire parsers and the use
+//! cases return): HTTP status + api.md JSON body, and gRPC status + `google.rpc.BadRequest`
+//! details. Both matches are exhaustive.
 
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
@@ -40,25 +41,10 @@ pub fn grpc_code(kind: ErrorKind) -> tonic::Code {
     }
 }
 
-/// Transport error: a wire error on its way out.
-#[derive(Debug, Clone)]
-pub struct ApiError(pub WireError);
-
-impl From<WireError> for ApiError {
-    fn from(e: WireError) -> Self {
-        ApiError(e)
-    }
-}
-
-impl ApiError {
-    /// Shorthand.
-    pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
-        ApiError(WireError::new(kind, message))
-    }
-
+impl WireError {
     /// The gRPC status with BadRequest field violations.
     pub fn to_status(&self) -> tonic::Status {
-        let e = &self.0;
+        let e = self;
         let code = grpc_code(e.kind);
         if e.violations.is_empty() {
             return tonic::Status::new(code, e.message.clone());
@@ -71,20 +57,20 @@ impl ApiError {
     }
 }
 
-impl IntoResponse for ApiError {
+impl IntoResponse for WireError {
     fn into_response(self) -> Response {
-        let status = http_status(self.0.kind);
-        if status.is_server_error() && self.0.kind == ErrorKind::Internal {
-            tracing::error!(message = %self.0.message, "internal error");
+        let status = http_status(self.kind);
+        if status.is_server_error() && self.kind == ErrorKind::Internal {
+            tracing::error!(message = %self.message, "internal error");
         }
-        let mut resp = (status, axum::Json(self.0.body())).into_response();
-        if self.0.kind == ErrorKind::Unauthenticated {
+        let mut resp = (status, axum::Json(self.body())).into_response();
+        if self.kind == ErrorKind::Unauthenticated {
             resp.headers_mut().insert(
                 header::WWW_AUTHENTICATE,
                 HeaderValue::from_static("Bearer realm=\"slopesteer\""),
             );
         }
-        if self.0.kind == ErrorKind::Overloaded {
+        if self.kind == ErrorKind::Overloaded {
             resp.headers_mut().insert(
                 header::RETRY_AFTER,
                 HeaderValue::from_str(&RETRY_AFTER_S.to_string()).expect("digits"),

@@ -15,8 +15,8 @@ use futures::StreamExt;
 use serde_json::{Value, json};
 use tracing::Instrument;
 
-use super::error::ApiError;
-use super::{Arrival, CacheStatus, Service, metrics, with_deadline};
+use super::{Arrival, CacheStatus, Service, with_deadline};
+use crate::metrics;
 use crate::wire::batch::{TraversabilityResponse, parse_traversability_admitted};
 use crate::wire::costgrid::{
     COSTGRID_MEDIA_TYPE, costgrid_binary, costgrid_response, parse_costgrid_request,
@@ -52,8 +52,29 @@ pub struct ApiDoc;
 /// NDJSON media type.
 pub const NDJSON: &str = "application/x-ndjson";
 
+/// HTTP's encoded answers of `/v1/solve`: request body → response body.
+pub type HttpAnswers = super::answers::AnswerCache<Bytes, Bytes>;
+
+/// What the HTTP handlers share: the service, and this transport's answer cache.
+#[derive(Clone, axum::extract::FromRef)]
+pub struct HttpState {
+    /// The use cases.
+    pub svc: Arc<Service>,
+    /// Encoded answers of repeated identical solve requests.
+    pub answers: Arc<HttpAnswers>,
+}
+
 /// The HTTP routes (without gRPC, OpenAPI and the fallbacks; see `server`).
 pub fn routes(svc: Arc<Service>) -> Router {
+    // A quarter of the cache budget for the encoded answers of repeated identical requests.
+    let answers = Arc::new(HttpAnswers::new(
+        svc.config.cache_mib * 1024 * 1024 / 4,
+        |k, v| (k.len() + v.len()) as u32,
+    ));
+    let state = HttpState {
+        svc: svc.clone(),
+        answers,
+    };
     Router::new()
         .route("/v1/solve", post(solve))
         .route("/v1/sweep", post(sweep))
@@ -73,7 +94,7 @@ pub fn routes(svc: Arc<Service>) -> Router {
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))
         .route("/metrics", get(metrics_text))
-        .with_state(svc)
+        .with_state(state)
 }
 
 /// The operations port's routes (`--ops-listen`): health, readiness and metrics only.
@@ -86,7 +107,7 @@ pub fn ops_routes(svc: Arc<Service>) -> Router {
 }
 
 /// Body must be JSON; its size is limited by the router's body limit.
-fn json_body(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<Bytes, ApiError> {
+fn json_body(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<Bytes, WireError> {
     let ct = headers
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
@@ -95,16 +116,16 @@ fn json_body(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result
     // `charset` may follow a `;`.
     let essence = ct.split(';').next().unwrap_or("").trim();
     if !essence.eq_ignore_ascii_case("application/json") {
-        return Err(ApiError::new(
+        return Err(WireError::new(
             ErrorKind::UnsupportedMediaType,
             format!("content-type must be application/json, got `{ct}`"),
         ));
     }
     body.map_err(|e| {
         if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::new(ErrorKind::PayloadTooLarge, "request body too large")
+            WireError::new(ErrorKind::PayloadTooLarge, "request body too large")
         } else {
-            ApiError::new(ErrorKind::InvalidArgument, format!("cannot read body: {e}"))
+            WireError::new(ErrorKind::InvalidArgument, format!("cannot read body: {e}"))
         }
     })
 }
@@ -126,12 +147,13 @@ fn with_cache_header(mut resp: Response, status: CacheStatus) -> Response {
               (status = 503, description = "overloaded"), (status = 504, description = "deadline exceeded")))]
 async fn solve(
     State(svc): State<Arc<Service>>,
+    State(answers): State<Arc<HttpAnswers>>,
     arrival: Option<Extension<Arrival>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, ApiError> {
+) -> Result<Response, WireError> {
     let body = json_body(&headers, body)?;
-    if let Some(answer) = svc.http_answer(&body).await {
+    if let Some(answer) = answers.get(&body).await {
         return Ok(with_cache_header(json_bytes(answer), CacheStatus::Hit));
     }
     svc.shed_early()?;
@@ -140,9 +162,9 @@ async fn solve(
         with_deadline(svc.deadline_from(arrival.map(|a| a.0)), svc.solve(problem)).await?;
     let answer = Bytes::from(
         serde_json::to_vec(&SolveResponse::from(&sol.0))
-            .map_err(|e| ApiError::new(ErrorKind::Internal, e.to_string()))?,
+            .map_err(|e| WireError::new(ErrorKind::Internal, e.to_string()))?,
     );
-    svc.remember_http_answer(body, answer.clone()).await;
+    answers.insert(body, answer.clone()).await;
     Ok(with_cache_header(json_bytes(answer), cache))
 }
 
@@ -155,17 +177,15 @@ async fn sweep(
     arrival: Option<Extension<Arrival>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, ApiError> {
+) -> Result<Response, WireError> {
     let body = json_body(&headers, body)?;
     let parsed = parse_sweep_request(&body, svc.config.max_sweep_points)?;
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
     if !accepts(&headers, NDJSON) {
-        let problems = parsed.points.iter().map(|p| p.problem).collect();
-        let solved = with_deadline(deadline, svc.solve_points(problems)).await?;
-        let points = parsed
-            .points
+        let points = svc
+            .sweep_all(parsed.points, deadline)
+            .await?
             .into_iter()
-            .zip(solved)
             .map(|(p, s)| SweepPointOut {
                 value: p.value,
                 result: SolveResponse::from(&s),
@@ -178,23 +198,15 @@ async fn sweep(
         .into_response());
     }
     // NDJSON: chunk by chunk, one line per point in order.
-    let chunks: Vec<Vec<_>> = parsed
-        .points
-        .chunks(crate::model::planning::sweep::CHUNK)
-        .map(|c| c.to_vec())
-        .collect();
-    let lines = futures::stream::iter(chunks).then(move |chunk| {
-        let svc = svc.clone();
-        async move {
-            let problems = chunk.iter().map(|p| p.problem).collect();
-            let solved = svc.solve_points(problems).await?;
-            ndjson_lines(chunk.into_iter().zip(solved).map(|(p, sol)| SweepPointOut {
+    let lines = svc.sweep_stream(parsed.points, deadline).map(|r| {
+        r.and_then(|chunk| {
+            ndjson_lines(chunk.into_iter().map(|(p, sol)| SweepPointOut {
                 value: p.value,
                 result: SolveResponse::from(&sol),
             }))
-        }
+        })
     });
-    Ok(ndjson_response(until(lines, deadline)))
+    Ok(ndjson_response(lines))
 }
 
 /// Sheds a batch request before its body (up to `--max-batch-body-bytes`) is read when
@@ -210,45 +222,21 @@ async fn admit_batch_body(State(svc): State<Arc<Service>>, req: Request, next: N
 /// then the `{ "error" }` line), never an empty line.
 fn ndjson_lines<T: serde::Serialize>(
     items: impl IntoIterator<Item = T>,
-) -> Result<String, ApiError> {
+) -> Result<String, WireError> {
     let mut s = String::new();
     for item in items {
         let line = serde_json::to_string(&item)
-            .map_err(|e| ApiError::new(ErrorKind::Internal, format!("cannot encode: {e}")))?;
+            .map_err(|e| WireError::new(ErrorKind::Internal, format!("cannot encode: {e}")))?;
         s.push_str(&line);
         s.push('\n');
     }
     Ok(s)
 }
 
-/// Ends `s` with a `deadline_exceeded` item once `deadline` has passed, also while an item is
-/// being computed.
-fn until<T: Send + 'static>(
-    s: impl futures::Stream<Item = Result<T, ApiError>> + Send + 'static,
-    deadline: std::time::Duration,
-) -> impl futures::Stream<Item = Result<T, ApiError>> + Send + 'static {
-    let end = tokio::time::Instant::now() + deadline;
-    futures::stream::unfold(Some(Box::pin(s)), move |state| async move {
-        let mut s = state?;
-        match tokio::time::timeout_at(end, s.next()).await {
-            Ok(Some(item)) => Some((item, Some(s))),
-            Ok(None) => None,
-            Err(_) => {
-                metrics::deadline();
-                let e = ApiError::new(
-                    ErrorKind::DeadlineExceeded,
-                    format!("no answer within {} ms", deadline.as_millis()),
-                );
-                Some((Err(e), None))
-            }
-        }
-    })
-}
-
 /// An NDJSON response of `chunks` of lines, in order; a failure after the start is a last line
 /// `{ "error": … }` in the api.md error shape.
 fn ndjson_response(
-    chunks: impl futures::Stream<Item = Result<String, ApiError>> + Send + 'static,
+    chunks: impl futures::Stream<Item = Result<String, WireError>> + Send + 'static,
 ) -> Response {
     let body = chunks.scan(false, |failed, r| {
         if *failed {
@@ -256,7 +244,7 @@ fn ndjson_response(
         }
         let text = r.unwrap_or_else(|e| {
             *failed = true;
-            format!("{}\n", json!({ "error": e.0.body() }))
+            format!("{}\n", json!({ "error": e.body() }))
         });
         futures::future::ready(Some(Ok::<_, std::convert::Infallible>(Bytes::from(text))))
     });
@@ -283,7 +271,7 @@ async fn traversability(
     arrival: Option<Extension<Arrival>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, ApiError> {
+) -> Result<Response, WireError> {
     let body = json_body(&headers, body)?;
     let (parsed, mut permit) =
         parse_traversability_admitted(&body, svc.config.max_batch_cells, |n| {
@@ -297,23 +285,16 @@ async fn traversability(
         .as_ref()
         .map_or(1, |u| u.samples + 1);
     svc.grow_cells(&mut permit, parsed.cells.len(), per_cell)?;
-    let stream = svc.batch_stream(parsed.cells, parsed.setup.uncertainty, 0, permit);
     if !accepts(&headers, NDJSON) {
-        let collect = async {
-            let mut cells = Vec::new();
-            futures::pin_mut!(stream);
-            while let Some(r) = stream.next().await {
-                let (first, chunk) = r?;
-                cells.extend(super::chunk_cells(first, &chunk));
-            }
-            Ok::<_, ApiError>(cells)
-        };
-        let cells = with_deadline(deadline, collect).await?;
+        let cells = svc
+            .batch_all(parsed.cells, parsed.setup.uncertainty, permit, deadline)
+            .await?;
         return Ok(Json(TraversabilityResponse { cells }).into_response());
     }
+    let stream = svc.batch_stream(parsed.cells, parsed.setup.uncertainty, 0, permit);
     let lines = stream
         .map(|r| r.and_then(|(first, chunk)| ndjson_lines(super::chunk_cells(first, &chunk))));
-    Ok(ndjson_response(until(lines, deadline)))
+    Ok(ndjson_response(crate::service::until(lines, deadline)))
 }
 
 #[utoipa::path(post, path = "/v1/envelope", tag = "traversability",
@@ -325,7 +306,7 @@ async fn envelope(
     arrival: Option<Extension<Arrival>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, ApiError> {
+) -> Result<Response, WireError> {
     let body = json_body(&headers, body)?;
     let parsed = parse_envelope_request(&body)?;
     let headings = parsed.headings_rad();
@@ -346,7 +327,7 @@ async fn costmap(
     arrival: Option<Extension<Arrival>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, ApiError> {
+) -> Result<Response, WireError> {
     let body = json_body(&headers, body)?;
     let parsed = parse_costgrid_request(&body, svc.config.max_batch_cells)?;
     let g = with_deadline(
@@ -394,13 +375,10 @@ async fn presets() -> Json<Value> {
 #[utoipa::path(get, path = "/v1/presets/{kind}/{name}", tag = "presets",
     params(("kind" = String, Path, description = "vehicle, soil or model"), ("name" = String, Path, description = "preset name")),
     responses((status = 200, description = "the preset's values", body = Object), (status = 404, description = "no such preset", body = Object)))]
-async fn preset(Path((kind, name)): Path<(String, String)>) -> Result<Json<Value>, ApiError> {
-    preset_json(&kind, &name).map(Json).ok_or_else(|| {
-        ApiError(WireError::new(
-            ErrorKind::NotFound,
-            format!("no {kind} preset `{name}`"),
-        ))
-    })
+async fn preset(Path((kind, name)): Path<(String, String)>) -> Result<Json<Value>, WireError> {
+    preset_json(&kind, &name)
+        .map(Json)
+        .ok_or_else(|| WireError::new(ErrorKind::NotFound, format!("no {kind} preset `{name}`")))
 }
 
 #[utoipa::path(get, path = "/healthz", tag = "health", responses((status = 200, description = "alive")))]

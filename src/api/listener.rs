@@ -27,7 +27,7 @@ use tokio::net::TcpListener;
 use tokio::sync::Semaphore;
 use tower::ServiceExt;
 
-/// Connection limits (flags in [`super::config::ServeConfig`]).
+/// Connection limits (flags in [`crate::config::ServeConfig`]).
 #[derive(Debug, Clone, Copy)]
 pub struct ConnLimits {
     /// Most connections open at once.
@@ -84,7 +84,7 @@ pub async fn serve(
             _ = &mut shutdown => break,
         };
         let Ok(permit) = open.clone().try_acquire_owned() else {
-            super::metrics::connection_refused();
+            crate::metrics::connection_refused();
             drop(tcp);
             continue;
         };
@@ -105,7 +105,7 @@ pub async fn serve(
         let builder = builder.clone();
         let watcher = graceful.watcher();
         let tls = tls.as_ref().map(|t| t.acceptor());
-        super::metrics::connections(1.0);
+        crate::metrics::connections(1.0);
         tokio::spawn(async move {
             let _permit = permit;
             match tls {
@@ -123,17 +123,17 @@ pub async fn serve(
                             let _ = watcher.watch(conn.into_owned()).await;
                         }
                         Ok(Err(e)) => {
-                            super::metrics::tls_handshake_failed();
+                            crate::metrics::tls_handshake_failed();
                             tracing::debug!(error = %e, "TLS handshake failed");
                         }
                         Err(_) => {
-                            super::metrics::tls_handshake_failed();
+                            crate::metrics::tls_handshake_failed();
                             tracing::debug!("TLS handshake timed out");
                         }
                     }
                 }
             }
-            super::metrics::connections(-1.0);
+            crate::metrics::connections(-1.0);
         });
     }
     drop(listener);

@@ -1,6 +1,7 @@
 //! Assembles both transports on one port (HTTP/1.1 JSON and h2c gRPC, optional separate gRPC
 //! port), health, reflection, grpc-web with CORS, OpenAPI + Swagger UI, and graceful shutdown.
 
+use crate::wire::WireError;
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
@@ -17,10 +18,9 @@ use utoipa::OpenApi;
 use utoipa_swagger_ui::SwaggerUi;
 
 use super::auth::{ApiKeys, require_key};
-use super::config::ServeConfig;
-use super::error::ApiError;
 use super::grpc::Grpc;
 use super::{Service, http};
+use crate::config::ServeConfig;
 use crate::pb;
 use crate::pb::slopesteer_server::SlopesteerServer;
 use crate::wire::ErrorKind;
@@ -37,7 +37,7 @@ async fn fallback(req: Request<axum::body::Body>) -> Response {
     if grpc {
         tonic::Status::unimplemented(format!("no method {}", req.uri().path())).into_http()
     } else {
-        ApiError::new(
+        WireError::new(
             ErrorKind::NotFound,
             format!("no route {}", req.uri().path()),
         )
@@ -46,7 +46,7 @@ async fn fallback(req: Request<axum::body::Body>) -> Response {
 }
 
 async fn method_not_allowed(req: Request<axum::body::Body>) -> Response {
-    ApiError::new(
+    WireError::new(
         ErrorKind::MethodNotAllowed,
         format!(
             "method {} not allowed on {}",
@@ -179,7 +179,7 @@ impl Running {
 
 /// Binds and starts serving in the background.
 pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
-    super::metrics::handle();
+    crate::metrics::handle();
     let drain = Duration::from_millis(config.drain_timeout_ms);
     let listener = TcpListener::bind(config.listen).await?;
     let addr = listener.local_addr()?;
@@ -261,16 +261,16 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
         let mut tick = tokio::time::interval(Duration::from_secs(5));
         loop {
             tick.tick().await;
-            super::metrics::handle().run_upkeep();
+            crate::metrics::handle().run_upkeep();
         }
     });
     let sampled = svc.clone();
     let sampler = tokio::spawn(async move {
-        let mut tick = tokio::time::interval(super::memory::MemoryGuard::SAMPLE_EVERY);
+        let mut tick = tokio::time::interval(crate::service::memory::MemoryGuard::SAMPLE_EVERY);
         loop {
             tick.tick().await;
             let rss = sampled.memory.sample();
-            super::metrics::memory(rss, sampled.memory.target().unwrap_or(0));
+            crate::metrics::memory(rss, sampled.memory.target().unwrap_or(0));
         }
     });
     let svc2 = svc.clone();

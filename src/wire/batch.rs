@@ -3,12 +3,12 @@
 
 use std::collections::BTreeMap;
 
+use super::error::WireError;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value, json};
 
-use super::error::WireError;
 use super::request::{TurnDto, parse_json, typed};
-use super::response::{MarginsOut, fin, fino};
+use super::response::{MarginsOut, finite, finite_or_none};
 use crate::model::planning::traverse::Verdict;
 use crate::model::planning::uncertain::{CellProbability, SoilUncertainty};
 use crate::model::{Problem, Steer, Turn};
@@ -186,7 +186,7 @@ pub struct CellOut {
     pub index: usize,
     /// Feasible (at the mean soil when the soil is uncertain).
     pub feasible: bool,
-    /// Status.
+    /// Outcome: `ok` or the spec §5.6 status that makes the turn infeasible (api.md names).
     pub status: String,
     /// `none` or the infeasible status.
     pub limiting_factor: String,
@@ -234,10 +234,10 @@ impl CellOut {
             limiting_factor: limiting_name(v.limiting_factor).into(),
             warnings: v.warnings.iter().map(|w| w.name().to_string()).collect(),
             margins: MarginsOut::from(&v.margins),
-            steering_pressure_pa: fino(v.steering_pressure),
-            total_tractive_force_n: fino(v.total_tractive_force),
-            drive_power_w: fino(v.drive_power),
-            traction_effort: fino(v.effort()),
+            steering_pressure_pa: finite_or_none(v.steering_pressure),
+            total_tractive_force_n: finite_or_none(v.total_tractive_force),
+            drive_power_w: finite_or_none(v.drive_power),
+            traction_effort: finite_or_none(v.effort()),
             warm_start_cell: v.warm_start_cell,
             probability_feasible: None,
             probability_interval: None,
@@ -249,7 +249,7 @@ impl CellOut {
     /// A verdict under uncertain soil.
     pub fn of_probability(index: usize, c: &CellProbability) -> CellOut {
         CellOut {
-            probability_feasible: fin(c.probability),
+            probability_feasible: finite(c.probability),
             probability_interval: Some(c.interval),
             samples: Some(c.samples),
             sample_statuses: Some(

@@ -1,12 +1,12 @@
 //! The heading × slope cost layer, as JSON or as the binary float32 grid (api.md "Sweeps,
 //! traversability, envelope"; issue 4).
 
+use super::error::WireError;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use super::error::WireError;
 use super::request::{parse_json, typed};
-use super::response::fino;
+use super::response::finite_or_none;
 use super::sweep::grid;
 use crate::model::Problem;
 use crate::model::planning::costgrid::{CostGrid, CostKind};
@@ -110,7 +110,7 @@ pub struct CostCellOut {
     pub slope_deg: f64,
     /// Feasible.
     pub feasible: bool,
-    /// Status.
+    /// Outcome: `ok` or the spec §5.6 status that makes the turn infeasible (api.md names).
     pub status: String,
     /// `none` or the infeasible status.
     pub limiting_factor: String,
@@ -150,7 +150,7 @@ pub fn costgrid_response(req: &ParsedCostGrid, g: &CostGrid) -> CostGridResponse
             feasible: v.feasible,
             status: v.status.name().into(),
             limiting_factor: limiting_name(v.limiting_factor).into(),
-            cost: fino(*c),
+            cost: finite_or_none(*c),
         })
         .collect();
     CostGridResponse {

@@ -1,12 +1,12 @@
 //! Envelopes: the largest feasible slope or smallest feasible radius per heading (api.md
 //! "Sweeps, traversability, envelope"; issue 4).
 
+use super::error::WireError;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use super::error::WireError;
 use super::request::{parse_json, typed};
-use super::response::fino;
+use super::response::finite_or_none;
 use crate::model::Problem;
 use crate::model::planning::envelope::{Boundary, EnvelopeOptions};
 
@@ -187,9 +187,9 @@ pub fn envelope_response(q: Quantity, headings_deg: &[f64], b: &[Boundary]) -> E
             };
             EnvelopePointOut {
                 heading_deg: h,
-                max_slope_deg: fino(slope),
-                min_radius_m: fino(radius),
-                articulation_deg: fino(e.articulation_at_limit.map(f64::to_degrees)),
+                max_slope_deg: finite_or_none(slope),
+                min_radius_m: finite_or_none(radius),
+                articulation_deg: finite_or_none(e.articulation_at_limit.map(f64::to_degrees)),
                 limiting_factor: limiting_name(e.limiting_factor).into(),
                 non_monotonic: e.non_monotonic,
                 feasible_slope_bands_deg: sb,

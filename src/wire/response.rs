@@ -6,12 +6,13 @@ use serde::{Deserialize, Serialize};
 use crate::model::{self, Contact, MODEL_VERSION, PressureStyle, Solution};
 
 /// `Some(x)` when `x` is finite.
-pub(crate) fn fin(x: f64) -> Option<f64> {
+pub(crate) fn finite(x: f64) -> Option<f64> {
     // `+ 0.0` turns −0 into 0 so that JSON shows no "-0.0".
     x.is_finite().then_some(x + 0.0)
 }
-pub(crate) fn fino(x: Option<f64>) -> Option<f64> {
-    x.and_then(fin)
+/// [`finite`] of an optional value: `None` when absent or not finite.
+pub(crate) fn finite_or_none(x: Option<f64>) -> Option<f64> {
+    x.and_then(finite)
 }
 
 macro_rules! wire_struct {
@@ -223,12 +224,12 @@ wire_struct!(
 impl From<&model::Margins> for MarginsOut {
     fn from(m: &model::Margins) -> Self {
         MarginsOut {
-            min_load_ratio: fin(m.min_load_ratio),
-            pitch_margin_m: fino(m.pitch_margin),
-            lateral_reserve_m: fino(m.lateral_reserve),
-            friction_reserve: fino(m.friction_reserve),
-            pressure_margin_pa: fino(m.pressure_margin),
-            slope_friction_margin: fin(m.slope_friction_margin),
+            min_load_ratio: finite(m.min_load_ratio),
+            pitch_margin_m: finite_or_none(m.pitch_margin),
+            lateral_reserve_m: finite_or_none(m.lateral_reserve),
+            friction_reserve: finite_or_none(m.friction_reserve),
+            pressure_margin_pa: finite_or_none(m.pressure_margin),
+            slope_friction_margin: finite(m.slope_friction_margin),
         }
     }
 }
@@ -236,7 +237,7 @@ impl From<&model::Margins> for MarginsOut {
 /// SolveResponse (api.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SolveResponse {
-    /// Status.
+    /// Outcome: `ok` or the spec §5.6 status that makes the turn infeasible (api.md names).
     pub status: String,
     /// Feasible.
     pub feasible: bool,
@@ -295,32 +296,34 @@ impl From<&Solution> for SolveResponse {
         let v = &s.vehicle;
         let h = v.hydraulics;
         let vehicle = VehicleOut {
-            radius_m: fino(v.radius),
-            rear_radius_m: fino(v.rear_radius),
-            joint_radius_m: fino(v.joint_radius),
-            kinematic_radius_m: fin(v.kinematic_radius),
-            kinematic_articulation_deg: fino(v.kinematic_articulation.map(f64::to_degrees)),
-            understeer_ratio: fino(v.understeer_ratio),
-            articulation_deg: fino(v.articulation.map(f64::to_degrees)),
-            yaw_rate_rad_per_s: fino(v.yaw_rate),
-            yaw_acceleration_rad_per_s2: fino(v.yaw_acceleration),
-            joint_force_lateral_n: fino(v.joint_force.map(|j| j[0])),
-            joint_force_longitudinal_n: fino(v.joint_force.map(|j| j[1])),
-            joint_force_rear_lateral_n: fino(v.joint_force_rear.map(|j| j[0])),
-            joint_force_rear_longitudinal_n: fino(v.joint_force_rear.map(|j| j[1])),
-            pin_force_lateral_n: fino(v.pin_force.map(|j| j[0])),
-            pin_force_longitudinal_n: fino(v.pin_force.map(|j| j[1])),
-            steering_moment_n_m: fino(v.steering_moment),
-            steering_pressure_pa: fino(h.map(|h| h.pressure)),
+            radius_m: finite_or_none(v.radius),
+            rear_radius_m: finite_or_none(v.rear_radius),
+            joint_radius_m: finite_or_none(v.joint_radius),
+            kinematic_radius_m: finite(v.kinematic_radius),
+            kinematic_articulation_deg: finite_or_none(
+                v.kinematic_articulation.map(f64::to_degrees),
+            ),
+            understeer_ratio: finite_or_none(v.understeer_ratio),
+            articulation_deg: finite_or_none(v.articulation.map(f64::to_degrees)),
+            yaw_rate_rad_per_s: finite_or_none(v.yaw_rate),
+            yaw_acceleration_rad_per_s2: finite_or_none(v.yaw_acceleration),
+            joint_force_lateral_n: finite_or_none(v.joint_force.map(|j| j[0])),
+            joint_force_longitudinal_n: finite_or_none(v.joint_force.map(|j| j[1])),
+            joint_force_rear_lateral_n: finite_or_none(v.joint_force_rear.map(|j| j[0])),
+            joint_force_rear_longitudinal_n: finite_or_none(v.joint_force_rear.map(|j| j[1])),
+            pin_force_lateral_n: finite_or_none(v.pin_force.map(|j| j[0])),
+            pin_force_longitudinal_n: finite_or_none(v.pin_force.map(|j| j[1])),
+            steering_moment_n_m: finite_or_none(v.steering_moment),
+            steering_pressure_pa: finite_or_none(h.map(|h| h.pressure)),
             steering_direction: h.map(|h| if h.turn_direction { "turn" } else { "counter" }.into()),
-            steering_capacity_turn_n_m: fino(h.map(|h| h.capacity_turn)),
-            steering_capacity_counter_n_m: fino(h.map(|h| h.capacity_counter)),
-            inner_cylinder_length_m: fino(h.map(|h| h.cylinder_lengths[0])),
-            outer_cylinder_length_m: fino(h.map(|h| h.cylinder_lengths[1])),
-            inner_cylinder_arm_m: fino(h.map(|h| h.arms[0])),
-            outer_cylinder_arm_m: fino(h.map(|h| h.arms[1])),
-            total_tractive_force_n: fino(v.total_tractive_force),
-            drive_power_w: fino(v.drive_power),
+            steering_capacity_turn_n_m: finite_or_none(h.map(|h| h.capacity_turn)),
+            steering_capacity_counter_n_m: finite_or_none(h.map(|h| h.capacity_counter)),
+            inner_cylinder_length_m: finite_or_none(h.map(|h| h.cylinder_lengths[0])),
+            outer_cylinder_length_m: finite_or_none(h.map(|h| h.cylinder_lengths[1])),
+            inner_cylinder_arm_m: finite_or_none(h.map(|h| h.arms[0])),
+            outer_cylinder_arm_m: finite_or_none(h.map(|h| h.arms[1])),
+            total_tractive_force_n: finite_or_none(v.total_tractive_force),
+            drive_power_w: finite_or_none(v.drive_power),
         };
         let units = s
             .units
@@ -328,20 +331,20 @@ impl From<&Solution> for SolveResponse {
             .zip(["front", "rear"])
             .map(|(u, name)| UnitOut {
                 unit: Some(name.into()),
-                normal_load_n: fin(u.normal_load),
-                pressure_center_lateral_m: fin(u.pressure_center[0]),
-                pressure_center_longitudinal_m: fin(u.pressure_center[1]),
-                radius_m: fino(u.radius),
-                ic_longitudinal_offset_m: fino(u.turning_centre.map(|c| c[1])),
-                turning_centre_lateral_m: fino(u.turning_centre.map(|c| c[0])),
-                side_slip_deg: fino(u.side_slip.map(f64::to_degrees)),
+                normal_load_n: finite(u.normal_load),
+                pressure_center_lateral_m: finite(u.pressure_center[0]),
+                pressure_center_longitudinal_m: finite(u.pressure_center[1]),
+                radius_m: finite_or_none(u.radius),
+                ic_longitudinal_offset_m: finite_or_none(u.turning_centre.map(|c| c[1])),
+                turning_centre_lateral_m: finite_or_none(u.turning_centre.map(|c| c[0])),
+                side_slip_deg: finite_or_none(u.side_slip.map(f64::to_degrees)),
                 pressure_style: u.style.map(|s| style_name(s).into()),
-                gravity_force_lateral_n: fin(u.gravity_force[0]),
-                gravity_force_longitudinal_n: fin(u.gravity_force[1]),
-                gravity_force_normal_n: fin(u.gravity_force[2]),
-                inertial_force_lateral_n: fino(u.inertial_force.map(|f| f[0])),
-                inertial_force_longitudinal_n: fino(u.inertial_force.map(|f| f[1])),
-                inertial_moment_n_m: fino(u.inertial_moment),
+                gravity_force_lateral_n: finite(u.gravity_force[0]),
+                gravity_force_longitudinal_n: finite(u.gravity_force[1]),
+                gravity_force_normal_n: finite(u.gravity_force[2]),
+                inertial_force_lateral_n: finite_or_none(u.inertial_force.map(|f| f[0])),
+                inertial_force_longitudinal_n: finite_or_none(u.inertial_force.map(|f| f[1])),
+                inertial_moment_n_m: finite_or_none(u.inertial_moment),
                 cg_velocity_world_m_per_s: fin3(u.cg_velocity_world),
                 cg_acceleration_world_m_per_s2: fin3(u.cg_acceleration_world),
             })
@@ -355,32 +358,32 @@ impl From<&Solution> for SolveResponse {
                 let f = t.forces;
                 TrackOut {
                     track: Some(name.into()),
-                    vertical_load_n: fin(t.vertical_load),
-                    load_offset_m: fino(p.map(|p| p.offset)),
-                    front_pressure_pa: fino(p.map(|p| p.front)),
-                    rear_pressure_pa: fino(p.map(|p| p.rear)),
-                    contact_length_m: fino(p.map(|p| p.contact_length)),
+                    vertical_load_n: finite(t.vertical_load),
+                    load_offset_m: finite_or_none(p.map(|p| p.offset)),
+                    front_pressure_pa: finite_or_none(p.map(|p| p.front)),
+                    rear_pressure_pa: finite_or_none(p.map(|p| p.rear)),
+                    contact_length_m: finite_or_none(p.map(|p| p.contact_length)),
                     contact: p.map(|p| contact_name(p.contact).into()),
-                    ic_lateral_offset_m: fino(f.map(|f| f.ic_lateral_offset)),
-                    ic_longitudinal_offset_m: fino(f.map(|f| f.ic_longitudinal_offset)),
-                    belt_speed_m_per_s: fino(f.map(|f| f.belt_speed)),
-                    slip: fino(f.map(|f| f.slip)),
-                    wong_slip: fino(f.map(|f| f.wong_slip)),
-                    sinkage_m: fino(p.map(|p| p.sinkage)),
-                    lateral_force_n: fino(f.map(|f| f.lateral_force)),
-                    longitudinal_force_n: fino(f.map(|f| f.longitudinal_force)),
-                    bulldozing_force_n: fino(f.map(|f| f.bulldozing_force)),
-                    bulldozing_moment_n_m: fino(f.map(|f| f.bulldozing_moment)),
-                    compaction_resistance_n: fino(f.map(|f| f.compaction_resistance)),
-                    resisting_moment_n_m: fino(f.map(|f| f.resisting_moment)),
-                    internal_resistance_n: fin(t.internal_resistance),
-                    tractive_force_n: fino(f.map(|f| f.tractive_force)),
-                    driving_moment_n_m: fino(f.map(|f| f.sprocket_torque)),
-                    sprocket_torque_n_m: fino(f.map(|f| f.sprocket_torque)),
-                    yaw_moment_n_m: fino(f.map(|f| f.yaw_moment)),
-                    centre_moment_n_m: fino(f.map(|f| f.centre_moment)),
-                    paper41_moment_n_m: fino(f.map(|f| f.paper41_moment)),
-                    friction_utilisation: fino(f.map(|f| f.friction_utilisation)),
+                    ic_lateral_offset_m: finite_or_none(f.map(|f| f.ic_lateral_offset)),
+                    ic_longitudinal_offset_m: finite_or_none(f.map(|f| f.ic_longitudinal_offset)),
+                    belt_speed_m_per_s: finite_or_none(f.map(|f| f.belt_speed)),
+                    slip: finite_or_none(f.map(|f| f.slip)),
+                    wong_slip: finite_or_none(f.map(|f| f.wong_slip)),
+                    sinkage_m: finite_or_none(p.map(|p| p.sinkage)),
+                    lateral_force_n: finite_or_none(f.map(|f| f.lateral_force)),
+                    longitudinal_force_n: finite_or_none(f.map(|f| f.longitudinal_force)),
+                    bulldozing_force_n: finite_or_none(f.map(|f| f.bulldozing_force)),
+                    bulldozing_moment_n_m: finite_or_none(f.map(|f| f.bulldozing_moment)),
+                    compaction_resistance_n: finite_or_none(f.map(|f| f.compaction_resistance)),
+                    resisting_moment_n_m: finite_or_none(f.map(|f| f.resisting_moment)),
+                    internal_resistance_n: finite(t.internal_resistance),
+                    tractive_force_n: finite_or_none(f.map(|f| f.tractive_force)),
+                    driving_moment_n_m: finite_or_none(f.map(|f| f.sprocket_torque)),
+                    sprocket_torque_n_m: finite_or_none(f.map(|f| f.sprocket_torque)),
+                    yaw_moment_n_m: finite_or_none(f.map(|f| f.yaw_moment)),
+                    centre_moment_n_m: finite_or_none(f.map(|f| f.centre_moment)),
+                    paper41_moment_n_m: finite_or_none(f.map(|f| f.paper41_moment)),
+                    friction_utilisation: finite_or_none(f.map(|f| f.friction_utilisation)),
                 }
             })
             .collect();
@@ -397,11 +400,13 @@ impl From<&Solution> for SolveResponse {
             solver: SolverOut {
                 iterations: Some(s.solver.iterations as u64),
                 evaluations: Some(s.solver.evaluations as u64),
-                residual_inf: fino(s.solver.residual_inf),
-                balance_check_n: fino(s.solver.balance_check),
+                residual_inf: finite_or_none(s.solver.residual_inf),
+                balance_check_n: finite_or_none(s.solver.balance_check),
                 termination: s.solver.termination.map(|t| termination_name(t).into()),
                 continuation_stages: Some(s.solver.continuation_stages as u64),
-                continuation_slope_deg: fino(s.solver.continuation_slope.map(f64::to_degrees)),
+                continuation_slope_deg: finite_or_none(
+                    s.solver.continuation_slope.map(f64::to_degrees),
+                ),
             },
         }
     }

@@ -2,10 +2,10 @@
 //! base problem from `vehicle`, `terrain.soil` and `model`, field renaming, heading grids and
 //! top-level operating-point keys (api.md "Sweeps, traversability, envelope").
 
+use super::error::WireError;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value, json};
 
-use super::error::WireError;
 use super::request::{SolveRequestDto, typed};
 use super::sweep::grid;
 use crate::model::{Problem, Status};

@@ -1,9 +1,9 @@
 //! Sweep requests (api.md "Sweeps"): a SolveRequest plus `sweep` with a grid or a list.
 
+use super::error::WireError;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::error::WireError;
 use super::request::{SolveRequestDto, typed};
 use super::response::SolveResponse;
 use crate::model::planning::sweep::{SweepParameter, SweepValue};

@@ -3,10 +3,10 @@
 
 use std::collections::BTreeMap;
 
+use super::error::WireError;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::error::WireError;
 use super::request::typed;
 use crate::model::planning::uncertain::{Distribution, SOIL_PARAMETERS, Sampling, SoilUncertainty};
 

@@ -1,8 +1,8 @@
 //! The real server on an ephemeral loopback port, and clients for it.
 
 use serde_json::Value;
-use slopesteer::api::config::ServeConfig;
 use slopesteer::api::server::{Running, start};
+use slopesteer::config::ServeConfig;
 use slopesteer::pb::slopesteer_client::SlopesteerClient;
 use tonic::transport::Channel;
 

@@ -6,7 +6,6 @@
 
 use serde_json::{Map, Value, json};
 
-use crate::api::error::ApiError;
 use crate::pb;
 use crate::wire::batch::CellOut;
 use crate::wire::costgrid::costgrid_header;
@@ -640,13 +639,13 @@ pub fn sweep_point_pb(
     index: u32,
     value: &Value,
     sol: &crate::model::Solution,
-) -> Result<pb::SweepPoint, ApiError> {
+) -> Result<pb::SweepPoint, WireError> {
     let value = match value {
         Value::String(s) => pb::sweep_point::Value::Preset(s.clone()),
         other => match other.as_f64() {
             Some(x) => pb::sweep_point::Value::Number(x),
             None => {
-                return Err(ApiError::new(
+                return Err(WireError::new(
                     ErrorKind::Internal,
                     format!("sweep value {other} is neither a number nor a preset"),
                 ));

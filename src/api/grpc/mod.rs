@@ -12,7 +12,6 @@ use tonic::{Request, Response, Status};
 
 pub use convert::*;
 
-use super::error::ApiError;
 use super::{Service, with_deadline};
 use crate::pb;
 use crate::wire::batch::{parse_cells, parse_traversability_setup, parse_traversability_value};
@@ -43,12 +42,22 @@ pub fn grpc_timeout(md: &tonic::metadata::MetadataMap) -> Option<Duration> {
 #[derive(Debug, Clone)]
 pub struct Grpc {
     svc: Arc<Service>,
+    /// Encoded answers of repeated identical `Solve` requests: protobuf encoding → response.
+    answers: Arc<GrpcAnswers>,
 }
 
+/// gRPC's encoded answers of `Solve`.
+type GrpcAnswers = super::answers::AnswerCache<Vec<u8>, Arc<pb::SolveResponse>>;
+
 impl Grpc {
-    /// Wraps the shared service.
+    /// Wraps the shared service; a quarter of the cache budget goes to this transport's
+    /// answers of repeated identical requests.
     pub fn new(svc: Arc<Service>) -> Self {
-        Grpc { svc }
+        let answers = Arc::new(GrpcAnswers::new(
+            svc.config.cache_mib * 1024 * 1024 / 4,
+            |k, v| (k.len() + prost::Message::encoded_len(&**v)) as u32,
+        ));
+        Grpc { svc, answers }
     }
 
     /// The request's deadline, from its arrival: `grpc-timeout` when set, else the service's.
@@ -61,7 +70,7 @@ impl Grpc {
     }
 }
 
-fn status(e: impl Into<ApiError>) -> Status {
+fn status(e: impl Into<WireError>) -> Status {
     e.into().to_status()
 }
 
@@ -82,7 +91,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                 format!("SolveRequest too large: {} bytes, at most {max}", raw.len()),
             )));
         }
-        let (answer, cache) = match self.svc.grpc_answer(&raw).await {
+        let (answer, cache) = match self.answers.get(&raw).await {
             Some(a) => (a, super::CacheStatus::Hit),
             None => {
                 self.svc.shed_early().map_err(status)?;
@@ -92,7 +101,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                     .await
                     .map_err(status)?;
                 let a = Arc::new(solution_pb(&sol.0));
-                self.svc.remember_grpc_answer(raw, a.clone()).await;
+                self.answers.insert(raw, a.clone()).await;
                 (a, cache)
             }
         };
@@ -115,35 +124,34 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         let (tx, rx) = tokio::sync::mpsc::channel(64);
         let svc = self.svc.clone();
         tokio::spawn(async move {
-            let started = std::time::Instant::now();
+            let answers = svc.sweep_stream(parsed.points, deadline);
+            futures::pin_mut!(answers);
             let mut index = 0u32;
-            for chunk in parsed.points.chunks(crate::model::planning::sweep::CHUNK) {
-                let left = deadline.saturating_sub(started.elapsed());
-                let problems = chunk.iter().map(|p| p.problem).collect();
+            loop {
                 // A client that goes away cancels the chunk in flight (issue 10).
-                let solved = tokio::select! {
-                    r = with_deadline(left, svc.solve_points(problems)) => r,
+                let chunk = tokio::select! {
+                    r = answers.next() => r,
                     _ = tx.closed() => return,
                 };
-                match solved {
-                    Ok(solved) => {
-                        for (p, sol) in chunk.iter().zip(solved) {
-                            let msg = match sweep_point_pb(index, &p.value, &sol) {
-                                Ok(m) => m,
-                                Err(e) => {
-                                    let _ = tx.send(Err(status(e))).await;
-                                    return;
-                                }
-                            };
-                            index += 1;
-                            if tx.send(Ok(msg)).await.is_err() {
-                                return; // client went away
-                            }
-                        }
-                    }
-                    Err(e) => {
+                let chunk = match chunk {
+                    None => return,
+                    Some(Ok(c)) => c,
+                    Some(Err(e)) => {
                         let _ = tx.send(Err(e.to_status())).await;
                         return;
+                    }
+                };
+                for (p, sol) in chunk {
+                    let msg = match sweep_point_pb(index, &p.value, &sol) {
+                        Ok(m) => m,
+                        Err(e) => {
+                            let _ = tx.send(Err(status(e))).await;
+                            return;
+                        }
+                    };
+                    index += 1;
+                    if tx.send(Ok(msg)).await.is_err() {
+                        return; // client went away
                     }
                 }
             }
@@ -174,19 +182,14 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         self.svc
             .grow_cells(&mut permit, parsed.cells.len(), per_cell)
             .map_err(status)?;
-        let stream = self
+        let cells = self
             .svc
-            .batch_stream(parsed.cells, parsed.setup.uncertainty, 0, permit);
-        let collect = async {
-            let mut cells = Vec::new();
-            futures::pin_mut!(stream);
-            while let Some(r) = stream.next().await {
-                let (first, chunk) = r?;
-                cells.extend(super::chunk_cells(first, &chunk).iter().map(cell_pb));
-            }
-            Ok::<_, ApiError>(cells)
-        };
-        let cells = with_deadline(deadline, collect).await.map_err(status)?;
+            .batch_all(parsed.cells, parsed.setup.uncertainty, permit, deadline)
+            .await
+            .map_err(status)?
+            .iter()
+            .map(cell_pb)
+            .collect();
         Ok(Response::new(pb::TraversabilityResponse { cells }))
     }
 
@@ -220,9 +223,9 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                         {
                             Ok(m) => m,
                             Err(_) => {
-                                super::metrics::deadline();
+                                crate::metrics::deadline();
                                 let _ = tx
-                                    .send(Err(status(ApiError::new(
+                                    .send(Err(status(WireError::new(
                                         ErrorKind::DeadlineExceeded,
                                         format!("stream not finished within {} ms", d.as_millis()),
                                     ))))

@@ -27,9 +27,10 @@ pub enum Mode {
     Radius(f64),
 }
 
-/// Everything fixed for one solve, resolved from a [`Problem`] (mirrored for right turns).
+/// The equilibrium system of one solve (spec §5): everything fixed for it, resolved from a
+/// [`Problem`] (mirrored for right turns), with its unknowns, residuals and Jacobian.
 #[derive(Debug, Clone)]
-pub struct Setup {
+pub struct EquilibriumSystem {
     /// The canonical (left-turn) problem.
     pub problem: Problem,
     /// The two units' constants.
@@ -74,7 +75,7 @@ pub struct Config {
     pub m_j: f64,
 }
 
-/// The inputs of the unit loads at one configuration (see [`Setup::load_inputs`]).
+/// The inputs of the unit loads at one configuration (see [`EquilibriumSystem::load_inputs`]).
 #[derive(Debug, Clone, Copy)]
 pub struct LoadInputs {
     /// Yaw rate Ω, rad/s.
@@ -114,9 +115,9 @@ pub struct Eval {
     pub residual: Vector,
 }
 
-impl Setup {
+impl EquilibriumSystem {
     /// Resolves a validated problem (mirroring right turns, spec §2.6).
-    pub fn new(p: &Problem) -> Setup {
+    pub fn new(p: &Problem) -> EquilibriumSystem {
         let mut problem = *p;
         if p.operating_point.turn == Turn::Right {
             problem.vehicle.front.cg_lateral_offset = -p.vehicle.front.cg_lateral_offset;
@@ -167,7 +168,7 @@ impl Setup {
             _ => 1,
         };
         let dim = 2 + closure_params + if eliminate { 0 } else { 3 };
-        let mut s = Setup {
+        let mut s = EquilibriumSystem {
             problem,
             units,
             theta,
@@ -470,7 +471,7 @@ impl Setup {
             })
     }
 
-    /// Closed-form Jacobian (see [`Setup::analytic_jacobian`]): chain rule from the tracks'
+    /// Closed-form Jacobian (see [`EquilibriumSystem::analytic_jacobian`]): chain rule from the tracks'
     /// `∂(F_x, F_y, M_O)/∂(ξ, D)` through the geometry (G1) and the closure's `λ` map.
     fn jacobian_into(&self, u: &Vector, jac: &mut Matrix) -> bool {
         if !self.analytic_jacobian() {
@@ -615,7 +616,7 @@ fn neg(v: [f64; 2]) -> [f64; 2] {
     [-v[0], -v[1]]
 }
 
-impl System for Setup {
+impl System for EquilibriumSystem {
     type Failure = EvalFailure;
     fn dim(&self) -> usize {
         self.dim
@@ -654,7 +655,7 @@ mod tests {
             Closure::Slip,
             Closure::Prescribed([1.05, 0.98, 1.02]),
         ] {
-            let s = Setup::new(&problem(closure));
+            let s = EquilibriumSystem::new(&problem(closure));
             let mut u = s.initial_guess();
             u[1] = 0.13; // off the kinematic point so every term is exercised
             u[0] *= 1.08;

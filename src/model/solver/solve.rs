@@ -9,7 +9,7 @@ use crate::model::physics::hydraulics;
 use crate::model::physics::kinematics::{self, cg_acceleration, point_velocity, rot, to_world};
 use crate::model::physics::loads::{self, Contact, LoadFailure, Pressure, UnitLoads};
 use crate::model::physics::track;
-use crate::model::solver::equilibrium::{Config, Eval, EvalFailure, Mode, Setup};
+use crate::model::solver::equilibrium::{Config, EquilibriumSystem, Eval, EvalFailure, Mode};
 use crate::model::solver::newton::{self, NewtonConfig, Report, Termination, Vector};
 
 /// Factor on the kinematic radius beyond which a converged turn counts as sliding (spec §5.6,
@@ -54,7 +54,7 @@ pub struct WarmStart {
     layout: (usize, bool, bool, bool),
 }
 
-fn layout(s: &Setup) -> (usize, bool, bool, bool) {
+fn layout(s: &EquilibriumSystem) -> (usize, bool, bool, bool) {
     (
         s.dim,
         matches!(s.mode, Mode::Articulation(_)),
@@ -127,8 +127,8 @@ pub fn solve_with(
     ))
 }
 
-fn make_setup(p: &Problem, opts: &SolveOptions) -> Setup {
-    let mut s = Setup::new(p);
+fn make_setup(p: &Problem, opts: &SolveOptions) -> EquilibriumSystem {
+    let mut s = EquilibriumSystem::new(p);
     if opts.quadrature.is_some() {
         for u in &mut s.units {
             u.quadrature = opts.quadrature;
@@ -141,7 +141,7 @@ fn make_setup(p: &Problem, opts: &SolveOptions) -> Setup {
 /// unless the loads depend on the solution), the steer angle (mode A: `β > β_max`; mode B:
 /// `β_kin(R) ≥ β_max`, which also covers radii whose no-skid articulation reaches 89°, where
 /// no articulated pair exists), and `tan α ≥ μ1`. Returns the answer when one fires.
-fn pre_check(setup: &Setup) -> Option<Solution> {
+fn pre_check(setup: &EquilibriumSystem) -> Option<Solution> {
     let pre = PreLoads::at(setup, &setup.kinematic_config());
     let mut status = pre.tip_status();
     let mut warnings = Vec::new();
@@ -193,14 +193,14 @@ struct Search {
 
 impl Search {
     /// Keeps `r` as the answer when it converged or is closer to equilibrium than the last.
-    fn offer(&mut self, setup: &Setup, r: Report<EvalFailure>) {
+    fn offer(&mut self, setup: &EquilibriumSystem, r: Report<EvalFailure>) {
         self.iterations += r.iterations;
         self.evaluations += r.evaluations;
         self.keep_if_better(setup, r);
     }
 
     /// Keeps `r` (already counted) when it converged or is closer to equilibrium.
-    fn keep_if_better(&mut self, setup: &Setup, r: Report<EvalFailure>) {
+    fn keep_if_better(&mut self, setup: &EquilibriumSystem, r: Report<EvalFailure>) {
         let better = r.termination == Termination::Converged
             || (self.report.termination != Termination::Converged
                 && setup.decode(&r.u).is_ok()
@@ -219,7 +219,7 @@ impl Search {
 /// then continuation in slope from an anchor that solves cold; Janosi–Hanamoto laws start from
 /// the Coulomb answer and a chord iteration first.
 fn equilibrium_search(
-    setup: &Setup,
+    setup: &EquilibriumSystem,
     p: &Problem,
     opts: &SolveOptions,
     warm: Option<&WarmStart>,
@@ -260,7 +260,7 @@ fn equilibrium_search(
     if warm.is_none() && janosi {
         let mut q = *p;
         q.model.shear_law = ShearLaw::Coulomb;
-        let r = newton::solve(&Setup::new(&q), &u0, &opts.newton);
+        let r = newton::solve(&EquilibriumSystem::new(&q), &u0, &opts.newton);
         search.iterations += r.iterations;
         search.evaluations += r.evaluations;
         if r.termination == Termination::Converged {
@@ -371,7 +371,11 @@ fn motion_continuation(p: &Problem, opts: &SolveOptions) -> Continued {
 /// Status and warnings of a converged answer (spec §5.6). The loads there are positive and the
 /// pressure centres inside the footprints (else it would not have evaluated). Mode B allows
 /// counter-steer (`β < 0`); the `R_1 > 3 R_kin` slide rule is mode A's.
-fn classify_converged(setup: &Setup, ev: &Eval, balance: f64) -> (Status, Vec<Warning>) {
+fn classify_converged(
+    setup: &EquilibriumSystem,
+    ev: &Eval,
+    balance: f64,
+) -> (Status, Vec<Warning>) {
     let total_mass = setup.units[0].mass + setup.units[1].mass;
     let mut failed = Vec::new();
     if balance > 1e-6 * total_mass * GRAVITY {
@@ -405,7 +409,7 @@ fn classify_converged(setup: &Setup, ev: &Eval, balance: f64) -> (Status, Vec<Wa
 /// closest to equilibrium (never a rejected line-search trial). A tip there is a tip; a branch
 /// that ends below the target, or an iterate whose radius (mode A) or articulation (mode B) ran
 /// away past three times the kinematic range, slides; anything else is numerical.
-fn classify_failed(setup: &Setup, search: &Search) -> (Status, PreLoads) {
+fn classify_failed(setup: &EquilibriumSystem, search: &Search) -> (Status, PreLoads) {
     let u = search.branch_end.unwrap_or(search.report.u);
     let cfg = setup
         .decode(&u)
@@ -458,7 +462,7 @@ fn continuation(p: &Problem, opts: &SolveOptions) -> Continued {
         q.operating_point.steer = steer;
         make_setup(&q, opts)
     };
-    let run = |c: &mut Continued, s: &Setup, u: &Vector| {
+    let run = |c: &mut Continued, s: &EquilibriumSystem, u: &Vector| {
         if opts.cancelled() {
             return None;
         }
@@ -540,7 +544,7 @@ struct PreLoads {
 }
 
 impl PreLoads {
-    fn at(setup: &Setup, cfg: &Config) -> PreLoads {
+    fn at(setup: &EquilibriumSystem, cfg: &Config) -> PreLoads {
         let li = setup.load_inputs(cfg);
         let load = |k: usize| setup.units[k].loads(setup.g_normal, li.f[k], li.joint[k]);
         let loads = [load(0), load(1)];
@@ -589,7 +593,7 @@ fn neg(v: [f64; 2]) -> [f64; 2] {
 
 /// Assembles the answer from what was computed.
 fn build(
-    setup: &Setup,
+    setup: &EquilibriumSystem,
     status: Status,
     mut warnings: Vec<Warning>,
     ev: Option<&Eval>,
@@ -845,7 +849,7 @@ mod tests {
             p.operating_point.speed = 9.5;
             let (s, warm) = solve_with(&p, &SolveOptions::default(), None).unwrap();
             assert_eq!(s.status, Status::Ok, "R {r}");
-            let setup = Setup::new(&p);
+            let setup = EquilibriumSystem::new(&p);
             let ev = setup.evaluate(&warm.unwrap().u).unwrap();
             let mg = (p.vehicle.front.mass + p.vehicle.rear.mass) * GRAVITY;
             assert!(setup.balance_check(&ev) <= 1e-6 * mg, "R {r}");
@@ -855,7 +859,7 @@ mod tests {
         }
         // Off equilibrium the two differ by the moment of the net force: both see it.
         let p = presets::reference_problem(10.0, 60.0, 20.0);
-        let setup = Setup::new(&p);
+        let setup = EquilibriumSystem::new(&p);
         let mut u = setup.initial_guess();
         u[1] = 0.3;
         let ev = setup.evaluate(&u).unwrap();

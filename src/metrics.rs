@@ -4,8 +4,8 @@ use std::sync::OnceLock;
 
 use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
 
-use super::CacheStatus;
 use crate::model::Solution;
+use crate::service::CacheStatus;
 
 /// The process-wide recorder (installed once; tests share it).
 pub fn handle() -> &'static PrometheusHandle {
@@ -115,7 +115,7 @@ mod tests {
     /// The label set is exactly the proto's methods plus health and reflection.
     #[test]
     fn grpc_routes_are_the_protos_methods() {
-        let proto = include_str!("../../proto/slopesteer/v1/slopesteer.proto");
+        let proto = include_str!("../proto/slopesteer/v1/slopesteer.proto");
         let mut from_proto = Vec::new();
         let mut service = "";
         for line in proto.lines().map(str::trim) {

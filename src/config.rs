@@ -189,8 +189,8 @@ impl ServeConfig {
     }
 
     /// Connection limits of the accept loop.
-    pub fn conn_limits(&self) -> super::listener::ConnLimits {
-        super::listener::ConnLimits {
+    pub fn conn_limits(&self) -> crate::api::listener::ConnLimits {
+        crate::api::listener::ConnLimits {
             max_connections: self.max_connections.max(1),
             header_read_timeout: Duration::from_millis(self.header_read_timeout_ms.max(1)),
             max_streams: self.max_streams_per_connection.max(1),
@@ -200,8 +200,8 @@ impl ServeConfig {
     }
 
     /// TLS files, when TLS is on.
-    pub fn tls_files(&self) -> Option<super::tls::TlsFiles> {
-        Some(super::tls::TlsFiles {
+    pub fn tls_files(&self) -> Option<crate::api::tls::TlsFiles> {
+        Some(crate::api::tls::TlsFiles {
             cert: self.tls_cert.clone()?,
             key: self.tls_key.clone()?,
             client_ca: self.tls_client_ca.clone(),

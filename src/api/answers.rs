@@ -1,0 +1,50 @@
+//! Each transport's cache of encoded answers by the exact request (HTTP body bytes, protobuf
+//! encoding): parsing is deterministic, so equal bytes mean an equal answer, and a repeated
+//! identical request skips parsing, validation and encoding (the hot path of a planner). It
+//! sits in front of the service's cache of solved equilibria, which both transports share.
+
+use moka::future::Cache;
+
+use crate::metrics;
+use crate::service::CacheStatus;
+
+/// Encoded answers `V` by request bytes `K`, bounded by weight in bytes.
+#[derive(Debug)]
+pub struct AnswerCache<K, V>
+where
+    K: std::hash::Hash + Eq + Send + Sync + 'static,
+    V: Clone + Send + Sync + 'static,
+{
+    cache: Cache<K, V>,
+}
+
+impl<K, V> AnswerCache<K, V>
+where
+    K: std::hash::Hash + Eq + Send + Sync + 'static,
+    V: Clone + Send + Sync + 'static,
+{
+    /// A cache of at most `bytes`, each entry weighing `weigh(key, value)` bytes.
+    pub fn new(bytes: u64, weigh: fn(&K, &V) -> u32) -> Self {
+        AnswerCache {
+            cache: Cache::builder().max_capacity(bytes).weigher(weigh).build(),
+        }
+    }
+
+    /// The answer to exactly this request, if one was given before (counted as a cache hit).
+    pub async fn get<Q>(&self, request: &Q) -> Option<V>
+    where
+        K: std::borrow::Borrow<Q>,
+        Q: std::hash::Hash + Eq + ?Sized,
+    {
+        let a = self.cache.get(request).await;
+        if a.is_some() {
+            metrics::cache(CacheStatus::Hit);
+        }
+        a
+    }
+
+    /// Remembers the answer to a request.
+    pub async fn insert(&self, request: K, answer: V) {
+        self.cache.insert(request, answer).await;
+    }
+}

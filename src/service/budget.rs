@@ -1,0 +1,114 @@
+//! The work budget (issue 10): batch cells in flight, batch bodies being read, open streams, and
+//! the RSS target. Everything here sheds at once (503 / RESOURCE_EXHAUSTED) rather than queue.
+
+use std::sync::Arc;
+
+use tokio::sync::Semaphore;
+
+use super::Service;
+use crate::metrics;
+use crate::wire::{ErrorKind, WireError};
+
+/// One permit of `sem`, or `overloaded` (counted as shed) with `why` at once.
+fn admit(sem: &Arc<Semaphore>, why: impl FnOnce() -> String) -> Result<WorkPermit, WireError> {
+    sem.clone()
+        .try_acquire_owned()
+        .map(WorkPermit)
+        .map_err(|_| {
+            metrics::shed();
+            WireError::new(ErrorKind::Overloaded, why())
+        })
+}
+
+/// A share of the work budget, held while a batch's cells are computed and answered.
+#[derive(Debug)]
+pub struct WorkPermit(pub(super) tokio::sync::OwnedSemaphorePermit);
+
+impl Service {
+    /// Reserves `cells × per_cell` units of the work budget (a request larger than the whole
+    /// budget takes all of it), or sheds with 503 / RESOURCE_EXHAUSTED at once.
+    pub fn reserve_cells(&self, cells: usize, per_cell: usize) -> Result<WorkPermit, WireError> {
+        self.memory_ok()?;
+        let want = self.budget_units(cells, per_cell);
+        match self.work.clone().try_acquire_many_owned(want) {
+            Ok(p) => Ok(WorkPermit(p)),
+            Err(_) => Err(self.budget_taken()),
+        }
+    }
+
+    /// Grows `permit` to `cells × per_cell` units (after parsing showed the samples per cell),
+    /// or sheds. Lets a caller reserve `cells × 1` before it parses anything.
+    pub fn grow_cells(
+        &self,
+        permit: &mut WorkPermit,
+        cells: usize,
+        per_cell: usize,
+    ) -> Result<(), WireError> {
+        let want = self.budget_units(cells, per_cell) as usize;
+        let extra = want.saturating_sub(permit.0.num_permits());
+        if extra == 0 {
+            return Ok(());
+        }
+        let more = self
+            .work
+            .clone()
+            .try_acquire_many_owned(u32::try_from(extra).unwrap_or(u32::MAX))
+            .map_err(|_| self.budget_taken())?;
+        permit.0.merge(more);
+        Ok(())
+    }
+
+    fn budget_units(&self, cells: usize, per_cell: usize) -> u32 {
+        let want = cells
+            .saturating_mul(per_cell.max(1))
+            .clamp(1, self.config.max_inflight_cells.max(1));
+        u32::try_from(want).unwrap_or(u32::MAX)
+    }
+
+    fn budget_taken(&self) -> WireError {
+        metrics::shed();
+        WireError::new(
+            ErrorKind::Overloaded,
+            format!(
+                "the work budget ({} cells in flight) is taken; retry later",
+                self.config.max_inflight_cells
+            ),
+        )
+    }
+
+    /// Admits one more batch body to be read and parsed, or sheds at once past
+    /// `--max-concurrent-batches` (before the body is read: up to 32 MiB each).
+    pub fn admit_batch_body(&self) -> Result<WorkPermit, WireError> {
+        self.memory_ok()?;
+        admit(&self.batch_bodies, || {
+            format!(
+                "{} batch requests are being read; retry later",
+                self.config.max_concurrent_batches
+            )
+        })
+    }
+
+    /// Admits one more bidirectional stream, or sheds at once past `--max-streams`.
+    pub fn admit_stream(&self) -> Result<WorkPermit, WireError> {
+        self.memory_ok()?;
+        admit(&self.streams, || {
+            format!("{} streams are open; retry later", self.config.max_streams)
+        })
+    }
+
+    /// Sheds (503 / RESOURCE_EXHAUSTED) while the resident set is above its target.
+    pub fn memory_ok(&self) -> Result<(), WireError> {
+        if !self.memory.over() {
+            return Ok(());
+        }
+        metrics::shed();
+        Err(WireError::new(
+            ErrorKind::Overloaded,
+            format!(
+                "memory is above its target ({} MiB resident, target {} MiB); retry later",
+                self.memory.rss() >> 20,
+                self.memory.target().unwrap_or(0) >> 20
+            ),
+        ))
+    }
+}

@@ -1,0 +1,57 @@
+//! The one deadline mechanism of every use case: a future or a stream of answers ends with
+//! `deadline_exceeded` once the request's deadline (counted from its arrival) has passed.
+
+use std::time::Duration;
+
+use futures::StreamExt;
+
+use crate::wire::{ErrorKind, WireError};
+
+/// Runs `fut` with a deadline; past it the answer is `deadline_exceeded`.
+pub async fn with_deadline<T>(
+    deadline: Duration,
+    fut: impl std::future::Future<Output = Result<T, WireError>>,
+) -> Result<T, WireError> {
+    // A deadline already spent (the body arrived too late) answers at once: a zero timeout
+    // would otherwise race a fast solve against the timer's 1 ms tick.
+    let fut = async {
+        if deadline.is_zero() {
+            std::future::pending::<()>().await;
+        }
+        fut.await
+    };
+    match tokio::time::timeout(deadline, fut).await {
+        Ok(r) => r,
+        Err(_) => {
+            crate::metrics::deadline();
+            Err(WireError::new(
+                ErrorKind::DeadlineExceeded,
+                format!("no answer within {} ms", deadline.as_millis()),
+            ))
+        }
+    }
+}
+
+/// Ends `s` with a `deadline_exceeded` item once `deadline` has passed, also while an item is
+/// being computed.
+pub fn until<T: Send + 'static>(
+    s: impl futures::Stream<Item = Result<T, WireError>> + Send + 'static,
+    deadline: std::time::Duration,
+) -> impl futures::Stream<Item = Result<T, WireError>> + Send + 'static {
+    let end = tokio::time::Instant::now() + deadline;
+    futures::stream::unfold(Some(Box::pin(s)), move |state| async move {
+        let mut s = state?;
+        match tokio::time::timeout_at(end, s.next()).await {
+            Ok(Some(item)) => Some((item, Some(s))),
+            Ok(None) => None,
+            Err(_) => {
+                crate::metrics::deadline();
+                let e = WireError::new(
+                    ErrorKind::DeadlineExceeded,
+                    format!("no answer within {} ms", deadline.as_millis()),
+                );
+                Some((Err(e), None))
+            }
+        }
+    })
+}

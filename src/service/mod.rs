@@ -1,0 +1,567 @@
+//! The use cases behind every face (HTTP, gRPC, the CLI): one shared state (solution cache,
+//! solver pool, work budget, RSS target) and one operation per request family, taking typed,
+//! validated requests (`crate::wire` parses them) and returning typed answers. The transports
+//! in `crate::api` decode, call these, and encode.
+
+pub mod budget;
+pub mod deadline;
+pub mod memory;
+
+pub use budget::WorkPermit;
+pub use deadline::{until, with_deadline};
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use moka::future::Cache;
+use tokio::sync::Semaphore;
+
+use futures::{Stream, StreamExt};
+
+use crate::config::ServeConfig;
+use crate::model::planning::costgrid::{CostGrid, CostKind};
+use crate::model::planning::envelope::{Boundary, EnvelopeOptions};
+use crate::model::planning::traverse::{CELL_CHUNK, ColdSolve, Verdict, cold_solves, rescue};
+use crate::model::planning::uncertain::{CellProbability, SoilUncertainty};
+use crate::model::solver::cancel::Cancel;
+use crate::model::{self, Problem, Solution, SolveOptions};
+use crate::wire::batch::CellOut;
+use crate::wire::envelope::Quantity;
+use crate::wire::sweep::SweepPoint;
+use crate::wire::{ErrorKind, WireError};
+
+/// When a request arrived (set by the observing middleware): deadlines run from here.
+#[derive(Debug, Clone, Copy)]
+pub struct Arrival(pub std::time::Instant);
+
+/// Whether an answer came from the cache.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CacheStatus {
+    /// Served from the cache (or from a concurrent identical solve).
+    Hit,
+    /// Solved for this request.
+    Miss,
+}
+
+impl CacheStatus {
+    /// `hit` / `miss` for the `x-cache` header and metadata.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CacheStatus::Hit => "hit",
+            CacheStatus::Miss => "miss",
+        }
+    }
+}
+
+/// Cache key: the canonical validated problem (after preset merge and unit conversion), written
+/// with Rust's round-trip float formatting, so two requests that mean the same thing share it.
+pub fn cache_key(p: &Problem) -> String {
+    // −0 and +0 mean the same input.
+    let mut p = *p;
+    p.operating_point.heading += 0.0;
+    format!("{p:?}")
+}
+
+/// Shared state of one running service.
+#[derive(Debug)]
+pub struct Service {
+    /// The settings the service was started with.
+    pub config: ServeConfig,
+    /// Cold solves (what `/v1/solve` answers) by [`cache_key`]; nothing warm-started is kept
+    /// here, so an answer never depends on what was asked before.
+    cache: Cache<String, Arc<ColdSolve>>,
+    /// Admission: solves running or waiting. Full = shed.
+    admission: Arc<Semaphore>,
+    /// Solver threads.
+    workers: Arc<Semaphore>,
+    ready: AtomicBool,
+    /// Parent of every job's cancellation flag: set when the drain deadline passes.
+    shutdown: Cancel,
+    /// Work budget (issue 10): batch cells (× (samples + 1)) admitted at once, across requests
+    /// and streams. What does not fit is shed before any work starts.
+    work: Arc<Semaphore>,
+    /// Bidirectional traversability streams open at once.
+    streams: Arc<Semaphore>,
+    /// Batch request bodies being read and parsed at once.
+    batch_bodies: Arc<Semaphore>,
+    /// The RSS against its target.
+    pub memory: memory::MemoryGuard,
+}
+
+/// Cancels a job's flag when the request's future is dropped: by its deadline, by a client that
+/// went away, or after it finished (harmless then).
+struct CancelOnDrop(Cancel);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.cancel();
+    }
+}
+
+/// Approximate in-memory size of one cached answer, bytes.
+const SOLUTION_WEIGHT: u32 = std::mem::size_of::<ColdSolve>() as u32 + 64;
+
+impl Service {
+    /// Builds the state from the configuration.
+    pub fn new(config: ServeConfig) -> Arc<Self> {
+        let threads = config.solver_threads();
+        let cache = Cache::builder()
+            .max_capacity(config.cache_mib * 1024 * 1024)
+            .weigher(|k: &String, _v: &Arc<ColdSolve>| k.len() as u32 + SOLUTION_WEIGHT)
+            .build();
+        let work = Arc::new(Semaphore::new(config.max_inflight_cells.max(1)));
+        let streams = Arc::new(Semaphore::new(config.max_streams.max(1)));
+        let batch_bodies = Arc::new(Semaphore::new(config.max_concurrent_batches.max(1)));
+        let memory = memory::MemoryGuard::new(memory::resolve_target(
+            config.memory_target_mib,
+            memory::cgroup_limit_bytes(),
+        ));
+        Arc::new(Service {
+            memory,
+            work,
+            streams,
+            batch_bodies,
+            admission: Arc::new(Semaphore::new(threads + config.queue_depth)),
+            workers: Arc::new(Semaphore::new(threads)),
+            cache,
+            config,
+            ready: AtomicBool::new(true),
+            shutdown: Cancel::new(),
+        })
+    }
+
+    /// What is left of the request deadline for a request that arrived at `arrival` (the whole
+    /// deadline when unknown).
+    pub fn deadline_from(&self, arrival: Option<Arrival>) -> Duration {
+        let full = self.config.request_timeout();
+        arrival.map_or(full, |a| full.saturating_sub(a.0.elapsed()))
+    }
+
+    /// Readiness (false while draining).
+    pub fn is_ready(&self) -> bool {
+        self.ready.load(Ordering::SeqCst)
+    }
+
+    /// Solves admitted and not yet finished (running or waiting for a solver thread).
+    pub fn admitted(&self) -> usize {
+        self.config.solver_threads() + self.config.queue_depth - self.admission.available_permits()
+    }
+
+    /// Marks the service as draining.
+    pub fn set_draining(&self) {
+        self.ready.store(false, Ordering::SeqCst);
+    }
+
+    /// Cancels every running and queued computation (the drain deadline has passed): each stops
+    /// within one solve and frees its solver thread.
+    pub fn cancel_all(&self) {
+        self.shutdown.cancel();
+    }
+
+    /// Cache entries and weighted size in bytes.
+    pub async fn cache_stats(&self) -> (u64, u64) {
+        self.cache.run_pending_tasks().await;
+        (self.cache.entry_count(), self.cache.weighted_size())
+    }
+
+    /// Sheds before any parsing when the solver queue is already full: under overload a request
+    /// that would be shed anyway should cost as little as possible (answers of repeated requests
+    /// are looked up before this, and still served).
+    pub fn shed_early(&self) -> Result<(), WireError> {
+        if self.admission.available_permits() == 0 {
+            crate::metrics::shed();
+            return Err(WireError::new(
+                ErrorKind::Overloaded,
+                "the solver queue is full; retry later",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Runs CPU work on a solver thread, bounded: sheds at once when the queue is full. `f` gets
+    /// the solver options to use, whose cancellation flag is set when this future is dropped
+    /// (deadline, client gone) or the server's drain deadline passes (issue 10): the work then
+    /// stops within one solve.
+    pub async fn run_blocking<T: Send + 'static>(
+        &self,
+        f: impl FnOnce(&SolveOptions) -> T + Send + 'static,
+    ) -> Result<T, WireError> {
+        let Ok(admit) = self.admission.clone().try_acquire_owned() else {
+            crate::metrics::shed();
+            return Err(WireError::new(
+                ErrorKind::Overloaded,
+                "the solver queue is full; retry later",
+            ));
+        };
+        let worker = self
+            .workers
+            .clone()
+            .acquire_owned()
+            .await
+            .map_err(|_| WireError::new(ErrorKind::Internal, "solver pool closed"))?;
+        let cancel = Cancel::child_of(&self.shutdown);
+        let _guard = CancelOnDrop(cancel.clone());
+        let opts = SolveOptions {
+            cancel: Some(cancel),
+            ..SolveOptions::default()
+        };
+        crate::metrics::in_flight(1.0);
+        let task = tokio::task::spawn_blocking(move || {
+            // The permits live as long as the CPU work, even if the caller gave up; a cancelled
+            // job ends within one solve, so they are not held for long.
+            let _permits = (admit, worker);
+            let out = f(&opts);
+            crate::metrics::in_flight(-1.0);
+            out
+        });
+        task.await.map_err(|e| {
+            // The panic's text and the task id are for the log, not for the client.
+            tracing::error!(error = %e, "solver task failed");
+            WireError::new(ErrorKind::Internal, "internal error in the solver")
+        })
+    }
+
+    /// One solve through the cache; concurrent identical requests are solved once.
+    pub async fn solve(&self, p: Problem) -> Result<(Arc<ColdSolve>, CacheStatus), WireError> {
+        let key = cache_key(&p);
+        let entry = self
+            .cache
+            .entry(key)
+            .or_try_insert_with(async {
+                let solved = self
+                    .run_blocking(move |opts| model::solve_with(&p, opts, None))
+                    .await?
+                    .map_err(WireError::from)?;
+                let sol = &solved.0;
+                crate::metrics::solved(sol);
+                tracing::info!(
+                    status = sol.status.name(),
+                    iterations = sol.solver.iterations,
+                    evaluations = sol.solver.evaluations,
+                    "solved"
+                );
+                Ok::<_, WireError>(Arc::new(solved))
+            })
+            .await
+            .map_err(|e: Arc<WireError>| (*e).clone())?;
+        let status = if entry.is_fresh() {
+            CacheStatus::Miss
+        } else {
+            CacheStatus::Hit
+        };
+        crate::metrics::cache(status);
+        Ok((entry.into_value(), status))
+    }
+
+    /// A run of sweep points, solved together on one solver thread in the fixed chunks of
+    /// [`model::planning::sweep::CHUNK`], each warm-started from its predecessor (spec §5.5(4)). Sweeps
+    /// neither read nor fill the solve cache: a warm-started point can differ from the cold
+    /// solve in the last bits, and the same sweep must give the same bytes whatever came
+    /// before.
+    pub async fn solve_points(&self, problems: Vec<Problem>) -> Result<Vec<Solution>, WireError> {
+        let solved = self
+            .run_blocking(move |opts| model::planning::sweep::solve_all(&problems, opts, false))
+            .await?;
+        solved
+            .into_iter()
+            .map(|r| {
+                let sol = r.map_err(WireError::from)?;
+                crate::metrics::solved(&sol);
+                Ok(sol)
+            })
+            .collect()
+    }
+}
+
+impl Service {
+    /// A sweep answered chunk by chunk, in order: each chunk of
+    /// [`model::planning::sweep::CHUNK`] points is one job on a solver thread, warm-started
+    /// point to point exactly as [`Service::solve_points`] does for the whole sweep, so the
+    /// streamed and the whole answer are the same. The stream ends with `deadline_exceeded`
+    /// once `deadline` has passed; dropping it cancels the chunk in flight.
+    pub fn sweep_stream(
+        self: &Arc<Self>,
+        points: Vec<SweepPoint>,
+        deadline: Duration,
+    ) -> impl Stream<Item = Result<Vec<(SweepPoint, Solution)>, WireError>> + Send + 'static {
+        let svc = self.clone();
+        let mut points = points.into_iter();
+        let chunks = std::iter::from_fn(move || {
+            let c: Vec<SweepPoint> = points
+                .by_ref()
+                .take(model::planning::sweep::CHUNK)
+                .collect();
+            (!c.is_empty()).then_some(c)
+        });
+        let answered = futures::stream::iter(chunks).then(move |chunk| {
+            let svc = svc.clone();
+            async move {
+                let problems = chunk.iter().map(|p| p.problem).collect();
+                let solved = svc.solve_points(problems).await?;
+                Ok(chunk.into_iter().zip(solved).collect())
+            }
+        });
+        until(answered, deadline)
+    }
+
+    /// A whole sweep within `deadline`, split over the solver threads at chunk boundaries
+    /// (each chunk starts cold, so the answer is the same as one thread's, bit for bit).
+    pub async fn sweep_all(
+        &self,
+        points: Vec<SweepPoint>,
+        deadline: Duration,
+    ) -> Result<Vec<(SweepPoint, Solution)>, WireError> {
+        let chunk = model::planning::sweep::CHUNK;
+        let threads = self.config.solver_threads().max(1);
+        let group = points.len().div_ceil(threads).div_ceil(chunk).max(1) * chunk;
+        let jobs = points.chunks(group).map(|g| {
+            let problems = g.iter().map(|p| p.problem).collect();
+            self.solve_points(problems)
+        });
+        let solved = with_deadline(deadline, futures::future::try_join_all(jobs)).await?;
+        Ok(points
+            .into_iter()
+            .zip(solved.into_iter().flatten())
+            .collect())
+    }
+
+    /// A whole batch within `deadline`, its cells in request order (the unary answer of both
+    /// transports; [`Service::batch_stream`] is the streamed one).
+    pub async fn batch_all(
+        self: &Arc<Self>,
+        cells: Vec<Problem>,
+        uncertainty: Option<SoilUncertainty>,
+        permit: WorkPermit,
+        deadline: Duration,
+    ) -> Result<Vec<CellOut>, WireError> {
+        let stream = self.batch_stream(cells, uncertainty, 0, permit);
+        with_deadline(deadline, async {
+            let mut out = Vec::new();
+            futures::pin_mut!(stream);
+            while let Some(r) = stream.next().await {
+                let (first, chunk) = r?;
+                out.extend(chunk_cells(first, &chunk));
+            }
+            Ok(out)
+        })
+        .await
+    }
+}
+
+impl Service {
+    /// Verdicts of one chunk of cells (at most [`CELL_CHUNK`] for good parallelism), on one
+    /// solver thread: each cell's cold solve from the cache or solved (exactly a single solve,
+    /// so the cache is shared with `/v1/solve`); a cell whose cold solve ends `no_convergence`
+    /// is retried from its nearest converged neighbours among all the chunk's cells
+    /// (`warm_start_cell`). Only cold solves are cached, so the verdicts depend on the request
+    /// alone, never on what was cached before.
+    pub async fn traverse_chunk(
+        &self,
+        cells: Vec<Problem>,
+        first_index: usize,
+    ) -> Result<Vec<Verdict>, WireError> {
+        let keys: Vec<String> = cells.iter().map(cache_key).collect();
+        let mut known = Vec::with_capacity(cells.len());
+        for k in &keys {
+            let c = self.cache.get(k).await;
+            crate::metrics::cache(if c.is_some() {
+                CacheStatus::Hit
+            } else {
+                CacheStatus::Miss
+            });
+            known.push(c);
+        }
+        let fresh: Vec<bool> = known.iter().map(Option::is_none).collect();
+        let (cold, answers, cells) = self
+            .run_blocking(move |opts| {
+                let cold = cold_solves(&cells, known, opts);
+                let answers = rescue(&cells, &cold, opts);
+                (cold, answers, cells)
+            })
+            .await?;
+        let mut out = Vec::with_capacity(cells.len());
+        for (i, (c, a)) in cold.into_iter().zip(answers).enumerate() {
+            let c = c.map_err(WireError::from)?;
+            let (sol, neighbour) = a.map_err(WireError::from)?;
+            if fresh[i] {
+                crate::metrics::solved(&c.0);
+                self.cache.insert(keys[i].clone(), c).await;
+            }
+            let mut v = Verdict::of(&cells[i], &sol);
+            v.warm_start_cell = neighbour.map(|j| first_index + j);
+            out.push(v);
+        }
+        Ok(out)
+    }
+
+    /// Probabilistic verdicts of one group of cells under uncertain soil (not cached: the
+    /// samples are particular to the request).
+    pub async fn probability_chunk(
+        &self,
+        cells: Vec<Problem>,
+        uncertainty: Arc<SoilUncertainty>,
+    ) -> Result<Vec<CellProbability>, WireError> {
+        self.run_blocking(move |opts| {
+            model::planning::uncertain::probabilities(&cells, &uncertainty, opts, false)
+        })
+        .await?
+        .map_err(WireError::from)
+    }
+
+    /// Cells per group of an uncertain-soil batch: about one [`CELL_CHUNK`] of solves.
+    pub fn probability_group(samples: usize) -> usize {
+        (CELL_CHUNK / (samples + 1)).max(1)
+    }
+
+    /// The answers of a batch as an ordered stream of chunks, computed up to `solver_threads`
+    /// chunks at a time, each with the index of its first cell (`first_index` for the first).
+    pub fn batch_stream(
+        self: &Arc<Self>,
+        cells: Vec<Problem>,
+        uncertainty: Option<SoilUncertainty>,
+        first_index: usize,
+        permit: WorkPermit,
+    ) -> impl Stream<Item = Result<(usize, BatchChunk), WireError>> + Send + 'static {
+        let size = match &uncertainty {
+            None => CELL_CHUNK,
+            Some(u) => Self::probability_group(u.samples),
+        };
+        // Chunks are cut as the stream reaches them, so the cells are not held twice.
+        let mut cells = cells.into_iter();
+        let mut first = first_index;
+        let chunks = std::iter::from_fn(move || {
+            let c: Vec<Problem> = cells.by_ref().take(size).collect();
+            (!c.is_empty()).then(|| {
+                first += c.len();
+                (first - c.len(), c)
+            })
+        });
+        let uncertainty = uncertainty.map(Arc::new);
+        let svc = self.clone();
+        let threads = self.config.solver_threads();
+        let permit = Arc::new(permit);
+        futures::stream::iter(chunks)
+            .map(move |(first, c)| {
+                // The budget share lives as long as the stream (dropped with it).
+                let _held = permit.clone();
+                let svc = svc.clone();
+                let u = uncertainty.clone();
+                async move {
+                    let chunk = match u {
+                        None => BatchChunk::Verdicts(svc.traverse_chunk(c, first).await?),
+                        Some(u) => BatchChunk::Probabilities(svc.probability_chunk(c, u).await?),
+                    };
+                    Ok((first, chunk))
+                }
+            })
+            .buffered(threads)
+    }
+}
+
+impl Service {
+    /// Runs `f` over groups of `items` (one group per solver thread), in order.
+    async fn per_thread<I, T>(
+        &self,
+        items: &[I],
+        f: impl Fn(Vec<I>, &SolveOptions) -> T + Send + Sync + 'static,
+    ) -> Result<Vec<T>, WireError>
+    where
+        I: Clone + Send + 'static,
+        T: Send + 'static,
+    {
+        let threads = self.config.solver_threads().max(1);
+        let size = items.len().div_ceil(threads).max(1);
+        let f = Arc::new(f);
+        let jobs = items.chunks(size).map(|c| {
+            let c = c.to_vec();
+            let f = f.clone();
+            self.run_blocking(move |opts| f(c, opts))
+        });
+        futures::future::try_join_all(jobs).await
+    }
+
+    /// Envelope over `headings` (rad): headings split over the solver threads.
+    pub async fn envelope(
+        &self,
+        base: Problem,
+        headings: &[f64],
+        quantity: Quantity,
+        opts: EnvelopeOptions,
+    ) -> Result<Vec<Boundary>, WireError> {
+        let parts = self
+            .per_thread(headings, move |h, solve| {
+                let opts = EnvelopeOptions {
+                    solve: solve.clone(),
+                    ..opts.clone()
+                };
+                match quantity {
+                    Quantity::MaxSlope => {
+                        model::planning::envelope::slope_envelope(&base, &h, &opts, false)
+                    }
+                    Quantity::MinRadius => {
+                        model::planning::envelope::radius_envelope(&base, &h, &opts, false)
+                    }
+                }
+            })
+            .await?;
+        let mut out = Vec::with_capacity(headings.len());
+        for p in parts {
+            out.extend(p.map_err(WireError::from)?);
+        }
+        Ok(out)
+    }
+
+    /// Cost layer: heading rows split over the solver threads.
+    pub async fn cost_grid(
+        &self,
+        base: Problem,
+        headings: &[f64],
+        slopes: Vec<f64>,
+        kind: CostKind,
+    ) -> Result<CostGrid, WireError> {
+        let parts = self
+            .per_thread(headings, move |h, opts| {
+                model::planning::costgrid::cost_grid(&base, &h, &slopes, kind, opts, false)
+            })
+            .await?;
+        let mut grid: Option<CostGrid> = None;
+        for p in parts {
+            let p = p.map_err(WireError::from)?;
+            match &mut grid {
+                None => grid = Some(p),
+                Some(g) => {
+                    g.headings.extend(p.headings);
+                    g.cells.extend(p.cells);
+                    g.costs.extend(p.costs);
+                }
+            }
+        }
+        grid.ok_or_else(|| WireError::new(ErrorKind::InvalidArgument, "no headings"))
+    }
+}
+
+/// The answers of one chunk of a batch.
+#[derive(Debug, Clone)]
+pub enum BatchChunk {
+    /// Deterministic soil.
+    Verdicts(Vec<Verdict>),
+    /// Uncertain soil.
+    Probabilities(Vec<CellProbability>),
+}
+
+/// The wire cells of one answered chunk.
+pub fn chunk_cells(first: usize, chunk: &BatchChunk) -> Vec<crate::wire::batch::CellOut> {
+    match chunk {
+        BatchChunk::Verdicts(v) => v
+            .iter()
+            .enumerate()
+            .map(|(k, v)| crate::wire::batch::CellOut::of(first + k, v))
+            .collect(),
+        BatchChunk::Probabilities(p) => p
+            .iter()
+            .enumerate()
+            .map(|(k, p)| crate::wire::batch::CellOut::of_probability(first + k, p))
+            .collect(),
+    }
+}
