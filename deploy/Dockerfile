@@ -8,7 +8,8 @@ COPY proto ./proto
 COPY src ./src
 COPY benches ./benches
 COPY examples ./examples
-RUN cargo build --release --locked --bin slopesteer
+# The service only: without the `loadtest` feature (the load generator is a development tool).
+RUN cargo build --release --locked --no-default-features --bin slopesteer
 
 FROM debian:bookworm-slim AS runtime
 RUN apt-get update && apt-get install -y --no-install-recommends curl ca-certificates \

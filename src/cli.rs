@@ -41,6 +41,7 @@ pub enum Command {
     /// Run the HTTP/JSON + gRPC service (one port; see README for flags and SLOPESTEER_* vars).
     Serve(Box<crate::config::ServeConfig>),
     /// Run the load-test suite (starts and stops its own server unless --target is given).
+    #[cfg(feature = "loadtest")]
     Loadtest(crate::loadtest::LoadtestConfig),
     /// Solve one SolveRequest (api.md) and print the SolveResponse.
     Solve {
@@ -183,6 +184,7 @@ pub fn envelope_json(text: &[u8]) -> Result<EnvelopeResponse, WireError> {
 pub fn run(cli: Cli) -> i32 {
     let path = match &cli.command {
         Command::Serve(config) => return serve((**config).clone()),
+        #[cfg(feature = "loadtest")]
         Command::Loadtest(config) => return crate::loadtest::run(config.clone()),
         Command::Solve { input }
         | Command::Sweep { input, .. }
@@ -198,7 +200,9 @@ pub fn run(cli: Cli) -> i32 {
         }
     };
     let answer = match &cli.command {
-        Command::Serve(_) | Command::Loadtest(_) => unreachable!("handled above"),
+        Command::Serve(_) => unreachable!("handled above"),
+        #[cfg(feature = "loadtest")]
+        Command::Loadtest(_) => unreachable!("handled above"),
         Command::Solve { .. } => solve_json(&text).and_then(|r| to_json(&r)),
         Command::Sweep { max_points, .. } => {
             sweep_json(&text, *max_points).and_then(|r| to_json(&r))

@@ -17,6 +17,7 @@ pub mod pb {
 }
 pub mod api;
 pub mod config;
+#[cfg(feature = "loadtest")]
 pub mod loadtest;
 pub mod metrics;
 pub mod service;
