@@ -22,3 +22,4 @@ pub mod loadtest;
 pub mod metrics;
 pub mod service;
 pub mod telemetry;
+pub mod terrain;

@@ -1,0 +1,13 @@
+//! Terrain for planners (terrain.md): elevation grids and their geometry, on top of the model.
+//! Pure and synchronous like `crate::model`.
+//!
+//! - `grid`: the elevation grid, its georeferencing and metric cell sizes (§2);
+//! - `geometry`: Horn slope and aspect per cell, travel azimuth → spec heading (§3);
+//! - `path`: route polylines, points by distance, azimuth and signed curvature (§5).
+//!
+//! Still to come (issue 11): curvature mode in the core (§1), GeoTIFF decoding (§2), the map
+//! and route queries (§4, §5) and their wire formats.
+
+pub mod geometry;
+pub mod grid;
+pub mod path;
