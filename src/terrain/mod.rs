@@ -3,11 +3,13 @@
 //!
 //! - `grid`: the elevation grid, its georeferencing and metric cell sizes (§2);
 //! - `geometry`: Horn slope and aspect per cell, travel azimuth → spec heading (§3);
+//! - `geotiff`: GeoTIFF DEMs in (§2);
 //! - `path`: route polylines, points by distance, azimuth and signed curvature (§5).
 //!
-//! Still to come (issue 11): curvature mode in the core (§1), GeoTIFF decoding (§2), the map
+//! Still to come (issue 11): curvature mode in the core (§1), the inline grid on the wire, the map
 //! and route queries (§4, §5) and their wire formats.
 
 pub mod geometry;
+pub mod geotiff;
 pub mod grid;
 pub mod path;
