@@ -1,0 +1,259 @@
+//! Terrain against a reader and a writer we did not write (terrain.md §6, issue 11): GDAL's
+//! `gdal_translate` writes DEMs in the layouts planners have (int16 tiled Deflate, float32
+//! stripped LZW, float64 uncompressed, geographic) from a grid made here; our decoder reads
+//! them to the same values, and our Horn slope and aspect agree with `gdaldem slope` and
+//! `gdaldem aspect` to 0.01° (aspect where the slope exceeds 1°).
+//!
+//! GDAL comes from Debian's `gdal-bin`. These tests are `#[ignore]`d so that `cargo test` runs
+//! on a machine without it (they are listed as ignored, never passed by skipping); `.ci/run`
+//! installs gdal-bin when it is missing and runs them with `--ignored`, where a missing tool is
+//! a failure. Files live in a temporary folder.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use slopesteer::terrain::geometry::horn;
+use slopesteer::terrain::geotiff::decode;
+use slopesteer::terrain::grid::{Grid, Units};
+
+struct TempDir(PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn temp(name: &str) -> TempDir {
+    let d = std::env::temp_dir().join(format!("slopesteer-gdal-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    TempDir(d)
+}
+
+fn gdal(tool: &str, args: &[&str]) {
+    let out = Command::new(tool)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("{tool} is needed (Debian package gdal-bin): {e}"));
+    assert!(
+        out.status.success(),
+        "{tool} {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// A hilly 60 × 80 surface (m): two bumps and a tilt, with a few no-data cells.
+fn surface(r: usize, c: usize) -> Option<f64> {
+    if (r, c) == (30, 40) || (r, c) == (5, 70) {
+        return None;
+    }
+    let (x, y) = (c as f64 * 10.0, r as f64 * 10.0);
+    let bump = |x0: f64, y0: f64, h: f64, s: f64| {
+        h * (-((x - x0).powi(2) + (y - y0).powi(2)) / (2.0 * s * s)).exp()
+    };
+    Some(
+        300.0 + 0.08 * x - 0.05 * y + bump(250.0, 200.0, 60.0, 90.0)
+            - bump(600.0, 450.0, 35.0, 70.0),
+    )
+}
+
+/// The surface as an Esri ASCII grid (a format GDAL reads), rounded to cm.
+fn ascii_grid(dir: &Path, rows: usize, cols: usize) -> PathBuf {
+    let mut s = format!(
+        "ncols {cols}\nnrows {rows}\nxllcorner 500000\nyllcorner {}\ncellsize 10\nNODATA_value -9999\n",
+        4_000_000 - rows * 10
+    );
+    for r in 0..rows {
+        let line: Vec<String> = (0..cols)
+            .map(|c| surface(r, c).map_or("-9999".into(), |z| format!("{z:.2}")))
+            .collect();
+        s.push_str(&line.join(" "));
+        s.push('\n');
+    }
+    let p = dir.join("dem.asc");
+    std::fs::write(&p, s).unwrap();
+    p
+}
+
+fn read(path: &Path) -> Grid {
+    decode(&std::fs::read(path).unwrap(), "dem", 1 << 22).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+#[ignore = "needs gdal-bin; .ci/run installs it and runs these"]
+fn dems_written_by_gdal_are_read_in_every_layout() {
+    let d = temp("layouts");
+    let (rows, cols) = (60, 80);
+    let asc = ascii_grid(&d.0, rows, cols);
+    let asc = asc.to_str().unwrap();
+    let layouts: [(&str, &[&str]); 5] = [
+        (
+            "int16_tiled_deflate.tif",
+            &[
+                "-ot",
+                "Int16",
+                "-co",
+                "TILED=YES",
+                "-co",
+                "BLOCKXSIZE=16",
+                "-co",
+                "BLOCKYSIZE=16",
+                "-co",
+                "COMPRESS=DEFLATE",
+            ],
+        ),
+        (
+            "uint16_lzw_pred2.tif",
+            &["-ot", "UInt16", "-co", "COMPRESS=LZW", "-co", "PREDICTOR=2"],
+        ),
+        ("int32.tif", &["-ot", "Int32"]),
+        (
+            "float32_lzw_pred3.tif",
+            &[
+                "-ot",
+                "Float32",
+                "-co",
+                "COMPRESS=LZW",
+                "-co",
+                "PREDICTOR=3",
+            ],
+        ),
+        ("float64_tiled.tif", &["-ot", "Float64", "-co", "TILED=YES"]),
+    ];
+    for (name, opts) in layouts {
+        let out = d.0.join(name);
+        let mut args: Vec<&str> = vec!["-q", "-of", "GTiff", "-a_srs", "EPSG:32616"];
+        args.extend_from_slice(opts);
+        args.extend_from_slice(&[asc, out.to_str().unwrap()]);
+        gdal("gdal_translate", &args);
+        let g = read(&out);
+        assert_eq!((g.rows, g.cols), (rows, cols), "{name}");
+        assert_eq!(g.cell_size, [10.0, 10.0], "{name}");
+        assert_eq!(g.origin, [500_000.0, 4_000_000.0], "{name}");
+        assert_eq!(g.crs.as_deref(), Some("EPSG:32616"), "{name}");
+        assert_eq!(g.units, Units::Metres);
+        let integer = name.contains("int");
+        for r in 0..rows {
+            for c in 0..cols {
+                let want = surface(r, c).map(|z| (z * 100.0).round() / 100.0);
+                let got = g.at(r, c);
+                match (want, got) {
+                    (None, None) => {}
+                    (Some(w), Some(z)) => {
+                        let tol = if integer { 0.5 + 1e-9 } else { 1e-4 };
+                        assert!((w - z).abs() <= tol, "{name} ({r}, {c}): {z} vs {w}");
+                    }
+                    _ => panic!("{name} ({r}, {c}): no-data mismatch {got:?} vs {want:?}"),
+                }
+            }
+        }
+    }
+    // Geographic: the same grid warped to WGS 84 degrees.
+    let geo = d.0.join("geographic.tif");
+    let src = d.0.join("float32_lzw_pred3.tif");
+    gdal(
+        "gdalwarp",
+        &[
+            "-q",
+            "-t_srs",
+            "EPSG:4326",
+            "-r",
+            "bilinear",
+            src.to_str().unwrap(),
+            geo.to_str().unwrap(),
+        ],
+    );
+    let g = read(&geo);
+    assert_eq!(g.units, Units::Degrees);
+    assert_eq!(g.crs.as_deref(), Some("EPSG:4326"));
+    // Cells of about 10 m: between 5 and 20 m in both directions at this latitude.
+    let [dx, dy] = g.metric_cell_size(g.rows / 2);
+    assert!(
+        (5.0..20.0).contains(&dx) && (5.0..20.0).contains(&dy),
+        "{dx} × {dy}"
+    );
+}
+
+#[test]
+#[ignore = "needs gdal-bin; .ci/run installs it and runs these"]
+fn slope_and_aspect_agree_with_gdaldem() {
+    let d = temp("gdaldem");
+    let (rows, cols) = (60, 80);
+    let asc = ascii_grid(&d.0, rows, cols);
+    let dem = d.0.join("dem.tif");
+    gdal(
+        "gdal_translate",
+        &[
+            "-q",
+            "-of",
+            "GTiff",
+            "-ot",
+            "Float32",
+            "-a_srs",
+            "EPSG:32616",
+            asc.to_str().unwrap(),
+            dem.to_str().unwrap(),
+        ],
+    );
+    let slope = d.0.join("slope.tif");
+    let aspect = d.0.join("aspect.tif");
+    gdal(
+        "gdaldem",
+        &[
+            "slope",
+            "-q",
+            dem.to_str().unwrap(),
+            slope.to_str().unwrap(),
+        ],
+    );
+    gdal(
+        "gdaldem",
+        &[
+            "aspect",
+            "-q",
+            dem.to_str().unwrap(),
+            aspect.to_str().unwrap(),
+        ],
+    );
+    let g = read(&dem);
+    let s = read(&slope);
+    let a = read(&aspect);
+    let (mut compared, mut aspects) = (0, 0);
+    for r in 0..rows {
+        for c in 0..cols {
+            let ours = horn(&g, r, c);
+            // GDAL and we both leave edges and windows touching no data without a slope.
+            assert_eq!(
+                ours.is_some(),
+                s.at(r, c).is_some(),
+                "({r}, {c}): a slope on one side only"
+            );
+            let (Some(gs), Some(ours)) = (s.at(r, c), ours) else {
+                continue;
+            };
+            let diff = (ours.slope.to_degrees() - gs).abs();
+            assert!(
+                diff < 0.01,
+                "slope ({r}, {c}): ours {} gdaldem {gs}",
+                ours.slope.to_degrees()
+            );
+            compared += 1;
+            if gs > 1.0 {
+                let ga = a.at(r, c).expect("aspect where there is a slope");
+                let da = (ours.aspect.to_degrees() - ga + 180.0).rem_euclid(360.0) - 180.0;
+                assert!(
+                    da.abs() < 0.01,
+                    "aspect ({r}, {c}): ours {} gdaldem {ga}",
+                    ours.aspect.to_degrees()
+                );
+                aspects += 1;
+            }
+        }
+    }
+    // Interior cells less the no-data windows: every one compared.
+    assert!(
+        compared > (rows - 2) * (cols - 2) - 20,
+        "{compared} compared"
+    );
+    assert!(aspects > compared / 2, "{aspects} aspects of {compared}");
+}
