@@ -6,7 +6,7 @@
 //! - `geotiff`: GeoTIFF DEMs in (§2);
 //! - `path`: route polylines, points by distance, azimuth and signed curvature (§5).
 //!
-//! Still to come (issue 11): curvature mode in the core (§1), the inline grid on the wire, the map
+//! Still to come (issue 11): curvature mode in the core (§1), the map
 //! and route queries (§4, §5) and their wire formats.
 
 pub mod geometry;

@@ -10,6 +10,7 @@ pub mod response;
 pub mod setup;
 pub mod strict_json;
 pub mod sweep;
+pub mod terrain;
 pub mod uncertainty;
 
 pub use error::{ErrorBody, ErrorKind, WireError};

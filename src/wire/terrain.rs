@@ -1,0 +1,119 @@
+//! terrain.md wire forms (issue 11, in progress): the inline elevation grid
+//! `"dem": { "rows", "cols", "cell_size_m": [dx, dy], "origin": [x_west, y_north], "crs"?,
+//! "elevation_m": [row-major, north row first, null = no data] }` (§2).
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use super::error::WireError;
+use super::request::typed;
+use crate::terrain::grid::{Grid, GridError, Units};
+
+/// The inline grid as sent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InlineDemDto {
+    /// Rows, north to south.
+    pub rows: usize,
+    /// Columns, west to east.
+    pub cols: usize,
+    /// `[dx, dy]`, CRS units (metres, or degrees for a geographic CRS).
+    pub cell_size_m: [f64; 2],
+    /// `[x_west, y_north]` of the grid's north-west corner, CRS units.
+    pub origin: [f64; 2],
+    /// `EPSG:<code>`; absent: a local metric grid.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crs: Option<String>,
+    /// Elevations, m, row-major, north row first; `null` = no data.
+    pub elevation_m: Vec<Option<f64>>,
+}
+
+/// Geographic CRSs given by EPSG code (degrees): WGS 84 and the common datums. Any other code is
+/// taken as projected in metres, which is what the inline form is for (tests, web clients).
+const GEOGRAPHIC_EPSG: [&str; 4] = ["EPSG:4326", "EPSG:4258", "EPSG:4269", "EPSG:4283"];
+
+/// Parses the inline `dem` object into a checked grid; errors name `dem.<field>`.
+pub fn parse_inline_dem(v: Value) -> Result<Grid, WireError> {
+    let d: InlineDemDto = typed(v).map_err(|e| e.within("dem"))?;
+    let units = match d.crs.as_deref() {
+        Some(c) if GEOGRAPHIC_EPSG.iter().any(|g| g.eq_ignore_ascii_case(c)) => Units::Degrees,
+        Some(c) if !c.to_ascii_uppercase().starts_with("EPSG:") => {
+            return Err(WireError::field(
+                "dem.crs",
+                format!("`{c}` is not an EPSG code (EPSG:<number>)"),
+            ));
+        }
+        _ => Units::Metres,
+    };
+    Grid {
+        rows: d.rows,
+        cols: d.cols,
+        cell_size: d.cell_size_m,
+        origin: d.origin,
+        crs: d.crs,
+        units,
+        elevation: d.elevation_m,
+    }
+    .checked("dem")
+    .map_err(grid_error)
+}
+
+/// A grid error as a wire error naming its field.
+pub fn grid_error(e: GridError) -> WireError {
+    let field = match &e {
+        GridError::TooSmall { .. } => "dem.rows".to_string(),
+        GridError::WrongLength { .. } => "dem.elevation_m".to_string(),
+        GridError::BadCellSize { .. } => "dem.cell_size_m".to_string(),
+        GridError::NotFinite { field } => field.clone(),
+        GridError::Polar { .. } => "dem.origin".to_string(),
+    };
+    WireError::field(field, e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn dem(extra: Value) -> Value {
+        let mut d = json!({ "rows": 3, "cols": 3, "cell_size_m": [10, 10], "origin": [0, 30],
+                            "elevation_m": [1, 2, 3, 4, 5, 6, 7, null, 9] });
+        for (k, v) in extra.as_object().unwrap() {
+            d[k] = v.clone();
+        }
+        d
+    }
+
+    #[test]
+    fn inline_grids_parse_and_errors_name_the_field() {
+        let g = parse_inline_dem(dem(json!({}))).unwrap();
+        assert_eq!((g.rows, g.cols), (3, 3));
+        assert_eq!(g.at(2, 1), None);
+        assert_eq!(g.at(2, 2), Some(9.0));
+        assert_eq!(g.units, Units::Metres);
+        let g = parse_inline_dem(dem(
+            json!({ "crs": "EPSG:4326", "cell_size_m": [0.001, 0.001] }),
+        ))
+        .unwrap();
+        assert_eq!(g.units, Units::Degrees);
+        let field = |v: Value| parse_inline_dem(v).unwrap_err().violations[0].field.clone();
+        assert_eq!(
+            field(dem(json!({ "rows": 2, "elevation_m": [1, 2, 3, 4, 5, 6] }))),
+            "dem.rows"
+        );
+        assert_eq!(
+            field(dem(json!({ "elevation_m": [1, 2] }))),
+            "dem.elevation_m"
+        );
+        assert_eq!(
+            field(dem(json!({ "cell_size_m": [0, 10] }))),
+            "dem.cell_size_m"
+        );
+        assert_eq!(field(dem(json!({ "crs": "UTM 16N" }))), "dem.crs");
+        assert_eq!(field(dem(json!({ "colour": "red" }))), "dem.colour");
+        assert_eq!(
+            field(dem(json!({ "elevation_m": [1, 2, 3, 4, "x", 6, 7, 8, 9] }))),
+            "dem.elevation_m[4]"
+        );
+    }
+}
