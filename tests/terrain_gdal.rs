@@ -257,3 +257,98 @@ fn slope_and_aspect_agree_with_gdaldem() {
     );
     assert!(aspects > compared / 2, "{aspects} aspects of {compared}");
 }
+
+/// Our GeoTIFF output (one band per direction) read by `gdalinfo -json -stats`: size, band
+/// count and type, georeferencing, CRS, no data, and each band's minimum and maximum.
+#[test]
+#[ignore = "needs gdal-bin; .ci/run installs it and runs these"]
+fn gdalinfo_reads_our_geotiff_bands() {
+    use slopesteer::terrain::geotiff_out::{Bands, encode};
+    let d = temp("gdalinfo");
+    let (rows, cols) = (23, 31);
+    let g = Grid {
+        rows,
+        cols,
+        cell_size: [10.0, 10.0],
+        origin: [500_000.0, 4_000_000.0],
+        crs: Some("EPSG:32616".into()),
+        units: Units::Metres,
+        elevation: vec![Some(0.0); rows * cols],
+    };
+    let bands: Vec<Vec<f32>> = (0..4)
+        .map(|b| {
+            (0..rows * cols)
+                .map(|k| {
+                    if k % 17 == b {
+                        -9999.0
+                    } else {
+                        (k as f32) * 0.01 + b as f32
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let status: Vec<Vec<u8>> = (0..2)
+        .map(|b| (0..rows * cols).map(|k| ((k + b) % 7) as u8).collect())
+        .collect();
+    for (name, bytes, count, ty) in [
+        (
+            "cost.tif",
+            encode(&g, Bands::F32(&bands), Some(-9999.0)).unwrap(),
+            4,
+            "Float32",
+        ),
+        (
+            "status.tif",
+            encode(&g, Bands::U8(&status), Some(255.0)).unwrap(),
+            2,
+            "Byte",
+        ),
+    ] {
+        let path = d.0.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let out = Command::new("gdalinfo")
+            .args(["-json", "-stats", path.to_str().unwrap()])
+            .output()
+            .expect("gdalinfo (Debian package gdal-bin)");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(info["size"], serde_json::json!([cols, rows]), "{name}");
+        assert_eq!(
+            info["geoTransform"],
+            serde_json::json!([500000.0, 10.0, 0.0, 4000000.0, 0.0, -10.0]),
+            "{name}"
+        );
+        let wkt = info["coordinateSystem"]["wkt"].as_str().unwrap_or("");
+        assert!(wkt.contains("32616"), "{name}: {wkt}");
+        let b = info["bands"].as_array().unwrap();
+        assert_eq!(b.len(), count, "{name}");
+        for (k, band) in b.iter().enumerate() {
+            assert_eq!(band["type"], ty, "{name} band {k}");
+            let (min, max) = match name {
+                "cost.tif" => {
+                    assert_eq!(band["noDataValue"], -9999.0);
+                    let v = bands[k].iter().filter(|x| **x != -9999.0);
+                    (
+                        v.clone().cloned().fold(f32::MAX, f32::min) as f64,
+                        v.cloned().fold(f32::MIN, f32::max) as f64,
+                    )
+                }
+                _ => {
+                    assert_eq!(band["noDataValue"], 255.0);
+                    (0.0, 6.0)
+                }
+            };
+            let got_min = band["minimum"].as_f64().unwrap();
+            let got_max = band["maximum"].as_f64().unwrap();
+            assert!(
+                (got_min - min).abs() < 1e-3 && (got_max - max).abs() < 1e-3,
+                "{name} band {k}: gdalinfo {got_min}..{got_max}, ours {min}..{max}"
+            );
+        }
+    }
+}
