@@ -4,6 +4,8 @@
 //! - `grid`: the elevation grid, its georeferencing and metric cell sizes (§2);
 //! - `geometry`: Horn slope and aspect per cell, travel azimuth → spec heading (§3);
 //! - `geotiff`: GeoTIFF DEMs in (§2); `geotiff_out`: GeoTIFF bands out (§4);
+//! - `lattice`: (cell, direction) pairs rounded to the distinct points to solve (§4);
+//! - `nav2`: nav2 map_server PGM + YAML maps out (§4);
 //! - `path`: route polylines, points by distance, azimuth and signed curvature (§5).
 //!
 //! Still to come (issue 11): curvature mode in the core (§1), the map
@@ -13,4 +15,6 @@ pub mod geometry;
 pub mod geotiff;
 pub mod geotiff_out;
 pub mod grid;
+pub mod lattice;
+pub mod nav2;
 pub mod path;
