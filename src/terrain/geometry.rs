@@ -49,6 +49,53 @@ pub fn horn(grid: &Grid, row: usize, col: usize) -> Option<SlopeAspect> {
     Some(slope_aspect(g_e, g_n))
 }
 
+/// Elevation and slope at a point of the grid (a route sample, terrain.md §5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointSample {
+    /// Elevation, m: bilinear between the four surrounding cell centres.
+    pub elevation: f64,
+    /// Slope and aspect from the bilinear Horn gradients of those four cells.
+    pub slope: SlopeAspect,
+}
+
+/// The elevation and slope at CRS point `[x, y]`: bilinear over the four cell centres around
+/// it, elevation from their values and the gradient from their Horn gradients. `None` outside
+/// the centres' hull of the interior cells, or where any of the four has no data or no slope.
+pub fn sample_at(grid: &Grid, p: [f64; 2]) -> Option<PointSample> {
+    // Fractional (row, col) of the point, cell centres at integers.
+    let fc = (p[0] - grid.origin[0]) / grid.cell_size[0] - 0.5;
+    let fr = (grid.origin[1] - p[1]) / grid.cell_size[1] - 0.5;
+    if !(fc.is_finite() && fr.is_finite()) || fc < 0.0 || fr < 0.0 {
+        return None;
+    }
+    let (r0, c0) = (fr.floor() as usize, fc.floor() as usize);
+    // A point exactly on the last centre uses the cell before it.
+    let r0 = r0.min(grid.rows.saturating_sub(2));
+    let c0 = c0.min(grid.cols.saturating_sub(2));
+    let (tr, tc) = (fr - r0 as f64, fc - c0 as f64);
+    if tr > 1.0 || tc > 1.0 {
+        return None;
+    }
+    let mut z = 0.0;
+    let mut g = [0.0; 2];
+    for (dr, dc, w) in [
+        (0, 0, (1.0 - tr) * (1.0 - tc)),
+        (0, 1, (1.0 - tr) * tc),
+        (1, 0, tr * (1.0 - tc)),
+        (1, 1, tr * tc),
+    ] {
+        let (r, c) = (r0 + dr, c0 + dc);
+        let h = horn(grid, r, c)?;
+        z += w * grid.at(r, c)?;
+        g[0] += w * h.gradient[0];
+        g[1] += w * h.gradient[1];
+    }
+    Some(PointSample {
+        elevation: z,
+        slope: slope_aspect(g[0], g[1]),
+    })
+}
+
 /// Which way a turn bends (the spec's mirror rule, §2.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Side {
@@ -135,6 +182,39 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// On a tilted plane, a point anywhere between interior cell centres has the plane's
+    /// elevation, slope and aspect; off the interior, or next to no data, it has none.
+    #[test]
+    fn point_samples_on_a_plane() {
+        let (s_e, s_n) = (0.12, -0.07);
+        let mut g = plane(8, 10, [10.0, 10.0], s_e, s_n);
+        let want_slope = s_e.hypot(s_n).atan();
+        let z = |x: f64, y: f64| 250.0 + s_e * (x - 500_000.0) + s_n * (y - 4_000_000.0);
+        for (x, y) in [
+            (500_021.0, 3_999_977.0),
+            (500_043.3, 3_999_951.9),
+            (500_015.0, 3_999_945.0),
+        ] {
+            let p = sample_at(&g, [x, y]).expect("interior");
+            assert!((p.elevation - z(x, y)).abs() < 1e-9, "{x}, {y}");
+            assert!((p.slope.slope - want_slope).abs() < 1e-12);
+        }
+        // Edge cells have no slope, so the band between the first and second centres has none.
+        assert!(sample_at(&g, [500_009.0, 3_999_950.0]).is_none());
+        assert!(
+            sample_at(&g, [499_990.0, 3_999_950.0]).is_none(),
+            "west of the grid"
+        );
+        assert!(
+            sample_at(&g, [500_050.0, 4_000_010.0]).is_none(),
+            "north of the grid"
+        );
+        // No data at (3, 4) removes the samples that need it.
+        g.elevation[3 * 10 + 4] = None;
+        assert!(sample_at(&g, [500_042.0, 3_999_962.0]).is_none());
+        assert!(sample_at(&g, [500_072.0, 3_999_942.0]).is_some());
     }
 
     #[test]
