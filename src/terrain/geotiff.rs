@@ -116,24 +116,16 @@ pub fn decode(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, GeoTif
         )));
     }
     // Georeferencing: pixel (col, row) corner → model (x, y).
-    let scale = dec
-        .find_tag(Tag::ModelPixelScaleTag)
-        .map_err(unreadable)?
-        .map(|v| v.into_f64_vec())
-        .transpose()
-        .map_err(unreadable)?;
-    let tie = dec
-        .find_tag(Tag::ModelTiepointTag)
-        .map_err(unreadable)?
-        .map(|v| v.into_f64_vec())
-        .transpose()
-        .map_err(unreadable)?;
-    let transform = dec
-        .find_tag(Tag::ModelTransformationTag)
-        .map_err(unreadable)?
-        .map(|v| v.into_f64_vec())
-        .transpose()
-        .map_err(unreadable)?;
+    let mut doubles = |tag: Tag| -> Result<Option<Vec<f64>>, GeoTiffError> {
+        dec.find_tag(tag)
+            .map_err(unreadable)?
+            .map(|v| v.into_f64_vec())
+            .transpose()
+            .map_err(unreadable)
+    };
+    let scale = doubles(Tag::ModelPixelScaleTag)?;
+    let tie = doubles(Tag::ModelTiepointTag)?;
+    let transform = doubles(Tag::ModelTransformationTag)?;
     let (cell, mut origin) = match (scale, tie, transform) {
         (Some(s), Some(t), _) if s.len() >= 2 && t.len() >= 6 => {
             if t.len() > 6 {
