@@ -48,20 +48,45 @@ pub enum GeoTiffError {
     Grid(#[from] GridError),
 }
 
-// GeoKey ids and values (OGC GeoTIFF 1.1, §7).
-const GT_MODEL_TYPE: u16 = 1024;
-const GT_RASTER_TYPE: u16 = 1025;
-const GEOGRAPHIC_TYPE: u16 = 2048;
-const GEOG_ANGULAR_UNITS: u16 = 2054;
-const PROJECTED_CS_TYPE: u16 = 3072;
-const PROJ_LINEAR_UNITS: u16 = 3076;
-const MODEL_PROJECTED: u16 = 1;
-const MODEL_GEOGRAPHIC: u16 = 2;
+// GeoKey ids and values (OGC GeoTIFF 1.1, §7), shared with `geotiff_out`.
+pub(super) const GT_MODEL_TYPE: u16 = 1024;
+pub(super) const GT_RASTER_TYPE: u16 = 1025;
+pub(super) const RASTER_PIXEL_IS_AREA: u16 = 1;
 const RASTER_PIXEL_IS_POINT: u16 = 2;
-const LINEAR_METRE: u16 = 9001;
-const ANGULAR_DEGREE: u16 = 9102;
 /// "User-defined" in GeoKeys.
 const USER_DEFINED: u16 = 32767;
+
+/// How a CRS of each kind is told in GeoKeys: the model type, the key holding the EPSG code,
+/// and the units key with the one unit code we take (metres, degrees).
+pub(super) struct CrsKeys {
+    pub(super) units: Units,
+    pub(super) model_type: u16,
+    pub(super) code_key: u16,
+    pub(super) units_key: u16,
+    pub(super) unit_code: u16,
+    unit_error: &'static str,
+}
+
+/// Projected in metres (ProjectedCSType, ProjLinearUnits = 9001) and geographic in degrees
+/// (GeographicType, GeogAngularUnits = 9102).
+pub(super) const CRS_KEYS: [CrsKeys; 2] = [
+    CrsKeys {
+        units: Units::Metres,
+        model_type: 1,
+        code_key: 3072,
+        units_key: 3076,
+        unit_code: 9001,
+        unit_error: "projected CRS with linear units code {code}; only metres (9001)",
+    },
+    CrsKeys {
+        units: Units::Degrees,
+        model_type: 2,
+        code_key: 2048,
+        units_key: 2054,
+        unit_code: 9102,
+        unit_error: "geographic CRS with angular units code {code}; only degrees (9102)",
+    },
+];
 
 /// The short GeoKeys of a GeoKeyDirectory (`[version, revision, minor, count, (id, location,
 /// count, value)…]`, values stored in the directory itself).
@@ -163,33 +188,24 @@ pub fn decode(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, GeoTif
         .map_err(unreadable)?
         .ok_or_else(|| georef("no GeoKeyDirectory: the CRS is unknown"))?;
     let keys = geokeys(&dir);
-    let (units, crs) = match key(&keys, GT_MODEL_TYPE) {
-        Some(MODEL_PROJECTED) => {
-            let lin = key(&keys, PROJ_LINEAR_UNITS).unwrap_or(LINEAR_METRE);
-            if lin != LINEAR_METRE {
-                return Err(georef(&format!(
-                    "projected CRS with linear units code {lin}; only metres (9001) are supported"
-                )));
-            }
-            let code = key(&keys, PROJECTED_CS_TYPE).filter(|c| *c != USER_DEFINED);
-            (Units::Metres, code.map(|c| format!("EPSG:{c}")))
-        }
-        Some(MODEL_GEOGRAPHIC) => {
-            let ang = key(&keys, GEOG_ANGULAR_UNITS).unwrap_or(ANGULAR_DEGREE);
-            if ang != ANGULAR_DEGREE {
-                return Err(georef(&format!(
-                    "geographic CRS with angular units code {ang}; only degrees (9102) are supported"
-                )));
-            }
-            let code = key(&keys, GEOGRAPHIC_TYPE).filter(|c| *c != USER_DEFINED);
-            (Units::Degrees, code.map(|c| format!("EPSG:{c}")))
-        }
-        other => {
-            return Err(georef(&format!(
-                "model type {other:?}: the CRS must be projected (1) or geographic (2)"
-            )));
-        }
-    };
+    let model = key(&keys, GT_MODEL_TYPE);
+    let kind = CRS_KEYS
+        .iter()
+        .find(|k| Some(k.model_type) == model)
+        .ok_or_else(|| {
+            georef(&format!(
+                "model type {model:?}: the CRS must be projected (1) or geographic (2)"
+            ))
+        })?;
+    let unit = key(&keys, kind.units_key).unwrap_or(kind.unit_code);
+    if unit != kind.unit_code {
+        return Err(georef(&format!(
+            "{} are supported",
+            kind.unit_error.replace("{code}", &unit.to_string())
+        )));
+    }
+    let code = key(&keys, kind.code_key).filter(|c| *c != USER_DEFINED);
+    let (units, crs) = (kind.units, code.map(|c| format!("EPSG:{c}")));
     if key(&keys, GT_RASTER_TYPE) == Some(RASTER_PIXEL_IS_POINT) {
         // The tie point is a pixel's centre: the grid's corner is half a cell further out.
         origin = [origin[0] - cell[0] / 2.0, origin[1] + cell[1] / 2.0];
@@ -428,6 +444,28 @@ mod tests {
         img.write_data(&ramp(3, 3)).unwrap();
         let e = decode(out.get_ref(), "dem", 1 << 20).unwrap_err();
         assert!(e.to_string().contains("rotated"), "{e}");
+    }
+
+    #[test]
+    fn units_other_than_metres_and_degrees_are_refused() {
+        // Projected in US survey feet (9003), geographic in radians (9101).
+        for (mut k, want) in [(keys(false), "only metres"), (keys(true), "only degrees")] {
+            let units_key = if want == "only metres" { 3076 } else { 2054 };
+            let code = if want == "only metres" { 9003 } else { 9101 };
+            k[3] += 1;
+            k.extend_from_slice(&[units_key, 0, 1, code]);
+            let bytes = tiff_f32(
+                3,
+                3,
+                &ramp(3, 3),
+                Compression::Uncompressed,
+                Some((k, [1.0, 1.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0])),
+                None,
+            );
+            let e = decode(&bytes, "dem", 1 << 20).unwrap_err();
+            assert!(e.to_string().contains(want), "{e}");
+            assert!(e.to_string().contains(&code.to_string()), "{e}");
+        }
     }
 
     /// Damaged files (bytes overwritten, cut short) are errors, never panics or hangs: 3 000

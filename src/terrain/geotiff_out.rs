@@ -10,7 +10,8 @@ use std::io::Cursor;
 use tiff::encoder::TiffEncoder;
 use tiff::tags::Tag;
 
-use super::grid::{Grid, Units};
+use super::geotiff::{CRS_KEYS, GT_MODEL_TYPE, GT_RASTER_TYPE, RASTER_PIXEL_IS_AREA};
+use super::grid::Grid;
 
 /// The bands of one GeoTIFF, each `rows × cols`, row-major, north row first.
 #[derive(Debug, Clone, Copy)]
@@ -49,25 +50,18 @@ fn geokeys(grid: &Grid) -> Vec<u16> {
         .as_deref()
         .and_then(|c| c.get(5..).filter(|_| c[..5].eq_ignore_ascii_case("EPSG:")))
         .and_then(|n| n.parse::<u16>().ok());
-    let mut keys: Vec<[u16; 4]> = Vec::new();
-    match grid.units {
-        Units::Metres => {
-            keys.push([1024, 0, 1, 1]);
-            keys.push([1025, 0, 1, 1]);
-            if let Some(c) = code {
-                keys.push([3072, 0, 1, c]);
-            }
-            keys.push([3076, 0, 1, 9001]);
-        }
-        Units::Degrees => {
-            keys.push([1024, 0, 1, 2]);
-            keys.push([1025, 0, 1, 1]);
-            if let Some(c) = code {
-                keys.push([2048, 0, 1, c]);
-            }
-            keys.push([2054, 0, 1, 9102]);
-        }
+    let kind = CRS_KEYS
+        .iter()
+        .find(|k| k.units == grid.units)
+        .expect("a kind for every unit");
+    let mut keys: Vec<[u16; 4]> = vec![
+        [GT_MODEL_TYPE, 0, 1, kind.model_type],
+        [GT_RASTER_TYPE, 0, 1, RASTER_PIXEL_IS_AREA],
+    ];
+    if let Some(c) = code {
+        keys.push([kind.code_key, 0, 1, c]);
     }
+    keys.push([kind.units_key, 0, 1, kind.unit_code]);
     let mut out = vec![1, 1, 0, keys.len() as u16];
     for k in keys {
         out.extend_from_slice(&k);
@@ -165,6 +159,7 @@ pub fn encode(grid: &Grid, bands: Bands<'_>, nodata: Option<f64>) -> Result<Vec<
 #[cfg(test)]
 mod tests {
     use super::super::geotiff::decode;
+    use super::super::grid::Units;
     use super::*;
 
     fn grid(rows: usize, cols: usize, units: Units, crs: &str) -> Grid {
