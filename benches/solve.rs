@@ -34,6 +34,28 @@ fn single(c: &mut Criterion) {
     c.bench_function("solve/rv5_physical_preset", |b| {
         b.iter(|| solve(black_box(&phys)).unwrap())
     });
+    // Curvature mode (terrain.md §1): straight travel on a side slope (closed-form FJH), and
+    // the curvature-mode turn next to the mode-B solve it replaces.
+    for preset in ["paper", "physical"] {
+        let mut s = presets::reference_problem(15.0, 90.0, 20.0);
+        s.model = presets::model(preset).unwrap();
+        s.model.shear_law = ShearLaw::Fjh;
+        s.operating_point.steer = Steer::Curvature(0.0);
+        c.bench_function(
+            &format!("solve/straight_fjh_{preset}_15deg_side_slope"),
+            |b| b.iter(|| solve(black_box(&s)).unwrap()),
+        );
+    }
+    let mut by_radius = p;
+    by_radius.operating_point.steer = Steer::Radius(25.0);
+    let mut by_curvature = p;
+    by_curvature.operating_point.steer = Steer::Curvature(1.0 / 25.0);
+    c.bench_function("solve/rv5_radius_25m_coulomb", |b| {
+        b.iter(|| solve(black_box(&by_radius)).unwrap())
+    });
+    c.bench_function("solve/rv5_curvature_0.04_coulomb", |b| {
+        b.iter(|| solve(black_box(&by_curvature)).unwrap())
+    });
 }
 
 fn sweeps(c: &mut Criterion) {

@@ -87,6 +87,36 @@ pub enum Command {
         #[arg(long, default_value_t = DEFAULT_MAX_CELLS)]
         max_cells: usize,
     },
+    /// Traversability map of a DEM (terrain.md §4): the request's vehicle, soil, model,
+    /// directions, motion, cost and lattice over the GeoTIFF's cells; writes the answer.
+    Map {
+        /// The DEM, a GeoTIFF.
+        dem: PathBuf,
+        /// The map request (JSON, without `dem`), or `-` for standard input.
+        #[arg(long, default_value = "-")]
+        request: PathBuf,
+        /// Where to write the answer; `-` (default) for standard output (JSON only).
+        #[arg(long, default_value = "-")]
+        out: PathBuf,
+        /// `json`, `tiff` (float32 costs per direction) or `status-tiff` (uint8 statuses);
+        /// default from the extension of `--out` (`.tif`/`.tiff`: costs), else JSON.
+        #[arg(long)]
+        format: Option<MapFormat>,
+        /// Most cells × directions allowed.
+        #[arg(long, default_value_t = 67_108_864)]
+        max_map_cells: usize,
+    },
+}
+
+/// What `slopesteer map` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MapFormat {
+    /// The JSON answer.
+    Json,
+    /// GeoTIFF, float32 costs, one band per direction.
+    Tiff,
+    /// GeoTIFF, uint8 status codes, one band per direction.
+    StatusTiff,
 }
 
 fn read_input(path: &PathBuf) -> std::io::Result<Vec<u8>> {
@@ -191,6 +221,13 @@ pub fn run(cli: Cli) -> i32 {
         | Command::Traverse { input, .. }
         | Command::Envelope { input }
         | Command::Costmap { input, .. } => input,
+        Command::Map {
+            dem,
+            request,
+            out,
+            format,
+            max_map_cells,
+        } => return finish(map(dem, request, out, *format, *max_map_cells)),
     };
     let text = match read_input(path) {
         Ok(t) => t,
@@ -214,7 +251,13 @@ pub fn run(cli: Cli) -> i32 {
         Command::Costmap {
             binary, max_cells, ..
         } => costmap(&text, *max_cells, binary.as_ref()),
+        Command::Map { .. } => unreachable!("handled above"),
     };
+    finish(answer)
+}
+
+/// Prints an answer (exit 0) or the error body (exit 2 for invalid input, else 1).
+fn finish(answer: Result<String, WireError>) -> i32 {
     match answer {
         Ok(json) => {
             use std::io::Write;
@@ -238,6 +281,70 @@ fn exit_code(e: &WireError) -> i32 {
         crate::wire::ErrorKind::InvalidArgument => 2,
         _ => 1,
     }
+}
+
+/// `slopesteer map`: reads the DEM and the request, maps, writes the chosen format.
+fn map(
+    dem: &PathBuf,
+    request: &PathBuf,
+    out: &PathBuf,
+    format: Option<MapFormat>,
+    max_map_cells: usize,
+) -> Result<String, WireError> {
+    let io = |what: &PathBuf, e: std::io::Error| {
+        WireError::new(
+            ErrorKind::InvalidArgument,
+            format!("cannot read {}: {e}", what.display()),
+        )
+    };
+    let bytes = std::fs::read(dem).map_err(|e| io(dem, e))?;
+    let grid = crate::wire::terrain_map::decode_dem(&bytes, "dem", max_map_cells)?;
+    let text = read_input(request).map_err(|e| io(request, e))?;
+    let v = crate::wire::request::parse_json(&text)?;
+    let req = crate::wire::terrain_map::parse_map_request(v, Some(grid), max_map_cells)?;
+    let format = format.unwrap_or_else(|| {
+        let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if ext.eq_ignore_ascii_case("tif") || ext.eq_ignore_ascii_case("tiff") {
+            MapFormat::Tiff
+        } else {
+            MapFormat::Json
+        }
+    });
+    let mut c = crate::config::ServeConfig::default_for_tests();
+    c.max_map_cells = max_map_cells;
+    c.request_timeout_ms = CLI_DEADLINE.as_millis() as u64;
+    c.memory_target_mib = Some(0);
+    let svc = Service::new(c);
+    let answer = block_on(svc.terrain_map(req, CLI_DEADLINE))?;
+    let bytes = match format {
+        MapFormat::Json => {
+            let json = to_json(&crate::wire::terrain_map::map_json(&answer))?;
+            if out.as_os_str() == "-" {
+                return Ok(json);
+            }
+            json.into_bytes()
+        }
+        MapFormat::Tiff | MapFormat::StatusTiff => {
+            if out.as_os_str() == "-" {
+                return Err(WireError::field(
+                    "out",
+                    "a GeoTIFF needs a file: give --out FILE.tif",
+                ));
+            }
+            crate::wire::terrain_map::map_geotiff(&answer, format == MapFormat::StatusTiff)?
+        }
+    };
+    std::fs::write(out, &bytes).map_err(|e| {
+        WireError::new(
+            ErrorKind::Internal,
+            format!("cannot write {}: {e}", out.display()),
+        )
+    })?;
+    to_json(&serde_json::json!({
+        "written": out.display().to_string(),
+        "bytes": bytes.len(),
+        "stats": answer.stats,
+    }))
 }
 
 /// The cost layer: JSON text, or the binary grid written to `binary` (then a one-line summary).

@@ -46,6 +46,12 @@ pub struct ServeConfig {
     /// Largest body of a traversability request (HTTP) or gRPC message, bytes.
     #[arg(long, env = "SLOPESTEER_MAX_BATCH_BODY_BYTES", default_value_t = 32 << 20)]
     pub max_batch_body_bytes: usize,
+    /// Most cells × directions of one terrain map (terrain.md §4).
+    #[arg(long, env = "SLOPESTEER_MAX_MAP_CELLS", default_value_t = 67_108_864)]
+    pub max_map_cells: usize,
+    /// Largest body of a terrain map or route request (JSON or multipart with the DEM), bytes.
+    #[arg(long, env = "SLOPESTEER_MAX_MAP_BODY_BYTES", default_value_t = 64 << 20)]
+    pub max_map_body_bytes: usize,
     /// Default per-request deadline for HTTP (gRPC honours `grpc-timeout`), ms.
     #[arg(long, env = "SLOPESTEER_REQUEST_TIMEOUT_MS", default_value_t = 10_000)]
     pub request_timeout_ms: u64,
@@ -153,6 +159,8 @@ impl ServeConfig {
             max_sweep_points: 10_000,
             max_batch_cells: 100_000,
             max_batch_body_bytes: 32 << 20,
+            max_map_cells: 67_108_864,
+            max_map_body_bytes: 64 << 20,
             request_timeout_ms: 10_000,
             drain_timeout_ms: 20_000,
             memory_target_mib: None,

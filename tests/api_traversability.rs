@@ -55,6 +55,7 @@ fn pb_cell(c: &Value) -> pb::Cell {
         heading_deg: c["heading_deg"].as_f64(),
         articulation_deg: c["articulation_deg"].as_f64(),
         radius_m: c["radius_m"].as_f64(),
+        curvature_per_m: c["curvature_per_m"].as_f64(),
         speed_m_per_s: None,
         acceleration_m_per_s2: None,
         turn: if c["turn"] == "right" { 2 } else { 0 },

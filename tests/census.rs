@@ -197,7 +197,7 @@ fn converged_counter_steer_is_ok_in_mode_b() {
     assert!((beta + 0.366).abs() < 0.01, "{beta}");
     assert_eq!(s.solver.termination, Some(Termination::Converged));
     // Documented sign: the no-skid radius at a counter-steer articulation is negative.
-    assert!(s.vehicle.kinematic_radius < 0.0);
+    assert!(s.vehicle.kinematic_radius.unwrap() < 0.0);
     let mut counter = 0;
     for r in [1000.0, 3000.0, 10000.0] {
         let s = solved(&bv206(

@@ -144,7 +144,7 @@ fn rv3_level_ground_lock_and_diff() {
         p.model.closure = row.closure;
         let s = solved(&p);
         assert_eq!(s.status, Status::Ok);
-        assert_close(s.vehicle.kinematic_radius, 10.208, 0.0005, "R_kin");
+        assert_close(s.vehicle.kinematic_radius.unwrap(), 10.208, 0.0005, "R_kin");
         assert_close(s.vehicle.radius.unwrap(), row.r[0], 0.005, "R_1");
         assert_close(s.vehicle.rear_radius.unwrap(), row.r[1], 0.005, "R_2");
         for k in 0..2 {
@@ -157,7 +157,7 @@ fn rv3_level_ground_lock_and_diff() {
             assert_close(f.belt_speed / omega, row.lambda[i], 0.005, "lambda");
             assert_close(f.tractive_force, row.ft[i], 5.0, "F_T");
             assert_close(f.lateral_force, row.fx[i], 5.0, "F_x");
-            assert_close(-f.resisting_moment, row.m_ic[i], 5.0, "M_IC");
+            assert_close(-f.resisting_moment.unwrap(), row.m_ic[i], 5.0, "M_IC");
         }
         let j = s.vehicle.joint_force.unwrap();
         assert_close(j[0], row.j[0], 5.0, "J_x");
@@ -466,7 +466,12 @@ fn rv9_mode_b_and_limit() {
         let s = solved(&p);
         assert_eq!(s.status, Status::Ok);
         assert_close(s.vehicle.radius.unwrap(), r1, 0.005, "R_1 at 35°");
-        assert_close(s.vehicle.kinematic_radius, 5.709, 0.0005, "R_kin at 35°");
+        assert_close(
+            s.vehicle.kinematic_radius.unwrap(),
+            5.709,
+            0.0005,
+            "R_kin at 35°",
+        );
     }
 }
 

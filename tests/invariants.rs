@@ -184,8 +184,14 @@ fn h4_mirror_symmetry() {
             assert!(eq(fa.tractive_force, fb.tractive_force));
             assert!(eq(fa.lateral_force, -fb.lateral_force));
             assert!(eq(fa.yaw_moment, -fb.yaw_moment));
-            assert!(eq(fa.ic_lateral_offset, -fb.ic_lateral_offset));
-            assert!(eq(fa.resisting_moment, fb.resisting_moment));
+            assert!(eq(
+                fa.ic_lateral_offset.unwrap(),
+                -fb.ic_lateral_offset.unwrap()
+            ));
+            assert!(eq(
+                fa.resisting_moment.unwrap(),
+                fb.resisting_moment.unwrap()
+            ));
         }
         for (a, b) in l.units.iter().zip(&r.units) {
             assert!(eq(a.pressure_center[0], -b.pressure_center[0]));
@@ -407,7 +413,7 @@ fn h11_understeer_reference_cases() {
             let mut p = reference(0.0, 0.0, beta);
             p.model.closure = closure;
             let s = solved(&p);
-            assert!(s.vehicle.radius.unwrap() > s.vehicle.kinematic_radius);
+            assert!(s.vehicle.radius.unwrap() > s.vehicle.kinematic_radius.unwrap());
         }
         for r in [8.0, 10.0, 15.0] {
             let mut p = reference(0.0, 0.0, 20.0);

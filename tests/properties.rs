@@ -55,7 +55,7 @@ proptest! {
             prop_assert!(s.solver.balance_check.unwrap() <= 1e-6 * mg, "{:?}", s.solver);
             for t in &s.tracks {
                 prop_assert!(t.vertical_load > 0.0);
-                prop_assert!(t.forces.unwrap().resisting_moment >= 0.0);
+                prop_assert!(t.forces.unwrap().resisting_moment.unwrap() >= 0.0);
             }
         }
     }

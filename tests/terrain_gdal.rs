@@ -352,3 +352,147 @@ fn gdalinfo_reads_our_geotiff_bands() {
         }
     }
 }
+
+/// `slopesteer map` end to end on a DEM that GDAL wrote: the cost and status GeoTIFFs it writes
+/// are read by `gdalinfo` with the DEM's size, georeferencing and CRS, one band per direction,
+/// the terrain.md §4 NoData values, and band statistics equal to the JSON answer's layers.
+#[test]
+#[ignore = "needs gdal-bin; .ci/run installs it and runs these"]
+fn the_map_command_writes_geotiffs_that_gdal_reads() {
+    let d = temp("map");
+    let (rows, cols) = (30, 40);
+    let asc = ascii_grid(&d.0, rows, cols);
+    let dem = d.0.join("dem.tif");
+    gdal(
+        "gdal_translate",
+        &[
+            "-q",
+            "-of",
+            "GTiff",
+            "-a_srs",
+            "EPSG:32616",
+            "-ot",
+            "Float32",
+            asc.to_str().unwrap(),
+            dem.to_str().unwrap(),
+        ],
+    );
+    let req = d.0.join("req.json");
+    std::fs::write(
+        &req,
+        serde_json::json!({
+            "vehicle": { "preset": "bv206_class" },
+            "soil": { "preset": "dry_sand" },
+            "model": { "preset": "physical", "shear_law": "fjh" },
+            "directions": { "count": 4 },
+            "motion": { "curvature_per_m": 0 }
+        })
+        .to_string(),
+    )
+    .unwrap();
+    let run = |out: &Path, format: &str| {
+        let o = Command::new(env!("CARGO_BIN_EXE_slopesteer"))
+            .args([
+                "map",
+                dem.to_str().unwrap(),
+                "--request",
+                req.to_str().unwrap(),
+            ])
+            .args(["--out", out.to_str().unwrap(), "--format", format])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let json_path = d.0.join("map.json");
+    run(&json_path, "json");
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&json_path).unwrap()).unwrap();
+    assert_eq!(m["grid"]["rows"], rows);
+    for (name, format, ty, nodata) in [
+        ("cost.tif", "tiff", "Float32", -9999.0),
+        ("status.tif", "status-tiff", "Byte", 255.0),
+    ] {
+        let path = d.0.join(name);
+        let said: serde_json::Value = serde_json::from_str(&run(&path, format)).unwrap();
+        assert_eq!(said["stats"]["cells"], rows * cols, "{said}");
+        let out = Command::new("gdalinfo")
+            .args(["-json", "-stats", path.to_str().unwrap()])
+            .output()
+            .expect("gdalinfo (Debian package gdal-bin)");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(info["size"], serde_json::json!([cols, rows]), "{name}");
+        assert_eq!(
+            info["geoTransform"],
+            serde_json::json!([500000.0, 10.0, 0.0, 4000000.0, 0.0, -10.0]),
+            "{name}"
+        );
+        assert!(
+            info["coordinateSystem"]["wkt"]
+                .as_str()
+                .unwrap()
+                .contains("32616")
+        );
+        let bands = info["bands"].as_array().unwrap();
+        assert_eq!(bands.len(), 4, "{name}: one band per direction");
+        for (k, band) in bands.iter().enumerate() {
+            assert_eq!(band["type"], ty, "{name} band {k}");
+            assert_eq!(band["noDataValue"], nodata, "{name} band {k}");
+            let layer = &m["layers"][k];
+            let (min, max) = if format == "tiff" {
+                let v: Vec<f64> = layer["cost"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .filter_map(|c| c.as_f64())
+                    .map(|c| c as f32 as f64)
+                    .collect();
+                assert!(!v.is_empty(), "{name} band {k}: some cells are feasible");
+                (
+                    v.iter().cloned().fold(f64::MAX, f64::min),
+                    v.iter().cloned().fold(f64::MIN, f64::max),
+                )
+            } else {
+                let codes: Vec<f64> = layer["status"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .filter(|s| !s.is_null())
+                    .map(|s| {
+                        let names = [
+                            "ok",
+                            "tip_lateral",
+                            "tip_pitch",
+                            "slide",
+                            "steer_angle_limit",
+                            "steer_pressure",
+                            "no_convergence",
+                        ];
+                        names.iter().position(|n| s == n).expect("a status name") as f64
+                    })
+                    .collect();
+                (
+                    codes.iter().cloned().fold(f64::MAX, f64::min),
+                    codes.iter().cloned().fold(f64::MIN, f64::max),
+                )
+            };
+            // The metadata holds the statistics in full; the band's own `minimum` is rounded.
+            let stat = |key: &str| {
+                band["metadata"][""][format!("STATISTICS_{}", key.to_uppercase())]
+                    .as_str()
+                    .and_then(|s| s.parse::<f64>().ok())
+                    .unwrap_or_else(|| panic!("{name} band {k}: no {key} in {band}"))
+            };
+            assert!(
+                (stat("minimum") - min).abs() < 1e-6,
+                "{name} band {k}: {} vs {min}",
+                stat("minimum")
+            );
+            assert!((stat("maximum") - max).abs() < 1e-6, "{name} band {k}");
+        }
+    }
+}

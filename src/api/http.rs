@@ -40,6 +40,7 @@ use crate::wire::{ErrorKind, WireError};
         traversability,
         envelope,
         costmap,
+        terrain_map,
         presets,
         preset,
         healthz,
@@ -89,6 +90,10 @@ pub fn routes(svc: Arc<Service>) -> Router {
         )
         .route("/v1/envelope", post(envelope))
         .route("/v1/costmap", post(costmap))
+        .route(
+            "/v1/terrain/map",
+            post(terrain_map).layer(DefaultBodyLimit::max(svc.config.max_map_body_bytes)),
+        )
         .route("/v1/presets", get(presets))
         .route("/v1/presets/{kind}/{name}", get(preset))
         .route("/healthz", get(healthz))
@@ -298,7 +303,7 @@ async fn traversability(
 }
 
 #[utoipa::path(post, path = "/v1/envelope", tag = "traversability",
-    request_body(content = Object, description = "{ vehicle, terrain: { soil, slope_deg? }, model, articulation_deg | radius_m, headings?, quantity?: max_slope | min_radius } (api.md)", content_type = "application/json"),
+    request_body(content = Object, description = "{ vehicle, terrain: { soil, slope_deg? }, model, articulation_deg | radius_m | curvature_per_m, headings?, quantity?: max_slope | min_radius } (api.md)", content_type = "application/json"),
     responses((status = 200, description = "{ quantity, points: [ { heading_deg, max_slope_deg | min_radius_m, limiting_factor, non_monotonic, ... } ] }", body = Object),
               (status = 400, description = "invalid input", body = Object)))]
 async fn envelope(
@@ -319,7 +324,7 @@ async fn envelope(
 }
 
 #[utoipa::path(post, path = "/v1/costmap", tag = "traversability",
-    request_body(content = Object, description = "{ vehicle, terrain: { soil }, model, articulation_deg | radius_m, headings?, slopes?, cost? } (api.md)", content_type = "application/json"),
+    request_body(content = Object, description = "{ vehicle, terrain: { soil }, model, articulation_deg | radius_m | curvature_per_m, headings?, slopes?, cost? } (api.md)", content_type = "application/json"),
     responses((status = 200, description = "heading × slope grid: JSON { headings_deg, slopes_deg, cells }, or with Accept: application/octet-stream the binary grid (u32 LE header length, JSON header, float32 LE row-major costs, NaN = lethal)", body = Object),
               (status = 400, description = "invalid input", body = Object)))]
 async fn costmap(
@@ -349,6 +354,24 @@ async fn costmap(
         return Ok(resp);
     }
     Ok(Json(costgrid_response(&parsed, &g)).into_response())
+}
+
+#[utoipa::path(post, path = "/v1/terrain/map", tag = "terrain",
+    request_body(content = Object, description = "{ vehicle, soil, model, dem: { rows, cols, cell_size_m, origin, crs?, elevation_m }, directions?, motion?, cost?, lattice?, outputs? } (terrain.md §4)", content_type = "application/json"),
+    responses((status = 200, description = "{ grid, directions_deg, lattice, cost, slope_deg, aspect_deg, layers: [ { direction_deg, status, cost } ], summary, stats } (terrain.md §4)", body = Object),
+              (status = 400, description = "invalid input", body = Object)))]
+async fn terrain_map(
+    State(svc): State<Arc<Service>>,
+    arrival: Option<Extension<Arrival>>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, WireError> {
+    let body = json_body(&headers, body)?;
+    let v = crate::wire::request::parse_json(&body)?;
+    let req = crate::wire::terrain_map::parse_map_request(v, None, svc.config.max_map_cells)?;
+    let deadline = svc.deadline_from(arrival.map(|a| a.0));
+    let answer = svc.terrain_map(req, deadline).await?;
+    Ok(Json(crate::wire::terrain_map::map_json(&answer)).into_response())
 }
 
 /// All presets by kind, with their values.

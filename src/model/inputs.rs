@@ -132,6 +132,9 @@ pub enum Steer {
     Articulation(f64),
     /// Mode B: front-unit centre radius `R_1`, m (> 0).
     Radius(f64),
+    /// Mode B by curvature `κ = 1/R_1` of the front-unit centre's path, 1/m (≥ 0; 0 is
+    /// straight travel, terrain.md §1).
+    Curvature(f64),
 }
 
 /// Direction of the turn (spec §2.6).
@@ -242,6 +245,9 @@ pub const MAX_ARTICULATION_INPUT: f64 = 89.0 * std::f64::consts::PI / 180.0;
 pub const MAX_SLOPE: f64 = 60.0 * std::f64::consts::PI / 180.0;
 /// Largest valid radius in mode B, m (our bound: beyond it the turn is straight driving).
 pub const MAX_RADIUS: f64 = 10_000.0;
+/// Largest valid curvature, 1/m (a radius of 0.1 m: far inside any vehicle's reach, so
+/// tighter inputs are answered `steer_angle_limit` rather than refused).
+pub const MAX_CURVATURE: f64 = 10.0;
 
 /// Collects violations; a range check fails on NaN too (comparisons with NaN are false).
 struct Checker {
@@ -440,6 +446,17 @@ impl Problem {
                 "must be in (0, 89)".into(),
             ),
             Steer::Radius(r) => c.positive("operating_point.radius_m", r, MAX_RADIUS),
+            Steer::Curvature(k) => {
+                c.closed("operating_point.curvature_per_m", k, 0.0, MAX_CURVATURE);
+                c.rule(
+                    !(k == 0.0 && self.model.shear_law == ShearLaw::Coulomb),
+                    "model.shear_law",
+                    "straight travel (curvature_per_m = 0) needs a slip-dependent shear law, \
+                     fjh or mcjh: with coulomb the tracks stick and the force split between \
+                     them is statically indeterminate"
+                        .into(),
+                );
+            }
         }
         if let Closure::Prescribed(rho) = self.model.closure {
             for (i, r) in rho.iter().enumerate() {

@@ -111,10 +111,10 @@ pub struct TrackPressure {
 /// Forces of one track at the solved equilibrium (spec §6.1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackEquilibrium {
-    /// IC lateral offset `A_i`, m.
-    pub ic_lateral_offset: f64,
-    /// IC longitudinal offset `D_i`, m.
-    pub ic_longitudinal_offset: f64,
+    /// IC lateral offset `A_i`, m; `None` on straight travel (the IC is at infinity).
+    pub ic_lateral_offset: Option<f64>,
+    /// IC longitudinal offset `D_i`, m; `None` on straight travel.
+    pub ic_longitudinal_offset: Option<f64>,
     /// Belt speed `v_i = Ω λ_i`, m/s.
     pub belt_speed: f64,
     /// Slip `s_i = λ_i/(x_i − X_k) − 1`.
@@ -132,7 +132,7 @@ pub struct TrackEquilibrium {
     /// Compaction resistance `R_c`, N.
     pub compaction_resistance: f64,
     /// Resisting moment `M_r = −M_IC ≥ 0`, N m.
-    pub resisting_moment: f64,
+    pub resisting_moment: Option<f64>,
     /// Yaw moment of the ground shear about the unit centre `M_O`, N m.
     pub yaw_moment: f64,
     /// Yaw moment about the track's own contact centre `M_c`, N m.
@@ -184,7 +184,11 @@ pub struct VehicleResult {
     /// at the input articulation (mode A) or the input radius itself (mode B). m. Negative
     /// when a mode-B answer counter-steers (`β < 0`): the no-skid turn at that articulation
     /// would go the other way.
-    pub kinematic_radius: f64,
+    /// `None` on straight travel (where β is a crab angle, not a turn's articulation).
+    pub kinematic_radius: Option<f64>,
+    /// Path curvature of `O_1`, `κ = 1/R_1`, 1/m: the solved one, or without a solution the
+    /// input (modes B and curvature; terrain.md §1).
+    pub curvature: Option<f64>,
     /// Kinematic articulation for the radius (mode B), rad; absent where no no-skid pair exists
     /// (`l2 ≥ sqrt(R² + l1²)`).
     pub kinematic_articulation: Option<f64>,
@@ -320,7 +324,7 @@ impl Solution {
         }
         for t in &mut self.tracks {
             if let Some(e) = &mut t.forces {
-                f(&mut e.ic_lateral_offset);
+                fo(&mut e.ic_lateral_offset);
                 f(&mut e.lateral_force);
                 f(&mut e.bulldozing_force);
                 f(&mut e.bulldozing_moment);

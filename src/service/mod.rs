@@ -6,6 +6,7 @@
 pub mod budget;
 pub mod deadline;
 pub mod memory;
+pub mod terrain;
 
 pub use budget::WorkPermit;
 pub use deadline::{until, with_deadline};

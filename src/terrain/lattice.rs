@@ -10,12 +10,13 @@ use super::geometry::{Side, SlopeAspect, heading};
 /// How (cell, direction) pairs become solves.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Lattice {
-    /// Round the slope and the heading to these steps, rad.
+    /// Round the slope and the heading to these steps, degrees (the wire's unit, so that a
+    /// point sent to `/v1/solve` as it is reported is the same problem, bit for bit).
     Rounded {
-        /// Slope step, rad (default 0.1°).
-        slope_step: f64,
-        /// Heading step, rad (default 1°).
-        heading_step: f64,
+        /// Slope step, degrees (default 0.1°).
+        slope_step_deg: f64,
+        /// Heading step, degrees (default 1°).
+        heading_step_deg: f64,
     },
     /// Every pair as it is.
     Exact,
@@ -25,19 +26,31 @@ impl Lattice {
     /// The default lattice of terrain.md §4: 0.1° of slope, 1° of heading.
     pub fn default_rounded() -> Lattice {
         Lattice::Rounded {
-            slope_step: 0.1_f64.to_radians(),
-            heading_step: 1.0_f64.to_radians(),
+            slope_step_deg: 0.1,
+            heading_step_deg: 1.0,
         }
     }
 }
 
-/// One point to solve: slope and heading, rad.
+/// One point to solve: slope and heading in degrees, as the wire states them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LatticePoint {
-    /// Slope α, rad.
-    pub slope: f64,
-    /// Spec heading θ in [0, 2π), rad.
-    pub heading: f64,
+    /// Slope α, degrees.
+    pub slope_deg: f64,
+    /// Spec heading θ in [0, 360), degrees.
+    pub heading_deg: f64,
+}
+
+impl LatticePoint {
+    /// Slope, rad, converted as the wire converts `slope_deg`.
+    pub fn slope(&self) -> f64 {
+        self.slope_deg.to_radians()
+    }
+
+    /// Heading, rad, converted as the wire converts `heading_deg`.
+    pub fn heading(&self) -> f64 {
+        self.heading_deg.rem_euclid(360.0).to_radians()
+    }
 }
 
 /// The points to solve and, per direction and cell, the index of its point (`None`: unknown).
@@ -49,10 +62,18 @@ pub struct LatticeMap {
     pub index: Vec<Vec<Option<u32>>>,
 }
 
-/// Rounds `x` to a multiple of `step` (ties away from zero), keeping exact multiples exact.
+/// Rounds `x` to a multiple of `step` (ties away from zero). Steps that are the inverse of a
+/// whole number (0.1, 0.25, 1) divide instead of multiplying, so that 123 × 0.1° is the
+/// double nearest 12.3 and prints as `12.3`.
 fn round_to(x: f64, step: f64) -> (i64, f64) {
     let k = (x / step).round() as i64;
-    (k, k as f64 * step)
+    let inv = 1.0 / step;
+    let value = if (inv - inv.round()).abs() < 1e-9 {
+        k as f64 / inv.round()
+    } else {
+        k as f64 * step
+    };
+    (k, value)
 }
 
 /// Builds the lattice of `cells` (slope and aspect per cell, `None` = unknown) for travel along
@@ -66,7 +87,6 @@ pub fn build(
     let mut points = Vec::new();
     let mut seen: HashMap<(i64, i64), u32> = HashMap::new();
     let mut exact_seen: HashMap<(u64, u64), u32> = HashMap::new();
-    let tau = std::f64::consts::TAU;
     let index = azimuths
         .iter()
         .map(|&a| {
@@ -77,19 +97,19 @@ pub fn build(
                     let theta = heading(c, a, side);
                     let id = match lattice {
                         Lattice::Rounded {
-                            slope_step,
-                            heading_step,
+                            slope_step_deg,
+                            heading_step_deg,
                         } => {
-                            let (ks, s) = round_to(c.slope, slope_step);
-                            let (mut kh, mut h) = round_to(theta, heading_step);
+                            let (ks, s) = round_to(c.slope.to_degrees(), slope_step_deg);
+                            let (mut kh, mut h) = round_to(theta.to_degrees(), heading_step_deg);
                             // 360° is 0°.
-                            if h >= tau - 1e-12 {
+                            if h >= 360.0 - 1e-9 {
                                 (kh, h) = (0, 0.0);
                             }
                             *seen.entry((ks, kh)).or_insert_with(|| {
                                 points.push(LatticePoint {
-                                    slope: s,
-                                    heading: h,
+                                    slope_deg: s,
+                                    heading_deg: h,
                                 });
                                 (points.len() - 1) as u32
                             })
@@ -98,8 +118,8 @@ pub fn build(
                             .entry((c.slope.to_bits(), theta.to_bits()))
                             .or_insert_with(|| {
                                 points.push(LatticePoint {
-                                    slope: c.slope,
-                                    heading: theta,
+                                    slope_deg: c.slope.to_degrees(),
+                                    heading_deg: theta.to_degrees(),
                                 });
                                 (points.len() - 1) as u32
                             }),
@@ -135,15 +155,12 @@ mod tests {
             assert_eq!(m.index[d][3], None);
         }
         let p = m.points[m.index[0][0].unwrap() as usize];
-        assert!(
-            (p.slope.to_degrees() - 10.0).abs() < 1e-9,
-            "{}",
-            p.slope.to_degrees()
-        );
+        assert_eq!(p.slope_deg, 10.0);
+        assert_eq!(p.slope(), 10f64.to_radians());
         // Travelling north on a south-facing slope is straight uphill: θ = 0.
-        assert_eq!(p.heading, 0.0);
+        assert_eq!(p.heading_deg, 0.0);
         let east = m.points[m.index[1][0].unwrap() as usize];
-        assert!((east.heading.to_degrees() - 270.0).abs() < 1e-9);
+        assert_eq!(east.heading_deg, 270.0);
         // Exact: every distinct (slope, heading) is its own point.
         let e = build(&cells, &az, Side::Left, Lattice::Exact);
         assert_eq!(e.points.len(), 12);
@@ -159,6 +176,6 @@ mod tests {
             Side::Left,
             Lattice::default_rounded(),
         );
-        assert_eq!(m.points[0].heading, 0.0);
+        assert_eq!(m.points[0].heading_deg, 0.0);
     }
 }

@@ -5,16 +5,19 @@
 //! - `geometry`: Horn slope and aspect per cell, travel azimuth → spec heading (§3);
 //! - `geotiff`: GeoTIFF DEMs in (§2); `geotiff_out`: GeoTIFF bands out (§4);
 //! - `lattice`: (cell, direction) pairs rounded to the distinct points to solve (§4);
+//! - `map`: a map's plan (geometry, lattice, problems) and its layers and summary (§4);
 //! - `nav2`: nav2 map_server PGM + YAML maps out (§4);
 //! - `path`: route polylines, points by distance, azimuth and signed curvature (§5).
 //!
-//! Still to come (issue 11): curvature mode in the core (§1), the map
-//! and route queries (§4, §5) and their wire formats.
+//! Still to come (issue 11): the route query (§5), soil maps (§3), the nav2 zip and PNG
+//! answers (§4).
 
 pub mod geometry;
 pub mod geotiff;
 pub mod geotiff_out;
 pub mod grid;
 pub mod lattice;
+pub mod map;
 pub mod nav2;
 pub mod path;
+pub mod route;

@@ -11,7 +11,7 @@ use super::request::{TurnDto, parse_json, typed};
 use super::response::{MarginsOut, finite, finite_or_none};
 use crate::model::planning::traverse::Verdict;
 use crate::model::planning::uncertain::{CellProbability, SoilUncertainty};
-use crate::model::{Problem, Steer, Turn};
+use crate::model::{Problem, Turn};
 
 use super::setup::*;
 use super::uncertainty::parse_uncertainty;
@@ -33,6 +33,9 @@ pub struct CellDto {
     /// Mode B, m.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radius_m: Option<f64>,
+    /// Mode B by curvature, 1/m (0 = straight travel).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curvature_per_m: Option<f64>,
     /// Default 2 m/s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speed_m_per_s: Option<f64>,
@@ -103,16 +106,13 @@ pub fn parse_cells(base: &Problem, cells: Value, first: usize) -> Result<Vec<Pro
     for (k, c) in dtos.iter().enumerate() {
         let i = k + first;
         let at = format!("cells[{i}]");
-        let steer = match (c.articulation_deg, c.radius_m) {
-            (Some(b), None) => Steer::Articulation(b.to_radians()),
-            (None, Some(r)) => Steer::Radius(r),
-            _ => {
-                return Err(WireError::field(
-                    at,
-                    "exactly one of articulation_deg and radius_m is required",
-                ));
-            }
-        };
+        let steer = crate::wire::request::steer_of(
+            c.articulation_deg,
+            c.radius_m,
+            c.curvature_per_m,
+            None,
+            &at,
+        )?;
         let mut p = *base;
         p.terrain.slope = c.slope_deg.to_radians();
         p.operating_point.heading = if c.heading_deg.is_finite() {

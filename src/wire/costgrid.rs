@@ -91,7 +91,7 @@ pub fn parse_costgrid_value(v: Value, max_cells: usize) -> Result<ParsedCostGrid
         ));
     }
     let op = top_level_op(&mut root, &OP_KEYS);
-    let keys = "vehicle, terrain, model, articulation_deg, radius_m, speed_m_per_s, acceleration_m_per_s2, turn, headings, slopes, cost";
+    let keys = "vehicle, terrain, model, articulation_deg, radius_m, curvature_per_m, speed_m_per_s, acceleration_m_per_s2, turn, headings, slopes, cost";
     let base = base_problem(root, 0.0, op, keys).map_err(|e| rename(e, "slopes", ""))?;
     Ok(ParsedCostGrid {
         base,

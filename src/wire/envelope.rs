@@ -37,7 +37,7 @@ pub struct ParsedEnvelope {
 }
 
 /// Parses an envelope request: `{ vehicle, terrain: { soil, slope_deg? }, model,
-/// articulation_deg | radius_m, speed_m_per_s?, acceleration_m_per_s2?, turn?, headings?,
+/// articulation_deg | radius_m | curvature_per_m, speed_m_per_s?, acceleration_m_per_s2?, turn?, headings?,
 /// quantity?: max_slope | min_radius, radius_range_m?: [min, max] }`.
 pub fn parse_envelope_request(text: &[u8]) -> Result<ParsedEnvelope, WireError> {
     parse_envelope_value(parse_json(text)?)
@@ -83,10 +83,13 @@ pub fn parse_envelope_value(v: Value) -> Result<ParsedEnvelope, WireError> {
             0.0
         }
         Quantity::MinRadius => {
-            if op.contains_key("articulation_deg") || op.contains_key("radius_m") {
+            if let Some(k) = ["articulation_deg", "radius_m", "curvature_per_m"]
+                .into_iter()
+                .find(|k| op.contains_key(*k))
+            {
                 return Err(WireError::field(
-                    "radius_m",
-                    "quantity min_radius scans the radius; give neither articulation_deg nor radius_m",
+                    k,
+                    "quantity min_radius scans the radius; give none of articulation_deg, radius_m and curvature_per_m",
                 ));
             }
             op.insert("radius_m".into(), json!(options.radius_max));
@@ -101,7 +104,7 @@ pub fn parse_envelope_value(v: Value) -> Result<ParsedEnvelope, WireError> {
                 .ok_or_else(|| WireError::field("terrain.slope_deg", "must be a number"))?
         }
     };
-    let keys = "vehicle, terrain, model, articulation_deg, radius_m, speed_m_per_s, acceleration_m_per_s2, turn, headings, quantity, radius_range_m";
+    let keys = "vehicle, terrain, model, articulation_deg, radius_m, curvature_per_m, speed_m_per_s, acceleration_m_per_s2, turn, headings, quantity, radius_range_m";
     let base =
         base_problem(root, slope, op, keys).map_err(|e| rename(e, "terrain.slope_deg", ""))?;
     Ok(ParsedEnvelope {

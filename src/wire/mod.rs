@@ -11,6 +11,8 @@ pub mod setup;
 pub mod strict_json;
 pub mod sweep;
 pub mod terrain;
+pub mod terrain_map;
+pub mod terrain_route;
 pub mod uncertainty;
 
 pub use error::{ErrorBody, ErrorKind, WireError};

@@ -151,6 +151,9 @@ pub struct OperatingPointDto {
     /// m (mode B).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radius_m: Option<f64>,
+    /// 1/m (mode B by curvature, ≥ 0; 0 is straight travel: terrain.md §1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curvature_per_m: Option<f64>,
     /// m/s, default 2.
     #[serde(default = "default_speed")]
     pub speed_m_per_s: f64,
@@ -542,18 +545,13 @@ impl SolveRequestDto {
                 ));
             }
         };
-        let steer = match (op.articulation_deg, op.radius_m) {
-            (Some(b), None) => model::Steer::Articulation(b.to_radians()),
-            (None, Some(r)) => model::Steer::Radius(r),
-            (None, None) if is("articulation_deg") => model::Steer::Articulation(0.1),
-            (None, None) if is("radius_m") => model::Steer::Radius(10.0),
-            _ => {
-                return Err(WireError::field(
-                    "operating_point",
-                    "exactly one of articulation_deg and radius_m is required",
-                ));
-            }
-        };
+        let steer = steer_of(
+            op.articulation_deg,
+            op.radius_m,
+            op.curvature_per_m,
+            swept,
+            "operating_point",
+        )?;
         let m = &self.model;
         let closure = match m.closure {
             ClosureDto::Lock => model::Closure::Lock,
@@ -617,4 +615,30 @@ pub fn parse_solve_value(v: Value) -> Result<model::Problem, WireError> {
     let p = dto.to_problem(None)?;
     p.validate()?;
     Ok(p)
+}
+
+/// The steer input from the wire's three spellings (api.md, terrain.md §1): exactly one of
+/// `articulation_deg`, `radius_m` and `curvature_per_m`, unless the one missing is `swept`
+/// (then a placeholder that the sweep replaces). Errors name `at`.
+pub(crate) fn steer_of(
+    articulation_deg: Option<f64>,
+    radius_m: Option<f64>,
+    curvature_per_m: Option<f64>,
+    swept: Option<&str>,
+    at: &str,
+) -> Result<model::Steer, WireError> {
+    Ok(match (articulation_deg, radius_m, curvature_per_m) {
+        (Some(b), None, None) => model::Steer::Articulation(b.to_radians()),
+        (None, Some(r), None) => model::Steer::Radius(r),
+        (None, None, Some(k)) => model::Steer::Curvature(k),
+        (None, None, None) if swept == Some("articulation_deg") => model::Steer::Articulation(0.1),
+        (None, None, None) if swept == Some("radius_m") => model::Steer::Radius(10.0),
+        (None, None, None) if swept == Some("curvature_per_m") => model::Steer::Curvature(0.1),
+        _ => {
+            return Err(WireError::field(
+                at,
+                "exactly one of articulation_deg, radius_m and curvature_per_m is required",
+            ));
+        }
+    })
 }

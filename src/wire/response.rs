@@ -28,8 +28,10 @@ macro_rules! wire_struct {
 wire_struct!(
     /// Vehicle-level results (spec §6.3, §6.4).
     VehicleOut {
-        /// `R_1`, m.
+        /// `R_1`, m (absent on straight travel).
         radius_m: f64,
+        /// `κ = 1/R_1`, 1/m (0 on straight travel; terrain.md §1).
+        curvature_per_m: f64,
         /// `R_2`, m.
         rear_radius_m: f64,
         /// `R_J`, m.
@@ -297,9 +299,10 @@ impl From<&Solution> for SolveResponse {
         let h = v.hydraulics;
         let vehicle = VehicleOut {
             radius_m: finite_or_none(v.radius),
+            curvature_per_m: finite_or_none(v.curvature),
             rear_radius_m: finite_or_none(v.rear_radius),
             joint_radius_m: finite_or_none(v.joint_radius),
-            kinematic_radius_m: finite(v.kinematic_radius),
+            kinematic_radius_m: finite_or_none(v.kinematic_radius),
             kinematic_articulation_deg: finite_or_none(
                 v.kinematic_articulation.map(f64::to_degrees),
             ),
@@ -364,8 +367,10 @@ impl From<&Solution> for SolveResponse {
                     rear_pressure_pa: finite_or_none(p.map(|p| p.rear)),
                     contact_length_m: finite_or_none(p.map(|p| p.contact_length)),
                     contact: p.map(|p| contact_name(p.contact).into()),
-                    ic_lateral_offset_m: finite_or_none(f.map(|f| f.ic_lateral_offset)),
-                    ic_longitudinal_offset_m: finite_or_none(f.map(|f| f.ic_longitudinal_offset)),
+                    ic_lateral_offset_m: finite_or_none(f.and_then(|f| f.ic_lateral_offset)),
+                    ic_longitudinal_offset_m: finite_or_none(
+                        f.and_then(|f| f.ic_longitudinal_offset),
+                    ),
                     belt_speed_m_per_s: finite_or_none(f.map(|f| f.belt_speed)),
                     slip: finite_or_none(f.map(|f| f.slip)),
                     wong_slip: finite_or_none(f.map(|f| f.wong_slip)),
@@ -375,7 +380,7 @@ impl From<&Solution> for SolveResponse {
                     bulldozing_force_n: finite_or_none(f.map(|f| f.bulldozing_force)),
                     bulldozing_moment_n_m: finite_or_none(f.map(|f| f.bulldozing_moment)),
                     compaction_resistance_n: finite_or_none(f.map(|f| f.compaction_resistance)),
-                    resisting_moment_n_m: finite_or_none(f.map(|f| f.resisting_moment)),
+                    resisting_moment_n_m: finite_or_none(f.and_then(|f| f.resisting_moment)),
                     internal_resistance_n: finite(t.internal_resistance),
                     tractive_force_n: finite_or_none(f.map(|f| f.tractive_force)),
                     driving_moment_n_m: finite_or_none(f.map(|f| f.sprocket_torque)),

@@ -121,9 +121,10 @@ pub(crate) fn top_level_op(root: &mut Map<String, Value>, keys: &[&str]) -> Map<
     op
 }
 
-pub(crate) const OP_KEYS: [&str; 5] = [
+pub(crate) const OP_KEYS: [&str; 6] = [
     "articulation_deg",
     "radius_m",
+    "curvature_per_m",
     "speed_m_per_s",
     "acceleration_m_per_s2",
     "turn",

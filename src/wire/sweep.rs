@@ -75,6 +75,7 @@ fn parameter(name: &str) -> Option<(SweepParameter, bool)> {
         "slope_deg" => (SweepParameter::Slope, true),
         "articulation_deg" => (SweepParameter::Articulation, true),
         "radius_m" => (SweepParameter::Radius, false),
+        "curvature_per_m" => (SweepParameter::Curvature, false),
         "cg_height_m" => (SweepParameter::CgHeight, false),
         "contact_length_m" => (SweepParameter::ContactLength, false),
         "width_m" => (SweepParameter::Width, false),
@@ -87,11 +88,12 @@ fn parameter(name: &str) -> Option<(SweepParameter, bool)> {
 }
 
 /// Every sweepable parameter name.
-pub const PARAMETERS: [&str; 11] = [
+pub const PARAMETERS: [&str; 12] = [
     "heading_deg",
     "slope_deg",
     "articulation_deg",
     "radius_m",
+    "curvature_per_m",
     "cg_height_m",
     "contact_length_m",
     "width_m",

@@ -216,6 +216,7 @@ pub fn request_json(r: &pb::SolveRequest) -> Result<Value, WireError> {
                 heading_deg,
                 articulation_deg,
                 radius_m,
+                curvature_per_m,
                 speed_m_per_s,
                 acceleration_m_per_s2
             ]
@@ -357,6 +358,7 @@ pub fn response_pb(r: &SolveResponse) -> pb::SolveResponse {
                 outer_cylinder_arm_m,
                 total_tractive_force_n,
                 drive_power_w,
+                curvature_per_m,
             }
         )),
         units: r.units.iter().map(unit_out).collect(),
@@ -424,6 +426,7 @@ pub(super) fn cells_json(cells: &[pb::Cell], first: usize) -> Result<Value, Wire
                 heading_deg,
                 articulation_deg,
                 radius_m,
+                curvature_per_m,
                 speed_m_per_s,
                 acceleration_m_per_s2
             ]
@@ -461,28 +464,32 @@ pub fn traversability_json(r: &pb::TraversabilityRequest) -> Result<Value, WireE
     Ok(obj(m))
 }
 
+/// The operating-point numbers of an envelope or cost-layer request, by their wire names.
+macro_rules! steer_numbers {
+    ($r:expr) => {
+        [
+            ("articulation_deg", $r.articulation_deg),
+            ("radius_m", $r.radius_m),
+            ("curvature_per_m", $r.curvature_per_m),
+            ("speed_m_per_s", $r.speed_m_per_s),
+            ("acceleration_m_per_s2", $r.acceleration_m_per_s2),
+        ]
+    };
+}
+
 fn grid_json(g: &pb::Grid) -> Value {
     json!({ "from": g.from, "to": g.to, "step": g.step })
 }
 
 /// The steer input, speed, acceleration, turn and heading grid shared by the envelope and
 /// cost-layer requests, as top-level api.md JSON keys.
-#[allow(clippy::too_many_arguments)]
 fn steer_json(
     m: &mut Map<String, Value>,
-    articulation_deg: Option<f64>,
-    radius_m: Option<f64>,
-    speed_m_per_s: Option<f64>,
-    acceleration_m_per_s2: Option<f64>,
+    numbers: [(&str, Option<f64>); 5],
     turn: i32,
     headings: &Option<pb::Grid>,
 ) -> Result<(), WireError> {
-    for (k, v) in [
-        ("articulation_deg", articulation_deg),
-        ("radius_m", radius_m),
-        ("speed_m_per_s", speed_m_per_s),
-        ("acceleration_m_per_s2", acceleration_m_per_s2),
-    ] {
+    for (k, v) in numbers {
         if let Some(x) = v {
             m.insert(k.into(), json!(x));
         }
@@ -497,15 +504,7 @@ fn steer_json(
 /// A protobuf EnvelopeRequest as api.md JSON.
 pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, WireError> {
     let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
-    steer_json(
-        &mut m,
-        r.articulation_deg,
-        r.radius_m,
-        r.speed_m_per_s,
-        r.acceleration_m_per_s2,
-        r.turn,
-        &r.headings,
-    )?;
+    steer_json(&mut m, steer_numbers!(r), r.turn, &r.headings)?;
     if let Some(q) = enum_name::<pb::EnvelopeQuantity>("quantity", r.quantity)? {
         m.insert("quantity".into(), json!(q));
     }
@@ -518,15 +517,7 @@ pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, WireError> {
 /// A protobuf CostLayerRequest as api.md JSON.
 pub fn cost_layer_json(r: &pb::CostLayerRequest) -> Result<Value, WireError> {
     let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
-    steer_json(
-        &mut m,
-        r.articulation_deg,
-        r.radius_m,
-        r.speed_m_per_s,
-        r.acceleration_m_per_s2,
-        r.turn,
-        &r.headings,
-    )?;
+    steer_json(&mut m, steer_numbers!(r), r.turn, &r.headings)?;
     if let Some(g) = &r.slopes {
         m.insert("slopes".into(), grid_json(g));
     }

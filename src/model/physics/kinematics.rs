@@ -53,6 +53,52 @@ pub fn point_velocity(r: [f64; 2], omega: f64) -> [f64; 2] {
     [-omega * r[1], omega * r[0]]
 }
 
+/// Velocity of the rear unit's centre `O_2` per unit speed of `O_1`, rear axes, from that of
+/// the front unit `(û_1, ŵ_1)` (front axes) on a path of curvature `κ` (1/m): (G1) times `κ`,
+/// `û_2 = κ l2 + (û_1 + κ l1) cos β − ŵ_1 sin β`, `ŵ_2 = ŵ_1 cos β + (û_1 + κ l1) sin β`. At
+/// `κ = 0` both units translate with one velocity, `Rz(β)(û_1, ŵ_1)` (terrain.md §1).
+#[inline]
+pub fn rear_velocity(front: [f64; 2], kappa: f64, beta: f64, l1: f64, l2: f64) -> [f64; 2] {
+    let (s, c) = beta.sin_cos();
+    let lateral = front[0] + kappa * l1;
+    [
+        kappa * l2 + lateral * c - front[1] * s,
+        front[1] * c + lateral * s,
+    ]
+}
+
+/// Velocity of a point at `c0` from a unit's centre, unit axes, m/s: `Ω ẑ × (c0 − O_s)` in the
+/// form that holds at every curvature, `v (û − κ c0_y, ŵ + κ c0_x)` (spec §2.4, terrain.md §1).
+#[inline]
+pub fn point_velocity_of(c0: [f64; 2], vel: [f64; 2], kappa: f64, speed: f64) -> [f64; 2] {
+    [
+        speed * (vel[0] - kappa * c0[1]),
+        speed * (vel[1] + kappa * c0[0]),
+    ]
+}
+
+/// Acceleration of a point at `c0` from a unit's centre (its CG), unit axes, m/s², at every
+/// curvature: [`cg_acceleration`] with `Ω = κ v`, `ε = κ a` and the turning centre
+/// `(−ŵ, û)/κ` multiplied out, so that `κ = 0` gives the plain `a (û, ŵ)`.
+#[inline]
+pub fn cg_acceleration_of(
+    c0: [f64; 2],
+    vel: [f64; 2],
+    kappa: f64,
+    speed: f64,
+    accel: f64,
+    centripetal: bool,
+) -> [f64; 2] {
+    let k = if centripetal {
+        speed * speed * kappa
+    } else {
+        0.0
+    };
+    // ε r_G = a (κ c0 − (κ X, κ Y)) and Ω² r_G = v² κ (κ c0 − (κ X, κ Y)), κ (X, Y) = (−ŵ, û).
+    let r = [kappa * c0[0] + vel[1], kappa * c0[1] - vel[0]];
+    [-accel * r[1] - k * r[0], accel * r[0] - k * r[1]]
+}
+
 /// Unit-axes in-plane vector → world axes (X contour, Y horizontal up the fall line, Z up):
 /// rotate by `ψ` about the slope normal, then by `α` about X (spec §2.2, `M_α M_θ`).
 pub fn to_world(v: [f64; 2], psi: f64, alpha: f64) -> [f64; 3] {
@@ -93,6 +139,38 @@ mod tests {
         // Joint relative to O_s: frame 1 (−X1, −l1 − Y1); frame 2 (−X2, l2 − Y2) = Rz(β)·frame 1.
         let j2 = rot(beta, [-x1, -l1 - y1]);
         assert!((j2[0] + x2).abs() < 1e-12 && (j2[1] - (l2 - y2)).abs() < 1e-12);
+    }
+
+    /// The velocity forms equal the turning-centre forms wherever a centre exists.
+    #[test]
+    fn velocity_forms_equal_turning_centre_forms() {
+        let (x1, y1, beta, l1, l2) = (-14.0f64, 0.6, 0.3, 1.8, 1.6);
+        let r1 = x1.hypot(y1);
+        let kappa = 1.0 / r1;
+        let front = [kappa * y1, -kappa * x1];
+        let (x2, y2) = rear_centre(x1, y1, beta, l1, l2);
+        let rear = rear_velocity(front, kappa, beta, l1, l2);
+        assert!((rear[0] - kappa * y2).abs() < 1e-14 && (rear[1] + kappa * x2).abs() < 1e-14);
+        let (v, a) = (3.0, -0.7);
+        let (omega, eps) = (v * kappa, a * kappa);
+        let c0 = [0.05, -0.2];
+        for (c, vel) in [([x1, y1], front), ([x2, y2], rear)] {
+            let r_g = [c0[0] - c[0], c0[1] - c[1]];
+            for centripetal in [true, false] {
+                let old = cg_acceleration(r_g, omega, eps, centripetal);
+                let new = cg_acceleration_of(c0, vel, kappa, v, a, centripetal);
+                assert!((old[0] - new[0]).abs() < 1e-13 && (old[1] - new[1]).abs() < 1e-13);
+            }
+            let old = point_velocity(r_g, omega);
+            let new = point_velocity_of(c0, vel, kappa, v);
+            assert!((old[0] - new[0]).abs() < 1e-13 && (old[1] - new[1]).abs() < 1e-13);
+        }
+        // Straight: both units move with one world velocity; the CG accelerates along it.
+        let front = [0.05f64.sin(), 0.05f64.cos()];
+        let rear = rear_velocity(front, 0.0, beta, l1, l2);
+        assert_eq!(rear, rot(beta, front));
+        let a_g = cg_acceleration_of(c0, front, 0.0, 9.0, 1.5, true);
+        assert!((a_g[0] - 1.5 * front[0]).abs() < 1e-15 && (a_g[1] - 1.5 * front[1]).abs() < 1e-15);
     }
 
     #[test]

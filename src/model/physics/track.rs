@@ -175,25 +175,22 @@ impl UnitModel {
         Ok(st)
     }
 
-    /// Ground forces on both tracks with the turning centre at `(x_k, y_k)` and belt `λ`s.
-    pub fn forces(&self, st: &UnitState, x_k: f64, y_k: f64, lambda: [f64; 2]) -> [TrackForces; 2] {
+    /// Ground forces on both tracks (inner, outer) in the slip states `slip` (spec §4.4–4.6,
+    /// terrain.md §1 for straight travel).
+    pub fn forces(&self, st: &UnitState, slip: [Slip; 2]) -> [TrackForces; 2] {
         let mut out = [TrackForces::default(); 2];
         for i in 0..2 {
-            let slip = Slip {
-                xi: x_k + lambda[i],
-                d: y_k,
-                x_k,
-                lambda: lambda[i],
-            };
+            let slip = &slip[i];
             let patch = &st.patch[i];
-            let fr = match (self.law, self.quadrature) {
-                (Law::Coulomb { mu }, None) => {
-                    friction::closed_form::coulomb(patch, mu, slip.xi, slip.d)
+            let fr = match (self.law, self.quadrature, slip.centre()) {
+                (Law::Coulomb { mu }, None, Some((xi, d))) => {
+                    friction::closed_form::coulomb(patch, mu, xi, d)
                 }
-                (law, res) => friction::quadrature::integrate(
+                (law, None, None) => friction::uniform::straight(patch, &law, slip),
+                (law, res, _) => friction::quadrature::integrate(
                     patch,
                     &law,
-                    &slip,
+                    slip,
                     res.unwrap_or(Resolution::REFERENCE),
                 ),
             };
@@ -201,8 +198,8 @@ impl UnitModel {
                 (0.0, 0.0)
             } else {
                 match self.sinkage_mode {
-                    SinkageMode::Mean => bulldozing_mean(st.bulldoze[i], patch.y, y_k),
-                    SinkageMode::Local => self.bulldozing_local(st, i, y_k),
+                    SinkageMode::Mean => bulldozing_mean(st.bulldoze[i], patch.y, slip),
+                    SinkageMode::Local => self.bulldozing_local(st, i, slip),
                 }
             };
             out[i] = TrackForces {
@@ -233,19 +230,21 @@ impl UnitModel {
         e
     }
 
-    /// LOCAL sinkage: `∫ R'_b(z(y)) sgn(y − D) dy` by Gauss–Legendre, split at `D` (spec §4.5).
-    fn bulldozing_local(&self, st: &UnitState, i: usize, d: f64) -> (f64, f64) {
+    /// LOCAL sinkage: `∫ R'_b(z(y)) s(y) dy` by Gauss–Legendre, with the wedge side `s` of
+    /// [`wedge_side`] (split at `D` where the IC is at a finite distance, spec §4.5).
+    fn bulldozing_local(&self, st: &UnitState, i: usize, slip: &Slip) -> (f64, f64) {
         let p = &st.pressure[i];
         let (lo, hi) = (p.y_lo, p.y_hi);
         let mut fx = 0.0;
         let mut m = 0.0;
+        let d = slip.centre().map_or(f64::INFINITY, |(_, d)| d);
         let pieces = if d > lo && d < hi {
             vec![(lo, d), (d, hi)]
         } else {
             vec![(lo, hi)]
         };
         for (a, b) in pieces {
-            let sign = if 0.5 * (a + b) > d { 1.0 } else { -1.0 };
+            let sign = wedge_side(slip, 0.5 * (a + b));
             let (h, c) = (0.5 * (b - a), 0.5 * (a + b));
             for &(t, w) in gauss16() {
                 let y = c + h * t;
@@ -259,6 +258,38 @@ impl UnitModel {
     }
 }
 
+/// Drift angle (lateral over longitudinal velocity) below which the straight-travel wedge
+/// builds up smoothly, rad [D]. The rigid-plastic wedge switches sides with the sign of the
+/// lateral sliding; on straight travel that sign is one number for the whole track, and at
+/// exactly zero drift (level ground, centred loads) the wedge force is set-valued. Blending it
+/// over ±1e-4 rad (0.006°) with a C¹ cubic keeps the equations smooth for Newton; beyond the
+/// blend the wedge is exactly the rigid-plastic one, so κ → 0+ meets κ = 0 there.
+pub const WEDGE_DRIFT_BLEND: f64 = 1e-4;
+
+/// Side the wedge pushes at `y` (spec §4.5): `+1` toward `+x` where the track slides toward
+/// `−x`, and `−1` where it slides toward `+x`. On a turn that is ahead of / behind the IC; on
+/// straight travel (`κ = 0`) the lateral sliding `u` is uniform and the side is `−sgn u`,
+/// blended as `−t (3 − t²)/2` for `|t| < 1`, `t = u/(δ₀ |w|)`, `δ₀` = [`WEDGE_DRIFT_BLEND`].
+fn wedge_side(slip: &Slip, y: f64) -> f64 {
+    match slip.centre() {
+        Some((_, d)) => {
+            if y > d {
+                1.0
+            } else {
+                -1.0
+            }
+        }
+        None => {
+            let t = slip.u / (WEDGE_DRIFT_BLEND * slip.w.abs().max(1e-3));
+            if t.abs() >= 1.0 {
+                -t.signum()
+            } else {
+                -0.5 * t * (3.0 - t * t)
+            }
+        }
+    }
+}
+
 fn gauss16() -> &'static [(f64, f64)] {
     static RULE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
     RULE.get_or_init(|| {
@@ -269,9 +300,17 @@ fn gauss16() -> &'static [(f64, f64)] {
 }
 
 /// Uniform-sinkage bulldozing force and moment about the unit centre (spec §4.5): the part ahead
-/// of the IC (`y > D`) is pushed toward `+x`, the part behind toward `−x`.
-pub fn bulldozing_mean(rb: f64, y: [f64; 2], d: f64) -> (f64, f64) {
+/// of the IC (`y > D`) is pushed toward `+x`, the part behind toward `−x`; on straight travel
+/// the whole contact is pushed to one side ([`wedge_side`]).
+pub fn bulldozing_mean(rb: f64, y: [f64; 2], slip: &Slip) -> (f64, f64) {
     let (lo, hi) = (y[0], y[1]);
+    let Some((_, d)) = slip.centre() else {
+        let side = wedge_side(slip, 0.0);
+        return (
+            side * rb * (hi - lo),
+            -side * rb * (hi * hi - lo * lo) / 2.0,
+        );
+    };
     let (a1, a2) = (d.max(lo), hi);
     let (b1, b2) = (lo, d.min(hi));
     let ahead = if a2 > a1 {
@@ -296,12 +335,32 @@ mod tests {
         // Full contact, |D| ≤ L/2: F_bx = −2 R'_b D, M_b = −R'_b (L²/4 − D²) (spec §4.5).
         let (rb, l) = (73.38, 1.9);
         for d in [-0.9, -0.3, 0.0, 0.42] {
-            let (f, m) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], d);
+            let (f, m) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &Slip::from_centre(-9.0, d, 9.0));
             assert!((f + 2.0 * rb * d).abs() < 1e-12);
             assert!((m + rb * (l * l / 4.0 - d * d)).abs() < 1e-12);
         }
         // IC outside the contact: the whole track slides one way.
-        let (f, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], 2.0);
+        let (f, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &Slip::from_centre(-9.0, 2.0, 9.0));
         assert!((f + rb * l).abs() < 1e-12);
+        // Straight travel drifting toward +x (u > 0) is the limit D → +∞: all behind the IC.
+        let straight = |u: f64| Slip {
+            kappa: 0.0,
+            u,
+            w: 1.0,
+            nu: 1.02,
+        };
+        let far = Slip::from_centre(-1e9, 1e7, 1e9);
+        let (f0, m0) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(0.05));
+        let (f1, m1) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &far);
+        assert!((f0 - f1).abs() < 1e-12 * rb && (m0 - m1).abs() < 1e-12 * rb);
+        assert!((f0 + rb * l).abs() < 1e-12 * rb);
+        // No drift, no wedge; and the blend is odd in the drift.
+        assert_eq!(
+            bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(0.0)).0,
+            0.0
+        );
+        let (fp, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(3e-5));
+        let (fm, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(-3e-5));
+        assert!(fp < 0.0 && (fp + fm).abs() < 1e-12 && fp.abs() < rb * l);
     }
 }

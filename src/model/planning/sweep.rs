@@ -24,6 +24,8 @@ pub enum SweepParameter {
     Articulation,
     /// Front radius `R_1` (mode B), m.
     Radius,
+    /// Path curvature `κ = 1/R_1` (mode B by curvature), 1/m.
+    Curvature,
     /// CG height of both units, m.
     CgHeight,
     /// Track contact length `L`, m.
@@ -66,6 +68,7 @@ impl SweepParameter {
                 SweepParameter::Slope => p.terrain.slope = x,
                 SweepParameter::Articulation => p.operating_point.steer = Steer::Articulation(x),
                 SweepParameter::Radius => p.operating_point.steer = Steer::Radius(x),
+                SweepParameter::Curvature => p.operating_point.steer = Steer::Curvature(x),
                 SweepParameter::CgHeight => {
                     p.vehicle.front.cg_height = x;
                     p.vehicle.rear.cg_height = x;

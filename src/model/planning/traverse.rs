@@ -90,6 +90,8 @@ fn distance(a: &Problem, b: &Problem) -> Option<f64> {
         (Steer::Articulation(x), Steer::Articulation(y)) => (x - y).to_degrees(),
         // Radii compared relatively (10 % ~ 1 unit).
         (Steer::Radius(x), Steer::Radius(y)) => 10.0 * (x / y).ln(),
+        // Curvatures the same way, with straight travel as a radius of 1 km.
+        (Steer::Curvature(x), Steer::Curvature(y)) => 10.0 * ((x + 1e-3) / (y + 1e-3)).ln(),
         _ => return None,
     };
     let dh = (oa.heading - ob.heading).rem_euclid(std::f64::consts::TAU);

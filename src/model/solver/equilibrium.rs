@@ -2,7 +2,8 @@
 //! whole-vehicle balance post-check (§5.5(5)). Canonical left turn.
 
 use crate::model::inputs::{AzimuthMode, Closure, GRAVITY, Problem, Steer, Turn};
-use crate::model::physics::kinematics::{self, cg_acceleration, rear_centre, rot};
+use crate::model::physics::friction::Slip;
+use crate::model::physics::kinematics::{self, cg_acceleration_of, rear_velocity, rot};
 use crate::model::physics::loads::LoadFailure;
 use crate::model::physics::track::{self, TrackForces, UnitModel, UnitState};
 use crate::model::solver::newton::{MAX_DIM, Matrix, System, Vector};
@@ -12,8 +13,9 @@ use crate::model::solver::newton::{MAX_DIM, Matrix, System, Vector};
 pub enum EvalFailure {
     /// Unit `k` (0 front, 1 rear) has no admissible load distribution.
     Load(usize, LoadFailure),
-    /// Mode B: `|Y_1| ≥ R` (no front-unit position on the circle), or `|β| ≥ 89°` (the units
-    /// would fold onto each other: no physical articulated pair; without this a warm start from a
+    /// Mode B: `|Y_1| ≥ R` (no front-unit position on the circle); curvature mode: a drift
+    /// angle `|δ_1| ≥ 89°` (the vehicle slides sideways); either: `|β| ≥ 89°` (the units would
+    /// fold onto each other: no physical articulated pair; without this a warm start from a
     /// distant radius can converge to a spurious `β` near 180° + the true one).
     Geometry,
 }
@@ -25,6 +27,9 @@ pub enum Mode {
     Articulation(f64),
     /// `R_1` given, m.
     Radius(f64),
+    /// Curvature `κ = 1/R_1 ≥ 0` given, 1/m (terrain.md §1; 0 is straight travel). Unknowns
+    /// `β`, the drift angle `δ_1` and belt speeds per unit speed `ν_i = v_i/v`.
+    Curvature(f64),
 }
 
 /// The equilibrium system of one solve (spec §5): everything fixed for it, resolved from a
@@ -58,21 +63,62 @@ pub struct EquilibriumSystem {
     pub approximate_jacobian: bool,
 }
 
-/// Unknowns decoded into geometry and forces.
+/// Unknowns decoded into kinematics and forces.
+///
+/// The kinematics are kept in the velocity form of terrain.md §1, finite at every curvature:
+/// the turning centre `(X_k, Y_k) = (−ŵ_k, û_k)/κ` and the belts' `λ_i = ν_i/κ` exist only for
+/// `κ > 0` ([`Config::centre`], [`Config::lambda`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Config {
-    /// Turning centre in each unit's axes `(X_k, Y_k)`, m.
-    pub centre: [[f64; 2]; 2],
+    /// Curvature of the path of `O_1`, `κ = 1/R_1`, 1/m (0: straight travel).
+    pub kappa: f64,
+    /// Velocity of each unit's centre `O_k` per unit speed of `O_1`, unit-k axes:
+    /// `(û_k, ŵ_k) = κ (Y_k, −X_k)`; the front unit's is `(sin δ_1, cos δ_1)`.
+    pub velocity: [[f64; 2]; 2],
     /// Articulation β, rad.
     pub beta: f64,
-    /// Front radius `R_1`, m.
-    pub r1: f64,
-    /// `λ_i = v_i/Ω` of tracks 1–4, m.
-    pub lambda: [f64; 4],
+    /// Belt speeds per unit speed of `O_1`, `ν_i = v_i/v = κ λ_i`, tracks 1–4.
+    pub belt: [f64; 4],
     /// Joint force on the front unit `J`, front axes, N.
     pub joint: [f64; 2],
     /// Steering moment on the front unit `M_J`, N m.
     pub m_j: f64,
+}
+
+impl Config {
+    /// Turning centre `(X_k, Y_k)` of unit `k` in its axes, m; `None` on straight travel.
+    pub fn centre(&self, k: usize) -> Option<[f64; 2]> {
+        let [u, w] = self.velocity[k];
+        (self.kappa > 0.0).then(|| [-w / self.kappa, u / self.kappa])
+    }
+
+    /// Front radius `R_1 = 1/κ`, m; `None` on straight travel.
+    pub fn radius(&self) -> Option<f64> {
+        (self.kappa > 0.0).then(|| 1.0 / self.kappa)
+    }
+
+    /// `λ_i = v_i/Ω` of track `i`, m; `None` on straight travel.
+    pub fn lambda(&self, i: usize) -> Option<f64> {
+        (self.kappa > 0.0).then(|| self.belt[i] / self.kappa)
+    }
+
+    /// Drift angle `δ_k` of unit `k`: the direction of `O_k`'s velocity from the unit's
+    /// forward axis, + to the right (spec §6.2 `side_slip_deg`), rad.
+    pub fn drift(&self, k: usize) -> f64 {
+        let [u, w] = self.velocity[k];
+        u.atan2(w)
+    }
+
+    /// Slip state of track `i` (0–3) per unit speed of `O_1`.
+    pub fn slip(&self, i: usize) -> Slip {
+        let [u, w] = self.velocity[i / 2];
+        Slip {
+            kappa: self.kappa,
+            u,
+            w,
+            nu: self.belt[i],
+        }
+    }
 }
 
 /// The inputs of the unit loads at one configuration (see [`EquilibriumSystem::load_inputs`]).
@@ -119,7 +165,11 @@ impl EquilibriumSystem {
     /// Resolves a validated problem (mirroring right turns, spec §2.6).
     pub fn new(p: &Problem) -> EquilibriumSystem {
         let mut problem = *p;
-        if p.operating_point.turn == Turn::Right {
+        if matches!(p.operating_point.steer, Steer::Curvature(k) if k == 0.0) {
+            // Straight travel has no side to turn to: the left convention (terrain.md §1).
+            problem.operating_point.turn = Turn::Left;
+        }
+        if problem.operating_point.turn == Turn::Right {
             problem.vehicle.front.cg_lateral_offset = -p.vehicle.front.cg_lateral_offset;
             problem.vehicle.rear.cg_lateral_offset = -p.vehicle.rear.cg_lateral_offset;
             std::mem::swap(
@@ -161,6 +211,10 @@ impl EquilibriumSystem {
                 kinematics::kinematic_radius(b, l1, l2),
             ),
             Steer::Radius(r) => (Mode::Radius(r), r),
+            Steer::Curvature(k) => (
+                Mode::Curvature(k),
+                if k > 0.0 { 1.0 / k } else { f64::INFINITY },
+            ),
         };
         let eliminate = !m.joint_load_transfer;
         let closure_params = match m.closure {
@@ -190,7 +244,7 @@ impl EquilibriumSystem {
                 matches!(mode, Mode::Articulation(_)) || m.azimuth_mode == AzimuthMode::Paper;
             let beta = match mode {
                 Mode::Articulation(b) => b,
-                Mode::Radius(_) => 0.0,
+                Mode::Radius(_) | Mode::Curvature(_) => 0.0,
             };
             let psi = s.headings(beta);
             s.fixed[0] = Some(s.units[0].state(s.g_normal, s.gravity(psi[0]), [0.0; 2]));
@@ -224,64 +278,99 @@ impl EquilibriumSystem {
         [-self.g_slope * s, -self.g_slope * c]
     }
 
-    /// Kinematic initial guess (spec §5.5(1)).
+    /// Kinematic initial guess (spec §5.5(1)); in curvature mode no drift (`δ_1 = 0`) and the
+    /// belts at the no-skid speeds, so straight travel starts from pure rolling.
     pub fn initial_guess(&self) -> Vector {
         let (l1, l2) = self.arms();
         let mut u = [0.0; MAX_DIM];
-        let (x1, beta) = match self.mode {
+        let kinematic_beta = |r: f64| {
+            kinematics::kinematic_articulation(r, l1, l2)
+                .unwrap_or(crate::model::inputs::MAX_ARTICULATION_INPUT)
+        };
+        let (kappa, beta) = match self.mode {
             Mode::Articulation(b) => {
                 u[0] = -self.r_ref;
-                (-self.r_ref, b)
+                (1.0 / self.r_ref, b)
             }
             Mode::Radius(r) => {
-                let b = kinematics::kinematic_articulation(r, l1, l2)
-                    .unwrap_or(crate::model::inputs::MAX_ARTICULATION_INPUT);
+                let b = kinematic_beta(r);
                 u[0] = b;
-                (-r, b)
+                (1.0 / r, b)
+            }
+            Mode::Curvature(k) => {
+                let b = if k > 0.0 {
+                    kinematic_beta(1.0 / k)
+                } else {
+                    0.0
+                };
+                u[0] = b;
+                (k, b)
             }
         };
         u[1] = 0.0;
+        // The closure's unknowns at the no-skid belt speeds `ν_i = κ x_i + ŵ_k` (λ_i = ν_i/κ).
         let half_b = self.problem.vehicle.track.gauge / 2.0;
-        let (x2, _) = rear_centre(x1, 0.0, beta, l1, l2);
+        let w1 = 1.0;
+        let w2 = rear_velocity([0.0, 1.0], kappa, beta, l1, l2)[1];
+        let per = |nu: f64| match self.mode {
+            Mode::Curvature(_) => nu,
+            _ => nu / kappa,
+        };
         match self.problem.model.closure {
-            Closure::Lock => u[2] = -x1,
+            Closure::Lock => u[2] = per(w1),
             Closure::Diff => {
-                u[2] = -half_b - x1;
-                u[3] = half_b - x1;
-                u[4] = -half_b - x2;
+                u[2] = per(w1 - kappa * half_b);
+                u[3] = per(w1 + kappa * half_b);
+                u[4] = per(w2 - kappa * half_b);
             }
             Closure::Slip => u[2] = 0.0,
-            Closure::Prescribed(_) => u[2] = -half_b - x1,
+            Closure::Prescribed(_) => u[2] = per(w1 - kappa * half_b),
         }
         u
     }
 
-    /// Typical magnitude of unknown `j` (spec §5.5(2)).
+    /// Typical magnitude of unknown `j` (spec §5.5(2)). In curvature mode the drift and the
+    /// belt speeds are per unit speed: with COULOMB the tracks' ICs stay at the vehicle's own
+    /// distances as the radius grows (the Steeds result), so `δ_1` and the slips scale with
+    /// `κ L`; the Janosi–Hanamoto laws keep a finite drift and slip at `κ = 0`.
     pub fn scale_of(&self, j: usize) -> f64 {
         let mg = self.units[0].mass * GRAVITY;
         let l = self.units[0].length;
         let r = self.r_ref.max(l);
-        match j {
-            0 => match self.mode {
-                Mode::Articulation(_) => r,
-                Mode::Radius(_) => 0.1,
-            },
-            1 => l,
-            j if j < 2 + self.closure_params => match self.problem.model.closure {
-                Closure::Slip => 1.0,
-                _ => r,
-            },
-            j if j == 2 + self.closure_params + 2 => mg * l,
-            _ => mg,
+        let closure = j >= 2 && j < 2 + self.closure_params;
+        match (self.mode, j) {
+            (_, j) if j == 2 + self.closure_params + 2 => mg * l,
+            (_, j) if j >= 2 + self.closure_params => mg,
+            (Mode::Articulation(_), 0) => r,
+            (Mode::Radius(_) | Mode::Curvature(_), 0) => 0.1,
+            (Mode::Curvature(k), _) => {
+                let coulomb =
+                    self.problem.model.shear_law == crate::model::inputs::ShearLaw::Coulomb;
+                if coulomb {
+                    (k * l).max(1e-12)
+                } else if closure {
+                    (k * l).clamp(0.05, 1.0)
+                } else {
+                    (k * l).clamp(0.05, 0.1)
+                }
+            }
+            (_, 1) => l,
+            _ if self.problem.model.closure == Closure::Slip => 1.0,
+            _ => r,
         }
     }
 
-    /// Geometry and belt speeds from the unknowns; an iterate with no physical articulated
-    /// pair (mode B: `|Y_1| ≥ R` or `|β| ≥ 89°`) is an evaluation failure.
+    /// Kinematics and belt speeds from the unknowns; an iterate with no physical articulated
+    /// pair (mode B: `|Y_1| ≥ R`; curvature mode: `|δ_1| ≥ 89°`; `|β| ≥ 89°`) is an
+    /// evaluation failure.
     pub fn decode(&self, u: &Vector) -> Result<Config, EvalFailure> {
-        if let Mode::Radius(r) = self.mode
-            && !(u[1].abs() < r && u[0].abs() < crate::model::inputs::MAX_ARTICULATION_INPUT)
-        {
+        let max = crate::model::inputs::MAX_ARTICULATION_INPUT;
+        let ok = match self.mode {
+            Mode::Radius(r) => u[1].abs() < r && u[0].abs() < max,
+            Mode::Curvature(_) => u[1].abs() < max && u[0].abs() < max,
+            Mode::Articulation(_) => u[0] != 0.0 || u[1] != 0.0,
+        };
+        if !ok {
             return Err(EvalFailure::Geometry);
         }
         Ok(self.decode_unchecked(u))
@@ -295,26 +384,52 @@ impl EquilibriumSystem {
 
     fn decode_unchecked(&self, u: &Vector) -> Config {
         let (l1, l2) = self.arms();
-        let y1 = u[1];
-        let (x1, beta) = match self.mode {
-            Mode::Articulation(b) => (u[0], b),
-            Mode::Radius(r) => (-(r * r - y1 * y1).max(0.0).sqrt(), u[0]),
+        // (κ, β, front velocity per unit speed); modes A and B from the turning centre.
+        let (kappa, beta, front) = match self.mode {
+            Mode::Articulation(b) => {
+                let (x1, y1) = (u[0], u[1]);
+                let k = 1.0 / x1.hypot(y1);
+                (k, b, [k * y1, -k * x1])
+            }
+            Mode::Radius(r) => {
+                let y1 = u[1];
+                let x1 = -(r * r - y1 * y1).max(0.0).sqrt();
+                let k = 1.0 / r;
+                (k, u[0], [k * y1, -k * x1])
+            }
+            Mode::Curvature(k) => {
+                let (s, c) = u[1].sin_cos();
+                (k, u[0], [s, c])
+            }
         };
-        let (x2, y2) = rear_centre(x1, y1, beta, l1, l2);
+        let velocity = [front, rear_velocity(front, kappa, beta, l1, l2)];
+        // Closure unknowns are λ (modes A, B) or ν (curvature mode); ν = κ λ.
+        let per_speed = |x: f64| match self.mode {
+            Mode::Curvature(_) => x,
+            _ => kappa * x,
+        };
         let lines = track::track_lines(self.problem.vehicle.track.gauge);
-        let lambda = match self.problem.model.closure {
-            Closure::Lock => [u[2]; 4],
-            Closure::Diff => [u[2], u[3], u[4], u[2] + u[3] - u[4]],
+        let belt = match self.problem.model.closure {
+            Closure::Lock => [per_speed(u[2]); 4],
+            Closure::Diff => {
+                let [a, b, c] = [u[2], u[3], u[4]].map(per_speed);
+                [a, b, c, a + b - c]
+            }
             Closure::Slip => {
+                // Equal slip: ν_i = (1 + s)(κ x_i + ŵ_k), the no-skid speed times (1 + s).
                 let k = 1.0 + u[2];
+                let w = [velocity[0][1], velocity[1][1]];
                 [
-                    k * (lines[0] - x1),
-                    k * (lines[1] - x1),
-                    k * (lines[0] - x2),
-                    k * (lines[1] - x2),
+                    k * (kappa * lines[0] + w[0]),
+                    k * (kappa * lines[1] + w[0]),
+                    k * (kappa * lines[0] + w[1]),
+                    k * (kappa * lines[1] + w[1]),
                 ]
             }
-            Closure::Prescribed(rho) => [u[2], rho[0] * u[2], rho[1] * u[2], rho[2] * u[2]],
+            Closure::Prescribed(rho) => {
+                let a = per_speed(u[2]);
+                [a, rho[0] * a, rho[1] * a, rho[2] * a]
+            }
         };
         let j0 = 2 + self.closure_params;
         let (joint, m_j) = if self.eliminate {
@@ -323,10 +438,10 @@ impl EquilibriumSystem {
             ([u[j0], u[j0 + 1]], u[j0 + 2])
         };
         Config {
-            centre: [[x1, y1], [x2, y2]],
+            kappa,
+            velocity,
             beta,
-            r1: x1.hypot(y1),
-            lambda,
+            belt,
             joint,
             m_j,
         }
@@ -339,8 +454,8 @@ impl EquilibriumSystem {
     pub fn load_inputs(&self, cfg: &Config) -> LoadInputs {
         let op = &self.problem.operating_point;
         let m = &self.problem.model;
-        let omega = op.speed / cfg.r1;
-        let eps = op.acceleration / cfg.r1;
+        let omega = op.speed * cfg.kappa;
+        let eps = op.acceleration * cfg.kappa;
         let psi = self.headings(cfg.beta);
         let joint_on = [cfg.joint, neg(rot(cfg.beta, cfg.joint))];
         let mut a_g = [[0.0; 2]; 2];
@@ -348,9 +463,14 @@ impl EquilibriumSystem {
         let mut joint = [[0.0; 2]; 2];
         for k in 0..2 {
             let um = &self.units[k];
-            let c = cfg.centre[k];
-            let r_g = [um.cg_offset[0] - c[0], um.cg_offset[1] - c[1]];
-            a_g[k] = cg_acceleration(r_g, omega, eps, m.centripetal);
+            a_g[k] = cg_acceleration_of(
+                um.cg_offset,
+                cfg.velocity[k],
+                cfg.kappa,
+                op.speed,
+                op.acceleration,
+                m.centripetal,
+            );
             let g = self.gravity(psi[k]);
             f[k] = [g[0] - a_g[k][0], g[1] - a_g[k][1]];
             if m.joint_load_transfer {
@@ -377,15 +497,13 @@ impl EquilibriumSystem {
         let mut external = [[0.0; 3]; 2];
         for k in 0..2 {
             let um = &self.units[k];
-            let c = cfg.centre[k];
             let st = match &self.fixed[k] {
                 Some(fixed) => (*fixed).map_err(|f| EvalFailure::Load(k, f))?,
                 None => um
                     .state(self.g_normal, li.f[k], li.joint[k])
                     .map_err(|e| EvalFailure::Load(k, e))?,
             };
-            let lam = [cfg.lambda[2 * k], cfg.lambda[2 * k + 1]];
-            let tf = um.forces(&st, c[0], c[1], lam);
+            let tf = um.forces(&st, [cfg.slip(2 * k), cfg.slip(2 * k + 1)]);
             let e = um.external(&st, &tf, eps);
             external[k] = e;
             tracks[2 * k] = tf[0];
@@ -493,7 +611,9 @@ impl EquilibriumSystem {
                 return false;
             };
             let um = &self.units[k];
-            let [xk, yk] = cfg.centre[k];
+            let Some([xk, yk]) = cfg.centre(k) else {
+                return false;
+            };
             for i in 0..2 {
                 let idx = 2 * k + i;
                 // Coulomb-equivalent μ (exact for Coulomb; the fully mobilised limit otherwise).
@@ -504,7 +624,7 @@ impl EquilibriumSystem {
                         tan_phi + c / st.pressure[i].mean(um.width)
                     }
                 };
-                let xi = xk + cfg.lambda[idx];
+                let xi = xk + cfg.belt[idx] / cfg.kappa;
                 let [_, gx, gd] =
                     crate::model::physics::friction::closed_form::coulomb_with_gradient(
                         &st.patch[i],
@@ -597,7 +717,9 @@ impl EquilibriumSystem {
         let mut mz = 0.0;
         for k in 0..2 {
             let [ex, ey, m_ok] = ev.external[k];
-            let c = ev.cfg.centre[k];
+            let Some(c) = ev.cfg.centre(k) else {
+                return f64::NAN;
+            };
             // Moment about O_s: M about O_k plus r(O_s→O_k) × F with r = (−X_k, −Y_k).
             mz += m_ok - c[0] * ey + c[1] * ex;
             let v = if k == 0 {

@@ -42,8 +42,9 @@ pub struct NewtonConfig {
     pub fd_step: f64,
     /// Smallest line-search fraction before giving up.
     pub min_step: f64,
-    /// Keep the finite-difference Jacobian while full steps contract the residual at least
-    /// fourfold (a chord/Shamanskii step); for systems whose evaluations are expensive.
+    /// Keep the finite-difference Jacobian, with Broyden's rank-one update after each step,
+    /// while full steps contract the residual at least twofold; for systems whose evaluations
+    /// are expensive (each step then costs one evaluation instead of `2n + 1`).
     pub reuse_jacobian: bool,
 }
 
@@ -194,7 +195,14 @@ pub fn solve<S: System>(sys: &S, u0: &Vector, cfg: &NewtonConfig) -> Report<S::F
             evaluations += 1;
             match sys.residual(&trial, &mut rt) {
                 Ok(()) if rt[..n].iter().all(|x| x.is_finite()) => {
-                    if norm2(&rt, n) <= (1.0 - 1e-4 * t) * r0 {
+                    let rn = norm2(&rt, n);
+                    if rn <= (1.0 - 1e-4 * t) * r0 {
+                        // A full step that halved the residual: the Jacobian, updated with
+                        // what the step saw, still describes the system well enough.
+                        fresh_needed = !(t == 1.0 && rn <= 0.5 * r0);
+                        if !fresh_needed && cfg.reuse_jacobian && !analytic {
+                            broyden_update(sys, &mut jac, &delta, &r, &rt, n);
+                        }
                         u = trial;
                         r = rt;
                         accepted = true;
@@ -234,6 +242,33 @@ pub fn solve<S: System>(sys: &S, u0: &Vector, cfg: &NewtonConfig) -> Report<S::F
         Termination::MaxIterations,
         last_failure,
     )
+}
+
+/// Broyden's ("good") rank-one update after the step `Δu` (residual `r` → `rt`), in the
+/// scaled unknowns so that angles and forces weigh alike:
+/// `J ← J + (Δr − J Δu) (W Δu)ᵀ / (Δuᵀ W Δu)`, `W = diag(1/scale²)`.
+fn broyden_update<S: System>(
+    sys: &S,
+    jac: &mut Matrix,
+    delta: &SVector<f64, MAX_DIM>,
+    r: &Vector,
+    rt: &Vector,
+    n: usize,
+) {
+    let w: Vec<f64> = (0..n)
+        .map(|j| 1.0 / (sys.scale(j) * sys.scale(j)))
+        .collect();
+    let denom: f64 = (0..n).map(|j| w[j] * delta[j] * delta[j]).sum();
+    if !(denom > 0.0 && denom.is_finite()) {
+        return;
+    }
+    for i in 0..n {
+        let jd: f64 = (0..n).map(|j| jac[(i, j)] * delta[j]).sum();
+        let miss = (rt[i] - r[i]) - jd;
+        for j in 0..n {
+            jac[(i, j)] += miss * w[j] * delta[j] / denom;
+        }
+    }
 }
 
 #[cfg(test)]

@@ -5,6 +5,7 @@
 
 use crate::model::error::{ModelError, Violation};
 use crate::model::inputs::{GRAVITY, ShearLaw, SinkageMode, Soil};
+use crate::model::physics::friction::Slip;
 use crate::model::physics::friction::quadrature::Resolution;
 use crate::model::physics::kinematics::cg_acceleration;
 use crate::model::physics::loads::LoadFailure;
@@ -113,7 +114,13 @@ impl Sys {
         } else {
             self.state?
         };
-        let tf = m.forces(&st, x1, y1, [u[1], u[2]]);
+        let tf = m.forces(
+            &st,
+            [
+                Slip::from_centre(x1, y1, u[1]),
+                Slip::from_centre(x1, y1, u[2]),
+            ],
+        );
         let e = m.external(&st, &tf, 0.0);
         let w = m.mass * GRAVITY;
         let mut r = [0.0; MAX_DIM];

@@ -6,7 +6,7 @@ use crate::model::inputs::{Closure, GRAVITY, Problem, ShearLaw, Steer, Turn};
 use crate::model::output::*;
 use crate::model::physics::friction::quadrature::Resolution;
 use crate::model::physics::hydraulics;
-use crate::model::physics::kinematics::{self, cg_acceleration, point_velocity, rot, to_world};
+use crate::model::physics::kinematics::{self, rot, to_world};
 use crate::model::physics::loads::{self, Contact, LoadFailure, Pressure, UnitLoads};
 use crate::model::physics::track;
 use crate::model::solver::equilibrium::{Config, EquilibriumSystem, Eval, EvalFailure, Mode};
@@ -15,6 +15,10 @@ use crate::model::solver::newton::{self, NewtonConfig, Report, Termination, Vect
 /// Factor on the kinematic radius beyond which a converged turn counts as sliding (spec §5.6,
 /// a [D] choice).
 pub const SLIDE_RADIUS_FACTOR: f64 = 3.0;
+
+/// Curvature mode: a failed solve whose drift angle reached this at its last iterate slides
+/// (terrain.md §1: the drift runs away toward 90°), rad (45°, a [D] choice).
+pub const RUNAWAY_DRIFT: f64 = std::f64::consts::FRAC_PI_4;
 
 /// Solver options beyond the problem itself.
 #[derive(Debug, Clone, PartialEq)]
@@ -51,13 +55,18 @@ impl Default for SolveOptions {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WarmStart {
     u: Vector,
-    layout: (usize, bool, bool, bool),
+    layout: (usize, u8, bool, bool),
 }
 
-fn layout(s: &EquilibriumSystem) -> (usize, bool, bool, bool) {
+/// What a warm start must share with the system it starts: the unknowns' meaning.
+fn layout(s: &EquilibriumSystem) -> (usize, u8, bool, bool) {
     (
         s.dim,
-        matches!(s.mode, Mode::Articulation(_)),
+        match s.mode {
+            Mode::Articulation(_) => 0,
+            Mode::Radius(_) => 1,
+            Mode::Curvature(_) => 2,
+        },
         matches!(s.problem.model.closure, Closure::Slip),
         s.eliminate,
     )
@@ -151,6 +160,11 @@ fn pre_check(setup: &EquilibriumSystem) -> Option<Solution> {
         Mode::Radius(r) => {
             let (l1, l2) = setup.arms();
             kinematics::kinematic_articulation(r, l1, l2).is_none_or(|b| b >= beta_max)
+        }
+        Mode::Curvature(k) => {
+            let (l1, l2) = setup.arms();
+            k > 0.0
+                && kinematics::kinematic_articulation(1.0 / k, l1, l2).is_none_or(|b| b >= beta_max)
         }
     };
     if steer_limit {
@@ -257,7 +271,9 @@ fn equilibrium_search(
     // Janosi–Hanamoto laws approach Coulomb as the shear displacement grows: start from the
     // Coulomb answer (closed form, cheap), then iterate on the Coulomb Jacobian (a chord step
     // costs one quadrature); plain Newton takes over when the chord does not converge.
-    if warm.is_none() && janosi {
+    // (Not on straight travel: there the COULOMB problem has no unique answer.)
+    let straight = matches!(setup.mode, Mode::Curvature(k) if k == 0.0);
+    if warm.is_none() && janosi && !straight {
         let mut q = *p;
         q.model.shear_law = ShearLaw::Coulomb;
         let r = newton::solve(&EquilibriumSystem::new(&q), &u0, &opts.newton);
@@ -384,13 +400,14 @@ fn classify_converged(
     let beta = ev.cfg.beta;
     let (l1, l2) = setup.arms();
     match setup.mode {
-        Mode::Radius(_) => {
+        Mode::Radius(_) | Mode::Curvature(_) => {
             if beta.abs() > setup.problem.vehicle.joint.max_articulation {
                 failed.push(Status::SteerAngleLimit);
             }
         }
         Mode::Articulation(_) => {
-            if !(ev.cfg.r1 <= SLIDE_RADIUS_FACTOR * kinematics::kinematic_radius(beta, l1, l2)) {
+            let r1 = ev.cfg.radius().unwrap_or(f64::INFINITY);
+            if !(r1 <= SLIDE_RADIUS_FACTOR * kinematics::kinematic_radius(beta, l1, l2)) {
                 failed.push(Status::Slide);
             }
         }
@@ -408,7 +425,9 @@ fn classify_converged(
 /// continuation branch when it folded below the target, else the iterate of the target problem
 /// closest to equilibrium (never a rejected line-search trial). A tip there is a tip; a branch
 /// that ends below the target, or an iterate whose radius (mode A) or articulation (mode B) ran
-/// away past three times the kinematic range, slides; anything else is numerical.
+/// away past three times the kinematic range, slides; so does, in curvature mode, an iterate
+/// whose drift angle ran away (`|δ_k| ≥` [`RUNAWAY_DRIFT`], terrain.md §1); anything else is
+/// numerical.
 fn classify_failed(setup: &EquilibriumSystem, search: &Search) -> (Status, PreLoads) {
     let u = search.branch_end.unwrap_or(search.report.u);
     let cfg = setup
@@ -422,9 +441,16 @@ fn classify_failed(setup: &EquilibriumSystem, search: &Search) -> (Status, PreLo
         return (Status::Slide, pre);
     }
     let (l1, l2) = setup.arms();
-    let runaway = setup.decode(&u).is_ok()
-        && cfg.beta != 0.0
-        && cfg.r1 > SLIDE_RADIUS_FACTOR * kinematics::kinematic_radius(cfg.beta.abs(), l1, l2);
+    let decoded = setup.decode(&u).is_ok();
+    let runaway = match setup.mode {
+        Mode::Curvature(_) => !decoded || (0..2).any(|k| cfg.drift(k).abs() >= RUNAWAY_DRIFT),
+        _ => {
+            decoded
+                && cfg.beta != 0.0
+                && cfg.radius().unwrap_or(f64::INFINITY)
+                    > SLIDE_RADIUS_FACTOR * kinematics::kinematic_radius(cfg.beta.abs(), l1, l2)
+        }
+    };
     let status = if runaway {
         Status::Slide
     } else {
@@ -689,20 +715,30 @@ fn build(
         slope_friction_margin: mu1 - alpha.tan(),
     };
     let (kin_beta, r_kin_input) = match setup.mode {
-        Mode::Articulation(b) => (None, kinematics::kinematic_radius(b, l1, l2)),
-        Mode::Radius(r) => (kinematics::kinematic_articulation(r, l1, l2), r),
+        Mode::Articulation(b) => (None, Some(kinematics::kinematic_radius(b, l1, l2))),
+        Mode::Radius(r) => (kinematics::kinematic_articulation(r, l1, l2), Some(r)),
+        Mode::Curvature(k) if k > 0.0 => (
+            kinematics::kinematic_articulation(1.0 / k, l1, l2),
+            Some(1.0 / k),
+        ),
+        Mode::Curvature(_) => (Some(0.0), None),
     };
     let mut vehicle = VehicleResult {
         // Mode B: (G2) at β_kin(R) is R itself.
         kinematic_radius: r_kin_input,
         kinematic_articulation: kin_beta,
+        curvature: match setup.mode {
+            Mode::Radius(r) => Some(1.0 / r),
+            Mode::Curvature(k) => Some(k),
+            Mode::Articulation(_) => None,
+        },
         radius: None,
         rear_radius: None,
         joint_radius: None,
         understeer_ratio: None,
         articulation: match setup.mode {
             Mode::Articulation(b) => Some(b),
-            Mode::Radius(_) => None,
+            Mode::Radius(_) | Mode::Curvature(_) => None,
         },
         yaw_rate: None,
         yaw_acceleration: None,
@@ -718,14 +754,19 @@ fn build(
     if let Some(ev) = ev {
         let cfg = &ev.cfg;
         let beta = cfg.beta;
-        let r_kin = kinematics::kinematic_radius(beta, l1, l2);
-        vehicle.kinematic_radius = r_kin;
-        vehicle.radius = Some(cfg.r1);
-        vehicle.rear_radius = Some(cfg.centre[1][0].hypot(cfg.centre[1][1]));
-        vehicle.joint_radius = Some(cfg.centre[0][0].hypot(cfg.centre[0][1] + l1));
+        let r_kin = (beta != 0.0).then(|| kinematics::kinematic_radius(beta, l1, l2));
+        let op = &p.operating_point;
+        // On straight travel β is a crab angle: no turn has it as its no-skid articulation.
+        vehicle.kinematic_radius = r_kin.filter(|_| cfg.kappa > 0.0);
+        vehicle.curvature = Some(cfg.kappa);
+        vehicle.radius = cfg.radius();
+        vehicle.rear_radius = cfg.centre(1).map(|c| c[0].hypot(c[1]));
+        vehicle.joint_radius = cfg.centre(0).map(|c| c[0].hypot(c[1] + l1));
         vehicle.understeer_ratio = match setup.mode {
-            Mode::Articulation(_) => Some(cfg.r1 / r_kin),
-            Mode::Radius(_) => kin_beta.map(|k| beta / k),
+            Mode::Articulation(_) => cfg.radius().zip(r_kin).map(|(r, k)| r / k),
+            Mode::Radius(_) | Mode::Curvature(_) => {
+                kin_beta.filter(|k| *k != 0.0).map(|k| beta / k)
+            }
         };
         vehicle.articulation = Some(beta);
         vehicle.yaw_rate = Some(ev.omega);
@@ -752,39 +793,50 @@ fn build(
         let mut sum_ft = 0.0;
         let mut power = 0.0;
         let mut max_eta = 0.0f64;
+        let mut skid = false;
         let mut max_y = 0.0f64;
         for k in 0..2 {
             let um = &setup.units[k];
-            let c = cfg.centre[k];
-            let r_g = [um.cg_offset[0] - c[0], um.cg_offset[1] - c[1]];
+            let centre = cfg.centre(k);
+            let vel = cfg.velocity[k];
             let u = &mut units[k];
-            u.radius = Some(c[0].hypot(c[1]));
-            u.turning_centre = Some(c);
-            u.side_slip = Some(c[1].atan2(-c[0]));
+            u.radius = centre.map(|c| c[0].hypot(c[1]));
+            u.turning_centre = centre;
+            u.side_slip = Some(cfg.drift(k));
             u.inertial_force = Some([-um.mass * ev.a_g[k][0], -um.mass * ev.a_g[k][1]]);
             u.inertial_moment = Some(-um.yaw_inertia * ev.eps);
-            u.cg_velocity_world = Some(to_world(point_velocity(r_g, ev.omega), true_psi[k], alpha));
-            let a_true = cg_acceleration(r_g, ev.omega, ev.eps, true);
+            let c0 = um.cg_offset;
+            let v_g = kinematics::point_velocity_of(c0, vel, cfg.kappa, op.speed);
+            u.cg_velocity_world = Some(to_world(v_g, true_psi[k], alpha));
+            let a_true =
+                kinematics::cg_acceleration_of(c0, vel, cfg.kappa, op.speed, op.acceleration, true);
             u.cg_acceleration_world = Some(to_world(a_true, true_psi[k], alpha));
-            max_y = max_y.max(c[1].abs());
+            // The IC lies off the contact (|Y_k| > L/2): |û_k| > κ L/2, which on straight
+            // travel is any drift at all (terrain.md §1: expected on a side slope).
+            skid |= vel[0].abs() > cfg.kappa * half_l + 1e-12;
+            if let Some(c) = centre {
+                max_y = max_y.max(c[1].abs());
+            }
             for i in 0..2 {
                 let idx = 2 * k + i;
                 let tf = &ev.tracks[idx];
-                let lam = cfg.lambda[idx];
+                let nu = cfg.belt[idx];
                 let x_i = lines[i];
                 let fz = ev.states[k].loads.track_loads[i];
                 let f_r = ev.states[k].internal[i];
                 let ft = tf.friction.fy + f_r;
-                let s = lam / (x_i - c[0]) - 1.0;
+                // s = v_i / (Ω (x_i − X_k)) − 1: belt speed over the no-skid speed.
+                let s = nu / (cfg.kappa * x_i + vel[1]) - 1.0;
                 let m_c = tf.friction.m_o - x_i * tf.friction.fy;
                 let eta = tf.friction.fx.hypot(tf.friction.fy) / (mu1 * fz);
                 max_eta = max_eta.max(eta);
                 sum_ft += ft;
-                power += ft * ev.omega * lam;
+                power += ft * op.speed * nu;
+                let ic = cfg.slip(idx).centre();
                 tracks[idx].forces = Some(TrackEquilibrium {
-                    ic_lateral_offset: c[0] + lam - x_i,
-                    ic_longitudinal_offset: c[1],
-                    belt_speed: ev.omega * lam,
+                    ic_lateral_offset: ic.map(|(xi, _)| xi - x_i),
+                    ic_longitudinal_offset: ic.map(|(_, d)| d),
+                    belt_speed: op.speed * nu,
                     slip: s,
                     wong_slip: s / (1.0 + s),
                     lateral_force: tf.friction.fx,
@@ -792,7 +844,7 @@ fn build(
                     bulldozing_force: tf.fbx,
                     bulldozing_moment: tf.mb,
                     compaction_resistance: tf.rc,
-                    resisting_moment: -tf.friction.m_ic,
+                    resisting_moment: ic.map(|_| -tf.friction.m_ic),
                     yaw_moment: tf.friction.m_o,
                     centre_moment: m_c,
                     tractive_force: ft,
@@ -804,13 +856,12 @@ fn build(
         }
         vehicle.total_tractive_force = Some(sum_ft);
         vehicle.drive_power = Some(power);
-        margins.lateral_reserve = Some(half_l - max_y);
+        margins.lateral_reserve = (cfg.kappa > 0.0).then_some(half_l - max_y);
         margins.friction_reserve = Some(1.0 - max_eta);
-        if max_y > half_l {
+        if skid {
             warnings.push(Warning::FullLateralSkid);
         }
-        let op = &p.operating_point;
-        if !p.model.centripetal && op.speed * op.speed / cfg.r1 > 0.05 * GRAVITY {
+        if !p.model.centripetal && op.speed * op.speed * cfg.kappa > 0.05 * GRAVITY {
             warnings.push(Warning::CentripetalNeglected);
         }
     }

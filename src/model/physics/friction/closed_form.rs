@@ -184,12 +184,7 @@ mod tests {
         };
         for (patch, xi, d) in patches() {
             let cf = coulomb(&patch, 0.5, xi, d);
-            let slip = Slip {
-                xi,
-                d,
-                x_k: -12.0,
-                lambda: 12.0,
-            };
+            let slip = Slip::from_centre(-12.0, d, xi + 12.0);
             let q = integrate(&patch, &Law::Coulomb { mu: 0.5 }, &slip, res);
             let scale = cf.fx.abs().max(cf.fy.abs()).max(1.0);
             for (a, b, what) in [(cf.fx, q.fx, "fx"), (cf.fy, q.fy, "fy")] {

@@ -3,10 +3,13 @@
 //! Ground-on-track forces in unit axes for the friction direction of §4.2 (opposite to the
 //! sliding velocity about the track's instantaneous centre `(ξ, D)`, regularised by `ε`).
 //! `closed_form` evaluates the Coulomb law over the linear pressure exactly; `quadrature` is the
-//! spec's Gauss–Legendre reference and the only path for the Janosi–Hanamoto laws.
+//! spec's Gauss–Legendre reference and the path for the Janosi–Hanamoto laws on a turn;
+//! `uniform` is their closed form on straight travel (terrain.md §1), where the sliding
+//! velocity is the same over the whole track.
 
 pub mod closed_form;
 pub mod quadrature;
+pub mod uniform;
 
 /// Regularisation of the friction direction `ε`, m (spec §4.2).
 pub const EPS: f64 = 1e-3;
@@ -24,18 +27,49 @@ pub struct Patch {
     pub p1: f64,
 }
 
-/// Instantaneous centre of a track and, for the shear displacement, the unit's turning centre
-/// and the belt's `λ = v_i/Ω` (spec §2.5, §4.3). m.
+/// Sliding state of one track in velocity form (spec §2.5, §4.2; terrain.md §1), exact for every
+/// path curvature including straight travel.
+///
+/// The sliding velocity of the contact element at `(x, y)` (unit axes, relative to `O_k`) is
+/// `V_s = (u − κ y, w + κ x − ν)`, in units of a reference speed: per unit speed of `O_1` in
+/// curvature mode (`κ = 1/R_1`), per unit yaw rate in modes A and B (`κ = 1`, so that
+/// `(u, w, ν) = (Y_k, −X_k, λ_i)`: [`Slip::from_centre`]). Nothing below depends on which
+/// reference is used. For `κ > 0` the track's instantaneous centre is `(ξ, D) = ((ν − w)/κ, u/κ)`;
+/// at `κ = 0` it is at infinity and `V_s` is uniform over the track.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Slip {
-    /// Lateral IC position `ξ_i = X_k + λ_i`.
-    pub xi: f64,
-    /// Longitudinal IC position `D_i = Y_k`.
-    pub d: f64,
-    /// Turning centre `X_k` in unit axes.
-    pub x_k: f64,
-    /// `λ_i = v_i / Ω`.
-    pub lambda: f64,
+    /// Yaw rate per unit reference speed `κ ≥ 0`, 1/m (1 in the IC form).
+    pub kappa: f64,
+    /// Lateral velocity of `O_k`, `u = κ Y_k`, per unit reference speed.
+    pub u: f64,
+    /// Longitudinal velocity of `O_k`, `w = −κ X_k`, per unit reference speed.
+    pub w: f64,
+    /// Belt speed `ν = κ λ_i`, per unit reference speed.
+    pub nu: f64,
+}
+
+impl Slip {
+    /// The IC form of modes A and B: turning centre `(X_k, Y_k)` in unit axes and the belt's
+    /// `λ = v_i/Ω`, m (reference: unit yaw rate).
+    pub fn from_centre(x_k: f64, y_k: f64, lambda: f64) -> Slip {
+        Slip {
+            kappa: 1.0,
+            u: y_k,
+            w: -x_k,
+            nu: lambda,
+        }
+    }
+
+    /// The track's instantaneous centre `(ξ, D)` in unit axes, m; `None` at `κ = 0`.
+    pub fn centre(&self) -> Option<(f64, f64)> {
+        (self.kappa > 0.0).then(|| ((self.nu - self.w) / self.kappa, self.u / self.kappa))
+    }
+
+    /// Sliding velocity `V_s` at `(x, y)`, per unit reference speed.
+    #[inline]
+    pub fn velocity_at(&self, x: f64, y: f64) -> [f64; 2] {
+        [self.u - self.kappa * y, self.w + self.kappa * x - self.nu]
+    }
 }
 
 /// Resultants of the shear stress on one track (spec §4.4), ground on track, unit axes.
@@ -47,7 +81,8 @@ pub struct Friction {
     pub fy: f64,
     /// Yaw moment about the unit centre `M_O`, N m.
     pub m_o: f64,
-    /// Yaw moment about the track's IC `M_IC` (≤ 0), N m.
+    /// Yaw moment about the track's IC `M_IC` (≤ 0), N m; 0 on straight travel, where the IC is
+    /// at infinity and the moment about it has no finite value.
     pub m_ic: f64,
 }
 

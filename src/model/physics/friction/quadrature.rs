@@ -48,18 +48,24 @@ fn split(a: f64, b: f64, s: f64) -> ([f64; 3], usize) {
     }
 }
 
-/// Shear resultants of one track by quadrature, for any shear law.
+/// Shear resultants of one track by quadrature, for any shear law and any slip state (the
+/// velocity form of [`Slip`]: exact for every curvature, straight travel included).
 pub fn integrate(patch: &Patch, law: &Law, slip: &Slip, res: Resolution) -> Friction {
-    let (ys, ny) = split(patch.y[0], patch.y[1], slip.d);
-    let (xs, nx) = split(patch.x[0], patch.x[1], slip.xi);
+    // The integrand has kinks on the IC's lines (only where the IC is at a finite distance).
+    let (xi, d) = slip.centre().unwrap_or((f64::INFINITY, f64::INFINITY));
+    let (ys, ny) = split(patch.y[0], patch.y[1], d);
+    let (xs, nx) = split(patch.x[0], patch.x[1], xi);
     let y_rule = rule(res.y_points / ny);
     let x_rule = rule(res.x_points);
+    let kappa = slip.kappa;
     // The belt element entered contact at the leading end of the interval (§4.3).
-    let y_in = if slip.lambda >= 0.0 {
+    let y_in = if slip.nu >= 0.0 {
         patch.y[1]
     } else {
         patch.y[0]
     };
+    // Friction direction regularised by ε (§4.2), in velocity units: κ ε.
+    let eps2 = (kappa * EPS) * (kappa * EPS);
     let mut out = Friction::default();
     for sy in 0..ny {
         let (ya, yb) = (ys[sy], ys[sy + 1]);
@@ -67,39 +73,35 @@ pub fn integrate(patch: &Patch, law: &Law, slip: &Slip, res: Resolution) -> Fric
         for &(ty, wy) in y_rule {
             let y = cy + hy * ty;
             let p = (patch.p0 + patch.p1 * y).max(0.0);
-            // Rotation since entering contact, Φ = (y_in − y)/λ (a function of y only).
-            let (sin_f, cos_f, long_contact) = if slip.lambda.abs() > 1e-12 {
-                let phi = (y_in - y) / slip.lambda;
-                let (s, c) = phi.sin_cos();
-                (s, c, false)
-            } else {
-                (0.0, 1.0, true)
-            };
+            let shear = Displacement::at(slip, y, y_in);
             let wy = wy * hy;
-            let w = y - slip.d;
             for sx in 0..nx {
                 let (xa, xb) = (xs[sx], xs[sx + 1]);
                 let (hx, cx) = (0.5 * (xb - xa), 0.5 * (xb + xa));
                 for &(tx, wx) in x_rule {
                     let x = cx + hx * tx;
-                    let u = x - slip.xi;
-                    let rho = (u * u + w * w + EPS * EPS).sqrt();
+                    let [vx, vy] = slip.velocity_at(x, y);
+                    let v2 = vx * vx + vy * vy;
+                    let rho = (v2 + eps2).sqrt();
+                    if rho == 0.0 {
+                        // No sliding and no regularisation (straight travel, pure rolling).
+                        continue;
+                    }
                     let tau = match *law {
                         Law::Coulomb { mu } => mu * p,
-                        Law::Fjh { mu, k } => {
-                            mu * p * mobilised(x, y, y_in, slip, sin_f, cos_f, long_contact, k)
-                        }
-                        Law::Mcjh { c, tan_phi, k } => {
-                            (c + p * tan_phi)
-                                * mobilised(x, y, y_in, slip, sin_f, cos_f, long_contact, k)
-                        }
+                        Law::Fjh { mu, k } => mu * p * shear.mobilised(x, k),
+                        Law::Mcjh { c, tan_phi, k } => (c + p * tan_phi) * shear.mobilised(x, k),
                     };
                     let dw = tau * wy * wx * hx / rho;
-                    let (ex, ey) = (w, -u);
+                    // Ground on track: against the sliding velocity.
+                    let (ex, ey) = (-vx, -vy);
                     out.fx += dw * ex;
                     out.fy += dw * ey;
                     out.m_o += dw * (x * ey - y * ex);
-                    out.m_ic += dw * (u * ey - w * ex);
+                    if kappa > 0.0 {
+                        // (x − ξ, y − D) = (V_y, −V_x)/κ.
+                        out.m_ic -= dw * v2 / kappa;
+                    }
                 }
             }
         }
@@ -107,29 +109,111 @@ pub fn integrate(patch: &Patch, law: &Law, slip: &Slip, res: Resolution) -> Fric
     out
 }
 
-/// Mobilised fraction `1 − e^(−j/K)` with the exact rigid-rotation shear displacement (§4.3).
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn mobilised(
-    x: f64,
-    y: f64,
-    y_in: f64,
-    slip: &Slip,
-    sin_f: f64,
-    cos_f: f64,
+/// The shear displacement of §4.3 along one line `y` of the contact, in a form without
+/// cancellation for any curvature: `j(x) = (o x + a, s x + b)` with `o = 1 − cos Φ`,
+/// `s = sin Φ`, `Φ = κ τ`, `τ = (y_in − y)/ν` (the reference distance travelled since the
+/// element entered contact). With `(X_k, Y_k) = (−w, u)/κ` this is the rigid-rotation formula
+/// `j = r − R(−Φ) r_in` of §4.3 term for term; at `κ = 0` it is `τ V_s` (terrain.md §1).
+#[derive(Debug, Clone, Copy)]
+struct Displacement {
+    o: f64,
+    s: f64,
+    a: f64,
+    b: f64,
+    /// `ν = 0`: the element has been in contact for ever; the shear is fully mobilised.
     long_contact: bool,
-    k: f64,
-) -> f64 {
-    if long_contact {
-        // λ = 0: the element has been in contact for ever; the shear is fully mobilised.
-        return 1.0;
+}
+
+impl Displacement {
+    fn at(slip: &Slip, y: f64, y_in: f64) -> Displacement {
+        if slip.nu.abs() <= 1e-12 {
+            return Displacement {
+                o: 0.0,
+                s: 0.0,
+                a: 0.0,
+                b: 0.0,
+                long_contact: true,
+            };
+        }
+        let tau = (y_in - y) / slip.nu;
+        let phi = slip.kappa * tau;
+        let s = phi.sin();
+        let o = 2.0 * (0.5 * phi).sin().powi(2);
+        // τ sin Φ/Φ and τ (1 − cos Φ)/Φ, by their series where Φ is small.
+        let (ts, tc) = if phi.abs() < 1e-4 {
+            let p2 = phi * phi;
+            (tau * (1.0 - p2 / 6.0), tau * phi * (0.5 - p2 / 24.0))
+        } else {
+            (s / slip.kappa, o / slip.kappa)
+        };
+        Displacement {
+            o,
+            s,
+            a: tc * slip.w + ts * slip.u - s * y_in,
+            b: -slip.nu * tau + o * y_in + ts * slip.w - tc * slip.u,
+            long_contact: false,
+        }
     }
-    // The turning-centre offset D = Y_k is the same for both tracks of the unit.
-    let y_k = slip.d;
-    let ax = x - slip.x_k;
-    let ay = y_in - y_k;
-    let jx = ax - (cos_f * ax + sin_f * ay);
-    let jy = (y - y_k) - (-sin_f * ax + cos_f * ay);
-    let j = (jx * jx + jy * jy).sqrt();
-    1.0 - (-j / k).exp()
+
+    /// Mobilised fraction `1 − e^(−j/K)` at `x`.
+    #[inline]
+    fn mobilised(&self, x: f64, k: f64) -> f64 {
+        if self.long_contact {
+            return 1.0;
+        }
+        let jx = self.o * x + self.a;
+        let jy = self.s * x + self.b;
+        -(-(jx * jx + jy * jy).sqrt() / k).exp_m1()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cancellation-free displacement equals the rigid-rotation formula of spec §4.3 as the
+    /// spec writes it, on tight and wide turns and for belts running either way.
+    #[test]
+    fn displacement_is_the_rigid_rotation_formula() {
+        for (x_k, y_k, lambda) in [
+            (-6.0, 0.4, 6.3),
+            (-25.0, -0.7, 24.1),
+            (-3.0, 1.2, -0.5),
+            (-900.0, 0.1, 899.2),
+        ] {
+            let slip = Slip::from_centre(x_k, y_k, lambda);
+            let y_in = if lambda >= 0.0 { 1.8 } else { -1.8 };
+            for y in [-1.7, -0.3, 0.9] {
+                let d = Displacement::at(&slip, y, y_in);
+                for x in [-0.9, -0.62, 0.31] {
+                    let phi: f64 = (y_in - y) / lambda;
+                    let (sf, cf) = phi.sin_cos();
+                    let (ax, ay) = (x - x_k, y_in - y_k);
+                    let jx = ax - (cf * ax + sf * ay);
+                    let jy = (y - y_k) - (-sf * ax + cf * ay);
+                    let (gx, gy) = (d.o * x + d.a, d.s * x + d.b);
+                    let scale = 1e-12 * (1.0 + x_k.abs() + lambda.abs());
+                    assert!((gx - jx).abs() < scale && (gy - jy).abs() < scale);
+                }
+            }
+        }
+    }
+
+    /// At κ = 0 the displacement is the distance travelled times the uniform sliding velocity
+    /// (terrain.md §1: `j = |V_s| (y_in − y)/ν`).
+    #[test]
+    fn straight_travel_displacement_is_time_times_sliding_velocity() {
+        let slip = Slip {
+            kappa: 0.0,
+            u: 0.03,
+            w: 0.998,
+            nu: 1.07,
+        };
+        let v = slip.velocity_at(0.4, -0.2);
+        let (y_in, y) = (1.8, -0.6);
+        let d = Displacement::at(&slip, y, y_in);
+        let t = (y_in - y) / slip.nu;
+        assert!((d.o * 0.4 + d.a - t * v[0]).abs() < 1e-15);
+        assert!((d.s * 0.4 + d.b - t * v[1]).abs() < 1e-15);
+    }
 }

@@ -1,0 +1,331 @@
+//! The map query's pure part (terrain.md §4): which problems a DEM map asks, and the per-cell,
+//! per-direction layers made of their answers. The solving itself (through the equilibrium
+//! cache, on the solver pool) belongs to the service.
+
+use crate::model::{GRAVITY, Problem, Solution, Status, Steer, Turn};
+
+use super::geometry::{Side, SlopeAspect, horn};
+use super::grid::Grid;
+use super::lattice::{self, Lattice, LatticeMap};
+
+/// What a map cell costs (terrain.md §4), where the turn is feasible.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CostKind {
+    /// `|Σ F_T| / (m g)`: the traction the tracks must develop, per unit weight (default).
+    TractionEffort,
+    /// `p_req / p_max`: the steering pressure's share of the circuit's maximum.
+    SteeringPressureRatio,
+    /// Drive power over speed, J/m: the energy to travel one metre.
+    EnergyPerMetre,
+}
+
+impl CostKind {
+    /// The wire name.
+    pub fn name(self) -> &'static str {
+        match self {
+            CostKind::TractionEffort => "traction_effort",
+            CostKind::SteeringPressureRatio => "steering_pressure_ratio",
+            CostKind::EnergyPerMetre => "energy_j_per_m",
+        }
+    }
+}
+
+/// Everything a map asks before any solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapPlan {
+    /// Slope and aspect per cell, row-major, north row first (`None`: unknown, §3).
+    pub cells: Vec<Option<SlopeAspect>>,
+    /// Travel azimuths, rad clockwise from grid north.
+    pub azimuths: Vec<f64>,
+    /// The distinct points and which answers which (cell, direction).
+    pub lattice: LatticeMap,
+    /// One problem per lattice point: the request's vehicle, soil, model and motion at the
+    /// point's slope and heading.
+    pub problems: Vec<Problem>,
+}
+
+/// The side the map's turn bends to: straight travel uses the left convention (terrain.md §1).
+pub fn side_of(base: &Problem) -> Side {
+    let straight = matches!(base.operating_point.steer, Steer::Curvature(k) if k == 0.0);
+    if base.operating_point.turn == Turn::Right && !straight {
+        Side::Right
+    } else {
+        Side::Left
+    }
+}
+
+/// Slope and aspect of every cell, row-major (Horn, §3).
+pub fn geometry(grid: &Grid) -> Vec<Option<SlopeAspect>> {
+    let mut out = Vec::with_capacity(grid.rows * grid.cols);
+    for r in 0..grid.rows {
+        for c in 0..grid.cols {
+            out.push(horn(grid, r, c));
+        }
+    }
+    out
+}
+
+/// The plan of a map over `grid` for travel along `azimuths` (rad) with `base`'s vehicle,
+/// soil, model and motion (its slope and heading are replaced per lattice point).
+pub fn plan(grid: &Grid, base: &Problem, azimuths: &[f64], lattice_kind: Lattice) -> MapPlan {
+    let cells = geometry(grid);
+    let lattice = lattice::build(&cells, azimuths, side_of(base), lattice_kind);
+    let problems = lattice
+        .points
+        .iter()
+        .map(|pt| {
+            let mut p = *base;
+            p.terrain.slope = pt.slope();
+            p.operating_point.heading = pt.heading();
+            p
+        })
+        .collect();
+    MapPlan {
+        cells,
+        azimuths: azimuths.to_vec(),
+        lattice,
+        problems,
+    }
+}
+
+/// The cost of one answer (`None` where it is not feasible: no cost to travel there).
+pub fn cost_of(p: &Problem, s: &Solution, kind: CostKind) -> Option<f64> {
+    if !s.feasible {
+        return None;
+    }
+    let v = &s.vehicle;
+    let c = match kind {
+        CostKind::TractionEffort => {
+            let mg = (p.vehicle.front.mass + p.vehicle.rear.mass) * GRAVITY;
+            v.total_tractive_force?.abs() / mg
+        }
+        CostKind::SteeringPressureRatio => v.hydraulics?.pressure / p.vehicle.steering.max_pressure,
+        CostKind::EnergyPerMetre => v.drive_power? / p.operating_point.speed,
+    };
+    c.is_finite().then_some(c)
+}
+
+/// What one lattice point contributes to the layers: its status and, where feasible, cost.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointAnswer {
+    /// The solve's status.
+    pub status: Status,
+    /// The cost where feasible.
+    pub cost: Option<f64>,
+}
+
+impl PointAnswer {
+    /// From the solve of `p`.
+    pub fn of(p: &Problem, s: &Solution, kind: CostKind) -> PointAnswer {
+        PointAnswer {
+            status: s.status,
+            cost: cost_of(p, s, kind),
+        }
+    }
+
+    /// A cell at or beyond the model's slope range (60°): `slide` without a solve, which is
+    /// what the model's own pre-check answers there (`tan α ≥ √3 > μ1` for every valid `μ1`).
+    pub const BEYOND_SLOPE_RANGE: PointAnswer = PointAnswer {
+        status: Status::Slide,
+        cost: None,
+    };
+}
+
+/// The status code of the GeoTIFF status band (terrain.md §4); 255 is unknown.
+pub fn status_code(s: Option<Status>) -> u8 {
+    match s {
+        Some(Status::Ok) => 0,
+        Some(Status::TipLateral) => 1,
+        Some(Status::TipPitch) => 2,
+        Some(Status::Slide) => 3,
+        Some(Status::SteerAngleLimit) => 4,
+        Some(Status::SteerPressure) => 5,
+        Some(Status::NoConvergence) => 6,
+        None => 255,
+    }
+}
+
+/// One direction's layer: status and cost per cell, row-major (`None`: unknown / no cost).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layer {
+    /// Travel azimuth, degrees clockwise from grid north.
+    pub direction_deg: f64,
+    /// Status per cell; `None` where the cell has no slope (unknown).
+    pub status: Vec<Option<Status>>,
+    /// Cost per cell where feasible.
+    pub cost: Vec<Option<f64>>,
+}
+
+/// The layers of a plan from the answers of its problems (`answers[i]` for `problems[i]`).
+pub fn layers(plan: &MapPlan, answers: &[PointAnswer]) -> Vec<Layer> {
+    plan.azimuths
+        .iter()
+        .zip(&plan.lattice.index)
+        .map(|(a, index)| Layer {
+            direction_deg: a.to_degrees(),
+            status: index
+                .iter()
+                .map(|i| i.map(|i| answers[i as usize].status))
+                .collect(),
+            cost: index
+                .iter()
+                .map(|i| i.and_then(|i| answers[i as usize].cost))
+                .collect(),
+        })
+        .collect()
+}
+
+/// What a map found, in numbers (the JSON answer's `summary`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// Cells with a slope (not unknown).
+    pub known_cells: usize,
+    /// Known cells passable in at least one direction.
+    pub passable_any: usize,
+    /// Known cells passable in every direction.
+    pub passable_all: usize,
+    /// Per direction: feasible (cell) count.
+    pub feasible_per_direction: Vec<usize>,
+    /// Per status: how many (cell, direction) pairs have it, in [`Status`] order of codes.
+    pub status_counts: Vec<(Status, usize)>,
+    /// Steepest known slope, degrees.
+    pub max_slope_deg: Option<f64>,
+    /// Least and greatest cost over feasible (cell, direction) pairs.
+    pub cost_range: Option<(f64, f64)>,
+}
+
+/// Counts over the layers.
+pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
+    let n = plan.cells.len();
+    let known_cells = plan.cells.iter().filter(|c| c.is_some()).count();
+    let mut passable_any = 0;
+    let mut passable_all = 0;
+    for i in 0..n {
+        if plan.cells[i].is_none() {
+            continue;
+        }
+        let ok = layers
+            .iter()
+            .filter(|l| l.status[i] == Some(Status::Ok))
+            .count();
+        passable_any += usize::from(ok > 0);
+        passable_all += usize::from(ok == layers.len() && !layers.is_empty());
+    }
+    let all = [
+        Status::Ok,
+        Status::TipLateral,
+        Status::TipPitch,
+        Status::Slide,
+        Status::SteerAngleLimit,
+        Status::SteerPressure,
+        Status::NoConvergence,
+    ];
+    let status_counts = all
+        .iter()
+        .map(|s| {
+            let k = layers
+                .iter()
+                .map(|l| l.status.iter().filter(|x| **x == Some(*s)).count())
+                .sum();
+            (*s, k)
+        })
+        .collect();
+    let mut range: Option<(f64, f64)> = None;
+    for c in layers.iter().flat_map(|l| l.cost.iter().flatten()) {
+        range = Some(range.map_or((*c, *c), |(lo, hi)| (lo.min(*c), hi.max(*c))));
+    }
+    Summary {
+        known_cells,
+        passable_any,
+        passable_all,
+        feasible_per_direction: layers
+            .iter()
+            .map(|l| l.status.iter().filter(|s| **s == Some(Status::Ok)).count())
+            .collect(),
+        status_counts,
+        max_slope_deg: plan
+            .cells
+            .iter()
+            .flatten()
+            .map(|c| c.slope.to_degrees())
+            .reduce(f64::max),
+        cost_range: range,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::presets;
+    use crate::terrain::grid::Units;
+
+    /// A plane rising `rise` m/m toward azimuth `up` (rad), 6 × 5 cells of 10 m.
+    fn plane(rise: f64, up: f64) -> Grid {
+        let (rows, cols) = (6, 5);
+        let mut elevation = Vec::new();
+        for r in 0..rows {
+            for c in 0..cols {
+                let (x, y) = (10.0 * c as f64, -10.0 * r as f64);
+                elevation.push(Some(100.0 + rise * (x * up.sin() + y * up.cos())));
+            }
+        }
+        Grid {
+            rows,
+            cols,
+            cell_size: [10.0, 10.0],
+            origin: [0.0, 0.0],
+            crs: None,
+            units: Units::Metres,
+            elevation,
+        }
+    }
+
+    #[test]
+    fn a_tilted_plane_asks_one_point_per_direction() {
+        let mut base = presets::reference_problem(0.0, 0.0, 20.0);
+        base.model.shear_law = crate::model::ShearLaw::Fjh;
+        base.operating_point.steer = Steer::Curvature(0.0);
+        let azimuths: Vec<f64> = (0..8).map(|k| (45.0 * k as f64).to_radians()).collect();
+        let up = 30f64.to_radians();
+        let p = plan(
+            &plane(0.2, up),
+            &base,
+            &azimuths,
+            Lattice::default_rounded(),
+        );
+        // Interior cells: 4 × 3; every one has the plane's slope, so 8 lattice points.
+        assert_eq!(p.cells.iter().flatten().count(), 12);
+        assert_eq!(p.problems.len(), 8);
+        let slope = 0.2f64.atan().to_degrees();
+        for q in &p.problems {
+            assert!((q.terrain.slope.to_degrees() - slope).abs() <= 0.05 + 1e-9);
+        }
+        // Travelling uphill (azimuth 30°, not on the direction grid) is never asked; travel
+        // toward azimuth 0 is 30° clockwise of… uphill counter-clockwise: θ = U − A = 30°.
+        let north = p.lattice.index[0].iter().flatten().next().unwrap();
+        assert_eq!(p.lattice.points[*north as usize].heading_deg, 30.0);
+        // Edge cells are unknown in every direction.
+        assert!(
+            p.lattice
+                .index
+                .iter()
+                .all(|d| d[0].is_none() && d[4].is_none())
+        );
+    }
+
+    #[test]
+    fn codes_and_costs() {
+        assert_eq!(status_code(Some(Status::Slide)), 3);
+        assert_eq!(status_code(None), 255);
+        let p = presets::reference_problem(10.0, 60.0, 20.0);
+        let s = crate::model::solve(&p).unwrap();
+        let c = cost_of(&p, &s, CostKind::TractionEffort).unwrap();
+        let mg = 5500.0 * GRAVITY;
+        assert!((c - s.vehicle.total_tractive_force.unwrap().abs() / mg).abs() < 1e-15);
+        let e = cost_of(&p, &s, CostKind::EnergyPerMetre).unwrap();
+        assert!((e - s.vehicle.drive_power.unwrap() / 2.0).abs() < 1e-9);
+        let steep = presets::reference_problem(40.0, 90.0, 20.0);
+        let s = crate::model::solve(&steep).unwrap();
+        assert!(!s.feasible && cost_of(&steep, &s, CostKind::TractionEffort).is_none());
+    }
+}

@@ -1,0 +1,231 @@
+//! The route check's pure part (terrain.md §5): the samples along a route over a DEM, and at
+//! each the problem to solve in curvature mode.
+
+use crate::model::{Problem, Steer, Turn};
+
+use super::geometry::{PointSample, Side, heading, sample_at};
+use super::grid::{Grid, Units};
+use super::path::{PathError, Polyline};
+
+/// Below this |κ| a sample is straight travel (terrain.md §5), 1/m.
+pub const STRAIGHT_CURVATURE: f64 = 1e-6;
+
+/// Metres per degree of latitude and of longitude at the equator (terrain.md §2).
+const M_PER_DEG_LAT: f64 = 110_574.0;
+const M_PER_DEG_LON: f64 = 111_320.0;
+
+/// Route coordinates in metres: projected CRSs as they are; geographic ones (lon, lat in
+/// degrees, the RFC 7946 order) in a local equirectangular frame about the first point, whose
+/// scale error over a route of tens of kilometres is far below a DEM cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    origin: [f64; 2],
+    /// Metres per CRS unit along x and y.
+    scale: [f64; 2],
+}
+
+impl Frame {
+    /// The frame for `grid`'s CRS about `first` (CRS units).
+    pub fn new(grid: &Grid, first: [f64; 2]) -> Frame {
+        match grid.units {
+            Units::Metres => Frame {
+                origin: first,
+                scale: [1.0, 1.0],
+            },
+            Units::Degrees => Frame {
+                origin: first,
+                scale: [M_PER_DEG_LON * first[1].to_radians().cos(), M_PER_DEG_LAT],
+            },
+        }
+    }
+
+    /// CRS → metres.
+    pub fn to_metres(&self, p: [f64; 2]) -> [f64; 2] {
+        [
+            (p[0] - self.origin[0]) * self.scale[0],
+            (p[1] - self.origin[1]) * self.scale[1],
+        ]
+    }
+
+    /// Metres → CRS.
+    pub fn to_crs(&self, m: [f64; 2]) -> [f64; 2] {
+        [
+            self.origin[0] + m[0] / self.scale[0],
+            self.origin[1] + m[1] / self.scale[1],
+        ]
+    }
+}
+
+/// One sample of the route.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RouteSample {
+    /// Distance along the route, m.
+    pub distance: f64,
+    /// Position, CRS units.
+    pub point: [f64; 2],
+    /// Elevation and slope there; `None` off the DEM's interior or next to no data (unknown).
+    pub ground: Option<PointSample>,
+    /// Travel azimuth, rad clockwise from grid north.
+    pub azimuth: f64,
+    /// Signed curvature, 1/m (left turn > 0); 0 where `|κ| <` [`STRAIGHT_CURVATURE`].
+    pub curvature: f64,
+    /// The side of the turn (left for straight travel).
+    pub turn: Turn,
+    /// The spec heading there, rad; `None` where the ground is unknown.
+    pub heading: Option<f64>,
+    /// The problem to solve; `None` where the ground is unknown.
+    pub problem: Option<Problem>,
+}
+
+/// The samples of `route` (CRS coordinates) every `spacing` m, with the travel azimuth and
+/// curvature from the points `window` m apart, and `base`'s vehicle, soil, model, speed and
+/// acceleration at each sample's slope, heading and curvature.
+pub fn samples(
+    grid: &Grid,
+    route: &[[f64; 2]],
+    spacing: f64,
+    window: f64,
+    base: &Problem,
+) -> Result<Vec<RouteSample>, PathError> {
+    // Check the coordinates before the frame reads the first one.
+    Polyline::new(route)?;
+    let frame = Frame::new(grid, route[0]);
+    let metric: Vec<[f64; 2]> = route.iter().map(|p| frame.to_metres(*p)).collect();
+    let line = Polyline::new(&metric)?;
+    let mut out = Vec::new();
+    for s in line.sample_distances(spacing) {
+        let point = frame.to_crs(line.point_at(s));
+        let (azimuth, k) = line.azimuth_and_curvature(s, window);
+        let (curvature, turn) = if k.abs() < STRAIGHT_CURVATURE {
+            (0.0, Turn::Left)
+        } else if k > 0.0 {
+            (k, Turn::Left)
+        } else {
+            (k, Turn::Right)
+        };
+        let side = if turn == Turn::Right {
+            Side::Right
+        } else {
+            Side::Left
+        };
+        let ground = sample_at(grid, point);
+        let heading = ground.map(|g| heading(&g.slope, azimuth, side));
+        let problem = ground.zip(heading).map(|(g, h)| {
+            let mut p = *base;
+            p.terrain.slope = g.slope.slope;
+            p.operating_point.heading = h;
+            p.operating_point.steer = Steer::Curvature(curvature.abs());
+            p.operating_point.turn = turn;
+            p
+        });
+        out.push(RouteSample {
+            distance: s,
+            point,
+            ground,
+            azimuth,
+            curvature,
+            turn,
+            heading,
+            problem,
+        });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{ShearLaw, presets};
+
+    fn plane(rows: usize, cols: usize, rise_north: f64) -> Grid {
+        let mut elevation = Vec::new();
+        for r in 0..rows {
+            for _ in 0..cols {
+                elevation.push(Some(rise_north * (-(r as f64) * 10.0)));
+            }
+        }
+        Grid {
+            rows,
+            cols,
+            cell_size: [10.0, 10.0],
+            origin: [0.0, 10.0 * rows as f64],
+            crs: None,
+            units: Units::Metres,
+            elevation,
+        }
+    }
+
+    fn base() -> Problem {
+        let mut p = presets::reference_problem(0.0, 0.0, 20.0);
+        p.model.shear_law = ShearLaw::Fjh;
+        p
+    }
+
+    #[test]
+    fn a_straight_route_on_a_plane_is_straight_uphill_travel() {
+        let g = plane(40, 40, 0.1);
+        // South to north through the middle: straight uphill.
+        let s = samples(&g, &[[200.0, 30.0], [200.0, 370.0]], 5.0, 30.0, &base()).unwrap();
+        assert_eq!(s.len(), 69);
+        for x in &s {
+            assert_eq!(x.curvature, 0.0);
+            assert_eq!(x.turn, Turn::Left);
+            let p = x.problem.expect("inside the DEM");
+            assert_eq!(p.operating_point.steer, Steer::Curvature(0.0));
+            assert!((p.terrain.slope - 0.1f64.atan()).abs() < 1e-12);
+            assert!(x.heading.unwrap() < 1e-9 || x.heading.unwrap() > std::f64::consts::TAU - 1e-9);
+        }
+        // Off the DEM: unknown.
+        let off = samples(&g, &[[200.0, 300.0], [200.0, 900.0]], 50.0, 30.0, &base()).unwrap();
+        assert!(off.first().unwrap().problem.is_some());
+        assert!(off.last().unwrap().problem.is_none());
+    }
+
+    #[test]
+    fn a_circle_gives_its_curvature_and_side() {
+        let g = plane(60, 60, 0.05);
+        let (cx, cy, r) = (300.0, 300.0, 150.0);
+        // Counter-clockwise (a left turn), vertices every 0.5° (chords of 1.3 m, a 23rd of
+        // the window: the three-point curvature of a polygon is the circle's to 1 % only with
+        // chords that short, see the README).
+        let pts: Vec<[f64; 2]> = (0..=360)
+            .map(|k| {
+                let a = (0.5 * k as f64).to_radians();
+                [cx + r * a.cos(), cy + r * a.sin()]
+            })
+            .collect();
+        let s = samples(&g, &pts, 10.0, 30.0, &base()).unwrap();
+        // Away from the ends the three-point curvature is the circle's to 1 %.
+        for x in s.iter().filter(|x| x.distance > 20.0 && x.distance < 440.0) {
+            assert!((x.curvature - 1.0 / r).abs() < 0.01 / r, "{}", x.curvature);
+            assert_eq!(x.turn, Turn::Left);
+        }
+        let back: Vec<[f64; 2]> = pts.iter().rev().cloned().collect();
+        let s = samples(&g, &back, 10.0, 30.0, &base()).unwrap();
+        assert!(
+            s.iter()
+                .filter(|x| x.distance > 20.0 && x.distance < 440.0)
+                .all(|x| { x.turn == Turn::Right && (x.curvature + 1.0 / r).abs() < 0.01 / r })
+        );
+    }
+
+    #[test]
+    fn geographic_routes_are_measured_in_metres() {
+        let mut g = plane(30, 30, 0.0);
+        g.units = Units::Degrees;
+        g.cell_size = [0.0001, 0.0001];
+        g.origin = [10.0, 46.003];
+        // 0.001° of latitude north: 110.574 m.
+        let s = samples(
+            &g,
+            &[[10.0015, 46.0005], [10.0015, 46.0015]],
+            10.0,
+            30.0,
+            &base(),
+        )
+        .unwrap();
+        let len = s.last().unwrap().distance;
+        assert!((len - 110.574).abs() < 1e-6, "{len}");
+        assert!(s[0].azimuth.abs() < 1e-9);
+    }
+}

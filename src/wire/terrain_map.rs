@@ -1,0 +1,579 @@
+//! The map query on the wire (terrain.md §4): `{ vehicle, soil, model, dem, directions,
+//! motion, cost, lattice, outputs }` in, the JSON answer out (the binary formats are built from
+//! the same layers).
+
+use serde::Serialize;
+use serde_json::{Map, Value, json};
+
+use super::error::WireError;
+use super::setup::{base_problem, object, rename};
+use super::terrain::parse_inline_dem;
+use crate::model::{Problem, Status};
+use crate::terrain::grid::{Grid, Units};
+use crate::terrain::lattice::Lattice;
+use crate::terrain::map::{CostKind, Layer, MapPlan, Summary};
+
+/// Most directions of one map.
+pub const MAX_DIRECTIONS: usize = 72;
+/// Most cell-directions of a JSON answer (terrain.md §4); larger maps use the binary formats.
+pub const MAX_JSON_CELL_DIRECTIONS: usize = 1_000_000;
+
+const MAP_KEYS: &str = "vehicle, soil, model, dem, directions, motion, cost, lattice, outputs";
+const MOTION_KEYS: [&str; 5] = [
+    "curvature_per_m",
+    "articulation_deg",
+    "speed_m_per_s",
+    "acceleration_m_per_s2",
+    "turn",
+];
+
+/// What the JSON answer carries besides grid, directions and stats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Outputs {
+    /// `summary`.
+    pub summary: bool,
+    /// `layers` (status and cost per direction).
+    pub layers: bool,
+    /// `geometry`: `slope_deg` and `aspect_deg` per cell.
+    pub geometry: bool,
+}
+
+/// A parsed, validated map request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapRequest {
+    /// Vehicle, soil, model and motion (slope and heading are per lattice point).
+    pub base: Problem,
+    /// The elevation grid.
+    pub grid: Grid,
+    /// Travel azimuths, degrees clockwise from grid north.
+    pub directions_deg: Vec<f64>,
+    /// The cost per feasible cell.
+    pub cost: CostKind,
+    /// How (cell, direction) pairs become solves.
+    pub lattice: Lattice,
+    /// What the JSON answer includes.
+    pub outputs: Outputs,
+}
+
+impl MapRequest {
+    /// Travel azimuths, rad.
+    pub fn azimuths(&self) -> Vec<f64> {
+        self.directions_deg.iter().map(|d| d.to_radians()).collect()
+    }
+
+    /// Cells × directions.
+    pub fn cell_directions(&self) -> usize {
+        self.grid.rows * self.grid.cols * self.directions_deg.len()
+    }
+}
+
+/// Parses a map request. `dem` is the grid when it came as a file (multipart part, gRPC bytes,
+/// CLI path); the JSON then must not carry one. `max_cells` bounds cells × directions.
+pub fn parse_map_request(
+    v: Value,
+    dem: Option<Grid>,
+    max_cells: usize,
+) -> Result<MapRequest, WireError> {
+    let mut root = object(v)?;
+    let grid = match (root.remove("dem"), dem) {
+        (Some(_), Some(_)) => {
+            return Err(WireError::field(
+                "dem",
+                "given twice: as a file and in the request; send one",
+            ));
+        }
+        (Some(d), None) => parse_inline_dem(d)?,
+        (None, Some(g)) => g,
+        (None, None) => return Err(WireError::field("dem", "missing field")),
+    };
+    let directions_deg = directions(root.remove("directions"))?;
+    let cells = grid.rows * grid.cols;
+    if cells.saturating_mul(directions_deg.len()) > max_cells {
+        return Err(WireError::field(
+            "dem",
+            format!(
+                "{} cells × {} directions is more than this server's limit of {max_cells} \
+                 cell-directions (--max-map-cells)",
+                cells,
+                directions_deg.len()
+            ),
+        ));
+    }
+    let cost = match root.remove("cost") {
+        None => CostKind::TractionEffort,
+        Some(Value::String(s)) => match s.as_str() {
+            "traction_effort" => CostKind::TractionEffort,
+            "steering_pressure_ratio" => CostKind::SteeringPressureRatio,
+            "energy_j_per_m" => CostKind::EnergyPerMetre,
+            _ => return Err(cost_error()),
+        },
+        Some(_) => return Err(cost_error()),
+    };
+    let lattice = lattice(root.remove("lattice"))?;
+    let outputs = outputs(root.remove("outputs"))?;
+    let op = motion(root.remove("motion"))?;
+    // `soil` sits at the top here (a map has no one slope): the shared builder wants it
+    // under `terrain`.
+    let mut terrain = Map::new();
+    match root.remove("soil") {
+        Some(s) => {
+            terrain.insert("soil".into(), s);
+        }
+        None => return Err(WireError::field("soil", "missing field")),
+    }
+    root.insert("terrain".into(), Value::Object(terrain));
+    let base = base_problem(root, 0.0, op, MAP_KEYS)
+        .map_err(|e| rename(e, "soil", "motion"))
+        .map_err(|e| e.map_fields(|f| f.replace("terrain.soil", "soil")))?;
+    if cost == CostKind::EnergyPerMetre && base.operating_point.speed <= 0.0 {
+        return Err(WireError::field(
+            "motion.speed_m_per_s",
+            "must be > 0 with cost energy_j_per_m (energy per metre travelled)",
+        ));
+    }
+    let req = MapRequest {
+        base,
+        grid,
+        directions_deg,
+        cost,
+        lattice,
+        outputs,
+    };
+    if outputs.layers && req.cell_directions() > MAX_JSON_CELL_DIRECTIONS {
+        return Err(WireError::field(
+            "dem",
+            format!(
+                "{} cell-directions is more than a JSON answer carries ({MAX_JSON_CELL_DIRECTIONS}); \
+                 ask for image/tiff or application/zip, or leave `layers` out of `outputs`",
+                req.cell_directions()
+            ),
+        ));
+    }
+    Ok(req)
+}
+
+fn cost_error() -> WireError {
+    WireError::field(
+        "cost",
+        "must be one of traction_effort, steering_pressure_ratio, energy_j_per_m",
+    )
+}
+
+/// `{ "count": N }` (azimuths `k · 360/N`) or `{ "azimuths_deg": [...] }`; default 16.
+fn directions(v: Option<Value>) -> Result<Vec<f64>, WireError> {
+    let bad = || {
+        WireError::field(
+            "directions",
+            format!("must be {{ \"count\": 1…{MAX_DIRECTIONS} }} or {{ \"azimuths_deg\": [...] }}"),
+        )
+    };
+    let Some(v) = v else {
+        return Ok((0..16).map(|k| 22.5 * k as f64).collect());
+    };
+    let m = v.as_object().ok_or_else(bad)?;
+    match (m.get("count"), m.get("azimuths_deg"), m.len()) {
+        (Some(n), None, 1) => {
+            let n = n
+                .as_u64()
+                .filter(|n| (1..=MAX_DIRECTIONS as u64).contains(n));
+            let n = n.ok_or_else(|| {
+                WireError::field(
+                    "directions.count",
+                    format!("must be a whole number in [1, {MAX_DIRECTIONS}]"),
+                )
+            })?;
+            Ok((0..n).map(|k| k as f64 * 360.0 / n as f64).collect())
+        }
+        (None, Some(Value::Array(a)), 1) if (1..=MAX_DIRECTIONS).contains(&a.len()) => a
+            .iter()
+            .enumerate()
+            .map(|(i, x)| {
+                x.as_f64()
+                    .filter(|x| x.is_finite())
+                    .map(|x| x.rem_euclid(360.0))
+                    .ok_or_else(|| {
+                        WireError::field(
+                            format!("directions.azimuths_deg[{i}]"),
+                            "must be a finite number of degrees",
+                        )
+                    })
+            })
+            .collect(),
+        (None, Some(_), 1) => Err(WireError::field(
+            "directions.azimuths_deg",
+            format!("must be an array of 1 to {MAX_DIRECTIONS} azimuths"),
+        )),
+        _ => Err(bad()),
+    }
+}
+
+/// `"exact"` or `{ "slope_deg": s, "heading_deg": h }` (default 0.1°, 1°).
+fn lattice(v: Option<Value>) -> Result<Lattice, WireError> {
+    let Some(v) = v else {
+        return Ok(Lattice::default_rounded());
+    };
+    if v == json!("exact") {
+        return Ok(Lattice::Exact);
+    }
+    let m = v.as_object().ok_or_else(|| {
+        WireError::field(
+            "lattice",
+            "must be \"exact\" or { \"slope_deg\": …, \"heading_deg\": … }",
+        )
+    })?;
+    if let Some(k) = m.keys().find(|k| *k != "slope_deg" && *k != "heading_deg") {
+        return Err(WireError::field(
+            format!("lattice.{k}"),
+            "unknown field, expected slope_deg, heading_deg",
+        ));
+    }
+    let step = |k: &str, default: f64, max: f64| match m.get(k) {
+        None => Ok(default),
+        Some(x) => x.as_f64().filter(|x| *x > 0.0 && *x <= max).ok_or_else(|| {
+            WireError::field(format!("lattice.{k}"), format!("must be in (0, {max}]"))
+        }),
+    };
+    Ok(Lattice::Rounded {
+        slope_step_deg: step("slope_deg", 0.1, 5.0)?,
+        heading_step_deg: step("heading_deg", 1.0, 45.0)?,
+    })
+}
+
+fn outputs(v: Option<Value>) -> Result<Outputs, WireError> {
+    let Some(v) = v else {
+        return Ok(Outputs {
+            summary: true,
+            layers: true,
+            geometry: true,
+        });
+    };
+    let a = v.as_array().ok_or_else(|| {
+        WireError::field("outputs", "must be an array of summary, layers, geometry")
+    })?;
+    let mut o = Outputs {
+        summary: false,
+        layers: false,
+        geometry: false,
+    };
+    for (i, x) in a.iter().enumerate() {
+        match x.as_str() {
+            Some("summary") => o.summary = true,
+            Some("layers") => o.layers = true,
+            Some("geometry") => o.geometry = true,
+            _ => {
+                return Err(WireError::field(
+                    format!("outputs[{i}]"),
+                    "must be one of summary, layers, geometry",
+                ));
+            }
+        }
+    }
+    Ok(o)
+}
+
+/// The operating point of every cell: exactly one of `curvature_per_m` (default 0: straight
+/// travel) and `articulation_deg`, plus speed, acceleration and turn; heading per point.
+fn motion(v: Option<Value>) -> Result<Map<String, Value>, WireError> {
+    let mut m = match v {
+        None => Map::new(),
+        Some(Value::Object(m)) => m,
+        Some(_) => return Err(WireError::field("motion", "must be an object")),
+    };
+    if let Some(k) = m.keys().find(|k| !MOTION_KEYS.contains(&k.as_str())) {
+        return Err(WireError::field(
+            format!("motion.{k}"),
+            format!("unknown field, expected one of {}", MOTION_KEYS.join(", ")),
+        ));
+    }
+    if !m.contains_key("curvature_per_m") && !m.contains_key("articulation_deg") {
+        m.insert("curvature_per_m".into(), json!(0.0));
+    }
+    m.insert("heading_deg".into(), json!(0.0));
+    Ok(m)
+}
+
+/// The grid block of the answer.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GridOut {
+    /// Rows, north to south.
+    pub rows: usize,
+    /// Columns, west to east.
+    pub cols: usize,
+    /// `[x_west, y_north]`, CRS units.
+    pub origin: [f64; 2],
+    /// `[dx, dy]`, CRS units.
+    pub cell_size_m: [f64; 2],
+    /// `EPSG:<code>` when known.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crs: Option<String>,
+    /// Cell size in metres at the middle row (a geographic grid's varies by row, §2).
+    pub metric_cell_size: [f64; 2],
+    /// Geographic grids: the metric cell size of every row, north row first.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub metric_cell_size_by_row: Option<Vec<[f64; 2]>>,
+}
+
+impl From<&Grid> for GridOut {
+    fn from(g: &Grid) -> Self {
+        GridOut {
+            rows: g.rows,
+            cols: g.cols,
+            origin: g.origin,
+            cell_size_m: g.cell_size,
+            crs: g.crs.clone(),
+            metric_cell_size: g.metric_cell_size(g.rows / 2),
+            metric_cell_size_by_row: (g.units == Units::Degrees)
+                .then(|| (0..g.rows).map(|r| g.metric_cell_size(r)).collect()),
+        }
+    }
+}
+
+/// How the map was computed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MapStats {
+    /// Cells of the grid.
+    pub cells: usize,
+    /// Distinct lattice points.
+    pub lattice_points: usize,
+    /// Lattice points solved for this request.
+    pub solved: usize,
+    /// Lattice points answered from the equilibrium cache.
+    pub cache_hits: usize,
+    /// Lattice points at or beyond the model's 60° slope range (`slide` without a solve).
+    pub beyond_slope_range: usize,
+    /// Wall time, ms.
+    pub ms: f64,
+}
+
+/// The map's answer before encoding: what every format is made of.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapAnswer {
+    /// The request (grid, directions, cost).
+    pub request: MapRequest,
+    /// Geometry and lattice.
+    pub plan: MapPlan,
+    /// One layer per direction.
+    pub layers: Vec<Layer>,
+    /// Counts.
+    pub summary: Summary,
+    /// How it was computed.
+    pub stats: MapStats,
+}
+
+fn rounded(x: f64) -> f64 {
+    (x * 1e9).round() / 1e9
+}
+
+/// The `application/json` answer (terrain.md §4): row-major, north row first, `null` for
+/// unknown.
+pub fn map_json(a: &MapAnswer) -> Value {
+    let r = &a.request;
+    let mut out = Map::new();
+    out.insert("grid".into(), json!(GridOut::from(&r.grid)));
+    out.insert("directions_deg".into(), json!(r.directions_deg));
+    out.insert(
+        "lattice".into(),
+        match r.lattice {
+            Lattice::Exact => json!("exact"),
+            Lattice::Rounded {
+                slope_step_deg,
+                heading_step_deg,
+            } => json!({ "slope_deg": slope_step_deg, "heading_deg": heading_step_deg }),
+        },
+    );
+    out.insert("cost".into(), json!(r.cost.name()));
+    if r.outputs.geometry {
+        let slope: Vec<Option<f64>> = a
+            .plan
+            .cells
+            .iter()
+            .map(|c| c.map(|c| rounded(c.slope.to_degrees())))
+            .collect();
+        let aspect: Vec<Option<f64>> = a
+            .plan
+            .cells
+            .iter()
+            .map(|c| c.map(|c| rounded(c.aspect.to_degrees())))
+            .collect();
+        out.insert("slope_deg".into(), json!(slope));
+        out.insert("aspect_deg".into(), json!(aspect));
+    }
+    if r.outputs.layers {
+        let layers: Vec<Value> = a
+            .layers
+            .iter()
+            .map(|l| {
+                let status: Vec<Option<&str>> =
+                    l.status.iter().map(|s| s.map(Status::name)).collect();
+                json!({ "direction_deg": l.direction_deg, "status": status, "cost": l.cost })
+            })
+            .collect();
+        out.insert("layers".into(), Value::Array(layers));
+    }
+    if r.outputs.summary {
+        let s = &a.summary;
+        let counts: Map<String, Value> = s
+            .status_counts
+            .iter()
+            .map(|(st, n)| (st.name().to_string(), json!(n)))
+            .collect();
+        let mut m = json!({
+            "known_cells": s.known_cells,
+            "unknown_cells": a.stats.cells - s.known_cells,
+            "passable_any_direction": s.passable_any,
+            "passable_all_directions": s.passable_all,
+            "feasible_per_direction": s.feasible_per_direction,
+            "status_counts": counts,
+        });
+        if let Some(x) = s.max_slope_deg {
+            m["max_slope_deg"] = json!(rounded(x));
+        }
+        if let Some((lo, hi)) = s.cost_range {
+            m["cost_range"] = json!([lo, hi]);
+        }
+        out.insert("summary".into(), m);
+    }
+    out.insert("stats".into(), json!(a.stats));
+    Value::Object(out)
+}
+
+/// A DEM file (GeoTIFF) as a grid; errors name `part` (the multipart part, the file).
+pub fn decode_dem(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, WireError> {
+    crate::terrain::geotiff::decode(bytes, part, max_cells)
+        .map_err(|e| WireError::field(part, e.to_string()))
+}
+
+/// No data in the float32 cost GeoTIFF (terrain.md §4).
+pub const COST_NODATA: f32 = -9999.0;
+
+/// The `image/tiff` answer (terrain.md §4): one band per direction with the DEM's
+/// georeferencing, float32 costs (NoData −9999 where infeasible or unknown), or with `status`
+/// the uint8 status codes (255 unknown).
+pub fn map_geotiff(a: &MapAnswer, status: bool) -> Result<Vec<u8>, WireError> {
+    use crate::terrain::geotiff_out::{Bands, encode};
+    let internal = |e: String| WireError::new(super::ErrorKind::Internal, e);
+    if status {
+        let bands: Vec<Vec<u8>> = a
+            .layers
+            .iter()
+            .map(|l| {
+                l.status
+                    .iter()
+                    .map(|s| crate::terrain::map::status_code(*s))
+                    .collect()
+            })
+            .collect();
+        encode(&a.request.grid, Bands::U8(&bands), Some(255.0)).map_err(internal)
+    } else {
+        let bands: Vec<Vec<f32>> = a
+            .layers
+            .iter()
+            .map(|l| {
+                l.cost
+                    .iter()
+                    .map(|c| c.map_or(COST_NODATA, |c| c as f32))
+                    .collect()
+            })
+            .collect();
+        encode(
+            &a.request.grid,
+            Bands::F32(&bands),
+            Some(COST_NODATA as f64),
+        )
+        .map_err(internal)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn request(extra: Value) -> Value {
+        let mut r = json!({
+            "vehicle": { "preset": "bv206_class" },
+            "soil": { "preset": "dry_sand" },
+            "model": { "preset": "physical", "shear_law": "fjh" },
+            "dem": { "rows": 3, "cols": 3, "cell_size_m": [10, 10], "origin": [0, 30],
+                     "elevation_m": [1, 2, 3, 4, 5, 6, 7, 8, 9] }
+        });
+        for (k, v) in extra.as_object().unwrap() {
+            r[k] = v.clone();
+        }
+        r
+    }
+
+    fn field(v: Value) -> String {
+        parse_map_request(v, None, 1 << 26).unwrap_err().violations[0]
+            .field
+            .clone()
+    }
+
+    #[test]
+    fn defaults_and_choices() {
+        let m = parse_map_request(request(json!({})), None, 1 << 26).unwrap();
+        assert_eq!(m.directions_deg.len(), 16);
+        assert_eq!(m.directions_deg[1], 22.5);
+        assert_eq!(m.cost, CostKind::TractionEffort);
+        assert_eq!(m.lattice, Lattice::default_rounded());
+        assert_eq!(
+            m.base.operating_point.steer,
+            crate::model::Steer::Curvature(0.0)
+        );
+        let m = parse_map_request(
+            request(
+                json!({ "directions": { "azimuths_deg": [10, 370] }, "lattice": "exact",
+                            "motion": { "articulation_deg": 20, "turn": "right" },
+                            "cost": "energy_j_per_m", "outputs": ["summary"] }),
+            ),
+            None,
+            1 << 26,
+        )
+        .unwrap();
+        assert_eq!(m.directions_deg, [10.0, 10.0]);
+        assert_eq!(m.lattice, Lattice::Exact);
+        assert!(m.outputs.summary && !m.outputs.layers);
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        assert_eq!(
+            field(request(json!({ "directions": { "count": 73 } }))),
+            "directions.count"
+        );
+        assert_eq!(
+            field(request(
+                json!({ "directions": { "azimuths_deg": [1, "x"] } })
+            )),
+            "directions.azimuths_deg[1]"
+        );
+        assert_eq!(field(request(json!({ "cost": "fuel" }))), "cost");
+        assert_eq!(
+            field(request(json!({ "lattice": { "slope_deg": 0 } }))),
+            "lattice.slope_deg"
+        );
+        assert_eq!(field(request(json!({ "outputs": ["png"] }))), "outputs[0]");
+        assert_eq!(
+            field(request(json!({ "motion": { "radius_m": 9 } }))),
+            "motion.radius_m"
+        );
+        assert_eq!(
+            field(request(json!({ "motion": { "curvature_per_m": -1 } }))),
+            "motion.curvature_per_m"
+        );
+        assert_eq!(
+            field(request(json!({ "model": { "preset": "physical" } }))),
+            "model.shear_law",
+            "straight travel needs fjh or mcjh"
+        );
+        assert_eq!(
+            field(request(json!({ "soil": { "preset": "mud" } }))),
+            "soil.preset"
+        );
+        assert_eq!(field(request(json!({ "colour": 1 }))), "colour");
+        let mut no_dem = request(json!({}));
+        no_dem.as_object_mut().unwrap().remove("dem");
+        assert_eq!(field(no_dem), "dem");
+        let e = parse_map_request(request(json!({})), None, 100).unwrap_err();
+        assert!(e.violations[0].reason.contains("--max-map-cells"), "{e:?}");
+    }
+}

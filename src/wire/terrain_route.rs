@@ -1,0 +1,310 @@
+//! The route check on the wire (terrain.md §5): `{ vehicle, soil, model, dem, route,
+//! speed_m_per_s?, sample_spacing_m?, curvature_window_m? }` in, a GeoJSON FeatureCollection out.
+
+use serde_json::{Map, Value, json};
+
+use super::error::WireError;
+use super::response::MarginsOut;
+use super::setup::{base_problem, limiting_name, object, rename};
+use super::terrain::parse_inline_dem;
+use crate::model::planning::traverse::Verdict;
+use crate::model::{Problem, ShearLaw, Status, Turn};
+use crate::terrain::grid::Grid;
+use crate::terrain::path::PathError;
+use crate::terrain::route::RouteSample;
+
+const ROUTE_KEYS: &str =
+    "vehicle, soil, model, dem, route, speed_m_per_s, sample_spacing_m, curvature_window_m";
+
+/// Default curvature window, m (the terrain.md §5 example's).
+pub const DEFAULT_WINDOW_M: f64 = 30.0;
+
+/// A parsed, validated route check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RouteRequest {
+    /// Vehicle, soil, model and speed (slope, heading and curvature per sample).
+    pub base: Problem,
+    /// The elevation grid.
+    pub grid: Grid,
+    /// Route vertices, CRS units.
+    pub coordinates: Vec<[f64; 2]>,
+    /// Sample spacing, m.
+    pub spacing: f64,
+    /// Curvature window, m.
+    pub window: f64,
+}
+
+fn number(root: &mut Map<String, Value>, key: &str) -> Result<Option<f64>, WireError> {
+    match root.remove(key) {
+        None => Ok(None),
+        Some(v) => v
+            .as_f64()
+            .filter(|x| *x > 0.0 && x.is_finite())
+            .map(Some)
+            .ok_or_else(|| WireError::field(key, "must be a number > 0 (metres)")),
+    }
+}
+
+/// Parses a route check; `dem` is the grid when it came as a file. `max_samples` bounds the
+/// number of samples.
+pub fn parse_route_request(
+    v: Value,
+    dem: Option<Grid>,
+    max_samples: usize,
+) -> Result<RouteRequest, WireError> {
+    let mut root = object(v)?;
+    let grid = match (root.remove("dem"), dem) {
+        (Some(_), Some(_)) => {
+            return Err(WireError::field(
+                "dem",
+                "given twice: as a file and in the request; send one",
+            ));
+        }
+        (Some(d), None) => parse_inline_dem(d)?,
+        (None, Some(g)) => g,
+        (None, None) => return Err(WireError::field("dem", "missing field")),
+    };
+    let coordinates = route(root.remove("route"))?;
+    let spacing = number(&mut root, "sample_spacing_m")?;
+    let window = number(&mut root, "curvature_window_m")?.unwrap_or(DEFAULT_WINDOW_M);
+    let mut op = Map::new();
+    op.insert("heading_deg".into(), json!(0.0));
+    op.insert("curvature_per_m".into(), json!(0.0));
+    if let Some(s) = root.remove("speed_m_per_s") {
+        op.insert("speed_m_per_s".into(), s);
+    }
+    let mut terrain = Map::new();
+    match root.remove("soil") {
+        Some(s) => {
+            terrain.insert("soil".into(), s);
+        }
+        None => return Err(WireError::field("soil", "missing field")),
+    }
+    root.insert("terrain".into(), Value::Object(terrain));
+    let base = base_problem(root, 0.0, op, ROUTE_KEYS)
+        .map_err(|e| rename(e, "soil", ""))
+        .map_err(|e| e.map_fields(|f| f.replace("terrain.soil", "soil")))?;
+    if base.model.shear_law == ShearLaw::Coulomb {
+        // Routes run straight in places; a route check needs the law every sample can use.
+        return Err(WireError::field(
+            "model.shear_law",
+            "route checks need a slip-dependent shear law, fjh or mcjh: with coulomb straight \
+             travel is statically indeterminate (terrain.md §1)",
+        ));
+    }
+    // Default spacing: half the smallest metric cell side.
+    let spacing = spacing.unwrap_or_else(|| {
+        let [dx, dy] = grid.metric_cell_size(grid.rows / 2);
+        0.5 * dx.min(dy)
+    });
+    // The length in metres decides the sample count (geographic routes in their local frame).
+    let frame = crate::terrain::route::Frame::new(&grid, coordinates[0]);
+    let metric: Vec<[f64; 2]> = coordinates.iter().map(|p| frame.to_metres(*p)).collect();
+    let length = crate::terrain::path::Polyline::new(&metric)
+        .map_err(path_error)?
+        .length();
+    let samples = (length / spacing).ceil() + 1.0;
+    if !(samples <= max_samples as f64) {
+        return Err(WireError::field(
+            "sample_spacing_m",
+            format!(
+                "{samples} samples over {length:.1} m is more than this server's {max_samples}; \
+                 space them wider"
+            ),
+        ));
+    }
+    Ok(RouteRequest {
+        base,
+        grid,
+        coordinates,
+        spacing,
+        window,
+    })
+}
+
+/// A route error naming `route.coordinates[i]` (or `route.coordinates`).
+pub fn path_error(e: PathError) -> WireError {
+    let field = match &e {
+        PathError::NotFinite(i) => format!("route.coordinates[{i}]"),
+        _ => "route.coordinates".to_string(),
+    };
+    let text = e.to_string();
+    let reason = text.split_once(": ").map_or(text.as_str(), |(_, r)| r);
+    WireError::field(field, reason)
+}
+
+/// `{ "type": "LineString", "coordinates": [[x, y], …] }`.
+fn route(v: Option<Value>) -> Result<Vec<[f64; 2]>, WireError> {
+    let Some(Value::Object(m)) = v else {
+        return Err(WireError::field(
+            "route",
+            "must be a GeoJSON LineString { \"type\": \"LineString\", \"coordinates\": [[x, y], …] }",
+        ));
+    };
+    if m.get("type").and_then(Value::as_str) != Some("LineString") {
+        return Err(WireError::field("route.type", "must be \"LineString\""));
+    }
+    let Some(Value::Array(c)) = m.get("coordinates") else {
+        return Err(WireError::field(
+            "route.coordinates",
+            "must be an array of [x, y]",
+        ));
+    };
+    if c.len() < 2 {
+        return Err(WireError::field(
+            "route.coordinates",
+            format!("at least 2 points are needed, got {}", c.len()),
+        ));
+    }
+    c.iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let xy = p.as_array().filter(|a| a.len() == 2 || a.len() == 3);
+            let x = xy.and_then(|a| a[0].as_f64()).filter(|x| x.is_finite());
+            let y = xy.and_then(|a| a[1].as_f64()).filter(|y| y.is_finite());
+            match (x, y) {
+                (Some(x), Some(y)) => Ok([x, y]),
+                _ => Err(WireError::field(
+                    format!("route.coordinates[{i}]"),
+                    "must be [x, y] of finite numbers (a third value, elevation, is ignored)",
+                )),
+            }
+        })
+        .collect()
+}
+
+/// One sample with its answer (`None`: unknown ground, or at or beyond the model's 60°).
+#[derive(Debug, Clone)]
+pub struct AnsweredSample {
+    /// The sample.
+    pub sample: RouteSample,
+    /// The solve there.
+    pub solution: Option<std::sync::Arc<crate::model::planning::traverse::ColdSolve>>,
+}
+
+/// The GeoJSON FeatureCollection of terrain.md §5.
+pub fn route_geojson(req: &RouteRequest, samples: &[AnsweredSample]) -> Value {
+    let mut features = Vec::with_capacity(samples.len() + 1);
+    let mut first_infeasible = None;
+    let mut worst: Vec<(String, usize)> = Vec::new();
+    let mut max_effort: Option<f64> = None;
+    let mut energy = 0.0;
+    let mut energy_known = true;
+    let mut last: Option<(f64, Option<f64>)> = None;
+    for a in samples {
+        let s = &a.sample;
+        let mut props = Map::new();
+        props.insert("distance_m".into(), json!(s.distance));
+        let (status, feasible, energy_per_m) = match (&s.ground, s.problem, &a.solution) {
+            (Some(g), Some(p), sol) => {
+                props.insert("elevation_m".into(), json!(g.elevation));
+                props.insert("slope_deg".into(), json!(g.slope.slope.to_degrees()));
+                props.insert("aspect_deg".into(), json!(g.slope.aspect.to_degrees()));
+                props.insert(
+                    "heading_deg".into(),
+                    json!(s.heading.unwrap_or(0.0).to_degrees()),
+                );
+                props.insert("curvature_per_m".into(), json!(s.curvature));
+                props.insert("turn".into(), json!(turn_name(s.turn)));
+                match sol {
+                    Some(c) => {
+                        let v = Verdict::of(&p, &c.0);
+                        sample_verdict(&mut props, &v);
+                        let e = v.drive_power.map(|w| w / p.operating_point.speed);
+                        if let Some(effort) = props.get("traction_effort").and_then(Value::as_f64) {
+                            max_effort = Some(max_effort.map_or(effort, |m: f64| m.max(effort)));
+                        }
+                        (v.status.name().to_string(), v.feasible, e)
+                    }
+                    None => {
+                        // At or beyond the model's 60° slope range.
+                        props.insert("status".into(), json!(Status::Slide.name()));
+                        props.insert("feasible".into(), json!(false));
+                        props.insert("limiting_factor".into(), json!(Status::Slide.name()));
+                        (Status::Slide.name().to_string(), false, None)
+                    }
+                }
+            }
+            _ => {
+                props.insert("curvature_per_m".into(), json!(s.curvature));
+                props.insert("turn".into(), json!(turn_name(s.turn)));
+                props.insert("status".into(), json!("unknown"));
+                props.insert("feasible".into(), json!(false));
+                props.insert("limiting_factor".into(), json!("unknown"));
+                ("unknown".to_string(), false, None)
+            }
+        };
+        if !feasible {
+            first_infeasible.get_or_insert(s.distance);
+            match worst.iter_mut().find(|(n, _)| *n == status) {
+                Some(w) => w.1 += 1,
+                None => worst.push((status.clone(), 1)),
+            }
+        }
+        // Energy: the trapezoid rule over the drive energy per metre between samples.
+        if let Some((d0, e0)) = last {
+            match (e0, energy_per_m) {
+                (Some(a), Some(b)) => energy += 0.5 * (a + b) * (s.distance - d0),
+                _ => energy_known = false,
+            }
+        }
+        last = Some((s.distance, energy_per_m));
+        features.push(json!({
+            "type": "Feature",
+            "geometry": { "type": "Point", "coordinates": s.point },
+            "properties": props,
+        }));
+    }
+    let feasible = first_infeasible.is_none();
+    let length = samples.last().map_or(0.0, |a| a.sample.distance);
+    let mut props = json!({
+        "feasible": feasible,
+        "length_m": length,
+        "samples": samples.len(),
+        "worst_limiting_factor": worst
+            .iter()
+            .max_by_key(|(_, n)| *n)
+            .map_or("none".to_string(), |(s, _)| s.clone()),
+    });
+    if let Some(d) = first_infeasible {
+        props["first_infeasible_distance_m"] = json!(d);
+    }
+    if let Some(m) = max_effort {
+        props["max_traction_effort"] = json!(m);
+    }
+    if energy_known {
+        props["energy_j"] = json!(energy);
+    }
+    features.push(json!({
+        "type": "Feature",
+        "geometry": { "type": "LineString", "coordinates": req.coordinates },
+        "properties": props,
+    }));
+    json!({ "type": "FeatureCollection", "features": features })
+}
+
+fn turn_name(t: Turn) -> &'static str {
+    match t {
+        Turn::Left => "left",
+        Turn::Right => "right",
+    }
+}
+
+fn sample_verdict(props: &mut Map<String, Value>, v: &Verdict) {
+    props.insert("status".into(), json!(v.status.name()));
+    props.insert("feasible".into(), json!(v.feasible));
+    props.insert(
+        "limiting_factor".into(),
+        json!(limiting_name(v.limiting_factor)),
+    );
+    props.insert("margins".into(), json!(MarginsOut::from(&v.margins)));
+    if let Some(x) = v.steering_pressure {
+        props.insert("steering_pressure_pa".into(), json!(x));
+    }
+    if let (true, Some(f)) = (v.feasible, v.total_tractive_force) {
+        props.insert("traction_effort".into(), json!(f.abs() / v.weight));
+    }
+    if let Some(w) = v.drive_power {
+        props.insert("drive_power_w".into(), json!(w));
+    }
+}
