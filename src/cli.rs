@@ -106,6 +106,39 @@ pub enum Command {
         #[arg(long, default_value_t = 67_108_864)]
         max_map_cells: usize,
     },
+    /// Route check over a DEM (terrain.md §5): one curvature-mode solve per sample; prints the
+    /// GeoJSON FeatureCollection.
+    Route {
+        /// The DEM, a GeoTIFF.
+        dem: PathBuf,
+        /// The route request (JSON, without `dem`), or `-` for standard input.
+        #[arg(long, default_value = "-")]
+        request: PathBuf,
+        /// Most samples allowed.
+        #[arg(long, default_value_t = DEFAULT_MAX_CELLS)]
+        max_samples: usize,
+    },
+}
+
+/// What `slopesteer route` does: see [`Command::Route`].
+fn route(dem: &PathBuf, request: &PathBuf, max_samples: usize) -> Result<String, WireError> {
+    let io = |what: &PathBuf, e: std::io::Error| {
+        WireError::new(
+            ErrorKind::InvalidArgument,
+            format!("cannot read {}: {e}", what.display()),
+        )
+    };
+    let bytes = std::fs::read(dem).map_err(|e| io(dem, e))?;
+    let grid = crate::wire::terrain_map::decode_dem(&bytes, "dem", 1 << 28)?;
+    let text = read_input(request).map_err(|e| io(request, e))?;
+    let v = crate::wire::request::parse_json(&text)?;
+    let req = crate::wire::terrain_route::parse_route_request(v, Some(grid), max_samples)?;
+    let mut c = crate::config::ServeConfig::default_for_tests();
+    c.request_timeout_ms = CLI_DEADLINE.as_millis() as u64;
+    c.memory_target_mib = Some(0);
+    let svc = Service::new(c);
+    let (req, samples) = block_on(svc.route_check(req, CLI_DEADLINE))?;
+    to_json(&crate::wire::terrain_route::route_geojson(&req, &samples))
 }
 
 /// What `slopesteer map` writes.
@@ -228,6 +261,11 @@ pub fn run(cli: Cli) -> i32 {
             format,
             max_map_cells,
         } => return finish(map(dem, request, out, *format, *max_map_cells)),
+        Command::Route {
+            dem,
+            request,
+            max_samples,
+        } => return finish(route(dem, request, *max_samples)),
     };
     let text = match read_input(path) {
         Ok(t) => t,
@@ -251,7 +289,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Costmap {
             binary, max_cells, ..
         } => costmap(&text, *max_cells, binary.as_ref()),
-        Command::Map { .. } => unreachable!("handled above"),
+        Command::Map { .. } | Command::Route { .. } => unreachable!("handled above"),
     };
     finish(answer)
 }

@@ -226,3 +226,87 @@ async fn the_command_line_answers_what_the_server_answers() {
     }
     std::fs::remove_file(&sweep_path).unwrap();
 }
+
+/// `slopesteer map` and `slopesteer route` on a GeoTIFF DEM print what the server answers for
+/// the same grid sent inline (the map's `stats` aside: its timing and cache counts are the
+/// run's own).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn map_and_route_commands_answer_what_the_server_answers() {
+    use slopesteer::terrain::geotiff_out::{Bands, encode};
+    use slopesteer::terrain::grid::{Grid, Units};
+    let s = common::server::spawn(|_| {}).await;
+    let (rows, cols) = (12, 14);
+    let z: Vec<f64> = (0..rows * cols)
+        .map(|k| {
+            let (r, c) = ((k / cols) as f64, (k % cols) as f64);
+            (100.0 + 1.5 * c - 0.8 * r + 2.0 * (0.5 * c).sin() * (0.4 * r).cos()) as f32 as f64
+        })
+        .collect();
+    let grid = Grid {
+        rows,
+        cols,
+        cell_size: [10.0, 10.0],
+        origin: [300_000.0, 5_000_120.0],
+        crs: Some("EPSG:32633".into()),
+        units: Units::Metres,
+        elevation: z.iter().map(|v| Some(*v)).collect(),
+    };
+    let band = vec![z.iter().map(|v| *v as f32).collect::<Vec<f32>>()];
+    let dir = std::env::temp_dir().join(format!("slopesteer-cli-terrain-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let dem = dir.join("dem.tif");
+    std::fs::write(&dem, encode(&grid, Bands::F32(&band), None).unwrap()).unwrap();
+    let inline = serde_json::json!({ "rows": rows, "cols": cols, "cell_size_m": [10, 10],
+        "origin": [300000, 5000120], "crs": "EPSG:32633", "elevation_m": z });
+    let common = serde_json::json!({
+        "vehicle": { "preset": "bv206_class" },
+        "soil": { "preset": "dry_sand" },
+        "model": { "preset": "physical", "shear_law": "fjh" }
+    });
+    let mut map_req = common.clone();
+    map_req["directions"] = serde_json::json!({ "count": 4 });
+    let mut route_req = common;
+    route_req["route"] = serde_json::json!({ "type": "LineString",
+        "coordinates": [[300020, 5000100], [300070, 5000060], [300110, 5000030]] });
+    route_req["sample_spacing_m"] = serde_json::json!(5);
+    for (cmd, req, path) in [
+        ("map", map_req, "/v1/terrain/map"),
+        ("route", route_req, "/v1/terrain/route"),
+    ] {
+        let req_path = dir.join(format!("{cmd}.json"));
+        std::fs::write(&req_path, req.to_string()).unwrap();
+        let args = [
+            cmd.to_string(),
+            dem.display().to_string(),
+            "--request".into(),
+            req_path.display().to_string(),
+        ];
+        let (code, mut cli, err) = tokio::task::spawn_blocking(move || {
+            let a: Vec<&str> = args.iter().map(String::as_str).collect();
+            run(&a, "")
+        })
+        .await
+        .unwrap();
+        assert_eq!(code, 0, "{cmd}: {err}");
+        let mut with_dem = req.clone();
+        with_dem["dem"] = inline.clone();
+        let mut served: Value = common::server::post(&s, path, &with_dem)
+            .await
+            .json()
+            .await
+            .unwrap();
+        if cmd == "map" {
+            assert_eq!(
+                cli["stats"]["lattice_points"],
+                served["stats"]["lattice_points"]
+            );
+            cli.as_object_mut().unwrap().remove("stats");
+            served.as_object_mut().unwrap().remove("stats");
+        } else {
+            assert_eq!(cli["type"], "FeatureCollection");
+            assert!(cli["features"].as_array().unwrap().len() > 10);
+        }
+        assert_eq!(cli, served, "{cmd}: the CLI and the server differ");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

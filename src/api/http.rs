@@ -41,6 +41,7 @@ use crate::wire::{ErrorKind, WireError};
         envelope,
         costmap,
         terrain_map,
+        terrain_route,
         presets,
         preset,
         healthz,
@@ -93,6 +94,10 @@ pub fn routes(svc: Arc<Service>) -> Router {
         .route(
             "/v1/terrain/map",
             post(terrain_map).layer(DefaultBodyLimit::max(svc.config.max_map_body_bytes)),
+        )
+        .route(
+            "/v1/terrain/route",
+            post(terrain_route).layer(DefaultBodyLimit::max(svc.config.max_map_body_bytes)),
         )
         .route("/v1/presets", get(presets))
         .route("/v1/presets/{kind}/{name}", get(preset))
@@ -372,6 +377,29 @@ async fn terrain_map(
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
     let answer = svc.terrain_map(req, deadline).await?;
     Ok(Json(crate::wire::terrain_map::map_json(&answer)).into_response())
+}
+
+#[utoipa::path(post, path = "/v1/terrain/route", tag = "terrain",
+    request_body(content = Object, description = "{ vehicle, soil, model, dem, route: { type: LineString, coordinates }, speed_m_per_s?, sample_spacing_m?, curvature_window_m? } (terrain.md §5)", content_type = "application/json"),
+    responses((status = 200, description = "GeoJSON FeatureCollection: one Point per sample (distance_m, elevation_m, slope_deg, aspect_deg, heading_deg, curvature_per_m, turn, status, feasible, limiting_factor, margins, steering_pressure_pa, traction_effort, drive_power_w) and the LineString (feasible, first_infeasible_distance_m, worst_limiting_factor, max_traction_effort, energy_j, length_m)", body = Object, content_type = "application/geo+json"),
+              (status = 400, description = "invalid input", body = Object)))]
+async fn terrain_route(
+    State(svc): State<Arc<Service>>,
+    arrival: Option<Extension<Arrival>>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, WireError> {
+    let body = json_body(&headers, body)?;
+    let v = crate::wire::request::parse_json(&body)?;
+    let req = crate::wire::terrain_route::parse_route_request(v, None, svc.config.max_batch_cells)?;
+    let deadline = svc.deadline_from(arrival.map(|a| a.0));
+    let (req, samples) = svc.route_check(req, deadline).await?;
+    let body = crate::wire::terrain_route::route_geojson(&req, &samples);
+    Ok((
+        [(header::CONTENT_TYPE, "application/geo+json")],
+        body.to_string(),
+    )
+        .into_response())
 }
 
 /// All presets by kind, with their values.

@@ -72,6 +72,12 @@ pub struct Service {
     /// Cold solves (what `/v1/solve` answers) by [`cache_key`]; nothing warm-started is kept
     /// here, so an answer never depends on what was asked before.
     cache: Cache<String, Arc<ColdSolve>>,
+    /// The verdict of each cold solve that a map or a route asked (status, margins, cost
+    /// inputs), by a 128-bit digest of its [`cache_key`]: a million-cell map asks up to some
+    /// 10⁵ lattice points, whose full answers and keys (kilobytes each) the equilibrium cache
+    /// cannot keep for the next map; a verdict takes a few hundred bytes (terrain.md §4: a
+    /// second map of the same ground solves nothing).
+    verdicts: Cache<u128, Arc<crate::model::planning::traverse::Verdict>>,
     /// Admission: solves running or waiting. Full = shed.
     admission: Arc<Semaphore>,
     /// Solver threads.
@@ -111,6 +117,11 @@ impl Service {
             .max_capacity(config.cache_mib * 1024 * 1024)
             .weigher(|k: &String, _v: &Arc<ColdSolve>| k.len() as u32 + SOLUTION_WEIGHT)
             .build();
+        // Half the cache budget again: 32 MiB hold about 130 000 verdicts.
+        let verdicts = Cache::builder()
+            .max_capacity(config.cache_mib * 1024 * 1024 / 2)
+            .weigher(|_k: &u128, _v: &Arc<Verdict>| terrain::VERDICT_WEIGHT)
+            .build();
         let work = Arc::new(Semaphore::new(config.max_inflight_cells.max(1)));
         let streams = Arc::new(Semaphore::new(config.max_streams.max(1)));
         let batch_bodies = Arc::new(Semaphore::new(config.max_concurrent_batches.max(1)));
@@ -126,6 +137,7 @@ impl Service {
             admission: Arc::new(Semaphore::new(threads + config.queue_depth)),
             workers: Arc::new(Semaphore::new(threads)),
             cache,
+            verdicts,
             config,
             ready: AtomicBool::new(true),
             shutdown: Cancel::new(),

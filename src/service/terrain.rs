@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use futures::StreamExt;
 
 use super::{CacheStatus, Service, cache_key, with_deadline};
-use crate::model::planning::traverse::ColdSolve;
+use crate::model::planning::traverse::{ColdSolve, Verdict};
 use crate::model::{self, MAX_SLOPE};
 use crate::terrain::map::{self, PointAnswer};
 use crate::wire::WireError;
@@ -17,6 +17,123 @@ use crate::wire::terrain_route::{AnsweredSample, RouteRequest};
 
 /// Lattice points solved per job on the pool (a job checks its cancellation between solves).
 const MAP_CHUNK: usize = 64;
+
+/// Weight of one entry of the verdict cache: digest, verdict and moka's overhead, bytes.
+pub const VERDICT_WEIGHT: u32 = std::mem::size_of::<Verdict>() as u32 + 64;
+
+/// The verdict cache's key of a problem: a 128-bit digest of its [`cache_key`], computed
+/// without formatting every problem. The problems of one map or route differ only in slope,
+/// heading, steer and turn, so the rest (vehicle, soil, model, speed, acceleration) is
+/// formatted once per run of equal "templates" and the four are added as their bits: a
+/// function of the canonical problem either way.
+struct VerdictKeys {
+    template: Option<(model::Problem, [u8; 16])>,
+}
+
+impl VerdictKeys {
+    fn new() -> VerdictKeys {
+        VerdictKeys { template: None }
+    }
+
+    fn of(&mut self, p: &model::Problem) -> u128 {
+        let mut t = *p;
+        t.terrain.slope = 0.0;
+        t.operating_point.heading = 0.0;
+        t.operating_point.steer = model::Steer::Curvature(0.0);
+        t.operating_point.turn = model::Turn::Left;
+        let base = match &self.template {
+            Some((q, d)) if *q == t => *d,
+            _ => {
+                let d = xxhash_rust::xxh3::xxh3_128(cache_key(&t).as_bytes()).to_le_bytes();
+                self.template = Some((t, d));
+                d
+            }
+        };
+        let op = &p.operating_point;
+        let (tag, value) = match op.steer {
+            model::Steer::Articulation(b) => (0u8, b),
+            model::Steer::Radius(r) => (1, r),
+            model::Steer::Curvature(k) => (2, k),
+        };
+        let mut bytes = [0u8; 16 + 8 + 8 + 1 + 8 + 1];
+        bytes[..16].copy_from_slice(&base);
+        bytes[16..24].copy_from_slice(&p.terrain.slope.to_bits().to_le_bytes());
+        // −0 and +0 are one heading (as in `cache_key`).
+        bytes[24..32].copy_from_slice(&(op.heading + 0.0).to_bits().to_le_bytes());
+        bytes[32] = tag;
+        bytes[33..41].copy_from_slice(&value.to_bits().to_le_bytes());
+        bytes[41] = u8::from(op.turn == model::Turn::Right);
+        xxhash_rust::xxh3::xxh3_128(&bytes)
+    }
+}
+
+/// A map's status and cost of one point from its verdict, as [`PointAnswer::of`] gives them
+/// from the solve.
+fn point_answer(
+    p: &model::Problem,
+    v: &Verdict,
+    kind: crate::terrain::map::CostKind,
+) -> PointAnswer {
+    PointAnswer {
+        status: v.status,
+        cost: map::cost_from(
+            p,
+            v.feasible,
+            v.total_tractive_force,
+            v.steering_pressure,
+            v.drive_power,
+            kind,
+        ),
+    }
+}
+
+/// Verdicts of many problems through the caches (see [`Service::verdicts_cached`]).
+pub struct CachedVerdicts {
+    /// One per problem, in order.
+    pub verdicts: Vec<Arc<Verdict>>,
+    /// Answered from a cache.
+    pub hits: usize,
+    /// Solved now.
+    pub solved: usize,
+}
+
+impl Service {
+    /// The verdict of every problem's cold solve (exactly `/v1/solve`'s answer): from the
+    /// verdict cache, else from the equilibrium cache, else solved by
+    /// [`Service::cold_solves_cached`]; kept in the verdict cache for the next map or route.
+    pub async fn verdicts_cached(
+        &self,
+        problems: &[model::Problem],
+    ) -> Result<CachedVerdicts, WireError> {
+        let mut out: Vec<Option<Arc<Verdict>>> = vec![None; problems.len()];
+        let mut rest = Vec::new();
+        let mut hits = 0;
+        let mut keys = VerdictKeys::new();
+        for (i, p) in problems.iter().enumerate() {
+            let key = keys.of(p);
+            match self.verdicts.get(&key).await {
+                Some(v) => {
+                    out[i] = Some(v);
+                    hits += 1;
+                    crate::metrics::cache(CacheStatus::Hit);
+                }
+                None => rest.push((i, key)),
+            }
+        }
+        let asked: Vec<model::Problem> = rest.iter().map(|(i, _)| problems[*i]).collect();
+        let solved = self.cold_solves_cached(&asked).await?;
+        for ((i, key), c) in rest.iter().zip(&solved.answers) {
+            let v = Arc::new(Verdict::of(&problems[*i], &c.0));
+            self.verdicts.insert(*key, v.clone()).await;
+            out[*i] = Some(v);
+        }
+        Ok(CachedVerdicts {
+            verdicts: out.into_iter().flatten().collect(),
+            hits: hits + solved.hits,
+            solved: solved.solved,
+        })
+    }
+}
 
 /// Cold solves of many problems through the cache (see [`Service::cold_solves_cached`]).
 pub struct CachedSolves {
@@ -125,13 +242,13 @@ impl Service {
             .filter(|&i| plan.problems[i].terrain.slope < MAX_SLOPE)
             .collect();
         let asked: Vec<model::Problem> = in_range.iter().map(|&i| plan.problems[i]).collect();
-        let solved = self.cold_solves_cached(&asked).await?;
+        let got = self.verdicts_cached(&asked).await?;
         let mut answers = vec![Some(PointAnswer::BEYOND_SLOPE_RANGE); n];
-        for (&i, c) in in_range.iter().zip(&solved.answers) {
-            answers[i] = Some(PointAnswer::of(&plan.problems[i], &c.0, req.cost));
+        for (&i, v) in in_range.iter().zip(&got.verdicts) {
+            answers[i] = Some(point_answer(&plan.problems[i], v, req.cost));
         }
         let beyond = n - in_range.len();
-        let (hits, solved) = (solved.hits, solved.solved);
+        let (hits, solved) = (got.hits, got.solved);
         let answers: Vec<PointAnswer> = answers.into_iter().flatten().collect();
         let layers = map::layers(&plan, &answers);
         let summary = map::summary(&plan, &layers);
@@ -183,19 +300,57 @@ impl Service {
                 .filter(|(_, p)| p.terrain.slope < MAX_SLOPE)
                 .collect();
             let problems: Vec<model::Problem> = asked.iter().map(|(_, p)| *p).collect();
-            let solved = self.cold_solves_cached(&problems).await?;
+            let got = self.verdicts_cached(&problems).await?;
             let mut out: Vec<AnsweredSample> = samples
                 .into_iter()
                 .map(|sample| AnsweredSample {
                     sample,
-                    solution: None,
+                    verdict: None,
                 })
                 .collect();
-            for ((i, _), c) in asked.iter().zip(solved.answers) {
-                out[*i].solution = Some(c);
+            for ((i, _), v) in asked.iter().zip(got.verdicts) {
+                out[*i].verdict = Some(v);
             }
             Ok((req, out))
         })
         .await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Equal problems get equal keys; any change of a problem's input changes it, also one
+    /// that the template holds (so keys of different requests never meet by accident).
+    #[test]
+    fn verdict_keys_follow_the_problem() {
+        let p = model::presets::reference_problem(10.0, 30.0, 20.0);
+        let mut keys = VerdictKeys::new();
+        let k = keys.of(&p);
+        assert_eq!(VerdictKeys::new().of(&p), k);
+        let mut q = p;
+        q.operating_point.heading = -0.0 + p.operating_point.heading;
+        assert_eq!(keys.of(&q), k);
+        for change in [
+            |q: &mut model::Problem| q.terrain.slope += 1e-12,
+            |q: &mut model::Problem| q.operating_point.heading += 1e-12,
+            |q: &mut model::Problem| q.operating_point.steer = model::Steer::Radius(20.0),
+            |q: &mut model::Problem| q.operating_point.turn = model::Turn::Right,
+            |q: &mut model::Problem| q.operating_point.speed += 0.1,
+            |q: &mut model::Problem| q.vehicle.front.mass += 1.0,
+            |q: &mut model::Problem| q.model.shear_law = model::ShearLaw::Fjh,
+        ] {
+            let mut q = p;
+            change(&mut q);
+            assert_ne!(keys.of(&q), k);
+            assert_ne!(VerdictKeys::new().of(&q), k);
+        }
+        // Articulation 20° and radius 20 m are different questions.
+        let mut a = p;
+        a.operating_point.steer = model::Steer::Articulation(20.0);
+        let mut b = p;
+        b.operating_point.steer = model::Steer::Radius(20.0);
+        assert_ne!(keys.of(&a), keys.of(&b));
     }
 }

@@ -90,17 +90,36 @@ pub fn plan(grid: &Grid, base: &Problem, azimuths: &[f64], lattice_kind: Lattice
 
 /// The cost of one answer (`None` where it is not feasible: no cost to travel there).
 pub fn cost_of(p: &Problem, s: &Solution, kind: CostKind) -> Option<f64> {
-    if !s.feasible {
+    let v = &s.vehicle;
+    cost_from(
+        p,
+        s.feasible,
+        v.total_tractive_force,
+        v.hydraulics.map(|h| h.pressure),
+        v.drive_power,
+        kind,
+    )
+}
+
+/// The cost from what it is made of: `|ΣF_T|` (N), `p_req` (Pa), the drive power (W).
+pub fn cost_from(
+    p: &Problem,
+    feasible: bool,
+    total_tractive_force: Option<f64>,
+    steering_pressure: Option<f64>,
+    drive_power: Option<f64>,
+    kind: CostKind,
+) -> Option<f64> {
+    if !feasible {
         return None;
     }
-    let v = &s.vehicle;
     let c = match kind {
         CostKind::TractionEffort => {
             let mg = (p.vehicle.front.mass + p.vehicle.rear.mass) * GRAVITY;
-            v.total_tractive_force?.abs() / mg
+            total_tractive_force?.abs() / mg
         }
-        CostKind::SteeringPressureRatio => v.hydraulics?.pressure / p.vehicle.steering.max_pressure,
-        CostKind::EnergyPerMetre => v.drive_power? / p.operating_point.speed,
+        CostKind::SteeringPressureRatio => steering_pressure? / p.vehicle.steering.max_pressure,
+        CostKind::EnergyPerMetre => drive_power? / p.operating_point.speed,
     };
     c.is_finite().then_some(c)
 }

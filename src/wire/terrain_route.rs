@@ -178,8 +178,8 @@ fn route(v: Option<Value>) -> Result<Vec<[f64; 2]>, WireError> {
 pub struct AnsweredSample {
     /// The sample.
     pub sample: RouteSample,
-    /// The solve there.
-    pub solution: Option<std::sync::Arc<crate::model::planning::traverse::ColdSolve>>,
+    /// The verdict of the solve there.
+    pub verdict: Option<std::sync::Arc<Verdict>>,
 }
 
 /// The GeoJSON FeatureCollection of terrain.md §5.
@@ -195,7 +195,7 @@ pub fn route_geojson(req: &RouteRequest, samples: &[AnsweredSample]) -> Value {
         let s = &a.sample;
         let mut props = Map::new();
         props.insert("distance_m".into(), json!(s.distance));
-        let (status, feasible, energy_per_m) = match (&s.ground, s.problem, &a.solution) {
+        let (status, feasible, energy_per_m) = match (&s.ground, s.problem, &a.verdict) {
             (Some(g), Some(p), sol) => {
                 props.insert("elevation_m".into(), json!(g.elevation));
                 props.insert("slope_deg".into(), json!(g.slope.slope.to_degrees()));
@@ -207,9 +207,8 @@ pub fn route_geojson(req: &RouteRequest, samples: &[AnsweredSample]) -> Value {
                 props.insert("curvature_per_m".into(), json!(s.curvature));
                 props.insert("turn".into(), json!(turn_name(s.turn)));
                 match sol {
-                    Some(c) => {
-                        let v = Verdict::of(&p, &c.0);
-                        sample_verdict(&mut props, &v);
+                    Some(v) => {
+                        sample_verdict(&mut props, v);
                         let e = v.drive_power.map(|w| w / p.operating_point.speed);
                         if let Some(effort) = props.get("traction_effort").and_then(Value::as_f64) {
                             max_effort = Some(max_effort.map_or(effort, |m: f64| m.max(effort)));

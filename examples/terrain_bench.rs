@@ -1,0 +1,116 @@
+//! Terrain speed figures of issue 11 (a benchmark run, not a test): a synthetic hilly DEM of
+//! `N × N` cells (default 1000) written as a GeoTIFF, mapped in 16 directions with straight
+//! travel (`physical` + `fjh`, default lattice) through the same path as `slopesteer map`
+//! (GeoTIFF decode, map, GeoTIFF encode), uncached and then cached; and a route of 10 000
+//! samples over it.
+//!
+//! `cargo run --release --example terrain_bench [-- N]`
+
+use std::time::Instant;
+
+use serde_json::json;
+use slopesteer::config::ServeConfig;
+use slopesteer::service::Service;
+use slopesteer::terrain::geotiff_out::{Bands, encode};
+use slopesteer::terrain::grid::{Grid, Units};
+use slopesteer::wire::terrain_map::{decode_dem, map_geotiff, parse_map_request};
+use slopesteer::wire::terrain_route::parse_route_request;
+
+fn main() {
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(1000);
+    let cell = 10.0;
+    // Rolling hills: slopes from 0 to about 25°.
+    let mut z = Vec::with_capacity(n * n);
+    for r in 0..n {
+        for c in 0..n {
+            let (x, y) = (c as f64 * cell, r as f64 * cell);
+            z.push(
+                (200.0
+                    + 60.0 * (x / 700.0).sin() * (y / 900.0).cos()
+                    + 25.0 * (x / 230.0 + y / 310.0).sin()) as f32 as f64,
+            );
+        }
+    }
+    let grid = Grid {
+        rows: n,
+        cols: n,
+        cell_size: [cell, cell],
+        origin: [500_000.0, 4_000_000.0],
+        crs: Some("EPSG:32616".into()),
+        units: Units::Metres,
+        elevation: z.iter().map(|v| Some(*v)).collect(),
+    };
+    let band: Vec<Vec<f32>> = vec![z.iter().map(|v| *v as f32).collect()];
+    let tiff = encode(&grid, Bands::F32(&band), None).expect("encode the DEM");
+    let config = ServeConfig::default_for_tests();
+    let threads = config.solver_threads();
+    let svc = Service::new(config);
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let request = json!({
+        "vehicle": { "preset": "bv206_class" },
+        "soil": { "preset": "dry_sand" },
+        "model": { "preset": "physical", "shear_law": "fjh" },
+        "directions": { "count": 16 },
+        "motion": { "curvature_per_m": 0 },
+        "outputs": ["summary"]
+    });
+    for pass in ["uncached", "cached"] {
+        let t0 = Instant::now();
+        let dem = decode_dem(&tiff, "dem", 1 << 26).unwrap();
+        let req = parse_map_request(request.clone(), Some(dem), 1 << 26).unwrap();
+        let answer = rt
+            .block_on(svc.terrain_map(req, std::time::Duration::from_secs(3600)))
+            .unwrap();
+        let out = map_geotiff(&answer, false).unwrap();
+        let s = answer.stats;
+        println!(
+            "map {n}×{n}, 16 directions, {pass}: {:.2} s all in (decode + map + encode {} MB); \
+             {} lattice points, {} solved, {} cache hits, map {:.0} ms; {threads} solver threads",
+            t0.elapsed().as_secs_f64(),
+            out.len() / 1_000_000,
+            s.lattice_points,
+            s.solved,
+            s.cache_hits,
+            s.ms
+        );
+    }
+    // A 10 000-sample route: a gentle S-curve across the DEM, samples every metre… of 10 km.
+    let len = (n as f64 - 4.0) * cell;
+    let coords: Vec<[f64; 2]> = (0..=200)
+        .map(|k| {
+            let t = k as f64 / 200.0;
+            let x = 500_000.0 + 2.0 * cell + t * len;
+            let y = 4_000_000.0 - len / 2.0 - 2.0 * cell + 0.2 * len * (t * 6.0).sin();
+            [x, y]
+        })
+        .collect();
+    for pass in ["uncached", "cached"] {
+        let dem = decode_dem(&tiff, "dem", 1 << 26).unwrap();
+        let spacing = len / 9_999.0 * 1.2;
+        let req = parse_route_request(
+            json!({
+                "vehicle": { "preset": "bv206_class" },
+                "soil": { "preset": "dry_sand" },
+                "model": { "preset": "physical", "shear_law": "fjh" },
+                "route": { "type": "LineString", "coordinates": coords },
+                "speed_m_per_s": 3, "sample_spacing_m": spacing, "curvature_window_m": 60
+            }),
+            Some(dem),
+            1 << 20,
+        )
+        .unwrap();
+        let t0 = Instant::now();
+        let (_, samples) = rt
+            .block_on(svc.route_check(req, std::time::Duration::from_secs(3600)))
+            .unwrap();
+        let straight = samples.iter().filter(|s| s.sample.curvature == 0.0).count();
+        println!(
+            "route, {} samples ({straight} straight), {pass}: {:.0} ms",
+            samples.len(),
+            t0.elapsed().as_secs_f64() * 1e3
+        );
+    }
+}
