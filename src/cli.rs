@@ -98,8 +98,9 @@ pub enum Command {
         /// Where to write the answer; `-` (default) for standard output (JSON only).
         #[arg(long, default_value = "-")]
         out: PathBuf,
-        /// `json`, `tiff` (float32 costs per direction) or `status-tiff` (uint8 statuses);
-        /// default from the extension of `--out` (`.tif`/`.tiff`: costs), else JSON.
+        /// `json`, `tiff` (float32 costs per direction), `status-tiff` (uint8 statuses), `zip`
+        /// (nav2 maps) or `png` (a picture); default from the extension of `--out` (`.tif`/
+        /// `.tiff`: costs, `.zip`, `.png`), else JSON.
         #[arg(long)]
         format: Option<MapFormat>,
         /// Most cells × directions allowed.
@@ -150,6 +151,10 @@ pub enum MapFormat {
     Tiff,
     /// GeoTIFF, uint8 status codes, one band per direction.
     StatusTiff,
+    /// nav2 map_server maps (PGM + YAML per direction, `any`, `all`) in a zip.
+    Zip,
+    /// The `any` layer as a picture with a legend.
+    Png,
 }
 
 fn read_input(path: &PathBuf) -> std::io::Result<Vec<u8>> {
@@ -342,10 +347,11 @@ fn map(
     let req = crate::wire::terrain_map::parse_map_request(v, Some(grid), max_map_cells)?;
     let format = format.unwrap_or_else(|| {
         let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("");
-        if ext.eq_ignore_ascii_case("tif") || ext.eq_ignore_ascii_case("tiff") {
-            MapFormat::Tiff
-        } else {
-            MapFormat::Json
+        match ext.to_ascii_lowercase().as_str() {
+            "tif" | "tiff" => MapFormat::Tiff,
+            "zip" => MapFormat::Zip,
+            "png" => MapFormat::Png,
+            _ => MapFormat::Json,
         }
     });
     let mut c = crate::config::ServeConfig::default_for_tests();
@@ -353,6 +359,9 @@ fn map(
     c.request_timeout_ms = CLI_DEADLINE.as_millis() as u64;
     c.memory_target_mib = Some(0);
     let svc = Service::new(c);
+    if format == MapFormat::Json {
+        crate::wire::terrain_map::json_answer_fits(&req)?;
+    }
     let answer = block_on(svc.terrain_map(req, CLI_DEADLINE))?;
     let bytes = match format {
         MapFormat::Json => {
@@ -362,14 +371,19 @@ fn map(
             }
             json.into_bytes()
         }
-        MapFormat::Tiff | MapFormat::StatusTiff => {
+        binary => {
             if out.as_os_str() == "-" {
                 return Err(WireError::field(
                     "out",
-                    "a GeoTIFF needs a file: give --out FILE.tif",
+                    "a binary answer needs a file: give --out FILE (.tif, .zip, .png)",
                 ));
             }
-            crate::wire::terrain_map::map_geotiff(&answer, format == MapFormat::StatusTiff)?
+            use crate::wire::terrain_map as tm;
+            match binary {
+                MapFormat::Zip => tm::map_nav2_zip(&answer)?,
+                MapFormat::Png => tm::map_png(&answer)?,
+                _ => tm::map_geotiff(&answer, binary == MapFormat::StatusTiff)?,
+            }
         }
     };
     std::fs::write(out, &bytes).map_err(|e| {

@@ -220,3 +220,210 @@ async fn cliffs_slide_and_flats_have_one_heading() {
     assert_eq!(flat["stats"]["lattice_points"], 1, "{}", flat["stats"]);
     assert_eq!(flat["summary"]["passable_all_directions"], 1);
 }
+
+/// A `multipart/form-data` body with the given parts (name, content type, bytes).
+fn multipart(parts: &[(&str, &str, Vec<u8>)]) -> (String, Vec<u8>) {
+    let boundary = "slopesteer-test-boundary-7f3a";
+    let mut body = Vec::new();
+    for (name, ct, bytes) in parts {
+        body.extend_from_slice(
+            format!(
+                "--{boundary}\r\nContent-Disposition: form-data; name=\"{name}\"; filename=\"{name}\"\r\nContent-Type: {ct}\r\n\r\n"
+            )
+            .as_bytes(),
+        );
+        body.extend_from_slice(bytes);
+        body.extend_from_slice(b"\r\n");
+    }
+    body.extend_from_slice(format!("--{boundary}--\r\n").as_bytes());
+    (format!("multipart/form-data; boundary={boundary}"), body)
+}
+
+/// The DEM of [`plane_dem`] as a float32 GeoTIFF (our writer; GDAL reads it in terrain_gdal).
+fn plane_tiff(dem: &Value) -> Vec<u8> {
+    use slopesteer::terrain::geotiff_out::{Bands, encode};
+    use slopesteer::terrain::grid::{Grid, Units};
+    let z: Vec<f64> = serde_json::from_value(dem["elevation_m"].clone()).unwrap();
+    let rows = dem["rows"].as_u64().unwrap() as usize;
+    let cols = dem["cols"].as_u64().unwrap() as usize;
+    let g = Grid {
+        rows,
+        cols,
+        cell_size: [10.0, 10.0],
+        origin: [400_000.0, 5_000_000.0],
+        crs: Some("EPSG:32633".into()),
+        units: Units::Metres,
+        elevation: z.iter().map(|v| Some(*v as f32 as f64)).collect(),
+    };
+    let band = vec![z.iter().map(|v| *v as f32).collect::<Vec<f32>>()];
+    encode(&g, Bands::F32(&band), None).unwrap()
+}
+
+async fn post_raw(
+    s: &slopesteer::api::server::Running,
+    path: &str,
+    content_type: &str,
+    accept: &str,
+    body: Vec<u8>,
+) -> reqwest::Response {
+    reqwest::Client::new()
+        .post(common::server::url(s, path))
+        .header("content-type", content_type)
+        .header("accept", accept)
+        .body(body)
+        .send()
+        .await
+        .unwrap()
+}
+
+/// Every answer format of terrain.md §4 by `Accept`, and the DEM as a multipart GeoTIFF part:
+/// the JSON equals the inline grid's; the GeoTIFF is a TIFF; the nav2 zip holds a PGM + YAML
+/// per direction plus `any` and `all`, read by map_server's rules (origin at the lower-left
+/// corner, raw values: 0–99 cost, 100 lethal, 255 unknown); the PNG decodes to the grid with a
+/// legend below.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_format_and_the_multipart_upload() {
+    let s = spawn(|_| {}).await;
+    // A plane steep enough that some directions are infeasible (slide) and some not.
+    let mut dem = plane_dem(6, 7, 24.0, 100.0);
+    // The GeoTIFF is float32: the inline grid carries the same values.
+    let z: Vec<f64> = serde_json::from_value(dem["elevation_m"].clone()).unwrap();
+    dem["elevation_m"] = json!(z.iter().map(|v| *v as f32 as f64).collect::<Vec<f64>>());
+    let mut req = map_request(dem.clone());
+    let inline: Value = post(&s, "/v1/terrain/map", &req)
+        .await
+        .json()
+        .await
+        .unwrap();
+    req.as_object_mut().unwrap().remove("dem");
+    let tiff = plane_tiff(&dem);
+    let parts = |extra: Option<(&'static str, Vec<u8>)>| {
+        let mut p = vec![
+            ("request", "application/json", req.to_string().into_bytes()),
+            ("dem", "image/tiff", tiff.clone()),
+        ];
+        if let Some((name, bytes)) = extra {
+            p.push((name, "application/octet-stream", bytes));
+        }
+        multipart(&p)
+    };
+    let (ct, body) = parts(None);
+    let r = post_raw(&s, "/v1/terrain/map", &ct, "application/json", body).await;
+    assert_eq!(r.status(), 200);
+    let up: Value = r.json().await.unwrap();
+    assert_eq!(
+        up["layers"], inline["layers"],
+        "multipart GeoTIFF = inline grid"
+    );
+    assert_eq!(up["slope_deg"], inline["slope_deg"]);
+    let statuses: Vec<&str> = inline["layers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l["status"][8].as_str().unwrap())
+        .collect();
+    assert!(
+        statuses.contains(&"ok") && statuses.iter().any(|s| *s != "ok"),
+        "{statuses:?}"
+    );
+
+    let (ct, body) = parts(None);
+    let r = post_raw(&s, "/v1/terrain/map", &ct, "image/tiff", body).await;
+    assert_eq!(r.headers()["content-type"], "image/tiff");
+    assert_eq!(&r.bytes().await.unwrap()[..4], b"II*\0");
+
+    let (ct, body) = parts(None);
+    let r = post_raw(&s, "/v1/terrain/map", &ct, "application/zip", body).await;
+    assert_eq!(r.headers()["content-type"], "application/zip");
+    let bytes = r.bytes().await.unwrap().to_vec();
+    let mut zip = zip::ZipArchive::new(std::io::Cursor::new(bytes)).unwrap();
+    let names: Vec<String> = zip.file_names().map(|n| n.unwrap().to_string()).collect();
+    assert_eq!(names.len(), 2 * (8 + 2), "{names:?}");
+    let read = |zip: &mut zip::ZipArchive<std::io::Cursor<Vec<u8>>>, name: &str| {
+        use std::io::Read;
+        let mut v = Vec::new();
+        zip.by_name(name).unwrap().read_to_end(&mut v).unwrap();
+        v
+    };
+    let (lo, hi) = {
+        let r = &inline["summary"]["cost_range"];
+        (r[0].as_f64().unwrap(), r[1].as_f64().unwrap())
+    };
+    for d in 0..8 {
+        let yaml = String::from_utf8(read(&mut zip, &format!("dir_{d:03}.yaml"))).unwrap();
+        let y: serde_json::Map<String, Value> = yaml
+            .lines()
+            .filter_map(|l| l.split_once(": "))
+            .map(|(k, v)| (k.to_string(), json!(v)))
+            .collect();
+        assert_eq!(y["image"], format!("dir_{d:03}.pgm"));
+        assert_eq!(y["mode"], "raw");
+        assert_eq!(y["resolution"], "10");
+        // Lower-left corner: y_north − rows × dy.
+        assert_eq!(y["origin"], "[400000, 4999940, 0.0]");
+        let pgm = read(&mut zip, &format!("dir_{d:03}.pgm"));
+        let header = b"P5\n7 6\n255\n";
+        assert_eq!(&pgm[..header.len()], header);
+        let raw = &pgm[header.len()..];
+        assert_eq!(raw.len(), 42);
+        let layer = &inline["layers"][d];
+        for (k, v) in raw.iter().enumerate() {
+            let want = match (layer["status"][k].as_str(), layer["cost"][k].as_f64()) {
+                (None, _) => 255,
+                (Some(_), None) => 100,
+                (Some(_), Some(c)) => ((c - lo) / (hi - lo) * 99.0).round() as u8,
+            };
+            assert_eq!(*v, want, "dir {d} cell {k}");
+        }
+    }
+    for name in ["any.pgm", "all.pgm", "any.yaml", "all.yaml"] {
+        assert!(!read(&mut zip, name).is_empty(), "{name}");
+    }
+
+    let (ct, body) = parts(None);
+    let r = post_raw(&s, "/v1/terrain/map", &ct, "image/png", body).await;
+    assert_eq!(r.headers()["content-type"], "image/png");
+    let png = r.bytes().await.unwrap().to_vec();
+    let dec = png::Decoder::new(std::io::Cursor::new(png));
+    let info = dec.read_info().unwrap().info().clone();
+    // Small grids are drawn 32 px per cell, at least 420 px wide; a legend strip below.
+    assert_eq!(info.width, 420);
+    assert_eq!(info.height, 6 * 32 + 56);
+
+    // Bad parts name themselves.
+    let (ct, body) = parts(Some(("soil_map", vec![1, 2, 3])));
+    let e: Value = post_raw(&s, "/v1/terrain/map", &ct, "application/json", body)
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(e["violations"][0]["field"], "soil_map", "{e}");
+    let png_dem = multipart(&[
+        ("request", "application/json", req.to_string().into_bytes()),
+        ("dem", "image/png", b"\x89PNG\r\n\x1a\n0000".to_vec()),
+    ]);
+    let r = post_raw(
+        &s,
+        "/v1/terrain/map",
+        &png_dem.0,
+        "application/json",
+        png_dem.1,
+    )
+    .await;
+    assert_eq!(r.status(), 400);
+    let e: Value = r.json().await.unwrap();
+    assert_eq!(e["violations"][0]["field"], "dem", "{e}");
+    let no_dem = multipart(&[("request", "application/json", req.to_string().into_bytes())]);
+    let e: Value = post_raw(
+        &s,
+        "/v1/terrain/map",
+        &no_dem.0,
+        "application/json",
+        no_dem.1,
+    )
+    .await
+    .json()
+    .await
+    .unwrap();
+    assert_eq!(e["violations"][0]["field"], "dem", "{e}");
+}

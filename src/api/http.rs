@@ -361,22 +361,137 @@ async fn costmap(
     Ok(Json(costgrid_response(&parsed, &g)).into_response())
 }
 
+/// The map answer's format, from `Accept` (and `?layer=status` for the status GeoTIFF).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum MapFormat {
+    Json,
+    CostTiff,
+    StatusTiff,
+    Nav2Zip,
+    Png,
+}
+
+fn map_format(headers: &HeaderMap, query: Option<&str>) -> MapFormat {
+    let status = query.is_some_and(|q| q.split('&').any(|kv| kv == "layer=status"));
+    if accepts(headers, "image/tiff") {
+        if status {
+            MapFormat::StatusTiff
+        } else {
+            MapFormat::CostTiff
+        }
+    } else if accepts(headers, "application/zip") {
+        MapFormat::Nav2Zip
+    } else if accepts(headers, "image/png") {
+        MapFormat::Png
+    } else {
+        MapFormat::Json
+    }
+}
+
+/// A map request from its body: JSON with an inline DEM, or `multipart/form-data` with the
+/// parts `request` (JSON) and `dem` (GeoTIFF) (terrain.md §2).
+async fn map_body(
+    svc: &Service,
+    headers: &HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<(Value, Option<crate::terrain::grid::Grid>), WireError> {
+    let ct = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("")
+        .to_string();
+    let essence = ct
+        .split(';')
+        .next()
+        .unwrap_or("")
+        .trim()
+        .to_ascii_lowercase();
+    if essence != "multipart/form-data" {
+        let body = json_body(headers, body)?;
+        return Ok((crate::wire::request::parse_json(&body)?, None));
+    }
+    let body = body.map_err(|e| {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            WireError::new(ErrorKind::PayloadTooLarge, "request body too large")
+        } else {
+            WireError::new(ErrorKind::InvalidArgument, format!("cannot read body: {e}"))
+        }
+    })?;
+    let boundary = multer::parse_boundary(&ct).map_err(|e| {
+        WireError::new(
+            ErrorKind::InvalidArgument,
+            format!("multipart/form-data without a usable boundary: {e}"),
+        )
+    })?;
+    let stream = futures::stream::once(async move { Ok::<_, std::io::Error>(body) });
+    let mut parts = multer::Multipart::new(stream, boundary);
+    let (mut request, mut dem) = (None, None);
+    let bad = |e: multer::Error| {
+        WireError::new(
+            ErrorKind::InvalidArgument,
+            format!("malformed multipart body: {e}"),
+        )
+    };
+    while let Some(field) = parts.next_field().await.map_err(bad)? {
+        let name = field.name().unwrap_or("").to_string();
+        let bytes = field.bytes().await.map_err(bad)?;
+        match name.as_str() {
+            "request" => request = Some(crate::wire::request::parse_json(&bytes)?),
+            "dem" => {
+                dem = Some(crate::wire::terrain_map::decode_dem(
+                    &bytes,
+                    "dem",
+                    svc.config.max_map_cells,
+                )?)
+            }
+            "soil_map" => {
+                return Err(WireError::field(
+                    "soil_map",
+                    "soil maps are not served yet; give one soil for the whole map",
+                ));
+            }
+            other => {
+                return Err(WireError::field(
+                    other,
+                    "unknown part, expected request and dem",
+                ));
+            }
+        }
+    }
+    let request = request.ok_or_else(|| WireError::field("request", "missing part"))?;
+    let dem = dem.ok_or_else(|| WireError::field("dem", "missing part"))?;
+    Ok((request, Some(dem)))
+}
+
 #[utoipa::path(post, path = "/v1/terrain/map", tag = "terrain",
-    request_body(content = Object, description = "{ vehicle, soil, model, dem: { rows, cols, cell_size_m, origin, crs?, elevation_m }, directions?, motion?, cost?, lattice?, outputs? } (terrain.md §4)", content_type = "application/json"),
-    responses((status = 200, description = "{ grid, directions_deg, lattice, cost, slope_deg, aspect_deg, layers: [ { direction_deg, status, cost } ], summary, stats } (terrain.md §4)", body = Object),
+    request_body(content = Object, description = "JSON { vehicle, soil, model, dem: { rows, cols, cell_size_m, origin, crs?, elevation_m }, directions?, motion?, cost?, lattice?, outputs? }, or multipart/form-data with parts request (that JSON without dem) and dem (a GeoTIFF) (terrain.md §2, §4)", content_type = "application/json"),
+    params(("layer" = Option<String>, Query, description = "status: with Accept: image/tiff, the uint8 status codes instead of the costs")),
+    responses((status = 200, description = "application/json { grid, directions_deg, lattice, cost, slope_deg, aspect_deg, layers: [ { direction_deg, status, cost } ], summary, stats }; image/tiff one band per direction (float32 costs, NoData -9999; or uint8 statuses, 255 unknown); application/zip nav2 map_server PGM + YAML per direction plus any and all; image/png the any layer with a legend (terrain.md §4)", body = Object),
               (status = 400, description = "invalid input", body = Object)))]
 async fn terrain_map(
     State(svc): State<Arc<Service>>,
     arrival: Option<Extension<Arrival>>,
+    uri: axum::http::Uri,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, WireError> {
-    let body = json_body(&headers, body)?;
-    let v = crate::wire::request::parse_json(&body)?;
-    let req = crate::wire::terrain_map::parse_map_request(v, None, svc.config.max_map_cells)?;
+    let (v, dem) = map_body(&svc, &headers, body).await?;
+    let req = crate::wire::terrain_map::parse_map_request(v, dem, svc.config.max_map_cells)?;
+    let format = map_format(&headers, uri.query());
+    if format == MapFormat::Json {
+        crate::wire::terrain_map::json_answer_fits(&req)?;
+    }
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
     let answer = svc.terrain_map(req, deadline).await?;
-    Ok(Json(crate::wire::terrain_map::map_json(&answer)).into_response())
+    use crate::wire::terrain_map as tm;
+    let (media, bytes) = match format {
+        MapFormat::Json => return Ok(Json(tm::map_json(&answer)).into_response()),
+        MapFormat::CostTiff => ("image/tiff", tm::map_geotiff(&answer, false)?),
+        MapFormat::StatusTiff => ("image/tiff", tm::map_geotiff(&answer, true)?),
+        MapFormat::Nav2Zip => ("application/zip", tm::map_nav2_zip(&answer)?),
+        MapFormat::Png => ("image/png", tm::map_png(&answer)?),
+    };
+    Ok(([(header::CONTENT_TYPE, media)], bytes).into_response())
 }
 
 #[utoipa::path(post, path = "/v1/terrain/route", tag = "terrain",

@@ -20,4 +20,5 @@ pub mod lattice;
 pub mod map;
 pub mod nav2;
 pub mod path;
+pub mod picture;
 pub mod route;

@@ -131,25 +131,31 @@ pub fn parse_map_request(
             "must be > 0 with cost energy_j_per_m (energy per metre travelled)",
         ));
     }
-    let req = MapRequest {
+    Ok(MapRequest {
         base,
         grid,
         directions_deg,
         cost,
         lattice,
         outputs,
-    };
-    if outputs.layers && req.cell_directions() > MAX_JSON_CELL_DIRECTIONS {
+    })
+}
+
+/// A JSON answer carries at most [`MAX_JSON_CELL_DIRECTIONS`] cell-directions of layers
+/// (terrain.md §4): checked before any solve when the answer is to be JSON.
+pub fn json_answer_fits(req: &MapRequest) -> Result<(), WireError> {
+    if req.outputs.layers && req.cell_directions() > MAX_JSON_CELL_DIRECTIONS {
         return Err(WireError::field(
             "dem",
             format!(
                 "{} cell-directions is more than a JSON answer carries ({MAX_JSON_CELL_DIRECTIONS}); \
-                 ask for image/tiff or application/zip, or leave `layers` out of `outputs`",
+                 ask for image/tiff, application/zip or image/png, or leave `layers` out of \
+                 `outputs`",
                 req.cell_directions()
             ),
         ));
     }
-    Ok(req)
+    Ok(())
 }
 
 fn cost_error() -> WireError {
@@ -482,6 +488,74 @@ pub fn map_geotiff(a: &MapAnswer, status: bool) -> Result<Vec<u8>, WireError> {
         )
         .map_err(internal)
     }
+}
+
+/// A layer's cells for nav2 and the picture: the cost where feasible, lethal where a solve
+/// said no (or gave no cost), unknown where the cell has no slope.
+fn nav2_cells(l: &Layer) -> Vec<crate::terrain::nav2::Cell> {
+    use crate::terrain::nav2::Cell;
+    l.status
+        .iter()
+        .zip(&l.cost)
+        .map(|(s, c)| match (s, c) {
+            (None, _) => Cell::Unknown,
+            (Some(_), Some(c)) => Cell::Cost(*c),
+            (Some(_), None) => Cell::Lethal,
+        })
+        .collect()
+}
+
+/// The `application/zip` answer (terrain.md §4): nav2 map_server maps, `dir_NNN.pgm/.yaml` per
+/// direction (NNN its index in `directions_deg`), `any` and `all`, costs scaled to 0–99 over
+/// the request's feasible range (all layers alike), 100 lethal, 255 unknown.
+pub fn map_nav2_zip(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
+    use crate::terrain::nav2::{all_layer, any_layer, pgm, raw_values, yaml};
+    use std::io::Write;
+    let g = &a.request.grid;
+    // The YAML needs square metric cells in a projected grid: check before building anything.
+    yaml(g, "x.pgm").map_err(|e| WireError::field("dem", e.to_string()))?;
+    let layers: Vec<Vec<crate::terrain::nav2::Cell>> = a.layers.iter().map(nav2_cells).collect();
+    let (lo, hi) = a.summary.cost_range.unwrap_or((0.0, 0.0));
+    let mut named: Vec<(String, Vec<crate::terrain::nav2::Cell>)> = layers
+        .iter()
+        .enumerate()
+        .map(|(k, l)| (format!("dir_{k:03}"), l.clone()))
+        .collect();
+    named.push(("any".into(), any_layer(&layers)));
+    named.push(("all".into(), all_layer(&layers)));
+    let internal = |e: String| WireError::new(super::ErrorKind::Internal, e);
+    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let opts = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated);
+    for (name, cells) in &named {
+        let image = format!("{name}.pgm");
+        let y = yaml(g, &image).map_err(|e| WireError::field("dem", e.to_string()))?;
+        zip.start_file(&image, opts)
+            .map_err(|e| internal(e.to_string()))?;
+        zip.write_all(&pgm(g.rows, g.cols, &raw_values(cells, lo, hi)))
+            .map_err(|e| internal(e.to_string()))?;
+        zip.start_file(format!("{name}.yaml"), opts)
+            .map_err(|e| internal(e.to_string()))?;
+        zip.write_all(y.as_bytes())
+            .map_err(|e| internal(e.to_string()))?;
+    }
+    let out = zip.finish().map_err(|e| internal(e.to_string()))?;
+    Ok(out.into_inner())
+}
+
+/// The `image/png` answer (terrain.md §4): the `any` layer coloured for people, with a legend.
+pub fn map_png(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
+    let layers: Vec<Vec<crate::terrain::nav2::Cell>> = a.layers.iter().map(nav2_cells).collect();
+    let any = crate::terrain::nav2::any_layer(&layers);
+    let g = &a.request.grid;
+    crate::terrain::picture::png(
+        g.rows,
+        g.cols,
+        &any,
+        a.summary.cost_range,
+        a.request.cost.name(),
+    )
+    .map_err(|e| WireError::new(super::ErrorKind::Internal, e))
 }
 
 #[cfg(test)]
