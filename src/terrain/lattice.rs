@@ -76,6 +76,49 @@ fn round_to(x: f64, step: f64) -> (i64, f64) {
     (k, value)
 }
 
+/// The lattice points seen so far by (slope index, heading index): a table where the lattice
+/// is coarse enough (slopes 0–90° × headings 0–360° in at most 4 M entries; a map of a million
+/// cells asks 16 M pairs, and hashing each cost more than the rest of the map), else a map.
+enum Seen {
+    Table { headings: usize, ids: Vec<u32> },
+    Map(HashMap<(i64, i64), u32>),
+}
+
+impl Seen {
+    const EMPTY: u32 = u32::MAX;
+
+    fn new(lattice: Lattice) -> Seen {
+        if let Lattice::Rounded {
+            slope_step_deg,
+            heading_step_deg,
+        } = lattice
+        {
+            let slopes = (90.0 / slope_step_deg).ceil() + 2.0;
+            let headings = (360.0 / heading_step_deg).ceil() + 2.0;
+            if slopes * headings <= 4.0e6 {
+                return Seen::Table {
+                    headings: headings as usize,
+                    ids: vec![Self::EMPTY; (slopes * headings) as usize],
+                };
+            }
+        }
+        Seen::Map(HashMap::new())
+    }
+
+    fn get_or_insert(&mut self, ks: i64, kh: i64, new: impl FnOnce() -> u32) -> u32 {
+        match self {
+            Seen::Table { headings, ids } => {
+                let k = ks as usize * *headings + kh as usize;
+                if ids[k] == Self::EMPTY {
+                    ids[k] = new();
+                }
+                ids[k]
+            }
+            Seen::Map(m) => *m.entry((ks, kh)).or_insert_with(new),
+        }
+    }
+}
+
 /// Builds the lattice of `cells` (slope and aspect per cell, `None` = unknown) for travel along
 /// `azimuths` (rad clockwise from grid north) on the given turn side.
 pub fn build(
@@ -85,7 +128,7 @@ pub fn build(
     lattice: Lattice,
 ) -> LatticeMap {
     let mut points = Vec::new();
-    let mut seen: HashMap<(i64, i64), u32> = HashMap::new();
+    let mut seen = Seen::new(lattice);
     let mut exact_seen: HashMap<(u64, u64), u32> = HashMap::new();
     let index = azimuths
         .iter()
@@ -106,7 +149,7 @@ pub fn build(
                             if h >= 360.0 - 1e-9 {
                                 (kh, h) = (0, 0.0);
                             }
-                            *seen.entry((ks, kh)).or_insert_with(|| {
+                            seen.get_or_insert(ks, kh, || {
                                 points.push(LatticePoint {
                                     slope_deg: s,
                                     heading_deg: h,

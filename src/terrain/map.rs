@@ -213,23 +213,10 @@ pub struct Summary {
     pub cost_range: Option<(f64, f64)>,
 }
 
-/// Counts over the layers.
+/// Counts over the layers, in one pass over the (cell, direction) pairs.
 pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
     let n = plan.cells.len();
     let known_cells = plan.cells.iter().filter(|c| c.is_some()).count();
-    let mut passable_any = 0;
-    let mut passable_all = 0;
-    for i in 0..n {
-        if plan.cells[i].is_none() {
-            continue;
-        }
-        let ok = layers
-            .iter()
-            .filter(|l| l.status[i] == Some(Status::Ok))
-            .count();
-        passable_any += usize::from(ok > 0);
-        passable_all += usize::from(ok == layers.len() && !layers.is_empty());
-    }
     let all = [
         Status::Ok,
         Status::TipLateral,
@@ -239,29 +226,41 @@ pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
         Status::SteerPressure,
         Status::NoConvergence,
     ];
-    let status_counts = all
-        .iter()
-        .map(|s| {
-            let k = layers
-                .iter()
-                .map(|l| l.status.iter().filter(|x| **x == Some(*s)).count())
-                .sum();
-            (*s, k)
-        })
-        .collect();
+    let mut counts = [0usize; 7];
+    let mut feasible_per_direction = vec![0usize; layers.len()];
+    let mut ok_per_cell = vec![0u16; n];
     let mut range: Option<(f64, f64)> = None;
-    for c in layers.iter().flat_map(|l| l.cost.iter().flatten()) {
-        range = Some(range.map_or((*c, *c), |(lo, hi)| (lo.min(*c), hi.max(*c))));
+    for (d, l) in layers.iter().enumerate() {
+        for (i, s) in l.status.iter().enumerate() {
+            let Some(s) = s else { continue };
+            counts[status_code(Some(*s)) as usize] += 1;
+            if *s == Status::Ok {
+                feasible_per_direction[d] += 1;
+                ok_per_cell[i] += 1;
+            }
+        }
+        for c in l.cost.iter().flatten() {
+            range = Some(range.map_or((*c, *c), |(lo, hi)| (lo.min(*c), hi.max(*c))));
+        }
+    }
+    let mut passable_any = 0;
+    let mut passable_all = 0;
+    for i in 0..n {
+        if plan.cells[i].is_none() {
+            continue;
+        }
+        passable_any += usize::from(ok_per_cell[i] > 0);
+        passable_all += usize::from(ok_per_cell[i] as usize == layers.len() && !layers.is_empty());
     }
     Summary {
         known_cells,
         passable_any,
         passable_all,
-        feasible_per_direction: layers
+        feasible_per_direction,
+        status_counts: all
             .iter()
-            .map(|l| l.status.iter().filter(|s| **s == Some(Status::Ok)).count())
+            .map(|s| (*s, counts[status_code(Some(*s)) as usize]))
             .collect(),
-        status_counts,
         max_slope_deg: plan
             .cells
             .iter()

@@ -113,12 +113,13 @@ impl Canvas {
     }
 }
 
-/// Formats a cost for the legend with 3 significant digits.
-fn label(x: f64) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    let digits = (2 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
+/// Formats a cost for the legend with the decimals that give `scale` 3 significant digits.
+fn label(x: f64, scale: f64) -> String {
+    let digits = if scale > 0.0 {
+        (2 - scale.abs().log10().floor() as i32).clamp(0, 6) as usize
+    } else {
+        0
+    };
     format!("{x:.digits$}")
 }
 
@@ -157,8 +158,8 @@ pub fn png(
         let t = x as f64 / (bar - 1) as f64;
         c.rect(8 + x, y, 1, 14, ramp(t));
     }
-    c.text(8, y + 20, &label(lo), 2);
-    let hi_text = label(hi);
+    c.text(8, y + 20, &label(lo, hi), 2);
+    let hi_text = label(hi, hi);
     c.text(8 + bar - 12 * hi_text.len(), y + 20, &hi_text, 2);
     let mut x = 8 + bar + 16;
     c.rect(x, y, 14, 14, LETHAL);

@@ -58,6 +58,35 @@ pub fn parse_inline_dem(v: Value) -> Result<Grid, WireError> {
     .map_err(grid_error)
 }
 
+/// The DEM of a map or route request: the inline `dem` object, or `file` when it came as one
+/// (multipart part, gRPC bytes, CLI path); both, or neither, is an error naming `dem`.
+pub(crate) fn take_dem(
+    root: &mut serde_json::Map<String, Value>,
+    file: Option<Grid>,
+) -> Result<Grid, WireError> {
+    match (root.remove("dem"), file) {
+        (Some(_), Some(_)) => Err(WireError::field(
+            "dem",
+            "given twice: as a file and in the request; send one",
+        )),
+        (Some(d), None) => parse_inline_dem(d),
+        (None, Some(g)) => Ok(g),
+        (None, None) => Err(WireError::field("dem", "missing field")),
+    }
+}
+
+/// Moves a map or route request's top-level `soil` (a DEM has no one slope, so there is no
+/// `terrain` object) to `terrain.soil`, where the shared problem builder reads it.
+pub(crate) fn soil_under_terrain(
+    root: &mut serde_json::Map<String, Value>,
+) -> Result<(), WireError> {
+    let soil = root
+        .remove("soil")
+        .ok_or_else(|| WireError::field("soil", "missing field"))?;
+    root.insert("terrain".into(), serde_json::json!({ "soil": soil }));
+    Ok(())
+}
+
 /// A grid error as a wire error naming its field.
 pub fn grid_error(e: GridError) -> WireError {
     let field = match &e {

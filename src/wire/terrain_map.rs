@@ -7,7 +7,7 @@ use serde_json::{Map, Value, json};
 
 use super::error::WireError;
 use super::setup::{base_problem, object, rename};
-use super::terrain::parse_inline_dem;
+use super::terrain::{soil_under_terrain, take_dem};
 use crate::model::{Problem, Status};
 use crate::terrain::grid::{Grid, Units};
 use crate::terrain::lattice::Lattice;
@@ -75,17 +75,7 @@ pub fn parse_map_request(
     max_cells: usize,
 ) -> Result<MapRequest, WireError> {
     let mut root = object(v)?;
-    let grid = match (root.remove("dem"), dem) {
-        (Some(_), Some(_)) => {
-            return Err(WireError::field(
-                "dem",
-                "given twice: as a file and in the request; send one",
-            ));
-        }
-        (Some(d), None) => parse_inline_dem(d)?,
-        (None, Some(g)) => g,
-        (None, None) => return Err(WireError::field("dem", "missing field")),
-    };
+    let grid = take_dem(&mut root, dem)?;
     let directions_deg = directions(root.remove("directions"))?;
     let cells = grid.rows * grid.cols;
     if cells.saturating_mul(directions_deg.len()) > max_cells {
@@ -112,16 +102,7 @@ pub fn parse_map_request(
     let lattice = lattice(root.remove("lattice"))?;
     let outputs = outputs(root.remove("outputs"))?;
     let op = motion(root.remove("motion"))?;
-    // `soil` sits at the top here (a map has no one slope): the shared builder wants it
-    // under `terrain`.
-    let mut terrain = Map::new();
-    match root.remove("soil") {
-        Some(s) => {
-            terrain.insert("soil".into(), s);
-        }
-        None => return Err(WireError::field("soil", "missing field")),
-    }
-    root.insert("terrain".into(), Value::Object(terrain));
+    soil_under_terrain(&mut root)?;
     let base = base_problem(root, 0.0, op, MAP_KEYS)
         .map_err(|e| rename(e, "soil", "motion"))
         .map_err(|e| e.map_fields(|f| f.replace("terrain.soil", "soil")))?;

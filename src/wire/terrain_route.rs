@@ -6,7 +6,7 @@ use serde_json::{Map, Value, json};
 use super::error::WireError;
 use super::response::MarginsOut;
 use super::setup::{base_problem, limiting_name, object, rename};
-use super::terrain::parse_inline_dem;
+use super::terrain::{soil_under_terrain, take_dem};
 use crate::model::planning::traverse::Verdict;
 use crate::model::{Problem, ShearLaw, Status, Turn};
 use crate::terrain::grid::Grid;
@@ -53,17 +53,7 @@ pub fn parse_route_request(
     max_samples: usize,
 ) -> Result<RouteRequest, WireError> {
     let mut root = object(v)?;
-    let grid = match (root.remove("dem"), dem) {
-        (Some(_), Some(_)) => {
-            return Err(WireError::field(
-                "dem",
-                "given twice: as a file and in the request; send one",
-            ));
-        }
-        (Some(d), None) => parse_inline_dem(d)?,
-        (None, Some(g)) => g,
-        (None, None) => return Err(WireError::field("dem", "missing field")),
-    };
+    let grid = take_dem(&mut root, dem)?;
     let coordinates = route(root.remove("route"))?;
     let spacing = number(&mut root, "sample_spacing_m")?;
     let window = number(&mut root, "curvature_window_m")?.unwrap_or(DEFAULT_WINDOW_M);
@@ -73,14 +63,7 @@ pub fn parse_route_request(
     if let Some(s) = root.remove("speed_m_per_s") {
         op.insert("speed_m_per_s".into(), s);
     }
-    let mut terrain = Map::new();
-    match root.remove("soil") {
-        Some(s) => {
-            terrain.insert("soil".into(), s);
-        }
-        None => return Err(WireError::field("soil", "missing field")),
-    }
-    root.insert("terrain".into(), Value::Object(terrain));
+    soil_under_terrain(&mut root)?;
     let base = base_problem(root, 0.0, op, ROUTE_KEYS)
         .map_err(|e| rename(e, "soil", ""))
         .map_err(|e| e.map_fields(|f| f.replace("terrain.soil", "soil")))?;
