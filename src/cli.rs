@@ -157,6 +157,19 @@ pub enum MapFormat {
     Png,
 }
 
+impl From<MapFormat> for crate::wire::terrain_map::MapFormat {
+    fn from(f: MapFormat) -> Self {
+        use crate::wire::terrain_map::MapFormat as W;
+        match f {
+            MapFormat::Json => W::Json,
+            MapFormat::Tiff => W::CostTiff,
+            MapFormat::StatusTiff => W::StatusTiff,
+            MapFormat::Zip => W::Nav2Zip,
+            MapFormat::Png => W::Png,
+        }
+    }
+}
+
 fn read_input(path: &PathBuf) -> std::io::Result<Vec<u8>> {
     if path.as_os_str() == "-" {
         let mut buf = Vec::new();
@@ -378,12 +391,7 @@ fn map(
                     "a binary answer needs a file: give --out FILE (.tif, .zip, .png)",
                 ));
             }
-            use crate::wire::terrain_map as tm;
-            match binary {
-                MapFormat::Zip => tm::map_nav2_zip(&answer)?,
-                MapFormat::Png => tm::map_png(&answer)?,
-                _ => tm::map_geotiff(&answer, binary == MapFormat::StatusTiff)?,
-            }
+            crate::wire::terrain_map::MapFormat::from(binary).encode(&answer)?
         }
     };
     std::fs::write(out, &bytes).map_err(|e| {

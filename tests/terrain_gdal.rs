@@ -75,6 +75,20 @@ fn ascii_grid(dir: &Path, rows: usize, cols: usize) -> PathBuf {
     p
 }
 
+/// `gdalinfo -json -stats` of a raster, parsed.
+fn gdalinfo(path: &Path) -> serde_json::Value {
+    let out = Command::new("gdalinfo")
+        .args(["-json", "-stats", path.to_str().unwrap()])
+        .output()
+        .expect("gdalinfo (Debian package gdal-bin)");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 fn read(path: &Path) -> Grid {
     decode(&std::fs::read(path).unwrap(), "dem", 1 << 22).unwrap_or_else(|e| panic!("{e}"))
 }
@@ -307,16 +321,7 @@ fn gdalinfo_reads_our_geotiff_bands() {
     ] {
         let path = d.0.join(name);
         std::fs::write(&path, bytes).unwrap();
-        let out = Command::new("gdalinfo")
-            .args(["-json", "-stats", path.to_str().unwrap()])
-            .output()
-            .expect("gdalinfo (Debian package gdal-bin)");
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let info = gdalinfo(&path);
         assert_eq!(info["size"], serde_json::json!([cols, rows]), "{name}");
         assert_eq!(
             info["geoTransform"],
@@ -415,16 +420,7 @@ fn the_map_command_writes_geotiffs_that_gdal_reads() {
         let path = d.0.join(name);
         let said: serde_json::Value = serde_json::from_str(&run(&path, format)).unwrap();
         assert_eq!(said["stats"]["cells"], rows * cols, "{said}");
-        let out = Command::new("gdalinfo")
-            .args(["-json", "-stats", path.to_str().unwrap()])
-            .output()
-            .expect("gdalinfo (Debian package gdal-bin)");
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let info = gdalinfo(&path);
         assert_eq!(info["size"], serde_json::json!([cols, rows]), "{name}");
         assert_eq!(
             info["geoTransform"],

@@ -361,16 +361,9 @@ async fn costmap(
     Ok(Json(costgrid_response(&parsed, &g)).into_response())
 }
 
-/// The map answer's format, from `Accept` (and `?layer=status` for the status GeoTIFF).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum MapFormat {
-    Json,
-    CostTiff,
-    StatusTiff,
-    Nav2Zip,
-    Png,
-}
+use crate::wire::terrain_map::MapFormat;
 
+/// The map answer's format, from `Accept` (and `?layer=status` for the status GeoTIFF).
 fn map_format(headers: &HeaderMap, query: Option<&str>) -> MapFormat {
     let status = query.is_some_and(|q| q.split('&').any(|kv| kv == "layer=status"));
     if accepts(headers, "image/tiff") {
@@ -483,15 +476,11 @@ async fn terrain_map(
     }
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
     let answer = svc.terrain_map(req, deadline).await?;
-    use crate::wire::terrain_map as tm;
-    let (media, bytes) = match format {
-        MapFormat::Json => return Ok(Json(tm::map_json(&answer)).into_response()),
-        MapFormat::CostTiff => ("image/tiff", tm::map_geotiff(&answer, false)?),
-        MapFormat::StatusTiff => ("image/tiff", tm::map_geotiff(&answer, true)?),
-        MapFormat::Nav2Zip => ("application/zip", tm::map_nav2_zip(&answer)?),
-        MapFormat::Png => ("image/png", tm::map_png(&answer)?),
-    };
-    Ok(([(header::CONTENT_TYPE, media)], bytes).into_response())
+    if format == MapFormat::Json {
+        return Ok(Json(crate::wire::terrain_map::map_json(&answer)).into_response());
+    }
+    let bytes = format.encode(&answer)?;
+    Ok(([(header::CONTENT_TYPE, format.media_type())], bytes).into_response())
 }
 
 #[utoipa::path(post, path = "/v1/terrain/route", tag = "terrain",

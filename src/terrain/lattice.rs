@@ -209,6 +209,33 @@ mod tests {
         assert_eq!(e.points.len(), 12);
     }
 
+    /// A lattice too fine for the table keeps its points in a hash map, with the same answer
+    /// a table gives (the first cells of `cells_share_their_lattice_points`, at 1e-4° steps).
+    #[test]
+    fn fine_lattices_use_the_map_and_agree() {
+        let c = |tan: f64| Some(slope_aspect(0.0, tan));
+        let cells = [c(0.1763), c(0.1763), c(0.2000), None];
+        let az = [0.0, std::f64::consts::FRAC_PI_2];
+        let fine = Lattice::Rounded {
+            slope_step_deg: 1e-4,
+            heading_step_deg: 1e-4,
+        };
+        assert!(matches!(Seen::new(fine), Seen::Map(_)));
+        assert!(matches!(
+            Seen::new(Lattice::default_rounded()),
+            Seen::Table { .. }
+        ));
+        let m = build(&cells, &az, Side::Left, fine);
+        assert_eq!(m.points.len(), 4);
+        for d in 0..2 {
+            assert_eq!(m.index[d][0], m.index[d][1]);
+            assert_ne!(m.index[d][0], m.index[d][2]);
+            assert_eq!(m.index[d][3], None);
+        }
+        let p = m.points[m.index[0][2].unwrap() as usize];
+        assert!((p.slope_deg - 0.2f64.atan().to_degrees()).abs() <= 0.5e-4 + 1e-12);
+    }
+
     #[test]
     fn headings_near_360_fold_to_0() {
         let cells = [Some(slope_aspect(0.0, 0.2))];

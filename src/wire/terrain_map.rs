@@ -424,6 +424,45 @@ pub fn map_json(a: &MapAnswer) -> Value {
     Value::Object(out)
 }
 
+/// The formats of a map answer (terrain.md §4), one list for every face.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MapFormat {
+    /// `application/json`.
+    Json,
+    /// `image/tiff`, float32 costs per direction.
+    CostTiff,
+    /// `image/tiff`, uint8 status codes per direction.
+    StatusTiff,
+    /// `application/zip`, nav2 map_server maps.
+    Nav2Zip,
+    /// `image/png`, the `any` layer for people.
+    Png,
+}
+
+impl MapFormat {
+    /// The media type.
+    pub fn media_type(self) -> &'static str {
+        match self {
+            MapFormat::Json => "application/json",
+            MapFormat::CostTiff | MapFormat::StatusTiff => "image/tiff",
+            MapFormat::Nav2Zip => "application/zip",
+            MapFormat::Png => "image/png",
+        }
+    }
+
+    /// The answer in this format.
+    pub fn encode(self, a: &MapAnswer) -> Result<Vec<u8>, WireError> {
+        match self {
+            MapFormat::Json => serde_json::to_vec_pretty(&map_json(a))
+                .map_err(|e| WireError::new(super::ErrorKind::Internal, e.to_string())),
+            MapFormat::CostTiff => map_geotiff(a, false),
+            MapFormat::StatusTiff => map_geotiff(a, true),
+            MapFormat::Nav2Zip => map_nav2_zip(a),
+            MapFormat::Png => map_png(a),
+        }
+    }
+}
+
 /// A DEM file (GeoTIFF) as a grid; errors name `part` (the multipart part, the file).
 pub fn decode_dem(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, WireError> {
     crate::terrain::geotiff::decode(bytes, part, max_cells)

@@ -283,8 +283,8 @@ fn sample_verdict(props: &mut Map<String, Value>, v: &Verdict) {
     if let Some(x) = v.steering_pressure {
         props.insert("steering_pressure_pa".into(), json!(x));
     }
-    if let (true, Some(f)) = (v.feasible, v.total_tractive_force) {
-        props.insert("traction_effort".into(), json!(f.abs() / v.weight));
+    if let Some(e) = v.effort() {
+        props.insert("traction_effort".into(), json!(e));
     }
     if let Some(w) = v.drive_power {
         props.insert("drive_power_w".into(), json!(w));

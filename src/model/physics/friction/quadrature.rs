@@ -73,7 +73,9 @@ pub fn integrate(patch: &Patch, law: &Law, slip: &Slip, res: Resolution) -> Fric
         for &(ty, wy) in y_rule {
             let y = cy + hy * ty;
             let p = (patch.p0 + patch.p1 * y).max(0.0);
-            let shear = Displacement::at(slip, y, y_in);
+            // The shear displacement matters to the Janosi–Hanamoto laws only.
+            let shear =
+                (!matches!(law, Law::Coulomb { .. })).then(|| Displacement::at(slip, y, y_in));
             let wy = wy * hy;
             for sx in 0..nx {
                 let (xa, xb) = (xs[sx], xs[sx + 1]);
@@ -89,8 +91,10 @@ pub fn integrate(patch: &Patch, law: &Law, slip: &Slip, res: Resolution) -> Fric
                     }
                     let tau = match *law {
                         Law::Coulomb { mu } => mu * p,
-                        Law::Fjh { mu, k } => mu * p * shear.mobilised(x, k),
-                        Law::Mcjh { c, tan_phi, k } => (c + p * tan_phi) * shear.mobilised(x, k),
+                        Law::Fjh { mu, k } => mu * p * shear.map_or(1.0, |d| d.mobilised(x, k)),
+                        Law::Mcjh { c, tan_phi, k } => {
+                            (c + p * tan_phi) * shear.map_or(1.0, |d| d.mobilised(x, k))
+                        }
                     };
                     let dw = tau * wy * wx * hx / rho;
                     // Ground on track: against the sliding velocity.
