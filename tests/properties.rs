@@ -55,7 +55,11 @@ proptest! {
             prop_assert!(s.solver.balance_check.unwrap() <= 1e-6 * mg, "{:?}", s.solver);
             for t in &s.tracks {
                 prop_assert!(t.vertical_load > 0.0);
-                prop_assert!(t.forces.unwrap().resisting_moment.unwrap() >= 0.0);
+                match t.forces.unwrap().resisting_moment {
+                    Some(m) => prop_assert!(m >= 0.0),
+                    // The IC is at infinity on straight travel: no moment about it.
+                    None => prop_assert_eq!(p.operating_point.steer, Steer::Curvature(0.0)),
+                }
             }
         }
     }
@@ -68,9 +72,18 @@ proptest! {
         right.operating_point.turn = Turn::Right;
         right.vehicle.front.cg_lateral_offset = -left.vehicle.front.cg_lateral_offset;
         right.vehicle.rear.cg_lateral_offset = -left.vehicle.rear.cg_lateral_offset;
+        if p.operating_point.steer == Steer::Curvature(0.0) {
+            // Straight travel has no side (terrain.md §1: `turn` is ignored); its mirror image
+            // is the mirrored vehicle on the mirrored heading.
+            right.operating_point.heading = -left.operating_point.heading;
+        }
         let (l, r) = (solve(&left).unwrap(), solve(&right).unwrap());
         prop_assert_eq!(l.status, r.status);
-        for (a, b) in l.tracks.iter().zip(&r.tracks) {
+        // A mirrored turn keeps inner and outer; mirrored straight travel swaps left and right.
+        let straight = p.operating_point.steer == Steer::Curvature(0.0);
+        let partner = |i: usize| if straight { i ^ 1 } else { i };
+        for (i, a) in l.tracks.iter().enumerate() {
+            let b = &r.tracks[partner(i)];
             prop_assert!((a.vertical_load - b.vertical_load).abs() <= 1e-9 * a.vertical_load.abs().max(1.0));
             if let (Some(fa), Some(fb)) = (a.forces, b.forces) {
                 prop_assert!((fa.tractive_force - fb.tractive_force).abs() <= 1e-9 * fa.tractive_force.abs().max(1.0));
