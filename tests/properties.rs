@@ -6,6 +6,7 @@ mod common;
 use common::*;
 use proptest::prelude::*;
 use slopesteer::model::planning::sweep::{SweepParameter, SweepValue, solve_all, sweep};
+use slopesteer::model::solver::newton::Termination;
 use slopesteer::model::*;
 use slopesteer::wire::response::SolveResponse;
 
@@ -76,18 +77,40 @@ proptest! {
             // Straight travel has no side (terrain.md §1: `turn` is ignored); its mirror image
             // is the mirrored vehicle on the mirrored heading.
             right.operating_point.heading = -left.operating_point.heading;
+            // Prescribed belt-speed ratios v_i = ρ_i v_1 (spec §5) follow the tracks: the
+            // mirror's track 1 is the original track 2, so ρ' = (1/ρ_2, ρ_4/ρ_2, ρ_3/ρ_2).
+            if let Closure::Prescribed([r2, r3, r4]) = left.model.closure {
+                let mirrored = [1.0 / r2, r4 / r2, r3 / r2];
+                // Only where the mirror's ratios are valid input themselves.
+                prop_assume!(mirrored.iter().all(|r| *r > 0.0 && *r <= 10.0));
+                // Far from 1 (a track driven at several times another's speed) straight travel has
+                // several equilibria (found: articulation −0.07° and −5.8°, both at residual 1e-11),
+                // and continuation may land on either; the mirror rule is about one equilibrium.
+                prop_assume!([r2, r3, r4].iter().all(|r| (0.5..2.0).contains(r)));
+                right.model.closure = Closure::Prescribed(mirrored);
+            }
         }
         let (l, r) = (solve(&left).unwrap(), solve(&right).unwrap());
         prop_assert_eq!(l.status, r.status);
-        // A mirrored turn keeps inner and outer; mirrored straight travel swaps left and right.
+        // A mirrored turn keeps inner and outer and is the same floating-point computation (the
+        // core normalises the turn to the left), so it agrees to rounding. Mirrored straight travel
+        // swaps left and right and runs on another heading, a different computation: the two
+        // agree to the solver's tolerance, the force balance it certifies (1e-6 m g, as in
+        // `answers_are_finite_and_converged_when_ok`), when both converged.
         let straight = p.operating_point.steer == Steer::Curvature(0.0);
+        let converged = |s: &Solution| s.solver.termination == Some(Termination::Converged);
+        if straight && !(converged(&l) && converged(&r)) {
+            return Ok(());
+        }
+        let mg = (p.vehicle.front.mass + p.vehicle.rear.mass) * 9.8;
+        let tol = |x: f64| if straight { 1e-6 * mg } else { 1e-9 * x.abs().max(1.0) };
         let partner = |i: usize| if straight { i ^ 1 } else { i };
         for (i, a) in l.tracks.iter().enumerate() {
             let b = &r.tracks[partner(i)];
-            prop_assert!((a.vertical_load - b.vertical_load).abs() <= 1e-9 * a.vertical_load.abs().max(1.0));
+            prop_assert!((a.vertical_load - b.vertical_load).abs() <= tol(a.vertical_load), "track {} load {} vs {}", i, a.vertical_load, b.vertical_load);
             if let (Some(fa), Some(fb)) = (a.forces, b.forces) {
-                prop_assert!((fa.tractive_force - fb.tractive_force).abs() <= 1e-9 * fa.tractive_force.abs().max(1.0));
-                prop_assert!((fa.lateral_force + fb.lateral_force).abs() <= 1e-9 * fa.lateral_force.abs().max(1.0));
+                prop_assert!((fa.tractive_force - fb.tractive_force).abs() <= tol(fa.tractive_force), "track {} tractive {} vs {}", i, fa.tractive_force, fb.tractive_force);
+                prop_assert!((fa.lateral_force + fb.lateral_force).abs() <= tol(fa.lateral_force), "track {} lateral {} vs {}", i, fa.lateral_force, fb.lateral_force);
             }
         }
     }

@@ -125,11 +125,22 @@ pub fn random_request(rng: &mut ChaCha8Rng) -> Value {
         "acceleration_m_per_s2": if rng.random_bool(0.5) { 0.0 } else { rng.random_range(-3.0..=3.0) },
         "turn": if rng.random_bool(0.5) { "left" } else { "right" },
     });
-    if rng.random_bool(0.5) {
-        op["articulation_deg"] = json!(rng.random_range(0.1..88.9));
-    } else {
-        // Log-uniform over [0.5, 10 000] m: tight turns below the kinematic minimum included.
-        op["radius_m"] = json!(0.5 * 20_000f64.powf(rng.random_range(0.0..1.0)));
+    match rng.random_range(0..3) {
+        0 => op["articulation_deg"] = json!(rng.random_range(0.1..88.9)),
+        1 => {
+            // Log-uniform over [0.5, 10 000] m: tight turns below the kinematic minimum included.
+            op["radius_m"] = json!(0.5 * 20_000f64.powf(rng.random_range(0.0..1.0)));
+        }
+        _ => {
+            // Curvature mode (terrain.md §1): straight travel (not with COULOMB, which is refused
+            // there) or log-uniform over [1e-7, 10] 1/m, the whole valid range but for zero.
+            let straight = model["shear_law"] != "coulomb" && rng.random_bool(0.4);
+            op["curvature_per_m"] = if straight {
+                json!(0.0)
+            } else {
+                json!(1e-7 * 1e8f64.powf(rng.random_range(0.0..=1.0)))
+            };
+        }
     }
     let slope = if rng.random_bool(0.8) {
         rng.random_range(0.0..40.0)
