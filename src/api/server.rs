@@ -84,11 +84,12 @@ where
         .build_v1alpha()
         .expect("descriptor set is valid");
     let svc_ceiling = svc.config.loadtest_ceiling;
-    // Batch requests and answers (100 000 cells) exceed tonic's 4 MiB default.
+    // Batch requests and answers (100 000 cells) and DEMs exceed tonic's 4 MiB default.
     let limit = svc
         .config
         .max_batch_body_bytes
-        .max(svc.config.max_body_bytes);
+        .max(svc.config.max_body_bytes)
+        .max(svc.config.max_map_body_bytes);
     let server = SlopesteerServer::new(Grpc::new(svc))
         .max_decoding_message_size(limit)
         .max_encoding_message_size(limit);

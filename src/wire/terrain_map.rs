@@ -351,6 +351,11 @@ fn rounded(x: f64) -> f64 {
     (x * 1e9).round() / 1e9
 }
 
+/// An angle in degrees as every map answer states it (to 1e-9°).
+pub fn rounded_deg(rad: f64) -> f64 {
+    rounded(rad.to_degrees())
+}
+
 /// The `application/json` answer (terrain.md §4): row-major, north row first, `null` for
 /// unknown.
 pub fn map_json(a: &MapAnswer) -> Value {

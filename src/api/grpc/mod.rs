@@ -2,6 +2,7 @@
 //! method decodes through [`convert`], calls the service, and encodes through [`convert`].
 
 pub mod convert;
+pub mod terrain;
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -364,6 +365,92 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         .await
         .map_err(status)?;
         Ok(Response::new(cost_layer_pb(&parsed, &g)))
+    }
+
+    type TerrainMapStream = ReceiverStream<Result<pb::TerrainMapChunk, Status>>;
+
+    async fn terrain_map(
+        &self,
+        req: Request<pb::TerrainMapRequest>,
+    ) -> Result<Response<Self::TerrainMapStream>, Status> {
+        let deadline = self.deadline(&req);
+        let max = self.svc.config.max_map_cells;
+        let (v, dem, format, rows) = terrain::map_request(req.get_ref(), max).map_err(status)?;
+        drop(req);
+        let parsed = crate::wire::terrain_map::parse_map_request(v, dem, max).map_err(status)?;
+        let answer = self
+            .svc
+            .terrain_map(parsed, deadline)
+            .await
+            .map_err(status)?;
+        let (answer, file) = if format == crate::wire::terrain_map::MapFormat::Json {
+            (answer, None)
+        } else {
+            // Encoding a large map is CPU work: on the solver pool, like the map itself.
+            let (answer, file) = self
+                .svc
+                .run_blocking(move |_| {
+                    let f = format.encode(&answer);
+                    (answer, f)
+                })
+                .await
+                .map_err(status)?;
+            (answer, Some(file.map_err(status)?))
+        };
+        let (tx, rx) = tokio::sync::mpsc::channel(4);
+        tokio::spawn(async move {
+            // Every send waits for the client; one that went away ends the stream.
+            if tx
+                .send(Ok(terrain::map_header(&answer, format)))
+                .await
+                .is_err()
+            {
+                return;
+            }
+            match &file {
+                Some(bytes) => {
+                    for piece in bytes.chunks(terrain::BLOCK_BYTES) {
+                        if tx.send(Ok(terrain::map_file(piece))).await.is_err() {
+                            return;
+                        }
+                    }
+                }
+                None => {
+                    let per = terrain::rows_per_block(&answer, rows);
+                    let total = answer.request.grid.rows;
+                    for first in (0..total).step_by(per) {
+                        let block = terrain::map_rows(&answer, first, per.min(total - first));
+                        if tx.send(Ok(block)).await.is_err() {
+                            return;
+                        }
+                    }
+                }
+            }
+            let _ = tx.send(Ok(terrain::map_footer(&answer))).await;
+        });
+        Ok(Response::new(ReceiverStream::new(rx)))
+    }
+
+    async fn route_check(
+        &self,
+        req: Request<pb::RouteCheckRequest>,
+    ) -> Result<Response<pb::RouteCheckResponse>, Status> {
+        let deadline = self.deadline(&req);
+        let (v, dem) =
+            terrain::route_request(req.get_ref(), self.svc.config.max_map_cells).map_err(status)?;
+        let parsed = crate::wire::terrain_route::parse_route_request(
+            v,
+            dem,
+            self.svc.config.max_batch_cells,
+        )
+        .map_err(status)?;
+        let (parsed, samples) = self
+            .svc
+            .route_check(parsed, deadline)
+            .await
+            .map_err(status)?;
+        let geojson = crate::wire::terrain_route::route_geojson(&parsed, &samples);
+        Ok(Response::new(terrain::route_pb(&geojson).map_err(status)?))
     }
 
     async fn list_presets(
