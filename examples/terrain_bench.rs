@@ -60,7 +60,7 @@ fn main() {
     for pass in ["uncached", "cached"] {
         let t0 = Instant::now();
         let dem = decode_dem(&tiff, "dem", 1 << 26).unwrap();
-        let req = parse_map_request(request.clone(), Some(dem), 1 << 26).unwrap();
+        let req = parse_map_request(request.clone(), Some(dem), None, 1 << 26).unwrap();
         let answer = rt
             .block_on(svc.terrain_map(req, std::time::Duration::from_secs(3600)))
             .unwrap();
@@ -99,6 +99,7 @@ fn main() {
                 "speed_m_per_s": 3, "sample_spacing_m": spacing, "curvature_window_m": 60
             }),
             Some(dem),
+            None,
             1 << 20,
         )
         .unwrap();

@@ -106,6 +106,10 @@ pub enum Command {
         /// Most cells × directions allowed.
         #[arg(long, default_value_t = 67_108_864)]
         max_map_cells: usize,
+        /// Soil per cell: a uint8 GeoTIFF of classes on the DEM's grid, with `soil_classes`
+        /// in the request (terrain.md §3).
+        #[arg(long)]
+        soil_map: Option<PathBuf>,
     },
     /// Route check over a DEM (terrain.md §5): one curvature-mode solve per sample; prints the
     /// GeoJSON FeatureCollection.
@@ -118,11 +122,25 @@ pub enum Command {
         /// Most samples allowed.
         #[arg(long, default_value_t = DEFAULT_MAX_CELLS)]
         max_samples: usize,
+        /// Soil per cell: a uint8 GeoTIFF of classes on the DEM's grid, with `soil_classes`
+        /// in the request (terrain.md §3).
+        #[arg(long)]
+        soil_map: Option<PathBuf>,
     },
 }
 
-/// What `slopesteer route` does: see [`Command::Route`].
-fn route(dem: &PathBuf, request: &PathBuf, max_samples: usize) -> Result<String, WireError> {
+/// Reads a DEM GeoTIFF and, when given, a soil-map GeoTIFF.
+fn read_rasters(
+    dem: &PathBuf,
+    soil_map: Option<&PathBuf>,
+    max_cells: usize,
+) -> Result<
+    (
+        crate::terrain::grid::Grid,
+        Option<crate::terrain::grid::Grid>,
+    ),
+    WireError,
+> {
     let io = |what: &PathBuf, e: std::io::Error| {
         WireError::new(
             ErrorKind::InvalidArgument,
@@ -130,10 +148,35 @@ fn route(dem: &PathBuf, request: &PathBuf, max_samples: usize) -> Result<String,
         )
     };
     let bytes = std::fs::read(dem).map_err(|e| io(dem, e))?;
-    let grid = crate::wire::terrain_map::decode_dem(&bytes, "dem", 1 << 28)?;
-    let text = read_input(request).map_err(|e| io(request, e))?;
+    let grid = crate::wire::terrain_map::decode_dem(&bytes, "dem", max_cells)?;
+    let soils = match soil_map {
+        None => None,
+        Some(p) => {
+            let bytes = std::fs::read(p).map_err(|e| io(p, e))?;
+            Some(crate::wire::terrain_map::decode_soil_map(
+                &bytes, "soil_map", max_cells,
+            )?)
+        }
+    };
+    Ok((grid, soils))
+}
+
+/// What `slopesteer route` does: see [`Command::Route`].
+fn route(
+    dem: &PathBuf,
+    request: &PathBuf,
+    max_samples: usize,
+    soil_map: Option<&PathBuf>,
+) -> Result<String, WireError> {
+    let (grid, soils) = read_rasters(dem, soil_map, 1 << 28)?;
+    let text = read_input(request).map_err(|e| {
+        WireError::new(
+            ErrorKind::InvalidArgument,
+            format!("cannot read {}: {e}", request.display()),
+        )
+    })?;
     let v = crate::wire::request::parse_json(&text)?;
-    let req = crate::wire::terrain_route::parse_route_request(v, Some(grid), max_samples)?;
+    let req = crate::wire::terrain_route::parse_route_request(v, Some(grid), soils, max_samples)?;
     let mut c = crate::config::ServeConfig::default_for_tests();
     c.request_timeout_ms = CLI_DEADLINE.as_millis() as u64;
     c.memory_target_mib = Some(0);
@@ -278,12 +321,23 @@ pub fn run(cli: Cli) -> i32 {
             out,
             format,
             max_map_cells,
-        } => return finish(map(dem, request, out, *format, *max_map_cells)),
+            soil_map,
+        } => {
+            return finish(map(
+                dem,
+                request,
+                out,
+                *format,
+                *max_map_cells,
+                soil_map.as_ref(),
+            ));
+        }
         Command::Route {
             dem,
             request,
             max_samples,
-        } => return finish(route(dem, request, *max_samples)),
+            soil_map,
+        } => return finish(route(dem, request, *max_samples, soil_map.as_ref())),
     };
     let text = match read_input(path) {
         Ok(t) => t,
@@ -346,18 +400,17 @@ fn map(
     out: &PathBuf,
     format: Option<MapFormat>,
     max_map_cells: usize,
+    soil_map: Option<&PathBuf>,
 ) -> Result<String, WireError> {
-    let io = |what: &PathBuf, e: std::io::Error| {
+    let (grid, soils) = read_rasters(dem, soil_map, max_map_cells)?;
+    let text = read_input(request).map_err(|e| {
         WireError::new(
             ErrorKind::InvalidArgument,
-            format!("cannot read {}: {e}", what.display()),
+            format!("cannot read {}: {e}", request.display()),
         )
-    };
-    let bytes = std::fs::read(dem).map_err(|e| io(dem, e))?;
-    let grid = crate::wire::terrain_map::decode_dem(&bytes, "dem", max_map_cells)?;
-    let text = read_input(request).map_err(|e| io(request, e))?;
+    })?;
     let v = crate::wire::request::parse_json(&text)?;
-    let req = crate::wire::terrain_map::parse_map_request(v, Some(grid), max_map_cells)?;
+    let req = crate::wire::terrain_map::parse_map_request(v, Some(grid), soils, max_map_cells)?;
     let format = format.unwrap_or_else(|| {
         let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("");
         match ext.to_ascii_lowercase().as_str() {

@@ -31,6 +31,8 @@ pub const GRPC_ROUTES: &[&str] = &[
     "/slopesteer.v1.Slopesteer/Envelope",
     "/slopesteer.v1.Slopesteer/CostLayer",
     "/slopesteer.v1.Slopesteer/ListPresets",
+    "/slopesteer.v1.Slopesteer/TerrainMap",
+    "/slopesteer.v1.Slopesteer/RouteCheck",
     "/slopesteer.v1.Ceiling/Solve",
     "/grpc.health.v1.Health/Check",
     "/grpc.health.v1.Health/Watch",

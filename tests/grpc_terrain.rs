@@ -374,6 +374,7 @@ async fn route_check_equals_the_geojson_answer() {
             speed_m_per_s: Some(3.0),
             sample_spacing_m: Some(10.0),
             curvature_window_m: Some(30.0),
+            ..Default::default()
         })
         .await
         .unwrap()

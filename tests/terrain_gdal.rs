@@ -492,3 +492,114 @@ fn the_map_command_writes_geotiffs_that_gdal_reads() {
         }
     }
 }
+
+/// A soil map that `gdal_translate` wrote (Byte, Deflate, NoData 0) over a DEM it wrote from the
+/// same grid is read as its classes on the DEM's grid, and a map with it answers each cell as
+/// the soil of its class: the status layers equal the single-soil map of that soil, cell by cell.
+#[test]
+#[ignore = "needs gdal-bin; .ci/run installs it and runs these"]
+fn soil_maps_written_by_gdal_are_read_on_the_dem_grid() {
+    use slopesteer::model::presets;
+    use slopesteer::terrain::geotiff::decode_soil_classes;
+    use slopesteer::terrain::map::plan;
+    use slopesteer::terrain::soil_map::soil_map;
+    let d = temp("soils");
+    let (rows, cols) = (60, 80);
+    let asc = ascii_grid(&d.0, rows, cols);
+    let dem = d.0.join("dem.tif");
+    gdal(
+        "gdal_translate",
+        &[
+            "-q",
+            "-of",
+            "GTiff",
+            "-a_srs",
+            "EPSG:32616",
+            "-ot",
+            "Float32",
+            asc.to_str().unwrap(),
+            dem.to_str().unwrap(),
+        ],
+    );
+    // Classes: 3 west of column 40, 7 east, 0 (no data) in the first row.
+    let mut s = format!(
+        "ncols {cols}\nnrows {rows}\nxllcorner 500000\nyllcorner {}\ncellsize 10\nNODATA_value 0\n",
+        4_000_000 - rows * 10
+    );
+    for r in 0..rows {
+        let line: Vec<&str> = (0..cols)
+            .map(|c| {
+                if r == 0 {
+                    "0"
+                } else if c < 40 {
+                    "3"
+                } else {
+                    "7"
+                }
+            })
+            .collect();
+        s.push_str(&line.join(" "));
+        s.push('\n');
+    }
+    let asc_soil = d.0.join("soil.asc");
+    std::fs::write(&asc_soil, s).unwrap();
+    let soil_tif = d.0.join("soil.tif");
+    gdal(
+        "gdal_translate",
+        &[
+            "-q",
+            "-of",
+            "GTiff",
+            "-a_srs",
+            "EPSG:32616",
+            "-ot",
+            "Byte",
+            "-co",
+            "COMPRESS=DEFLATE",
+            asc_soil.to_str().unwrap(),
+            soil_tif.to_str().unwrap(),
+        ],
+    );
+    let info = gdalinfo(&soil_tif);
+    assert_eq!(info["bands"][0]["type"], "Byte");
+    let g = read(&dem);
+    let classes = decode_soil_classes(&std::fs::read(&soil_tif).unwrap(), "soil_map", 1 << 22)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!((classes.rows, classes.cols), (rows, cols));
+    assert_eq!(classes.at(0, 5), None, "GDAL's NoData 0");
+    assert_eq!(classes.at(10, 5), Some(3.0));
+    assert_eq!(classes.at(10, 50), Some(7.0));
+    let (sand, clay) = (
+        presets::soil("dry_sand").unwrap(),
+        presets::soil("lean_clay_22").unwrap(),
+    );
+    let m = soil_map(&g, &classes, &[(3, sand), (7, clay)]).unwrap_or_else(|e| panic!("{e}"));
+    let mut base = presets::reference_problem(0.0, 0.0, 20.0);
+    base.model.shear_law = slopesteer::model::ShearLaw::Fjh;
+    base.operating_point.steer = slopesteer::model::Steer::Curvature(0.0);
+    let az = [0.0, 90f64.to_radians()];
+    let lattice = slopesteer::terrain::lattice::Lattice::default_rounded();
+    let mixed = plan(&g, Some(&m), &base, &az, lattice);
+    let only = |soil| {
+        let mut b = base;
+        b.terrain.soil = soil;
+        plan(&g, None, &b, &az, lattice)
+    };
+    let (all_sand, all_clay) = (only(sand), only(clay));
+    let mut checked = 0;
+    for d in 0..az.len() {
+        for i in 0..rows * cols {
+            let (r, c) = (i / cols, i % cols);
+            let got = mixed.lattice.index[d][i].map(|k| mixed.problems[k as usize]);
+            let single = if c < 40 { &all_sand } else { &all_clay };
+            let want = single.lattice.index[d][i].map(|k| single.problems[k as usize]);
+            if r == 0 {
+                assert_eq!(got, None, "no-data soil at ({r}, {c})");
+            } else {
+                assert_eq!(got, want, "({r}, {c}) direction {d}");
+                checked += usize::from(got.is_some());
+            }
+        }
+    }
+    assert!(checked > 2 * (rows - 3) * (cols - 2) / 2, "{checked}");
+}

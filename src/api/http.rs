@@ -381,13 +381,21 @@ fn map_format(headers: &HeaderMap, query: Option<&str>) -> MapFormat {
     }
 }
 
-/// A map request from its body: JSON with an inline DEM, or `multipart/form-data` with the
-/// parts `request` (JSON) and `dem` (GeoTIFF) (terrain.md §2).
-async fn map_body(
+/// A map or route request from its body: JSON with an inline DEM, or `multipart/form-data`
+/// with the parts `request` (JSON), `dem` (GeoTIFF) and optionally `soil_map` (uint8 GeoTIFF
+/// of soil classes) (terrain.md §2, §3).
+async fn terrain_body(
     svc: &Service,
     headers: &HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<(Value, Option<crate::terrain::grid::Grid>), WireError> {
+) -> Result<
+    (
+        Value,
+        Option<crate::terrain::grid::Grid>,
+        Option<crate::terrain::grid::Grid>,
+    ),
+    WireError,
+> {
     let ct = headers
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
@@ -401,7 +409,7 @@ async fn map_body(
         .to_ascii_lowercase();
     if essence != "multipart/form-data" {
         let body = json_body(headers, body)?;
-        return Ok((crate::wire::request::parse_json(&body)?, None));
+        return Ok((crate::wire::request::parse_json(&body)?, None, None));
     }
     let body = body.map_err(|e| {
         if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
@@ -418,7 +426,7 @@ async fn map_body(
     })?;
     let stream = futures::stream::once(async move { Ok::<_, std::io::Error>(body) });
     let mut parts = multer::Multipart::new(stream, boundary);
-    let (mut request, mut dem) = (None, None);
+    let (mut request, mut dem, mut soil_map) = (None, None, None);
     let bad = |e: multer::Error| {
         WireError::new(
             ErrorKind::InvalidArgument,
@@ -438,26 +446,27 @@ async fn map_body(
                 )?)
             }
             "soil_map" => {
-                return Err(WireError::field(
+                soil_map = Some(crate::wire::terrain_map::decode_soil_map(
+                    &bytes,
                     "soil_map",
-                    "soil maps are not served yet; give one soil for the whole map",
-                ));
+                    svc.config.max_map_cells,
+                )?)
             }
             other => {
                 return Err(WireError::field(
                     other,
-                    "unknown part, expected request and dem",
+                    "unknown part, expected request, dem and soil_map",
                 ));
             }
         }
     }
     let request = request.ok_or_else(|| WireError::field("request", "missing part"))?;
     let dem = dem.ok_or_else(|| WireError::field("dem", "missing part"))?;
-    Ok((request, Some(dem)))
+    Ok((request, Some(dem), soil_map))
 }
 
 #[utoipa::path(post, path = "/v1/terrain/map", tag = "terrain",
-    request_body(content = Object, description = "JSON { vehicle, soil, model, dem: { rows, cols, cell_size_m, origin, crs?, elevation_m }, directions?, motion?, cost?, lattice?, outputs? }, or multipart/form-data with parts request (that JSON without dem) and dem (a GeoTIFF) (terrain.md §2, §4)", content_type = "application/json"),
+    request_body(content = Object, description = "JSON { vehicle, soil | soil_classes: { class: soil } + soil_map: [class per cell], model, dem: { rows, cols, cell_size_m, origin, crs?, elevation_m }, directions?, motion?, cost?, lattice?, outputs? }, or multipart/form-data with parts request (that JSON without dem), dem (a GeoTIFF) and soil_map? (a uint8 GeoTIFF of classes) (terrain.md §2, §3, §4)", content_type = "application/json"),
     params(("layer" = Option<String>, Query, description = "status: with Accept: image/tiff, the uint8 status codes instead of the costs")),
     responses((status = 200, description = "application/json { grid, directions_deg, lattice, cost, slope_deg, aspect_deg, layers: [ { direction_deg, status, cost } ], summary, stats }; image/tiff one band per direction (float32 costs, NoData -9999; or uint8 statuses, 255 unknown); application/zip nav2 map_server PGM + YAML per direction plus any and all; image/png the any layer with a legend (terrain.md §4)", body = Object),
               (status = 400, description = "invalid input", body = Object)))]
@@ -468,8 +477,8 @@ async fn terrain_map(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, WireError> {
-    let (v, dem) = map_body(&svc, &headers, body).await?;
-    let req = crate::wire::terrain_map::parse_map_request(v, dem, svc.config.max_map_cells)?;
+    let (v, dem, soils) = terrain_body(&svc, &headers, body).await?;
+    let req = crate::wire::terrain_map::parse_map_request(v, dem, soils, svc.config.max_map_cells)?;
     let format = map_format(&headers, uri.query());
     if format == MapFormat::Json {
         crate::wire::terrain_map::json_answer_fits(&req)?;
@@ -484,7 +493,7 @@ async fn terrain_map(
 }
 
 #[utoipa::path(post, path = "/v1/terrain/route", tag = "terrain",
-    request_body(content = Object, description = "{ vehicle, soil, model, dem, route: { type: LineString, coordinates }, speed_m_per_s?, sample_spacing_m?, curvature_window_m? } (terrain.md §5)", content_type = "application/json"),
+    request_body(content = Object, description = "JSON { vehicle, soil | soil_classes + soil_map, model, dem, route: { type: LineString, coordinates }, speed_m_per_s?, sample_spacing_m?, curvature_window_m? }, or multipart/form-data with parts request (that JSON without dem), dem (a GeoTIFF) and soil_map? (a uint8 GeoTIFF of classes) (terrain.md §3, §5)", content_type = "application/json"),
     responses((status = 200, description = "GeoJSON FeatureCollection: one Point per sample (distance_m, elevation_m, slope_deg, aspect_deg, heading_deg, curvature_per_m, turn, status, feasible, limiting_factor, margins, steering_pressure_pa, traction_effort, drive_power_w) and the LineString (feasible, first_infeasible_distance_m, worst_limiting_factor, max_traction_effort, energy_j, length_m)", body = Object, content_type = "application/geo+json"),
               (status = 400, description = "invalid input", body = Object)))]
 async fn terrain_route(
@@ -493,9 +502,9 @@ async fn terrain_route(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, WireError> {
-    let body = json_body(&headers, body)?;
-    let v = crate::wire::request::parse_json(&body)?;
-    let req = crate::wire::terrain_route::parse_route_request(v, None, svc.config.max_batch_cells)?;
+    let (v, dem, soils) = terrain_body(&svc, &headers, body).await?;
+    let req =
+        crate::wire::terrain_route::parse_route_request(v, dem, soils, svc.config.max_batch_cells)?;
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
     let (req, samples) = svc.route_check(req, deadline).await?;
     let body = crate::wire::terrain_route::route_geojson(&req, &samples);

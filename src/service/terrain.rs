@@ -233,7 +233,13 @@ impl Service {
         let t0 = Instant::now();
         let (plan, req) = self
             .run_blocking(move |_| {
-                let plan = map::plan(&req.grid, &req.base, &req.azimuths(), req.lattice);
+                let plan = map::plan(
+                    &req.grid,
+                    req.soils.as_ref(),
+                    &req.base,
+                    &req.azimuths(),
+                    req.lattice,
+                );
                 (plan, req)
             })
             .await?;
@@ -284,6 +290,7 @@ impl Service {
                 .run_blocking(move |_| {
                     let s = crate::terrain::route::samples(
                         &req.grid,
+                        req.soils.as_ref(),
                         &req.coordinates,
                         req.spacing,
                         req.window,

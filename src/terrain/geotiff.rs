@@ -104,9 +104,37 @@ fn key(keys: &[(u16, u16)], id: u16) -> Option<u16> {
     keys.iter().find(|(k, _)| *k == id).map(|(_, v)| *v)
 }
 
+/// What a raster holds: its values as `f64` from the sample types it may have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Raster {
+    /// Elevations: int16, uint16, int32, float32 or float64.
+    Dem,
+    /// Soil classes: uint8 (terrain.md §3).
+    SoilClasses,
+}
+
 /// Decodes a GeoTIFF DEM; `part` names it in errors (`dem`, a file name). `max_cells` bounds
 /// the raster before it is decoded.
 pub fn decode(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, GeoTiffError> {
+    decode_raster(bytes, part, max_cells, Raster::Dem)
+}
+
+/// Decodes a GeoTIFF soil-class map (terrain.md §3): one band of uint8 classes, georeferenced
+/// like a DEM. The grid's values are the classes (`None` where the GDAL_NODATA value is).
+pub fn decode_soil_classes(
+    bytes: &[u8],
+    part: &str,
+    max_cells: usize,
+) -> Result<Grid, GeoTiffError> {
+    decode_raster(bytes, part, max_cells, Raster::SoilClasses)
+}
+
+fn decode_raster(
+    bytes: &[u8],
+    part: &str,
+    max_cells: usize,
+    raster: Raster,
+) -> Result<Grid, GeoTiffError> {
     let unreadable = |e: tiff::TiffError| GeoTiffError::Unreadable {
         part: part.into(),
         why: e.to_string(),
@@ -137,7 +165,7 @@ pub fn decode(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, GeoTif
         .unwrap_or(1);
     if bands != 1 {
         return Err(unsupported(format!(
-            "{bands} bands; a DEM has one band of elevations"
+            "{bands} bands; a DEM (or soil map) has one band"
         )));
     }
     // Georeferencing: pixel (col, row) corner → model (x, y).
@@ -217,15 +245,22 @@ pub fn decode(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, GeoTif
         .transpose()
         .map_err(unreadable)?
         .and_then(|s| s.trim_matches(char::from(0)).trim().parse::<f64>().ok());
-    let values: Vec<f64> = match dec.read_image().map_err(unreadable)? {
-        DecodingResult::I16(v) => v.into_iter().map(f64::from).collect(),
-        DecodingResult::U16(v) => v.into_iter().map(f64::from).collect(),
-        DecodingResult::I32(v) => v.into_iter().map(f64::from).collect(),
-        DecodingResult::F32(v) => v.into_iter().map(f64::from).collect(),
-        DecodingResult::F64(v) => v,
-        other => {
+    let values: Vec<f64> = match (raster, dec.read_image().map_err(unreadable)?) {
+        (Raster::Dem, DecodingResult::I16(v)) => v.into_iter().map(f64::from).collect(),
+        (Raster::Dem, DecodingResult::U16(v)) => v.into_iter().map(f64::from).collect(),
+        (Raster::Dem, DecodingResult::I32(v)) => v.into_iter().map(f64::from).collect(),
+        (Raster::Dem, DecodingResult::F32(v)) => v.into_iter().map(f64::from).collect(),
+        (Raster::Dem, DecodingResult::F64(v)) => v,
+        (Raster::SoilClasses, DecodingResult::U8(v)) => v.into_iter().map(f64::from).collect(),
+        (Raster::Dem, other) => {
             return Err(unsupported(format!(
                 "sample type {}; a DEM is int16, uint16, int32, float32 or float64",
+                sample_name(&other)
+            )));
+        }
+        (Raster::SoilClasses, other) => {
+            return Err(unsupported(format!(
+                "sample type {}; a soil map is uint8 classes",
                 sample_name(&other)
             )));
         }
@@ -253,7 +288,10 @@ pub fn decode(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, GeoTif
         units,
         elevation,
     }
-    .checked("dem")?)
+    .checked(match raster {
+        Raster::Dem => "dem",
+        Raster::SoilClasses => "soil_map",
+    })?)
 }
 
 fn sample_name(r: &DecodingResult) -> &'static str {

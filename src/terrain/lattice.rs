@@ -32,13 +32,15 @@ impl Lattice {
     }
 }
 
-/// One point to solve: slope and heading in degrees, as the wire states them.
+/// One point to solve: slope and heading in degrees, as the wire states them, and the soil.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LatticePoint {
     /// Slope α, degrees.
     pub slope_deg: f64,
     /// Spec heading θ in [0, 360), degrees.
     pub heading_deg: f64,
+    /// The soil: an index into the soil map's legend (0 with one soil for the whole map).
+    pub soil: u8,
 }
 
 impl LatticePoint {
@@ -119,24 +121,36 @@ impl Seen {
     }
 }
 
+/// Soils with a lookup table of their own; further soils of a map share hash maps (a table
+/// of the default lattice is 1.3 MB).
+const SOIL_TABLES: usize = 8;
+
 /// Builds the lattice of `cells` (slope and aspect per cell, `None` = unknown) for travel along
-/// `azimuths` (rad clockwise from grid north) on the given turn side.
+/// `azimuths` (rad clockwise from grid north) on the given turn side. `soils`, when the map has
+/// a soil map, gives each cell's soil (`None`: unknown soil, so the cell is unknown).
 pub fn build(
     cells: &[Option<SlopeAspect>],
+    soils: Option<&[Option<u8>]>,
     azimuths: &[f64],
     side: Side,
     lattice: Lattice,
 ) -> LatticeMap {
     let mut points = Vec::new();
-    let mut seen = Seen::new(lattice);
-    let mut exact_seen: HashMap<(u64, u64), u32> = HashMap::new();
+    let mut seen: Vec<Option<Seen>> = (0..256).map(|_| None).collect();
+    let mut tables = 0;
+    let mut exact_seen: HashMap<(u8, u64, u64), u32> = HashMap::new();
     let index = azimuths
         .iter()
         .map(|&a| {
             cells
                 .iter()
-                .map(|c| {
+                .enumerate()
+                .map(|(i, c)| {
                     let c = c.as_ref()?;
+                    let soil = match soils {
+                        None => 0,
+                        Some(s) => s[i]?,
+                    };
                     let theta = heading(c, a, side);
                     let id = match lattice {
                         Lattice::Rounded {
@@ -149,20 +163,30 @@ pub fn build(
                             if h >= 360.0 - 1e-9 {
                                 (kh, h) = (0, 0.0);
                             }
+                            let seen = seen[soil as usize].get_or_insert_with(|| {
+                                tables += 1;
+                                if tables <= SOIL_TABLES {
+                                    Seen::new(lattice)
+                                } else {
+                                    Seen::Map(HashMap::new())
+                                }
+                            });
                             seen.get_or_insert(ks, kh, || {
                                 points.push(LatticePoint {
                                     slope_deg: s,
                                     heading_deg: h,
+                                    soil,
                                 });
                                 (points.len() - 1) as u32
                             })
                         }
                         Lattice::Exact => *exact_seen
-                            .entry((c.slope.to_bits(), theta.to_bits()))
+                            .entry((soil, c.slope.to_bits(), theta.to_bits()))
                             .or_insert_with(|| {
                                 points.push(LatticePoint {
                                     slope_deg: c.slope.to_degrees(),
                                     heading_deg: theta.to_degrees(),
+                                    soil,
                                 });
                                 (points.len() - 1) as u32
                             }),
@@ -189,7 +213,7 @@ mod tests {
             .iter()
             .map(|d: &f64| d.to_radians())
             .collect();
-        let m = build(&cells, &az, Side::Left, Lattice::default_rounded());
+        let m = build(&cells, None, &az, Side::Left, Lattice::default_rounded());
         // The first two round to the same slope (10.0°): 2 slopes × 4 headings.
         assert_eq!(m.points.len(), 8);
         for d in 0..4 {
@@ -205,7 +229,7 @@ mod tests {
         let east = m.points[m.index[1][0].unwrap() as usize];
         assert_eq!(east.heading_deg, 270.0);
         // Exact: every distinct (slope, heading) is its own point.
-        let e = build(&cells, &az, Side::Left, Lattice::Exact);
+        let e = build(&cells, None, &az, Side::Left, Lattice::Exact);
         assert_eq!(e.points.len(), 12);
     }
 
@@ -225,7 +249,7 @@ mod tests {
             Seen::new(Lattice::default_rounded()),
             Seen::Table { .. }
         ));
-        let m = build(&cells, &az, Side::Left, fine);
+        let m = build(&cells, None, &az, Side::Left, fine);
         assert_eq!(m.points.len(), 4);
         for d in 0..2 {
             assert_eq!(m.index[d][0], m.index[d][1]);
@@ -242,10 +266,31 @@ mod tests {
         // Travelling at azimuth 0.3° on a south-facing slope: θ = 359.7° → rounds to 360° = 0°.
         let m = build(
             &cells,
+            None,
             &[0.3_f64.to_radians()],
             Side::Left,
             Lattice::default_rounded(),
         );
         assert_eq!(m.points[0].heading_deg, 0.0);
+    }
+
+    #[test]
+    fn cells_of_other_soils_have_points_of_their_own() {
+        // Four cells of the same slope: soils 0, 1, 0 and unknown.
+        let cells = [Some(slope_aspect(0.0, 0.2)); 4];
+        let soils = [Some(0), Some(1), Some(0), None];
+        let az = [0.0, 1.0];
+        for lattice in [Lattice::default_rounded(), Lattice::Exact] {
+            let m = build(&cells, Some(&soils), &az, Side::Left, lattice);
+            assert_eq!(m.points.len(), 4, "2 soils × 2 headings");
+            for d in 0..2 {
+                let i = |c: usize| m.index[d][c];
+                assert_eq!(i(0), i(2));
+                assert_ne!(i(0), i(1));
+                assert_eq!(i(3), None, "unknown soil is an unknown cell");
+                assert_eq!(m.points[i(1).unwrap() as usize].soil, 1);
+                assert_eq!(m.points[i(0).unwrap() as usize].soil, 0);
+            }
+        }
     }
 }

@@ -7,6 +7,7 @@ use crate::model::{GRAVITY, Problem, Solution, Status, Steer, Turn};
 use super::geometry::{Side, SlopeAspect, horn};
 use super::grid::Grid;
 use super::lattice::{self, Lattice, LatticeMap};
+use super::soil_map::SoilMap;
 
 /// What a map cell costs (terrain.md §4), where the turn is feasible.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -66,10 +67,18 @@ pub fn geometry(grid: &Grid) -> Vec<Option<SlopeAspect>> {
 }
 
 /// The plan of a map over `grid` for travel along `azimuths` (rad) with `base`'s vehicle,
-/// soil, model and motion (its slope and heading are replaced per lattice point).
-pub fn plan(grid: &Grid, base: &Problem, azimuths: &[f64], lattice_kind: Lattice) -> MapPlan {
+/// soil, model and motion (its slope and heading are replaced per lattice point, and its soil
+/// by the cell's where a soil map is given).
+pub fn plan(
+    grid: &Grid,
+    soils: Option<&SoilMap>,
+    base: &Problem,
+    azimuths: &[f64],
+    lattice_kind: Lattice,
+) -> MapPlan {
     let cells = geometry(grid);
-    let lattice = lattice::build(&cells, azimuths, side_of(base), lattice_kind);
+    let cell_soil = soils.map(|s| s.cell_soil.as_slice());
+    let lattice = lattice::build(&cells, cell_soil, azimuths, side_of(base), lattice_kind);
     let problems = lattice
         .points
         .iter()
@@ -77,6 +86,9 @@ pub fn plan(grid: &Grid, base: &Problem, azimuths: &[f64], lattice_kind: Lattice
             let mut p = *base;
             p.terrain.slope = pt.slope();
             p.operating_point.heading = pt.heading();
+            if let Some(s) = soils {
+                p.terrain.soil = s.soils[pt.soil as usize];
+            }
             p
         })
         .collect();
@@ -197,7 +209,7 @@ pub fn layers(plan: &MapPlan, answers: &[PointAnswer]) -> Vec<Layer> {
 /// What a map found, in numbers (the JSON answer's `summary`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Summary {
-    /// Cells with a slope (not unknown).
+    /// Cells with a slope and a soil (not unknown).
     pub known_cells: usize,
     /// Known cells passable in at least one direction.
     pub passable_any: usize,
@@ -216,7 +228,12 @@ pub struct Summary {
 /// Counts over the layers, in one pass over the (cell, direction) pairs.
 pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
     let n = plan.cells.len();
-    let known_cells = plan.cells.iter().filter(|c| c.is_some()).count();
+    // Known: a slope and (with a soil map) a soil, so every direction has an answer.
+    let known = |i: usize| match plan.lattice.index.first() {
+        Some(ix) => ix[i].is_some(),
+        None => plan.cells[i].is_some(),
+    };
+    let known_cells = (0..n).filter(|&i| known(i)).count();
     let all = [
         Status::Ok,
         Status::TipLateral,
@@ -246,7 +263,7 @@ pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
     let mut passable_any = 0;
     let mut passable_all = 0;
     for i in 0..n {
-        if plan.cells[i].is_none() {
+        if !known(i) {
             continue;
         }
         passable_any += usize::from(ok_per_cell[i] > 0);
@@ -307,6 +324,7 @@ mod tests {
         let up = 30f64.to_radians();
         let p = plan(
             &plane(0.2, up),
+            None,
             &base,
             &azimuths,
             Lattice::default_rounded(),

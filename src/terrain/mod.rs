@@ -7,10 +7,9 @@
 //! - `lattice`: (cell, direction) pairs rounded to the distinct points to solve (§4);
 //! - `map`: a map's plan (geometry, lattice, problems) and its layers and summary (§4);
 //! - `nav2`: nav2 map_server PGM + YAML maps out (§4);
-//! - `path`: route polylines, points by distance, azimuth and signed curvature (§5).
-//!
-//! Still to come (issue 11): the route query (§5), soil maps (§3), the nav2 zip and PNG
-//! answers (§4).
+//! - `path`: route polylines, points by distance, azimuth and signed curvature (§5);
+//! - `picture`: the PNG picture of a map (§4); `route`: a route's samples and problems (§5);
+//! - `soil_map`: soil per cell from a class raster and its legend (§3).
 
 pub mod geometry;
 pub mod geotiff;
@@ -22,3 +21,4 @@ pub mod nav2;
 pub mod path;
 pub mod picture;
 pub mod route;
+pub mod soil_map;

@@ -6,6 +6,15 @@ use crate::model::{Problem, Steer, Turn};
 use super::geometry::{PointSample, Side, heading, sample_at};
 use super::grid::{Grid, Units};
 use super::path::{PathError, Polyline};
+use super::soil_map::SoilMap;
+
+/// The row-major index of the cell holding `p` (CRS units), if any.
+fn cell_of(grid: &Grid, p: [f64; 2]) -> Option<usize> {
+    let col = ((p[0] - grid.origin[0]) / grid.cell_size[0]).floor();
+    let row = ((grid.origin[1] - p[1]) / grid.cell_size[1]).floor();
+    let inside = (0.0..grid.cols as f64).contains(&col) && (0.0..grid.rows as f64).contains(&row);
+    inside.then(|| row as usize * grid.cols + col as usize)
+}
 
 /// Below this |κ| a sample is straight travel (terrain.md §5), 1/m.
 pub const STRAIGHT_CURVATURE: f64 = 1e-6;
@@ -82,6 +91,7 @@ pub struct RouteSample {
 /// acceleration at each sample's slope, heading and curvature.
 pub fn samples(
     grid: &Grid,
+    soils: Option<&SoilMap>,
     route: &[[f64; 2]],
     spacing: f64,
     window: f64,
@@ -110,8 +120,16 @@ pub fn samples(
         };
         let ground = sample_at(grid, point);
         let heading = ground.map(|g| heading(&g.slope, azimuth, side));
-        let problem = ground.zip(heading).map(|(g, h)| {
+        // With a soil map, the soil of the cell the sample lies in (unknown soil: no problem).
+        let soil = match soils {
+            None => Some(base.terrain.soil),
+            Some(m) => cell_of(grid, point)
+                .and_then(|i| m.cell_soil[i])
+                .map(|k| m.soils[k as usize]),
+        };
+        let problem = ground.zip(heading).zip(soil).map(|((g, h), soil)| {
             let mut p = *base;
+            p.terrain.soil = soil;
             p.terrain.slope = g.slope.slope;
             p.operating_point.heading = h;
             p.operating_point.steer = Steer::Curvature(curvature.abs());
@@ -165,7 +183,15 @@ mod tests {
     fn a_straight_route_on_a_plane_is_straight_uphill_travel() {
         let g = plane(40, 40, 0.1);
         // South to north through the middle: straight uphill.
-        let s = samples(&g, &[[200.0, 30.0], [200.0, 370.0]], 5.0, 30.0, &base()).unwrap();
+        let s = samples(
+            &g,
+            None,
+            &[[200.0, 30.0], [200.0, 370.0]],
+            5.0,
+            30.0,
+            &base(),
+        )
+        .unwrap();
         assert_eq!(s.len(), 69);
         for x in &s {
             assert_eq!(x.curvature, 0.0);
@@ -176,7 +202,15 @@ mod tests {
             assert!(x.heading.unwrap() < 1e-9 || x.heading.unwrap() > std::f64::consts::TAU - 1e-9);
         }
         // Off the DEM: unknown.
-        let off = samples(&g, &[[200.0, 300.0], [200.0, 900.0]], 50.0, 30.0, &base()).unwrap();
+        let off = samples(
+            &g,
+            None,
+            &[[200.0, 300.0], [200.0, 900.0]],
+            50.0,
+            30.0,
+            &base(),
+        )
+        .unwrap();
         assert!(off.first().unwrap().problem.is_some());
         assert!(off.last().unwrap().problem.is_none());
     }
@@ -194,14 +228,14 @@ mod tests {
                 [cx + r * a.cos(), cy + r * a.sin()]
             })
             .collect();
-        let s = samples(&g, &pts, 10.0, 30.0, &base()).unwrap();
+        let s = samples(&g, None, &pts, 10.0, 30.0, &base()).unwrap();
         // Away from the ends the three-point curvature is the circle's to 1 %.
         for x in s.iter().filter(|x| x.distance > 20.0 && x.distance < 440.0) {
             assert!((x.curvature - 1.0 / r).abs() < 0.01 / r, "{}", x.curvature);
             assert_eq!(x.turn, Turn::Left);
         }
         let back: Vec<[f64; 2]> = pts.iter().rev().cloned().collect();
-        let s = samples(&g, &back, 10.0, 30.0, &base()).unwrap();
+        let s = samples(&g, None, &back, 10.0, 30.0, &base()).unwrap();
         assert!(
             s.iter()
                 .filter(|x| x.distance > 20.0 && x.distance < 440.0)
@@ -218,6 +252,7 @@ mod tests {
         // 0.001° of latitude north: 110.574 m.
         let s = samples(
             &g,
+            None,
             &[[10.0015, 46.0005], [10.0015, 46.0015]],
             10.0,
             30.0,

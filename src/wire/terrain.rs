@@ -87,6 +87,140 @@ pub(crate) fn soil_under_terrain(
     Ok(())
 }
 
+/// Most classes of a soil legend (uint8 classes, 0 = unknown).
+pub const MAX_SOIL_CLASSES: usize = 255;
+
+/// A map or route request's soil legend `"soil_classes": { "3": { "preset": "dry_sand" }, … }`
+/// (terrain.md §3), each class's soil validated as the request's `soil` would be (with the
+/// request's vehicle, model and motion `op`); errors name `soil_classes.<class>…`. When a
+/// legend is given, the request's `soil` must not be, and the first class's soil stands in for
+/// it in the base problem (every lattice point or sample takes its cell's).
+pub(crate) fn soil_legend(
+    root: &mut serde_json::Map<String, Value>,
+    op: &serde_json::Map<String, Value>,
+    allowed: &str,
+) -> Result<Option<Vec<(u8, crate::model::Soil)>>, WireError> {
+    let Some(legend) = root.remove("soil_classes") else {
+        return Ok(None);
+    };
+    if root.contains_key("soil") {
+        return Err(WireError::field(
+            "soil",
+            "give either one soil for the whole map or soil_classes with a soil_map, not both",
+        ));
+    }
+    let Value::Object(legend) = legend else {
+        return Err(WireError::field(
+            "soil_classes",
+            "must be an object from class number (1–255) to soil",
+        ));
+    };
+    if legend.is_empty() || legend.len() > MAX_SOIL_CLASSES {
+        return Err(WireError::field(
+            "soil_classes",
+            format!("must name 1 to {MAX_SOIL_CLASSES} classes"),
+        ));
+    }
+    let mut out = Vec::with_capacity(legend.len());
+    for (k, soil) in &legend {
+        let class = k
+            .parse::<u8>()
+            .ok()
+            .filter(|c| *c >= 1 && k == &c.to_string())
+            .ok_or_else(|| {
+                WireError::field(
+                    format!("soil_classes.{k}"),
+                    "must be a class number 1–255 (0 and no data are unknown soil)",
+                )
+            })?;
+        let mut m = serde_json::Map::new();
+        for key in ["vehicle", "model"] {
+            if let Some(v) = root.get(key) {
+                m.insert(key.into(), v.clone());
+            }
+        }
+        m.insert("terrain".into(), serde_json::json!({ "soil": soil }));
+        let p = super::setup::base_problem(m, 0.0, op.clone(), allowed).map_err(|e| {
+            e.map_fields(|f| f.replace("terrain.soil", &format!("soil_classes.{k}")))
+        })?;
+        out.push((class, p.terrain.soil));
+    }
+    if let Some(first) = legend.values().next() {
+        root.insert("soil".into(), first.clone());
+    }
+    Ok(Some(out))
+}
+
+/// The soil map of a request with a legend: the inline `"soil_map": [class per cell,
+/// row-major, north row first, null or 0 = unknown]` or the GeoTIFF `file` (decoded
+/// classes), on the DEM's grid. Without a legend neither may be given; with one, one must be.
+pub(crate) fn take_soil_map(
+    root: &mut serde_json::Map<String, Value>,
+    dem: &Grid,
+    file: Option<Grid>,
+    legend: Option<&[(u8, crate::model::Soil)]>,
+) -> Result<Option<crate::terrain::soil_map::SoilMap>, WireError> {
+    use crate::terrain::soil_map::{classes_map, soil_map};
+    let inline = root.remove("soil_map");
+    let as_wire = |e: crate::terrain::soil_map::SoilMapError| {
+        WireError::field(e.field(), {
+            let t = e.to_string();
+            t.split_once(": ").map_or(t.clone(), |(_, r)| r.to_string())
+        })
+    };
+    let Some(legend) = legend else {
+        if inline.is_some() || file.is_some() {
+            return Err(WireError::field(
+                "soil_classes",
+                "missing: a soil_map needs its legend, soil_classes",
+            ));
+        }
+        return Ok(None);
+    };
+    match (inline, file) {
+        (Some(_), Some(_)) => Err(WireError::field(
+            "soil_map",
+            "given twice: as a file and in the request; send one",
+        )),
+        (None, None) => Err(WireError::field(
+            "soil_map",
+            "missing: soil_classes needs a soil_map (a uint8 GeoTIFF part, or an array of classes)",
+        )),
+        (None, Some(g)) => soil_map(dem, &g, legend).map(Some).map_err(as_wire),
+        (Some(v), None) => {
+            let n = dem.rows * dem.cols;
+            let Value::Array(a) = v else {
+                return Err(WireError::field(
+                    "soil_map",
+                    "must be an array of class numbers, one per DEM cell (row-major, north row first)",
+                ));
+            };
+            if a.len() != n {
+                return Err(WireError::field(
+                    "soil_map",
+                    format!(
+                        "{} classes for the DEM's {} × {} = {n} cells",
+                        a.len(),
+                        dem.rows,
+                        dem.cols
+                    ),
+                ));
+            }
+            let values = a
+                .iter()
+                .enumerate()
+                .map(|(i, x)| match x {
+                    Value::Null => Ok(None),
+                    x => x.as_f64().map(Some).ok_or_else(|| {
+                        WireError::field(format!("soil_map[{i}]"), "must be a class number or null")
+                    }),
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            classes_map(&values, legend).map(Some).map_err(as_wire)
+        }
+    }
+}
+
 /// A grid error as a wire error naming its field.
 pub fn grid_error(e: GridError) -> WireError {
     let field = match &e {

@@ -7,18 +7,20 @@ use serde_json::{Map, Value, json};
 
 use super::error::WireError;
 use super::setup::{base_problem, object, rename};
-use super::terrain::{soil_under_terrain, take_dem};
+use super::terrain::{soil_legend, soil_under_terrain, take_dem, take_soil_map};
 use crate::model::{Problem, Status};
 use crate::terrain::grid::{Grid, Units};
 use crate::terrain::lattice::Lattice;
 use crate::terrain::map::{CostKind, Layer, MapPlan, Summary};
+use crate::terrain::soil_map::SoilMap;
 
 /// Most directions of one map.
 pub const MAX_DIRECTIONS: usize = 72;
 /// Most cell-directions of a JSON answer (terrain.md §4); larger maps use the binary formats.
 pub const MAX_JSON_CELL_DIRECTIONS: usize = 1_000_000;
 
-const MAP_KEYS: &str = "vehicle, soil, model, dem, directions, motion, cost, lattice, outputs";
+const MAP_KEYS: &str = "vehicle, soil, soil_classes, soil_map, model, dem, directions, motion, \
+                        cost, lattice, outputs";
 const MOTION_KEYS: [&str; 5] = [
     "curvature_per_m",
     "articulation_deg",
@@ -45,6 +47,8 @@ pub struct MapRequest {
     pub base: Problem,
     /// The elevation grid.
     pub grid: Grid,
+    /// Soil per cell, when the request has a soil map (else `base`'s soil everywhere).
+    pub soils: Option<SoilMap>,
     /// Travel azimuths, degrees clockwise from grid north.
     pub directions_deg: Vec<f64>,
     /// The cost per feasible cell.
@@ -68,10 +72,12 @@ impl MapRequest {
 }
 
 /// Parses a map request. `dem` is the grid when it came as a file (multipart part, gRPC bytes,
-/// CLI path); the JSON then must not carry one. `max_cells` bounds cells × directions.
+/// CLI path); the JSON then must not carry one; `soil_file` likewise the soil map's classes.
+/// `max_cells` bounds cells × directions.
 pub fn parse_map_request(
     v: Value,
     dem: Option<Grid>,
+    soil_file: Option<Grid>,
     max_cells: usize,
 ) -> Result<MapRequest, WireError> {
     let mut root = object(v)?;
@@ -102,6 +108,8 @@ pub fn parse_map_request(
     let lattice = lattice(root.remove("lattice"))?;
     let outputs = outputs(root.remove("outputs"))?;
     let op = motion(root.remove("motion"))?;
+    let legend = soil_legend(&mut root, &op, MAP_KEYS).map_err(|e| rename(e, "soil", "motion"))?;
+    let soils = take_soil_map(&mut root, &grid, soil_file, legend.as_deref())?;
     soil_under_terrain(&mut root)?;
     let base = base_problem(root, 0.0, op, MAP_KEYS)
         .map_err(|e| rename(e, "soil", "motion"))
@@ -115,6 +123,7 @@ pub fn parse_map_request(
     Ok(MapRequest {
         base,
         grid,
+        soils,
         directions_deg,
         cost,
         lattice,
@@ -474,6 +483,12 @@ pub fn decode_dem(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, Wi
         .map_err(|e| WireError::field(part, e.to_string()))
 }
 
+/// A soil map file (uint8 GeoTIFF of classes) as a grid of classes; errors name `part`.
+pub fn decode_soil_map(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, WireError> {
+    crate::terrain::geotiff::decode_soil_classes(bytes, part, max_cells)
+        .map_err(|e| WireError::field(part, e.to_string()))
+}
+
 /// No data in the float32 cost GeoTIFF (terrain.md §4).
 pub const COST_NODATA: f32 = -9999.0;
 
@@ -602,14 +617,16 @@ mod tests {
     }
 
     fn field(v: Value) -> String {
-        parse_map_request(v, None, 1 << 26).unwrap_err().violations[0]
+        parse_map_request(v, None, None, 1 << 26)
+            .unwrap_err()
+            .violations[0]
             .field
             .clone()
     }
 
     #[test]
     fn defaults_and_choices() {
-        let m = parse_map_request(request(json!({})), None, 1 << 26).unwrap();
+        let m = parse_map_request(request(json!({})), None, None, 1 << 26).unwrap();
         assert_eq!(m.directions_deg.len(), 16);
         assert_eq!(m.directions_deg[1], 22.5);
         assert_eq!(m.cost, CostKind::TractionEffort);
@@ -624,6 +641,7 @@ mod tests {
                             "motion": { "articulation_deg": 20, "turn": "right" },
                             "cost": "energy_j_per_m", "outputs": ["summary"] }),
             ),
+            None,
             None,
             1 << 26,
         )
@@ -672,7 +690,7 @@ mod tests {
         let mut no_dem = request(json!({}));
         no_dem.as_object_mut().unwrap().remove("dem");
         assert_eq!(field(no_dem), "dem");
-        let e = parse_map_request(request(json!({})), None, 100).unwrap_err();
+        let e = parse_map_request(request(json!({})), None, None, 100).unwrap_err();
         assert!(e.violations[0].reason.contains("--max-map-cells"), "{e:?}");
     }
 }

@@ -6,15 +6,16 @@ use serde_json::{Map, Value, json};
 use super::error::WireError;
 use super::response::MarginsOut;
 use super::setup::{base_problem, limiting_name, object, rename};
-use super::terrain::{soil_under_terrain, take_dem};
+use super::terrain::{soil_legend, soil_under_terrain, take_dem, take_soil_map};
 use crate::model::planning::traverse::Verdict;
 use crate::model::{Problem, ShearLaw, Status, Turn};
 use crate::terrain::grid::Grid;
 use crate::terrain::path::PathError;
 use crate::terrain::route::RouteSample;
+use crate::terrain::soil_map::SoilMap;
 
-const ROUTE_KEYS: &str =
-    "vehicle, soil, model, dem, route, speed_m_per_s, sample_spacing_m, curvature_window_m";
+const ROUTE_KEYS: &str = "vehicle, soil, soil_classes, soil_map, model, dem, route, \
+                          speed_m_per_s, sample_spacing_m, curvature_window_m";
 
 /// Default curvature window, m (the terrain.md §5 example's).
 pub const DEFAULT_WINDOW_M: f64 = 30.0;
@@ -26,6 +27,8 @@ pub struct RouteRequest {
     pub base: Problem,
     /// The elevation grid.
     pub grid: Grid,
+    /// Soil per cell, when the request has a soil map (else `base`'s soil everywhere).
+    pub soils: Option<SoilMap>,
     /// Route vertices, CRS units.
     pub coordinates: Vec<[f64; 2]>,
     /// Sample spacing, m.
@@ -45,11 +48,12 @@ fn number(root: &mut Map<String, Value>, key: &str) -> Result<Option<f64>, WireE
     }
 }
 
-/// Parses a route check; `dem` is the grid when it came as a file. `max_samples` bounds the
-/// number of samples.
+/// Parses a route check; `dem` is the grid when it came as a file, `soil_file` the soil map's
+/// classes. `max_samples` bounds the number of samples.
 pub fn parse_route_request(
     v: Value,
     dem: Option<Grid>,
+    soil_file: Option<Grid>,
     max_samples: usize,
 ) -> Result<RouteRequest, WireError> {
     let mut root = object(v)?;
@@ -63,6 +67,8 @@ pub fn parse_route_request(
     if let Some(s) = root.remove("speed_m_per_s") {
         op.insert("speed_m_per_s".into(), s);
     }
+    let legend = soil_legend(&mut root, &op, ROUTE_KEYS).map_err(|e| rename(e, "soil", ""))?;
+    let soils = take_soil_map(&mut root, &grid, soil_file, legend.as_deref())?;
     soil_under_terrain(&mut root)?;
     let base = base_problem(root, 0.0, op, ROUTE_KEYS)
         .map_err(|e| rename(e, "soil", ""))
@@ -99,6 +105,7 @@ pub fn parse_route_request(
     Ok(RouteRequest {
         base,
         grid,
+        soils,
         coordinates,
         spacing,
         window,

@@ -375,9 +375,11 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
     ) -> Result<Response<Self::TerrainMapStream>, Status> {
         let deadline = self.deadline(&req);
         let max = self.svc.config.max_map_cells;
-        let (v, dem, format, rows) = terrain::map_request(req.get_ref(), max).map_err(status)?;
+        let ((v, dem, soils), format, rows) =
+            terrain::map_request(req.get_ref(), max).map_err(status)?;
         drop(req);
-        let parsed = crate::wire::terrain_map::parse_map_request(v, dem, max).map_err(status)?;
+        let parsed =
+            crate::wire::terrain_map::parse_map_request(v, dem, soils, max).map_err(status)?;
         let answer = self
             .svc
             .terrain_map(parsed, deadline)
@@ -436,11 +438,12 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         req: Request<pb::RouteCheckRequest>,
     ) -> Result<Response<pb::RouteCheckResponse>, Status> {
         let deadline = self.deadline(&req);
-        let (v, dem) =
+        let (v, dem, soils) =
             terrain::route_request(req.get_ref(), self.svc.config.max_map_cells).map_err(status)?;
         let parsed = crate::wire::terrain_route::parse_route_request(
             v,
             dem,
+            soils,
             self.svc.config.max_batch_cells,
         )
         .map_err(status)?;

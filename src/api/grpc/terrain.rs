@@ -31,23 +31,59 @@ fn numbers(xs: &[f64]) -> Value {
     Value::Array(xs.iter().map(|x| number(*x)).collect())
 }
 
-/// `vehicle`, `soil` and `model` as the top-level keys of a map or route request.
+/// A soil as its api.md JSON.
+fn soil_json(soil: &pb::Soil) -> Result<Value, WireError> {
+    let terrain = pb::Terrain {
+        slope_deg: None,
+        soil: Some(soil.clone()),
+    };
+    Ok(setup_json(&None, &Some(terrain), &None)?
+        .remove("terrain")
+        .and_then(|mut t| t.get_mut("soil").map(Value::take))
+        .unwrap_or_else(|| json!({})))
+}
+
+/// The soil map of a request: `soil_map_geotiff` decoded (errors name it), or the classes
+/// into the JSON.
+type SoilMapPb<'a> = (Option<&'a [u8]>, Option<&'a pb::SoilClasses>);
+
+/// `vehicle`, `soil` (or `soil_classes` and `soil_map`) and `model` as the top-level keys of a
+/// map or route request, and the soil map's file when it came as a GeoTIFF.
 fn setup(
     vehicle: &Option<pb::Vehicle>,
     soil: &Option<pb::Soil>,
     model: &Option<pb::Model>,
-) -> Result<Map<String, Value>, WireError> {
-    let terrain = pb::Terrain {
-        slope_deg: None,
-        soil: Some(soil.clone().unwrap_or_default()),
+    legend: &std::collections::HashMap<u32, pb::Soil>,
+    soil_map: SoilMapPb<'_>,
+    max_cells: usize,
+) -> Result<(Map<String, Value>, Option<Grid>), WireError> {
+    let mut m = setup_json(vehicle, &None, model)?;
+    m.remove("terrain");
+    if soil.is_some() || legend.is_empty() {
+        m.insert("soil".into(), soil_json(&soil.clone().unwrap_or_default())?);
+    }
+    if !legend.is_empty() {
+        let mut classes: Vec<(&u32, &pb::Soil)> = legend.iter().collect();
+        classes.sort_by_key(|(k, _)| **k);
+        let mut o = Map::new();
+        for (k, s) in classes {
+            o.insert(k.to_string(), soil_json(s)?);
+        }
+        m.insert("soil_classes".into(), Value::Object(o));
+    }
+    let file = match soil_map {
+        (Some(bytes), _) => Some(crate::wire::terrain_map::decode_soil_map(
+            bytes,
+            "soil_map_geotiff",
+            max_cells,
+        )?),
+        (None, Some(c)) => {
+            m.insert("soil_map".into(), json!(c.classes));
+            None
+        }
+        (None, None) => None,
     };
-    let mut m = setup_json(vehicle, &Some(terrain), model)?;
-    let soil = m
-        .remove("terrain")
-        .and_then(|mut t| t.get_mut("soil").map(Value::take))
-        .unwrap_or_else(|| json!({}));
-    m.insert("soil".into(), soil);
-    Ok(m)
+    Ok((m, file))
 }
 
 /// The inline grid as its api.md JSON (`NaN` elevations are no data, JSON's `null`).
@@ -94,13 +130,29 @@ fn dem(
     }
 }
 
-/// A `TerrainMapRequest` as the map request's JSON and DEM, with its format and block size.
+/// What a terrain request becomes: its JSON, the DEM and the soil map when they came as files.
+pub type TerrainParts = (Value, Option<Grid>, Option<Grid>);
+
+/// A `TerrainMapRequest` as the map request's JSON, DEM and soil map, with its format and
+/// block size.
 pub fn map_request(
     r: &pb::TerrainMapRequest,
     max_cells: usize,
-) -> Result<(Value, Option<Grid>, MapFormat, Option<usize>), WireError> {
-    use pb::terrain_map_request::Dem;
-    let mut m = setup(&r.vehicle, &r.soil, &r.model)?;
+) -> Result<(TerrainParts, MapFormat, Option<usize>), WireError> {
+    use pb::terrain_map_request::{Dem, SoilMap};
+    let soil_map = match &r.soil_map {
+        Some(SoilMap::SoilMapGeotiff(b)) => (Some(b.as_slice()), None),
+        Some(SoilMap::SoilMapClasses(c)) => (None, Some(c)),
+        None => (None, None),
+    };
+    let (mut m, soil_file) = setup(
+        &r.vehicle,
+        &r.soil,
+        &r.model,
+        &r.soil_classes,
+        soil_map,
+        max_cells,
+    )?;
     let (geotiff, grid) = match &r.dem {
         Some(Dem::DemGeotiff(b)) => (Some(b.as_slice()), None),
         Some(Dem::DemGrid(g)) => (None, Some(g)),
@@ -190,7 +242,7 @@ pub fn map_request(
     };
     // Only what a JSON answer would carry anyway: the row blocks hold every layer.
     m.insert("outputs".into(), json!(["summary", "layers", "geometry"]));
-    Ok((Value::Object(m), grid, format, rows))
+    Ok(((Value::Object(m), grid, soil_file), format, rows))
 }
 
 fn format_pb(f: MapFormat) -> pb::MapFormat {
@@ -352,13 +404,25 @@ pub fn map_footer(a: &MapAnswer) -> pb::TerrainMapChunk {
     }
 }
 
-/// A `RouteCheckRequest` as the route request's JSON and DEM.
+/// A `RouteCheckRequest` as the route request's JSON, DEM and soil map.
 pub fn route_request(
     r: &pb::RouteCheckRequest,
     max_cells: usize,
-) -> Result<(Value, Option<Grid>), WireError> {
-    use pb::route_check_request::Dem;
-    let mut m = setup(&r.vehicle, &r.soil, &r.model)?;
+) -> Result<TerrainParts, WireError> {
+    use pb::route_check_request::{Dem, SoilMap};
+    let soil_map = match &r.soil_map {
+        Some(SoilMap::SoilMapGeotiff(b)) => (Some(b.as_slice()), None),
+        Some(SoilMap::SoilMapClasses(c)) => (None, Some(c)),
+        None => (None, None),
+    };
+    let (mut m, soil_file) = setup(
+        &r.vehicle,
+        &r.soil,
+        &r.model,
+        &r.soil_classes,
+        soil_map,
+        max_cells,
+    )?;
     let (geotiff, grid) = match &r.dem {
         Some(Dem::DemGeotiff(b)) => (Some(b.as_slice()), None),
         Some(Dem::DemGrid(g)) => (None, Some(g)),
@@ -389,7 +453,7 @@ pub fn route_request(
             m.insert(k.into(), number(x));
         }
     }
-    Ok((Value::Object(m), grid))
+    Ok((Value::Object(m), grid, soil_file))
 }
 
 fn f(p: &Value, k: &str) -> Option<f64> {
