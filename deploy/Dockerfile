@@ -1,6 +1,6 @@
 # Multi-stage build: Rust builder, then a small non-root runtime.
 # Build from the repository root:  docker build -f deploy/Dockerfile -t slopesteer .
-FROM rust:1.95-slim-bookworm AS builder
+FROM docker.io/library/rust:1.95-slim-bookworm AS builder
 WORKDIR /src
 # Dependencies first, for layer caching.
 COPY Cargo.toml Cargo.lock build.rs ./
@@ -8,10 +8,13 @@ COPY proto ./proto
 COPY src ./src
 COPY benches ./benches
 COPY examples ./examples
-# The service only: without the `loadtest` feature (the load generator is a development tool).
+# The service only: without the `loadtest` feature (the load generator is a development tool),
+# and without debug info, symbols stripped (the repository's release profile keeps line tables
+# for profiling; the image needs none).
+ENV CARGO_PROFILE_RELEASE_DEBUG=0 CARGO_PROFILE_RELEASE_STRIP=symbols
 RUN cargo build --release --locked --no-default-features --bin slopesteer
 
-FROM debian:bookworm-slim AS runtime
+FROM docker.io/library/debian:bookworm-slim AS runtime
 RUN apt-get update && apt-get install -y --no-install-recommends curl ca-certificates \
     && rm -rf /var/lib/apt/lists/* \
     && useradd --system --uid 10001 --no-create-home slopesteer

@@ -55,7 +55,12 @@ pub struct ServeConfig {
     /// Default per-request deadline for HTTP (gRPC honours `grpc-timeout`), ms.
     #[arg(long, env = "SLOPESTEER_REQUEST_TIMEOUT_MS", default_value_t = 10_000)]
     pub request_timeout_ms: u64,
-    /// Time allowed for in-flight requests after SIGTERM/SIGINT, ms.
+    /// After SIGTERM/SIGINT: how long readiness answers 503 (and gRPC health NOT_SERVING)
+    /// while requests are still served, so that load balancers stop sending new ones before
+    /// the listener closes, ms; 0 closes at once (local runs).
+    #[arg(long, env = "SLOPESTEER_DRAIN_GRACE_MS", default_value_t = 5_000)]
+    pub drain_grace_ms: u64,
+    /// Time allowed for in-flight requests once the listeners have closed, ms.
     #[arg(long, env = "SLOPESTEER_DRAIN_TIMEOUT_MS", default_value_t = 20_000)]
     pub drain_timeout_ms: u64,
     /// Work budget: batch cells (× (samples + 1) under uncertain soil) in flight at once across
@@ -162,6 +167,7 @@ impl ServeConfig {
             max_map_cells: 67_108_864,
             max_map_body_bytes: 64 << 20,
             request_timeout_ms: 10_000,
+            drain_grace_ms: 0,
             drain_timeout_ms: 20_000,
             memory_target_mib: None,
             api_keys: None,

@@ -477,6 +477,103 @@ async fn shutdown_lets_in_flight_requests_finish() {
         .expect("stops after draining");
 }
 
+/// The drain a load balancer sees (issue 14): after SIGTERM (`shutdown`), for the grace period
+/// `/readyz` answers 503 and gRPC health NOT_SERVING while new requests on new connections are
+/// still answered; after it the listener refuses connections; a stream in flight throughout
+/// finishes with every point.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_drain_grace_period_keeps_serving_while_not_ready() {
+    let grace = Duration::from_millis(1500);
+    let s = spawn(|c| {
+        c.drain_grace_ms = grace.as_millis() as u64;
+        c.drain_timeout_ms = 20_000;
+    })
+    .await;
+    let addr = s.addr;
+    let mut body = slow_sweep();
+    body["sweep"]["step"] = json!(0.2);
+    let points = (359.0f64 / 0.2 + 1e-9).floor() as usize + 1;
+    let u = url(&s, "/v1/sweep");
+    let inflight = tokio::spawn(async move {
+        let r = reqwest::Client::new()
+            .post(u)
+            .json(&body)
+            .send()
+            .await
+            .unwrap();
+        let status = r.status();
+        let v: Value = r.json().await.unwrap();
+        (status, v["points"].as_array().map_or(0, |a| a.len()))
+    });
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let started = std::time::Instant::now();
+    s.shutdown();
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    // Fresh clients: new connections, as a load balancer's would be.
+    let fresh = || {
+        reqwest::Client::builder()
+            .pool_max_idle_per_host(0)
+            .build()
+            .unwrap()
+    };
+    let r = fresh()
+        .get(format!("http://{addr}/readyz"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 503, "not ready during the grace period");
+    let mut health = tonic_health::pb::health_client::HealthClient::new(
+        tonic::transport::Channel::from_shared(format!("http://{addr}"))
+            .unwrap()
+            .connect()
+            .await
+            .unwrap(),
+    );
+    let st = health
+        .check(tonic_health::pb::HealthCheckRequest {
+            service: String::new(),
+        })
+        .await
+        .unwrap()
+        .into_inner()
+        .status;
+    assert_eq!(
+        st,
+        tonic_health::pb::health_check_response::ServingStatus::NotServing as i32
+    );
+    let r = fresh()
+        .post(format!("http://{addr}/v1/solve"))
+        .json(&request(12.0, 30.0))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200, "still serving during the grace period");
+    assert!(
+        started.elapsed() < grace,
+        "the checks above ran inside the grace period"
+    );
+    // After the grace period: no new connections.
+    tokio::time::sleep(grace + Duration::from_millis(300) - started.elapsed().min(grace)).await;
+    let refused = fresh()
+        .get(format!("http://{addr}/readyz"))
+        .timeout(Duration::from_secs(2))
+        .send()
+        .await;
+    assert!(
+        refused.is_err(),
+        "the listener is closed after the grace period: {refused:?}"
+    );
+    let (status, n) = inflight.await.unwrap();
+    assert_eq!(
+        (status.as_u16(), n),
+        (200, points),
+        "the stream in flight finished"
+    );
+    tokio::time::timeout(Duration::from_secs(30), s.stopped())
+        .await
+        .expect("stops after draining");
+}
+
 /// grpc-web over HTTP/1.1 (what a browser sends): a length-prefixed protobuf frame in, the
 /// answer frame and a trailer frame with `grpc-status: 0` out, with CORS headers exposed.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -501,12 +598,21 @@ async fn grpc_web_over_http1() {
         .unwrap();
     assert_eq!(r.status(), 200);
     assert_eq!(r.headers()["access-control-allow-origin"], "*");
-    assert!(
-        r.headers()["access-control-expose-headers"]
-            .to_str()
-            .unwrap()
-            .contains("grpc-status")
-    );
+    let exposed = r.headers()["access-control-expose-headers"]
+        .to_str()
+        .unwrap()
+        .to_string();
+    for h in [
+        "grpc-status",
+        "grpc-message",
+        "grpc-status-details-bin",
+        "retry-after",
+    ] {
+        assert!(
+            exposed.split(',').any(|e| e.trim() == h),
+            "{h} exposed: {exposed}"
+        );
+    }
     let body = r.bytes().await.unwrap();
     assert_eq!(body[0], 0, "first a data frame");
     let len = u32::from_be_bytes(body[1..5].try_into().unwrap()) as usize;
@@ -519,6 +625,26 @@ async fn grpc_web_over_http1() {
         text.contains("grpc-status:0") || text.contains("grpc-status: 0"),
         "{text}"
     );
+}
+
+/// A browser's CORS preflight for grpc-web is answered with a max age, so that it is not
+/// repeated before every call.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cors_preflights_may_be_cached() {
+    let s = spawn(|_| {}).await;
+    let r = reqwest::Client::new()
+        .request(
+            reqwest::Method::OPTIONS,
+            url(&s, "/slopesteer.v1.Slopesteer/Solve"),
+        )
+        .header("origin", "http://example.test")
+        .header("access-control-request-method", "POST")
+        .header("access-control-request-headers", "content-type,x-grpc-web")
+        .send()
+        .await
+        .unwrap();
+    assert!(r.status().is_success(), "{}", r.status());
+    assert_eq!(r.headers()["access-control-max-age"], "600");
 }
 
 /// Issue 9 item 5: the same request gives the same bytes whatever was asked before. Sweeps

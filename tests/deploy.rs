@@ -80,10 +80,79 @@ async fn manifests_match_the_server() {
         ann["prometheus.io/port"].as_str(),
         Some(&*ops_port.to_string())
     );
+    // Shutdown budget: preStop sleep + readiness grace + drain fit the termination grace
+    // period, and the readiness probe notices the 503 within the grace period.
     let grace = d["spec"]["template"]["spec"]["terminationGracePeriodSeconds"]
         .as_u64()
         .unwrap();
-    assert!(grace * 1000 > ServeConfig::default_for_tests().drain_timeout_ms);
+    let ms = |name: &str| -> u64 {
+        env(name)
+            .unwrap_or_else(|| panic!("{name} set"))
+            .parse()
+            .unwrap()
+    };
+    let (drain_grace, drain) = (
+        ms("SLOPESTEER_DRAIN_GRACE_MS"),
+        ms("SLOPESTEER_DRAIN_TIMEOUT_MS"),
+    );
+    let pre_stop = c["lifecycle"]["preStop"]["sleep"]["seconds"]
+        .as_u64()
+        .expect("a preStop sleep");
+    assert!(
+        grace * 1000 > pre_stop * 1000 + drain_grace + drain,
+        "terminationGracePeriodSeconds {grace} s covers preStop {pre_stop} s + grace {drain_grace} ms + drain {drain} ms"
+    );
+    let ready = &c["readinessProbe"];
+    let notices =
+        ready["periodSeconds"].as_u64().unwrap() * ready["failureThreshold"].as_u64().unwrap();
+    assert!(
+        notices * 1000 <= drain_grace,
+        "readiness fails within the grace period"
+    );
+    assert!(drain_grace > 0 && ServeConfig::default_for_tests().drain_grace_ms == 0);
+
+    // Hardened pod and container (issue 14).
+    let pod = &d["spec"]["template"]["spec"];
+    let psc = &pod["securityContext"];
+    assert_eq!(psc["runAsNonRoot"].as_bool(), Some(true));
+    assert!(psc["runAsUser"].as_u64().unwrap() > 0);
+    assert_eq!(psc["seccompProfile"]["type"], "RuntimeDefault");
+    let csc = &c["securityContext"];
+    assert_eq!(csc["allowPrivilegeEscalation"].as_bool(), Some(false));
+    assert_eq!(csc["readOnlyRootFilesystem"].as_bool(), Some(true));
+    assert_eq!(csc["capabilities"]["drop"][0], "ALL");
+    let spread = pod["topologySpreadConstraints"]
+        .as_sequence()
+        .expect("topology spread");
+    let keys: Vec<&str> = spread
+        .iter()
+        .map(|t| t["topologyKey"].as_str().unwrap())
+        .collect();
+    assert!(
+        keys.contains(&"kubernetes.io/hostname") && keys.contains(&"topology.kubernetes.io/zone")
+    );
+    for t in spread {
+        assert_eq!(
+            t["labelSelector"]["matchLabels"],
+            d["spec"]["selector"]["matchLabels"]
+        );
+    }
+    // A fully qualified, pinned image: registry host, repository, a tag that is not latest.
+    let image = c["image"].as_str().unwrap();
+    let (repo, tag) = image.rsplit_once(':').expect("a tag");
+    assert!(
+        repo.split('/').next().unwrap().contains('.'),
+        "registry host in {image}"
+    );
+    assert!(tag != "latest" && !tag.is_empty(), "{image}");
+    // The gRPC Service is headless (clients balance over the pods), on the API port.
+    let g = yaml("k8s/service-grpc.yaml");
+    assert_eq!(g["spec"]["clusterIP"], "None");
+    assert_eq!(g["spec"]["selector"], d["spec"]["selector"]["matchLabels"]);
+    assert_eq!(
+        g["spec"]["ports"][0]["targetPort"].as_u64(),
+        Some(port_named(c, "https"))
+    );
     let svc = yaml("k8s/service.yaml");
     let svc_ports = svc["spec"]["ports"].as_sequence().unwrap();
     assert_eq!(svc_ports.len(), 1, "the ops port is not exposed");
@@ -109,6 +178,12 @@ async fn manifests_match_the_server() {
     let dockerfile =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/deploy/Dockerfile")).unwrap();
     assert!(dockerfile.contains("USER 10001") && dockerfile.contains("HEALTHCHECK"));
+    // Base images by fully qualified names (podman refuses short names); a stripped binary.
+    for line in dockerfile.lines().filter(|l| l.starts_with("FROM ")) {
+        let image = line.split_whitespace().nth(1).unwrap();
+        assert!(image.starts_with("docker.io/library/"), "{line}");
+    }
+    assert!(dockerfile.contains("CARGO_PROFILE_RELEASE_STRIP=symbols"));
     assert!(dockerfile.contains(&format!("EXPOSE {port} {ops_port}")));
     assert!(dockerfile.contains(&format!("curl -fsS http://127.0.0.1:{ops_port}/healthz")));
 

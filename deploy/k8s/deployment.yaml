@@ -16,18 +16,46 @@ spec:
         prometheus.io/port: "9090"
         prometheus.io/path: /metrics
     spec:
-      terminationGracePeriodSeconds: 30   # > SLOPESTEER_DRAIN_TIMEOUT_MS (20 s)
+      # Shutdown: preStop sleeps 2 s (endpoint removal reaches every kube-proxy), SIGTERM starts
+      # the grace period (SLOPESTEER_DRAIN_GRACE_MS, 5 s: /readyz 503, still serving), then the
+      # listener closes and in-flight work has SLOPESTEER_DRAIN_TIMEOUT_MS (20 s). 2 + 5 + 20 s
+      # plus a margin: 35 s.
+      terminationGracePeriodSeconds: 35
       securityContext:
         runAsNonRoot: true
         runAsUser: 10001
+        runAsGroup: 10001
+        seccompProfile: { type: RuntimeDefault }
+      # Spread the replicas over nodes and zones so that one node or zone going down leaves
+      # capacity.
+      topologySpreadConstraints:
+        - maxSkew: 1
+          topologyKey: kubernetes.io/hostname
+          whenUnsatisfiable: ScheduleAnyway
+          labelSelector: { matchLabels: { app: slopesteer } }
+        - maxSkew: 1
+          topologyKey: topology.kubernetes.io/zone
+          whenUnsatisfiable: ScheduleAnyway
+          labelSelector: { matchLabels: { app: slopesteer } }
       containers:
         - name: slopesteer
-          image: slopesteer:latest
+          # Fully qualified and pinned: push the image built by deploy/Dockerfile to your
+          # registry under this name (or change it to yours).
+          image: registry.example.org/slopesteer/slopesteer:0.1.0
+          imagePullPolicy: IfNotPresent
           args: ["serve"]
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities: { drop: ["ALL"] }
+          lifecycle:
+            preStop:
+              sleep: { seconds: 2 }
           env:
             - { name: SLOPESTEER_LISTEN, value: "0.0.0.0:8080" }
             - { name: SLOPESTEER_LOG_FORMAT, value: "json" }
             - { name: SLOPESTEER_WORKERS, value: "2" }
+            - { name: SLOPESTEER_DRAIN_GRACE_MS, value: "5000" }
             - { name: SLOPESTEER_DRAIN_TIMEOUT_MS, value: "20000" }
             # Open by default only on loopback: here every request needs an API key from the
             # Secret below (secret.example.yaml), except health. Browsers may call only from the
@@ -50,6 +78,9 @@ spec:
           volumeMounts:
             - { name: api-keys, mountPath: /etc/slopesteer/keys, readOnly: true }
             - { name: tls, mountPath: /etc/slopesteer/tls, readOnly: true }
+            # The root file system is read-only; the service writes nothing, /tmp is for
+            # whatever a library may want.
+            - { name: tmp, mountPath: /tmp }
           ports:
             - { name: https, containerPort: 8080, protocol: TCP }
             - { name: ops, containerPort: 9090, protocol: TCP }
@@ -58,9 +89,10 @@ spec:
           resources:
             requests: { cpu: "1", memory: "256Mi" }
             limits: { cpu: "2", memory: "512Mi" }
+          # Fails within 2 × 2 s of SIGTERM: inside the 5 s grace period, while still serving.
           readinessProbe:
             httpGet: { path: /readyz, port: 9090 }
-            periodSeconds: 5
+            periodSeconds: 2
             failureThreshold: 2
           livenessProbe:
             httpGet: { path: /healthz, port: 9090 }
@@ -71,6 +103,8 @@ spec:
             periodSeconds: 2
             failureThreshold: 15
       volumes:
+        - name: tmp
+          emptyDir: { medium: Memory, sizeLimit: 16Mi }
         - name: api-keys
           secret: { secretName: slopesteer-api-keys }
         - name: tls

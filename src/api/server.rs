@@ -132,10 +132,17 @@ fn cors_layer(origins: &str) -> CorsLayer {
     let expose = [
         HeaderName::from_static("grpc-status"),
         HeaderName::from_static("grpc-message"),
+        HeaderName::from_static("grpc-status-details-bin"),
+        HeaderName::from_static("retry-after"),
         HeaderName::from_static("x-cache"),
+        HeaderName::from_static("x-request-id"),
     ];
+    // Browsers may keep a preflight's answer this long instead of asking before every call.
+    let max_age = Duration::from_secs(600);
     if origins.trim() == "*" {
-        return CorsLayer::permissive().expose_headers(expose);
+        return CorsLayer::permissive()
+            .expose_headers(expose)
+            .max_age(max_age);
     }
     let list: Vec<axum::http::HeaderValue> = origins
         .split(',')
@@ -148,6 +155,7 @@ fn cors_layer(origins: &str) -> CorsLayer {
         .allow_methods(AllowMethods::mirror_request())
         .allow_headers(AllowHeaders::mirror_request())
         .expose_headers(expose)
+        .max_age(max_age)
 }
 
 /// A running server.
@@ -166,8 +174,9 @@ pub struct Running {
 }
 
 impl Running {
-    /// Starts draining: readiness and gRPC health go NOT_SERVING, listeners stop accepting,
-    /// in-flight requests and streams finish within the drain deadline.
+    /// Starts draining: readiness and gRPC health go NOT_SERVING at once while requests are
+    /// still served for the grace period (`--drain-grace-ms`), then the listeners stop
+    /// accepting, and in-flight requests and streams finish within the drain deadline.
     pub fn shutdown(&self) {
         let _ = self.stop.send(true);
     }
@@ -182,6 +191,7 @@ impl Running {
 pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
     crate::metrics::handle();
     let drain = Duration::from_millis(config.drain_timeout_ms);
+    let grace = Duration::from_millis(config.drain_grace_ms);
     let listener = TcpListener::bind(config.listen).await?;
     let addr = listener.local_addr()?;
     let grpc_listener = match config.grpc_listen {
@@ -221,19 +231,22 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
         None => tracing::info!("no RSS target (no container memory limit, none set)"),
     }
     let router = app(svc.clone(), grpc.clone(), keys.clone());
+    // `stop`: draining begins (readiness 503); `close`: the grace period is over and the
+    // listeners stop accepting.
     let (stop, stop_rx) = watch::channel(false);
+    let (close, closed) = watch::channel(false);
     let wait = |mut rx: watch::Receiver<bool>| async move {
         let _ = rx.wait_for(|s| *s).await;
     };
     let limits = svc.config.conn_limits();
-    let main = super::listener::serve(listener, router, limits, tls.clone(), wait(stop_rx.clone()));
+    let main = super::listener::serve(listener, router, limits, tls.clone(), wait(closed.clone()));
     let second = grpc_listener.map(|l| {
         let r = Router::new()
             .merge(grpc.prepare().into_axum_router())
             .fallback(fallback)
             .layer(middleware::from_fn_with_state(keys.clone(), require_key))
             .layer(middleware::from_fn(http::observe));
-        super::listener::serve(l, r, limits, tls.clone(), wait(stop_rx.clone()))
+        super::listener::serve(l, r, limits, tls.clone(), wait(closed.clone()))
     });
     // Probes and scrapes: plain text, no keys, not counted as requests.
     let ops = ops_listener.map(|l| {
@@ -244,7 +257,7 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
                     .into_axum_router(),
             )
             .fallback(fallback);
-        super::listener::serve(l, r, limits, None, wait(stop_rx.clone()))
+        super::listener::serve(l, r, limits, None, wait(closed.clone()))
     });
     let reload = tls.clone().map(|t| {
         tokio::spawn(async move {
@@ -276,7 +289,7 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
     });
     let svc2 = svc.clone();
     let svc3 = svc.clone();
-    let mut on_stop = stop_rx.clone();
+    let mut on_stop = stop_rx;
     let done = tokio::spawn(async move {
         let drainer = async {
             let _ = on_stop.wait_for(|s| *s).await;
@@ -285,7 +298,16 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
                 .set_service_status("", ServingStatus::NotServing)
                 .await;
             reporter.set_not_serving::<SlopesteerServer<Grpc>>().await;
-            tracing::info!("draining");
+            if !grace.is_zero() {
+                // Load balancers see readiness 503 and stop sending; what still comes is served.
+                tracing::info!(
+                    grace_ms = grace.as_millis() as u64,
+                    "draining: not ready, still serving"
+                );
+                tokio::time::sleep(grace).await;
+            }
+            let _ = close.send(true);
+            tracing::info!("draining: listeners closed");
         };
         let serve = async {
             let second = async {
