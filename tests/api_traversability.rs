@@ -46,6 +46,7 @@ fn pb_setup() -> pb::TraversabilityRequest {
         model: r.model,
         cells: Vec::new(),
         soil_uncertainty: None,
+        invalid_cells: 0,
     }
 }
 
@@ -440,4 +441,195 @@ async fn batch_limits_and_bad_cells_are_clear_errors() {
     .await
     .unwrap();
     assert_eq!(e["violations"][0]["field"], "quantity");
+}
+
+/// `"invalid_cells": "report"` (issue 14): a batch with invalid cells answers every cell in
+/// order, each invalid one `{ status: invalid, violations }` naming its own field and the valid
+/// ones exactly as a batch of the valid cells alone answers them (indices and warm-start cells
+/// in the request's numbering); NDJSON, gRPC unary and the gRPC stream say the same; the default
+/// (`reject`) stays a 400 naming the first bad cell; an unknown mode is a 400 naming
+/// `invalid_cells`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn invalid_cells_are_reported_and_the_rest_solved() {
+    let s = spawn(|_| {}).await;
+    let mut cells = cells();
+    let valid = cells.clone();
+    // Invalid: slope 75° at 1, no steer input at 4, an unknown field at the very end.
+    cells.insert(
+        1,
+        json!({ "slope_deg": 75, "heading_deg": 0, "articulation_deg": 20 }),
+    );
+    cells.insert(4, json!({ "slope_deg": 5, "heading_deg": 0 }));
+    cells.push(json!({ "slope_deg": 5, "heading_deg": 0, "articulation_deg": 20, "speed": 1 }));
+    let bad = [
+        (1, "cells[1].slope_deg"),
+        (4, "cells[4]"),
+        (cells.len() - 1, "cells[20].speed"),
+    ];
+    assert_eq!(cells.len(), 21);
+    let reject = post(
+        &s,
+        "/v1/traversability",
+        &with(setup(), "cells", json!(cells)),
+    )
+    .await;
+    assert_eq!(reject.status(), 400);
+    let e: Value = reject.json().await.unwrap();
+    assert_eq!(e["violations"][0]["field"], "cells[1].slope_deg");
+    let r = post(
+        &s,
+        "/v1/traversability",
+        &with(
+            with(setup(), "cells", json!(cells)),
+            "invalid_cells",
+            json!("bogus"),
+        ),
+    )
+    .await;
+    assert_eq!(r.status(), 400);
+    let e: Value = r.json().await.unwrap();
+    assert_eq!(e["violations"][0]["field"], "invalid_cells");
+
+    let report = with(
+        with(setup(), "cells", json!(cells)),
+        "invalid_cells",
+        json!("report"),
+    );
+    let r = post(&s, "/v1/traversability", &report).await;
+    assert_eq!(r.status(), 200);
+    let got: Value = r.json().await.unwrap();
+    let got = got["cells"].as_array().unwrap().clone();
+    let alone: Value = post(
+        &s,
+        "/v1/traversability",
+        &with(setup(), "cells", json!(valid)),
+    )
+    .await
+    .json()
+    .await
+    .unwrap();
+    let alone = alone["cells"].as_array().unwrap();
+    assert_eq!(got.len(), cells.len());
+    let mut k = 0;
+    for (i, c) in got.iter().enumerate() {
+        assert_eq!(c["index"], i);
+        if let Some((_, field)) = bad.iter().find(|(j, _)| *j == i) {
+            assert_eq!(c["status"], "invalid", "cell {i}");
+            assert_eq!(c["feasible"], false);
+            assert_eq!(c["violations"][0]["field"], *field, "cell {i}");
+            assert!(c["violations"][0]["reason"].as_str().unwrap().len() > 3);
+            continue;
+        }
+        // The valid cell's answer, renumbered.
+        let mut want = alone[k].clone();
+        want["index"] = json!(i);
+        assert_eq!(c, &want, "cell {i} (valid cell {k})");
+        k += 1;
+    }
+    assert_eq!(k, valid.len());
+
+    // NDJSON: the same lines.
+    let text = reqwest::Client::new()
+        .post(url(&s, "/v1/traversability"))
+        .header("accept", "application/x-ndjson")
+        .json(&report)
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    let lines: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines, got);
+
+    // gRPC: unary and the stream (cells over three messages).
+    let mut c = grpc(&s).await;
+    let pb_cells: Vec<pb::Cell> = cells
+        .iter()
+        .map(|c| {
+            let mut p = pb_cell(c);
+            if c.get("speed").is_some() {
+                p.speed_m_per_s = Some(50.0); // the gRPC form of a bad cell: out of range
+            }
+            p
+        })
+        .collect();
+    let mut req = pb_setup();
+    req.invalid_cells = pb::InvalidCells::Report as i32;
+    req.cells = pb_cells.clone();
+    let unary = c
+        .traversability(req.clone())
+        .await
+        .unwrap()
+        .into_inner()
+        .cells;
+    assert_eq!(unary.len(), cells.len());
+    for (i, v) in unary.iter().enumerate() {
+        assert_eq!(v.index as usize, i);
+        assert_eq!(v.status, got[i]["status"].as_str().unwrap(), "cell {i}");
+        match bad.iter().find(|(j, _)| *j == i) {
+            Some((j, field)) if *j != cells.len() - 1 => assert_eq!(v.violations[0].field, *field),
+            Some(_) => assert_eq!(v.violations[0].field, "cells[20].speed_m_per_s"),
+            None => {
+                assert!(v.violations.is_empty());
+                assert_eq!(
+                    v.traction_effort,
+                    got[i]["traction_effort"].as_f64(),
+                    "cell {i}"
+                );
+            }
+        }
+    }
+    let mut first = pb_setup();
+    first.invalid_cells = pb::InvalidCells::Report as i32;
+    first.cells = pb_cells[..3].to_vec();
+    let msgs = vec![
+        first,
+        pb::TraversabilityRequest {
+            cells: pb_cells[3..11].to_vec(),
+            ..Default::default()
+        },
+        pb::TraversabilityRequest {
+            cells: pb_cells[11..].to_vec(),
+            ..Default::default()
+        },
+    ];
+    let mut stream = c
+        .traversability_stream(tokio_stream::iter(msgs))
+        .await
+        .unwrap()
+        .into_inner();
+    let mut streamed = Vec::new();
+    for _ in 0..1000 {
+        match stream.message().await.unwrap() {
+            Some(v) => streamed.push(v),
+            None => break,
+        }
+    }
+    assert_eq!(streamed, unary);
+
+    // Every cell invalid: every cell reported.
+    let all_bad = vec![json!({ "slope_deg": 80, "heading_deg": 0, "articulation_deg": 20 }); 3];
+    let r = post(
+        &s,
+        "/v1/traversability",
+        &with(
+            with(setup(), "cells", json!(all_bad)),
+            "invalid_cells",
+            json!("report"),
+        ),
+    )
+    .await;
+    assert_eq!(r.status(), 200);
+    let v: Value = r.json().await.unwrap();
+    let statuses: Vec<&str> = v["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["status"].as_str().unwrap())
+        .collect();
+    assert_eq!(statuses, ["invalid"; 3]);
 }

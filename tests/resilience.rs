@@ -472,6 +472,7 @@ fn slopesteer_setup() -> slopesteer::pb::TraversabilityRequest {
         model: r.model,
         cells: Vec::new(),
         soil_uncertainty: None,
+        invalid_cells: 0,
     }
 }
 

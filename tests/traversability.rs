@@ -27,7 +27,7 @@ fn request(vehicle: Value, soil: Value, cells: Value) -> Vec<u8> {
 /// Verdicts of a request, through the same parse as HTTP, gRPC and the CLI.
 fn verdicts_of(body: &[u8]) -> Vec<Verdict> {
     let parsed = parse_traversability_request(body, DEFAULT_MAX_CELLS).expect("valid request");
-    verdicts(&parsed.cells, &SolveOptions::default(), true)
+    verdicts(&parsed.problems(), &SolveOptions::default(), true)
         .into_iter()
         .map(|v| v.expect("valid cell"))
         .collect()
@@ -186,7 +186,7 @@ fn a_starved_solver_reports_no_convergence_as_the_limiting_factor() {
         continuation: false,
         ..SolveOptions::default()
     };
-    let v = verdicts(&parsed.cells, &opts, false)
+    let v = verdicts(&parsed.problems(), &opts, false)
         .remove(0)
         .expect("valid");
     assert_eq!(v.limiting_factor, Some(Status::NoConvergence));
@@ -206,7 +206,7 @@ fn batch_verdicts_equal_single_solves() {
     let body = request(bv206(), sand(), Value::Array(cells));
     let parsed = parse_traversability_request(&body, DEFAULT_MAX_CELLS).expect("valid");
     let batch = verdicts_of(&body);
-    for (p, v) in parsed.cells.iter().zip(&batch) {
+    for (p, v) in parsed.problems().iter().zip(&batch) {
         assert_eq!(v, &Verdict::of(p, &solve(p).expect("valid")));
     }
 }
@@ -332,8 +332,9 @@ fn uncertain(cells: Value, parameters: Value, samples: usize, method: &str) -> V
 
 fn probabilities_of(body: &[u8]) -> Vec<uncertain::CellProbability> {
     let parsed = parse_traversability_request(body, DEFAULT_MAX_CELLS).expect("valid");
+    let problems = parsed.problems();
     let u = parsed.setup.uncertainty.expect("uncertain");
-    uncertain::probabilities(&parsed.cells, &u, &SolveOptions::default(), true).expect("valid")
+    uncertain::probabilities(&problems, &u, &SolveOptions::default(), true).expect("valid")
 }
 
 #[test]

@@ -272,7 +272,7 @@ fn accepts(headers: &HeaderMap, media: &str) -> bool {
 }
 
 #[utoipa::path(post, path = "/v1/traversability", tag = "traversability",
-    request_body(content = Object, description = "{ vehicle, terrain: { soil }, model, cells: [...], soil_uncertainty? } (api.md)", content_type = "application/json"),
+    request_body(content = Object, description = "{ vehicle, terrain: { soil }, model, cells: [...], soil_uncertainty?, invalid_cells?: reject | report } (api.md; with report an invalid cell is answered { status: invalid, violations } and the rest are solved)", content_type = "application/json"),
     responses((status = 200, description = "{ cells: [...] } in request order, or NDJSON lines (one cell each) with Accept: application/x-ndjson", body = Object),
               (status = 400, description = "invalid input", body = Object), (status = 413, description = "body too large", body = Object),
               (status = 503, description = "overloaded"), (status = 504, description = "deadline exceeded")))]
@@ -301,9 +301,8 @@ async fn traversability(
             .await?;
         return Ok(Json(TraversabilityResponse { cells }).into_response());
     }
-    let stream = svc.batch_stream(parsed.cells, parsed.setup.uncertainty, 0, permit);
-    let lines = stream
-        .map(|r| r.and_then(|(first, chunk)| ndjson_lines(super::chunk_cells(first, &chunk))));
+    let stream = svc.batch_cells(parsed.cells, parsed.setup.uncertainty, 0, permit);
+    let lines = stream.map(|r| r.and_then(ndjson_lines));
     Ok(ndjson_response(crate::service::until(lines, deadline)))
 }
 

@@ -454,6 +454,7 @@ impl Clients {
                         })
                         .collect(),
                     soil_uncertainty: None,
+                    invalid_cells: 0,
                 };
                 match SlopesteerClient::new(self.channel(k))
                     .traversability(req)

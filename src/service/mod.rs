@@ -27,7 +27,7 @@ use crate::model::planning::traverse::{CELL_CHUNK, ColdSolve, Verdict, cold_solv
 use crate::model::planning::uncertain::{CellProbability, SoilUncertainty};
 use crate::model::solver::cancel::Cancel;
 use crate::model::{self, Problem, Solution, SolveOptions};
-use crate::wire::batch::CellOut;
+use crate::wire::batch::{CellInput, CellOut};
 use crate::wire::envelope::Quantity;
 use crate::wire::sweep::SweepPoint;
 use crate::wire::{ErrorKind, WireError};
@@ -343,22 +343,79 @@ impl Service {
     /// transports; [`Service::batch_stream`] is the streamed one).
     pub async fn batch_all(
         self: &Arc<Self>,
-        cells: Vec<Problem>,
+        cells: Vec<CellInput>,
         uncertainty: Option<SoilUncertainty>,
         permit: WorkPermit,
         deadline: Duration,
     ) -> Result<Vec<CellOut>, WireError> {
-        let stream = self.batch_stream(cells, uncertainty, 0, permit);
+        let stream = self.batch_cells(cells, uncertainty, 0, permit);
         with_deadline(deadline, async {
             let mut out = Vec::new();
             futures::pin_mut!(stream);
             while let Some(r) = stream.next().await {
-                let (first, chunk) = r?;
-                out.extend(chunk_cells(first, &chunk));
+                out.extend(r?);
             }
             Ok(out)
         })
         .await
+    }
+
+    /// The answers of a batch's cells, numbered from `first_index`, as an ordered stream of
+    /// answered groups: the valid cells solved by [`Service::batch_stream`], each invalid one
+    /// (reported, issue 14) answered `invalid` with its violations in its place.
+    pub fn batch_cells(
+        self: &Arc<Self>,
+        cells: Vec<CellInput>,
+        uncertainty: Option<SoilUncertainty>,
+        first_index: usize,
+        permit: WorkPermit,
+    ) -> impl Stream<Item = Result<Vec<CellOut>, WireError>> + Send + 'static {
+        let mut positions = Vec::with_capacity(cells.len());
+        let mut valid = Vec::with_capacity(cells.len());
+        let mut invalid = std::collections::VecDeque::new();
+        for (k, c) in cells.into_iter().enumerate() {
+            match c {
+                Ok(p) => {
+                    positions.push(first_index + k);
+                    valid.push(p);
+                }
+                Err(v) => invalid.push_back((first_index + k, v)),
+            }
+        }
+        let solved = self.batch_stream(valid, uncertainty, 0, permit);
+        futures::stream::unfold(
+            (Box::pin(solved), positions, invalid, false),
+            |(mut solved, positions, mut invalid, done)| async move {
+                if done {
+                    return None;
+                }
+                let mut out = Vec::new();
+                let finished = match solved.next().await {
+                    Some(Err(e)) => return Some((Err(e), (solved, positions, invalid, true))),
+                    Some(Ok((first, chunk))) => {
+                        for mut c in chunk_cells(first, &chunk) {
+                            let at = positions[c.index];
+                            while invalid.front().is_some_and(|(i, _)| *i < at) {
+                                let (i, v) = invalid.pop_front().expect("checked");
+                                out.push(CellOut::invalid(i, v));
+                            }
+                            c.index = at;
+                            c.warm_start_cell = c.warm_start_cell.map(|j| positions[j]);
+                            out.push(c);
+                        }
+                        false
+                    }
+                    None => {
+                        out.extend(invalid.drain(..).map(|(i, v)| CellOut::invalid(i, v)));
+                        true
+                    }
+                };
+                if finished && out.is_empty() {
+                    return None;
+                }
+                Some((Ok(out), (solved, positions, invalid, finished)))
+            },
+        )
     }
 }
 

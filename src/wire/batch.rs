@@ -3,7 +3,7 @@
 
 use std::collections::BTreeMap;
 
-use super::error::WireError;
+use super::error::{ViolationDto, WireError};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value, json};
 
@@ -56,16 +56,56 @@ pub struct TraversabilitySetup {
     pub uncertainty: Option<SoilUncertainty>,
 }
 
+/// One cell of a batch as parsed: its problem, or (with `"invalid_cells": "report"`) the
+/// violations that make it invalid.
+pub type CellInput = Result<Problem, Vec<ViolationDto>>;
+
+/// What an invalid cell does to its batch (`invalid_cells`, issue 14).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum InvalidCells {
+    /// The whole request is a 400 naming the cell (default).
+    #[default]
+    Reject,
+    /// That cell is answered `{ "status": "invalid", "violations": [...] }`; the rest are solved.
+    Report,
+}
+
+impl InvalidCells {
+    /// From the wire name.
+    pub fn parse(v: Option<Value>) -> Result<InvalidCells, WireError> {
+        match v.as_ref().map(|v| v.as_str()) {
+            None => Ok(InvalidCells::Reject),
+            Some(Some("reject")) => Ok(InvalidCells::Reject),
+            Some(Some("report")) => Ok(InvalidCells::Report),
+            Some(_) => Err(WireError::field(
+                "invalid_cells",
+                "must be \"reject\" (default: one invalid cell fails the request) or \"report\"",
+            )),
+        }
+    }
+}
+
 /// A parsed, validated traversability request.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParsedTraversability {
     /// Shared setup.
     pub setup: TraversabilitySetup,
-    /// One problem per cell, in request order.
-    pub cells: Vec<Problem>,
+    /// One problem per cell (or its violations, when reported), in request order.
+    pub cells: Vec<CellInput>,
 }
 
-const TRAVERSE_KEYS: &str = "vehicle, terrain, model, cells, soil_uncertainty";
+impl ParsedTraversability {
+    /// The problems of the valid cells, in request order (all of them unless invalid cells
+    /// are reported).
+    pub fn problems(&self) -> Vec<Problem> {
+        self.cells
+            .iter()
+            .filter_map(|c| c.as_ref().ok().copied())
+            .collect()
+    }
+}
+
+const TRAVERSE_KEYS: &str = "vehicle, terrain, model, cells, soil_uncertainty, invalid_cells";
 
 /// Parses the shared setup of a traversability request object (no `cells` key expected;
 /// `cells` is the number of cells it will serve, for the sampling bound).
@@ -86,52 +126,75 @@ pub fn parse_traversability_setup(
     Ok(TraversabilitySetup { base, uncertainty })
 }
 
-/// The problems of a `cells` array; errors name `cells[i].…` with `first` added to `i`.
-pub fn parse_cells(base: &Problem, cells: Value, first: usize) -> Result<Vec<Problem>, WireError> {
-    let dtos: Vec<CellDto> = typed(cells).map_err(|e| {
-        // serde_path_to_error writes `[3].slope_deg`.
+/// The problem of cell `i` (its index in the request or stream); errors name `cells[i].…`.
+pub fn parse_cell(base: &Problem, cell: Value, i: usize) -> Result<Problem, WireError> {
+    let at = format!("cells[{i}]");
+    let c: CellDto = typed(cell).map_err(|e| {
         e.map_fields(|field| {
             let f = field.trim_start_matches('.');
-            match f.strip_prefix('[').and_then(|r| r.split_once(']')) {
-                Some((i, rest)) => {
-                    let i = i.parse::<usize>().map_or(0, |i| i + first);
-                    format!("cells[{i}]{rest}")
-                }
-                None if f.is_empty() => "cells".into(),
-                None => format!("cells.{f}"),
+            if f.is_empty() {
+                at.clone()
+            } else {
+                format!("{at}.{f}")
             }
         })
     })?;
-    let mut out = Vec::with_capacity(dtos.len());
-    for (k, c) in dtos.iter().enumerate() {
-        let i = k + first;
-        let at = format!("cells[{i}]");
-        let steer = crate::wire::request::steer_of(
-            c.articulation_deg,
-            c.radius_m,
-            c.curvature_per_m,
-            None,
-            &at,
-        )?;
-        let mut p = *base;
-        p.terrain.slope = c.slope_deg.to_radians();
-        p.operating_point.heading = if c.heading_deg.is_finite() {
-            c.heading_deg.rem_euclid(360.0).to_radians()
-        } else {
-            c.heading_deg
-        };
-        p.operating_point.steer = steer;
-        p.operating_point.speed = c.speed_m_per_s.unwrap_or(2.0);
-        p.operating_point.acceleration = c.acceleration_m_per_s2.unwrap_or(0.0);
-        p.operating_point.turn = match c.turn.unwrap_or_default() {
-            TurnDto::Left => Turn::Left,
-            TurnDto::Right => Turn::Right,
-        };
-        p.validate()
-            .map_err(|e| rename(e.into(), &format!("{at}.slope_deg"), &at))?;
-        out.push(p);
+    let steer = crate::wire::request::steer_of(
+        c.articulation_deg,
+        c.radius_m,
+        c.curvature_per_m,
+        None,
+        &at,
+    )?;
+    let mut p = *base;
+    p.terrain.slope = c.slope_deg.to_radians();
+    p.operating_point.heading = if c.heading_deg.is_finite() {
+        c.heading_deg.rem_euclid(360.0).to_radians()
+    } else {
+        c.heading_deg
+    };
+    p.operating_point.steer = steer;
+    p.operating_point.speed = c.speed_m_per_s.unwrap_or(2.0);
+    p.operating_point.acceleration = c.acceleration_m_per_s2.unwrap_or(0.0);
+    p.operating_point.turn = match c.turn.unwrap_or_default() {
+        TurnDto::Left => Turn::Left,
+        TurnDto::Right => Turn::Right,
+    };
+    p.validate()
+        .map_err(|e| rename(e.into(), &format!("{at}.slope_deg"), &at))?;
+    Ok(p)
+}
+
+/// The cells of a `cells` array, the first numbered `first`: with [`InvalidCells::Reject`] the
+/// first invalid cell is the error; with [`InvalidCells::Report`] each invalid cell carries its
+/// violations.
+pub fn parse_cell_inputs(
+    base: &Problem,
+    cells: Value,
+    first: usize,
+    mode: InvalidCells,
+) -> Result<Vec<CellInput>, WireError> {
+    let Value::Array(cells) = cells else {
+        return Err(WireError::field("cells", "must be an array of cells"));
+    };
+    let mut out = Vec::with_capacity(cells.len());
+    for (k, c) in cells.into_iter().enumerate() {
+        match (parse_cell(base, c, first + k), mode) {
+            (Ok(p), _) => out.push(Ok(p)),
+            (Err(e), InvalidCells::Reject) => return Err(e),
+            (Err(e), InvalidCells::Report) if e.kind == super::ErrorKind::InvalidArgument => {
+                out.push(Err(e.violations))
+            }
+            (Err(e), InvalidCells::Report) => return Err(e),
+        }
     }
     Ok(out)
+}
+
+/// The problems of a `cells` array; errors name `cells[i].…` with `first` added to `i`.
+pub fn parse_cells(base: &Problem, cells: Value, first: usize) -> Result<Vec<Problem>, WireError> {
+    parse_cell_inputs(base, cells, first, InvalidCells::Reject)
+        .map(|c| c.into_iter().flatten().collect())
 }
 
 /// Parses a traversability request: `{ vehicle, terrain: { soil }, model, cells, soil_uncertainty? }`.
@@ -174,8 +237,9 @@ pub fn parse_traversability_value<T, E: From<WireError>>(
         return Err(WireError::field("cells", format!("at most {max_cells} cells")).into());
     }
     let admitted = admit(n)?;
+    let mode = InvalidCells::parse(root.remove("invalid_cells"))?;
     let setup = parse_traversability_setup(root, n, max_cells)?;
-    let cells = parse_cells(&setup.base, cells, 0)?;
+    let cells = parse_cell_inputs(&setup.base, cells, 0, mode)?;
     Ok((ParsedTraversability { setup, cells }, admitted))
 }
 
@@ -222,6 +286,9 @@ pub struct CellOut {
     /// Samples per status.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sample_statuses: Option<BTreeMap<String, usize>>,
+    /// Status `invalid` (with `"invalid_cells": "report"`): why the cell was not solved.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub violations: Option<Vec<ViolationDto>>,
 }
 
 impl CellOut {
@@ -243,6 +310,29 @@ impl CellOut {
             probability_interval: None,
             samples: None,
             sample_statuses: None,
+            violations: None,
+        }
+    }
+
+    /// An invalid cell (reported, not solved): status and limiting factor `invalid`.
+    pub fn invalid(index: usize, violations: Vec<ViolationDto>) -> CellOut {
+        CellOut {
+            index,
+            feasible: false,
+            status: "invalid".into(),
+            limiting_factor: "invalid".into(),
+            warnings: Vec::new(),
+            margins: MarginsOut::default(),
+            steering_pressure_pa: None,
+            total_tractive_force_n: None,
+            drive_power_w: None,
+            traction_effort: None,
+            warm_start_cell: None,
+            probability_feasible: None,
+            probability_interval: None,
+            samples: None,
+            sample_statuses: None,
+            violations: Some(violations),
         }
     }
 

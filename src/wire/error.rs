@@ -1,6 +1,6 @@
 //! The wire's error shape (api.md "Errors"), shared by the CLI and both transports.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::model::{ModelError, Violation};
 
@@ -45,7 +45,7 @@ impl ErrorKind {
 }
 
 /// One field violation on the wire.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ViolationDto {
     /// Dotted JSON path.
     pub field: String,

@@ -82,7 +82,13 @@ wire_enums!(
     pb::SinkageMode => "SINKAGE_MODE_",
     pb::SamplingMethod => "SAMPLING_METHOD_",
     pb::EnvelopeQuantity => "ENVELOPE_QUANTITY_",
+    pb::InvalidCells => "INVALID_CELLS_",
 );
+
+/// The wire name of an `InvalidCells` value (`None`: unspecified, the default).
+pub(super) fn invalid_cells_name(v: i32) -> Result<Option<String>, WireError> {
+    enum_name::<pb::InvalidCells>("invalid_cells", v)
+}
 
 /// The wire name of proto enum value `v` of `E` (`None` for UNSPECIFIED: take the preset's or
 /// the default); an unknown number is an error naming `field`.
@@ -461,6 +467,9 @@ pub fn traversability_json(r: &pb::TraversabilityRequest) -> Result<Value, WireE
     if let Some(u) = &r.soil_uncertainty {
         m.insert("soil_uncertainty".into(), uncertainty_json(u)?);
     }
+    if let Some(x) = enum_name::<pb::InvalidCells>("invalid_cells", r.invalid_cells)? {
+        m.insert("invalid_cells".into(), json!(x));
+    }
     Ok(obj(m))
 }
 
@@ -567,6 +576,15 @@ pub fn cell_pb(c: &CellOut) -> pb::CellVerdict {
             .iter()
             .flatten()
             .map(|(k, v)| (k.clone(), u32_of(*v)))
+            .collect(),
+        violations: c
+            .violations
+            .iter()
+            .flatten()
+            .map(|v| pb::FieldViolation {
+                field: v.field.clone(),
+                reason: v.reason.clone(),
+            })
             .collect(),
     }
 }

@@ -15,7 +15,7 @@ pub use convert::*;
 
 use super::{Service, with_deadline};
 use crate::pb;
-use crate::wire::batch::{parse_cells, parse_traversability_setup, parse_traversability_value};
+use crate::wire::batch::{parse_traversability_setup, parse_traversability_value};
 use crate::wire::costgrid::parse_costgrid_value;
 use crate::wire::envelope::{envelope_response, parse_envelope_value};
 use crate::wire::request::{preset_json, preset_names};
@@ -212,6 +212,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             let started = std::time::Instant::now();
             let max = svc.config.max_batch_cells;
             let mut setup = None;
+            let mut mode = crate::wire::batch::InvalidCells::Reject;
             let mut next = 0usize;
             loop {
                 let msg = match deadline {
@@ -261,14 +262,17 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                             m.insert("soil_uncertainty".into(), uncertainty_json(u)?);
                         }
                         setup = Some(parse_traversability_setup(m, 1, max)?);
+                        let name = convert::invalid_cells_name(msg.invalid_cells)?;
+                        mode = crate::wire::batch::InvalidCells::parse(name.map(Into::into))?;
                     } else if msg.vehicle.is_some()
                         || msg.terrain.is_some()
                         || msg.model.is_some()
                         || msg.soil_uncertainty.is_some()
+                        || msg.invalid_cells != 0
                     {
                         return Err(WireError::field(
                             "vehicle",
-                            "only the first message of a stream carries vehicle, terrain, model and soil_uncertainty",
+                            "only the first message of a stream carries vehicle, terrain, model, soil_uncertainty and invalid_cells",
                         ));
                     }
                     let s = setup.as_ref().expect("set above");
@@ -281,7 +285,12 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                             ),
                         ));
                     }
-                    let cells = parse_cells(&s.base, cells_json(&msg.cells, next)?, next)?;
+                    let cells = crate::wire::batch::parse_cell_inputs(
+                        &s.base,
+                        cells_json(&msg.cells, next)?,
+                        next,
+                        mode,
+                    )?;
                     Ok((cells, s.uncertainty.clone()))
                 })();
                 drop(msg);
@@ -298,7 +307,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                     let _ = tx.send(Err(e.to_status())).await;
                     return;
                 }
-                let chunks = svc.batch_stream(cells, uncertainty, next, permit);
+                let chunks = svc.batch_cells(cells, uncertainty, next, permit);
                 futures::pin_mut!(chunks);
                 loop {
                     // A client that goes away cancels the chunks in flight (issue 10).
@@ -308,8 +317,8 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                     };
                     let Some(r) = r else { break };
                     match r {
-                        Ok((first, chunk)) => {
-                            for c in super::chunk_cells(first, &chunk) {
+                        Ok(answered) => {
+                            for c in answered {
                                 if tx.send(Ok(cell_pb(&c))).await.is_err() {
                                     return; // client went away
                                 }
