@@ -7,19 +7,135 @@ use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
 use crate::model::Solution;
 use crate::service::CacheStatus;
 
-/// The process-wide recorder (installed once; tests share it).
+/// The process-wide recorder (installed once; tests share it), with every metric described
+/// (`# HELP`) and every counter of a fixed label set present from the start.
 pub fn handle() -> &'static PrometheusHandle {
     static H: OnceLock<PrometheusHandle> = OnceLock::new();
     H.get_or_init(|| {
-        PrometheusBuilder::new()
+        let h = PrometheusBuilder::new()
             .set_buckets(&[
                 0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5,
                 1.0, 2.5, 5.0, 10.0,
             ])
             .expect("non-empty buckets")
             .install_recorder()
-            .expect("one recorder per process")
+            .expect("one recorder per process");
+        describe();
+        register_at_zero();
+        process().describe();
+        h
     })
+}
+
+/// `process_*` metrics (CPU seconds, resident and virtual memory, open and maximum file
+/// descriptors, threads, start time) from the metrics-process collector.
+fn process() -> &'static metrics_process::Collector {
+    static C: OnceLock<metrics_process::Collector> = OnceLock::new();
+    C.get_or_init(metrics_process::Collector::default)
+}
+
+/// The Prometheus text of every metric, with the process metrics read now.
+pub fn render() -> String {
+    let h = handle();
+    process().collect();
+    h.render()
+}
+
+/// The version this binary was built from.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// `# HELP` text (and units) of every metric of ours.
+fn describe() {
+    use metrics::{Unit, describe_counter, describe_gauge, describe_histogram};
+    describe_gauge!(
+        "slopesteer_build_info",
+        "Always 1; the labels say which build runs (version, proto package)"
+    );
+    describe_counter!(
+        "slopesteer_requests_total",
+        "Requests finished, by transport, route (router path or gRPC method) and status (HTTP status, or the gRPC status code's name)"
+    );
+    describe_histogram!(
+        "slopesteer_request_duration_seconds",
+        Unit::Seconds,
+        "Request latency from arrival to the last byte of the answer (a gRPC stream's whole length), by transport and route"
+    );
+    describe_counter!(
+        "slopesteer_solves_total",
+        "Equilibrium solves run (not cache hits), by the answer's status"
+    );
+    describe_histogram!(
+        "slopesteer_solver_iterations",
+        "Newton iterations per solve, all continuation stages"
+    );
+    describe_counter!(
+        "slopesteer_cache_requests_total",
+        "Equilibrium cache lookups, by result (hit, miss)"
+    );
+    describe_gauge!(
+        "slopesteer_cache_entries",
+        "Equilibria held in the cache (read at scrape time)"
+    );
+    describe_gauge!(
+        "slopesteer_cache_weight_bytes",
+        Unit::Bytes,
+        "Estimated bytes held by the equilibrium cache"
+    );
+    describe_gauge!(
+        "slopesteer_solves_in_flight",
+        "Solves running on the solver threads now"
+    );
+    describe_counter!(
+        "slopesteer_shed_total",
+        "Requests shed at admission (503 / RESOURCE_EXHAUSTED)"
+    );
+    describe_counter!(
+        "slopesteer_deadline_exceeded_total",
+        "Requests or streams whose deadline passed (504 / DEADLINE_EXCEEDED)"
+    );
+    describe_counter!(
+        "slopesteer_connections_refused_total",
+        "Connections closed at once at the connection cap"
+    );
+    describe_counter!(
+        "slopesteer_tls_handshake_failures_total",
+        "TLS handshakes that failed or timed out"
+    );
+    describe_gauge!("slopesteer_connections_open", "Connections open now");
+    describe_gauge!(
+        "slopesteer_memory_rss_bytes",
+        Unit::Bytes,
+        "Resident set size, sampled every 100 ms"
+    );
+    describe_gauge!(
+        "slopesteer_memory_target_bytes",
+        Unit::Bytes,
+        "RSS above which new batches and streams are shed (0: no target)"
+    );
+}
+
+/// Counters and gauges of fixed label sets at zero, so that a scrape sees them (and `rate()`
+/// works) before they first fire.
+fn register_at_zero() {
+    metrics::gauge!("slopesteer_build_info", "version" => VERSION, "proto" => "slopesteer.v1")
+        .set(1.0);
+    for name in [
+        "slopesteer_shed_total",
+        "slopesteer_deadline_exceeded_total",
+        "slopesteer_connections_refused_total",
+        "slopesteer_tls_handshake_failures_total",
+    ] {
+        metrics::counter!(name).absolute(0);
+    }
+    for r in ["hit", "miss"] {
+        metrics::counter!("slopesteer_cache_requests_total", "result" => r).absolute(0);
+    }
+    for s in crate::model::Status::ALL {
+        metrics::counter!("slopesteer_solves_total", "status" => s.name()).absolute(0);
+    }
+    for g in ["slopesteer_solves_in_flight", "slopesteer_connections_open"] {
+        metrics::gauge!(g).increment(0.0);
+    }
 }
 
 /// Every gRPC method a server of ours can serve, the `route` label of its requests.

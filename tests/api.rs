@@ -268,6 +268,46 @@ async fn presets_health_and_reflection() {
         names.contains(&"grpc.health.v1.Health".to_string()),
         "{names:?}"
     );
+    // Only what is served: the load-test Ceiling service is not (issue 14).
+    let mut sorted = names.clone();
+    sorted.sort();
+    assert_eq!(
+        sorted,
+        [
+            "grpc.health.v1.Health",
+            "grpc.reflection.v1.ServerReflection",
+            "grpc.reflection.v1alpha.ServerReflection",
+            "slopesteer.v1.Slopesteer"
+        ]
+    );
+    let with_ceiling = spawn(|c| c.loadtest_ceiling = true).await;
+    let ch = tonic::transport::Channel::from_shared(format!("http://{}", with_ceiling.addr))
+        .unwrap()
+        .connect()
+        .await
+        .unwrap();
+    let mut refl = ServerReflectionClient::new(ch);
+    let req = ServerReflectionRequest {
+        host: String::new(),
+        message_request: Some(MessageRequest::ListServices(String::new())),
+    };
+    let msg = refl
+        .server_reflection_info(futures::stream::iter([req]))
+        .await
+        .unwrap()
+        .into_inner()
+        .message()
+        .await
+        .unwrap()
+        .unwrap();
+    let Some(MessageResponse::ListServicesResponse(list)) = msg.message_response else {
+        panic!("list")
+    };
+    assert!(
+        list.service
+            .iter()
+            .any(|s| s.name == "slopesteer.v1.Ceiling")
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -113,11 +113,16 @@ async fn grpc_client_errors_are_invalid_argument() {
     // An undecodable message (a field tag with wire type 7).
     let garbage = [0u8, 0, 0, 0, 3, 0x0f, 0xff, 0xff];
     assert_eq!(call(garbage.to_vec()).await.as_deref(), Some("3"));
-    // A length prefix over the 32 MiB message limit.
+    // A length prefix over the message limit (the 64 MiB of a map's DEM).
     let mut big = vec![0u8];
-    big.extend_from_slice(&(40u32 << 20).to_be_bytes());
+    big.extend_from_slice(&(80u32 << 20).to_be_bytes());
     big.extend_from_slice(&[0u8; 16]);
     assert_eq!(call(big).await.as_deref(), Some("3"));
+    // A length prefix under the limit with the message cut short.
+    let mut cut = vec![0u8];
+    cut.extend_from_slice(&(40u32 << 20).to_be_bytes());
+    cut.extend_from_slice(&[0u8; 16]);
+    assert_eq!(call(cut).await.as_deref(), Some("3"));
     // A SolveRequest over the HTTP body limit (1 MiB) of /v1/solve: the same limit.
     let mut c = grpc(&s).await;
     let mut req =

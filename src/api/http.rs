@@ -1,11 +1,10 @@
 //! HTTP/JSON transport (axum): decode, validate, call the [`Service`], encode.
 
 use std::sync::Arc;
-use std::time::Instant;
 
 use axum::body::{Body, Bytes};
 use axum::extract::rejection::BytesRejection;
-use axum::extract::{DefaultBodyLimit, MatchedPath, Path, Request, State};
+use axum::extract::{DefaultBodyLimit, Path, Request, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
@@ -13,7 +12,6 @@ use axum::routing::{get, post};
 use axum::{Extension, Json, Router};
 use futures::StreamExt;
 use serde_json::{Value, json};
-use tracing::Instrument;
 
 use super::{Arrival, CacheStatus, Service, with_deadline};
 use crate::metrics;
@@ -569,43 +567,7 @@ async fn metrics_text(State(svc): State<Arc<Service>>) -> Response {
     metrics::cache_size(entries, bytes);
     (
         [(header::CONTENT_TYPE, "text/plain; version=0.0.4")],
-        metrics::handle().render(),
+        metrics::render(),
     )
         .into_response()
-}
-
-/// Per-request span, latency histogram and counter, for both transports.
-pub async fn observe(mut req: Request, next: Next) -> Response {
-    let started = Instant::now();
-    // The deadline runs from here, the request's arrival, not from after its body was read.
-    req.extensions_mut().insert(Arrival(started));
-    let grpc = req
-        .headers()
-        .get(header::CONTENT_TYPE)
-        .and_then(|v| v.to_str().ok())
-        .is_some_and(|c| c.starts_with("application/grpc"));
-    let route = req
-        .extensions()
-        .get::<MatchedPath>()
-        .map(|m| m.as_str().to_string())
-        // Labels come from a fixed set (issue 10): the router's routes, the served gRPC
-        // methods, and `unmatched` for any other path, so no request can add series.
-        .unwrap_or_else(|| metrics::grpc_route(req.uri().path()).to_string());
-    let transport = if grpc { "grpc" } else { "http" };
-    let span = tracing::info_span!("request", transport, route = %route, method = %req.method());
-    let mut resp = next.run(req).instrument(span.clone()).await;
-    if grpc {
-        super::grpc::remap_decode_status(resp.headers_mut());
-    }
-    let status = resp.status().as_u16().to_string();
-    let secs = started.elapsed().as_secs_f64();
-    let cache = resp
-        .headers()
-        .get("x-cache")
-        .and_then(|v| v.to_str().ok())
-        .unwrap_or("-")
-        .to_string();
-    tracing::info!(parent: &span, status = %status, latency_ms = secs * 1e3, cache = %cache, "done");
-    metrics::request(transport, route, status, secs);
-    resp
 }

@@ -10,6 +10,7 @@ pub mod error;
 pub mod grpc;
 pub mod http;
 pub mod listener;
+pub mod observe;
 pub mod server;
 pub mod tls;
 

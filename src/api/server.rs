@@ -73,17 +73,29 @@ where
 {
     use tower::Layer;
     let web = tonic_web::GrpcWebLayer::new();
-    let reflection_v1 = tonic_reflection::server::Builder::configure()
-        .register_encoded_file_descriptor_set(pb::FILE_DESCRIPTOR_SET)
-        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
-        .build_v1()
-        .expect("descriptor set is valid");
-    let reflection_v1alpha = tonic_reflection::server::Builder::configure()
-        .register_encoded_file_descriptor_set(pb::FILE_DESCRIPTOR_SET)
-        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+    let svc_ceiling = svc.config.loadtest_ceiling;
+    // Reflection lists what this server serves: the Ceiling service only when it is on.
+    let mut served = vec![
+        "slopesteer.v1.Slopesteer",
+        "grpc.health.v1.Health",
+        "grpc.reflection.v1.ServerReflection",
+        "grpc.reflection.v1alpha.ServerReflection",
+    ];
+    if svc_ceiling {
+        served.push("slopesteer.v1.Ceiling");
+    }
+    let reflection = || {
+        served.iter().fold(
+            tonic_reflection::server::Builder::configure()
+                .register_encoded_file_descriptor_set(pb::FILE_DESCRIPTOR_SET)
+                .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET),
+            |b, name| b.with_service_name(*name),
+        )
+    };
+    let reflection_v1 = reflection().build_v1().expect("descriptor set is valid");
+    let reflection_v1alpha = reflection()
         .build_v1alpha()
         .expect("descriptor set is valid");
-    let svc_ceiling = svc.config.loadtest_ceiling;
     // Batch requests and answers (100 000 cells) and DEMs exceed tonic's 4 MiB default.
     let limit = svc
         .config
@@ -121,7 +133,7 @@ pub fn app(svc: Arc<Service>, grpc: tonic::service::Routes, keys: Arc<ApiKeys>) 
         .fallback(fallback)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(middleware::from_fn_with_state(keys, require_key))
-        .layer(middleware::from_fn(http::observe))
+        .layer(middleware::from_fn(super::observe::observe))
         .layer(cors)
 }
 
@@ -245,7 +257,7 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
             .merge(grpc.prepare().into_axum_router())
             .fallback(fallback)
             .layer(middleware::from_fn_with_state(keys.clone(), require_key))
-            .layer(middleware::from_fn(http::observe));
+            .layer(middleware::from_fn(super::observe::observe));
         super::listener::serve(l, r, limits, tls.clone(), wait(closed.clone()))
     });
     // Probes and scrapes: plain text, no keys, not counted as requests.

@@ -25,6 +25,17 @@ pub enum Status {
 }
 
 impl Status {
+    /// Every status, in the order of their codes (terrain.md §4 status bands).
+    pub const ALL: [Status; 7] = [
+        Status::Ok,
+        Status::TipLateral,
+        Status::TipPitch,
+        Status::Slide,
+        Status::SteerAngleLimit,
+        Status::SteerPressure,
+        Status::NoConvergence,
+    ];
+
     /// Lower-case wire name.
     pub fn name(self) -> &'static str {
         match self {

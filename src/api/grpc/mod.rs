@@ -508,7 +508,11 @@ pub fn remap_decode_status(headers: &mut axum::http::HeaderMap) {
         .get("grpc-message")
         .and_then(|v| v.to_str().ok())
         .unwrap_or("");
-    let decode = code == Some("13") && message.starts_with("failed%20to%20decode");
+    // A message cut short by the client (its length prefix promises more than it sends) is
+    // the client's error too.
+    let decode = code == Some("13")
+        && (message.starts_with("failed%20to%20decode")
+            || message.starts_with("Unexpected%20EOF%20decoding"));
     let size = code == Some("11") && message.contains("message%20length%20too%20large");
     if decode || size {
         headers.insert("grpc-status", axum::http::HeaderValue::from_static("3"));
