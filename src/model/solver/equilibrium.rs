@@ -61,6 +61,11 @@ pub struct EquilibriumSystem {
     /// Use the Coulomb closed-form Jacobian as an approximate Jacobian for the Janosi–Hanamoto
     /// laws (a chord iteration: each step costs one quadrature evaluation).
     pub approximate_jacobian: bool,
+    /// The last load state of each unit with the loads it was computed from (bits of
+    /// `f` and the joint force): Newton's finite-difference columns that move only slip
+    /// unknowns (drift, belt speeds) leave the loads as they were, and the state (pressures,
+    /// sinkage, the bulldozing wedge's minimum) is the dearest part of an evaluation.
+    state_memo: [std::cell::Cell<Option<([u64; 4], UnitState)>>; 2],
 }
 
 /// Unknowns decoded into kinematics and forces.
@@ -235,6 +240,7 @@ impl EquilibriumSystem {
             r_ref,
             fixed: [None, None],
             approximate_jacobian: false,
+            state_memo: Default::default(),
         };
         // Loads are fixed when nothing in them depends on the unknowns.
         let op = &problem.operating_point;
@@ -499,9 +505,25 @@ impl EquilibriumSystem {
             let um = &self.units[k];
             let st = match &self.fixed[k] {
                 Some(fixed) => (*fixed).map_err(|f| EvalFailure::Load(k, f))?,
-                None => um
-                    .state(self.g_normal, li.f[k], li.joint[k])
-                    .map_err(|e| EvalFailure::Load(k, e))?,
+                None => {
+                    let (f, j) = (li.f[k], li.joint[k]);
+                    let key = [
+                        f[0].to_bits(),
+                        f[1].to_bits(),
+                        j[0].to_bits(),
+                        j[1].to_bits(),
+                    ];
+                    match self.state_memo[k].get() {
+                        Some((seen, st)) if seen == key => st,
+                        _ => {
+                            let st = um
+                                .state(self.g_normal, f, j)
+                                .map_err(|e| EvalFailure::Load(k, e))?;
+                            self.state_memo[k].set(Some((key, st)));
+                            st
+                        }
+                    }
+                }
             };
             let tf = um.forces(&st, [cfg.slip(2 * k), cfg.slip(2 * k + 1)]);
             let e = um.external(&st, &tf, eps);
