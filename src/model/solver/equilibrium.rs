@@ -65,8 +65,11 @@ pub struct EquilibriumSystem {
     /// `f` and the joint force): Newton's finite-difference columns that move only slip
     /// unknowns (drift, belt speeds) leave the loads as they were, and the state (pressures,
     /// sinkage, the bulldozing wedge's minimum) is the dearest part of an evaluation.
-    state_memo: [std::cell::Cell<Option<([u64; 4], UnitState)>>; 2],
+    state_memo: [std::cell::Cell<Option<StateMemo>>; 2],
 }
+
+/// A unit's load state with the bits of the loads (`f`, joint force) it was computed from.
+type StateMemo = ([u64; 4], UnitState);
 
 /// Unknowns decoded into kinematics and forces.
 ///
