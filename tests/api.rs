@@ -145,23 +145,24 @@ async fn sweeps_keep_order_on_both_transports() {
         assert_eq!(l["result"], pts[k]["result"]);
     }
     let mut c = grpc(&s).await;
-    let req = pb::SweepRequest {
-        base: Some(pb_request(10.0, 0.0)),
-        sweep: Some(pb::SweepSpec {
+    let req = pb::SweepRequest::of(
+        pb_request(10.0, 0.0),
+        pb::SweepSpec {
             parameter: "heading_deg".into(),
             from: Some(0.0),
             to: Some(360.0),
             step: Some(15.0),
             ..Default::default()
-        }),
-    };
+        },
+    );
     let mut stream = c.sweep(req).await.unwrap().into_inner();
     let mut k = 0;
     while let Some(p) = stream.message().await.unwrap() {
         assert_eq!(p.index, k);
+        // `value` as in HTTP: a google.protobuf.Value holding the number (issue 14).
         assert_eq!(
-            p.value,
-            Some(pb::sweep_point::Value::Number(15.0 * k as f64))
+            p.value.and_then(|v| v.kind),
+            Some(prost_types::value::Kind::NumberValue(15.0 * k as f64))
         );
         let res = p.result.unwrap();
         assert_eq!(
@@ -220,6 +221,54 @@ async fn presets_health_and_reflection() {
         .unwrap()
         .into_inner();
     assert_eq!(l.presets.len(), 2);
+    // Each preset's values as a protobuf Struct equal to the HTTP preset answer (issue 14).
+    fn json_of(v: &prost_types::Value) -> Value {
+        use prost_types::value::Kind;
+        match v.kind.as_ref().unwrap() {
+            Kind::NullValue(_) => Value::Null,
+            Kind::BoolValue(b) => json!(b),
+            Kind::NumberValue(n) => json!(n),
+            Kind::StringValue(s) => json!(s),
+            Kind::ListValue(l) => Value::Array(l.values.iter().map(json_of).collect()),
+            Kind::StructValue(st) => Value::Object(
+                st.fields
+                    .iter()
+                    .map(|(k, v)| (k.clone(), json_of(v)))
+                    .collect(),
+            ),
+        }
+    }
+    for p in &l.presets {
+        let http: Value = reqwest::get(url(&s, &format!("/v1/presets/model/{}", p.name)))
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        let fields = &p.values.as_ref().expect("values").fields;
+        let got = Value::Object(
+            fields
+                .iter()
+                .map(|(k, v)| (k.clone(), json_of(v)))
+                .collect(),
+        );
+        // The Struct holds doubles: numbers compare as f64, everything else as it is.
+        fn same(a: &Value, b: &Value) -> bool {
+            match (a, b) {
+                (Value::Number(x), Value::Number(y)) => x.as_f64() == y.as_f64(),
+                (Value::Array(x), Value::Array(y)) => {
+                    x.len() == y.len() && x.iter().zip(y).all(|(a, b)| same(a, b))
+                }
+                (Value::Object(x), Value::Object(y)) => {
+                    x.len() == y.len()
+                        && x.iter().all(|(k, v)| y.get(k).is_some_and(|w| same(v, w)))
+                }
+                _ => a == b,
+            }
+        }
+        assert!(got.as_object().unwrap().len() >= 3, "{got}");
+        assert!(same(&got, &http), "{got} vs {http}");
+    }
 
     let ch = Channel::from_shared(format!("http://{}", s.addr))
         .unwrap()
@@ -439,24 +488,17 @@ async fn deadlines_give_504_and_deadline_exceeded() {
     );
     let s2 = spawn(|_| {}).await;
     let mut c = grpc(&s2).await;
-    let mut req = tonic::Request::new(pb::SweepRequest {
-        base: Some(pb_request(10.0, 0.0)),
-        sweep: Some(pb::SweepSpec {
+    let mut req = tonic::Request::new(pb::SweepRequest::of(
+        pb_request(10.0, 0.0),
+        pb::SweepSpec {
             parameter: "speed_m_per_s".into(),
             from: Some(0.0),
             to: Some(10.0),
             step: Some(0.002),
             ..Default::default()
-        }),
-    });
-    req.get_mut()
-        .base
-        .as_mut()
-        .unwrap()
-        .model
-        .as_mut()
-        .unwrap()
-        .shear_law = pb::ShearLaw::Fjh as i32;
+        },
+    ));
+    req.get_mut().model.as_mut().unwrap().shear_law = pb::ShearLaw::Fjh as i32;
     req.set_timeout(Duration::from_millis(50));
     let res = c.sweep(req).await;
     let code = match res {

@@ -313,9 +313,13 @@ async fn envelope_and_cost_layer_agree_across_transports() {
         .into_inner();
     assert_eq!(g.quantity, "max_slope");
     for (a, b) in g.points.iter().zip(pts) {
+        // Present at every heading, 0 included (issue 14).
+        assert_eq!(a.heading_deg, b["heading_deg"].as_f64());
+        assert!(a.heading_deg.is_some());
         assert_eq!(a.max_slope_deg, b["max_slope_deg"].as_f64());
         assert_eq!(a.limiting_factor, b["limiting_factor"].as_str().unwrap());
     }
+    assert_eq!(g.points[0].heading_deg, Some(0.0));
 
     // Minimum radius on a 10° slope.
     let mut rr = with(setup(), "quantity", json!("min_radius"));

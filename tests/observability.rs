@@ -94,16 +94,16 @@ async fn metrics_are_described_and_label_grpc_by_method_and_code() {
         tonic::Code::InvalidArgument
     );
     let mut stream = c
-        .sweep(pb::SweepRequest {
-            base: Some(ok.clone()),
-            sweep: Some(pb::SweepSpec {
+        .sweep(pb::SweepRequest::of(
+            ok.clone(),
+            pb::SweepSpec {
                 parameter: "heading_deg".into(),
                 from: Some(0.0),
                 to: Some(90.0),
                 step: Some(30.0),
                 ..Default::default()
-            }),
-        })
+            },
+        ))
         .await
         .unwrap()
         .into_inner();

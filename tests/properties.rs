@@ -77,18 +77,13 @@ proptest! {
             // Straight travel has no side (terrain.md §1: `turn` is ignored); its mirror image
             // is the mirrored vehicle on the mirrored heading.
             right.operating_point.heading = -left.operating_point.heading;
-            // Prescribed belt-speed ratios v_i = ρ_i v_1 (spec §5) follow the tracks: the
-            // mirror's track 1 is the original track 2, so ρ' = (1/ρ_2, ρ_4/ρ_2, ρ_3/ρ_2).
-            if let Closure::Prescribed([r2, r3, r4]) = left.model.closure {
-                let mirrored = [1.0 / r2, r4 / r2, r3 / r2];
-                // Only where the mirror's ratios are valid input themselves.
-                prop_assume!(mirrored.iter().all(|r| *r > 0.0 && *r <= 10.0));
-                // Far from 1 (a track driven at several times another's speed) straight travel has
-                // several equilibria (found: articulation −0.07° and −5.8°, both at residual 1e-11),
-                // and continuation may land on either; the mirror rule is about one equilibrium.
-                prop_assume!([r2, r3, r4].iter().all(|r| (0.5..2.0).contains(r)));
-                right.model.closure = Closure::Prescribed(mirrored);
-            }
+            // Not with PRESCRIBED belt speeds: v_i = ρ_i v_1 (spec §5) is written relative to
+            // track 1, so the mirror (ρ' = (1/ρ_2, ρ_4/ρ_2, ρ_3/ρ_2)) starts Newton elsewhere,
+            // and straight travel with prescribed speeds can hold several equilibria (seen:
+            // track loads 15.7 and 13.8 kN, articulation −0.07° and −5.8°, each at residual
+            // 1e-11); the mirror rule is about one equilibrium. The symmetric closures start
+            // from mirrored points and stay on mirrored branches.
+            prop_assume!(!matches!(left.model.closure, Closure::Prescribed(_)));
         }
         let (l, r) = (solve(&left).unwrap(), solve(&right).unwrap());
         prop_assert_eq!(l.status, r.status);

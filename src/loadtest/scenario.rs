@@ -364,16 +364,16 @@ impl Clients {
                     }),
                     ..solve_pb(slope, 0.0, 21.0)
                 };
-                let req = pb::SweepRequest {
-                    base: Some(base),
-                    sweep: Some(pb::SweepSpec {
+                let req = pb::SweepRequest::of(
+                    base,
+                    pb::SweepSpec {
                         parameter: "heading_deg".into(),
                         from: Some(0.0),
                         to: Some(355.0),
                         step: Some(5.0),
                         ..Default::default()
-                    }),
-                };
+                    },
+                );
                 let mut s = match SlopesteerClient::new(self.channel(k)).sweep(req).await {
                     Ok(s) => s.into_inner(),
                     Err(e) => return grpc_status(&e),

@@ -536,6 +536,29 @@ pub fn cost_layer_json(r: &pb::CostLayerRequest) -> Result<Value, WireError> {
     Ok(obj(m))
 }
 
+/// A JSON value as a protobuf `google.protobuf.Value`.
+pub fn value_pb(v: &Value) -> prost_types::Value {
+    use prost_types::value::Kind;
+    let kind = match v {
+        Value::Null => Kind::NullValue(0),
+        Value::Bool(b) => Kind::BoolValue(*b),
+        Value::Number(n) => Kind::NumberValue(n.as_f64().unwrap_or(0.0)),
+        Value::String(s) => Kind::StringValue(s.clone()),
+        Value::Array(a) => Kind::ListValue(prost_types::ListValue {
+            values: a.iter().map(value_pb).collect(),
+        }),
+        Value::Object(o) => Kind::StructValue(struct_pb(o)),
+    };
+    prost_types::Value { kind: Some(kind) }
+}
+
+/// A JSON object as a protobuf `google.protobuf.Struct`.
+pub fn struct_pb(o: &Map<String, Value>) -> prost_types::Struct {
+    prost_types::Struct {
+        fields: o.iter().map(|(k, v)| (k.clone(), value_pb(v))).collect(),
+    }
+}
+
 fn u32_of(x: usize) -> u32 {
     u32::try_from(x).unwrap_or(u32::MAX)
 }
@@ -606,7 +629,7 @@ pub fn envelope_pb(r: &EnvelopeResponse) -> pb::EnvelopeResponse {
             .points
             .iter()
             .map(|p| pb::EnvelopePoint {
-                heading_deg: p.heading_deg,
+                heading_deg: Some(p.heading_deg),
                 max_slope_deg: p.max_slope_deg,
                 min_radius_m: p.min_radius_m,
                 articulation_deg: p.articulation_deg,
@@ -627,7 +650,12 @@ pub fn solution_pb(sol: &crate::model::Solution) -> pb::SolveResponse {
 
 /// A protobuf SweepRequest as api.md JSON: the base request's fields plus `sweep`.
 pub fn sweep_json(r: pb::SweepRequest) -> Result<Value, WireError> {
-    let mut v = request_json(&r.base.unwrap_or_default())?;
+    let mut v = request_json(&pb::SolveRequest {
+        vehicle: r.vehicle,
+        terrain: r.terrain,
+        operating_point: r.operating_point,
+        model: r.model,
+    })?;
     let spec = r.sweep.unwrap_or_default();
     let mut s = Map::new();
     s.insert("parameter".into(), json!(spec.parameter));
@@ -649,23 +677,30 @@ pub fn sweep_point_pb(
     value: &Value,
     sol: &crate::model::Solution,
 ) -> Result<pb::SweepPoint, WireError> {
-    let value = match value {
-        Value::String(s) => pb::sweep_point::Value::Preset(s.clone()),
-        other => match other.as_f64() {
-            Some(x) => pb::sweep_point::Value::Number(x),
-            None => {
-                return Err(WireError::new(
-                    ErrorKind::Internal,
-                    format!("sweep value {other} is neither a number nor a preset"),
-                ));
-            }
-        },
-    };
+    if !(value.is_string() || value.is_number()) {
+        return Err(WireError::new(
+            ErrorKind::Internal,
+            format!("sweep value {value} is neither a number nor a preset"),
+        ));
+    }
     Ok(pb::SweepPoint {
         index,
-        value: Some(value),
+        value: Some(value_pb(value)),
         result: Some(solution_pb(sol)),
     })
+}
+
+impl pb::SweepRequest {
+    /// The sweep of `spec` over the request `base`.
+    pub fn of(base: pb::SolveRequest, spec: pb::SweepSpec) -> pb::SweepRequest {
+        pb::SweepRequest {
+            sweep: Some(spec),
+            vehicle: base.vehicle,
+            terrain: base.terrain,
+            operating_point: base.operating_point,
+            model: base.model,
+        }
+    }
 }
 
 /// A cost layer as protobuf: the JSON header, float32 costs (NaN = lethal) and limiting factors.
@@ -691,6 +726,20 @@ pub fn cost_layer_pb(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The descriptor set that reflection serves holds the imported well-known types, so a
+    /// reflection client can resolve `google.protobuf.Struct`.
+    #[test]
+    fn the_descriptor_set_holds_its_imports() {
+        use prost::Message;
+        let fds = prost_types::FileDescriptorSet::decode(pb::FILE_DESCRIPTOR_SET).unwrap();
+        let names: Vec<&str> = fds.file.iter().map(|f| f.name()).collect();
+        assert!(names.contains(&"google/protobuf/struct.proto"), "{names:?}");
+        assert!(
+            names.contains(&"slopesteer/v1/slopesteer.proto"),
+            "{names:?}"
+        );
+    }
 
     /// Every value of every proto enum maps to its wire name by its own generated name, so a
     /// reordered or extended enum cannot silently mean something else.

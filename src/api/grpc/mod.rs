@@ -483,13 +483,14 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         let mut presets = Vec::new();
         for k in kinds {
             for name in preset_names(k) {
-                let json = preset_json(k, name)
-                    .map(|v| v.to_string())
-                    .unwrap_or_default();
+                let values = preset_json(k, name).and_then(|v| match v {
+                    serde_json::Value::Object(o) => Some(struct_pb(&o)),
+                    _ => None,
+                });
                 presets.push(pb::Preset {
                     kind: k.into(),
                     name: name.into(),
-                    json,
+                    values,
                 });
             }
         }
