@@ -60,11 +60,19 @@ fn main() {
     for pass in ["uncached", "cached"] {
         let t0 = Instant::now();
         let dem = decode_dem(&tiff, "dem", 1 << 26).unwrap();
+        let t_decode = t0.elapsed();
         let req = parse_map_request(request.clone(), Some(dem), None, 1 << 26).unwrap();
         let answer = rt
             .block_on(svc.terrain_map(req, std::time::Duration::from_secs(3600)))
             .unwrap();
+        let t_map = t0.elapsed();
         let out = map_geotiff(&answer, false).unwrap();
+        eprintln!(
+            "  decode {:?}, to map end {:?}, encode {:?}",
+            t_decode,
+            t_map - t_decode,
+            t0.elapsed() - t_map
+        );
         let s = answer.stats;
         println!(
             "map {n}×{n}, 16 directions, {pass}: {:.2} s all in (decode + map + encode {} MB); \
