@@ -256,8 +256,7 @@ impl Service {
         let beyond = n - in_range.len();
         let (hits, solved) = (got.hits, got.solved);
         let answers: Vec<PointAnswer> = answers.into_iter().flatten().collect();
-        let layers = map::layers(&plan, &answers);
-        let summary = map::summary(&plan, &layers);
+        let summary = map::summary(&plan, &map::layers(&plan, &answers));
         let stats = MapStats {
             cells: req.grid.rows * req.grid.cols,
             lattice_points: n,
@@ -269,7 +268,7 @@ impl Service {
         Ok(MapAnswer {
             request: req,
             plan,
-            layers,
+            answers,
             summary,
             stats,
         })

@@ -176,32 +176,65 @@ pub fn status_code(s: Option<Status>) -> u8 {
     }
 }
 
-/// One direction's layer: status and cost per cell, row-major (`None`: unknown / no cost).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Layer {
+/// One direction's layer: status and cost per cell, row-major (`None`: unknown / no cost), as a
+/// view of the plan's lattice index and the lattice points' answers. Nothing is stored per
+/// (cell, direction) beyond the index the plan already holds: a million-cell map in 16
+/// directions would otherwise hold 16 M statuses and costs (288 MB) a second time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Layer<'a> {
     /// Travel azimuth, degrees clockwise from grid north.
     pub direction_deg: f64,
-    /// Status per cell; `None` where the cell has no slope (unknown).
-    pub status: Vec<Option<Status>>,
-    /// Cost per cell where feasible.
-    pub cost: Vec<Option<f64>>,
+    index: &'a [Option<u32>],
+    answers: &'a [PointAnswer],
+}
+
+impl<'a> Layer<'a> {
+    /// Cells.
+    pub fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    /// No cells.
+    pub fn is_empty(&self) -> bool {
+        self.index.is_empty()
+    }
+
+    /// Status of `cell`; `None` where it is unknown (no slope, or no soil).
+    pub fn status(&self, cell: usize) -> Option<Status> {
+        self.index[cell].map(|k| self.answers[k as usize].status)
+    }
+
+    /// Cost of `cell` where feasible.
+    pub fn cost(&self, cell: usize) -> Option<f64> {
+        self.index[cell].and_then(|k| self.answers[k as usize].cost)
+    }
+
+    /// Status per cell, row-major.
+    pub fn statuses(&self) -> impl Iterator<Item = Option<Status>> + 'a {
+        let answers = self.answers;
+        self.index
+            .iter()
+            .map(move |k| k.map(|k| answers[k as usize].status))
+    }
+
+    /// Cost per cell, row-major.
+    pub fn costs(&self) -> impl Iterator<Item = Option<f64>> + 'a {
+        let answers = self.answers;
+        self.index
+            .iter()
+            .map(move |k| k.and_then(|k| answers[k as usize].cost))
+    }
 }
 
 /// The layers of a plan from the answers of its problems (`answers[i]` for `problems[i]`).
-pub fn layers(plan: &MapPlan, answers: &[PointAnswer]) -> Vec<Layer> {
+pub fn layers<'a>(plan: &'a MapPlan, answers: &'a [PointAnswer]) -> Vec<Layer<'a>> {
     plan.azimuths
         .iter()
         .zip(&plan.lattice.index)
         .map(|(a, index)| Layer {
             direction_deg: a.to_degrees(),
-            status: index
-                .iter()
-                .map(|i| i.map(|i| answers[i as usize].status))
-                .collect(),
-            cost: index
-                .iter()
-                .map(|i| i.and_then(|i| answers[i as usize].cost))
-                .collect(),
+            index,
+            answers,
         })
         .collect()
 }
@@ -248,16 +281,16 @@ pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
     let mut ok_per_cell = vec![0u16; n];
     let mut range: Option<(f64, f64)> = None;
     for (d, l) in layers.iter().enumerate() {
-        for (i, s) in l.status.iter().enumerate() {
+        for (i, s) in l.statuses().enumerate() {
             let Some(s) = s else { continue };
-            counts[status_code(Some(*s)) as usize] += 1;
-            if *s == Status::Ok {
+            counts[status_code(Some(s)) as usize] += 1;
+            if s == Status::Ok {
                 feasible_per_direction[d] += 1;
                 ok_per_cell[i] += 1;
             }
         }
-        for c in l.cost.iter().flatten() {
-            range = Some(range.map_or((*c, *c), |(lo, hi)| (lo.min(*c), hi.max(*c))));
+        for c in l.costs().flatten() {
+            range = Some(range.map_or((c, c), |(lo, hi)| (lo.min(c), hi.max(c))));
         }
     }
     let mut passable_any = 0;

@@ -11,7 +11,7 @@ use super::terrain::{soil_legend, soil_under_terrain, take_dem, take_soil_map};
 use crate::model::{Problem, Status};
 use crate::terrain::grid::{Grid, Units};
 use crate::terrain::lattice::Lattice;
-use crate::terrain::map::{CostKind, Layer, MapPlan, Summary};
+use crate::terrain::map::{CostKind, Layer, MapPlan, PointAnswer, Summary};
 use crate::terrain::soil_map::SoilMap;
 
 /// Most directions of one map.
@@ -348,12 +348,19 @@ pub struct MapAnswer {
     pub request: MapRequest,
     /// Geometry and lattice.
     pub plan: MapPlan,
-    /// One layer per direction.
-    pub layers: Vec<Layer>,
+    /// The answer of each lattice point (`answers[k]` for `plan.problems[k]`).
+    pub answers: Vec<PointAnswer>,
     /// Counts.
     pub summary: Summary,
     /// How it was computed.
     pub stats: MapStats,
+}
+
+impl MapAnswer {
+    /// One layer per direction, in `directions_deg` order.
+    pub fn layers(&self) -> Vec<Layer<'_>> {
+        crate::terrain::map::layers(&self.plan, &self.answers)
+    }
 }
 
 fn rounded(x: f64) -> f64 {
@@ -401,12 +408,12 @@ pub fn map_json(a: &MapAnswer) -> Value {
     }
     if r.outputs.layers {
         let layers: Vec<Value> = a
-            .layers
+            .layers()
             .iter()
             .map(|l| {
-                let status: Vec<Option<&str>> =
-                    l.status.iter().map(|s| s.map(Status::name)).collect();
-                json!({ "direction_deg": l.direction_deg, "status": status, "cost": l.cost })
+                let status: Vec<Option<&str>> = l.statuses().map(|s| s.map(Status::name)).collect();
+                let cost: Vec<Option<f64>> = l.costs().collect();
+                json!({ "direction_deg": l.direction_deg, "status": status, "cost": cost })
             })
             .collect();
         out.insert("layers".into(), Value::Array(layers));
@@ -500,23 +507,17 @@ pub fn map_geotiff(a: &MapAnswer, status: bool) -> Result<Vec<u8>, WireError> {
     let internal = |e: String| WireError::new(super::ErrorKind::Internal, e);
     if status {
         let bands: Vec<Vec<u8>> = a
-            .layers
+            .layers()
             .iter()
-            .map(|l| {
-                l.status
-                    .iter()
-                    .map(|s| crate::terrain::map::status_code(*s))
-                    .collect()
-            })
+            .map(|l| l.statuses().map(crate::terrain::map::status_code).collect())
             .collect();
         encode(&a.request.grid, Bands::U8(&bands), Some(255.0)).map_err(internal)
     } else {
         let bands: Vec<Vec<f32>> = a
-            .layers
+            .layers()
             .iter()
             .map(|l| {
-                l.cost
-                    .iter()
+                l.costs()
                     .map(|c| c.map_or(COST_NODATA, |c| c as f32))
                     .collect()
             })
@@ -534,12 +535,11 @@ pub fn map_geotiff(a: &MapAnswer, status: bool) -> Result<Vec<u8>, WireError> {
 /// said no (or gave no cost), unknown where the cell has no slope.
 fn nav2_cells(l: &Layer) -> Vec<crate::terrain::nav2::Cell> {
     use crate::terrain::nav2::Cell;
-    l.status
-        .iter()
-        .zip(&l.cost)
+    l.statuses()
+        .zip(l.costs())
         .map(|(s, c)| match (s, c) {
             (None, _) => Cell::Unknown,
-            (Some(_), Some(c)) => Cell::Cost(*c),
+            (Some(_), Some(c)) => Cell::Cost(c),
             (Some(_), None) => Cell::Lethal,
         })
         .collect()
@@ -554,7 +554,7 @@ pub fn map_nav2_zip(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
     let g = &a.request.grid;
     // The YAML needs square metric cells in a projected grid: check before building anything.
     yaml(g, "x.pgm").map_err(|e| WireError::field("dem", e.to_string()))?;
-    let layers: Vec<Vec<crate::terrain::nav2::Cell>> = a.layers.iter().map(nav2_cells).collect();
+    let layers: Vec<Vec<crate::terrain::nav2::Cell>> = a.layers().iter().map(nav2_cells).collect();
     let (lo, hi) = a.summary.cost_range.unwrap_or((0.0, 0.0));
     let mut named: Vec<(String, Vec<crate::terrain::nav2::Cell>)> = layers
         .iter()
@@ -585,7 +585,7 @@ pub fn map_nav2_zip(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
 
 /// The `image/png` answer (terrain.md §4): the `any` layer coloured for people, with a legend.
 pub fn map_png(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
-    let layers: Vec<Vec<crate::terrain::nav2::Cell>> = a.layers.iter().map(nav2_cells).collect();
+    let layers: Vec<Vec<crate::terrain::nav2::Cell>> = a.layers().iter().map(nav2_cells).collect();
     let any = crate::terrain::nav2::any_layer(&layers);
     let g = &a.request.grid;
     crate::terrain::picture::png(

@@ -313,7 +313,7 @@ pub fn map_header(a: &MapAnswer, format: MapFormat) -> pb::TerrainMapChunk {
 /// Rows per block: `asked`, or blocks of about [`BLOCK_BYTES`].
 pub fn rows_per_block(a: &MapAnswer, asked: Option<usize>) -> usize {
     let g = &a.request.grid;
-    let per_row = g.cols * (16 + 9 * a.layers.len()) + 16;
+    let per_row = g.cols * (16 + 9 * a.request.directions_deg.len()) + 16;
     asked
         .unwrap_or(BLOCK_BYTES / per_row.max(1))
         .clamp(1, g.rows.max(1))
@@ -336,19 +336,15 @@ pub fn map_rows(a: &MapAnswer, first: usize, rows: usize) -> pb::TerrainMapChunk
             .map(|c| c.map_or(0.0, |c| rounded_deg(c.aspect)))
             .collect(),
         layers: a
-            .layers
+            .layers()
             .iter()
             .map(|l| pb::MapLayerRows {
                 direction_deg: l.direction_deg,
-                status: l.status[span.clone()]
-                    .iter()
-                    .map(|s| status_code(*s))
-                    .collect(),
-                cost: l.status[span.clone()]
-                    .iter()
-                    .zip(&l.cost[span.clone()])
-                    .map(|(s, c)| match (s, c) {
-                        (Some(crate::model::Status::Ok), Some(c)) => *c,
+                status: span.clone().map(|i| status_code(l.status(i))).collect(),
+                cost: span
+                    .clone()
+                    .map(|i| match (l.status(i), l.cost(i)) {
+                        (Some(crate::model::Status::Ok), Some(c)) => c,
                         _ => 0.0,
                     })
                     .collect(),
