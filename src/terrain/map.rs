@@ -267,15 +267,7 @@ pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
         None => plan.cells[i].is_some(),
     };
     let known_cells = (0..n).filter(|&i| known(i)).count();
-    let all = [
-        Status::Ok,
-        Status::TipLateral,
-        Status::TipPitch,
-        Status::Slide,
-        Status::SteerAngleLimit,
-        Status::SteerPressure,
-        Status::NoConvergence,
-    ];
+    let all = Status::ALL;
     let mut counts = [0usize; 7];
     let mut feasible_per_direction = vec![0usize; layers.len()];
     let mut ok_per_cell = vec![0u16; n];

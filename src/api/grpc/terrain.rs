@@ -130,6 +130,34 @@ fn dem(
     }
 }
 
+/// The setup JSON, DEM and soil map of a `TerrainMapRequest` or `RouteCheckRequest` (the same
+/// fields; prost generates their `dem` and `soil_map` oneofs once per message, in `$module`).
+macro_rules! terrain_parts {
+    ($r:expr, $module:ident, $max:expr) => {{
+        use pb::$module::{Dem, SoilMap};
+        let soil_map = match &$r.soil_map {
+            Some(SoilMap::SoilMapGeotiff(b)) => (Some(b.as_slice()), None),
+            Some(SoilMap::SoilMapClasses(c)) => (None, Some(c)),
+            None => (None, None),
+        };
+        let (mut m, soil_file) = setup(
+            &$r.vehicle,
+            &$r.soil,
+            &$r.model,
+            &$r.soil_classes,
+            soil_map,
+            $max,
+        )?;
+        let (geotiff, grid) = match &$r.dem {
+            Some(Dem::DemGeotiff(b)) => (Some(b.as_slice()), None),
+            Some(Dem::DemGrid(g)) => (None, Some(g)),
+            None => (None, None),
+        };
+        let grid = dem(&mut m, geotiff, grid, $max)?;
+        (m, grid, soil_file)
+    }};
+}
+
 /// What a terrain request becomes: its JSON, the DEM and the soil map when they came as files.
 pub type TerrainParts = (Value, Option<Grid>, Option<Grid>);
 
@@ -139,26 +167,7 @@ pub fn map_request(
     r: &pb::TerrainMapRequest,
     max_cells: usize,
 ) -> Result<(TerrainParts, MapFormat, Option<usize>), WireError> {
-    use pb::terrain_map_request::{Dem, SoilMap};
-    let soil_map = match &r.soil_map {
-        Some(SoilMap::SoilMapGeotiff(b)) => (Some(b.as_slice()), None),
-        Some(SoilMap::SoilMapClasses(c)) => (None, Some(c)),
-        None => (None, None),
-    };
-    let (mut m, soil_file) = setup(
-        &r.vehicle,
-        &r.soil,
-        &r.model,
-        &r.soil_classes,
-        soil_map,
-        max_cells,
-    )?;
-    let (geotiff, grid) = match &r.dem {
-        Some(Dem::DemGeotiff(b)) => (Some(b.as_slice()), None),
-        Some(Dem::DemGrid(g)) => (None, Some(g)),
-        None => (None, None),
-    };
-    let grid = dem(&mut m, geotiff, grid, max_cells)?;
+    let (mut m, grid, soil_file) = terrain_parts!(r, terrain_map_request, max_cells);
     if let Some(d) = &r.directions {
         let mut o = Map::new();
         if let Some(n) = d.count {
@@ -405,26 +414,7 @@ pub fn route_request(
     r: &pb::RouteCheckRequest,
     max_cells: usize,
 ) -> Result<TerrainParts, WireError> {
-    use pb::route_check_request::{Dem, SoilMap};
-    let soil_map = match &r.soil_map {
-        Some(SoilMap::SoilMapGeotiff(b)) => (Some(b.as_slice()), None),
-        Some(SoilMap::SoilMapClasses(c)) => (None, Some(c)),
-        None => (None, None),
-    };
-    let (mut m, soil_file) = setup(
-        &r.vehicle,
-        &r.soil,
-        &r.model,
-        &r.soil_classes,
-        soil_map,
-        max_cells,
-    )?;
-    let (geotiff, grid) = match &r.dem {
-        Some(Dem::DemGeotiff(b)) => (Some(b.as_slice()), None),
-        Some(Dem::DemGrid(g)) => (None, Some(g)),
-        None => (None, None),
-    };
-    let grid = dem(&mut m, geotiff, grid, max_cells)?;
+    let (mut m, grid, soil_file) = terrain_parts!(r, route_check_request, max_cells);
     if !r.coordinates.len().is_multiple_of(2) {
         return Err(WireError::field(
             "coordinates",
