@@ -43,6 +43,8 @@ pub enum Command {
     /// Run the load-test suite (starts and stops its own server unless --target is given).
     #[cfg(feature = "loadtest")]
     Loadtest(crate::loadtest::LoadtestConfig),
+    /// Print the HTTP API's OpenAPI 3.1 document (what `/openapi.json` serves).
+    Openapi,
     /// Solve one SolveRequest (api.md) and print the SolveResponse.
     Solve {
         /// Request file, or `-` (default) for standard input.
@@ -310,6 +312,14 @@ pub fn run(cli: Cli) -> i32 {
         Command::Serve(config) => return serve((**config).clone()),
         #[cfg(feature = "loadtest")]
         Command::Loadtest(config) => return crate::loadtest::run(config.clone()),
+        Command::Openapi => {
+            let doc = crate::api::openapi::document();
+            println!(
+                "{}",
+                serde_json::to_string_pretty(doc).expect("the document serialises")
+            );
+            return 0;
+        }
         Command::Solve { input }
         | Command::Sweep { input, .. }
         | Command::Traverse { input, .. }
@@ -350,6 +360,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Serve(_) => unreachable!("handled above"),
         #[cfg(feature = "loadtest")]
         Command::Loadtest(_) => unreachable!("handled above"),
+        Command::Openapi => unreachable!("handled above"),
         Command::Solve { .. } => solve_json(&text).and_then(|r| to_json(&r)),
         Command::Sweep { max_points, .. } => {
             sweep_json(&text, *max_points).and_then(|r| to_json(&r))

@@ -13,25 +13,57 @@ use axum::{Extension, Json, Router};
 use futures::StreamExt;
 use serde_json::{Value, json};
 
+use super::openapi::{
+    CostmapRequest, EnvelopeRequest, HealthStatus, PresetsResponse, SolveRequest, SweepRequest,
+    TerrainMapMultipart, TerrainMapRequest, TerrainMapResponse, TerrainRouteMultipart,
+    TerrainRouteRequest, TerrainRouteResponse, TraversabilityRequest,
+};
 use super::{Arrival, CacheStatus, Service, with_deadline};
 use crate::metrics;
-use crate::wire::batch::{TraversabilityResponse, parse_traversability_admitted};
+use crate::wire::batch::{CellOut, TraversabilityResponse, parse_traversability_admitted};
 use crate::wire::costgrid::{
-    COSTGRID_MEDIA_TYPE, costgrid_binary, costgrid_response, parse_costgrid_request,
+    COSTGRID_MEDIA_TYPE, CostGridResponse, costgrid_binary, costgrid_response,
+    parse_costgrid_request,
 };
-use crate::wire::envelope::{envelope_response, parse_envelope_request};
+use crate::wire::envelope::{EnvelopeResponse, envelope_response, parse_envelope_request};
 use crate::wire::request::{parse_solve_request, preset_json, preset_names};
 use crate::wire::response::SolveResponse;
 use crate::wire::sweep::{SweepPointOut, SweepResponse, parse_sweep_request};
-use crate::wire::{ErrorKind, WireError};
+use crate::wire::{ErrorBody, ErrorKind, WireError};
 
 /// The OpenAPI 3.1 document of the HTTP API, generated from the handlers.
 #[derive(utoipa::OpenApi)]
 #[openapi(
     info(
         title = "slopesteer",
-        description = "Steady slope steering of articulated tracked vehicles. Bodies follow ../shared/model/api.md."
+        description = "Steady slope steering of articulated tracked vehicles (BV206/BvS10 class): \
+                       whether, and at what cost, the vehicle holds a steady turn on a slope of a \
+                       given soil. SI units, angles in degrees. Errors have one JSON shape \
+                       (`ErrorBody`); an infeasible turn is an answer, not an error. The same \
+                       calls are served over gRPC (package `slopesteer.v1`, see proto/)."
     ),
+    components(schemas(
+        ErrorBody,
+        super::openapi::MapLattice,
+        super::openapi::RouteSampleProperties,
+        super::openapi::RouteSummaryProperties,
+        crate::wire::request::VehicleDto,
+        crate::wire::request::SoilDto,
+        crate::wire::request::ModelDto,
+        SolveRequest,
+        SweepRequest,
+        TraversabilityRequest,
+        EnvelopeRequest,
+        CostmapRequest,
+        TerrainMapRequest,
+        TerrainMapMultipart,
+        TerrainMapResponse,
+        TerrainRouteRequest,
+        TerrainRouteMultipart,
+        TerrainRouteResponse,
+        PresetsResponse,
+        HealthStatus
+    )),
     paths(
         solve,
         sweep,
@@ -64,6 +96,51 @@ pub struct HttpState {
     pub answers: Arc<HttpAnswers>,
 }
 
+/// Every route of the HTTP API as (method, path): what [`routes`] serves and what the OpenAPI
+/// document lists (`tests/openapi.rs` holds the two equal, and calls each route).
+pub const ROUTES: [(&str, &str); 12] = [
+    ("post", "/v1/solve"),
+    ("post", "/v1/sweep"),
+    ("post", "/v1/traversability"),
+    ("post", "/v1/envelope"),
+    ("post", "/v1/costmap"),
+    ("post", "/v1/terrain/map"),
+    ("post", "/v1/terrain/route"),
+    ("get", "/v1/presets"),
+    ("get", "/v1/presets/{kind}/{name}"),
+    ("get", "/healthz"),
+    ("get", "/readyz"),
+    ("get", "/metrics"),
+];
+
+/// The handler of one of [`ROUTES`].
+fn route(path: &str, svc: &Arc<Service>) -> axum::routing::MethodRouter<HttpState> {
+    match path {
+        "/v1/solve" => post(solve),
+        "/v1/sweep" => post(sweep),
+        "/v1/traversability" => post(traversability)
+            .layer(DefaultBodyLimit::max(svc.config.max_batch_body_bytes))
+            .layer(axum::middleware::from_fn_with_state(
+                svc.clone(),
+                admit_batch_body,
+            )),
+        "/v1/envelope" => post(envelope),
+        "/v1/costmap" => post(costmap),
+        "/v1/terrain/map" => {
+            post(terrain_map).layer(DefaultBodyLimit::max(svc.config.max_map_body_bytes))
+        }
+        "/v1/terrain/route" => {
+            post(terrain_route).layer(DefaultBodyLimit::max(svc.config.max_map_body_bytes))
+        }
+        "/v1/presets" => get(presets),
+        "/v1/presets/{kind}/{name}" => get(preset),
+        "/healthz" => get(healthz),
+        "/readyz" => get(readyz),
+        "/metrics" => get(metrics_text),
+        other => unreachable!("{other} is not in ROUTES"),
+    }
+}
+
 /// The HTTP routes (without gRPC, OpenAPI and the fallbacks; see `server`).
 pub fn routes(svc: Arc<Service>) -> Router {
     // A quarter of the cache budget for the encoded answers of repeated identical requests.
@@ -75,33 +152,11 @@ pub fn routes(svc: Arc<Service>) -> Router {
         svc: svc.clone(),
         answers,
     };
-    Router::new()
-        .route("/v1/solve", post(solve))
-        .route("/v1/sweep", post(sweep))
-        .route(
-            "/v1/traversability",
-            post(traversability)
-                .layer(DefaultBodyLimit::max(svc.config.max_batch_body_bytes))
-                .layer(axum::middleware::from_fn_with_state(
-                    svc.clone(),
-                    admit_batch_body,
-                )),
-        )
-        .route("/v1/envelope", post(envelope))
-        .route("/v1/costmap", post(costmap))
-        .route(
-            "/v1/terrain/map",
-            post(terrain_map).layer(DefaultBodyLimit::max(svc.config.max_map_body_bytes)),
-        )
-        .route(
-            "/v1/terrain/route",
-            post(terrain_route).layer(DefaultBodyLimit::max(svc.config.max_map_body_bytes)),
-        )
-        .route("/v1/presets", get(presets))
-        .route("/v1/presets/{kind}/{name}", get(preset))
-        .route("/healthz", get(healthz))
-        .route("/readyz", get(readyz))
-        .route("/metrics", get(metrics_text))
+    ROUTES
+        .iter()
+        .fold(Router::new(), |r, (_, path)| {
+            r.route(path, route(path, &svc))
+        })
         .with_state(state)
 }
 
@@ -149,10 +204,13 @@ fn with_cache_header(mut resp: Response, status: CacheStatus) -> Response {
 }
 
 #[utoipa::path(post, path = "/v1/solve", tag = "solve",
-    request_body(content = Object, description = "SolveRequest (api.md)", content_type = "application/json"),
-    responses((status = 200, description = "SolveResponse; infeasible turns are answers", body = Object),
-              (status = 400, description = "invalid input", body = Object),
-              (status = 503, description = "overloaded"), (status = 504, description = "deadline exceeded")))]
+    request_body(content = SolveRequest, description = "SolveRequest (api.md)", content_type = "application/json"),
+    responses((status = 200, description = "SolveResponse; an infeasible turn is an answer (`feasible: false`, `status` says why)", body = SolveResponse),
+              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
+              (status = 413, description = "body too large", body = ErrorBody),
+              (status = 415, description = "content-type is not application/json", body = ErrorBody),
+              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
+              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
 async fn solve(
     State(svc): State<Arc<Service>>,
     State(answers): State<Arc<HttpAnswers>>,
@@ -177,9 +235,14 @@ async fn solve(
 }
 
 #[utoipa::path(post, path = "/v1/sweep", tag = "solve",
-    request_body(content = Object, description = "SolveRequest plus `sweep` (api.md)", content_type = "application/json"),
-    responses((status = 200, description = "{ parameter, points } or NDJSON lines { value, result }", body = Object),
-              (status = 400, description = "invalid input", body = Object)))]
+    request_body(content = SweepRequest, description = "SolveRequest plus `sweep` (api.md)", content_type = "application/json"),
+    responses((status = 200, description = "`{ parameter, points }`; with `Accept: application/x-ndjson` one `{ value, result }` object per line (an error after the stream started is a last line in the error shape)",
+               content((SweepResponse = "application/json"), (SweepPointOut = "application/x-ndjson"))),
+              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
+              (status = 413, description = "body too large", body = ErrorBody),
+              (status = 415, description = "content-type is not application/json", body = ErrorBody),
+              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
+              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
 async fn sweep(
     State(svc): State<Arc<Service>>,
     arrival: Option<Extension<Arrival>>,
@@ -270,10 +333,14 @@ fn accepts(headers: &HeaderMap, media: &str) -> bool {
 }
 
 #[utoipa::path(post, path = "/v1/traversability", tag = "traversability",
-    request_body(content = Object, description = "{ vehicle, terrain: { soil }, model, cells: [...], soil_uncertainty?, invalid_cells?: reject | report } (api.md; with report an invalid cell is answered { status: invalid, violations } and the rest are solved)", content_type = "application/json"),
-    responses((status = 200, description = "{ cells: [...] } in request order, or NDJSON lines (one cell each) with Accept: application/x-ndjson", body = Object),
-              (status = 400, description = "invalid input", body = Object), (status = 413, description = "body too large", body = Object),
-              (status = 503, description = "overloaded"), (status = 504, description = "deadline exceeded")))]
+    request_body(content = TraversabilityRequest, description = "Batch traversability (api.md)", content_type = "application/json"),
+    responses((status = 200, description = "`{ cells }` in request order; with `Accept: application/x-ndjson` one cell per line",
+               content((TraversabilityResponse = "application/json"), (CellOut = "application/x-ndjson"))),
+              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
+              (status = 413, description = "body too large", body = ErrorBody),
+              (status = 415, description = "content-type is not application/json", body = ErrorBody),
+              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
+              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
 async fn traversability(
     State(svc): State<Arc<Service>>,
     arrival: Option<Extension<Arrival>>,
@@ -305,9 +372,13 @@ async fn traversability(
 }
 
 #[utoipa::path(post, path = "/v1/envelope", tag = "traversability",
-    request_body(content = Object, description = "{ vehicle, terrain: { soil, slope_deg? }, model, articulation_deg | radius_m | curvature_per_m, headings?, quantity?: max_slope | min_radius } (api.md)", content_type = "application/json"),
-    responses((status = 200, description = "{ quantity, points: [ { heading_deg, max_slope_deg | min_radius_m, limiting_factor, non_monotonic, ... } ] }", body = Object),
-              (status = 400, description = "invalid input", body = Object)))]
+    request_body(content = EnvelopeRequest, description = "Envelope (api.md)", content_type = "application/json"),
+    responses((status = 200, description = "One point per heading", body = EnvelopeResponse),
+              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
+              (status = 413, description = "body too large", body = ErrorBody),
+              (status = 415, description = "content-type is not application/json", body = ErrorBody),
+              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
+              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
 async fn envelope(
     State(svc): State<Arc<Service>>,
     arrival: Option<Extension<Arrival>>,
@@ -326,9 +397,14 @@ async fn envelope(
 }
 
 #[utoipa::path(post, path = "/v1/costmap", tag = "traversability",
-    request_body(content = Object, description = "{ vehicle, terrain: { soil }, model, articulation_deg | radius_m | curvature_per_m, headings?, slopes?, cost? } (api.md)", content_type = "application/json"),
-    responses((status = 200, description = "heading × slope grid: JSON { headings_deg, slopes_deg, cells }, or with Accept: application/octet-stream the binary grid (u32 LE header length, JSON header, float32 LE row-major costs, NaN = lethal)", body = Object),
-              (status = 400, description = "invalid input", body = Object)))]
+    request_body(content = CostmapRequest, description = "Cost layer over headings × slopes", content_type = "application/json"),
+    responses((status = 200, description = "The heading × slope grid as JSON, or with `Accept: application/octet-stream` the binary grid (u32 LE header length, JSON header, float32 LE row-major costs, NaN = lethal)",
+               content((CostGridResponse = "application/json"), (Vec<u8> = "application/octet-stream"))),
+              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
+              (status = 413, description = "body too large", body = ErrorBody),
+              (status = 415, description = "content-type is not application/json", body = ErrorBody),
+              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
+              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
 async fn costmap(
     State(svc): State<Arc<Service>>,
     arrival: Option<Extension<Arrival>>,
@@ -463,10 +539,16 @@ async fn terrain_body(
 }
 
 #[utoipa::path(post, path = "/v1/terrain/map", tag = "terrain",
-    request_body(content = Object, description = "JSON { vehicle, soil | soil_classes: { class: soil } + soil_map: [class per cell], model, dem: { rows, cols, cell_size_m, origin, crs?, elevation_m }, directions?, motion?, cost?, lattice?, outputs? }, or multipart/form-data with parts request (that JSON without dem), dem (a GeoTIFF) and soil_map? (a uint8 GeoTIFF of classes) (terrain.md §2, §3, §4)", content_type = "application/json"),
-    params(("layer" = Option<String>, Query, description = "status: with Accept: image/tiff, the uint8 status codes instead of the costs")),
-    responses((status = 200, description = "application/json { grid, directions_deg, lattice, cost, slope_deg, aspect_deg, layers: [ { direction_deg, status, cost } ], summary, stats }; image/tiff one band per direction (float32 costs, NoData -9999; or uint8 statuses, 255 unknown); application/zip nav2 map_server PGM + YAML per direction plus any and all; image/png the any layer with a legend (terrain.md §4)", body = Object),
-              (status = 400, description = "invalid input", body = Object)))]
+    request_body(description = "Map query (terrain.md §4): JSON with the DEM inline, or multipart/form-data with the DEM as a GeoTIFF",
+                 content((TerrainMapRequest = "application/json"), (TerrainMapMultipart = "multipart/form-data"))),
+    params(("layer" = Option<String>, Query, description = "`status`: with `Accept: image/tiff`, the uint8 status codes (0 ok, 1 tip_lateral, 2 tip_pitch, 3 slide, 4 steer_angle_limit, 5 steer_pressure, 6 no_convergence, 255 unknown) instead of the float32 costs")),
+    responses((status = 200, description = "Chosen by `Accept`: JSON layers; a GeoTIFF with one band per direction (float32 costs, NoData −9999, or uint8 statuses with `?layer=status`); a zip of nav2 map_server PGM + YAML per direction plus `any` and `all`; a PNG picture of the `any` layer with a legend",
+               content((TerrainMapResponse = "application/json"), (Vec<u8> = "image/tiff"), (Vec<u8> = "application/zip"), (Vec<u8> = "image/png"))),
+              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
+              (status = 413, description = "body too large", body = ErrorBody),
+              (status = 415, description = "content-type is not application/json", body = ErrorBody),
+              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
+              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
 async fn terrain_map(
     State(svc): State<Arc<Service>>,
     arrival: Option<Extension<Arrival>>,
@@ -490,9 +572,15 @@ async fn terrain_map(
 }
 
 #[utoipa::path(post, path = "/v1/terrain/route", tag = "terrain",
-    request_body(content = Object, description = "JSON { vehicle, soil | soil_classes + soil_map, model, dem, route: { type: LineString, coordinates }, speed_m_per_s?, sample_spacing_m?, curvature_window_m? }, or multipart/form-data with parts request (that JSON without dem), dem (a GeoTIFF) and soil_map? (a uint8 GeoTIFF of classes) (terrain.md §3, §5)", content_type = "application/json"),
-    responses((status = 200, description = "GeoJSON FeatureCollection: one Point per sample (distance_m, elevation_m, slope_deg, aspect_deg, heading_deg, curvature_per_m, turn, status, feasible, limiting_factor, margins, steering_pressure_pa, traction_effort, drive_power_w) and the LineString (feasible, first_infeasible_distance_m, worst_limiting_factor, max_traction_effort, energy_j, length_m)", body = Object, content_type = "application/geo+json"),
-              (status = 400, description = "invalid input", body = Object)))]
+    request_body(description = "Route check (terrain.md §5): JSON with the DEM inline, or multipart/form-data with the DEM as a GeoTIFF",
+                 content((TerrainRouteRequest = "application/json"), (TerrainRouteMultipart = "multipart/form-data"))),
+    responses((status = 200, description = "GeoJSON FeatureCollection: one Point per sample and the route's LineString",
+               content((TerrainRouteResponse = "application/geo+json"))),
+              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
+              (status = 413, description = "body too large", body = ErrorBody),
+              (status = 415, description = "content-type is not application/json", body = ErrorBody),
+              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
+              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
 async fn terrain_route(
     State(svc): State<Arc<Service>>,
     arrival: Option<Extension<Arrival>>,
@@ -528,27 +616,28 @@ fn all_presets() -> Value {
 }
 
 #[utoipa::path(get, path = "/v1/presets", tag = "presets",
-    responses((status = 200, description = "{ vehicle: {name: values}, soil: {...}, model: {...} }", body = Object)))]
+    responses((status = 200, description = "Every preset's values by kind", body = PresetsResponse)))]
 async fn presets() -> Json<Value> {
     Json(all_presets())
 }
 
 #[utoipa::path(get, path = "/v1/presets/{kind}/{name}", tag = "presets",
-    params(("kind" = String, Path, description = "vehicle, soil or model"), ("name" = String, Path, description = "preset name")),
-    responses((status = 200, description = "the preset's values", body = Object), (status = 404, description = "no such preset", body = Object)))]
+    params(("kind" = String, Path, description = "`vehicle`, `soil` or `model`", example = "vehicle"), ("name" = String, Path, description = "preset name, e.g. `bv206_class`, `dry_sand`, `paper` (GET /v1/presets lists them)", example = "bv206_class")),
+    responses((status = 200, description = "The preset's values: every field of `Vehicle`, `Soil` or `Model`", body = Object),
+              (status = 404, description = "no such preset", body = ErrorBody)))]
 async fn preset(Path((kind, name)): Path<(String, String)>) -> Result<Json<Value>, WireError> {
     preset_json(&kind, &name)
         .map(Json)
         .ok_or_else(|| WireError::new(ErrorKind::NotFound, format!("no {kind} preset `{name}`")))
 }
 
-#[utoipa::path(get, path = "/healthz", tag = "health", responses((status = 200, description = "alive")))]
+#[utoipa::path(get, path = "/healthz", tag = "health", responses((status = 200, description = "alive", body = HealthStatus)))]
 async fn healthz() -> Json<Value> {
     Json(json!({ "status": "ok" }))
 }
 
 #[utoipa::path(get, path = "/readyz", tag = "health",
-    responses((status = 200, description = "ready"), (status = 503, description = "draining")))]
+    responses((status = 200, description = "ready", body = HealthStatus), (status = 503, description = "draining (shutting down: stop sending)", body = HealthStatus)))]
 async fn readyz(State(svc): State<Arc<Service>>) -> Response {
     if svc.is_ready() {
         Json(json!({ "status": "ready" })).into_response()
@@ -561,7 +650,7 @@ async fn readyz(State(svc): State<Arc<Service>>) -> Response {
     }
 }
 
-#[utoipa::path(get, path = "/metrics", tag = "health", responses((status = 200, description = "Prometheus text")))]
+#[utoipa::path(get, path = "/metrics", tag = "health", responses((status = 200, description = "Prometheus text exposition format 0.0.4", content_type = "text/plain", body = String)))]
 async fn metrics_text(State(svc): State<Arc<Service>>) -> Response {
     let (entries, bytes) = svc.cache_stats().await;
     metrics::cache_size(entries, bytes);

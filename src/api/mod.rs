@@ -11,6 +11,7 @@ pub mod grpc;
 pub mod http;
 pub mod listener;
 pub mod observe;
+pub mod openapi;
 pub mod server;
 pub mod tls;
 

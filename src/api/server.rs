@@ -14,7 +14,6 @@ use tokio::net::TcpListener;
 use tokio::sync::watch;
 use tonic_health::ServingStatus;
 use tower_http::cors::CorsLayer;
-use utoipa::OpenApi;
 use utoipa_swagger_ui::SwaggerUi;
 
 use super::auth::{ApiKeys, require_key};
@@ -128,7 +127,10 @@ pub fn app(svc: Arc<Service>, grpc: tonic::service::Routes, keys: Arc<ApiKeys>) 
     }
     let http = http
         .layer(DefaultBodyLimit::max(svc.config.max_body_bytes))
-        .merge(SwaggerUi::new("/docs").url("/openapi.json", http::ApiDoc::openapi()));
+        .merge(
+            SwaggerUi::new("/docs")
+                .external_url_unchecked("/openapi.json", super::openapi::document().clone()),
+        );
     http.merge(grpc.prepare().into_axum_router())
         .fallback(fallback)
         .method_not_allowed_fallback(method_not_allowed)

@@ -239,8 +239,11 @@ pub struct Problem {
     pub model: ModelOptions,
 }
 
-/// Largest valid articulation input, rad (89°, spec §1.2).
-pub const MAX_ARTICULATION_INPUT: f64 = 89.0 * std::f64::consts::PI / 180.0;
+/// Largest valid articulation input, rad (89°, spec §1.2). Computed as the wire converts
+/// degrees (`to_radians`), so that 89 on the wire is exactly the bound: `89.0 * PI / 180.0` is
+/// one ulp larger, which let the exclusive bound of `articulation_deg` accept 89 (found by
+/// `tests/openapi.rs`, which holds the documented ranges to the validator's).
+pub const MAX_ARTICULATION_INPUT: f64 = 89.0_f64.to_radians();
 /// Largest valid slope, rad (60°, exclusive).
 pub const MAX_SLOPE: f64 = 60.0 * std::f64::consts::PI / 180.0;
 /// Largest valid radius in mode B, m (our bound: beyond it the turn is straight driving).

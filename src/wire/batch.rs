@@ -20,7 +20,7 @@ use super::uncertainty::parse_uncertainty;
 pub const DEFAULT_MAX_CELLS: usize = 100_000;
 
 /// One cell of a traversability request.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CellDto {
     /// Slope, degrees.
@@ -244,17 +244,20 @@ pub fn parse_traversability_value<T, E: From<WireError>>(
 }
 
 /// One answered cell.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct CellOut {
     /// Position in the request (or in the stream).
     pub index: usize,
     /// Feasible (at the mean soil when the soil is uncertain).
     pub feasible: bool,
     /// Outcome: `ok` or the spec §5.6 status that makes the turn infeasible (api.md names).
+    #[schema(schema_with = super::schema::cell_status)]
     pub status: String,
     /// `none` or the infeasible status.
+    #[schema(schema_with = super::schema::cell_limiting_factor)]
     pub limiting_factor: String,
     /// Warnings.
+    #[schema(schema_with = super::schema::warnings)]
     pub warnings: Vec<String>,
     /// Margins (spec §5.6).
     pub margins: MarginsOut,
@@ -354,7 +357,7 @@ impl CellOut {
 }
 
 /// The whole traversability answer.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct TraversabilityResponse {
     /// Cells in request order.
     pub cells: Vec<CellOut>,

@@ -102,7 +102,7 @@ pub fn parse_costgrid_value(v: Value, max_cells: usize) -> Result<ParsedCostGrid
 }
 
 /// One cost-layer cell.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct CostCellOut {
     /// Row heading, degrees.
     pub heading_deg: f64,
@@ -111,8 +111,10 @@ pub struct CostCellOut {
     /// Feasible.
     pub feasible: bool,
     /// Outcome: `ok` or the spec §5.6 status that makes the turn infeasible (api.md names).
+    #[schema(schema_with = super::schema::status)]
     pub status: String,
     /// `none` or the infeasible status.
+    #[schema(schema_with = super::schema::limiting_factor)]
     pub limiting_factor: String,
     /// Cost (absent = lethal).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -120,7 +122,7 @@ pub struct CostCellOut {
 }
 
 /// The cost layer as JSON.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct CostGridResponse {
     /// `heading_deg`: rows are headings.
     pub rows: String,

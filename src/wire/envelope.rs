@@ -13,7 +13,7 @@ use crate::model::planning::envelope::{Boundary, EnvelopeOptions};
 use super::setup::*;
 
 /// What an envelope bounds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Quantity {
     /// Largest feasible slope per heading (for a steer input).
@@ -126,7 +126,7 @@ impl ParsedEnvelope {
 }
 
 /// One envelope point.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct EnvelopePointOut {
     /// Heading, degrees (as requested).
     pub heading_deg: f64,
@@ -142,6 +142,7 @@ pub struct EnvelopePointOut {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub articulation_deg: Option<f64>,
     /// Status just beyond the limit (`none` when the whole scanned range is feasible).
+    #[schema(schema_with = super::schema::limiting_factor)]
     pub limiting_factor: String,
     /// Feasible again beyond an infeasible point of the scan.
     pub non_monotonic: bool,
@@ -156,7 +157,7 @@ pub struct EnvelopePointOut {
 }
 
 /// The envelope answer.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct EnvelopeResponse {
     /// `max_slope` or `min_radius`.
     pub quantity: Quantity,

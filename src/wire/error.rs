@@ -45,7 +45,7 @@ impl ErrorKind {
 }
 
 /// One field violation on the wire.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ViolationDto {
     /// Dotted JSON path.
     pub field: String,
@@ -65,7 +65,7 @@ pub struct WireError {
 }
 
 /// The JSON body of every error (api.md).
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 pub struct ErrorBody {
     /// api.md error code.
     pub error: &'static str,

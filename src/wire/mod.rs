@@ -7,6 +7,7 @@ pub mod envelope;
 pub mod error;
 pub mod request;
 pub mod response;
+pub mod schema;
 pub mod setup;
 pub mod strict_json;
 pub mod sweep;

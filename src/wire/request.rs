@@ -8,71 +8,95 @@ use serde_json::Value;
 use super::error::{ErrorKind, WireError};
 use crate::model::{self, presets};
 
-/// One unit of the vehicle (api.md `vehicle.front` / `vehicle.rear`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// One unit of the vehicle (api.md `vehicle.front` / `vehicle.rear`; spec §1.1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Unit)]
 pub struct UnitDto {
-    /// kg.
+    /// Mass of the unit, kg, in [100, 50000].
+    #[schema(minimum = 100.0, maximum = 50000.0)]
     pub mass_kg: f64,
-    /// kg m².
+    /// Yaw moment of inertia about the unit's centre of gravity, kg m², in (0, 1e7].
+    #[schema(exclusive_minimum = 0.0, maximum = 1e7)]
     pub yaw_inertia_kg_m2: f64,
-    /// m.
+    /// Height of the centre of gravity above the ground, m, in [0.1, 3].
+    #[schema(minimum = 0.1, maximum = 3.0)]
     pub cg_height_m: f64,
-    /// m, + right.
+    /// Lateral offset of the centre of gravity, m, + right; |offset| below half `track.gauge_m`.
     pub cg_lateral_offset_m: f64,
-    /// m, + forward.
+    /// Longitudinal offset of the centre of gravity, m, + forward; |offset| below half
+    /// `track.contact_length_m`.
     pub cg_longitudinal_offset_m: f64,
-    /// m.
+    /// Distance from the unit's centre to the articulation joint, m, in (contact_length_m / 2, 20].
+    #[schema(maximum = 20.0)]
     pub joint_distance_m: f64,
 }
 
-/// Track geometry (api.md `vehicle.track`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Track geometry, the same on all four tracks (api.md `vehicle.track`; spec §1.1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Track)]
 pub struct TrackDto {
-    /// m.
+    /// Ground contact length of one track, m, in [0.3, 6].
+    #[schema(minimum = 0.3, maximum = 6.0)]
     pub contact_length_m: f64,
-    /// m.
+    /// Track width, m, in [0.05, 1.2] and below `gauge_m`.
+    #[schema(minimum = 0.05, maximum = 1.2)]
     pub width_m: f64,
-    /// m.
+    /// Track gauge (centre to centre), m, in [0.3, 4].
+    #[schema(minimum = 0.3, maximum = 4.0)]
     pub gauge_m: f64,
-    /// m.
+    /// Sprocket radius, m, in [0.1, 0.6].
+    #[schema(minimum = 0.1, maximum = 0.6)]
     pub sprocket_radius_m: f64,
-    /// μ2.
+    /// Internal running resistance coefficient μ2 (dimensionless), in [0, 0.2].
+    #[schema(minimum = 0.0, maximum = 0.2)]
     pub internal_resistance_coefficient: f64,
 }
 
-/// Joint (api.md `vehicle.joint`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Articulation joint (api.md `vehicle.joint`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Joint)]
 pub struct JointDto {
-    /// m.
+    /// Height of the joint above the ground, m, in [0, 2].
+    #[schema(minimum = 0.0, maximum = 2.0)]
     pub height_m: f64,
-    /// degrees.
+    /// Largest articulation angle the joint allows, degrees, in (0, 89].
+    #[schema(exclusive_minimum = 0.0, maximum = 89.0)]
     pub max_articulation_deg: f64,
 }
 
 /// Steering hydraulics (api.md `vehicle.steering`); both cylinders alike.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Steering)]
 pub struct SteeringDto {
-    /// m.
+    /// Cylinder bore, m, in [0.02, 0.2].
+    #[schema(minimum = 0.02, maximum = 0.2)]
     pub bore_m: f64,
-    /// m.
+    /// Piston rod diameter, m, in (0, bore_m).
+    #[schema(exclusive_minimum = 0.0)]
     pub rod_m: f64,
-    /// Pa.
+    /// Relief pressure of the steering circuit, Pa, in [1e6, 35e6].
+    #[schema(minimum = 1e6, maximum = 35e6)]
     pub max_pressure_pa: f64,
-    /// m.
+    /// Lateral distance of the cylinder anchors from the centre line, m, in (0, 2].
+    #[schema(exclusive_minimum = 0.0, maximum = 2.0)]
     pub anchor_lateral_m: f64,
-    /// m.
+    /// Distance of the front anchors ahead of the joint, m, in (0, 2].
+    #[schema(exclusive_minimum = 0.0, maximum = 2.0)]
     pub anchor_front_m: f64,
-    /// m.
+    /// Distance of the rear anchors behind the joint, m, in (0, 2].
+    #[schema(exclusive_minimum = 0.0, maximum = 2.0)]
     pub anchor_rear_m: f64,
 }
 
-/// Vehicle (after the preset merge).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Vehicle, every field given (a request's `vehicle` after its preset is merged; see
+/// `VehicleInput` for what a request may send).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Vehicle)]
 pub struct VehicleDto {
     /// Front unit.
     pub front: UnitDto,
@@ -86,46 +110,54 @@ pub struct VehicleDto {
     pub steering: SteeringDto,
 }
 
-/// Soil (after the preset merge).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Soil, every field given (after the preset merge; spec §1.3, §7.4). The Bekker and wedge
+/// ranges apply when `rigid` is false; a hard surface only needs them finite.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Soil)]
 pub struct SoilDto {
-    /// Bekker n.
+    /// Bekker sinkage exponent n (dimensionless), in [0.1, 2].
     pub n: f64,
-    /// N/m^(n+1).
+    /// Bekker cohesive modulus k_c, N/m^(n+1), in [0, 1e9].
     pub kc: f64,
-    /// N/m^(n+2).
+    /// Bekker frictional modulus k_φ, N/m^(n+2), in (0, 1e12].
     pub kphi: f64,
-    /// Pa.
+    /// Soil cohesion c, Pa, in [0, 1e6].
     pub cohesion_pa: f64,
-    /// degrees.
+    /// Internal friction angle φ, degrees, in [0, 50].
     pub friction_angle_deg: f64,
-    /// m.
+    /// Shear deformation modulus K, m, in [0.001, 0.1].
+    #[schema(minimum = 0.001, maximum = 0.1)]
     pub shear_modulus_m: f64,
-    /// N/m³.
+    /// Unit weight γ of the soil, N/m³, in [1000, 25000].
     pub unit_weight_n_per_m3: f64,
-    /// degrees.
+    /// Track shoe–soil friction angle, degrees, in [0, friction_angle_deg] and below
+    /// 90 − friction_angle_deg.
     pub shoe_friction_angle_deg: f64,
-    /// μ1.
+    /// Track–ground friction coefficient μ1 (dimensionless), in [0.05, 1.2].
+    #[schema(minimum = 0.05, maximum = 1.2)]
     pub track_friction_coefficient: f64,
-    /// Hard surface.
+    /// Hard surface: no sinkage, no bulldozing, Coulomb friction μ1 only.
     pub rigid: bool,
 }
 
-/// Terrain.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Terrain: a plane slope of one soil.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Terrain)]
 pub struct TerrainDto {
-    /// degrees; may be omitted when swept.
+    /// Slope angle, degrees, in [0, 60); may be omitted when swept.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0.0, exclusive_maximum = 60.0)]
     pub slope_deg: Option<f64>,
     /// Soil.
     pub soil: SoilDto,
 }
 
 /// Turn direction on the wire.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
 #[serde(rename_all = "lowercase")]
+#[schema(as = Turn)]
 pub enum TurnDto {
     /// Left (default).
     #[default]
@@ -138,36 +170,50 @@ fn default_speed() -> f64 {
     2.0
 }
 
-/// Operating point.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Operating point: exactly one of `articulation_deg` (mode A), `radius_m` (mode B) and
+/// `curvature_per_m` (mode B by curvature; 0 is straight travel, terrain.md §1), unless the
+/// sweep supplies it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = OperatingPoint)]
 pub struct OperatingPointDto {
-    /// degrees; may be omitted when swept.
+    /// Heading on the slope, degrees from straight up-slope, positive in the direction of
+    /// turning; any finite value, taken modulo 360; may be omitted when swept.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heading_deg: Option<f64>,
-    /// degrees (mode A).
+    /// Articulation angle (mode A), degrees, a magnitude in (0, 89).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 89.0)]
     pub articulation_deg: Option<f64>,
-    /// m (mode B).
+    /// Turning radius of the front unit's centre (mode B), m, in (0, 10000].
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(exclusive_minimum = 0.0, maximum = 10000.0)]
     pub radius_m: Option<f64>,
-    /// 1/m (mode B by curvature, ≥ 0; 0 is straight travel: terrain.md §1).
+    /// Path curvature κ = 1/R of the front unit's centre (mode B by curvature), 1/m, in
+    /// [0, 10]; 0 is straight travel and needs shear law fjh or mcjh (terrain.md §1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0.0, maximum = 10.0)]
     pub curvature_per_m: Option<f64>,
-    /// m/s, default 2.
+    /// Speed of the front unit's centre, m/s, in [0, 10.3]; default 2.
     #[serde(default = "default_speed")]
+    #[schema(minimum = 0.0, maximum = 10.3, default = 2.0)]
     pub speed_m_per_s: f64,
-    /// m/s², default 0.
+    /// Tangential acceleration, m/s², in [−3, 3]; default 0.
     #[serde(default)]
+    #[schema(minimum = -3.0, maximum = 3.0, default = 0.0)]
     pub acceleration_m_per_s2: f64,
-    /// Default left.
+    /// Turn direction; default left.
     #[serde(default)]
     pub turn: TurnDto,
 }
 
-/// Closure names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// Drive closure: how the four belt speeds are tied together (spec §5.4).
+/// `lock`: all four belt speeds equal; `diff`: an open differential in each unit, the units
+/// rigidly coupled; `slip`: equal slip ratio; `prescribed`: belt speed ratios to track 1 given in
+/// `model.prescribed_ratios`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "lowercase")]
+#[schema(as = Closure)]
 pub enum ClosureDto {
     /// LOCK.
     Lock,
@@ -179,9 +225,12 @@ pub enum ClosureDto {
     Prescribed,
 }
 
-/// Shear law names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// Shear stress law of the track–soil contact (spec §3): `coulomb` (full shear strength at any
+/// slip), `fjh` (Janosi–Hanamoto), `mcjh` (modified Janosi–Hanamoto). Straight travel needs
+/// `fjh` or `mcjh`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "lowercase")]
+#[schema(as = ShearLaw)]
 pub enum ShearLawDto {
     /// Coulomb.
     Coulomb,
@@ -191,9 +240,10 @@ pub enum ShearLawDto {
     Mcjh,
 }
 
-/// Azimuth mode names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// Rear-unit azimuth: `exact` (ψ2 = ψ1 − β) or `paper` (ψ1 = ψ2 = θ, the paper's statement).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "lowercase")]
+#[schema(as = AzimuthMode)]
 pub enum AzimuthDto {
     /// Exact.
     Exact,
@@ -201,9 +251,10 @@ pub enum AzimuthDto {
     Paper,
 }
 
-/// Sinkage mode names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+/// Sinkage: `mean` (one sinkage per track from its mean pressure, default) or `local`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
 #[serde(rename_all = "lowercase")]
+#[schema(as = SinkageMode)]
 pub enum SinkageDto {
     /// Mean (default).
     #[default]
@@ -212,34 +263,40 @@ pub enum SinkageDto {
     Local,
 }
 
-/// Model switches (after the preset merge).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Model switches, every field given (after the preset merge; spec §1.5). Presets: `paper`
+/// (the paper's assumptions) and `physical`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Model)]
 pub struct ModelDto {
-    /// Closure.
+    /// Drive closure.
     pub closure: ClosureDto,
     /// Shear law.
     pub shear_law: ShearLawDto,
-    /// Bulldozing.
+    /// Bulldozing resistance of the track sides (spec §4.3).
     pub bulldozing: bool,
-    /// Compaction.
+    /// Compaction (Bekker motion) resistance.
     pub compaction: bool,
-    /// Centripetal.
+    /// Centripetal acceleration of the units in the equilibrium.
     pub centripetal: bool,
-    /// Joint load transfer.
+    /// Joint force at the joint height enters the roll and pitch balance.
     pub joint_load_transfer: bool,
-    /// Azimuth mode.
+    /// Rear-unit azimuth.
     pub azimuth_mode: AzimuthDto,
-    /// Sinkage mode (our addition; default mean).
+    /// Sinkage mode (our addition; default mean; `null` in an override of a preset restores
+    /// the default, RFC 7396).
     #[serde(default)]
+    #[schema(nullable)]
     pub sinkage_mode: SinkageDto,
-    /// `ρ_2, ρ_3, ρ_4` of the prescribed closure.
+    /// `ρ_2, ρ_3, ρ_4`: belt speeds of tracks 2–4 over track 1's, each in (0, 10]; required with
+    /// closure `prescribed`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 3, max_items = 3)]
     pub prescribed_ratios: Option<[f64; 3]>,
 }
 
 /// A SolveRequest after preset resolution.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SolveRequestDto {
     /// Vehicle.

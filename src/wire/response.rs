@@ -18,7 +18,7 @@ pub(crate) fn finite_or_none(x: Option<f64>) -> Option<f64> {
 macro_rules! wire_struct {
     ($(#[$m:meta])* $name:ident { $($(#[$fm:meta])* $f:ident : $t:ty),* $(,)? }) => {
         $(#[$m])*
-        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, utoipa::ToSchema)]
         pub struct $name {
             $($(#[$fm])* #[serde(default, skip_serializing_if = "Option::is_none")] pub $f: Option<$t>,)*
         }
@@ -65,6 +65,7 @@ wire_struct!(
         /// `p_req`, Pa.
         steering_pressure_pa: f64,
         /// `turn` (cylinders hold the fold) or `counter`.
+        #[schema(schema_with = super::schema::steering_direction)]
         steering_direction: String,
         /// Cylinder moment capacity at `p_max` in the turn direction (paper M1/M2), N m.
         steering_capacity_turn_n_m: f64,
@@ -89,6 +90,7 @@ wire_struct!(
     /// Per-unit results (spec §6.2).
     UnitOut {
         /// `front` or `rear`.
+        #[schema(schema_with = super::schema::unit_name)]
         unit: String,
         /// `N_k`, N.
         normal_load_n: f64,
@@ -105,6 +107,7 @@ wire_struct!(
         /// δ_k, degrees.
         side_slip_deg: f64,
         /// `I`, `II` or `III`.
+        #[schema(schema_with = super::schema::pressure_style)]
         pressure_style: String,
         /// `m g_x`, N.
         gravity_force_lateral_n: f64,
@@ -129,6 +132,7 @@ wire_struct!(
     /// Per-track results (spec §6.1).
     TrackOut {
         /// `front_inner`, `front_outer`, `rear_inner`, `rear_outer`.
+        #[schema(schema_with = super::schema::track_name)]
         track: String,
         /// `F_z`, N.
         vertical_load_n: f64,
@@ -141,6 +145,7 @@ wire_struct!(
         /// `L_c`, m.
         contact_length_m: f64,
         /// `trapezoid`, `front_triangle`, `rear_triangle`.
+        #[schema(schema_with = super::schema::contact)]
         contact: String,
         /// `A_i`, m.
         ic_lateral_offset_m: f64,
@@ -215,6 +220,7 @@ wire_struct!(
         /// Whole-vehicle balance, N.
         balance_check_n: f64,
         /// `converged`, `max_iterations`, `stalled`, `singular_jacobian`, `invalid_start`.
+        #[schema(schema_with = super::schema::termination)]
         termination: String,
         /// Continuation stages.
         continuation_stages: u64,
@@ -237,13 +243,15 @@ impl From<&model::Margins> for MarginsOut {
 }
 
 /// SolveResponse (api.md).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct SolveResponse {
     /// Outcome: `ok` or the spec §5.6 status that makes the turn infeasible (api.md names).
+    #[schema(schema_with = super::schema::status)]
     pub status: String,
     /// Feasible.
     pub feasible: bool,
     /// Warnings.
+    #[schema(schema_with = super::schema::warnings)]
     pub warnings: Vec<String>,
     /// Model version.
     pub model_version: String,
@@ -259,7 +267,7 @@ pub struct SolveResponse {
     pub solver: SolverOut,
 }
 
-fn contact_name(c: Contact) -> &'static str {
+pub(crate) fn contact_name(c: Contact) -> &'static str {
     match c {
         Contact::Trapezoid => "trapezoid",
         Contact::FrontTriangle => "front_triangle",
@@ -267,7 +275,7 @@ fn contact_name(c: Contact) -> &'static str {
     }
 }
 
-fn style_name(s: PressureStyle) -> &'static str {
+pub(crate) fn style_name(s: PressureStyle) -> &'static str {
     match s {
         PressureStyle::I => "I",
         PressureStyle::II => "II",
@@ -275,7 +283,7 @@ fn style_name(s: PressureStyle) -> &'static str {
     }
 }
 
-fn termination_name(t: model::solver::newton::Termination) -> &'static str {
+pub(crate) fn termination_name(t: model::solver::newton::Termination) -> &'static str {
     use model::solver::newton::Termination::*;
     match t {
         Converged => "converged",

@@ -90,11 +90,17 @@ pub(crate) fn no_terrain_slope(root: &Map<String, Value>, why: &str) -> Result<(
     Ok(())
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = ValueGrid)]
+/// A grid of values `from, from + step, …` up to `to` (included when it falls on the grid), in
+/// the field's units.
 pub(crate) struct GridDto {
+    /// First value.
     pub(crate) from: f64,
+    /// Last value (included when on the grid).
     pub(crate) to: f64,
+    /// Step: finite, non-zero, with the sign of `to − from`.
     pub(crate) step: f64,
 }
 

@@ -12,11 +12,15 @@ use crate::model::{Problem, presets};
 /// Default cap on the points of one sweep.
 pub const DEFAULT_MAX_POINTS: usize = 10_000;
 
-/// The `sweep` object.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The `sweep` object: a grid (`from`, `to`, `step`) or explicit `values`, not both; at most
+/// 10 000 points by default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Sweep)]
 pub struct SweepSpec {
-    /// Parameter name (api.md list).
+    /// Parameter name (api.md list): the swept value replaces the one in the base request, in
+    /// that field's wire units; `cg_height_m` sets both units, `soil_preset` takes preset names.
+    #[schema(schema_with = crate::wire::schema::sweep_parameter)]
     pub parameter: String,
     /// Grid start (wire units).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -51,7 +55,7 @@ pub struct ParsedSweep {
 }
 
 /// One answered point.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct SweepPointOut {
     /// The swept value.
     pub value: Value,
@@ -60,7 +64,7 @@ pub struct SweepPointOut {
 }
 
 /// The whole sweep answer.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct SweepResponse {
     /// Parameter name.
     pub parameter: String,

@@ -10,7 +10,7 @@ use super::request::typed;
 use crate::terrain::grid::{Grid, GridError, Units};
 
 /// The inline grid as sent.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InlineDemDto {
     /// Rows, north to south.

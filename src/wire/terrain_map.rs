@@ -289,7 +289,7 @@ fn motion(v: Option<Value>) -> Result<Map<String, Value>, WireError> {
 }
 
 /// The grid block of the answer.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct GridOut {
     /// Rows, north to south.
     pub rows: usize,
@@ -325,7 +325,7 @@ impl From<&Grid> for GridOut {
 }
 
 /// How the map was computed.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct MapStats {
     /// Cells of the grid.
     pub cells: usize,

@@ -13,35 +13,55 @@ use crate::model::planning::uncertain::{Distribution, SOIL_PARAMETERS, Sampling,
 /// Most soil samples per cell.
 pub const MAX_SAMPLES: usize = 1000;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
-enum MethodDto {
+#[schema(as = SamplingMethod)]
+/// How the soil samples are drawn: `latin_hypercube` (default) or `monte_carlo`.
+pub(crate) enum MethodDto {
     #[default]
     LatinHypercube,
     MonteCarlo,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
-struct DistDto {
+#[schema(as = SoilParameterDistribution)]
+/// One soil parameter's distribution, in the parameter's wire units: uniform on [`min`, `max`],
+/// or normal (`mean`, `sd`) truncated to the parameter's valid range and to `min`/`max` when
+/// given.
+pub(crate) struct DistDto {
+    /// Lower bound.
     #[serde(default)]
     min: Option<f64>,
+    /// Upper bound.
     #[serde(default)]
     max: Option<f64>,
+    /// Mean of a normal distribution.
     #[serde(default)]
     mean: Option<f64>,
+    /// Standard deviation of a normal distribution.
     #[serde(default)]
     sd: Option<f64>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
-struct UncertaintyDto {
+#[schema(as = SoilUncertainty)]
+/// Uncertain soil: each cell is solved at the mean soil and at `samples` draws; the answer adds
+/// `probability_feasible`, its interval and the status counts.
+pub(crate) struct UncertaintyDto {
+    /// Sampling method.
     #[serde(default)]
     method: MethodDto,
+    /// Samples per cell, 1 to 1000.
+    #[schema(minimum = 1, maximum = 1000)]
     samples: usize,
+    /// Seed of the pseudo-random draws (the same seed gives the same answer).
     #[serde(default)]
     seed: u64,
+    /// Distributions by soil field name (`n`, `kc`, `kphi`, `cohesion_pa`,
+    /// `friction_angle_deg`, `shear_modulus_m`, `unit_weight_n_per_m3`,
+    /// `shoe_friction_angle_deg`, `track_friction_coefficient`).
     parameters: BTreeMap<String, DistDto>,
 }
 
