@@ -506,9 +506,9 @@ fn to_json<T: serde::Serialize>(v: &T) -> Result<String, WireError> {
         .map_err(|e| WireError::new(crate::wire::ErrorKind::Internal, e.to_string()))
 }
 
-/// `slopesteer serve`: logging, a multi-threaded runtime, the server until SIGTERM/SIGINT.
+/// `slopesteer serve`: a multi-threaded runtime, logging (and the OTLP export, which lives on
+/// the runtime), the server until SIGTERM/SIGINT.
 fn serve(config: crate::config::ServeConfig) -> i32 {
-    crate::telemetry::init(&config.log, config.log_format);
     let rt = match tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -519,6 +519,13 @@ fn serve(config: crate::config::ServeConfig) -> i32 {
             return 1;
         }
     };
+    let telemetry = rt.block_on(async {
+        crate::telemetry::init(
+            &config.log,
+            config.log_format,
+            config.otlp_endpoint.as_deref(),
+        )
+    });
     let code = match rt.block_on(crate::api::server::run(config)) {
         Ok(()) => 0,
         Err(e) => {
@@ -526,6 +533,8 @@ fn serve(config: crate::config::ServeConfig) -> i32 {
             1
         }
     };
+    // The spans still buffered go out while the runtime is alive.
+    drop(telemetry);
     // Cancelled solver jobs end within one solve; never wait on a blocking thread for long.
     rt.shutdown_timeout(std::time::Duration::from_secs(2));
     code

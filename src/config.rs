@@ -149,6 +149,11 @@ pub struct ServeConfig {
     /// Log filter (tracing env-filter syntax).
     #[arg(long, env = "SLOPESTEER_LOG", default_value = "info")]
     pub log: String,
+    /// Export every request span over OTLP/gRPC to this collector (e.g.
+    /// `http://otel-collector:4317`), joined to the caller's W3C `traceparent`; off when not
+    /// given. The OTEL_BSP_* variables tune the batching (default: every 5 s).
+    #[arg(long, env = "SLOPESTEER_OTLP_ENDPOINT")]
+    pub otlp_endpoint: Option<String>,
 }
 
 impl ServeConfig {
@@ -190,6 +195,7 @@ impl ServeConfig {
             loadtest_ceiling: false,
             log_format: LogFormat::Pretty,
             log: "warn".into(),
+            otlp_endpoint: None,
         }
     }
 

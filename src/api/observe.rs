@@ -213,6 +213,15 @@ pub async fn observe(mut req: Request, next: Next) -> Response {
         trace_id = %trace_id,
         parent_span_id = %parent_id,
     );
+    // With the OTLP export on, the span joins the caller's trace (or starts one), and the log
+    // lines carry the trace id it is exported under.
+    if trace.is_none()
+        && let Some(t) = crate::telemetry::join_trace(&span, None)
+    {
+        span.record("trace_id", tracing::field::display(&t));
+    } else if let Some((t, p)) = &trace {
+        crate::telemetry::join_trace(&span, Some((t, p)));
+    }
     let mut resp = next.run(req).instrument(span.clone()).await;
     if let Ok(v) = HeaderValue::from_str(&id) {
         resp.headers_mut().insert("x-request-id", v);
