@@ -8,6 +8,8 @@ COPY proto ./proto
 COPY src ./src
 COPY benches ./benches
 COPY examples ./examples
+# The web page's files, embedded in the binary.
+COPY web ./web
 # The service only: without the `loadtest` feature (the load generator is a development tool),
 # and without debug info, symbols stripped (the repository's release profile keeps line tables
 # for profiling; the image needs none).

@@ -482,7 +482,7 @@ fn slopesteer_setup() -> slopesteer::pb::TraversabilityRequest {
 }
 
 /// API keys: with keys configured, requests without a valid one get 401 / UNAUTHENTICATED;
-/// health stays open; metrics too only with `--public-metrics`. CORS answers only the listed
+/// health and the web page's static files stay open; metrics too only with `--public-metrics`. CORS answers only the listed
 /// origins.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn api_keys_and_cors_origins() {
@@ -533,6 +533,22 @@ async fn api_keys_and_cors_origins() {
     );
     assert_eq!(
         http.get(url(&s, "/metrics")).send().await.unwrap().status(),
+        401
+    );
+    // The web page's static files are open (they hold no data; its API calls send the key).
+    for page in ["/", "/web/app.js", "/web/echarts.min.js"] {
+        assert_eq!(
+            http.get(url(&s, page)).send().await.unwrap().status(),
+            200,
+            "{page}"
+        );
+    }
+    assert_eq!(
+        http.get(url(&s, "/v1/presets"))
+            .send()
+            .await
+            .unwrap()
+            .status(),
         401
     );
     // gRPC: UNAUTHENTICATED without the key, answers with it; health is open.

@@ -75,6 +75,9 @@ impl ApiKeys {
         req.method() == Method::OPTIONS
             || path == "/healthz"
             || path == "/readyz"
+            // The web page's static files hold no data; its API calls send the key.
+            || path == "/"
+            || path.starts_with("/web/")
             || path.starts_with("/grpc.health.v1.Health/")
             || (self.public_metrics && path == "/metrics")
     }

@@ -14,5 +14,6 @@ pub mod observe;
 pub mod openapi;
 pub mod server;
 pub mod tls;
+pub mod web;
 
 pub use crate::service::{Arrival, BatchChunk, CacheStatus, Service, chunk_cells, with_deadline};

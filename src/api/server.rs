@@ -131,7 +131,8 @@ pub fn app(svc: Arc<Service>, grpc: tonic::service::Routes, keys: Arc<ApiKeys>) 
             SwaggerUi::new("/docs")
                 .external_url_unchecked("/openapi.json", super::openapi::document().clone()),
         );
-    http.merge(grpc.prepare().into_axum_router())
+    http.merge(super::web::routes())
+        .merge(grpc.prepare().into_axum_router())
         .fallback(fallback)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(middleware::from_fn_with_state(keys, require_key))
