@@ -22,19 +22,8 @@ use common::server::{post, spawn};
 use serde_json::Value;
 use slopesteer::api::openapi::{document, example};
 
-struct TempDir(PathBuf);
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn temp(name: &str) -> TempDir {
-    let d = std::env::temp_dir().join(format!("slopesteer-openapi-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    TempDir(d)
+fn temp(name: &str) -> common::TempDir {
+    common::temp("openapi", name)
 }
 
 /// The tool `name` from `$SLOPESTEER_PYTOOLS`, else from `PATH`.

@@ -9,6 +9,8 @@
 //! installs gdal-bin when it is missing and runs them with `--ignored`, where a missing tool is
 //! a failure. Files live in a temporary folder.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -16,18 +18,8 @@ use slopesteer::terrain::geometry::horn;
 use slopesteer::terrain::geotiff::decode;
 use slopesteer::terrain::grid::{Grid, Units};
 
-struct TempDir(PathBuf);
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn temp(name: &str) -> TempDir {
-    let d = std::env::temp_dir().join(format!("slopesteer-gdal-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    TempDir(d)
+fn temp(name: &str) -> common::TempDir {
+    common::temp("gdal", name)
 }
 
 fn gdal(tool: &str, args: &[&str]) {

@@ -54,7 +54,7 @@ pub(crate) struct TerrainInput {
 
 /// What a request's `terrain` holds where the slopes come from elsewhere (cells, envelopes,
 /// cost layers): the soil, and on envelopes with `quantity: min_radius` the slope.
-#[derive(ToSchema)]
+#[derive(ToSchema, serde::Serialize)]
 #[schema(as = SoilTerrainInput)]
 pub(crate) struct SoilTerrainInput {
     /// Slope angle, degrees, in [0, 60): only on envelopes with `quantity: min_radius`.
@@ -133,21 +133,12 @@ pub(crate) struct TraversabilityRequest {
     invalid_cells: Option<InvalidCellsName>,
 }
 
-/// Envelope (api.md): per heading, the largest feasible slope (`max_slope`, default) or the
-/// smallest feasible radius on the given slope (`min_radius`).
-#[derive(ToSchema)]
-#[schema(as = EnvelopeRequest)]
-pub(crate) struct EnvelopeRequest {
-    /// Vehicle.
-    #[schema(schema_with = vehicle_input)]
-    vehicle: (),
-    /// The soil; `slope_deg` only with `quantity: min_radius`.
-    terrain: SoilTerrainInput,
-    /// Model switches.
-    #[schema(schema_with = model_input)]
-    model: (),
-    /// Articulation (mode A), degrees, in (0, 89); with `max_slope`, exactly one of the three
-    /// steer inputs.
+/// The operating point of envelope and cost-layer requests, given at the top level: exactly one
+/// of the three steer inputs (none with an envelope's `quantity: min_radius`).
+#[derive(ToSchema, serde::Serialize)]
+#[schema(as = TopLevelOperatingPoint)]
+pub(crate) struct TopLevelOperatingPoint {
+    /// Articulation (mode A), degrees, in (0, 89).
     #[schema(exclusive_minimum = 0.0, exclusive_maximum = 89.0)]
     articulation_deg: Option<f64>,
     /// Radius (mode B), m, in (0, 10000].
@@ -164,6 +155,24 @@ pub(crate) struct EnvelopeRequest {
     acceleration_m_per_s2: Option<f64>,
     /// Turn side; default left.
     turn: Option<TurnDto>,
+}
+
+/// Envelope (api.md): per heading, the largest feasible slope (`max_slope`, default) or the
+/// smallest feasible radius on the given slope (`min_radius`).
+#[derive(ToSchema, serde::Serialize)]
+#[schema(as = EnvelopeRequest)]
+pub(crate) struct EnvelopeRequest {
+    /// Vehicle.
+    #[schema(schema_with = vehicle_input)]
+    vehicle: (),
+    /// The soil; `slope_deg` only with `quantity: min_radius`.
+    terrain: SoilTerrainInput,
+    /// Model switches.
+    #[schema(schema_with = model_input)]
+    model: (),
+    /// The turn held at every heading (and slope).
+    #[serde(flatten)]
+    operating_point: TopLevelOperatingPoint,
     /// Headings, degrees; default 0 to 355 in steps of 5 (at most 3600).
     headings: Option<GridDto>,
     /// `max_slope` (default) or `min_radius`.
@@ -174,7 +183,7 @@ pub(crate) struct EnvelopeRequest {
 }
 
 /// Cost of a cost-layer cell.
-#[derive(ToSchema)]
+#[derive(ToSchema, serde::Serialize)]
 #[schema(as = CostgridCost)]
 pub(crate) enum CostgridCost {
     /// `|ΣF_T| / (m g)` (default).
@@ -186,7 +195,7 @@ pub(crate) enum CostgridCost {
 }
 
 /// Cost layer (heading × slope grid) for planners.
-#[derive(ToSchema)]
+#[derive(ToSchema, serde::Serialize)]
 #[schema(as = CostmapRequest)]
 pub(crate) struct CostmapRequest {
     /// Vehicle.
@@ -197,23 +206,9 @@ pub(crate) struct CostmapRequest {
     /// Model switches.
     #[schema(schema_with = model_input)]
     model: (),
-    /// Articulation (mode A), degrees; exactly one of the three steer inputs.
-    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 89.0)]
-    articulation_deg: Option<f64>,
-    /// Radius (mode B), m.
-    #[schema(exclusive_minimum = 0.0, maximum = 10000.0)]
-    radius_m: Option<f64>,
-    /// Curvature, 1/m.
-    #[schema(minimum = 0.0, maximum = 10.0)]
-    curvature_per_m: Option<f64>,
-    /// Speed, m/s; default 2.
-    #[schema(minimum = 0.0, maximum = 10.3)]
-    speed_m_per_s: Option<f64>,
-    /// Acceleration, m/s²; default 0.
-    #[schema(minimum = -3.0, maximum = 3.0)]
-    acceleration_m_per_s2: Option<f64>,
-    /// Turn side; default left.
-    turn: Option<TurnDto>,
+    /// The turn held at every heading (and slope).
+    #[serde(flatten)]
+    operating_point: TopLevelOperatingPoint,
     /// Rows: headings, degrees; default 0 to 355 in steps of 5.
     headings: Option<GridDto>,
     /// Columns: slopes, degrees, each in [0, 60); default 0 to 30 in steps of 1.

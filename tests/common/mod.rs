@@ -8,6 +8,23 @@ pub mod domain;
 pub mod server;
 pub mod tls;
 
+/// A folder under the system's temporary directory, removed when dropped.
+pub struct TempDir(pub std::path::PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A fresh `slopesteer-{suite}-{name}-{pid}` folder (emptied if a crashed run left it).
+pub fn temp(suite: &str, name: &str) -> TempDir {
+    let d = std::env::temp_dir().join(format!("slopesteer-{suite}-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("a temporary folder");
+    TempDir(d)
+}
+
 /// Proposed vehicle, dry sand, `paper` preset (LOCK), v = 2 m/s, a = 0 (spec §8.2 settings).
 pub fn reference(slope_deg: f64, heading_deg: f64, beta_deg: f64) -> Problem {
     presets::reference_problem(slope_deg, heading_deg, beta_deg)
