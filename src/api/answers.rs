@@ -15,7 +15,7 @@ where
     K: std::hash::Hash + Eq + Send + Sync + 'static,
     V: Clone + Send + Sync + 'static,
 {
-    cache: Cache<K, V>,
+    cache: Cache<K, V, crate::service::key::FastHash>,
 }
 
 impl<K, V> AnswerCache<K, V>
@@ -26,7 +26,10 @@ where
     /// A cache of at most `bytes`, each entry weighing `weigh(key, value)` bytes.
     pub fn new(bytes: u64, weigh: fn(&K, &V) -> u32) -> Self {
         AnswerCache {
-            cache: Cache::builder().max_capacity(bytes).weigher(weigh).build(),
+            cache: Cache::builder()
+                .max_capacity(bytes)
+                .weigher(weigh)
+                .build_with_hasher(crate::service::key::FastHash::default()),
         }
     }
 

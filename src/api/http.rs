@@ -226,11 +226,17 @@ async fn solve(
     let problem = parse_solve_request(&body)?;
     let (sol, cache) =
         with_deadline(svc.deadline_from(arrival.map(|a| a.0)), svc.solve(problem)).await?;
-    let answer = Bytes::from(
-        serde_json::to_vec(&SolveResponse::from(&sol.0))
-            .map_err(|e| WireError::new(ErrorKind::Internal, e.to_string()))?,
-    );
-    answers.insert(body, answer.clone()).await;
+    // Written into one buffer of an answer's size (about 7 kB) instead of growing from 128 B.
+    let mut out = Vec::with_capacity(8 * 1024);
+    serde_json::to_writer(&mut out, &SolveResponse::from(&sol.0))
+        .map_err(|e| WireError::new(ErrorKind::Internal, e.to_string()))?;
+    let answer = Bytes::from(out);
+    // Only a request whose problem was solved before goes into the answer cache: one asked
+    // once (most of a planner's uncached traffic) would only cost an insert (issue 12
+    // profile: the cache's bookkeeping was a tenth of such a request).
+    if cache == CacheStatus::Hit {
+        answers.insert(body, answer.clone()).await;
+    }
     Ok(with_cache_header(json_bytes(answer), cache))
 }
 

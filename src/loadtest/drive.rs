@@ -152,54 +152,71 @@ pub async fn closed(clients: usize, duration: Duration, max_requests: u64, call:
     total
 }
 
-/// Open loop (wrk2-style): requests are due every `1/rate` s for `duration` (at most
-/// `max_requests`), dealt round-robin to `connections` senders (like independent users over a
-/// fixed set of connections). A sender sends each of its requests at its due time, or at once
-/// when it is already late; every latency runs from the due time, so a slow answer delays the
-/// sender's next requests and that wait counts (no coordinated omission). The lag (send − due)
-/// and the latency from the actual send are recorded apart. Stops by itself after the last due
-/// time (each request bounded by the client's time-out).
+/// Open loop: requests are due every `1/rate` s for `duration` (at most `max_requests`), and
+/// each is sent at its due time as a task of its own, whatever the answers to the earlier
+/// ones, with at most `in_flight` requests outstanding (like that many connections). Every
+/// latency runs from the due time, so a slow answer or a full window delays what follows and
+/// that wait counts (no coordinated omission). The lag (send − due) and the latency from the
+/// actual send are recorded apart. Stops by itself after the last due time (each request
+/// bounded by the client's time-out).
+///
+/// One dispatcher rather than a fixed set of sequential senders: a sender can only send its
+/// next request after its last answer, so at tens of thousands of requests per second the
+/// senders whose answers were a little slow fell hundreds of ms behind their schedule while
+/// the generator's core was half idle (issue 12).
 pub async fn open(
     rate: f64,
     duration: Duration,
     max_requests: u64,
-    connections: usize,
+    in_flight: usize,
     call: Call,
 ) -> Stats {
     let started = Instant::now();
     let period = Duration::from_secs_f64(1.0 / rate.max(1e-3));
     let n = ((duration.as_secs_f64() * rate).ceil() as u64).min(max_requests);
-    let senders = (connections.max(1) as u64).min(n.max(1));
-    let mut tasks = Vec::new();
-    for i in 0..senders {
-        let call = call.clone();
-        tasks.push(tokio::spawn(async move {
-            let mut s = Stats::new();
-            let mut k = i;
-            while k < n {
-                let due = started + period.mul_f64(k as f64);
-                tokio::time::sleep_until(due.into()).await;
-                let sent = Instant::now();
-                let _ = s.lag_us.record(us(sent - due));
-                let o = call(k).await;
-                if o == Outcome::Ok {
-                    let _ = s.ok_sent_us.record(us(sent.elapsed()));
-                }
-                s.record(o, due.elapsed());
-                k += senders;
+    let window = Arc::new(tokio::sync::Semaphore::new(in_flight.max(1)));
+    let total = Arc::new(std::sync::Mutex::new(Stats::new()));
+    let mut tasks = tokio::task::JoinSet::new();
+    for k in 0..n {
+        let due = started + period.mul_f64(k as f64);
+        // A late request goes at once (tokio's timers fire on a 1 ms tick even for a deadline
+        // already past).
+        if Instant::now() < due {
+            tokio::time::sleep_until(due.into()).await;
+        }
+        let Ok(permit) = window.clone().acquire_owned().await else {
+            break;
+        };
+        let (call, shared) = (call.clone(), total.clone());
+        tasks.spawn(async move {
+            let sent = Instant::now();
+            let o = call(k).await;
+            let sent_latency = sent.elapsed();
+            drop(permit);
+            let mut s = shared.lock().unwrap_or_else(|e| e.into_inner());
+            let _ = s.lag_us.record(us(sent - due));
+            if o == Outcome::Ok {
+                let _ = s.ok_sent_us.record(us(sent_latency));
             }
-            s
-        }));
-    }
-    let mut total = Stats::new();
-    for t in tasks {
-        match t.await {
-            Ok(s) => total.merge(&s),
-            Err(e) => total.record(Outcome::Other(format!("sender task: {e}")), Duration::ZERO),
+            s.record(o, due.elapsed());
+        });
+        // Reap finished tasks as we go, so the set stays as small as the window.
+        while let Some(done) = tasks.try_join_next() {
+            if let Err(e) = done {
+                let mut s = total.lock().unwrap_or_else(|e| e.into_inner());
+                s.record(Outcome::Other(format!("request task: {e}")), Duration::ZERO);
+            }
         }
     }
-    total.seconds = started.elapsed().as_secs_f64();
-    total
+    while let Some(done) = tasks.join_next().await {
+        if let Err(e) = done {
+            let mut s = total.lock().unwrap_or_else(|e| e.into_inner());
+            s.record(Outcome::Other(format!("request task: {e}")), Duration::ZERO);
+        }
+    }
+    let mut out = total.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    out.seconds = started.elapsed().as_secs_f64();
+    out
 }
 
 #[cfg(test)]
@@ -236,8 +253,9 @@ mod tests {
         .await;
         assert_eq!(s.shed, 20);
         assert_eq!(s.answered(), 20);
-        // Two senders of 200 ms requests at 100/s for 50 ms: 5 requests; the 5th is due at
-        // 40 ms but its sender is busy until 400 ms: that wait is in its latency.
+        // A window of two 200 ms requests at 100/s for 50 ms: 5 requests; the 3rd is due at
+        // 20 ms but waits for a free place until 200 ms, the 5th until 400 ms: that wait is in
+        // their latency from due, not in the latency from the send.
         let s = open(
             100.0,
             Duration::from_millis(50),
@@ -250,5 +268,17 @@ mod tests {
         assert!(s.ok_us.max() >= 500_000, "{}", s.ok_us.max());
         assert!(s.ok_sent_us.max() < 400_000, "{}", s.ok_sent_us.max());
         assert!(s.lag_us.max() >= 300_000, "{}", s.lag_us.max());
+        // With room for all, every request goes at its due time whatever the answers take.
+        let s = open(
+            100.0,
+            Duration::from_millis(50),
+            1000,
+            16,
+            call(Outcome::Ok, 200),
+        )
+        .await;
+        assert_eq!(s.ok, 5);
+        assert!(s.lag_us.max() < 100_000, "{}", s.lag_us.max());
+        assert!(s.ok_us.max() < 400_000, "{}", s.ok_us.max());
     }
 }

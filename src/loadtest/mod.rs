@@ -7,6 +7,7 @@
 //! A target must be a loopback address unless `--allow-remote` is given.
 
 pub mod drive;
+pub mod external;
 pub mod report;
 pub mod scenario;
 
@@ -232,10 +233,20 @@ pub fn run(cfg: LoadtestConfig) -> i32 {
             return 1;
         }
     }
-    let rt = match tokio::runtime::Builder::new_multi_thread()
-        .enable_all()
-        .build()
-    {
+    // On one CPU (pinned), one thread: the suite, its clients and their connections then share
+    // it without cross-thread wake-ups (issue 12: with a worker thread beside the main thread
+    // on one core, the open-loop senders fell hundreds of ms behind their schedule).
+    let one_cpu = std::thread::available_parallelism().is_ok_and(|n| n.get() == 1);
+    let built = if one_cpu {
+        tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+    } else {
+        tokio::runtime::Builder::new_multi_thread()
+            .enable_all()
+            .build()
+    };
+    let rt = match built {
         Ok(rt) => rt,
         Err(e) => {
             eprintln!("loadtest: runtime: {e}");
@@ -251,6 +262,9 @@ pub fn run(cfg: LoadtestConfig) -> i32 {
                 pauses.count, pauses.seconds, pauses.longest_ms, pauses.total_ms
             );
             println!("{}", report.table());
+            for e in &report.external {
+                println!("{} by {}: {:.0}/s ({})", e.what, e.tool, e.rate, e.command);
+            }
             for t in &report.targets {
                 println!(
                     "{}: {:.3} (target {}) {}",
@@ -360,7 +374,16 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
         for _ in 0..4 {
             channels.push(scenario::channel(&base, timeout).await?);
         }
-        let clients = Clients::new(base.clone(), http, channels, cfg.smoke);
+        let clients = Clients::new(
+            base.clone(),
+            http,
+            channels,
+            cfg.smoke,
+            timeout,
+            // Idle connections kept: every open-loop sender's (256 under overload); a smaller
+            // pool closed and reopened connections on every burst.
+            256.max(concurrency * 2),
+        )?;
         // Ready (bounded wait), and the ceiling must be there.
         let until = Instant::now() + Duration::from_secs(10);
         while !healthy(&clients).await {
@@ -408,10 +431,10 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
                             }
                         };
                         let rate = (base_rate * factor).max(10.0);
-                        // Overload needs more senders than the server admits (workers + queue)
-                        // so that it has something to shed.
-                        let senders = if s == Scenario::Overload { 256 } else { 64 };
-                        let st = drive::open(rate, duration, cfg.max_requests, senders, call).await;
+                        // At most 256 requests in flight (connections): more than the server
+                        // admits (workers + queue), so that overload has something to shed,
+                        // and room for the half rate's bursts (Little: 40 000/s × 2 ms = 80).
+                        let st = drive::open(rate, duration, cfg.max_requests, 256, call).await;
                         (st, None, Some(rate))
                     }
                     Scenario::SweepStream | Scenario::Batch => {
@@ -448,6 +471,30 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
         }
         let healthy_after = healthy(&clients).await;
         let solve_us = scenario::solve_time_us(500);
+        // The external generators on the same endpoints, same pinning and duration.
+        let external = if cfg.smoke {
+            Vec::new()
+        } else {
+            let (base, dir, secs) = (base.clone(), cfg.out.clone(), seconds);
+            let (http_body, grpc_msg) = clients.ceiling_requests();
+            let (http, grpc) = (
+                cfg.transports.contains(&Transport::Http),
+                cfg.transports.contains(&Transport::Grpc),
+            );
+            let _ = std::fs::create_dir_all(&dir);
+            tokio::task::spawn_blocking(move || {
+                let mut v = Vec::new();
+                if http {
+                    v.extend(external::wrk(&base, &http_body, concurrency, secs, &dir));
+                }
+                if grpc {
+                    v.extend(external::h2load(&base, &grpc_msg, concurrency, secs, &dir));
+                }
+                v
+            })
+            .await
+            .unwrap_or_default()
+        };
         Ok(Report {
             machine: machine(),
             server: match (&cfg.target, &cfg.server_cpus) {
@@ -474,8 +521,9 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
                 .as_ref()
                 .map_or("unpinned".into(), |c| format!("taskset -c {c}")),
             smoke: cfg.smoke,
-            targets: targets(&rows, solve_us, server_cores(cfg)),
+            targets: targets(&rows, solve_us, server_cores(cfg), &external),
             rows,
+            external,
             healthy_after,
             pauses: report::Pauses::default(),
         })
@@ -510,11 +558,53 @@ fn server_cores(cfg: &LoadtestConfig) -> usize {
 
 /// Issue 5's targets, from the rows of this run; `solve_us` is the mean in-process solve time
 /// of the uncached scenario's problems, measured here.
-fn targets(rows: &[Row], solve_us: f64, server_cores: usize) -> Vec<Target> {
+fn targets(
+    rows: &[Row],
+    solve_us: f64,
+    server_cores: usize,
+    external: &[external::External],
+) -> Vec<Target> {
     let mut out = Vec::new();
     let find =
         |s: Scenario, t: Transport| rows.iter().find(|r| r.scenario == s && r.transport == t);
     let cores = server_cores as f64;
+    // Issue 12: the generator keeps up with wrk / h2load on the ceiling, and uncached solves
+    // reach 25 000/s per server core, by the suite and by wrk.
+    for e in external {
+        let (t, scenario) = match e.what {
+            "HTTP ceiling" => (Transport::Http, Scenario::Ceiling),
+            "gRPC ceiling" => (Transport::Grpc, Scenario::Ceiling),
+            _ => {
+                out.push(Target {
+                    what: format!("{} per server core by {}, /s", e.what, e.tool),
+                    value: e.rate / cores,
+                    target: ">= 25000".into(),
+                    met: e.rate / cores >= 25_000.0,
+                });
+                continue;
+            }
+        };
+        if let Some(r) = find(scenario, t) {
+            let x = r.ok_rate / e.rate.max(1e-9);
+            out.push(Target {
+                what: format!("suite / {} on the {} ({:.0}/s)", e.tool, e.what, e.rate),
+                value: x,
+                target: ">= 0.80".into(),
+                met: x >= 0.8,
+            });
+        }
+    }
+    for t in [Transport::Http, Transport::Grpc] {
+        if let Some(r) = find(Scenario::UncachedSolve, t) {
+            let per_core = r.ok_rate / cores;
+            out.push(Target {
+                what: format!("{t:?} uncached solve per server core by the suite, /s"),
+                value: per_core,
+                target: ">= 25000".into(),
+                met: per_core >= 25_000.0,
+            });
+        }
+    }
     for t in [Transport::Http, Transport::Grpc] {
         if let Some(r) = find(Scenario::UncachedSolve, t) {
             let bound = cores * 1e6 / solve_us.max(1e-3);

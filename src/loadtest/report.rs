@@ -164,6 +164,8 @@ pub struct Report {
     pub rows: Vec<Row>,
     /// Targets.
     pub targets: Vec<Target>,
+    /// wrk / h2load on the same endpoints, when installed (not in smoke runs).
+    pub external: Vec<super::external::External>,
     /// `/healthz` and gRPC health after the run.
     pub healthy_after: bool,
     /// Machine pauses (see [`super::machine_pauses`]).

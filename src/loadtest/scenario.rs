@@ -83,13 +83,28 @@ pub const BATCH_CELLS: usize = 500;
 /// Requests in the hot (cached) set.
 pub const HOT: usize = 16;
 
+/// The generator's HTTP/1.1 client for small requests: hyper's own pooled client, without
+/// reqwest's per-request URL parsing, header building and policy layers (issue 12: reqwest
+/// reached a fraction of `wrk`'s rate on the same pinned core).
+type FastHttp = hyper_util::client::legacy::Client<
+    hyper_util::client::legacy::connect::HttpConnector,
+    http_body_util::Full<Bytes>,
+>;
+
 /// The clients, shared by every request of a run.
 #[derive(Clone)]
 pub struct Clients {
     /// Base URL, `http://host:port`.
     pub base: String,
-    /// HTTP client (connection pool, keep-alive).
+    /// HTTP client (connection pool, keep-alive) for sweeps and batches.
     pub http: reqwest::Client,
+    /// HTTP client of the solve and ceiling requests.
+    fast: FastHttp,
+    /// `/v1/solve` and `/v1/ceiling` on the target.
+    solve_uri: axum::http::Uri,
+    ceiling_uri: axum::http::Uri,
+    /// Client time-out of one request.
+    timeout: std::time::Duration,
     /// gRPC channels (HTTP/2 connections), used round-robin.
     pub grpc: Arc<Vec<Channel>>,
     /// Check every answer in full (smoke) rather than by its shape.
@@ -110,6 +125,14 @@ fn solve_json(slope: f64, heading: f64, beta: f64) -> Value {
         "operating_point": { "heading_deg": heading, "articulation_deg": beta },
         "model": { "preset": "paper" },
     })
+}
+
+/// [`solve_json`] as text, written without building the JSON tree (the generator's CPU is
+/// for sending; a test pins the two equal).
+fn solve_body(slope: f64, heading: f64, beta: f64) -> Bytes {
+    Bytes::from(format!(
+        r#"{{"vehicle":{{"preset":"bv206_class"}},"terrain":{{"slope_deg":{slope:?},"soil":{{"preset":"dry_sand"}}}},"operating_point":{{"heading_deg":{heading:?},"articulation_deg":{beta:?}}},"model":{{"preset":"paper"}}}}"#
+    ))
 }
 
 fn solve_pb(slope: f64, heading: f64, beta: f64) -> pb::SolveRequest {
@@ -139,8 +162,13 @@ fn grpc_status(s: &tonic::Status) -> Outcome {
 
 /// Outcome of a non-200 HTTP answer.
 fn http_status(r: &reqwest::Response) -> Outcome {
-    match r.status().as_u16() {
-        503 if r.headers().contains_key("retry-after") => Outcome::Shed,
+    status_outcome(r.status().as_u16(), r.headers().contains_key("retry-after"))
+}
+
+/// Outcome of a non-200 HTTP status, with or without `retry-after`.
+fn status_outcome(status: u16, retry_after: bool) -> Outcome {
+    match status {
+        503 if retry_after => Outcome::Shed,
         503 => Outcome::Other("503 without retry-after".into()),
         504 => Outcome::Deadline,
         s => Outcome::Other(format!("HTTP {s}")),
@@ -192,7 +220,26 @@ fn check_solve_pb(r: &pb::SolveResponse) -> Outcome {
 
 impl Clients {
     /// Clients for `base`.
-    pub fn new(base: String, http: reqwest::Client, grpc: Vec<Channel>, strict: bool) -> Clients {
+    pub fn new(
+        base: String,
+        http: reqwest::Client,
+        grpc: Vec<Channel>,
+        strict: bool,
+        timeout: std::time::Duration,
+        pool: usize,
+    ) -> Result<Clients, String> {
+        let uri = |path: &str| {
+            format!("{base}{path}")
+                .parse::<axum::http::Uri>()
+                .map_err(|e| format!("{base}{path}: {e}"))
+        };
+        let (solve_uri, ceiling_uri) = (uri("/v1/solve")?, uri("/v1/ceiling")?);
+        let mut connector = hyper_util::client::legacy::connect::HttpConnector::new();
+        connector.set_nodelay(true);
+        let fast =
+            hyper_util::client::legacy::Client::builder(hyper_util::rt::TokioExecutor::new())
+                .pool_max_idle_per_host(pool)
+                .build(connector);
         let hot_json = (0..HOT as u64)
             .map(|k| {
                 let (s, h) = hot(k);
@@ -205,15 +252,27 @@ impl Clients {
                 solve_pb(s, h, 20.0)
             })
             .collect();
-        Clients {
+        Ok(Clients {
             base,
             http,
+            fast,
+            solve_uri,
+            ceiling_uri,
+            timeout,
             grpc: Arc::new(grpc),
             strict,
             unique: Arc::new(AtomicU64::new(0)),
             hot_json: Arc::new(hot_json),
             hot_pb: Arc::new(hot_pb),
-        }
+        })
+    }
+
+    /// The ceiling's request as HTTP body and as protobuf bytes (for wrk and h2load).
+    pub fn ceiling_requests(&self) -> (Bytes, Vec<u8>) {
+        (
+            self.hot_json[0].clone(),
+            prost::Message::encode_to_vec(&self.hot_pb[0]),
+        )
     }
 
     fn channel(&self, k: u64) -> Channel {
@@ -243,17 +302,45 @@ impl Clients {
             .map_err(|e| Outcome::Other(format!("HTTP transport: {e}")))
     }
 
-    async fn http_solve(&self, path: &str, body: Bytes) -> Outcome {
-        let r = match self.post(path, body, None).await {
-            Ok(r) => r,
-            Err(o) => return o,
+    /// One solve (or ceiling) request and its checked answer.
+    async fn http_solve(&self, ceiling: bool, body: Bytes) -> Outcome {
+        use http_body_util::BodyExt;
+        let uri = if ceiling {
+            &self.ceiling_uri
+        } else {
+            &self.solve_uri
         };
-        if r.status() != 200 {
-            return http_status(&r);
-        }
-        match r.bytes().await {
-            Ok(b) => check_solve(&b, self.strict),
-            Err(e) => Outcome::Other(format!("HTTP body: {e}")),
+        let req = match axum::http::Request::post(uri.clone())
+            .header(
+                axum::http::header::CONTENT_TYPE,
+                axum::http::HeaderValue::from_static("application/json"),
+            )
+            .body(http_body_util::Full::new(body))
+        {
+            Ok(r) => r,
+            Err(e) => return Outcome::Other(format!("HTTP request: {e}")),
+        };
+        let exchange = async {
+            let r = self
+                .fast
+                .request(req)
+                .await
+                .map_err(|e| Outcome::Other(format!("HTTP transport: {e}")))?;
+            let status = r.status().as_u16();
+            let retry_after = r.headers().contains_key(axum::http::header::RETRY_AFTER);
+            let body = r
+                .into_body()
+                .collect()
+                .await
+                .map_err(|e| Outcome::Other(format!("HTTP body: {e}")))?
+                .to_bytes();
+            Ok::<_, Outcome>((status, retry_after, body))
+        };
+        match tokio::time::timeout(self.timeout, exchange).await {
+            Err(_) => Outcome::Other("client time-out".into()),
+            Ok(Err(o)) => o,
+            Ok(Ok((200, _, b))) => check_solve(&b, self.strict),
+            Ok(Ok((status, retry_after, _))) => status_outcome(status, retry_after),
         }
     }
 
@@ -273,9 +360,8 @@ impl Clients {
     async fn solve(&self, t: Transport, k: u64, (slope, heading): (f64, f64)) -> Outcome {
         match t {
             Transport::Http => {
-                let body =
-                    serde_json::to_vec(&solve_json(slope, heading, 20.0)).unwrap_or_default();
-                self.http_solve("/v1/solve", body.into()).await
+                self.http_solve(false, solve_body(slope, heading, 20.0))
+                    .await
             }
             Transport::Grpc => {
                 self.grpc_solve(k, solve_pb(slope, heading, 20.0), false)
@@ -288,10 +374,7 @@ impl Clients {
     async fn hot(&self, t: Transport, k: u64, ceiling: bool) -> Outcome {
         let i = (k % HOT as u64) as usize;
         match t {
-            Transport::Http => {
-                let path = if ceiling { "/v1/ceiling" } else { "/v1/solve" };
-                self.http_solve(path, self.hot_json[i].clone()).await
-            }
+            Transport::Http => self.http_solve(ceiling, self.hot_json[i].clone()).await,
             Transport::Grpc => self.grpc_solve(k, self.hot_pb[i].clone(), ceiling).await,
         }
     }
@@ -530,4 +613,19 @@ pub async fn channel(base: &str, timeout: Duration) -> Result<Channel, String> {
         .connect()
         .await
         .map_err(|e| format!("gRPC connect {base}: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The generator's request text is the JSON of the request it stands for.
+    #[test]
+    fn solve_body_is_the_solve_json() {
+        for u in [0, 1, 1799, 1800, 123_456, 6_479_999] {
+            let (s, h) = unique(u);
+            let text: Value = serde_json::from_slice(&solve_body(s, h, 20.0)).unwrap();
+            assert_eq!(text, solve_json(s, h, 20.0), "{u}");
+        }
+    }
 }

@@ -252,6 +252,26 @@ pub const MAX_RADIUS: f64 = 10_000.0;
 /// tighter inputs are answered `steer_angle_limit` rather than refused).
 pub const MAX_CURVATURE: f64 = 10.0;
 
+/// The wire paths of the units' fields, so that validating a request writes no text.
+const UNIT_FIELDS: [[&str; 6]; 2] = [
+    [
+        "vehicle.front.mass_kg",
+        "vehicle.front.yaw_inertia_kg_m2",
+        "vehicle.front.cg_height_m",
+        "vehicle.front.cg_lateral_offset_m",
+        "vehicle.front.cg_longitudinal_offset_m",
+        "vehicle.front.joint_distance_m",
+    ],
+    [
+        "vehicle.rear.mass_kg",
+        "vehicle.rear.yaw_inertia_kg_m2",
+        "vehicle.rear.cg_height_m",
+        "vehicle.rear.cg_lateral_offset_m",
+        "vehicle.rear.cg_longitudinal_offset_m",
+        "vehicle.rear.joint_distance_m",
+    ],
+];
+
 /// Collects violations; a range check fails on NaN too (comparisons with NaN are false).
 struct Checker {
     out: Vec<Violation>,
@@ -277,13 +297,14 @@ impl Checker {
                 .push(Violation::new(field, format!("must be in (0, {hi}]")));
         }
     }
-    fn rule(&mut self, ok: bool, field: &str, reason: String) {
+    /// `reason` is only written for a violation (validation runs on every request).
+    fn rule(&mut self, ok: bool, field: &str, reason: impl FnOnce() -> String) {
         if !ok {
-            self.out.push(Violation::new(field, reason));
+            self.out.push(Violation::new(field, reason()));
         }
     }
     fn finite(&mut self, field: &str, v: f64) {
-        self.rule(v.is_finite(), field, "must be a finite number".into());
+        self.rule(v.is_finite(), field, || "must be a finite number".into());
     }
 }
 
@@ -305,11 +326,9 @@ impl Problem {
         c.closed("vehicle.track.gauge_m", t.gauge, 0.3, 4.0);
         c.closed("vehicle.track.width_m", t.width, 0.05, 1.2);
         if t.width.is_finite() && t.gauge.is_finite() {
-            c.rule(
-                t.width < t.gauge,
-                "vehicle.track.width_m",
-                format!("must be smaller than gauge_m ({})", t.gauge),
-            );
+            c.rule(t.width < t.gauge, "vehicle.track.width_m", || {
+                format!("must be smaller than gauge_m ({})", t.gauge)
+            });
         }
         c.closed(
             "vehicle.track.sprocket_radius_m",
@@ -323,30 +342,42 @@ impl Problem {
             0.0,
             0.2,
         );
-        for (name, u) in [("front", &self.vehicle.front), ("rear", &self.vehicle.rear)] {
-            let p = |f: &str| format!("vehicle.{name}.{f}");
-            c.closed(&p("mass_kg"), u.mass, 100.0, 50_000.0);
-            c.positive(&p("yaw_inertia_kg_m2"), u.yaw_inertia, 1e7);
-            c.closed(&p("cg_height_m"), u.cg_height, 0.1, 3.0);
+        for (fields, u) in [
+            (UNIT_FIELDS[0], &self.vehicle.front),
+            (UNIT_FIELDS[1], &self.vehicle.rear),
+        ] {
+            let [
+                mass_kg,
+                yaw_inertia_kg_m2,
+                cg_height_m,
+                cg_lateral_offset_m,
+                cg_longitudinal_offset_m,
+                joint_distance_m,
+            ] = fields;
+            c.closed(mass_kg, u.mass, 100.0, 50_000.0);
+            c.positive(yaw_inertia_kg_m2, u.yaw_inertia, 1e7);
+            c.closed(cg_height_m, u.cg_height, 0.1, 3.0);
             let half_b = show(t.gauge / 2.0);
             c.rule(
                 u.cg_lateral_offset.abs() < t.gauge / 2.0,
-                &p("cg_lateral_offset_m"),
-                format!("must be in (-{half_b}, {half_b}) (half the gauge)"),
+                cg_lateral_offset_m,
+                || format!("must be in (-{half_b}, {half_b}) (half the gauge)"),
             );
             let half_l = show(t.contact_length / 2.0);
             c.rule(
                 u.cg_longitudinal_offset.abs() < t.contact_length / 2.0,
-                &p("cg_longitudinal_offset_m"),
-                format!("must be in (-{half_l}, {half_l}) (half the contact length)"),
+                cg_longitudinal_offset_m,
+                || format!("must be in (-{half_l}, {half_l}) (half the contact length)"),
             );
             c.rule(
                 u.joint_distance > t.contact_length / 2.0 && u.joint_distance <= 20.0,
-                &p("joint_distance_m"),
-                format!(
-                    "must be in ({}, 20] (more than half the contact length)",
-                    show(t.contact_length / 2.0)
-                ),
+                joint_distance_m,
+                || {
+                    format!(
+                        "must be in ({}, 20] (more than half the contact length)",
+                        show(t.contact_length / 2.0)
+                    )
+                },
             );
         }
         let j = &self.vehicle.joint;
@@ -354,7 +385,7 @@ impl Problem {
         c.rule(
             j.max_articulation > 0.0 && j.max_articulation <= MAX_ARTICULATION_INPUT,
             "vehicle.joint.max_articulation_deg",
-            "must be in (0, 89]".into(),
+            || "must be in (0, 89]".into(),
         );
         let s = &self.vehicle.steering;
         for cyl in [&s.left, &s.right] {
@@ -362,7 +393,7 @@ impl Problem {
             c.rule(
                 cyl.rod > 0.0 && cyl.rod < cyl.bore,
                 "vehicle.steering.rod_m",
-                format!("must be in (0, bore_m = {})", show(cyl.bore)),
+                || format!("must be in (0, bore_m = {})", show(cyl.bore)),
             );
         }
         c.out.dedup();
@@ -426,10 +457,12 @@ impl Problem {
             c.rule(
                 phiw >= 0.0 && phiw <= phi.max(0.0) && phi + phiw < 90.0,
                 "terrain.soil.shoe_friction_angle_deg",
-                format!(
-                    "must be in [0, friction_angle_deg = {}] and below 90 - friction_angle_deg",
-                    show(phi)
-                ),
+                || {
+                    format!(
+                        "must be in [0, friction_angle_deg = {}] and below 90 - friction_angle_deg",
+                        show(phi)
+                    )
+                },
             );
         }
 
@@ -446,7 +479,7 @@ impl Problem {
             Steer::Articulation(b) => c.rule(
                 b > 0.0 && b < MAX_ARTICULATION_INPUT,
                 "operating_point.articulation_deg",
-                "must be in (0, 89)".into(),
+                || "must be in (0, 89)".into(),
             ),
             Steer::Radius(r) => c.positive("operating_point.radius_m", r, MAX_RADIUS),
             Steer::Curvature(k) => {
@@ -454,10 +487,12 @@ impl Problem {
                 c.rule(
                     !(k == 0.0 && self.model.shear_law == ShearLaw::Coulomb),
                     "model.shear_law",
-                    "straight travel (curvature_per_m = 0) needs a slip-dependent shear law, \
+                    || {
+                        "straight travel (curvature_per_m = 0) needs a slip-dependent shear law, \
                      fjh or mcjh: with coulomb the tracks stick and the force split between \
                      them is statically indeterminate"
-                        .into(),
+                            .into()
+                    },
                 );
             }
         }
@@ -466,7 +501,7 @@ impl Problem {
                 c.rule(
                     *r > 0.0 && *r <= 10.0,
                     &format!("model.prescribed_ratios[{i}]"),
-                    "must be in (0, 10]".into(),
+                    || "must be in (0, 10]".into(),
                 );
             }
         }

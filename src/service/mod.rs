@@ -5,6 +5,7 @@
 
 pub mod budget;
 pub mod deadline;
+pub mod key;
 pub mod memory;
 pub mod terrain;
 
@@ -55,13 +56,21 @@ impl CacheStatus {
     }
 }
 
-/// Cache key: the canonical validated problem (after preset merge and unit conversion), written
-/// with Rust's round-trip float formatting, so two requests that mean the same thing share it.
-pub fn cache_key(p: &Problem) -> String {
-    // −0 and +0 mean the same input.
-    let mut p = *p;
-    p.operating_point.heading += 0.0;
-    format!("{p:?}")
+/// Cache key: the canonical validated problem (after preset merge and unit conversion), so two
+/// requests that mean the same thing share it ([`key::ProblemKey`]).
+pub fn cache_key(p: &Problem) -> key::ProblemKey {
+    key::ProblemKey::of(p)
+}
+
+/// A solve that runs on the request's own thread ([`Service::run_inline`]): the COULOMB
+/// closed form with MEAN sinkage and no joint load transfer (spec §4.4), whose solves take
+/// tens of µs; every other model (quadrature per evaluation, loads solved with the
+/// equilibrium) goes to the solver pool.
+fn is_short(p: &Problem) -> bool {
+    let m = &p.model;
+    m.shear_law == model::ShearLaw::Coulomb
+        && m.sinkage_mode == model::SinkageMode::Mean
+        && !m.joint_load_transfer
 }
 
 /// Shared state of one running service.
@@ -71,13 +80,13 @@ pub struct Service {
     pub config: ServeConfig,
     /// Cold solves (what `/v1/solve` answers) by [`cache_key`]; nothing warm-started is kept
     /// here, so an answer never depends on what was asked before.
-    cache: Cache<String, Arc<ColdSolve>>,
+    cache: Cache<key::ProblemKey, Arc<ColdSolve>, key::FastHash>,
     /// The verdict of each cold solve that a map or a route asked (status, margins, cost
     /// inputs), by a 128-bit digest of its [`cache_key`]: a million-cell map asks up to some
     /// 10⁵ lattice points, whose full answers and keys (kilobytes each) the equilibrium cache
     /// cannot keep for the next map; a verdict takes a few hundred bytes (terrain.md §4: a
     /// second map of the same ground solves nothing).
-    verdicts: Cache<u128, Arc<crate::model::planning::traverse::Verdict>>,
+    verdicts: Cache<u128, Arc<crate::model::planning::traverse::Verdict>, key::FastHash>,
     /// Admission: solves running or waiting. Full = shed.
     admission: Arc<Semaphore>,
     /// Solver threads.
@@ -115,13 +124,15 @@ impl Service {
         let threads = config.solver_threads();
         let cache = Cache::builder()
             .max_capacity(config.cache_mib * 1024 * 1024)
-            .weigher(|k: &String, _v: &Arc<ColdSolve>| k.len() as u32 + SOLUTION_WEIGHT)
-            .build();
+            .weigher(|_k: &key::ProblemKey, _v: &Arc<ColdSolve>| {
+                key::ProblemKey::SIZE + SOLUTION_WEIGHT
+            })
+            .build_with_hasher(key::FastHash::default());
         // Half the cache budget again: 32 MiB hold about 130 000 verdicts.
         let verdicts = Cache::builder()
             .max_capacity(config.cache_mib * 1024 * 1024 / 2)
             .weigher(|_k: &u128, _v: &Arc<Verdict>| terrain::VERDICT_WEIGHT)
-            .build();
+            .build_with_hasher(key::FastHash::default());
         let work = Arc::new(Semaphore::new(config.max_inflight_cells.max(1)));
         let streams = Arc::new(Semaphore::new(config.max_streams.max(1)));
         let batch_bodies = Arc::new(Semaphore::new(config.max_concurrent_batches.max(1)));
@@ -235,9 +246,57 @@ impl Service {
         })
     }
 
-    /// One solve through the cache; concurrent identical requests are solved once.
+    /// Runs a short piece of CPU work (a closed-form solve, tens of µs) on the calling runtime
+    /// thread: admitted and shed as [`Service::run_blocking`], but without the hand-off to a
+    /// solver thread and back, which cost more than such a solve (issue 12 profile: futex
+    /// wake-ups and context switches). Once admitted, the task yields once: it then waits for
+    /// the CPU behind the requests that are already ready, holding its admission, so that
+    /// requests queued for a saturated runtime count against the same bound as queued solver
+    /// jobs and overload is shed here too. A panic is caught and answered as an internal
+    /// error, as the solver pool does.
+    pub async fn run_inline<T>(&self, f: impl FnOnce(&SolveOptions) -> T) -> Result<T, WireError> {
+        let Ok(_admit) = self.admission.try_acquire() else {
+            crate::metrics::shed();
+            return Err(WireError::new(
+                ErrorKind::Overloaded,
+                "the solver queue is full; retry later",
+            ));
+        };
+        tokio::task::yield_now().await;
+        let opts = SolveOptions {
+            cancel: Some(self.shutdown.clone()),
+            ..SolveOptions::default()
+        };
+        crate::metrics::in_flight(1.0);
+        let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(&opts)));
+        crate::metrics::in_flight(-1.0);
+        out.map_err(|_| {
+            tracing::error!("solver panicked");
+            WireError::new(ErrorKind::Internal, "internal error in the solver")
+        })
+    }
+
+    /// One solve through the cache; concurrent identical requests are solved once (a short
+    /// solve runs on its request's thread without the cache's wait list: two identical ones
+    /// at the same moment cost one more solve of tens of µs, less than the list's bookkeeping
+    /// on every request).
     pub async fn solve(&self, p: Problem) -> Result<(Arc<ColdSolve>, CacheStatus), WireError> {
         let key = cache_key(&p);
+        if is_short(&p) {
+            if let Some(hit) = self.cache.get(&key).await {
+                crate::metrics::cache(CacheStatus::Hit);
+                return Ok((hit, CacheStatus::Hit));
+            }
+            let solved = self
+                .run_inline(|opts| model::solve_with(&p, opts, None))
+                .await?
+                .map_err(WireError::from)?;
+            crate::metrics::solved(&solved.0);
+            let solved = Arc::new(solved);
+            self.cache.insert(key, solved.clone()).await;
+            crate::metrics::cache(CacheStatus::Miss);
+            return Ok((solved, CacheStatus::Miss));
+        }
         let entry = self
             .cache
             .entry(key)
@@ -248,7 +307,7 @@ impl Service {
                     .map_err(WireError::from)?;
                 let sol = &solved.0;
                 crate::metrics::solved(sol);
-                tracing::info!(
+                tracing::debug!(
                     status = sol.status.name(),
                     iterations = sol.solver.iterations,
                     evaluations = sol.solver.evaluations,
@@ -431,7 +490,7 @@ impl Service {
         cells: Vec<Problem>,
         first_index: usize,
     ) -> Result<Vec<Verdict>, WireError> {
-        let keys: Vec<String> = cells.iter().map(cache_key).collect();
+        let keys: Vec<key::ProblemKey> = cells.iter().map(cache_key).collect();
         let mut known = Vec::with_capacity(cells.len());
         for k in &keys {
             let c = self.cache.get(k).await;
@@ -456,7 +515,7 @@ impl Service {
             let (sol, neighbour) = a.map_err(WireError::from)?;
             if fresh[i] {
                 crate::metrics::solved(&c.0);
-                self.cache.insert(keys[i].clone(), c).await;
+                self.cache.insert(keys[i], c).await;
             }
             let mut v = Verdict::of(&cells[i], &sol);
             v.warm_start_cell = neighbour.map(|j| first_index + j);

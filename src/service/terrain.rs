@@ -44,7 +44,7 @@ impl VerdictKeys {
         let base = match &self.template {
             Some((q, d)) if *q == t => *d,
             _ => {
-                let d = xxhash_rust::xxh3::xxh3_128(cache_key(&t).as_bytes()).to_le_bytes();
+                let d = xxhash_rust::xxh3::xxh3_128(&cache_key(&t).bytes()).to_le_bytes();
                 self.template = Some((t, d));
                 d
             }
@@ -154,14 +154,18 @@ impl Service {
         &self,
         problems: &[model::Problem],
     ) -> Result<CachedSolves, WireError> {
-        let keys: Vec<String> = problems.iter().map(cache_key).collect();
+        let keys: Vec<super::key::ProblemKey> = problems.iter().map(cache_key).collect();
         let mut answers: Vec<Option<Arc<ColdSolve>>> = vec![None; problems.len()];
-        let mut first_of: std::collections::HashMap<&str, usize> = Default::default();
+        let mut first_of: std::collections::HashMap<
+            &super::key::ProblemKey,
+            usize,
+            super::key::FastHash,
+        > = Default::default();
         let mut missing = Vec::new();
         let mut duplicates = Vec::new();
         let mut hits = 0;
         for (i, k) in keys.iter().enumerate() {
-            if let Some(&j) = first_of.get(k.as_str()) {
+            if let Some(&j) = first_of.get(k) {
                 duplicates.push((i, j));
                 continue;
             }
@@ -202,7 +206,7 @@ impl Service {
                     let c = c.map_err(WireError::from)?;
                     crate::metrics::cache(CacheStatus::Miss);
                     crate::metrics::solved(&c.0);
-                    self.cache.insert(keys[i].clone(), c.clone()).await;
+                    self.cache.insert(keys[i], c.clone()).await;
                     answers[i] = Some(c);
                 }
             }

@@ -5,6 +5,7 @@ pub mod batch;
 pub mod costgrid;
 pub mod envelope;
 pub mod error;
+pub mod fast_request;
 pub mod request;
 pub mod response;
 pub mod schema;

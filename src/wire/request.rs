@@ -166,7 +166,8 @@ pub enum TurnDto {
     Right,
 }
 
-fn default_speed() -> f64 {
+/// The default speed of the front unit's centre, m/s (api.md).
+pub(crate) fn default_speed() -> f64 {
     2.0
 }
 
@@ -661,8 +662,15 @@ impl SolveRequestDto {
     }
 }
 
-/// Parses a SolveRequest (JSON text) into a validated core problem.
+/// Parses a SolveRequest (JSON text) into a validated core problem: by the typed fast path
+/// when the body has its shape ([`super::fast_request`]), else through the JSON tree and the
+/// preset merge; both give the same problem.
 pub fn parse_solve_request(text: &[u8]) -> Result<model::Problem, WireError> {
+    if let Some(dto) = super::fast_request::solve_request_dto(text) {
+        let p = dto.to_problem(None)?;
+        p.validate()?;
+        return Ok(p);
+    }
     parse_solve_value(parse_json(text)?)
 }
 

@@ -133,6 +133,75 @@ pub fn preset_request(
     }
 }
 
+/// The request DTO of a protobuf SolveRequest in the shape most clients send, without the JSON
+/// tree and the merge (issue 12): vehicle, soil and model each a preset's name alone, and the
+/// operating point's numbers finite. `None` means "take the general path" ([`request_json`]
+/// and the preset merge), which gives the same DTO for these requests (tested) and the
+/// canonical errors for all others.
+pub fn request_dto_fast(r: &pb::SolveRequest) -> Option<crate::wire::request::SolveRequestDto> {
+    use crate::wire::fast_request::{model_preset, soil_preset, vehicle_preset};
+    use crate::wire::request::{OperatingPointDto, SolveRequestDto, TerrainDto, TurnDto};
+    let v = r.vehicle.as_ref()?;
+    let vehicle = vehicle_preset(v.preset.as_deref()?)?;
+    let only = pb::Vehicle {
+        preset: v.preset.clone(),
+        ..Default::default()
+    };
+    let t = r.terrain.as_ref()?;
+    let s = t.soil.as_ref()?;
+    let soil = soil_preset(s.preset.as_deref()?)?;
+    let m = r.model.as_ref()?;
+    let model = model_preset(m.preset.as_deref()?)?;
+    let preset_only = *v == only
+        && *s
+            == (pb::Soil {
+                preset: s.preset.clone(),
+                ..Default::default()
+            })
+        && *m
+            == (pb::Model {
+                preset: m.preset.clone(),
+                ..Default::default()
+            });
+    let o = r.operating_point.as_ref()?;
+    let numbers = [
+        t.slope_deg,
+        o.heading_deg,
+        o.articulation_deg,
+        o.radius_m,
+        o.curvature_per_m,
+        o.speed_m_per_s,
+        o.acceleration_m_per_s2,
+    ];
+    // NaN and infinities go the general way, which names the field.
+    if !preset_only || numbers.iter().flatten().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let turn = match pb::Turn::try_from(o.turn).ok()? {
+        pb::Turn::Unspecified | pb::Turn::Left => TurnDto::Left,
+        pb::Turn::Right => TurnDto::Right,
+    };
+    Some(SolveRequestDto {
+        vehicle,
+        terrain: TerrainDto {
+            slope_deg: t.slope_deg,
+            soil,
+        },
+        operating_point: OperatingPointDto {
+            heading_deg: o.heading_deg,
+            articulation_deg: o.articulation_deg,
+            radius_m: o.radius_m,
+            curvature_per_m: o.curvature_per_m,
+            speed_m_per_s: o
+                .speed_m_per_s
+                .unwrap_or_else(crate::wire::request::default_speed),
+            acceleration_m_per_s2: o.acceleration_m_per_s2.unwrap_or(0.0),
+            turn,
+        },
+        model,
+    })
+}
+
 /// A protobuf SolveRequest as api.md JSON (only the fields that were given).
 pub fn request_json(r: &pb::SolveRequest) -> Result<Value, WireError> {
     let mut root = Map::new();
@@ -726,6 +795,82 @@ pub fn cost_layer_pb(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The protobuf fast path gives the general path's DTO whenever it answers, and answers
+    /// the preset-only shape: 3 000 requests with drawn operating points (absent, NaN and
+    /// infinite numbers, every turn value and an unknown one), presets (known and not) and,
+    /// one time in four, an override that sends them the general way.
+    #[test]
+    fn the_protobuf_fast_path_agrees_with_the_general_path() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let num = |rng: &mut rand::rngs::StdRng| -> Option<f64> {
+            match rng.random_range(0..24) {
+                0 => None,
+                1 => Some(f64::NAN),
+                2 => Some(f64::INFINITY),
+                _ => Some(rng.random_range(-10.0..100.0)),
+            }
+        };
+        let (mut taken, mut n) = (0, 0);
+        for _ in 0..3000 {
+            let pick = |rng: &mut rand::rngs::StdRng, names: &[&str]| -> String {
+                if rng.random_bool(0.05) {
+                    "nope".into()
+                } else {
+                    names[rng.random_range(0..names.len())].into()
+                }
+            };
+            let soils = crate::model::presets::soil_names();
+            let mut r = pb::SolveRequest {
+                vehicle: Some(pb::Vehicle {
+                    preset: Some(pick(&mut rng, &crate::model::presets::VEHICLE_PRESETS)),
+                    ..Default::default()
+                }),
+                terrain: Some(pb::Terrain {
+                    slope_deg: num(&mut rng),
+                    soil: Some(pb::Soil {
+                        preset: Some(pick(&mut rng, &soils)),
+                        ..Default::default()
+                    }),
+                }),
+                operating_point: Some(pb::OperatingPoint {
+                    heading_deg: num(&mut rng),
+                    articulation_deg: num(&mut rng),
+                    radius_m: num(&mut rng),
+                    curvature_per_m: num(&mut rng),
+                    speed_m_per_s: num(&mut rng),
+                    acceleration_m_per_s2: num(&mut rng),
+                    turn: rng.random_range(0..4),
+                }),
+                model: Some(pb::Model {
+                    preset: Some(pick(&mut rng, &crate::model::presets::MODEL_PRESETS)),
+                    ..Default::default()
+                }),
+            };
+            match rng.random_range(0..12) {
+                0 => r.model.as_mut().unwrap().shear_law = 2,
+                1 => r.terrain.as_mut().unwrap().soil.as_mut().unwrap().kc = Some(5.0),
+                2 => {
+                    r.vehicle.as_mut().unwrap().joint = Some(pb::Joint {
+                        height_m: Some(0.5),
+                        ..Default::default()
+                    })
+                }
+                _ => {}
+            }
+            let general = request_json(&r)
+                .ok()
+                .and_then(|v| crate::wire::request::SolveRequestDto::from_value(v).ok());
+            n += 1;
+            if let Some(fast) = request_dto_fast(&r) {
+                taken += 1;
+                assert_eq!(Some(fast), general, "{r:?}");
+            }
+        }
+        assert_eq!(n, 3000);
+        assert!(taken > 300, "the fast path answered {taken} times");
+    }
 
     /// The descriptor set that reflection serves holds the imported well-known types, so a
     /// reflection client can resolve `google.protobuf.Struct`.

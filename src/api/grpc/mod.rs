@@ -96,13 +96,25 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             Some(a) => (a, super::CacheStatus::Hit),
             None => {
                 self.svc.shed_early().map_err(status)?;
-                let v = request_json(req.get_ref()).map_err(status)?;
-                let problem = crate::wire::request::parse_solve_value(v).map_err(status)?;
+                let problem = match convert::request_dto_fast(req.get_ref()) {
+                    Some(dto) => {
+                        let p = dto.to_problem(None).map_err(status)?;
+                        p.validate().map_err(|e| status(WireError::from(e)))?;
+                        p
+                    }
+                    None => {
+                        let v = request_json(req.get_ref()).map_err(status)?;
+                        crate::wire::request::parse_solve_value(v).map_err(status)?
+                    }
+                };
                 let (sol, cache) = with_deadline(deadline, self.svc.solve(problem))
                     .await
                     .map_err(status)?;
                 let a = Arc::new(solution_pb(&sol.0));
-                self.answers.insert(raw, a.clone()).await;
+                // As on HTTP: only an answer asked for a second time is kept by its bytes.
+                if cache == super::CacheStatus::Hit {
+                    self.answers.insert(raw, a.clone()).await;
+                }
                 (a, cache)
             }
         };
