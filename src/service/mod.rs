@@ -62,13 +62,21 @@ pub fn cache_key(p: &Problem) -> key::ProblemKey {
     key::ProblemKey::of(p)
 }
 
-/// A solve that runs on the request's own thread ([`Service::run_inline`]): the COULOMB
-/// closed form with MEAN sinkage and no joint load transfer (spec §4.4), whose solves take
-/// tens of µs; every other model (quadrature per evaluation, loads solved with the
-/// equilibrium) goes to the solver pool.
-fn is_short(p: &Problem) -> bool {
+/// A solve that runs on the request's own thread ([`Service::run_inline`]): the case of the
+/// closed-form Jacobian (spec §4.4, §5.5): mode A (articulation given), COULOMB with MEAN
+/// sinkage, loads fixed (no acceleration, no centripetal term, no joint load transfer). Over the
+/// census generator's whole validated domain these take a median of 5 µs and at most 0.8 ms
+/// (`cargo run --release --example inline_solves`, 20 000 requests, seed 5); the other COULOMB
+/// cases, also closed form but without that Jacobian, reach 5 ms at p99 and 16 ms at worst
+/// (continuation), too long to hold a runtime thread, so they go to the solver pool with every
+/// other model (quadrature per evaluation, loads solved with the equilibrium).
+pub fn is_short(p: &Problem) -> bool {
     let m = &p.model;
-    m.shear_law == model::ShearLaw::Coulomb
+    let op = &p.operating_point;
+    matches!(op.steer, model::Steer::Articulation(_))
+        && op.acceleration == 0.0
+        && !m.centripetal
+        && m.shear_law == model::ShearLaw::Coulomb
         && m.sinkage_mode == model::SinkageMode::Mean
         && !m.joint_load_transfer
 }
