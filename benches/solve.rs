@@ -56,6 +56,51 @@ fn single(c: &mut Criterion) {
     c.bench_function("solve/rv5_curvature_0.04_coulomb", |b| {
         b.iter(|| solve(black_box(&by_curvature)).unwrap())
     });
+    // The same pair with the `physical` preset and FJH (no closed-form Jacobian: the coarse
+    // quadrature's chord), on a tight and on a wide turn.
+    for radius in [25.0, 1000.0] {
+        let mut r = p;
+        r.model = presets::model("physical").unwrap();
+        r.model.shear_law = ShearLaw::Fjh;
+        r.operating_point.steer = Steer::Radius(radius);
+        let mut k = r;
+        k.operating_point.steer = Steer::Curvature(1.0 / radius);
+        c.bench_function(&format!("solve/physical_fjh_radius_{radius}m"), |b| {
+            b.iter(|| solve(black_box(&r)).unwrap())
+        });
+        c.bench_function(
+            &format!("solve/physical_fjh_curvature_1_over_{radius}m"),
+            |b| b.iter(|| solve(black_box(&k)).unwrap()),
+        );
+    }
+}
+
+/// A route's chunk of samples (terrain.md §5) along a wide bend on a slope, chained as the
+/// route check solves them, against the same samples solved cold.
+fn chains(c: &mut Criterion) {
+    let problems: Vec<Problem> = (0..planning::chain::CHAIN)
+        .map(|i| {
+            let t = i as f64 / planning::chain::CHAIN as f64;
+            let mut q = presets::reference_problem(8.0 + 4.0 * t, 40.0 + 30.0 * t, 0.0);
+            q.model = presets::model("physical").unwrap();
+            q.model.shear_law = ShearLaw::Fjh;
+            q.operating_point.speed = 3.0;
+            q.operating_point.steer = Steer::Curvature(0.001 + 0.002 * t);
+            q
+        })
+        .collect();
+    let opts = SolveOptions::default();
+    c.bench_function("chain/route_chunk_128_samples_chained", |b| {
+        b.iter(|| planning::chain::solve_chunk(black_box(&problems), &opts))
+    });
+    c.bench_function("chain/route_chunk_128_samples_cold", |b| {
+        b.iter(|| {
+            problems
+                .iter()
+                .map(|q| solve(black_box(q)).unwrap())
+                .collect::<Vec<_>>()
+        })
+    });
 }
 
 fn sweeps(c: &mut Criterion) {
@@ -77,5 +122,5 @@ fn sweeps(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, single, sweeps);
+criterion_group!(benches, single, chains, sweeps);
 criterion_main!(benches);

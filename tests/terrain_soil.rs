@@ -359,8 +359,14 @@ async fn a_route_takes_the_soil_under_each_sample() {
                 &pc[k]["properties"]
             }
         };
-        for key in ["status", "traction_effort", "heading_deg", "margins"] {
+        // The geometry and the status are the same bits. The numbers are the same equilibrium
+        // to the solver's tolerance: a route's samples are solved as chains (each from its
+        // predecessor's state), and the mixed route's predecessors are not the pure one's.
+        for key in ["status", "heading_deg"] {
             assert_eq!(props[key], want[key], "sample {k} {key}");
+        }
+        for key in ["traction_effort", "margins"] {
+            same_numbers(&props[key], &want[key], k);
         }
     }
     assert!(seen.iter().all(|n| *n > 0), "{seen:?}");
@@ -369,6 +375,31 @@ async fn a_route_takes_the_soil_under_each_sample() {
         line["feasible"], false,
         "the unknown sample makes the route infeasible"
     );
+}
+
+/// Equal JSON, numbers to the solver's tolerance (1e-6 relative, as route samples against
+/// single solves in tests/terrain_route.rs), objects key by key, everything else exactly.
+fn same_numbers(a: &Value, b: &Value, sample: usize) {
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!(
+                (x - y).abs() <= 1e-6 * x.abs().max(y.abs()).max(1.0),
+                "sample {sample}: {x} vs {y}"
+            );
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(
+                x.keys().collect::<Vec<_>>(),
+                y.keys().collect::<Vec<_>>(),
+                "sample {sample}"
+            );
+            for (k, v) in x {
+                same_numbers(v, &y[k], sample);
+            }
+        }
+        _ => assert_eq!(a, b, "sample {sample}"),
+    }
 }
 
 /// Bad soil maps name their field.

@@ -1,6 +1,7 @@
-//! The terrain use cases (terrain.md §4): a DEM map solved lattice point by lattice point
+//! The terrain use cases: a DEM map (terrain.md §4) solved lattice point by lattice point
 //! through the equilibrium cache that `/v1/solve` fills, so a cell's answer is the single
-//! solve's, bit for bit, and a second map of the same region solves nothing.
+//! solve's, bit for bit, and a second map of the same region solves nothing; and route checks
+//! (§5), whose samples are solved as chains along the route.
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -8,6 +9,7 @@ use std::time::{Duration, Instant};
 use futures::StreamExt;
 
 use super::{CacheStatus, Service, cache_key, with_deadline};
+use crate::model::planning::chain;
 use crate::model::planning::traverse::{ColdSolve, Verdict};
 use crate::model::{self, MAX_SLOPE};
 use crate::terrain::map::{self, PointAnswer};
@@ -131,6 +133,95 @@ impl Service {
             verdicts: out.into_iter().flatten().collect(),
             hits: hits + solved.hits,
             solved: solved.solved,
+        })
+    }
+}
+
+impl Service {
+    /// The verdicts of a route's samples (terrain.md §5), solved as chains of
+    /// [`chain::CHAIN`] samples ([`chain::solve_chunk`]: each chunk's first sample cold, each
+    /// next one from its predecessor's state). Chained answers are not cold solves, so they stay
+    /// out of the equilibrium cache and under keys of their own in the verdict cache: the
+    /// digest of the whole route (every sample's problem, in order), the chunk and the sample.
+    /// So a route's answer depends on the route alone, never on what was asked before, and the
+    /// same route asked again solves nothing. A chunk with an evicted sample is solved again
+    /// whole (its answers are the same ones).
+    pub async fn route_verdicts(
+        &self,
+        problems: &[model::Problem],
+    ) -> Result<CachedVerdicts, WireError> {
+        let mut keys = VerdictKeys::new();
+        let mut route = Vec::with_capacity(16 * problems.len() + 16);
+        route.extend_from_slice(b"chain/v1");
+        route.extend_from_slice(&(chain::CHAIN as u64).to_le_bytes());
+        for p in problems {
+            route.extend_from_slice(&keys.of(p).to_le_bytes());
+        }
+        let route = xxhash_rust::xxh3::xxh3_128(&route).to_le_bytes();
+        let key_of = |i: usize| {
+            let mut b = [0u8; 24];
+            b[..16].copy_from_slice(&route);
+            b[16..].copy_from_slice(&(i as u64).to_le_bytes());
+            xxhash_rust::xxh3::xxh3_128(&b)
+        };
+        let mut out: Vec<Option<Arc<Verdict>>> = vec![None; problems.len()];
+        let mut hits = 0;
+        let mut missing = Vec::new();
+        for (c, start) in (0..problems.len()).step_by(chain::CHAIN).enumerate() {
+            let end = (start + chain::CHAIN).min(problems.len());
+            let mut found = Vec::with_capacity(end - start);
+            for i in start..end {
+                match self.verdicts.get(&key_of(i)).await {
+                    Some(v) => found.push(v),
+                    None => break,
+                }
+            }
+            if found.len() == end - start {
+                hits += found.len();
+                for (i, v) in (start..end).zip(found) {
+                    out[i] = Some(v);
+                    crate::metrics::cache(CacheStatus::Hit);
+                }
+            } else {
+                missing.push((c, start..end));
+            }
+        }
+        let mut solved = 0;
+        let jobs = missing.into_iter().map(|(_, range)| {
+            let chunk: Vec<model::Problem> = problems[range.clone()].to_vec();
+            async move {
+                let sols = self
+                    .run_blocking(move |opts| chain::solve_chunk(&chunk, opts))
+                    .await?;
+                Ok::<_, WireError>((range, sols))
+            }
+        });
+        let results =
+            futures::stream::iter(jobs).buffer_unordered(self.config.solver_threads().max(1));
+        futures::pin_mut!(results);
+        while let Some(r) = results.next().await {
+            let (range, sols) = r?;
+            if sols.len() != range.len() {
+                // A chain stops early only when it was cancelled.
+                return Err(WireError::from(model::ModelError::Cancelled));
+            }
+            for (i, sol) in range.zip(sols) {
+                let sol = sol.map_err(WireError::from)?;
+                crate::metrics::cache(CacheStatus::Miss);
+                crate::metrics::solved(&sol);
+                let v = Arc::new(Verdict::of(&problems[i], &sol));
+                self.verdicts.insert(key_of(i), v.clone()).await;
+                out[i] = Some(v);
+                solved += 1;
+            }
+        }
+        Ok(CachedVerdicts {
+            verdicts: out
+                .into_iter()
+                .map(|v| v.expect("every sample answered"))
+                .collect(),
+            hits,
+            solved,
         })
     }
 }
@@ -281,8 +372,8 @@ impl Service {
 
 impl Service {
     /// A route check within `deadline` (terrain.md §5): one curvature-mode solve per sample,
-    /// through the equilibrium cache (so repeated samples, and routes over ground already
-    /// mapped or checked, solve nothing new).
+    /// chained along the route ([`Service::route_verdicts`]; the same route asked again solves
+    /// nothing).
     pub async fn route_check(
         &self,
         req: RouteRequest,
@@ -310,7 +401,7 @@ impl Service {
                 .filter(|(_, p)| p.terrain.slope < MAX_SLOPE)
                 .collect();
             let problems: Vec<model::Problem> = asked.iter().map(|(_, p)| *p).collect();
-            let got = self.verdicts_cached(&problems).await?;
+            let got = self.route_verdicts(&problems).await?;
             let mut out: Vec<AnsweredSample> = samples
                 .into_iter()
                 .map(|sample| AnsweredSample {
@@ -330,6 +421,53 @@ impl Service {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Samples of a wide bend, FJH (a route's problems).
+    fn bend(n: usize) -> Vec<model::Problem> {
+        (0..n)
+            .map(|k| {
+                let t = k as f64 / n as f64;
+                let mut p = model::presets::reference_problem(9.0 + 3.0 * t, 30.0 + 40.0 * t, 0.0);
+                p.model.shear_law = model::ShearLaw::Fjh;
+                p.operating_point.steer = model::Steer::Curvature(0.002 + 0.004 * t);
+                p
+            })
+            .collect()
+    }
+
+    /// A route asked again solves nothing and gets the same verdicts; its answer does not
+    /// depend on what the caches held before (cold solves of its samples), and its chained
+    /// answers never stand in for the cold ones that maps and `/v1/solve` get.
+    #[tokio::test]
+    async fn route_verdicts_depend_on_the_route_alone() {
+        let problems = bend(chain::CHAIN + 20);
+        let fresh = Service::new(crate::config::ServeConfig::default_for_tests());
+        let first = fresh.route_verdicts(&problems).await.unwrap();
+        assert_eq!((first.solved, first.hits), (problems.len(), 0));
+        let again = fresh.route_verdicts(&problems).await.unwrap();
+        assert_eq!((again.solved, again.hits), (0, problems.len()));
+        for (a, b) in first.verdicts.iter().zip(&again.verdicts) {
+            assert_eq!(**a, **b);
+        }
+        // Cold verdicts of the samples are not the route's entries: solved afresh, and a
+        // service that had them first gives the route the same answer as a fresh one.
+        let cold = fresh.verdicts_cached(&problems).await.unwrap();
+        assert_eq!(cold.solved, problems.len());
+        let other = Service::new(crate::config::ServeConfig::default_for_tests());
+        other.verdicts_cached(&problems).await.unwrap();
+        let after = other.route_verdicts(&problems).await.unwrap();
+        assert_eq!(after.solved, problems.len());
+        for (a, b) in first.verdicts.iter().zip(&after.verdicts) {
+            assert_eq!(**a, **b);
+        }
+        // Each chunk's first sample is the cold solve itself.
+        for start in (0..problems.len()).step_by(chain::CHAIN) {
+            assert_eq!(*first.verdicts[start], *cold.verdicts[start]);
+        }
+        // A shorter route is another route: its own entries.
+        let shorter = fresh.route_verdicts(&problems[1..]).await.unwrap();
+        assert_eq!(shorter.solved, problems.len() - 1);
+    }
 
     /// Equal problems get equal keys; any change of a problem's input changes it, also one
     /// that the template holds (so keys of different requests never meet by accident).

@@ -1,6 +1,7 @@
-//! Planning queries built on single solves: warm-started sweeps, traversability verdicts and
+//! Planning queries built on single solves: warm-started sweeps and chains (route samples), traversability verdicts and
 //! batches, envelopes, heading × slope cost grids, and uncertain soil.
 
+pub mod chain;
 pub mod costgrid;
 pub mod envelope;
 pub mod sweep;

@@ -603,7 +603,7 @@ impl EquilibriumSystem {
 
     /// True when the closed-form Jacobian applies: mode A, loads fixed, Coulomb closed form,
     /// MEAN sinkage, `J` and `M_J` eliminated.
-    fn analytic_jacobian(&self) -> bool {
+    pub fn analytic_jacobian(&self) -> bool {
         matches!(self.mode, Mode::Articulation(_))
             && self.eliminate
             && self.fixed.iter().all(|f| matches!(f, Some(Ok(_))))

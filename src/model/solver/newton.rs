@@ -26,6 +26,11 @@ pub trait System {
     fn jacobian(&self, _u: &Vector, _jac: &mut Matrix) -> bool {
         false
     }
+    /// Whether [`System::jacobian`] is exact (taken afresh at every iterate) or an
+    /// approximation that Newton may keep and update like a finite-difference one.
+    fn jacobian_is_exact(&self) -> bool {
+        true
+    }
 }
 
 /// Fixed-size Newton matrix; rows/columns past `dim` stay identity.
@@ -103,6 +108,30 @@ fn norm2(r: &Vector, n: usize) -> f64 {
 
 /// Solves `sys` from `u0` by damped Newton with a central-difference Jacobian.
 pub fn solve<S: System>(sys: &S, u0: &Vector, cfg: &NewtonConfig) -> Report<S::Failure> {
+    solve_seeded(sys, u0, None, cfg).0
+}
+
+/// [`solve`] with `seed` as the first Newton matrix when given (a neighbouring solve's last
+/// one): with `reuse_jacobian` it is kept and Broyden-updated like a finite-difference one while
+/// full steps contract. Returns the report and the last Newton matrix.
+pub fn solve_seeded<S: System>(
+    sys: &S,
+    u0: &Vector,
+    seed: Option<&Matrix>,
+    cfg: &NewtonConfig,
+) -> (Report<S::Failure>, Matrix) {
+    let mut jac = seed.copied().unwrap_or_else(Matrix::identity);
+    let r = solve_inner(sys, u0, &mut jac, seed.is_some(), cfg);
+    (r, jac)
+}
+
+fn solve_inner<S: System>(
+    sys: &S,
+    u0: &Vector,
+    jac: &mut Matrix,
+    seeded: bool,
+    cfg: &NewtonConfig,
+) -> Report<S::Failure> {
     let n = sys.dim();
     debug_assert!((1..=MAX_DIM).contains(&n));
     let mut u = *u0;
@@ -131,13 +160,16 @@ pub fn solve<S: System>(sys: &S, u0: &Vector, cfg: &NewtonConfig) -> Report<S::F
     if r[..n].iter().any(|x| !x.is_finite()) {
         return report(u, r, 0, 1, Termination::InvalidStart, None);
     }
-    let mut jac = Matrix::identity();
-    let mut fresh_needed = true;
+    let mut fresh_needed = !seeded;
+    // Whether the matrix in `jac` may be kept (finite differences, a seed, or an approximate
+    // Jacobian); an exact closed form is taken afresh at every iterate.
+    let mut keepable = seeded;
     for it in 0..cfg.max_iterations {
         // Closed-form Jacobian when the system has one; else central differences, one-sided
         // where a neighbour cannot be evaluated (or the previous one, when it still contracts).
-        let analytic = sys.jacobian(&u, &mut jac);
-        let reuse = !analytic && cfg.reuse_jacobian && !fresh_needed;
+        let reuse = keepable && cfg.reuse_jacobian && !fresh_needed;
+        let analytic = !reuse && sys.jacobian(&u, jac);
+        keepable = reuse || !analytic || !sys.jacobian_is_exact();
         fresh_needed = true;
         for j in (0..n).filter(|_| !analytic && !reuse) {
             let h = cfg.fd_step * sys.scale(j);
@@ -200,8 +232,8 @@ pub fn solve<S: System>(sys: &S, u0: &Vector, cfg: &NewtonConfig) -> Report<S::F
                         // A full step that halved the residual: the Jacobian, updated with
                         // what the step saw, still describes the system well enough.
                         fresh_needed = !(t == 1.0 && rn <= 0.5 * r0);
-                        if !fresh_needed && cfg.reuse_jacobian && !analytic {
-                            broyden_update(sys, &mut jac, &delta, &r, &rt, n);
+                        if !fresh_needed && cfg.reuse_jacobian && keepable {
+                            broyden_update(sys, jac, &delta, &r, &rt, n);
                         }
                         u = trial;
                         r = rt;
@@ -242,6 +274,98 @@ pub fn solve<S: System>(sys: &S, u0: &Vector, cfg: &NewtonConfig) -> Report<S::F
         Termination::MaxIterations,
         last_failure,
     )
+}
+
+/// A chord system (spec §5.5 [D]): the residuals of `fine`, and as its Jacobian the central
+/// differences of `coarse`, a cheaper model of the same equations in the same unknowns (for the
+/// Janosi–Hanamoto laws: the same integrals on a coarse quadrature). Newton on it converges
+/// linearly at the rate of the two Jacobians' relative difference, at one `fine` evaluation per
+/// step. When a `coarse` column cannot be evaluated on either side, it reports no Jacobian and
+/// Newton takes `fine`'s differences for that step.
+pub struct Chord<'a, F, C> {
+    /// The system whose root is sought.
+    pub fine: &'a F,
+    /// Its cheap model, which gives the Jacobian.
+    pub coarse: &'a C,
+    /// Relative finite-difference step for `coarse`.
+    pub fd_step: f64,
+    /// `coarse` evaluations so far.
+    pub coarse_evaluations: std::cell::Cell<usize>,
+}
+
+impl<'a, F, C> Chord<'a, F, C> {
+    /// The chord system of `fine` on `coarse`'s differences with step `fd_step`.
+    pub fn new(fine: &'a F, coarse: &'a C, fd_step: f64) -> Self {
+        Chord {
+            fine,
+            coarse,
+            fd_step,
+            coarse_evaluations: std::cell::Cell::new(0),
+        }
+    }
+}
+
+impl<F: System, C: System> System for Chord<'_, F, C> {
+    type Failure = F::Failure;
+    fn dim(&self) -> usize {
+        self.fine.dim()
+    }
+    fn scale(&self, j: usize) -> f64 {
+        self.fine.scale(j)
+    }
+    fn residual(&self, u: &Vector, r: &mut Vector) -> Result<(), F::Failure> {
+        self.fine.residual(u, r)
+    }
+    fn jacobian_is_exact(&self) -> bool {
+        false
+    }
+    fn jacobian(&self, u: &Vector, jac: &mut Matrix) -> bool {
+        if self.coarse.jacobian(u, jac) {
+            return true;
+        }
+        let n = self.coarse.dim();
+        let mut r0 = [0.0; MAX_DIM];
+        let mut have_r0 = None;
+        for j in 0..n {
+            let h = self.fd_step * self.coarse.scale(j);
+            let mut up = *u;
+            up[j] += h;
+            let mut dn = *u;
+            dn[j] -= h;
+            let (mut rp, mut rm) = ([0.0; MAX_DIM], [0.0; MAX_DIM]);
+            let okp = self.coarse.residual(&up, &mut rp).is_ok();
+            let okm = self.coarse.residual(&dn, &mut rm).is_ok();
+            let mut evals = 2;
+            let (a, b, step) = match (okp, okm) {
+                (true, true) => (rp, rm, 2.0 * h),
+                (false, false) => {
+                    self.coarse_evaluations
+                        .set(self.coarse_evaluations.get() + evals);
+                    return false;
+                }
+                (p, _) => {
+                    // One-sided, against the coarse residual at `u` itself.
+                    let ok0 = *have_r0.get_or_insert_with(|| {
+                        evals += 1;
+                        self.coarse.residual(u, &mut r0).is_ok()
+                    });
+                    self.coarse_evaluations
+                        .set(self.coarse_evaluations.get() + evals);
+                    if !ok0 {
+                        return false;
+                    }
+                    evals = 0;
+                    if p { (rp, r0, h) } else { (r0, rm, h) }
+                }
+            };
+            self.coarse_evaluations
+                .set(self.coarse_evaluations.get() + evals);
+            for i in 0..n {
+                jac[(i, j)] = (a[i] - b[i]) / step;
+            }
+        }
+        true
+    }
 }
 
 /// Broyden's ("good") rank-one update after the step `Δu` (residual `r` → `rt`), in the

@@ -10,7 +10,7 @@ use crate::model::physics::kinematics::{self, rot, to_world};
 use crate::model::physics::loads::{self, Contact, LoadFailure, Pressure, UnitLoads};
 use crate::model::physics::track;
 use crate::model::solver::equilibrium::{Config, EquilibriumSystem, Eval, EvalFailure, Mode};
-use crate::model::solver::newton::{self, NewtonConfig, Report, Termination, Vector};
+use crate::model::solver::newton::{self, Matrix, NewtonConfig, Report, Termination, Vector};
 
 /// Factor on the kinematic radius beyond which a converged turn counts as sliding (spec §5.6,
 /// a [D] choice).
@@ -88,6 +88,52 @@ pub fn solve_with(
     opts: &SolveOptions,
     warm: Option<&WarmStart>,
 ) -> Result<(Solution, Option<WarmStart>), ModelError> {
+    let (sol, next) = solve_seeded(p, opts, warm.map(|w| (w, None)))?;
+    Ok((sol, next.map(|c| c.warm)))
+}
+
+/// A warm start with the last Newton matrix of the solve it came from: a chain of neighbouring
+/// solves (a route's samples) starts each Newton from both, so that a step costs one
+/// evaluation from the first iteration on.
+#[derive(Debug, Clone, Copy)]
+pub struct ChainStart {
+    /// The converged state.
+    pub warm: WarmStart,
+    /// The last Newton matrix of its solve, when it had one.
+    jacobian: Option<Matrix>,
+}
+
+impl ChainStart {
+    /// The linear extrapolation `2 self − before` of two successive states of a chain (a
+    /// predictor for the next one when inputs change smoothly); `self` when their unknowns
+    /// differ in meaning.
+    pub fn extrapolated(&self, before: &ChainStart) -> ChainStart {
+        if self.warm.layout != before.warm.layout {
+            return *self;
+        }
+        let mut next = *self;
+        for (u, b) in next.warm.u.iter_mut().zip(before.warm.u) {
+            *u = 2.0 * *u - b;
+        }
+        next
+    }
+}
+
+/// [`solve_with`] from a neighbour's [`ChainStart`] (its state and Newton matrix); returns the
+/// chain start for the next one. Without `prev` this is the cold solve, bit for bit.
+pub fn solve_chained(
+    p: &Problem,
+    opts: &SolveOptions,
+    prev: Option<&ChainStart>,
+) -> Result<(Solution, Option<ChainStart>), ModelError> {
+    solve_seeded(p, opts, prev.map(|c| (&c.warm, c.jacobian.as_ref())))
+}
+
+fn solve_seeded(
+    p: &Problem,
+    opts: &SolveOptions,
+    warm: Option<(&WarmStart, Option<&Matrix>)>,
+) -> Result<(Solution, Option<ChainStart>), ModelError> {
     p.validate()?;
     if opts.cancelled() {
         return Err(ModelError::Cancelled);
@@ -96,7 +142,8 @@ pub fn solve_with(
     if let Some(sol) = pre_check(&setup) {
         return Ok((sol, None));
     }
-    let search = equilibrium_search(&setup, p, opts, warm);
+    let seed = warm.and_then(|(w, j)| j.filter(|_| w.layout == layout(&setup)));
+    let search = equilibrium_search(&setup, p, opts, warm.map(|(w, _)| w), seed);
     if opts.cancelled() {
         // The search may have been cut short: what it found is no answer.
         return Err(ModelError::Cancelled);
@@ -129,9 +176,12 @@ pub fn solve_with(
     let sol = build(&setup, status, warnings, Some(&ev), &pre, info);
     Ok((
         sol,
-        Some(WarmStart {
-            u: search.report.u,
-            layout: layout(&setup),
+        Some(ChainStart {
+            warm: WarmStart {
+                u: search.report.u,
+                layout: layout(&setup),
+            },
+            jacobian: search.jacobian,
         }),
     ))
 }
@@ -144,6 +194,30 @@ fn make_setup(p: &Problem, opts: &SolveOptions) -> EquilibriumSystem {
         }
     }
     s
+}
+
+/// Below this curvature (1/m) a Janosi–Hanamoto turn starts from the straight-travel answer
+/// (closed form) rather than the Coulomb one, which is far from it on wide turns.
+const NEAR_STRAIGHT_CURVATURE: f64 = 1e-2;
+
+/// Quadrature of the coarse model that gives the Janosi–Hanamoto chord its Jacobian: 16 points
+/// along each track and 2 across each sub-interval (1/12 of the reference's work).
+pub const COARSE_QUADRATURE: Resolution = Resolution {
+    y_points: 16,
+    x_points: 2,
+};
+
+/// `setup` with the shear integrals on [`COARSE_QUADRATURE`] (unless it is coarser already).
+fn coarse_setup(setup: &EquilibriumSystem) -> EquilibriumSystem {
+    let mut c = setup.clone();
+    for u in &mut c.units {
+        let res = u.quadrature.unwrap_or(Resolution::REFERENCE);
+        u.quadrature = Some(Resolution {
+            y_points: res.y_points.min(COARSE_QUADRATURE.y_points),
+            x_points: res.x_points.min(COARSE_QUADRATURE.x_points),
+        });
+    }
+    c
 }
 
 /// The checks of spec §5.6 that come before any solve: tips at the kinematic guess (exact
@@ -203,6 +277,8 @@ struct Search {
     iterations: usize,
     evaluations: usize,
     stages: usize,
+    /// The last Newton matrix of the run that converged, if it was one of the first runs.
+    jacobian: Option<Matrix>,
 }
 
 impl Search {
@@ -224,6 +300,14 @@ impl Search {
         }
     }
 
+    /// [`Search::offer`], keeping the run's last Newton matrix when it converged.
+    fn offer_with(&mut self, setup: &EquilibriumSystem, r: Report<EvalFailure>, jac: Matrix) {
+        if r.termination == Termination::Converged {
+            self.jacobian = Some(jac);
+        }
+        self.offer(setup, r);
+    }
+
     fn converged(&self) -> bool {
         self.report.termination == Termination::Converged
     }
@@ -237,6 +321,7 @@ fn equilibrium_search(
     p: &Problem,
     opts: &SolveOptions,
     warm: Option<&WarmStart>,
+    seed: Option<&Matrix>,
 ) -> Search {
     let u0 = setup.initial_guess();
     let mut start = match warm {
@@ -267,13 +352,26 @@ fn equilibrium_search(
         iterations: 0,
         evaluations: 0,
         stages: 0,
+        jacobian: None,
     };
     // Janosi–Hanamoto laws approach Coulomb as the shear displacement grows: start from the
     // Coulomb answer (closed form, cheap), then iterate on the Coulomb Jacobian (a chord step
     // costs one quadrature); plain Newton takes over when the chord does not converge.
     // (Not on straight travel: there the COULOMB problem has no unique answer.)
     let straight = matches!(setup.mode, Mode::Curvature(k) if k == 0.0);
-    if warm.is_none() && janosi && !straight {
+    let near_straight =
+        matches!(setup.mode, Mode::Curvature(k) if k > 0.0 && k < NEAR_STRAIGHT_CURVATURE);
+    if warm.is_none() && janosi && near_straight {
+        let mut q = setup.problem;
+        q.operating_point.steer = Steer::Curvature(0.0);
+        let s = EquilibriumSystem::new(&q);
+        let r = newton::solve(&s, &s.initial_guess(), &opts.newton);
+        search.iterations += r.iterations;
+        search.evaluations += r.evaluations;
+        if r.termination == Termination::Converged {
+            start = r.u;
+        }
+    } else if warm.is_none() && janosi && !straight {
         let mut q = *p;
         q.model.shear_law = ShearLaw::Coulomb;
         let r = newton::solve(&EquilibriumSystem::new(&q), &u0, &opts.newton);
@@ -283,10 +381,42 @@ fn equilibrium_search(
             start = r.u;
         }
     }
-    if janosi {
-        let mut chord = setup.clone();
-        chord.approximate_jacobian = true;
-        search.offer(setup, newton::solve(&chord, &start, &opts.newton));
+    let mut chord = setup.clone();
+    chord.approximate_jacobian = true;
+    if janosi && !straight && !chord.analytic_jacobian() {
+        // No closed-form Jacobian to iterate on (curvature and radius modes, loads that move
+        // with the unknowns): solve the same integrals on a coarse quadrature first (cheap, and
+        // close to the answer), then iterate on the reference quadrature with the coarse
+        // system's Jacobian (one reference evaluation per step). A chained solve starts on the
+        // reference quadrature with its neighbour's matrix.
+        let coarse = coarse_setup(setup);
+        let from = if seed.is_some() {
+            start
+        } else {
+            let rc = newton::solve(&coarse, &start, &opts.newton);
+            search.iterations += rc.iterations;
+            search.evaluations += rc.evaluations;
+            if rc.termination == Termination::Converged {
+                rc.u
+            } else {
+                start
+            }
+        };
+        let sys = newton::Chord::new(setup, &coarse, opts.newton.fd_step);
+        let (r, jac) = newton::solve_seeded(&sys, &from, seed, &opts.newton);
+        search.evaluations += sys.coarse_evaluations.get();
+        search.offer_with(setup, r, jac);
+        if !search.converged() {
+            let from = if setup.evaluate(&search.report.u).is_ok() {
+                search.report.u
+            } else {
+                start
+            };
+            search.offer(setup, newton::solve(setup, &from, &opts.newton));
+        }
+    } else if janosi {
+        let (r, jac) = newton::solve_seeded(&chord, &start, seed, &opts.newton);
+        search.offer_with(setup, r, jac);
         if !search.converged() {
             let from = if setup.evaluate(&search.report.u).is_ok() {
                 search.report.u
@@ -296,12 +426,13 @@ fn equilibrium_search(
             search.offer(setup, newton::solve(setup, &from, &opts.newton));
         }
     } else {
-        search.offer(setup, newton::solve(setup, &start, &opts.newton));
+        let (r, jac) = newton::solve_seeded(setup, &start, seed, &opts.newton);
+        search.offer_with(setup, r, jac);
     }
     if !search.converged() && warm.is_some() {
         // A warm start that fails must leave the point no worse off than a cold solve: run the
         // whole cold cascade (with the Coulomb start of the Janosi–Hanamoto laws).
-        let cold = equilibrium_search(setup, p, opts, None);
+        let cold = equilibrium_search(setup, p, opts, None, None);
         search.iterations += cold.iterations;
         search.evaluations += cold.evaluations;
         search.stages += cold.stages;

@@ -13,7 +13,7 @@ use super::{EPS, Friction, Law, Patch, Slip};
 pub struct Resolution {
     /// Points along the track, total.
     pub y_points: usize,
-    /// Points across the track per sub-interval.
+    /// Points across the track per sub-interval (at most [`MAX_X_POINTS`]).
     pub x_points: usize,
 }
 
@@ -24,6 +24,10 @@ impl Resolution {
         x_points: 6,
     };
 }
+
+/// Most points across a track per sub-interval (more are taken as this many): the nodes of
+/// one line sit on the stack.
+pub const MAX_X_POINTS: usize = 64;
 
 /// Gauss–Legendre nodes and weights on [−1, 1] (from the gauss-quad crate, cached per degree).
 fn rule(n: usize) -> &'static [(f64, f64)] {
@@ -56,7 +60,7 @@ pub fn integrate(patch: &Patch, law: &Law, slip: &Slip, res: Resolution) -> Fric
     let (ys, ny) = split(patch.y[0], patch.y[1], d);
     let (xs, nx) = split(patch.x[0], patch.x[1], xi);
     let y_rule = rule(res.y_points / ny);
-    let x_rule = rule(res.x_points);
+    let x_rule = rule(res.x_points.min(MAX_X_POINTS));
     let kappa = slip.kappa;
     // The belt element entered contact at the leading end of the interval (§4.3).
     let y_in = if slip.nu >= 0.0 {
@@ -66,6 +70,26 @@ pub fn integrate(patch: &Patch, law: &Law, slip: &Slip, res: Resolution) -> Fric
     };
     // Friction direction regularised by ε (§4.2), in velocity units: κ ε.
     let eps2 = (kappa * EPS) * (kappa * EPS);
+    // The law's parts that do not change along a line: `τ = (τ0 + τ1 p) · mobilised`, and the
+    // shear displacement scale `1/K` (none for Coulomb).
+    let (tau0, tau1, inv_k) = match *law {
+        Law::Coulomb { mu } => (0.0, mu, None),
+        Law::Fjh { mu, k } => (0.0, mu, Some(1.0 / k)),
+        Law::Mcjh { c, tan_phi, k } => (c, tan_phi, Some(1.0 / k)),
+    };
+    // The x nodes and weights (with their Jacobian) are the same on every line.
+    let mut x_nodes = [(0.0, 0.0); 2 * MAX_X_POINTS];
+    let mut nxn = 0;
+    for sx in 0..nx {
+        let (xa, xb) = (xs[sx], xs[sx + 1]);
+        let (hx, cx) = (0.5 * (xb - xa), 0.5 * (xb + xa));
+        for &(tx, wx) in x_rule {
+            x_nodes[nxn] = (cx + hx * tx, wx * hx);
+            nxn += 1;
+        }
+    }
+    let x_nodes = &x_nodes[..nxn];
+    let inv_kappa = if kappa > 0.0 { 1.0 / kappa } else { 0.0 };
     let mut out = Friction::default();
     for sy in 0..ny {
         let (ya, yb) = (ys[sy], ys[sy + 1]);
@@ -73,41 +97,38 @@ pub fn integrate(patch: &Patch, law: &Law, slip: &Slip, res: Resolution) -> Fric
         for &(ty, wy) in y_rule {
             let y = cy + hy * ty;
             let p = (patch.p0 + patch.p1 * y).max(0.0);
+            let tau_max = tau0 + tau1 * p;
             // The shear displacement matters to the Janosi–Hanamoto laws only.
-            let shear =
-                (!matches!(law, Law::Coulomb { .. })).then(|| Displacement::at(slip, y, y_in));
+            let shear = inv_k.map(|ik| (Displacement::at(slip, y, y_in), ik));
             let wy = wy * hy;
-            for sx in 0..nx {
-                let (xa, xb) = (xs[sx], xs[sx + 1]);
-                let (hx, cx) = (0.5 * (xb - xa), 0.5 * (xb + xa));
-                for &(tx, wx) in x_rule {
-                    let x = cx + hx * tx;
-                    let [vx, vy] = slip.velocity_at(x, y);
-                    let v2 = vx * vx + vy * vy;
-                    let rho = (v2 + eps2).sqrt();
-                    if rho == 0.0 {
-                        // No sliding and no regularisation (straight travel, pure rolling).
-                        continue;
-                    }
-                    let tau = match *law {
-                        Law::Coulomb { mu } => mu * p,
-                        Law::Fjh { mu, k } => mu * p * shear.map_or(1.0, |d| d.mobilised(x, k)),
-                        Law::Mcjh { c, tan_phi, k } => {
-                            (c + p * tan_phi) * shear.map_or(1.0, |d| d.mobilised(x, k))
-                        }
-                    };
-                    let dw = tau * wy * wx * hx / rho;
-                    // Ground on track: against the sliding velocity.
-                    let (ex, ey) = (-vx, -vy);
-                    out.fx += dw * ex;
-                    out.fy += dw * ey;
-                    out.m_o += dw * (x * ey - y * ex);
-                    if kappa > 0.0 {
-                        // (x − ξ, y − D) = (V_y, −V_x)/κ.
-                        out.m_ic -= dw * v2 / kappa;
-                    }
+            // Sliding velocity along the line: `(u − κ y, w − ν + κ x)`.
+            let vx = slip.u - kappa * y;
+            let vy0 = slip.w - slip.nu;
+            let (mut fx, mut fy, mut mo, mut mic) = (0.0, 0.0, 0.0, 0.0);
+            for &(x, wx) in x_nodes {
+                let vy = vy0 + kappa * x;
+                let v2 = vx * vx + vy * vy;
+                let rho = (v2 + eps2).sqrt();
+                if rho == 0.0 {
+                    // No sliding and no regularisation (straight travel, pure rolling).
+                    continue;
                 }
+                let tau = match &shear {
+                    None => tau_max,
+                    Some((d, ik)) => tau_max * d.mobilised(x, *ik),
+                };
+                let dw = tau * wx / rho;
+                // Ground on track: against the sliding velocity.
+                fx -= dw * vx;
+                fy -= dw * vy;
+                mo -= dw * (x * vy - y * vx);
+                mic -= dw * v2;
             }
+            out.fx += wy * fx;
+            out.fy += wy * fy;
+            out.m_o += wy * mo;
+            // (x − ξ, y − D) = (V_y, −V_x)/κ.
+            out.m_ic += wy * mic * inv_kappa;
         }
     }
     out
@@ -141,8 +162,10 @@ impl Displacement {
         }
         let tau = (y_in - y) / slip.nu;
         let phi = slip.kappa * tau;
-        let s = phi.sin();
-        let o = 2.0 * (0.5 * phi).sin().powi(2);
+        // sin Φ and 1 − cos Φ from one sin_cos of Φ/2 (no cancellation in the second).
+        let (sh, ch) = (0.5 * phi).sin_cos();
+        let s = 2.0 * sh * ch;
+        let o = 2.0 * sh * sh;
         // τ sin Φ/Φ and τ (1 − cos Φ)/Φ, by their series where Φ is small.
         let (ts, tc) = if phi.abs() < 1e-4 {
             let p2 = phi * phi;
@@ -159,15 +182,17 @@ impl Displacement {
         }
     }
 
-    /// Mobilised fraction `1 − e^(−j/K)` at `x`.
+    /// Mobilised fraction `1 − e^(−j/K)` at `x`, for `inv_k = 1/K`. (As `1 − e^(−z)`: where
+    /// it loses relative precision, `z` tiny, the stress itself is tiny, and only its absolute
+    /// error, ≤ 1e-16 τ_max, enters the integrals; `exp` costs half of `exp_m1`.)
     #[inline]
-    fn mobilised(&self, x: f64, k: f64) -> f64 {
+    fn mobilised(&self, x: f64, inv_k: f64) -> f64 {
         if self.long_contact {
             return 1.0;
         }
         let jx = self.o * x + self.a;
         let jy = self.s * x + self.b;
-        -(-(jx * jx + jy * jy).sqrt() / k).exp_m1()
+        1.0 - (-(jx * jx + jy * jy).sqrt() * inv_k).exp()
     }
 }
 

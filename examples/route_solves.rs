@@ -1,0 +1,204 @@
+//! Per-sample solve cost of the route in `terrain_bench` (a benchmark run, not a test): the
+//! same DEM and S-curve, each sample's problem solved cold on one thread (time, residual
+//! evaluations and status, binned by curvature), then chained as the route check solves them,
+//! and both against a solve to a 1000× tighter tolerance.
+//!
+//! `cargo run --release --example route_solves [-- N_DEM MAX_SAMPLES]`
+
+use std::time::Instant;
+
+use serde_json::json;
+use slopesteer::model::planning::chain;
+use slopesteer::model::solver::solve::solve;
+use slopesteer::terrain::geotiff_out::{Bands, encode};
+use slopesteer::terrain::grid::{Grid, Units};
+use slopesteer::wire::terrain_map::decode_dem;
+use slopesteer::wire::terrain_route::parse_route_request;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let n: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(1000);
+    let max: usize = args
+        .get(2)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(usize::MAX);
+    let cell = 10.0;
+    let mut z = Vec::with_capacity(n * n);
+    for r in 0..n {
+        for c in 0..n {
+            let (x, y) = (c as f64 * cell, r as f64 * cell);
+            z.push(
+                (200.0
+                    + 60.0 * (x / 700.0).sin() * (y / 900.0).cos()
+                    + 25.0 * (x / 230.0 + y / 310.0).sin()) as f32 as f64,
+            );
+        }
+    }
+    let grid = Grid {
+        rows: n,
+        cols: n,
+        cell_size: [cell, cell],
+        origin: [500_000.0, 4_000_000.0],
+        crs: Some("EPSG:32616".into()),
+        units: Units::Metres,
+        elevation: z.iter().map(|v| Some(*v)).collect(),
+    };
+    let band: Vec<Vec<f32>> = vec![z.iter().map(|v| *v as f32).collect()];
+    let tiff = encode(&grid, Bands::F32(&band), None).expect("encode the DEM");
+    let len = (n as f64 - 4.0) * cell;
+    let coords: Vec<[f64; 2]> = (0..=200)
+        .map(|k| {
+            let t = k as f64 / 200.0;
+            let x = 500_000.0 + 2.0 * cell + t * len;
+            let y = 4_000_000.0 - len / 2.0 - 2.0 * cell + 0.2 * len * (t * 6.0).sin();
+            [x, y]
+        })
+        .collect();
+    let dem = decode_dem(&tiff, "dem", 1 << 26).unwrap();
+    let spacing = len / 9_999.0 * 1.2;
+    let req = parse_route_request(
+        json!({
+            "vehicle": { "preset": "bv206_class" },
+            "soil": { "preset": "dry_sand" },
+            "model": { "preset": "physical", "shear_law": "fjh" },
+            "route": { "type": "LineString", "coordinates": coords },
+            "speed_m_per_s": 3, "sample_spacing_m": spacing, "curvature_window_m": 60
+        }),
+        Some(dem),
+        None,
+        1 << 20,
+    )
+    .unwrap();
+    let samples = slopesteer::terrain::route::samples(
+        &req.grid,
+        req.soils.as_ref(),
+        &req.coordinates,
+        req.spacing,
+        req.window,
+        &req.base,
+    )
+    .unwrap();
+    // Bins by |κ|: straight, < 1e-3, < 1e-2, larger.
+    let names = ["straight", "|k|<1e-3", "|k|<1e-2", "|k|>=1e-2"];
+    let mut bins: Vec<Bin> = (0..4).map(|_| Bin::default()).collect();
+    let problems: Vec<_> = samples.iter().take(max).filter_map(|s| s.problem).collect();
+    let t_all = Instant::now();
+    let mut cold = Vec::with_capacity(problems.len());
+    for p in &problems {
+        let k = match p.operating_point.steer {
+            slopesteer::model::Steer::Curvature(k) => k,
+            _ => unreachable!("route samples are in curvature mode"),
+        };
+        let b = if k == 0.0 {
+            0
+        } else if k < 1e-3 {
+            1
+        } else if k < 1e-2 {
+            2
+        } else {
+            3
+        };
+        let t0 = Instant::now();
+        let sol = solve(p).expect("valid");
+        let dt = t0.elapsed().as_secs_f64();
+        let e = &mut bins[b];
+        e.count += 1;
+        e.seconds += dt;
+        e.evaluations += sol.solver.evaluations;
+        e.slowest = e.slowest.max(dt);
+        *e.statuses.entry(sol.status.name()).or_insert(0) += 1;
+        cold.push(sol);
+    }
+    println!(
+        "cold: {:.3} s on one thread for {} samples",
+        t_all.elapsed().as_secs_f64(),
+        problems.len()
+    );
+    for (name, b) in names.iter().zip(&bins) {
+        if b.count > 0 {
+            println!(
+                "{name:>10}: {:6} solves, mean {:7.1} µs, slowest {:7.1} µs, {:5.1} evaluations, {:?}",
+                b.count,
+                b.seconds / b.count as f64 * 1e6,
+                b.slowest * 1e6,
+                b.evaluations as f64 / b.count as f64,
+                b.statuses
+            );
+        }
+    }
+    // The same samples chained (the route check's way), in chunks of CHAIN.
+    let opts = slopesteer::model::SolveOptions::default();
+    let t0 = Instant::now();
+    let chained: Vec<_> = problems
+        .chunks(chain::CHAIN)
+        .flat_map(|c| chain::solve_chunk(c, &opts))
+        .collect();
+    let dt = t0.elapsed().as_secs_f64();
+    let evals: usize = chained
+        .iter()
+        .map(|s| s.as_ref().expect("valid").solver.evaluations)
+        .sum();
+    let mut per: Vec<usize> = chained
+        .iter()
+        .map(|s| s.as_ref().expect("valid").solver.evaluations)
+        .collect();
+    per.sort_unstable();
+    let q = |f: f64| per[((per.len() - 1) as f64 * f) as usize];
+    println!(
+        "chained evaluations per sample: median {}, p90 {}, p99 {}, most {}",
+        q(0.5),
+        q(0.9),
+        q(0.99),
+        q(1.0)
+    );
+    println!(
+        "chained: {dt:.3} s on one thread ({:.1} µs and {:.1} evaluations per sample)",
+        dt / problems.len() as f64 * 1e6,
+        evals as f64 / problems.len() as f64
+    );
+    // How far each is from the equilibrium solved to a 1000× tighter tolerance, against how
+    // far the two are apart: the steering pressure (the least well-conditioned output).
+    let mut tight = opts.clone();
+    tight.newton.tol = 1e-12;
+    let (mut apart, mut cold_off, mut chained_off) = (0.0f64, 0.0f64, 0.0f64);
+    let pressure = |s: &slopesteer::model::Solution| s.vehicle.hydraulics.map(|h| h.pressure);
+    let mut disagree = 0;
+    for (i, ((p, c), k)) in problems.iter().zip(&chained).zip(&cold).enumerate() {
+        let c = c.as_ref().expect("valid");
+        if c.status != k.status {
+            disagree += 1;
+            println!(
+                "sample {i}: chained {} vs cold {} (slope {:.4}°, heading {:.4}°, {:?}, {:?})",
+                c.status.name(),
+                k.status.name(),
+                p.terrain.slope.to_degrees(),
+                p.operating_point.heading.to_degrees(),
+                p.operating_point.steer,
+                p.operating_point.turn
+            );
+        }
+        let t = slopesteer::model::solve_with(p, &tight, None)
+            .expect("valid")
+            .0;
+        if let (Some(a), Some(b), Some(t)) = (pressure(c), pressure(k), pressure(&t)) {
+            let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1.0);
+            apart = apart.max(rel(a, b));
+            cold_off = cold_off.max(rel(b, t));
+            chained_off = chained_off.max(rel(a, t));
+        }
+    }
+    println!("statuses that differ: {disagree}");
+    println!(
+        "steering pressure, worst relative difference: chained vs cold {apart:.1e}; \
+         from the 1e-12 solve: cold {cold_off:.1e}, chained {chained_off:.1e}"
+    );
+}
+
+#[derive(Default)]
+struct Bin {
+    count: usize,
+    seconds: f64,
+    evaluations: usize,
+    slowest: f64,
+    statuses: std::collections::BTreeMap<&'static str, usize>,
+}
