@@ -7,11 +7,11 @@
 
 use std::time::Instant;
 
-use serde_json::json;
+#[path = "common/bench_terrain.rs"]
+mod bench_terrain;
+
 use slopesteer::model::planning::chain;
 use slopesteer::model::solver::solve::solve;
-use slopesteer::terrain::geotiff_out::{Bands, encode};
-use slopesteer::terrain::grid::{Grid, Units};
 use slopesteer::wire::terrain_map::decode_dem;
 use slopesteer::wire::terrain_route::parse_route_request;
 
@@ -22,53 +22,10 @@ fn main() {
         .get(2)
         .and_then(|a| a.parse().ok())
         .unwrap_or(usize::MAX);
-    let cell = 10.0;
-    let mut z = Vec::with_capacity(n * n);
-    for r in 0..n {
-        for c in 0..n {
-            let (x, y) = (c as f64 * cell, r as f64 * cell);
-            z.push(
-                (200.0
-                    + 60.0 * (x / 700.0).sin() * (y / 900.0).cos()
-                    + 25.0 * (x / 230.0 + y / 310.0).sin()) as f32 as f64,
-            );
-        }
-    }
-    let grid = Grid {
-        rows: n,
-        cols: n,
-        cell_size: [cell, cell],
-        origin: [500_000.0, 4_000_000.0],
-        crs: Some("EPSG:32616".into()),
-        units: Units::Metres,
-        elevation: z.iter().map(|v| Some(*v)).collect(),
-    };
-    let band: Vec<Vec<f32>> = vec![z.iter().map(|v| *v as f32).collect()];
-    let tiff = encode(&grid, Bands::F32(&band), None).expect("encode the DEM");
-    let len = (n as f64 - 4.0) * cell;
-    let coords: Vec<[f64; 2]> = (0..=200)
-        .map(|k| {
-            let t = k as f64 / 200.0;
-            let x = 500_000.0 + 2.0 * cell + t * len;
-            let y = 4_000_000.0 - len / 2.0 - 2.0 * cell + 0.2 * len * (t * 6.0).sin();
-            [x, y]
-        })
-        .collect();
-    let dem = decode_dem(&tiff, "dem", 1 << 26).unwrap();
-    let spacing = len / 9_999.0 * 1.2;
-    let req = parse_route_request(
-        json!({
-            "vehicle": { "preset": "bv206_class" },
-            "soil": { "preset": "dry_sand" },
-            "model": { "preset": "physical", "shear_law": "fjh" },
-            "route": { "type": "LineString", "coordinates": coords },
-            "speed_m_per_s": 3, "sample_spacing_m": spacing, "curvature_window_m": 60
-        }),
-        Some(dem),
-        None,
-        1 << 20,
-    )
-    .unwrap();
+    let tiff = bench_terrain::hills_geotiff(n);
+    let dem = decode_dem(&tiff, "dem", 1 << 26).expect("the DEM");
+    let req = parse_route_request(bench_terrain::s_curve_request(n), Some(dem), None, 1 << 20)
+        .expect("the route request");
     let samples = slopesteer::terrain::route::samples(
         &req.grid,
         req.soils.as_ref(),

@@ -8,11 +8,12 @@
 
 use std::time::Instant;
 
+#[path = "common/bench_terrain.rs"]
+mod bench_terrain;
+
 use serde_json::json;
 use slopesteer::config::ServeConfig;
 use slopesteer::service::Service;
-use slopesteer::terrain::geotiff_out::{Bands, encode};
-use slopesteer::terrain::grid::{Grid, Units};
 use slopesteer::wire::terrain_map::{decode_dem, map_geotiff, parse_map_request};
 use slopesteer::wire::terrain_route::parse_route_request;
 
@@ -21,30 +22,7 @@ fn main() {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(1000);
-    let cell = 10.0;
-    // Rolling hills: slopes from 0 to about 25°.
-    let mut z = Vec::with_capacity(n * n);
-    for r in 0..n {
-        for c in 0..n {
-            let (x, y) = (c as f64 * cell, r as f64 * cell);
-            z.push(
-                (200.0
-                    + 60.0 * (x / 700.0).sin() * (y / 900.0).cos()
-                    + 25.0 * (x / 230.0 + y / 310.0).sin()) as f32 as f64,
-            );
-        }
-    }
-    let grid = Grid {
-        rows: n,
-        cols: n,
-        cell_size: [cell, cell],
-        origin: [500_000.0, 4_000_000.0],
-        crs: Some("EPSG:32616".into()),
-        units: Units::Metres,
-        elevation: z.iter().map(|v| Some(*v)).collect(),
-    };
-    let band: Vec<Vec<f32>> = vec![z.iter().map(|v| *v as f32).collect()];
-    let tiff = encode(&grid, Bands::F32(&band), None).expect("encode the DEM");
+    let tiff = bench_terrain::hills_geotiff(n);
     let config = ServeConfig::default_for_tests();
     let threads = config.solver_threads();
     let svc = Service::new(config);
@@ -85,32 +63,11 @@ fn main() {
             s.ms
         );
     }
-    // A 10 000-sample route: a gentle S-curve across the DEM, samples every metre… of 10 km.
-    let len = (n as f64 - 4.0) * cell;
-    let coords: Vec<[f64; 2]> = (0..=200)
-        .map(|k| {
-            let t = k as f64 / 200.0;
-            let x = 500_000.0 + 2.0 * cell + t * len;
-            let y = 4_000_000.0 - len / 2.0 - 2.0 * cell + 0.2 * len * (t * 6.0).sin();
-            [x, y]
-        })
-        .collect();
+    // A 10 000-sample route: a gentle S-curve across the DEM.
     for pass in ["uncached", "cached"] {
         let dem = decode_dem(&tiff, "dem", 1 << 26).unwrap();
-        let spacing = len / 9_999.0 * 1.2;
-        let req = parse_route_request(
-            json!({
-                "vehicle": { "preset": "bv206_class" },
-                "soil": { "preset": "dry_sand" },
-                "model": { "preset": "physical", "shear_law": "fjh" },
-                "route": { "type": "LineString", "coordinates": coords },
-                "speed_m_per_s": 3, "sample_spacing_m": spacing, "curvature_window_m": 60
-            }),
-            Some(dem),
-            None,
-            1 << 20,
-        )
-        .unwrap();
+        let req = parse_route_request(bench_terrain::s_curve_request(n), Some(dem), None, 1 << 20)
+            .unwrap();
         let t0 = Instant::now();
         let (_, samples) = rt
             .block_on(svc.route_check(req, std::time::Duration::from_secs(3600)))

@@ -125,9 +125,25 @@ impl Seen {
 /// of the default lattice is 1.3 MB).
 const SOIL_TABLES: usize = 8;
 
+/// What identifies a lattice point: its soil and its slope and heading indices (rounded
+/// lattice) or bits (exact).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+struct Key(u8, i64, i64);
+
+/// The points of one direction in first-seen order, with their keys, and the direction's
+/// index into them.
+struct DirectionPoints {
+    points: Vec<(Key, LatticePoint)>,
+    index: Vec<Option<u32>>,
+}
+
 /// Builds the lattice of `cells` (slope and aspect per cell, `None` = unknown) for travel along
 /// `azimuths` (rad clockwise from grid north) on the given turn side. `soils`, when the map has
 /// a soil map, gives each cell's soil (`None`: unknown soil, so the cell is unknown).
+///
+/// The directions are built in parallel (each with tables of its own) and then merged in
+/// direction order, which gives the points in the same first-seen order, and so the same
+/// answer, as one pass over the directions in turn.
 pub fn build(
     cells: &[Option<SlopeAspect>],
     soils: Option<&[Option<u8>]>,
@@ -135,68 +151,121 @@ pub fn build(
     side: Side,
     lattice: Lattice,
 ) -> LatticeMap {
+    use rayon::prelude::*;
+    // The slope's lattice index and value of each cell (the same in every direction).
+    let slopes: Vec<(i64, f64)> = match lattice {
+        Lattice::Rounded { slope_step_deg, .. } => cells
+            .par_iter()
+            .map(|c| c.map_or((0, 0.0), |c| round_to(c.slope.to_degrees(), slope_step_deg)))
+            .collect(),
+        Lattice::Exact => Vec::new(),
+    };
+    let per_direction: Vec<DirectionPoints> = azimuths
+        .par_iter()
+        .map(|&a| one_direction(cells, soils, &slopes, a, side, lattice))
+        .collect();
     let mut points = Vec::new();
-    let mut seen: Vec<Option<Seen>> = (0..256).map(|_| None).collect();
-    let mut tables = 0;
-    let mut exact_seen: HashMap<(u8, u64, u64), u32> = HashMap::new();
-    let index = azimuths
+    let mut global: HashMap<Key, u32> = HashMap::new();
+    let maps: Vec<Vec<u32>> = per_direction
         .iter()
-        .map(|&a| {
-            cells
+        .map(|d| {
+            d.points
                 .iter()
-                .enumerate()
-                .map(|(i, c)| {
-                    let c = c.as_ref()?;
-                    let soil = match soils {
-                        None => 0,
-                        Some(s) => s[i]?,
-                    };
-                    let theta = heading(c, a, side);
-                    let id = match lattice {
-                        Lattice::Rounded {
-                            slope_step_deg,
-                            heading_step_deg,
-                        } => {
-                            let (ks, s) = round_to(c.slope.to_degrees(), slope_step_deg);
-                            let (mut kh, mut h) = round_to(theta.to_degrees(), heading_step_deg);
-                            // 360° is 0°.
-                            if h >= 360.0 - 1e-9 {
-                                (kh, h) = (0, 0.0);
-                            }
-                            let seen = seen[soil as usize].get_or_insert_with(|| {
-                                tables += 1;
-                                if tables <= SOIL_TABLES {
-                                    Seen::new(lattice)
-                                } else {
-                                    Seen::Map(HashMap::new())
-                                }
-                            });
-                            seen.get_or_insert(ks, kh, || {
-                                points.push(LatticePoint {
-                                    slope_deg: s,
-                                    heading_deg: h,
-                                    soil,
-                                });
-                                (points.len() - 1) as u32
-                            })
-                        }
-                        Lattice::Exact => *exact_seen
-                            .entry((soil, c.slope.to_bits(), theta.to_bits()))
-                            .or_insert_with(|| {
-                                points.push(LatticePoint {
-                                    slope_deg: c.slope.to_degrees(),
-                                    heading_deg: theta.to_degrees(),
-                                    soil,
-                                });
-                                (points.len() - 1) as u32
-                            }),
-                    };
-                    Some(id)
+                .map(|(key, pt)| {
+                    *global.entry(*key).or_insert_with(|| {
+                        points.push(*pt);
+                        (points.len() - 1) as u32
+                    })
                 })
                 .collect()
         })
         .collect();
+    let index = per_direction
+        .into_par_iter()
+        .zip(maps)
+        .map(|(d, map)| {
+            let mut index = d.index;
+            for id in index.iter_mut().flatten() {
+                *id = map[*id as usize];
+            }
+            index
+        })
+        .collect();
     LatticeMap { points, index }
+}
+
+/// The lattice points of one direction, in first-seen order over the cells.
+fn one_direction(
+    cells: &[Option<SlopeAspect>],
+    soils: Option<&[Option<u8>]>,
+    slopes: &[(i64, f64)],
+    a: f64,
+    side: Side,
+    lattice: Lattice,
+) -> DirectionPoints {
+    let mut points = Vec::new();
+    let mut seen: Vec<Option<Seen>> = (0..256).map(|_| None).collect();
+    let mut tables = 0;
+    let mut exact_seen: HashMap<Key, u32> = HashMap::new();
+    let index = cells
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let c = c.as_ref()?;
+            let soil = match soils {
+                None => 0,
+                Some(s) => s[i]?,
+            };
+            let theta = heading(c, a, side);
+            let id = match lattice {
+                Lattice::Rounded {
+                    heading_step_deg, ..
+                } => {
+                    let (ks, s) = slopes[i];
+                    let (mut kh, mut h) = round_to(theta.to_degrees(), heading_step_deg);
+                    // 360° is 0°.
+                    if h >= 360.0 - 1e-9 {
+                        (kh, h) = (0, 0.0);
+                    }
+                    let seen = seen[soil as usize].get_or_insert_with(|| {
+                        tables += 1;
+                        if tables <= SOIL_TABLES {
+                            Seen::new(lattice)
+                        } else {
+                            Seen::Map(HashMap::new())
+                        }
+                    });
+                    seen.get_or_insert(ks, kh, || {
+                        points.push((
+                            Key(soil, ks, kh),
+                            LatticePoint {
+                                slope_deg: s,
+                                heading_deg: h,
+                                soil,
+                            },
+                        ));
+                        (points.len() - 1) as u32
+                    })
+                }
+                Lattice::Exact => {
+                    let key = Key(soil, c.slope.to_bits() as i64, theta.to_bits() as i64);
+                    *exact_seen.entry(key).or_insert_with(|| {
+                        points.push((
+                            key,
+                            LatticePoint {
+                                slope_deg: c.slope.to_degrees(),
+                                heading_deg: theta.to_degrees(),
+                                soil,
+                            },
+                        ));
+                        (points.len() - 1) as u32
+                    })
+                }
+            };
+            Some(id)
+        })
+        .collect();
+    DirectionPoints { points, index }
 }
 
 #[cfg(test)]
@@ -258,6 +327,84 @@ mod tests {
         }
         let p = m.points[m.index[0][2].unwrap() as usize];
         assert!((p.slope_deg - 0.2f64.atan().to_degrees()).abs() <= 0.5e-4 + 1e-12);
+    }
+
+    /// The parallel build equals one sequential pass over the directions in turn (the order
+    /// of first sight, the points and every index), rounded and exact, with soils and unknowns.
+    #[test]
+    fn parallel_build_is_the_sequential_one() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 3000;
+        let cells: Vec<Option<SlopeAspect>> = (0..n)
+            .map(|_| {
+                let r = next();
+                (r > 0.05).then(|| slope_aspect(0.4 * (next() - 0.5), 0.4 * (next() - 0.5)))
+            })
+            .collect();
+        let soils: Vec<Option<u8>> = (0..n)
+            .map(|_| {
+                let r = next();
+                (r > 0.05).then_some((r * 11.0) as u8)
+            })
+            .collect();
+        let az: Vec<f64> = (0..16).map(|k| (k as f64 * 22.5).to_radians()).collect();
+        for lattice in [Lattice::default_rounded(), Lattice::Exact] {
+            for soil_map in [None, Some(soils.as_slice())] {
+                let got = build(&cells, soil_map, &az, Side::Right, lattice);
+                // The reference: one pass, one table of keys.
+                let mut points = Vec::new();
+                let mut seen: HashMap<(u8, u64, u64), u32> = HashMap::new();
+                let mut index = Vec::new();
+                for &a in &az {
+                    let mut col = Vec::new();
+                    for (i, c) in cells.iter().enumerate() {
+                        let (Some(c), Some(soil)) = (c, soil_map.map_or(Some(0), |s| s[i])) else {
+                            col.push(None);
+                            continue;
+                        };
+                        let theta = heading(c, a, Side::Right);
+                        let pt = match lattice {
+                            Lattice::Rounded {
+                                slope_step_deg,
+                                heading_step_deg,
+                            } => {
+                                let s = round_to(c.slope.to_degrees(), slope_step_deg).1;
+                                let mut h = round_to(theta.to_degrees(), heading_step_deg).1;
+                                if h >= 360.0 - 1e-9 {
+                                    h = 0.0;
+                                }
+                                LatticePoint {
+                                    slope_deg: s,
+                                    heading_deg: h,
+                                    soil,
+                                }
+                            }
+                            Lattice::Exact => LatticePoint {
+                                slope_deg: c.slope.to_degrees(),
+                                heading_deg: theta.to_degrees(),
+                                soil,
+                            },
+                        };
+                        let key = (soil, pt.slope_deg.to_bits(), pt.heading_deg.to_bits());
+                        let id = *seen.entry(key).or_insert_with(|| {
+                            points.push(pt);
+                            (points.len() - 1) as u32
+                        });
+                        col.push(Some(id));
+                    }
+                    index.push(col);
+                }
+                assert!(points.len() > 100, "{lattice:?}: {}", points.len());
+                assert_eq!(got.points, points, "{lattice:?}");
+                assert_eq!(got.index, index, "{lattice:?}");
+            }
+        }
     }
 
     #[test]

@@ -406,28 +406,21 @@ fn equilibrium_search(
         let (r, jac) = newton::solve_seeded(&sys, &from, seed, &opts.newton);
         search.evaluations += sys.coarse_evaluations.get();
         search.offer_with(setup, r, jac);
-        if !search.converged() {
-            let from = if setup.evaluate(&search.report.u).is_ok() {
-                search.report.u
-            } else {
-                start
-            };
-            search.offer(setup, newton::solve(setup, &from, &opts.newton));
-        }
     } else if janosi {
         let (r, jac) = newton::solve_seeded(&chord, &start, seed, &opts.newton);
         search.offer_with(setup, r, jac);
-        if !search.converged() {
-            let from = if setup.evaluate(&search.report.u).is_ok() {
-                search.report.u
-            } else {
-                start
-            };
-            search.offer(setup, newton::solve(setup, &from, &opts.newton));
-        }
     } else {
         let (r, jac) = newton::solve_seeded(setup, &start, seed, &opts.newton);
         search.offer_with(setup, r, jac);
+    }
+    if janosi && !search.converged() {
+        // Plain Newton on the target, from the approximate iteration's last point.
+        let from = if setup.evaluate(&search.report.u).is_ok() {
+            search.report.u
+        } else {
+            start
+        };
+        search.offer(setup, newton::solve(setup, &from, &opts.newton));
     }
     if !search.converged() && warm.is_some() {
         // A warm start that fails must leave the point no worse off than a cold solve: run the
