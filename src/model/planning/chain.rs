@@ -141,6 +141,16 @@ mod tests {
         let mut problems = bend(3);
         problems.insert(1, problems[0]);
         let out = solve_chunk(&problems, &SolveOptions::default());
+        assert_eq!(out.len(), 4);
         assert_eq!(out[0].as_ref().unwrap(), out[1].as_ref().unwrap());
+        let cancel = crate::model::solver::cancel::Cancel::new();
+        cancel.cancel();
+        let opts = SolveOptions {
+            cancel: Some(cancel),
+            ..SolveOptions::default()
+        };
+        let out = solve_chunk(&bend(5), &opts);
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0], Err(ModelError::Cancelled));
     }
 }
