@@ -381,9 +381,14 @@ fn equilibrium_search(
             start = r.u;
         }
     }
-    let mut chord = setup.clone();
-    chord.approximate_jacobian = true;
-    if janosi && !straight && !chord.analytic_jacobian() {
+    // The Coulomb-Jacobian chord of the Janosi–Hanamoto laws (not built for COULOMB solves,
+    // which are the hot path of single requests).
+    let chord = janosi.then(|| {
+        let mut c = setup.clone();
+        c.approximate_jacobian = true;
+        c
+    });
+    if janosi && !straight && !chord.as_ref().is_some_and(|c| c.analytic_jacobian()) {
         // No closed-form Jacobian to iterate on (curvature and radius modes, loads that move
         // with the unknowns): solve the same integrals on a coarse quadrature first (cheap, and
         // close to the answer), then iterate on the reference quadrature with the coarse
@@ -406,8 +411,8 @@ fn equilibrium_search(
         let (r, jac) = newton::solve_seeded(&sys, &from, seed, &opts.newton);
         search.evaluations += sys.coarse_evaluations.get();
         search.offer_with(setup, r, jac);
-    } else if janosi {
-        let (r, jac) = newton::solve_seeded(&chord, &start, seed, &opts.newton);
+    } else if let Some(chord) = &chord {
+        let (r, jac) = newton::solve_seeded(chord, &start, seed, &opts.newton);
         search.offer_with(setup, r, jac);
     } else {
         let (r, jac) = newton::solve_seeded(setup, &start, seed, &opts.newton);
