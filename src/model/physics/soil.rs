@@ -16,132 +16,72 @@ pub fn sinkage(soil: &Soil, k_eq: f64, p: f64) -> f64 {
     }
 }
 
-/// The passive Coulomb wedge of one sinkage (spec §4.5): `P(η)` per unit track length at
-/// failure-plane angle `η`, N/m,
-/// `P = N/D`, `N = ½ γ z0² cot η sin(η + φ) + c z0 cos φ / sin η`, `D = cos(η + φ + φ_w)`,
-/// with the angle sums expanded so that one `sin_cos(η)` serves a whole evaluation.
+/// The passive Coulomb wedge of one sinkage (spec §4.5) in the variable `u = cot η`.
+///
+/// With `a = ½ γ z0²`, `b = c z0 cos φ` and `ψ = φ + φ_w`, multiplying numerator and
+/// denominator of `P(η)` by `sin η` turns it into a quadratic over a linear function,
+/// `P(u) = (A u² + B u + C) / (E u − F)`, `A = a sin φ + b`, `B = a cos φ`, `C = b`,
+/// `E = cos ψ`, `F = sin ψ`, on the admissible range `η ∈ (0, π/2 − ψ)` ⇔ `u > tan ψ`
+/// (where `E u − F > 0`).
 struct Wedge {
-    /// `½ γ z0²`.
-    a: f64,
-    /// `c z0 cos φ`.
-    b: f64,
-    /// `sin φ`, `cos φ`.
-    phi: (f64, f64),
-    /// `sin(φ + φ_w)`, `cos(φ + φ_w)`.
-    phi_w: (f64, f64),
-    /// Upper end of the admissible angles `π/2 − φ − φ_w`.
-    hi: f64,
+    a2: f64,
+    b1: f64,
+    c0: f64,
+    e: f64,
+    f: f64,
 }
 
 impl Wedge {
     fn new(soil: &Soil, z0: f64) -> Wedge {
-        let phi = soil.friction_angle;
+        let (sin_phi, cos_phi) = soil.friction_angle.sin_cos();
+        let a = 0.5 * soil.unit_weight * z0 * z0;
+        let b = soil.cohesion * z0 * cos_phi;
+        let (f, e) = (soil.friction_angle + soil.shoe_friction_angle).sin_cos();
         Wedge {
-            a: 0.5 * soil.unit_weight * z0 * z0,
-            b: soil.cohesion * z0 * phi.cos(),
-            phi: phi.sin_cos(),
-            phi_w: (phi + soil.shoe_friction_angle).sin_cos(),
-            hi: std::f64::consts::FRAC_PI_2 - phi - soil.shoe_friction_angle,
+            a2: a * sin_phi + b,
+            b1: a * cos_phi,
+            c0: b,
+            e,
+            f,
         }
     }
 
-    /// `(P(η), h(η))` with `h = N' D − N D'`, the numerator of `dP/dη = h/D²`.
+    /// `P(u)`, N/m.
     #[inline]
-    fn at(&self, eta: f64) -> (f64, f64) {
-        let (s, c) = eta.sin_cos();
-        let (sp, cp) = (
-            s * self.phi.1 + c * self.phi.0,
-            c * self.phi.1 - s * self.phi.0,
-        );
-        let (spsi, cpsi) = (
-            s * self.phi_w.1 + c * self.phi_w.0,
-            c * self.phi_w.1 - s * self.phi_w.0,
-        );
-        let n = (self.a * c * sp + self.b) / s;
-        let dn = (self.a * (s * c * cp - sp) - self.b * c) / (s * s);
-        (n / cpsi, dn * cpsi + n * spsi)
+    fn at(&self, u: f64) -> f64 {
+        (self.a2 * u * u + self.b1 * u + self.c0) / (self.e * u - self.f)
+    }
+
+    /// The critical `u* = cot η*` and `min P = P(u*)`.
+    ///
+    /// `dP/du = 0` is the quadratic `A E u² − 2 A F u − (B F + C E) = 0`, whose one root
+    /// above `tan ψ` is `u* = t + sqrt(t² + (B F + C E)/(A E))`, `t = F/E ≥ 0` (no
+    /// cancellation: both terms are non-negative). `P` tends to infinity at both ends of the
+    /// range when `A > 0`, so this is its minimum. `A = 0` only when `φ = c = 0` (then
+    /// `φ_w = 0` too and `P ≡ a`); the infimum is then the limit `B/E` at `u → ∞`.
+    fn minimum(&self) -> (f64, f64) {
+        if self.a2 <= 0.0 {
+            return (f64::INFINITY, self.b1 / self.e);
+        }
+        let t = self.f / self.e;
+        let u = t + (t * t + (self.b1 * self.f + self.c0 * self.e) / (self.a2 * self.e)).sqrt();
+        (u, self.at(u))
     }
 }
 
 /// Lateral bulldozing resistance per unit length `R'_b(z0) = cos φ_w · min_η P(η)`, N/m
 /// (spec §4.5).
 ///
-/// `P` is unimodal on `η ∈ (0, π/2 − φ − φ_w)` and tends to infinity at both ends, so its
-/// minimum is the one root of `dP/dη`. The secant method from the middle of the range (where
-/// the critical angle of every preset soil lies within 0.05 rad) finds it to 1e-14 rad in 6–9
-/// evaluations; should an iterate leave the range or not settle in 20 steps, the Illinois
-/// method (regula falsi halving a stale end) on the whole bracket takes over; where no sign
-/// change is seen (a degenerate soil such as `c = φ = φ_w = 0`, where `P` is flat) Brent's
-/// minimiser does. Written by hand because it runs in the solver's hot path (four times per
-/// evaluation when the loads move) and a general optimiser crate (argmin) allocates an
-/// executor per call.
+/// The spec names golden-section search for the minimum; in `u = cot η` the wedge force is a
+/// quadratic over a linear function ([`Wedge`]), so its minimum has the closed form of
+/// [`Wedge::minimum`], exact to rounding (the tests compare it with Brent's minimiser on the
+/// formula as the spec writes it). It runs four times per evaluation when the loads move,
+/// so the closed form replaced an iterative search (6–9 `sin_cos` per call).
 pub fn bulldozing_per_length(soil: &Soil, z0: f64) -> f64 {
     if soil.rigid || z0 <= 0.0 {
         return 0.0;
     }
-    let w = Wedge::new(soil, z0);
-    let cos_w = soil.shoe_friction_angle.cos();
-    if let Some(p) = secant_minimum(&w) {
-        return cos_w * p;
-    }
-    let (mut lo, mut hi) = (1e-6 * w.hi, w.hi * (1.0 - 1e-6));
-    let (_, mut h_lo) = w.at(lo);
-    let (_, mut h_hi) = w.at(hi);
-    if !(h_lo < 0.0 && h_hi > 0.0) {
-        let (_, p) = brent_min(|e| w.at(e).0, 1e-9 * w.hi, w.hi * (1.0 - 1e-9), 1e-8);
-        return cos_w * p;
-    }
-    let mut side = 0;
-    let mut eta = 0.5 * (lo + hi);
-    for _ in 0..200 {
-        eta = (lo * h_hi - hi * h_lo) / (h_hi - h_lo);
-        let (_, h) = w.at(eta);
-        if h == 0.0 {
-            break;
-        }
-        if h < 0.0 {
-            (lo, h_lo) = (eta, h);
-            if side == -1 {
-                h_hi *= 0.5;
-            }
-            side = -1;
-        } else {
-            (hi, h_hi) = (eta, h);
-            if side == 1 {
-                h_lo *= 0.5;
-            }
-            side = 1;
-        }
-        if hi - lo < 1e-13 {
-            break;
-        }
-    }
-    cos_w * w.at(eta).0
-}
-
-/// The secant method on `dP/dη` from the middle of the admissible range: `min P`, or `None`
-/// when an iterate leaves the range or the iteration does not settle.
-fn secant_minimum(w: &Wedge) -> Option<f64> {
-    let mut x0 = 0.5 * w.hi;
-    let mut x1 = 0.99 * x0;
-    let (_, mut h0) = w.at(x0);
-    let (mut p1, mut h1) = w.at(x1);
-    for _ in 0..20 {
-        if h1 == h0 {
-            return (h1 == 0.0).then_some(p1);
-        }
-        let x2 = x1 - h1 * (x1 - x0) / (h1 - h0);
-        if !(x2 > 0.0 && x2 < w.hi) {
-            return None;
-        }
-        (x0, h0) = (x1, h1);
-        x1 = x2;
-        (p1, h1) = w.at(x1);
-        if (x1 - x0).abs() < 1e-14 {
-            return Some(p1);
-        }
-    }
-    None
+    soil.shoe_friction_angle.cos() * Wedge::new(soil, z0).minimum().1
 }
 
 /// The wedge force by the formula of spec §4.5 as written (for tests of [`Wedge`]).
@@ -164,8 +104,9 @@ pub fn compaction_resistance(soil: &Soil, width: f64, k_eq: f64, z0: f64) -> f64
 }
 
 /// Brent's minimiser on `[a, b]` to absolute tolerance `tol` (at most 100 iterations).
-/// Returns `(x_min, f(x_min))`.
-pub fn brent_min(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> (f64, f64) {
+/// Returns `(x_min, f(x_min))`. The tests' independent reference for the wedge minimum.
+#[cfg(test)]
+fn brent_min(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> (f64, f64) {
     const CGOLD: f64 = 0.381_966_011_250_105_1;
     let mut x = a + CGOLD * (b - a);
     let (mut w, mut v) = (x, x);
@@ -249,7 +190,7 @@ mod tests {
             .powi(2);
         let want = 0.5 * s.unit_weight * z0 * z0 * kp + 2.0 * s.cohesion * z0 * kp.sqrt();
         let got = bulldozing_per_length(&s, z0);
-        assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+        assert!((got - want).abs() < 1e-12 * want, "{got} vs {want}");
     }
 
     #[test]
@@ -263,11 +204,11 @@ mod tests {
             / (w.cos() * (1.0 - ((phi + w).sin() * phi.sin() / w.cos()).sqrt()).powi(2));
         let want = w.cos() * 0.5 * s.unit_weight * z0 * z0 * kp;
         let got = bulldozing_per_length(&s, z0);
-        assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+        assert!((got - want).abs() < 1e-12 * want, "{got} vs {want}");
     }
 
-    /// The root of `dP/dη` is the minimum that Brent's minimiser finds on the formula as the
-    /// spec writes it, for every soil preset over three decades of sinkage; `h` is `dP/dη · D²`.
+    /// The closed-form minimum is the one Brent's minimiser finds on the formula as the spec
+    /// writes it, for every soil preset over three decades of sinkage.
     #[test]
     fn wedge_minimum_matches_brent_on_the_written_formula() {
         let mut checked = 0;
@@ -290,31 +231,29 @@ mod tests {
                     (got - want).abs() <= 1e-11 * want,
                     "{name} z0 {z0}: {got} vs {want}"
                 );
+                // The rational form is the written formula at `u = cot η`, and the critical
+                // angle is a stationary point of the written formula.
                 let w = Wedge::new(&s, z0);
                 for eta in [0.1 * hi, 0.5 * hi, 0.9 * hi] {
-                    let (p, h) = w.at(eta);
-                    assert!((p - wedge_as_written(&s, z0, eta)).abs() <= 1e-12 * p);
-                    let d = 1e-6;
-                    let fd = (wedge_as_written(&s, z0, eta + d)
-                        - wedge_as_written(&s, z0, eta - d))
-                        / (2.0 * d);
-                    let cpsi = (eta + s.friction_angle + s.shoe_friction_angle).cos();
-                    assert!(
-                        (h / (cpsi * cpsi) - fd).abs() <= 1e-5 * (fd.abs() + p),
-                        "{name}"
-                    );
+                    let p = w.at(1.0 / eta.tan());
+                    let q = wedge_as_written(&s, z0, eta);
+                    assert!((p - q).abs() <= 1e-12 * q, "{name}: {p} vs {q}");
                 }
+                let (u, _) = w.minimum();
+                let eta = (1.0 / u).atan();
+                assert!(eta > 0.0 && eta < hi, "{name}: η* {eta} outside (0, {hi})");
+                let d = 1e-5;
+                let slope = (wedge_as_written(&s, z0, eta + d) - wedge_as_written(&s, z0, eta - d))
+                    / (2.0 * d);
+                assert!(
+                    slope.abs() <= 1e-6 * want,
+                    "{name} z0 {z0}: dP/dη = {slope}"
+                );
                 checked += 1;
             }
         }
         assert!(checked >= 60);
-        // The bracketing fallback finds the same minimum as the secant path.
-        let s = presets::soil("snow_us").unwrap();
-        let w = Wedge::new(&s, 0.17);
-        let p = secant_minimum(&w).expect("the secant settles on a preset soil");
-        let (_, want) = brent_min(|e| w.at(e).0, 1e-9 * w.hi, w.hi * (1.0 - 1e-9), 1e-10);
-        assert!((p - want).abs() <= 1e-12 * want);
-        // A flat wedge (no strength terms): no root, the fallback answers ½ γ z0².
+        // A flat wedge (no strength terms, `A = 0`): `P ≡ ½ γ z0²`.
         let mut flat = presets::soil("dry_sand").unwrap();
         flat.cohesion = 0.0;
         flat.friction_angle = 0.0;
@@ -324,6 +263,19 @@ mod tests {
             (got - 0.5 * flat.unit_weight * 0.01).abs() < 1e-9 * got,
             "{got}"
         );
+    }
+
+    #[test]
+    fn critical_angle_without_wall_friction_is_rankines() {
+        // φ_w = 0: η* = 45° − φ/2 (spec §4.5 check), for cohesive and cohesionless soils.
+        for (name, c) in [("dry_sand", 0.0), ("clayey_soil_38", 4.0e3)] {
+            let mut s = presets::soil(name).unwrap();
+            s.shoe_friction_angle = 0.0;
+            s.cohesion = c;
+            let (u, _) = Wedge::new(&s, 0.03).minimum();
+            let want = std::f64::consts::FRAC_PI_4 - s.friction_angle / 2.0;
+            assert!(((1.0 / u).atan() - want).abs() < 1e-12, "{name}");
+        }
     }
 
     #[test]
