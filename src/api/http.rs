@@ -570,10 +570,17 @@ async fn terrain_map(
     }
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
     let answer = svc.terrain_map(req, deadline).await?;
-    if format == MapFormat::Json {
-        return Ok(Json(crate::wire::terrain_map::map_json(&answer)).into_response());
-    }
-    let bytes = format.encode(&answer)?;
+    // Encoding a large map is CPU work: on the solver pool, like the map itself (as gRPC does).
+    let bytes = svc
+        .run_blocking(move |_| {
+            if format == MapFormat::Json {
+                serde_json::to_vec(&crate::wire::terrain_map::map_json(&answer))
+                    .map_err(|e| WireError::new(ErrorKind::Internal, e.to_string()))
+            } else {
+                format.encode(&answer)
+            }
+        })
+        .await??;
     Ok(([(header::CONTENT_TYPE, format.media_type())], bytes).into_response())
 }
 

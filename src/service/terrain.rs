@@ -351,7 +351,13 @@ impl Service {
         let beyond = n - in_range.len();
         let (hits, solved) = (got.hits, got.solved);
         let answers: Vec<PointAnswer> = answers.into_iter().flatten().collect();
-        let summary = map::summary(&plan, &map::layers(&plan, &answers));
+        // 16 M (cell, direction) pairs for a million-cell map: off the runtime's threads.
+        let (summary, plan, answers) = self
+            .run_blocking(move |_| {
+                let summary = map::summary(&plan, &map::layers(&plan, &answers));
+                (summary, plan, answers)
+            })
+            .await?;
         let stats = MapStats {
             cells: req.grid.rows * req.grid.cols,
             lattice_points: n,

@@ -38,6 +38,39 @@ impl Bands<'_> {
     }
 }
 
+/// A GeoTIFF's pixels as pixel-interleaved strips of [`STRIP_ROWS`] rows (the last one
+/// shorter), each `rows × cols × bands` values, as [`strips_of`] builds them.
+#[derive(Debug, Clone)]
+pub enum Strips {
+    /// float32 values.
+    F32(Vec<Vec<f32>>),
+    /// uint8 values.
+    U8(Vec<Vec<u8>>),
+}
+
+/// The strips of `bands` bands over `grid` whose value in band `k` at cell `i` (row-major) is
+/// `value(k, i)`, built on the rayon pool strip by strip (each strip is the same whatever the
+/// order of work).
+pub fn strips_of<T: Copy + Send>(
+    grid: &Grid,
+    bands: usize,
+    value: impl Fn(usize, usize) -> T + Sync,
+) -> Vec<Vec<T>> {
+    use rayon::prelude::*;
+    (0..grid.rows.div_ceil(STRIP_ROWS))
+        .into_par_iter()
+        .map(|s| {
+            let first = s * STRIP_ROWS * grid.cols;
+            let last = ((s + 1) * STRIP_ROWS).min(grid.rows) * grid.cols;
+            let mut strip = Vec::with_capacity((last - first) * bands);
+            for i in first..last {
+                strip.extend((0..bands).map(|k| value(k, i)));
+            }
+            strip
+        })
+        .collect()
+}
+
 /// Rows per strip (GDAL's default block height for stripped files is one row; larger strips
 /// read faster and still stream).
 const STRIP_ROWS: usize = 16;
@@ -74,44 +107,58 @@ fn geokeys(grid: &Grid) -> Vec<u16> {
 pub fn encode(grid: &Grid, bands: Bands<'_>, nodata: Option<f64>) -> Result<Vec<u8>, String> {
     let n = bands.count();
     let cells = grid.rows * grid.cols;
-    if n == 0 || n > u16::MAX as usize {
-        return Err(format!("{n} bands"));
-    }
     if let Some(k) = (0..n).find(|&k| bands.band_len(k) != cells) {
         return Err(format!(
             "band {k} has {} values for {cells} cells",
             bands.band_len(k)
         ));
     }
-    let (bits, format): (u16, u16) = match bands {
-        Bands::F32(_) => (32, 3),
-        Bands::U8(_) => (8, 1),
+    let strips = match bands {
+        Bands::F32(b) => Strips::F32(strips_of(grid, n, |k, i| b[k][i])),
+        Bands::U8(b) => Strips::U8(strips_of(grid, n, |k, i| b[k][i])),
     };
+    encode_strips(grid, n, &strips, nodata)
+}
+
+/// The GeoTIFF of `bands` bands over `grid` from its pixel-interleaved `strips`
+/// ([`strips_of`]), with `grid`'s georeferencing and, when given, a GDAL_NODATA tag.
+pub fn encode_strips(
+    grid: &Grid,
+    n: usize,
+    strips: &Strips,
+    nodata: Option<f64>,
+) -> Result<Vec<u8>, String> {
+    if n == 0 || n > u16::MAX as usize {
+        return Err(format!("{n} bands"));
+    }
+    let (bits, format, lens, bytes): (u16, u16, Vec<usize>, usize) = match strips {
+        Strips::F32(s) => (32, 3, s.iter().map(Vec::len).collect(), 4),
+        Strips::U8(s) => (8, 1, s.iter().map(Vec::len).collect(), 1),
+    };
+    let want: Vec<usize> = (0..grid.rows.div_ceil(STRIP_ROWS))
+        .map(|s| (((s + 1) * STRIP_ROWS).min(grid.rows) - s * STRIP_ROWS) * grid.cols * n)
+        .collect();
+    if lens != want {
+        return Err(format!(
+            "{} strips do not hold {} rows × {} columns × {n} bands",
+            lens.len(),
+            grid.rows,
+            grid.cols
+        ));
+    }
     let fail = |e: tiff::TiffError| e.to_string();
-    let mut out = Cursor::new(Vec::new());
+    // The pixels and room for the directory: no copy of the whole file as the vector grows.
+    let data = lens.iter().sum::<usize>() * bytes;
+    let mut out = Cursor::new(Vec::with_capacity(data + (1 << 16)));
     let mut enc = TiffEncoder::new(&mut out).map_err(fail)?;
     let mut dir = enc.image_directory().map_err(fail)?;
-    // Pixel-interleaved strips of STRIP_ROWS rows.
     let (mut offsets, mut counts) = (Vec::new(), Vec::new());
-    for first in (0..grid.rows).step_by(STRIP_ROWS) {
-        let last = (first + STRIP_ROWS).min(grid.rows);
-        let range = first * grid.cols..last * grid.cols;
-        let offset = match bands {
-            Bands::F32(b) => {
-                let strip: Vec<f32> = range
-                    .flat_map(|i| b.iter().map(move |band| band[i]))
-                    .collect();
-                counts.push((strip.len() * 4) as u32);
-                dir.write_data(&strip[..]).map_err(fail)?
-            }
-            Bands::U8(b) => {
-                let strip: Vec<u8> = range
-                    .flat_map(|i| b.iter().map(move |band| band[i]))
-                    .collect();
-                counts.push(strip.len() as u32);
-                dir.write_data(&strip[..]).map_err(fail)?
-            }
+    for k in 0..lens.len() {
+        let offset = match strips {
+            Strips::F32(s) => dir.write_data(&s[k][..]).map_err(fail)?,
+            Strips::U8(s) => dir.write_data(&s[k][..]).map_err(fail)?,
         };
+        counts.push((lens[k] * bytes) as u32);
         offsets.push(u32::try_from(offset).map_err(|_| "file over 4 GiB".to_string())?);
     }
     dir.write_tag(Tag::ImageWidth, grid.cols as u32)
@@ -199,5 +246,28 @@ mod tests {
         assert!(encode(&g, Bands::U8(&[]), None).is_err());
         assert!(encode(&g, Bands::U8(&[vec![0; 8]]), None).is_err());
         assert!(encode(&g, Bands::U8(&[vec![0; 9], vec![1; 9]]), Some(255.0)).is_ok());
+        // Strips of the wrong shape: one value short, or a strip missing.
+        let ok = strips_of(&g, 2, |k, i| (k * 9 + i) as u8);
+        assert!(encode_strips(&g, 2, &Strips::U8(ok.clone()), None).is_ok());
+        let mut short = ok.clone();
+        short[0].pop();
+        assert!(encode_strips(&g, 2, &Strips::U8(short), None).is_err());
+        assert!(encode_strips(&g, 2, &Strips::U8(Vec::new()), None).is_err());
+        assert!(encode_strips(&g, 3, &Strips::U8(ok), None).is_err());
+    }
+
+    /// Strips interleave the bands pixel by pixel, north row first, in strips of
+    /// [`STRIP_ROWS`] rows with a short last one.
+    #[test]
+    fn strips_interleave_bands_by_pixel() {
+        let g = grid(37, 5, Units::Metres, "EPSG:32633");
+        let s = strips_of(&g, 3, |k, i| 1000 * k + i);
+        let lens: Vec<usize> = s.iter().map(Vec::len).collect();
+        assert_eq!(lens, vec![16 * 5 * 3, 16 * 5 * 3, 5 * 5 * 3]);
+        let flat: Vec<usize> = s.concat();
+        let want: Vec<usize> = (0..37 * 5)
+            .flat_map(|i| (0..3).map(move |k| 1000 * k + i))
+            .collect();
+        assert_eq!(flat, want);
     }
 }

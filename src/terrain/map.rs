@@ -55,15 +55,15 @@ pub fn side_of(base: &Problem) -> Side {
     }
 }
 
-/// Slope and aspect of every cell, row-major (Horn, §3).
+/// Slope and aspect of every cell, row-major (Horn, §3), on the rayon pool (each cell reads
+/// only its 3 × 3 window, so the order of work does not matter).
 pub fn geometry(grid: &Grid) -> Vec<Option<SlopeAspect>> {
-    let mut out = Vec::with_capacity(grid.rows * grid.cols);
-    for r in 0..grid.rows {
-        for c in 0..grid.cols {
-            out.push(horn(grid, r, c));
-        }
-    }
-    out
+    use rayon::prelude::*;
+    let cols = grid.cols;
+    (0..grid.rows * cols)
+        .into_par_iter()
+        .map(|i| horn(grid, i / cols, i % cols))
+        .collect()
 }
 
 /// The plan of a map over `grid` for travel along `azimuths` (rad) with `base`'s vehicle,
@@ -258,58 +258,117 @@ pub struct Summary {
     pub cost_range: Option<(f64, f64)>,
 }
 
-/// Counts over the layers, in one pass over the (cell, direction) pairs.
+/// Counts over the layers, in one pass over the (cell, direction) pairs, on the rayon pool in
+/// blocks of cells (the counts, minima and maxima merge in any order to the same numbers).
+/// Each lattice point's status and cost are looked up once, so the pass over 16 M pairs reads
+/// two small per-point tables.
 pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
+    use rayon::prelude::*;
+    const BLOCK: usize = 4096;
     let n = plan.cells.len();
-    // Known: a slope and (with a soil map) a soil, so every direction has an answer.
-    let known = |i: usize| match plan.lattice.index.first() {
-        Some(ix) => ix[i].is_some(),
-        None => plan.cells[i].is_some(),
-    };
-    let known_cells = (0..n).filter(|&i| known(i)).count();
-    let all = Status::ALL;
-    let mut counts = [0usize; 7];
-    let mut feasible_per_direction = vec![0usize; layers.len()];
-    let mut ok_per_cell = vec![0u16; n];
-    let mut range: Option<(f64, f64)> = None;
-    for (d, l) in layers.iter().enumerate() {
-        for (i, s) in l.statuses().enumerate() {
-            let Some(s) = s else { continue };
-            counts[status_code(Some(s)) as usize] += 1;
-            if s == Status::Ok {
-                feasible_per_direction[d] += 1;
-                ok_per_cell[i] += 1;
+    let answers = layers.first().map_or(&[][..], |l| l.answers);
+    let codes: Vec<u8> = answers
+        .iter()
+        .map(|a| status_code(Some(a.status)))
+        .collect();
+    let feasible: Vec<bool> = answers.iter().map(|a| a.status == Status::Ok).collect();
+    let costs: Vec<Option<f64>> = answers.iter().map(|a| a.cost).collect();
+    let part = |b: usize| {
+        let mut p = Counts::new(layers.len());
+        for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+            // Known: a slope and (with a soil map) a soil, so every direction has an answer.
+            let known = match plan.lattice.index.first() {
+                Some(ix) => ix[i].is_some(),
+                None => plan.cells[i].is_some(),
+            };
+            let mut ok = 0;
+            for (d, l) in layers.iter().enumerate() {
+                let Some(k) = l.index[i] else { continue };
+                let k = k as usize;
+                p.statuses[codes[k] as usize] += 1;
+                if feasible[k] {
+                    p.feasible_per_direction[d] += 1;
+                    ok += 1;
+                }
+                if let Some(c) = costs[k] {
+                    p.cost_range = Some(
+                        p.cost_range
+                            .map_or((c, c), |(lo, hi)| (lo.min(c), hi.max(c))),
+                    );
+                }
+            }
+            if known {
+                p.known_cells += 1;
+                p.passable_any += usize::from(ok > 0);
+                p.passable_all += usize::from(ok == layers.len() && !layers.is_empty());
             }
         }
-        for c in l.costs().flatten() {
-            range = Some(range.map_or((c, c), |(lo, hi)| (lo.min(c), hi.max(c))));
-        }
-    }
-    let mut passable_any = 0;
-    let mut passable_all = 0;
-    for i in 0..n {
-        if !known(i) {
-            continue;
-        }
-        passable_any += usize::from(ok_per_cell[i] > 0);
-        passable_all += usize::from(ok_per_cell[i] as usize == layers.len() && !layers.is_empty());
-    }
+        p
+    };
+    let c = (0..n.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(part)
+        .reduce(|| Counts::new(layers.len()), Counts::merge);
     Summary {
-        known_cells,
-        passable_any,
-        passable_all,
-        feasible_per_direction,
-        status_counts: all
+        known_cells: c.known_cells,
+        passable_any: c.passable_any,
+        passable_all: c.passable_all,
+        feasible_per_direction: c.feasible_per_direction,
+        status_counts: Status::ALL
             .iter()
-            .map(|s| (*s, counts[status_code(Some(*s)) as usize]))
+            .map(|s| (*s, c.statuses[status_code(Some(*s)) as usize]))
             .collect(),
         max_slope_deg: plan
             .cells
-            .iter()
+            .par_iter()
             .flatten()
             .map(|c| c.slope.to_degrees())
-            .reduce(f64::max),
-        cost_range: range,
+            .reduce_with(f64::max),
+        cost_range: c.cost_range,
+    }
+}
+
+/// A block's share of a [`Summary`].
+struct Counts {
+    known_cells: usize,
+    passable_any: usize,
+    passable_all: usize,
+    feasible_per_direction: Vec<usize>,
+    statuses: [usize; 7],
+    cost_range: Option<(f64, f64)>,
+}
+
+impl Counts {
+    fn new(directions: usize) -> Counts {
+        Counts {
+            known_cells: 0,
+            passable_any: 0,
+            passable_all: 0,
+            feasible_per_direction: vec![0; directions],
+            statuses: [0; 7],
+            cost_range: None,
+        }
+    }
+
+    fn merge(mut self, o: Counts) -> Counts {
+        self.known_cells += o.known_cells;
+        self.passable_any += o.passable_any;
+        self.passable_all += o.passable_all;
+        for (a, b) in self
+            .feasible_per_direction
+            .iter_mut()
+            .zip(o.feasible_per_direction)
+        {
+            *a += b;
+        }
+        for (a, b) in self.statuses.iter_mut().zip(o.statuses) {
+            *a += b;
+        }
+        self.cost_range = match (self.cost_range, o.cost_range) {
+            (Some((a, b)), Some((c, d))) => Some((a.min(c), b.max(d))),
+            (x, None) | (None, x) => x,
+        };
+        self
     }
 }
 
@@ -372,6 +431,89 @@ mod tests {
                 .iter()
                 .all(|d| d[0].is_none() && d[4].is_none())
         );
+    }
+
+    /// The summary counted block by block in parallel is the one pass over every (cell,
+    /// direction) pair written out plainly, on a bumpy grid with holes spanning several blocks
+    /// and answers of every status, with and without costs.
+    #[test]
+    fn summary_is_the_plain_count_over_the_pairs() {
+        let (rows, cols) = (90, 91);
+        let mut g = plane(0.0, 0.0);
+        g.rows = rows;
+        g.cols = cols;
+        g.elevation = (0..rows * cols)
+            .map(|i| {
+                let (r, c) = ((i / cols) as f64, (i % cols) as f64);
+                (i % 97 != 5).then(|| 30.0 * (0.07 * r).sin() * (0.05 * c).cos() + 0.3 * r)
+            })
+            .collect();
+        let mut base = presets::reference_problem(0.0, 0.0, 20.0);
+        base.model.shear_law = crate::model::ShearLaw::Fjh;
+        base.operating_point.steer = Steer::Curvature(0.0);
+        let azimuths: Vec<f64> = (0..16).map(|k| (22.5 * k as f64).to_radians()).collect();
+        let p = plan(&g, None, &base, &azimuths, Lattice::default_rounded());
+        assert!(p.problems.len() > 100, "{} points", p.problems.len());
+        let answers: Vec<PointAnswer> = (0..p.problems.len())
+            .map(|k| {
+                // Gentle points feasible; the others of scattered statuses (1 in 7 feasible).
+                let scatter = (k as u64).wrapping_mul(2_654_435_761) >> 7;
+                let status = if p.problems[k].terrain.slope < 4f64.to_radians() {
+                    Status::Ok
+                } else {
+                    Status::ALL[(scatter % 7) as usize]
+                };
+                PointAnswer {
+                    status,
+                    cost: (status == Status::Ok && k % 5 != 0).then_some(0.01 * k as f64),
+                }
+            })
+            .collect();
+        let layers = layers(&p, &answers);
+        let got = summary(&p, &layers);
+        let n = p.cells.len();
+        let mut counts = [0usize; 7];
+        let mut feasible = vec![0usize; layers.len()];
+        let mut ok_per_cell = vec![0usize; n];
+        let mut range: Option<(f64, f64)> = None;
+        for (d, l) in layers.iter().enumerate() {
+            for (i, s) in l.statuses().enumerate() {
+                let Some(s) = s else { continue };
+                counts[status_code(Some(s)) as usize] += 1;
+                if s == Status::Ok {
+                    feasible[d] += 1;
+                    ok_per_cell[i] += 1;
+                }
+            }
+            for c in l.costs().flatten() {
+                range = Some(range.map_or((c, c), |(lo, hi)| (lo.min(c), hi.max(c))));
+            }
+        }
+        let known: Vec<usize> = (0..n)
+            .filter(|&i| p.lattice.index[0][i].is_some())
+            .collect();
+        assert!(
+            known.len() > 7000 && known.len() < n,
+            "{} known",
+            known.len()
+        );
+        assert_eq!(got.known_cells, known.len());
+        let any = known.iter().filter(|&&i| ok_per_cell[i] > 0).count();
+        let all = known.iter().filter(|&&i| ok_per_cell[i] == 16).count();
+        assert!(any > all && all > 0, "any {any}, all {all}");
+        let one = known.iter().filter(|&&i| ok_per_cell[i] == 1).count();
+        assert!(one > 0 && any < known.len(), "one {one}, any {any}");
+        assert_eq!((got.passable_any, got.passable_all), (any, all));
+        assert_eq!(got.feasible_per_direction, feasible);
+        let want: Vec<(Status, usize)> = Status::ALL
+            .iter()
+            .map(|s| (*s, counts[status_code(Some(*s)) as usize]))
+            .collect();
+        assert_eq!(got.status_counts, want);
+        assert!(want.iter().all(|(_, c)| *c > 0), "{want:?}");
+        assert_eq!(got.cost_range, range);
+        let steepest = p.cells.iter().flatten().map(|c| c.slope.to_degrees());
+        assert_eq!(got.max_slope_deg, steepest.reduce(f64::max));
     }
 
     #[test]

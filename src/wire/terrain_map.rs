@@ -503,31 +503,22 @@ pub const COST_NODATA: f32 = -9999.0;
 /// georeferencing, float32 costs (NoData −9999 where infeasible or unknown), or with `status`
 /// the uint8 status codes (255 unknown).
 pub fn map_geotiff(a: &MapAnswer, status: bool) -> Result<Vec<u8>, WireError> {
-    use crate::terrain::geotiff_out::{Bands, encode};
+    use crate::terrain::geotiff_out::{Strips, encode_strips, strips_of};
     let internal = |e: String| WireError::new(super::ErrorKind::Internal, e);
+    let g = &a.request.grid;
+    let layers = a.layers();
+    let n = layers.len();
+    // The pixels straight from the layers, strip by strip (no per-band copy of the map).
     if status {
-        let bands: Vec<Vec<u8>> = a
-            .layers()
-            .iter()
-            .map(|l| l.statuses().map(crate::terrain::map::status_code).collect())
-            .collect();
-        encode(&a.request.grid, Bands::U8(&bands), Some(255.0)).map_err(internal)
+        let strips = strips_of(g, n, |k, i| {
+            crate::terrain::map::status_code(layers[k].status(i))
+        });
+        encode_strips(g, n, &Strips::U8(strips), Some(255.0)).map_err(internal)
     } else {
-        let bands: Vec<Vec<f32>> = a
-            .layers()
-            .iter()
-            .map(|l| {
-                l.costs()
-                    .map(|c| c.map_or(COST_NODATA, |c| c as f32))
-                    .collect()
-            })
-            .collect();
-        encode(
-            &a.request.grid,
-            Bands::F32(&bands),
-            Some(COST_NODATA as f64),
-        )
-        .map_err(internal)
+        let strips = strips_of(g, n, |k, i| {
+            layers[k].cost(i).map_or(COST_NODATA, |c| c as f32)
+        });
+        encode_strips(g, n, &Strips::F32(strips), Some(COST_NODATA as f64)).map_err(internal)
     }
 }
 
