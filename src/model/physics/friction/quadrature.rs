@@ -134,6 +134,26 @@ pub fn integrate(patch: &Patch, law: &Law, slip: &Slip, res: Resolution) -> Fric
     out
 }
 
+/// `(sin x, cos x)`: by their Taylor polynomials where `|x| < 0.05` (every line of a wide
+/// turn: `Φ/2 = κ τ/2` stays below 0.02 for `κ ≤ 0.01 /m`), to within an ulp of libm (the
+/// first omitted terms, `x¹¹/11!` and `x¹²/12!`, are below 1e-20 of the result), at a
+/// fraction of the cost of the libm call the route check made 256 times per evaluation.
+#[inline]
+fn small_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() >= 0.05 {
+        return x.sin_cos();
+    }
+    let x2 = x * x;
+    let s = x + x
+        * x2
+        * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0))));
+    let c = 1.0
+        + x2 * (-0.5
+            + x2 * (1.0 / 24.0
+                + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0 - x2 * (1.0 / 3_628_800.0)))));
+    (s, c)
+}
+
 /// The shear displacement of §4.3 along one line `y` of the contact, in a form without
 /// cancellation for any curvature: `j(x) = (o x + a, s x + b)` with `o = 1 − cos Φ`,
 /// `s = sin Φ`, `Φ = κ τ`, `τ = (y_in − y)/ν` (the reference distance travelled since the
@@ -163,7 +183,7 @@ impl Displacement {
         let tau = (y_in - y) / slip.nu;
         let phi = slip.kappa * tau;
         // sin Φ and 1 − cos Φ from one sin_cos of Φ/2 (no cancellation in the second).
-        let (sh, ch) = (0.5 * phi).sin_cos();
+        let (sh, ch) = small_sin_cos(0.5 * phi);
         let s = 2.0 * sh * ch;
         let o = 2.0 * sh * sh;
         // τ sin Φ/Φ and τ (1 − cos Φ)/Φ, by their series where Φ is small.
@@ -199,6 +219,28 @@ impl Displacement {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The small-angle sine and cosine agree with libm to an ulp over the whole range where
+    /// they apply, both signs and the tiny angles included, and are libm's beyond it.
+    #[test]
+    fn small_sin_cos_is_libms_to_an_ulp() {
+        let mut checked = 0;
+        for k in -5000..=5000 {
+            for x in [k as f64 * 1e-5, k as f64 * 1e-9] {
+                let (s, c) = small_sin_cos(x);
+                let (ws, wc) = x.sin_cos();
+                assert!(
+                    (s - ws).abs() <= f64::EPSILON * ws.abs(),
+                    "sin {x}: {s} vs {ws}"
+                );
+                assert!((c - wc).abs() <= f64::EPSILON, "cos {x}: {c} vs {wc}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 20002);
+        assert_eq!(small_sin_cos(0.3), 0.3f64.sin_cos());
+        assert_eq!(small_sin_cos(-0.05), (-0.05f64).sin_cos());
+    }
 
     /// The cancellation-free displacement equals the rigid-rotation formula of spec §4.3 as the
     /// spec writes it, on tight and wide turns and for belts running either way.
