@@ -173,21 +173,9 @@ fn solve_inner<S: System>(
         fresh_needed = true;
         for j in (0..n).filter(|_| !analytic && !reuse) {
             let h = cfg.fd_step * sys.scale(j);
-            let mut up = u;
-            up[j] += h;
-            let mut dn = u;
-            dn[j] -= h;
-            let (mut rp, mut rm) = ([0.0; MAX_DIM], [0.0; MAX_DIM]);
-            let okp = sys.residual(&up, &mut rp).is_ok();
-            let okm = sys.residual(&dn, &mut rm).is_ok();
-            evaluations += 2;
+            let col = difference_column(sys, &u, j, h, &mut || Some(r), &mut evaluations);
             for i in 0..n {
-                jac[(i, j)] = match (okp, okm) {
-                    (true, true) => (rp[i] - rm[i]) / (2.0 * h),
-                    (true, false) => (rp[i] - r[i]) / h,
-                    (false, true) => (r[i] - rm[i]) / h,
-                    (false, false) => f64::NAN,
-                };
+                jac[(i, j)] = col.map_or(f64::NAN, |c| c[i]);
             }
         }
         let mut rhs = SVector::<f64, MAX_DIM>::zeros();
@@ -324,48 +312,67 @@ impl<F: System, C: System> System for Chord<'_, F, C> {
             return true;
         }
         let n = self.coarse.dim();
-        let mut r0 = [0.0; MAX_DIM];
-        let mut have_r0 = None;
+        // The coarse residual at `u` itself, evaluated once and only if a column needs it.
+        let mut r0: Option<Option<Vector>> = None;
+        let mut evaluations = 0;
+        let mut ok = true;
         for j in 0..n {
             let h = self.fd_step * self.coarse.scale(j);
-            let mut up = *u;
-            up[j] += h;
-            let mut dn = *u;
-            dn[j] -= h;
-            let (mut rp, mut rm) = ([0.0; MAX_DIM], [0.0; MAX_DIM]);
-            let okp = self.coarse.residual(&up, &mut rp).is_ok();
-            let okm = self.coarse.residual(&dn, &mut rm).is_ok();
-            let mut evals = 2;
-            let (a, b, step) = match (okp, okm) {
-                (true, true) => (rp, rm, 2.0 * h),
-                (false, false) => {
-                    self.coarse_evaluations
-                        .set(self.coarse_evaluations.get() + evals);
-                    return false;
-                }
-                (p, _) => {
-                    // One-sided, against the coarse residual at `u` itself.
-                    let ok0 = *have_r0.get_or_insert_with(|| {
-                        evals += 1;
-                        self.coarse.residual(u, &mut r0).is_ok()
-                    });
-                    self.coarse_evaluations
-                        .set(self.coarse_evaluations.get() + evals);
-                    if !ok0 {
-                        return false;
-                    }
-                    evals = 0;
-                    if p { (rp, r0, h) } else { (r0, rm, h) }
-                }
+            let mut centre = || {
+                *r0.get_or_insert_with(|| {
+                    evaluations += 1;
+                    let mut r = [0.0; MAX_DIM];
+                    self.coarse.residual(u, &mut r).ok().map(|_| r)
+                })
             };
-            self.coarse_evaluations
-                .set(self.coarse_evaluations.get() + evals);
+            let mut evals = 0;
+            let col = difference_column(self.coarse, u, j, h, &mut centre, &mut evals);
+            evaluations += evals;
+            let Some(col) = col else {
+                ok = false;
+                break;
+            };
             for i in 0..n {
-                jac[(i, j)] = (a[i] - b[i]) / step;
+                jac[(i, j)] = col[i];
             }
         }
-        true
+        self.coarse_evaluations
+            .set(self.coarse_evaluations.get() + evaluations);
+        ok
     }
+}
+
+/// Column `j` of `sys`'s Jacobian at `u` by central differences with step `h`, one-sided
+/// against `centre()` (the residual at `u`) where one neighbour cannot be evaluated; `None`
+/// where neither can, or the centre is needed and cannot be. `evaluations` counts the
+/// neighbours' residual calls (the centre's are the caller's to count).
+fn difference_column<S: System>(
+    sys: &S,
+    u: &Vector,
+    j: usize,
+    h: f64,
+    centre: &mut dyn FnMut() -> Option<Vector>,
+    evaluations: &mut usize,
+) -> Option<Vector> {
+    let mut up = *u;
+    up[j] += h;
+    let mut dn = *u;
+    dn[j] -= h;
+    let (mut rp, mut rm) = ([0.0; MAX_DIM], [0.0; MAX_DIM]);
+    let okp = sys.residual(&up, &mut rp).is_ok();
+    let okm = sys.residual(&dn, &mut rm).is_ok();
+    *evaluations += 2;
+    let (a, b, step) = match (okp, okm) {
+        (true, true) => (rp, rm, 2.0 * h),
+        (false, false) => return None,
+        (true, false) => (rp, centre()?, h),
+        (false, true) => (centre()?, rm, h),
+    };
+    let mut col = [0.0; MAX_DIM];
+    for i in 0..sys.dim() {
+        col[i] = (a[i] - b[i]) / step;
+    }
+    Some(col)
 }
 
 /// Broyden's ("good") rank-one update after the step `Δu` (residual `r` → `rt`), in the
