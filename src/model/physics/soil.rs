@@ -265,6 +265,52 @@ mod tests {
         );
     }
 
+    /// Over the whole validated soil domain (φ 0–50°, φ_w from 0 to min(φ, 90° − φ), c 0–1 MPa,
+    /// γ 1–25 kN/m³) and four decades of sinkage, corners included, the closed form is the
+    /// minimum Brent's minimiser finds on the formula as written, and its angle is admissible.
+    #[test]
+    fn wedge_minimum_holds_over_the_validated_domain() {
+        let mut checked = 0;
+        for phi_deg in [0.0f64, 0.5, 10.0, 28.0, 44.9, 50.0] {
+            for frac in [0.0, 0.5, 1.0] {
+                let phiw_deg = (frac * phi_deg).min(89.99 - phi_deg);
+                for c in [0.0, 1e3, 1e5, 1e6] {
+                    for gamma in [1e3, 25e3] {
+                        for z0 in [1e-4, 1e-2, 0.3, 1.0] {
+                            let mut s = presets::soil("dry_sand").unwrap();
+                            s.friction_angle = f64::to_radians(phi_deg);
+                            s.shoe_friction_angle = f64::to_radians(phiw_deg);
+                            s.cohesion = c;
+                            s.unit_weight = gamma;
+                            let hi = std::f64::consts::FRAC_PI_2
+                                - s.friction_angle
+                                - s.shoe_friction_angle;
+                            let (_, p) = brent_min(
+                                |e| wedge_as_written(&s, z0, e),
+                                1e-9 * hi,
+                                hi * (1.0 - 1e-9),
+                                1e-12,
+                            );
+                            let want = s.shoe_friction_angle.cos() * p;
+                            let got = bulldozing_per_length(&s, z0);
+                            assert!(
+                                got.is_finite() && (got - want).abs() <= 1e-9 * want,
+                                "φ {phi_deg} φw {phiw_deg} c {c} γ {gamma} z0 {z0}: {got} vs {want}"
+                            );
+                            let (u, _) = Wedge::new(&s, z0).minimum();
+                            if u.is_finite() {
+                                let eta = (1.0 / u).atan();
+                                assert!(eta > 0.0 && eta < hi, "η* {eta} outside (0, {hi})");
+                            }
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 6 * 3 * 4 * 2 * 4);
+    }
+
     #[test]
     fn critical_angle_without_wall_friction_is_rankines() {
         // φ_w = 0: η* = 45° − φ/2 (spec §4.5 check), for cohesive and cohesionless soils.
