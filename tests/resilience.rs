@@ -407,6 +407,41 @@ async fn work_budget_and_stream_cap_shed_the_excess() {
     drop(tx);
 }
 
+/// A batch shed before its body is read still gets its 503 when the client goes on uploading
+/// a large body (lingering close): the server reads and drops the upload, then answers and
+/// closes. Without that the socket closes with unread data, the kernel resets the connection,
+/// and the client's write fails or its read loses the answer.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_shed_batch_upload_reads_its_503_not_a_reset() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let s = spawn(|c| c.memory_target_mib = Some(1)).await;
+    let body = vec![b' '; 12 << 20];
+    let head = format!(
+        "POST /v1/traversability HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\n\
+         content-length: {}\r\n\r\n",
+        body.len()
+    );
+    let mut tcp = tokio::net::TcpStream::connect(s.addr).await.unwrap();
+    let sent = tokio::time::timeout(Duration::from_secs(20), async {
+        tcp.write_all(head.as_bytes()).await?;
+        tcp.write_all(&body).await?;
+        tcp.flush().await
+    })
+    .await
+    .expect("the upload is read within 20 s");
+    assert!(sent.is_ok(), "the upload was cut: {sent:?}");
+    let mut answer = Vec::new();
+    let read = tokio::time::timeout(Duration::from_secs(20), tcp.read_to_end(&mut answer))
+        .await
+        .expect("the answer within 20 s");
+    assert!(read.is_ok(), "the answer was lost: {read:?}");
+    let text = String::from_utf8_lossy(&answer).to_ascii_lowercase();
+    assert!(text.starts_with("http/1.1 503"), "{text}");
+    assert!(text.contains("retry-after"), "{text}");
+    assert!(text.contains("connection: close"), "{text}");
+    assert!(text.contains("memory"), "{text}");
+}
+
 /// The RSS target: while the resident set is above it, new batches and streams are shed with
 /// 503 / RESOURCE_EXHAUSTED naming memory; single solves still answer. Here the target (1 MiB)
 /// is below any real process, so the gate is closed from the start.

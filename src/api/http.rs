@@ -291,8 +291,37 @@ async fn sweep(
 async fn admit_batch_body(State(svc): State<Arc<Service>>, req: Request, next: Next) -> Response {
     match svc.admit_batch_body() {
         Ok(_permit) => next.run(req).await,
-        Err(e) => e.into_response(),
+        Err(e) => {
+            // Lingering close (as nginx does): read and drop what the client is still
+            // sending, bounded in bytes and time, before answering. Closing a socket with
+            // unread data resets the connection, and a client still uploading its batch then
+            // sees the reset instead of this 503 (tests/memory.rs caught it now and then).
+            discard_body(req.into_body(), svc.config.max_batch_body_bytes, LINGER).await;
+            let mut r = e.into_response();
+            r.headers_mut()
+                .insert(header::CONNECTION, HeaderValue::from_static("close"));
+            r
+        }
     }
+}
+
+/// Longest a shed batch's upload is read and dropped before its 503 is sent.
+const LINGER: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// Reads `body` to its end and drops it, chunk by chunk (no more than one chunk held), for at
+/// most `max_bytes` and `max_time`.
+async fn discard_body(body: Body, max_bytes: usize, max_time: std::time::Duration) {
+    let mut chunks = body.into_data_stream();
+    let _ = tokio::time::timeout(max_time, async {
+        let mut read = 0usize;
+        while let Some(Ok(chunk)) = chunks.next().await {
+            read = read.saturating_add(chunk.len());
+            if read > max_bytes {
+                break;
+            }
+        }
+    })
+    .await;
 }
 
 /// One JSON object per line; a value that cannot be written fails the stream (its last line is

@@ -126,6 +126,20 @@ impl Drop for CancelOnDrop {
 /// Approximate in-memory size of one cached answer, bytes.
 const SOLUTION_WEIGHT: u32 = std::mem::size_of::<ColdSolve>() as u32 + 64;
 
+/// The answer of a request shed because the solver queue is full (counted in the metrics).
+fn shed() -> WireError {
+    crate::metrics::shed();
+    WireError::new(
+        ErrorKind::Overloaded,
+        "the solver queue is full; retry later",
+    )
+}
+
+/// The answer of a solve that panicked (its text is for the log, not for the client).
+fn solver_failed() -> WireError {
+    WireError::new(ErrorKind::Internal, "internal error in the solver")
+}
+
 impl Service {
     /// Builds the state from the configuration.
     pub fn new(config: ServeConfig) -> Arc<Self> {
@@ -202,11 +216,7 @@ impl Service {
     /// are looked up before this, and still served).
     pub fn shed_early(&self) -> Result<(), WireError> {
         if self.admission.available_permits() == 0 {
-            crate::metrics::shed();
-            return Err(WireError::new(
-                ErrorKind::Overloaded,
-                "the solver queue is full; retry later",
-            ));
+            return Err(shed());
         }
         Ok(())
     }
@@ -220,11 +230,7 @@ impl Service {
         f: impl FnOnce(&SolveOptions) -> T + Send + 'static,
     ) -> Result<T, WireError> {
         let Ok(admit) = self.admission.clone().try_acquire_owned() else {
-            crate::metrics::shed();
-            return Err(WireError::new(
-                ErrorKind::Overloaded,
-                "the solver queue is full; retry later",
-            ));
+            return Err(shed());
         };
         let worker = self
             .workers
@@ -250,7 +256,7 @@ impl Service {
         task.await.map_err(|e| {
             // The panic's text and the task id are for the log, not for the client.
             tracing::error!(error = %e, "solver task failed");
-            WireError::new(ErrorKind::Internal, "internal error in the solver")
+            solver_failed()
         })
     }
 
@@ -264,11 +270,7 @@ impl Service {
     /// error, as the solver pool does.
     pub async fn run_inline<T>(&self, f: impl FnOnce(&SolveOptions) -> T) -> Result<T, WireError> {
         let Ok(_admit) = self.admission.try_acquire() else {
-            crate::metrics::shed();
-            return Err(WireError::new(
-                ErrorKind::Overloaded,
-                "the solver queue is full; retry later",
-            ));
+            return Err(shed());
         };
         tokio::task::yield_now().await;
         let opts = SolveOptions {
@@ -280,7 +282,7 @@ impl Service {
         crate::metrics::in_flight(-1.0);
         out.map_err(|_| {
             tracing::error!("solver panicked");
-            WireError::new(ErrorKind::Internal, "internal error in the solver")
+            solver_failed()
         })
     }
 

@@ -167,7 +167,7 @@ impl Service {
         let mut out: Vec<Option<Arc<Verdict>>> = vec![None; problems.len()];
         let mut hits = 0;
         let mut missing = Vec::new();
-        for (c, start) in (0..problems.len()).step_by(chain::CHAIN).enumerate() {
+        for start in (0..problems.len()).step_by(chain::CHAIN) {
             let end = (start + chain::CHAIN).min(problems.len());
             let mut found = Vec::with_capacity(end - start);
             for i in start..end {
@@ -183,11 +183,11 @@ impl Service {
                     crate::metrics::cache(CacheStatus::Hit);
                 }
             } else {
-                missing.push((c, start..end));
+                missing.push(start..end);
             }
         }
         let mut solved = 0;
-        let jobs = missing.into_iter().map(|(_, range)| {
+        let jobs = missing.into_iter().map(|range| {
             let chunk: Vec<model::Problem> = problems[range.clone()].to_vec();
             async move {
                 let sols = self
