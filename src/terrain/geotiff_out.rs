@@ -60,15 +60,20 @@ pub fn strips_of<T: Copy + Send>(
     (0..grid.rows.div_ceil(STRIP_ROWS))
         .into_par_iter()
         .map(|s| {
-            let first = s * STRIP_ROWS * grid.cols;
-            let last = ((s + 1) * STRIP_ROWS).min(grid.rows) * grid.cols;
-            let mut strip = Vec::with_capacity((last - first) * bands);
-            for i in first..last {
+            let cells = strip_cells(grid, s);
+            let mut strip = Vec::with_capacity(cells.len() * bands);
+            for i in cells {
                 strip.extend((0..bands).map(|k| value(k, i)));
             }
             strip
         })
         .collect()
+}
+
+/// The cells (row-major indices) of strip `s`: rows `s·STRIP_ROWS` up to the next strip or
+/// the last row.
+fn strip_cells(grid: &Grid, s: usize) -> std::ops::Range<usize> {
+    s * STRIP_ROWS * grid.cols..((s + 1) * STRIP_ROWS).min(grid.rows) * grid.cols
 }
 
 /// Rows per strip (GDAL's default block height for stripped files is one row; larger strips
@@ -136,7 +141,7 @@ pub fn encode_strips(
         Strips::U8(s) => (8, 1, s.iter().map(Vec::len).collect(), 1),
     };
     let want: Vec<usize> = (0..grid.rows.div_ceil(STRIP_ROWS))
-        .map(|s| (((s + 1) * STRIP_ROWS).min(grid.rows) - s * STRIP_ROWS) * grid.cols * n)
+        .map(|s| strip_cells(grid, s).len() * n)
         .collect();
     if lens != want {
         return Err(format!(
