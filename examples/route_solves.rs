@@ -108,6 +108,34 @@ fn main() {
         q(0.99),
         q(1.0)
     );
+    // Where the evaluations go: the share of all of them in samples above each count, and the
+    // samples that take the most (with their place in the chunk and their curvature).
+    for cut in [3usize, 6, 20, 100] {
+        let above: usize = per.iter().filter(|&&e| e > cut).sum();
+        println!(
+            "samples with more than {cut} evaluations: {} of {}, {:.0} % of the evaluations",
+            per.iter().filter(|&&e| e > cut).count(),
+            per.len(),
+            100.0 * above as f64 / evals as f64
+        );
+    }
+    let mut worst: Vec<(usize, usize)> = chained
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.as_ref().expect("valid").solver.evaluations, i))
+        .collect();
+    worst.sort_unstable_by(|a, b| b.cmp(a));
+    for &(e, i) in worst.iter().take(12) {
+        let k = |j: usize| problems[j].operating_point.steer;
+        println!(
+            "  sample {i} (chunk place {}): {e} evaluations, {}, {:?} {:?} after {:?}",
+            i % chain::CHAIN,
+            chained[i].as_ref().expect("valid").status.name(),
+            k(i),
+            problems[i].operating_point.turn,
+            k(i.saturating_sub(1)),
+        );
+    }
     println!(
         "chained: {dt:.3} s on one thread ({:.1} µs and {:.1} evaluations per sample)",
         dt / problems.len() as f64 * 1e6,
@@ -120,6 +148,7 @@ fn main() {
     let (mut apart, mut cold_off, mut chained_off) = (0.0f64, 0.0f64, 0.0f64);
     let pressure = |s: &slopesteer::model::Solution| s.vehicle.hydraulics.map(|h| h.pressure);
     let mut disagree = 0;
+    let mut worst_cold = (0, 0.0, 0.0, 0.0);
     for (i, ((p, c), k)) in problems.iter().zip(&chained).zip(&cold).enumerate() {
         let c = c.as_ref().expect("valid");
         if c.status != k.status {
@@ -140,11 +169,21 @@ fn main() {
         if let (Some(a), Some(b), Some(t)) = (pressure(c), pressure(k), pressure(&t)) {
             let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1.0);
             apart = apart.max(rel(a, b));
+            if rel(b, t) > cold_off {
+                worst_cold = (i, a, b, t);
+            }
             cold_off = cold_off.max(rel(b, t));
             chained_off = chained_off.max(rel(a, t));
         }
     }
     println!("statuses that differ: {disagree}");
+    let (i, a, b, t) = worst_cold;
+    println!(
+        "cold solve farthest from the 1e-12 one: sample {i} ({:?}, slope {:.3}°), steering \
+         pressure chained {a:.6e}, cold {b:.6e}, 1e-12 {t:.6e} Pa",
+        problems[i].operating_point.steer,
+        problems[i].terrain.slope.to_degrees()
+    );
     println!(
         "steering pressure, worst relative difference: chained vs cold {apart:.1e}; \
          from the 1e-12 solve: cold {cold_off:.1e}, chained {chained_off:.1e}"

@@ -134,6 +134,46 @@ fn straight_travel_is_the_limit_of_small_curvature() {
     }
 }
 
+/// Near-straight turns (R of 100 km to 10 000 km: a route's gentlest bends) with the wedge on
+/// solve cold to an equilibrium and meet straight travel linearly in κ. With spec §4.5's bare
+/// `sgn(y − D)` the wedge swung from one side to the other between drifts `L κ` apart, and a
+/// route sample (`physical` + FJH at 3 m/s, a right turn whose canonical left turn is the first
+/// case here, spec §2.6) took 2 232 evaluations chained and answered `slide` cold; the side is
+/// now blended in the sliding drift on turns as on straight travel (`WEDGE_DRIFT_BLEND`).
+#[test]
+fn near_straight_turns_solve_cold_and_meet_straight_travel() {
+    for (slope, heading) in [(6.9426, 4.6385), (10.0, 30.0), (3.0, 95.0)] {
+        let mk = |k: f64| {
+            let mut p = problem(
+                "physical",
+                ShearLaw::Fjh,
+                slope,
+                heading,
+                Steer::Curvature(k),
+            );
+            p.operating_point.speed = 3.0;
+            assert!(p.model.bulldozing);
+            p
+        };
+        let mg = mg(&mk(0.0));
+        let q0 = quantities(&solved(&mk(0.0)));
+        for k in [1e-7, 1e-6, 2.3662952e-6, 1e-5] {
+            let s = solved(&mk(k));
+            let at = format!("slope {slope} heading {heading} κ {k}");
+            assert_eq!(s.status, Status::Ok, "{at}");
+            for ((name, x0, force), (_, x, _)) in q0.iter().zip(quantities(&s)) {
+                // The κ = 1e-5 bound of straight_travel_is_the_limit_of_small_curvature, scaled.
+                let bound = if *force {
+                    1e-3 * mg * k / 1e-5 + 1e-6 * mg
+                } else {
+                    0.01f64.to_radians() * k / 1e-5 + 1e-9
+                };
+                assert!((x - x0).abs() <= bound, "{at}: {name} {x} vs {x0}");
+            }
+        }
+    }
+}
+
 /// On level ground with centred CGs at κ = 0: no lateral force, β = 0, δ = 0, and the
 /// tractive forces add up to the motion resistances (compaction and internal resistance).
 #[test]

@@ -230,65 +230,132 @@ impl UnitModel {
         e
     }
 
-    /// LOCAL sinkage: `∫ R'_b(z(y)) s(y) dy` by Gauss–Legendre, with the wedge side `s` of
-    /// [`wedge_side`] (split at `D` where the IC is at a finite distance, spec §4.5).
+    /// LOCAL sinkage: `∫ R'_b(z(y)) side(y) dy` by Gauss–Legendre, with the side of
+    /// [`WedgeSide`] (the contact cut where the side starts and ends its blend, spec §4.5).
     fn bulldozing_local(&self, st: &UnitState, i: usize, slip: &Slip) -> (f64, f64) {
         let p = &st.pressure[i];
-        let (lo, hi) = (p.y_lo, p.y_hi);
+        let side = WedgeSide::of(slip);
+        let (cuts, n) = side.pieces(p.y_lo, p.y_hi);
         let mut fx = 0.0;
         let mut m = 0.0;
-        let d = slip.centre().map_or(f64::INFINITY, |(_, d)| d);
-        let pieces = if d > lo && d < hi {
-            vec![(lo, d), (d, hi)]
-        } else {
-            vec![(lo, hi)]
-        };
-        for (a, b) in pieces {
-            let sign = wedge_side(slip, 0.5 * (a + b));
+        for k in 0..n {
+            let (a, b) = (cuts[k], cuts[k + 1]);
             let (h, c) = (0.5 * (b - a), 0.5 * (a + b));
             for &(t, w) in gauss16() {
                 let y = c + h * t;
                 let z = soil::sinkage(&self.soil, st.k_eq[i], p.at(y));
-                let rb = soil::bulldozing_per_length(&self.soil, z);
-                fx += sign * rb * w * h;
-                m -= sign * rb * y * w * h;
+                let rb = soil::bulldozing_per_length(&self.soil, z) * side.at(y);
+                fx += rb * w * h;
+                m -= rb * y * w * h;
             }
         }
         (fx, m)
     }
 }
 
-/// Drift angle (lateral over longitudinal velocity) below which the straight-travel wedge
-/// builds up smoothly, rad [D]. The rigid-plastic wedge switches sides with the sign of the
-/// lateral sliding; on straight travel that sign is one number for the whole track, and at
-/// exactly zero drift (level ground, centred loads) the wedge force is set-valued. Blending it
-/// over ±1e-4 rad (0.006°) with a C¹ cubic keeps the equations smooth for Newton; beyond the
-/// blend the wedge is exactly the rigid-plastic one, so κ → 0+ meets κ = 0 there.
+/// Drift angle (lateral sliding over longitudinal velocity) below which the wedge builds up
+/// smoothly, rad [D]. The rigid-plastic wedge switches sides with the sign of the lateral
+/// sliding, which is set-valued where that sliding is zero: at one line `y = D` of a turn, and
+/// over the whole track at exactly zero drift on straight travel. The side is blended over
+/// sliding drifts of ±1e-4 rad (0.006°) by a C¹ cubic on every turn and on straight travel
+/// alike ([`WedgeSide`]), so the equations stay smooth for Newton and `κ → 0+` meets `κ = 0`.
 pub const WEDGE_DRIFT_BLEND: f64 = 1e-4;
 
-/// Side the wedge pushes at `y` (spec §4.5): `+1` toward `+x` where the track slides toward
-/// `−x`, and `−1` where it slides toward `+x`. On a turn that is ahead of / behind the IC; on
-/// straight travel (`κ = 0`) the lateral sliding `u` is uniform and the side is `−sgn u`,
-/// blended as `−t (3 − t²)/2` for `|t| < 1`, `t = u/(δ₀ |w|)`, `δ₀` = [`WEDGE_DRIFT_BLEND`].
-fn wedge_side(slip: &Slip, y: f64) -> f64 {
-    match slip.centre() {
-        Some((_, d)) => {
-            if y > d {
-                1.0
-            } else {
-                -1.0
-            }
-        }
-        None => {
-            let t = slip.u / (WEDGE_DRIFT_BLEND * slip.w.abs().max(1e-3));
-            if t.abs() >= 1.0 {
-                -t.signum()
-            } else {
-                -0.5 * t * (3.0 - t * t)
-            }
-        }
+/// The C¹ sign of the blend: `sgn t` for `|t| ≥ 1`, `t (3 − t²)/2` inside.
+#[inline]
+fn blended_sign(t: f64) -> f64 {
+    if t.abs() >= 1.0 {
+        t.signum()
+    } else {
+        0.5 * t * (3.0 - t * t)
     }
 }
+
+/// The derivative of [`blended_sign`]: `3 (1 − t²)/2` inside, 0 outside.
+#[inline]
+fn blended_sign_slope(t: f64) -> f64 {
+    if t.abs() >= 1.0 {
+        0.0
+    } else {
+        1.5 * (1.0 - t * t)
+    }
+}
+
+/// The side the wedge pushes along a track (spec §4.5): `+1` toward `+x` where the track slides
+/// toward `−x` (ahead of the IC on a left turn), `−1` where it slides toward `+x` (behind it).
+///
+/// Spec §4.5 writes it as `sgn(y − D)` on a turn; its LOCAL note allows a smoothed sign, and
+/// straight travel (where the sign is one number for the whole track) needs one. Here the sign
+/// is of the lateral sliding velocity `V_x = u − κ y` itself, blended in the sliding drift
+/// `t = V_x/(δ₀ ŵ)`, `ŵ = max(|w|, 1e-3)`, `δ₀` = [`WEDGE_DRIFT_BLEND`]: `side(y) = −S(t0 − c y)`
+/// with `t0 = u/(δ₀ ŵ)` and `c = κ/(δ₀ ŵ)`, `S` the [`blended_sign`]. On a turn of radius `R` the
+/// blend is the band `|y − D| < δ₀ R` (1 mm at `R` = 10 m: the force is the spec's to round-off,
+/// since the blend is odd about `D`); on a near-straight turn (`R` of hundreds of km, `D` far off
+/// the track for the smallest drift) it is the straight-travel wedge, which the bare `sgn` made a
+/// step in the drift of width `L/R` that no Newton iteration could cross (issue 11: such route
+/// samples took thousands of evaluations, and a cold solve answered `slide` where the vehicle
+/// holds).
+#[derive(Debug, Clone, Copy)]
+pub struct WedgeSide {
+    t0: f64,
+    c: f64,
+}
+
+impl WedgeSide {
+    /// The side of `slip`'s track.
+    pub fn of(slip: &Slip) -> WedgeSide {
+        let scale = 1.0 / (WEDGE_DRIFT_BLEND * slip.w.abs().max(1e-3));
+        WedgeSide {
+            t0: slip.u * scale,
+            c: slip.kappa * scale,
+        }
+    }
+
+    /// Blend coordinate `t` at `y`.
+    #[inline]
+    fn t(&self, y: f64) -> f64 {
+        self.t0 - self.c * y
+    }
+
+    /// `side(y)`, in [−1, 1].
+    #[inline]
+    pub fn at(&self, y: f64) -> f64 {
+        -blended_sign(self.t(y))
+    }
+
+    /// `[lo, hi]` cut where `t = ±1` (up to three pieces, each either all outside the blend,
+    /// where the side is constant, or all inside it, where it is a cubic in `y`). Returns the
+    /// cut points and the number of pieces.
+    fn pieces(&self, lo: f64, hi: f64) -> ([f64; 4], usize) {
+        let mut cuts = [lo, hi, hi, hi];
+        let mut n = 1;
+        if self.c > 0.0 {
+            // t falls with y: t = +1 first, then t = −1.
+            for y in [(self.t0 - 1.0) / self.c, (self.t0 + 1.0) / self.c] {
+                if y > cuts[n - 1] && y < hi {
+                    cuts[n] = y;
+                    n += 1;
+                    cuts[n] = hi;
+                }
+            }
+        }
+        (cuts, n)
+    }
+
+    /// Whether the piece `[a, b]` lies inside the blend (its side varies).
+    #[inline]
+    fn blends(&self, a: f64, b: f64) -> bool {
+        self.t(0.5 * (a + b)).abs() < 1.0
+    }
+}
+
+/// Three-point Gauss–Legendre nodes and weights on [−1, 1]: exact for the blend's polynomials
+/// (degree ≤ 5).
+const GAUSS3: [(f64, f64); 3] = [
+    (-0.774_596_669_241_483_4, 5.0 / 9.0),
+    (0.0, 8.0 / 9.0),
+    (0.774_596_669_241_483_4, 5.0 / 9.0),
+];
 
 fn gauss16() -> &'static [(f64, f64)] {
     static RULE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
@@ -299,31 +366,70 @@ fn gauss16() -> &'static [(f64, f64)] {
     })
 }
 
-/// Uniform-sinkage bulldozing force and moment about the unit centre (spec §4.5): the part ahead
-/// of the IC (`y > D`) is pushed toward `+x`, the part behind toward `−x`; on straight travel
-/// the whole contact is pushed to one side ([`wedge_side`]).
+/// Uniform-sinkage bulldozing force and moment about the unit centre (spec §4.5): `R'_b ∫ side`
+/// and `−R'_b ∫ y side` over the contact, with the side of [`WedgeSide`]: exactly the spec's
+/// `F_bx = R'_b((a2 − a1) − (b2 − b1))` and `M_b` outside the blend band (by pieces, in closed
+/// form), the blend band's cubic by three-point Gauss–Legendre (exact).
 pub fn bulldozing_mean(rb: f64, y: [f64; 2], slip: &Slip) -> (f64, f64) {
-    let (lo, hi) = (y[0], y[1]);
-    let Some((_, d)) = slip.centre() else {
-        let side = wedge_side(slip, 0.0);
-        return (
-            side * rb * (hi - lo),
-            -side * rb * (hi * hi - lo * lo) / 2.0,
-        );
-    };
-    let (a1, a2) = (d.max(lo), hi);
-    let (b1, b2) = (lo, d.min(hi));
-    let ahead = if a2 > a1 {
-        (a2 - a1, (a2 * a2 - a1 * a1) / 2.0)
-    } else {
-        (0.0, 0.0)
-    };
-    let behind = if b2 > b1 {
-        (b2 - b1, (b2 * b2 - b1 * b1) / 2.0)
-    } else {
-        (0.0, 0.0)
-    };
-    (rb * (ahead.0 - behind.0), -rb * (ahead.1 - behind.1))
+    let side = WedgeSide::of(slip);
+    let (cuts, n) = side.pieces(y[0], y[1]);
+    let (mut f, mut m) = (0.0, 0.0);
+    for k in 0..n {
+        let (a, b) = (cuts[k], cuts[k + 1]);
+        if side.blends(a, b) {
+            let (h, c) = (0.5 * (b - a), 0.5 * (a + b));
+            for (t, w) in GAUSS3 {
+                let yy = c + h * t;
+                let s = side.at(yy) * w * h;
+                f += s;
+                m += s * yy;
+            }
+        } else {
+            let s = side.at(0.5 * (a + b));
+            f += s * (b - a);
+            m += s * (b * b - a * a) / 2.0;
+        }
+    }
+    (rb * f, -rb * m)
+}
+
+/// `∂(F_bx, M_b)/∂D` and `∂(F_bx, M_b)/∂X` of [`bulldozing_mean`] on a turn whose unit centre
+/// `(X, D)` moves at fixed `κ` (`u = κ D`, `w = −κ X`), for the closed-form Jacobian: nonzero only on the
+/// blend band, integrated there exactly by three-point Gauss–Legendre. Outside the band the
+/// side is constant, so with the band inside the contact `∂F_bx/∂D = −2 R'_b` and
+/// `∂M_b/∂D = 2 R'_b D` (the spec's full-contact formulas differentiated).
+pub fn bulldozing_mean_gradient(rb: f64, y: [f64; 2], slip: &Slip) -> [[f64; 2]; 2] {
+    let side = WedgeSide::of(slip);
+    let (cuts, n) = side.pieces(y[0], y[1]);
+    // ŵ = |w| = κ |X| unless clamped; t = (D − y)/(δ₀ |X|): ∂t/∂D = c, ∂t/∂X = −t/X = κ t/w.
+    let w_free = slip.w.abs() > 1e-3;
+    let mut g = [[0.0; 2]; 2];
+    for k in 0..n {
+        let (a, b) = (cuts[k], cuts[k + 1]);
+        if !side.blends(a, b) {
+            continue;
+        }
+        let (h, c) = (0.5 * (b - a), 0.5 * (a + b));
+        for (t, w) in GAUSS3 {
+            let yy = c + h * t;
+            let tt = side.t(yy);
+            // ∂side/∂t = −S'(t).
+            let ds = -blended_sign_slope(tt) * w * h;
+            let dt = [
+                side.c,
+                if w_free {
+                    slip.kappa * tt / slip.w
+                } else {
+                    0.0
+                },
+            ];
+            for q in 0..2 {
+                g[q][0] += rb * ds * dt[q];
+                g[q][1] -= rb * ds * dt[q] * yy;
+            }
+        }
+    }
+    g
 }
 
 #[cfg(test)]
@@ -332,12 +438,17 @@ mod tests {
 
     #[test]
     fn bulldozing_full_contact_closed_form() {
-        // Full contact, |D| ≤ L/2: F_bx = −2 R'_b D, M_b = −R'_b (L²/4 − D²) (spec §4.5).
+        // Full contact, |D| ≤ L/2: F_bx = −2 R'_b D, M_b = −R'_b (L²/4 − D²) (spec §4.5). The
+        // blend band |y − D| < h, h = δ₀ |X| (0.9 mm here), leaves the force exact (the blend
+        // is odd about D) and adds to the moment exactly −R'_b ∫ s (S(s/h) − sgn s) ds =
+        // 0.2 R'_b h² (hand integral: ∫₀¹ τ (3τ − τ³)/2 dτ = 0.4 against ∫₀¹ τ dτ = 0.5).
         let (rb, l) = (73.38, 1.9);
+        let h = WEDGE_DRIFT_BLEND * 9.0;
         for d in [-0.9, -0.3, 0.0, 0.42] {
             let (f, m) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &Slip::from_centre(-9.0, d, 9.0));
             assert!((f + 2.0 * rb * d).abs() < 1e-12);
-            assert!((m + rb * (l * l / 4.0 - d * d)).abs() < 1e-12);
+            let spec = -rb * (l * l / 4.0 - d * d);
+            assert!((m - spec - 0.2 * rb * h * h).abs() < 1e-12, "{m} vs {spec}");
         }
         // IC outside the contact: the whole track slides one way.
         let (f, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &Slip::from_centre(-9.0, 2.0, 9.0));
@@ -362,5 +473,95 @@ mod tests {
         let (fp, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(3e-5));
         let (fm, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(-3e-5));
         assert!(fp < 0.0 && (fp + fm).abs() < 1e-12 && fp.abs() < rb * l);
+    }
+
+    /// The closed-form Jacobian's wedge derivatives are the derivatives of [`bulldozing_mean`]:
+    /// against central differences in `D` and `X`, with the blend band inside the contact, at
+    /// its end, and (a wide turn) over the whole contact.
+    #[test]
+    fn bulldozing_gradient_matches_differences() {
+        let (rb, y) = (73.38, [-0.95, 0.95]);
+        let mut checked = 0;
+        for (x, d) in [
+            (-9.0, 0.2),
+            (-9.0, 0.9495),
+            (-400.0, 0.93),
+            (-3000.0, 0.1),
+            (-3000.0, -1.0),
+            (5000.0, 0.4),
+        ] {
+            let g = bulldozing_mean_gradient(rb, y, &Slip::from_centre(x, d, 9.0));
+            let at = |x: f64, d: f64| bulldozing_mean(rb, y, &Slip::from_centre(x, d, 9.0));
+            let h = 1e-6 * x.abs().max(1.0) * WEDGE_DRIFT_BLEND;
+            let fd = |q: usize| {
+                let (dx, dd) = if q == 0 { (0.0, h) } else { (h, 0.0) };
+                let (p, m) = (at(x + dx, d + dd), at(x - dx, d - dd));
+                [(p.0 - m.0) / (2.0 * h), (p.1 - m.1) / (2.0 * h)]
+            };
+            for q in 0..2 {
+                let n = fd(q);
+                for c in 0..2 {
+                    let scale = rb / (WEDGE_DRIFT_BLEND * x.abs());
+                    assert!(
+                        (g[q][c] - n[c]).abs() <= 1e-5 * scale,
+                        "X {x} D {d} q {q} c {c}: {} vs {}",
+                        g[q][c],
+                        n[c]
+                    );
+                    checked += usize::from(n[c].abs() > 1e-3 * rb);
+                }
+            }
+        }
+        assert!(checked >= 8, "{checked} derivatives were not zero");
+    }
+
+    /// The wedge is continuous in the drift on a near-straight turn and meets straight travel
+    /// as `κ → 0+`: at `R` = 400 km the bare `sgn(y − D)` of spec §4.5 flipped the whole
+    /// wedge between drifts a few µrad apart; blended, the force moves at most at the blend's
+    /// slope `3 R'_b L/(2 δ₀ ŵ)` per unit drift, and equals the straight one to `O(κ)`.
+    #[test]
+    fn near_straight_wedge_is_continuous_and_meets_straight_travel() {
+        let (rb, l) = (73.38, 1.9);
+        let y = [-l / 2.0, l / 2.0];
+        let slip = |kappa: f64, u: f64| Slip {
+            kappa,
+            u,
+            w: 1.0,
+            nu: 1.02,
+        };
+        let slope = 1.5 * rb * l / WEDGE_DRIFT_BLEND;
+        for kappa in [2.4e-6, 1e-5] {
+            let mut last = bulldozing_mean(rb, y, &slip(kappa, -3e-4));
+            let mut moved = 0.0f64;
+            for k in 1..=600 {
+                let u = -3e-4 + k as f64 * 1e-6;
+                let now = bulldozing_mean(rb, y, &slip(kappa, u));
+                assert!(
+                    (now.0 - last.0).abs() <= slope * 1e-6 * (1.0 + 1e-9),
+                    "κ {kappa} u {u}: {} then {}",
+                    last.0,
+                    now.0
+                );
+                moved = moved.max((now.0 - last.0).abs());
+                last = now;
+            }
+            // It does swing from one side to the other over that drift range.
+            assert!(moved > 0.1 * slope * 1e-6);
+        }
+        for u in [-3e-4, -5e-5, 0.0, 2e-5, 1e-3] {
+            let s0 = bulldozing_mean(rb, y, &slip(0.0, u));
+            for kappa in [1e-9, 1e-7] {
+                let s = bulldozing_mean(rb, y, &slip(kappa, u));
+                let bound = slope * kappa * l;
+                assert!(
+                    (s.0 - s0.0).abs() <= bound,
+                    "u {u} κ {kappa}: {s:?} vs {s0:?}"
+                );
+                assert!(
+                    (s.1 - s0.1).abs() <= bound * l,
+                    "u {u} κ {kappa}: {s:?} vs {s0:?}"
+                );
+            }
+        }
     }
 }

@@ -496,6 +496,31 @@ impl EquilibriumSystem {
         }
     }
 
+    /// Unit `k`'s load state for the load inputs `li`: the fixed one, or solved (and kept for
+    /// the next call with the same loads).
+    fn unit_state(&self, k: usize, li: &LoadInputs) -> Result<UnitState, EvalFailure> {
+        if let Some(fixed) = &self.fixed[k] {
+            return (*fixed).map_err(|f| EvalFailure::Load(k, f));
+        }
+        let (f, j) = (li.f[k], li.joint[k]);
+        let key = [
+            f[0].to_bits(),
+            f[1].to_bits(),
+            j[0].to_bits(),
+            j[1].to_bits(),
+        ];
+        match self.state_memo[k].get() {
+            Some((seen, st)) if seen == key => Ok(st),
+            _ => {
+                let st = self.units[k]
+                    .state(self.g_normal, f, j)
+                    .map_err(|e| EvalFailure::Load(k, e))?;
+                self.state_memo[k].set(Some((key, st)));
+                Ok(st)
+            }
+        }
+    }
+
     /// Evaluates every force and the scaled residuals at `u` (spec §5.2, Appendix A).
     pub fn evaluate(&self, u: &Vector) -> Result<Eval, EvalFailure> {
         let mut cfg = self.decode(u)?;
@@ -506,28 +531,7 @@ impl EquilibriumSystem {
         let mut external = [[0.0; 3]; 2];
         for k in 0..2 {
             let um = &self.units[k];
-            let st = match &self.fixed[k] {
-                Some(fixed) => (*fixed).map_err(|f| EvalFailure::Load(k, f))?,
-                None => {
-                    let (f, j) = (li.f[k], li.joint[k]);
-                    let key = [
-                        f[0].to_bits(),
-                        f[1].to_bits(),
-                        j[0].to_bits(),
-                        j[1].to_bits(),
-                    ];
-                    match self.state_memo[k].get() {
-                        Some((seen, st)) if seen == key => st,
-                        _ => {
-                            let st = um
-                                .state(self.g_normal, f, j)
-                                .map_err(|e| EvalFailure::Load(k, e))?;
-                            self.state_memo[k].set(Some((key, st)));
-                            st
-                        }
-                    }
-                }
-            };
+            let st = self.unit_state(k, &li)?;
             let tf = um.forces(&st, [cfg.slip(2 * k), cfg.slip(2 * k + 1)]);
             let e = um.external(&st, &tf, eps);
             external[k] = e;
@@ -601,21 +605,37 @@ impl EquilibriumSystem {
         (residual, joint, m_j)
     }
 
-    /// True when the closed-form Jacobian applies: mode A, loads fixed, Coulomb closed form,
-    /// MEAN sinkage, `J` and `M_J` eliminated.
+    /// True when the closed-form Jacobian applies: the loads fixed, `J` and `M_J` eliminated,
+    /// the sinkage MEAN and the shear COULOMB in closed form, in every steer mode: mode A,
+    /// mode B and curvature-mode turns (`κ > 0`, terrain.md §1). In modes B and curvature the
+    /// loads are fixed only with the paper's azimuth (spec §2.1): with the exact one the rear
+    /// unit's gravity heading `θ − β`, so its loads, turn with `β`, and the Jacobian is
+    /// differenced. (In mode A the Janosi–Hanamoto laws may take the Coulomb Jacobian as an
+    /// approximate one, [`EquilibriumSystem::approximate_jacobian`]; in the other modes, whose
+    /// wide turns those laws solve far from their Coulomb limit, they do not.)
     pub fn analytic_jacobian(&self) -> bool {
-        matches!(self.mode, Mode::Articulation(_))
+        use crate::model::physics::friction::Law;
+        let mode_a = matches!(self.mode, Mode::Articulation(_));
+        let turning = match self.mode {
+            Mode::Articulation(_) => false,
+            Mode::Radius(_) => true,
+            Mode::Curvature(k) => k > 0.0,
+        };
+        (mode_a || turning)
             && self.eliminate
             && self.fixed.iter().all(|f| matches!(f, Some(Ok(_))))
             && self.units.iter().all(|u| {
-                let coulomb = matches!(u.law, crate::model::physics::friction::Law::Coulomb { .. });
-                (coulomb && u.quadrature.is_none() || !coulomb && self.approximate_jacobian)
+                let coulomb = matches!(u.law, Law::Coulomb { .. });
+                (coulomb && u.quadrature.is_none()
+                    || !coulomb && mode_a && self.approximate_jacobian)
                     && u.sinkage_mode == crate::model::inputs::SinkageMode::Mean
             })
     }
 
-    /// Closed-form Jacobian (see [`EquilibriumSystem::analytic_jacobian`]): chain rule from the tracks'
-    /// `∂(F_x, F_y, M_O)/∂(ξ, D)` through the geometry (G1) and the closure's `λ` map.
+    /// Closed-form Jacobian (see [`EquilibriumSystem::analytic_jacobian`]): chain rule from the
+    /// tracks' `∂(F_x, F_y, M_O)/∂(ξ, D)` and the wedge's `∂/∂(X_k, D)` through the geometry
+    /// and the closure's `λ` (mode A) or `ν = κ λ` (curvature mode) map; in curvature mode also
+    /// the articulation's own term, the rear unit's joint load `−R(β) J` turning with `β`.
     fn jacobian_into(&self, u: &Vector, jac: &mut Matrix) -> bool {
         if !self.analytic_jacobian() {
             return false;
@@ -625,16 +645,53 @@ impl EquilibriumSystem {
         };
         let n = self.dim;
         let (sb, cb) = cfg.beta.sin_cos();
-        // ∂(X_k, Y_k)/∂(u0, u1): identity for the front unit, (G1) rotation for the rear.
-        let dxy = [[[1.0, 0.0], [0.0, 1.0]], [[cb, -sb], [sb, cb]]];
+        let curvature = matches!(self.mode, Mode::Curvature(_));
+        let turning = !matches!(self.mode, Mode::Articulation(_));
+        let li = self.load_inputs(&cfg);
+        let states = match (self.unit_state(0, &li), self.unit_state(1, &li)) {
+            (Ok(a), Ok(b)) => [a, b],
+            _ => return false,
+        };
+        // ∂(X_k, Y_k)/∂(u0, u1) (dxy[k][0] = ∂X_k, dxy[k][1] = ∂Y_k).
+        let dxy = if let Mode::Radius(r) = self.mode {
+            // u = (β, Y_1), X_1 = −sqrt(R² − Y_1²); the rear from (G1) with β variable.
+            let (l1, _) = self.arms();
+            let [x1, y1] = cfg.centre(0).unwrap_or([-r, 0.0]);
+            let dx1 = -y1 / x1;
+            [
+                [[0.0, dx1], [0.0, 1.0]],
+                [
+                    [-x1 * sb - (y1 + l1) * cb, dx1 * cb - sb],
+                    [x1 * cb - (y1 + l1) * sb, dx1 * sb + cb],
+                ],
+            ]
+        } else if curvature {
+            // u = (β, δ_1): front velocity (sin δ, cos δ), rear from it by rear_velocity, and
+            // (X_k, Y_k) = (−ŵ_k, û_k)/κ.
+            let k = cfg.kappa;
+            let (l1, _) = self.arms();
+            let [u1, w1] = cfg.velocity[0];
+            let lateral = u1 + k * l1;
+            // ∂(û_1, ŵ_1)/∂δ = (ŵ_1, −û_1); the rear's: the rotation of that, and ∂/∂β.
+            let (du1, dw1) = (w1, -u1);
+            let du2 = [-lateral * sb - w1 * cb, cb * du1 - sb * dw1];
+            let dw2 = [-w1 * sb + lateral * cb, sb * du1 + cb * dw1];
+            [
+                [[0.0, -dw1 / k], [0.0, du1 / k]],
+                [[-dw2[0] / k, -dw2[1] / k], [du2[0] / k, du2[1] / k]],
+            ]
+        } else {
+            // Identity for the front unit, (G1) rotation for the rear.
+            [[[1.0, 0.0], [0.0, 1.0]], [[cb, -sb], [sb, cb]]]
+        };
+        // Closure unknowns per unit of λ: 1 (modes A, B), 1/κ (curvature mode, ν = κ λ).
+        let per_lambda = if curvature { 1.0 / cfg.kappa } else { 1.0 };
         let lines = track::track_lines(self.problem.vehicle.track.gauge);
         let closure = self.problem.model.closure;
         let mut dext = [[[0.0; MAX_DIM]; 3]; 2];
         let mut dft = [[0.0; MAX_DIM]; 4];
         for k in 0..2 {
-            let Some(Ok(st)) = &self.fixed[k] else {
-                return false;
-            };
+            let st = &states[k];
             let um = &self.units[k];
             let Some([xk, yk]) = cfg.centre(k) else {
                 return false;
@@ -657,24 +714,28 @@ impl EquilibriumSystem {
                         xi,
                         yk,
                     );
-                let (mut dfb, mut dmb) = (0.0, 0.0);
-                let [lo, hi] = st.patch[i].y;
-                if um.bulldozing && yk > lo && yk < hi {
-                    dfb = -2.0 * st.bulldoze[i];
-                    dmb = 2.0 * st.bulldoze[i] * yk;
-                }
+                // The wedge moves with the unit centre (X_k, D = Y_k), not with ξ.
+                let [db_d, db_x] = if um.bulldozing {
+                    track::bulldozing_mean_gradient(st.bulldoze[i], st.patch[i].y, &cfg.slip(idx))
+                } else {
+                    [[0.0; 2]; 2]
+                };
                 let dq_xi = [gx.fx, gx.fy, gx.m_o];
-                let dq_d = [gd.fx + dfb, gd.fy, gd.m_o + dmb];
+                let dq_d = [gd.fx + db_d[0], gd.fy, gd.m_o + db_d[1]];
+                let dq_x = [db_x[0], 0.0, db_x[1]];
                 for j in 0..n {
                     let dx = if j < 2 { dxy[k][0][j] } else { 0.0 };
                     let dy = if j < 2 { dxy[k][1][j] } else { 0.0 };
                     let dlam = match closure {
-                        Closure::Lock => f64::from(j == 2),
-                        Closure::Diff => match (idx, j) {
-                            (0, 2) | (1, 3) | (2, 4) | (3, 2) | (3, 3) => 1.0,
-                            (3, 4) => -1.0,
-                            _ => 0.0,
-                        },
+                        Closure::Lock => f64::from(j == 2) * per_lambda,
+                        Closure::Diff => {
+                            per_lambda
+                                * match (idx, j) {
+                                    (0, 2) | (1, 3) | (2, 4) | (3, 2) | (3, 3) => 1.0,
+                                    (3, 4) => -1.0,
+                                    _ => 0.0,
+                                }
+                        }
                         Closure::Slip => {
                             if j == 2 {
                                 lines[i] - xk
@@ -684,7 +745,7 @@ impl EquilibriumSystem {
                         }
                         Closure::Prescribed(rho) => {
                             if j == 2 {
-                                if idx == 0 { 1.0 } else { rho[idx - 1] }
+                                per_lambda * if idx == 0 { 1.0 } else { rho[idx - 1] }
                             } else {
                                 0.0
                             }
@@ -692,7 +753,7 @@ impl EquilibriumSystem {
                     };
                     let dxi = dx + dlam;
                     for c in 0..3 {
-                        dext[k][c][j] += dq_xi[c] * dxi + dq_d[c] * dy;
+                        dext[k][c][j] += dq_xi[c] * dxi + dq_d[c] * dy + dq_x[c] * dx;
                     }
                     dft[idx][j] = gx.fy * dxi + gd.fy * dy;
                 }
@@ -705,6 +766,21 @@ impl EquilibriumSystem {
             for r in 0..n {
                 jac[(r, j)] = col[r];
             }
+        }
+        if turning {
+            // β = u0 also turns the joint load onto the rear unit, `J_2 = −R(β) J` with
+            // `J = −(front external force)`: ∂J_2/∂β = −R(β + π/2) J, into the rear's three
+            // residuals (assemble's rows with J, M_J eliminated; M_J does not turn).
+            let (um, st) = (&self.units[0], &states[0]);
+            let tf = um.forces(st, [cfg.slip(0), cfg.slip(1)]);
+            let e0 = um.external(st, &tf, li.eps);
+            let joint = [-e0[0], -e0[1]];
+            let dj2 = neg(rot(cfg.beta + std::f64::consts::FRAC_PI_2, joint));
+            let (l2, m2) = (self.arms().1, &self.units[1]);
+            let (f, mm) = (m2.mass * GRAVITY, m2.mass * GRAVITY * m2.length);
+            jac[(0, 0)] += dj2[0] / f;
+            jac[(1, 0)] += dj2[1] / f;
+            jac[(2, 0)] -= l2 * dj2[0] / mm;
         }
         true
     }
@@ -793,41 +869,88 @@ mod tests {
         p
     }
 
-    /// The closed-form Jacobian equals central differences of the residuals, every closure.
+    /// The closed-form Jacobian equals central differences of the residuals, every closure, in
+    /// mode A, mode B and curvature mode (tight and wide turns, both turn directions, the
+    /// paper's and the exact azimuth).
     #[test]
     fn analytic_jacobian_matches_finite_differences() {
-        for closure in [
+        let closures = [
             Closure::Lock,
             Closure::Diff,
             Closure::Slip,
             Closure::Prescribed([1.05, 0.98, 1.02]),
-        ] {
-            let s = EquilibriumSystem::new(&problem(closure));
+        ];
+        let mut cases = Vec::new();
+        for closure in closures {
+            cases.push((problem(closure), 0.13));
+            for (k, turn) in [(1.0 / 9.0, Turn::Left), (1.0 / 400.0, Turn::Right)] {
+                for azimuth in [AzimuthMode::Paper, AzimuthMode::Exact] {
+                    let mut p = problem(closure);
+                    p.operating_point.steer = Steer::Curvature(k);
+                    p.operating_point.turn = turn;
+                    p.model.azimuth_mode = azimuth;
+                    cases.push((p, 0.04));
+                    // Mode B: the drift unknown is Y_1 (m).
+                    p.operating_point.steer = Steer::Radius(1.0 / k);
+                    cases.push((p, 0.3));
+                }
+            }
+        }
+        let mut differenced = 0;
+        for (p, off) in cases {
+            let closure = p.model.closure;
+            let s = EquilibriumSystem::new(&p);
             let mut u = s.initial_guess();
-            u[1] = 0.13; // off the kinematic point so every term is exercised
+            u[1] = off; // off the kinematic point so every term is exercised
             u[0] *= 1.08;
             let mut jac = Matrix::identity();
-            assert!(
-                s.jacobian(&u, &mut jac),
-                "{closure:?}: analytic path applies"
+            // The exact azimuth turns the rear loads with β in modes B and curvature: no
+            // closed form there.
+            let turning_rear = p.model.azimuth_mode == AzimuthMode::Exact
+                && !matches!(p.operating_point.steer, Steer::Articulation(_));
+            let analytic = s.jacobian(&u, &mut jac);
+            assert_eq!(
+                analytic, !turning_rear,
+                "{closure:?} {:?}",
+                p.operating_point.steer
             );
+            if turning_rear {
+                differenced += 1;
+                continue;
+            }
+            // Central differences at several steps (of each unknown's scale), and the analytic
+            // entry must match the best of them: on curvature mode's wide turn the closed form's
+            // round-off with the ICs 400 m away (about 1e-12 of the residual) swamps steps of
+            // 1e-6 in the drift and belt columns, while the β column (curved on the scale of
+            // 1e-3) needs small ones (measured over steps 1e-6 … 1e-1).
             for j in 0..s.dim {
-                let h = 1e-6 * s.scale_of(j);
-                let (mut up, mut dn) = (u, u);
-                up[j] += h;
-                dn[j] -= h;
-                let rp = s.evaluate(&up).unwrap().residual;
-                let rm = s.evaluate(&dn).unwrap().residual;
+                let fd_at = |step: f64| {
+                    let h = step * s.scale_of(j);
+                    let (mut up, mut dn) = (u, u);
+                    up[j] += h;
+                    dn[j] -= h;
+                    let rp = s.evaluate(&up).unwrap().residual;
+                    let rm = s.evaluate(&dn).unwrap().residual;
+                    (0..s.dim)
+                        .map(|i| (rp[i] - rm[i]) / (2.0 * h))
+                        .collect::<Vec<_>>()
+                };
+                let fds: Vec<Vec<f64>> = [1e-6, 1e-5, 1e-4, 1e-3].map(fd_at).into();
                 for i in 0..s.dim {
-                    let fd = (rp[i] - rm[i]) / (2.0 * h);
+                    let (err, fd) = fds
+                        .iter()
+                        .map(|f| ((jac[(i, j)] - f[i]).abs(), f[i]))
+                        .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
                     let tol = 1e-6 * (1.0 + fd.abs());
                     assert!(
-                        (jac[(i, j)] - fd).abs() < tol,
-                        "{closure:?} [{i},{j}]: {} vs {fd}",
+                        err < tol,
+                        "{closure:?} {:?} [{i},{j}]: {} vs {fd}",
+                        p.operating_point.steer,
                         jac[(i, j)]
                     );
                 }
             }
         }
+        assert_eq!(differenced, 16);
     }
 }
