@@ -2,7 +2,9 @@
 //! for a given slip state (spec §3–§4). Shared by the articulated and single-unit systems.
 
 use crate::model::inputs::{ShearLaw, SinkageMode, Soil};
-use crate::model::physics::friction::{self, Friction, Law, Patch, Slip, quadrature::Resolution};
+use crate::model::physics::friction::{
+    self, Friction, Law, Patch, Slip, quadrature, quadrature::Resolution,
+};
 use crate::model::physics::loads::{self, LoadFailure, Pressure, UnitLoads};
 use crate::model::physics::soil;
 
@@ -241,7 +243,7 @@ impl UnitModel {
         for k in 0..n {
             let (a, b) = (cuts[k], cuts[k + 1]);
             let (h, c) = (0.5 * (b - a), 0.5 * (a + b));
-            for &(t, w) in gauss16() {
+            for &(t, w) in quadrature::rule(16) {
                 let y = c + h * t;
                 let z = soil::sinkage(&self.soil, st.k_eq[i], p.at(y));
                 let rb = soil::bulldozing_per_length(&self.soil, z) * side.at(y);
@@ -349,22 +351,8 @@ impl WedgeSide {
     }
 }
 
-/// Three-point Gauss–Legendre nodes and weights on [−1, 1]: exact for the blend's polynomials
-/// (degree ≤ 5).
-const GAUSS3: [(f64, f64); 3] = [
-    (-0.774_596_669_241_483_4, 5.0 / 9.0),
-    (0.0, 8.0 / 9.0),
-    (0.774_596_669_241_483_4, 5.0 / 9.0),
-];
-
-fn gauss16() -> &'static [(f64, f64)] {
-    static RULE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
-    RULE.get_or_init(|| {
-        gauss_quad::GaussLegendre::new(std::num::NonZeroUsize::new(16).expect("16 > 0"))
-            .as_node_weight_pairs()
-            .to_vec()
-    })
-}
+/// Gauss–Legendre points on the blend band: three are exact for its polynomials (degree ≤ 5).
+const BAND_POINTS: usize = 3;
 
 /// Uniform-sinkage bulldozing force and moment about the unit centre (spec §4.5): `R'_b ∫ side`
 /// and `−R'_b ∫ y side` over the contact, with the side of [`WedgeSide`]: exactly the spec's
@@ -378,7 +366,7 @@ pub fn bulldozing_mean(rb: f64, y: [f64; 2], slip: &Slip) -> (f64, f64) {
         let (a, b) = (cuts[k], cuts[k + 1]);
         if side.blends(a, b) {
             let (h, c) = (0.5 * (b - a), 0.5 * (a + b));
-            for (t, w) in GAUSS3 {
+            for &(t, w) in quadrature::rule(BAND_POINTS) {
                 let yy = c + h * t;
                 let s = side.at(yy) * w * h;
                 f += s;
@@ -410,7 +398,7 @@ pub fn bulldozing_mean_gradient(rb: f64, y: [f64; 2], slip: &Slip) -> [[f64; 2];
             continue;
         }
         let (h, c) = (0.5 * (b - a), 0.5 * (a + b));
-        for (t, w) in GAUSS3 {
+        for &(t, w) in quadrature::rule(BAND_POINTS) {
             let yy = c + h * t;
             let tt = side.t(yy);
             // ∂side/∂t = −S'(t).

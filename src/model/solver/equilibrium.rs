@@ -647,11 +647,10 @@ impl EquilibriumSystem {
         let (sb, cb) = cfg.beta.sin_cos();
         let curvature = matches!(self.mode, Mode::Curvature(_));
         let turning = !matches!(self.mode, Mode::Articulation(_));
-        let li = self.load_inputs(&cfg);
-        let states = match (self.unit_state(0, &li), self.unit_state(1, &li)) {
-            (Ok(a), Ok(b)) => [a, b],
-            _ => return false,
+        let (Some(Ok(front)), Some(Ok(rear))) = (&self.fixed[0], &self.fixed[1]) else {
+            return false;
         };
+        let states = [front, rear];
         // ∂(X_k, Y_k)/∂(u0, u1) (dxy[k][0] = ∂X_k, dxy[k][1] = ∂Y_k).
         let dxy = if let Mode::Radius(r) = self.mode {
             // u = (β, Y_1), X_1 = −sqrt(R² − Y_1²); the rear from (G1) with β variable.
@@ -691,7 +690,7 @@ impl EquilibriumSystem {
         let mut dext = [[[0.0; MAX_DIM]; 3]; 2];
         let mut dft = [[0.0; MAX_DIM]; 4];
         for k in 0..2 {
-            let st = &states[k];
+            let st = states[k];
             let um = &self.units[k];
             let Some([xk, yk]) = cfg.centre(k) else {
                 return false;
@@ -771,9 +770,11 @@ impl EquilibriumSystem {
             // β = u0 also turns the joint load onto the rear unit, `J_2 = −R(β) J` with
             // `J = −(front external force)`: ∂J_2/∂β = −R(β + π/2) J, into the rear's three
             // residuals (assemble's rows with J, M_J eliminated; M_J does not turn).
-            let (um, st) = (&self.units[0], &states[0]);
+            // (One more closed-form evaluation of the front unit: Newton's residual at `u`
+            // does not reach the Jacobian. Loads fixed: no yaw acceleration.)
+            let (um, st) = (&self.units[0], states[0]);
             let tf = um.forces(st, [cfg.slip(0), cfg.slip(1)]);
-            let e0 = um.external(st, &tf, li.eps);
+            let e0 = um.external(st, &tf, 0.0);
             let joint = [-e0[0], -e0[1]];
             let dj2 = neg(rot(cfg.beta + std::f64::consts::FRAC_PI_2, joint));
             let (l2, m2) = (self.arms().1, &self.units[1]);

@@ -29,8 +29,9 @@ impl Resolution {
 /// one line sit on the stack.
 pub const MAX_X_POINTS: usize = 64;
 
-/// Gauss–Legendre nodes and weights on [−1, 1] (from the gauss-quad crate, cached per degree).
-fn rule(n: usize) -> &'static [(f64, f64)] {
+/// Gauss–Legendre nodes and weights on [−1, 1] (from the gauss-quad crate, cached per degree;
+/// degrees 2–256).
+pub(crate) fn rule(n: usize) -> &'static [(f64, f64)] {
     static RULES: OnceLock<Vec<Vec<(f64, f64)>>> = OnceLock::new();
     let rules = RULES.get_or_init(|| {
         (0..=256)
