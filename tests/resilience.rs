@@ -74,7 +74,13 @@ async fn random_grpc_paths_do_not_grow_metrics() {
         assert!(st.is_success() || st.is_client_error(), "{st}");
     }
     let after = series(&metrics().await);
-    let new: Vec<_> = after.difference(&before).collect();
+    // The recorder is one per process: the other tests of this file, running at the same time,
+    // add series of the service's own routes (a shed Traversability, a solve past its
+    // deadline). Those are bounded by the route table; any other new series is a leak.
+    let declared = |l: &&String| {
+        l.contains("route=\"/slopesteer.v1.Slopesteer/") || l.contains("route=\"/v1/")
+    };
+    let new: Vec<_> = after.difference(&before).filter(|l| !declared(l)).collect();
     assert!(
         new.is_empty(),
         "{} new series: {:?}",
