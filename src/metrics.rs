@@ -168,8 +168,51 @@ pub fn grpc_route(path: &str) -> &'static str {
 
 /// A request finished.
 pub fn request(transport: &'static str, route: String, status: String, seconds: f64) {
-    metrics::counter!("slopesteer_requests_total", "transport" => transport, "route" => route.clone(), "status" => status).increment(1);
-    metrics::histogram!("slopesteer_request_duration_seconds", "transport" => transport, "route" => route).record(seconds);
+    let (count, latency) = request_handles(transport, route, status);
+    count.increment(1);
+    latency.record(seconds);
+}
+
+/// The request label sets seen so far and their handles.
+type RequestHandles = std::collections::HashMap<
+    (&'static str, String, String),
+    (metrics::Counter, metrics::Histogram),
+    foldhash::fast::FixedState,
+>;
+
+/// At most this many request label sets are kept (routes × statuses of ours are far fewer;
+/// past it, each request looks its series up in the recorder as before).
+const MAX_REQUEST_HANDLES: usize = 4096;
+
+/// The counter and histogram of a request's labels, kept once made: the label sets are
+/// bounded (our routes and the `unmatched` label, HTTP status codes, gRPC code names), and
+/// building the labels and hashing them into the recorder's registry on every request was
+/// about 4 000 instructions of an uncached solve's 315 000 (issue 12 callgrind profile).
+fn request_handles(
+    transport: &'static str,
+    route: String,
+    status: String,
+) -> (metrics::Counter, metrics::Histogram) {
+    use std::sync::RwLock;
+    static HANDLES: OnceLock<RwLock<RequestHandles>> = OnceLock::new();
+    // The recorder first: a handle made before it is installed would count nowhere.
+    handle();
+    let handles = HANDLES.get_or_init(Default::default);
+    let key = (transport, route, status);
+    if let Some(h) = handles.read().ok().and_then(|m| m.get(&key).cloned()) {
+        return h;
+    }
+    let (transport, route, status) = key;
+    let made = (
+        metrics::counter!("slopesteer_requests_total", "transport" => transport, "route" => route.clone(), "status" => status.clone()),
+        metrics::histogram!("slopesteer_request_duration_seconds", "transport" => transport, "route" => route.clone()),
+    );
+    if let Ok(mut m) = handles.write()
+        && m.len() < MAX_REQUEST_HANDLES
+    {
+        m.insert((transport, route, status), made.clone());
+    }
+    made
 }
 
 /// A solve finished (iterations and status).

@@ -446,3 +446,38 @@ fn input_schemas_take_every_field_of_the_full_schema_and_a_preset() {
     assert_valid(&v, &minimal, "presets only");
     assert!(parse_solve_value(minimal).is_ok());
 }
+
+/// Every property name of every schema: the answer writer (`src/wire/json_out.rs`) copies
+/// struct field names into the JSON text without escaping, which is right only for names made
+/// of ASCII letters, digits and `_`.
+#[test]
+fn every_property_name_needs_no_json_escaping() {
+    fn walk(v: &Value, names: &mut BTreeSet<String>) {
+        match v {
+            Value::Object(m) => {
+                for (k, x) in m {
+                    match (k.as_str(), x) {
+                        // A schema's property map: its keys are names, its values schemas
+                        // (a property may itself be called `properties`, as GeoJSON's is).
+                        ("properties", Value::Object(props)) => {
+                            names.extend(props.keys().cloned());
+                            props.values().for_each(|p| walk(p, names));
+                        }
+                        _ => walk(x, names),
+                    }
+                }
+            }
+            Value::Array(a) => a.iter().for_each(|x| walk(x, names)),
+            _ => {}
+        }
+    }
+    let mut names = BTreeSet::new();
+    walk(document(), &mut names);
+    assert!(names.len() > 150, "only {} property names", names.len());
+    let bad: Vec<&String> = names
+        .iter()
+        .filter(|n| !n.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_'))
+        .collect();
+    assert!(bad.is_empty(), "names that need escaping: {bad:?}");
+    assert!(names.contains("bulldozing_moment_n_m"));
+}

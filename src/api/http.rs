@@ -29,7 +29,7 @@ use crate::wire::envelope::{EnvelopeResponse, envelope_response, parse_envelope_
 use crate::wire::request::{parse_solve_request, preset_json, preset_names};
 use crate::wire::response::SolveResponse;
 use crate::wire::sweep::{SweepPointOut, SweepResponse, parse_sweep_request};
-use crate::wire::{ErrorBody, ErrorKind, WireError};
+use crate::wire::{ErrorBody, ErrorKind, WireError, json_out};
 
 /// The OpenAPI 3.1 document of the HTTP API, generated from the handlers.
 #[derive(utoipa::OpenApi)]
@@ -193,6 +193,18 @@ fn json_body(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result
     })
 }
 
+/// The JSON text of an answer ([`json_out`]: serde_json's bytes, written faster), in a buffer
+/// of `capacity` bytes to start with.
+fn encode<T: serde::Serialize + ?Sized>(value: &T, capacity: usize) -> Result<Vec<u8>, WireError> {
+    json_out::to_vec(value, capacity)
+        .map_err(|e| WireError::new(ErrorKind::Internal, format!("cannot encode: {e}")))
+}
+
+/// A JSON answer (what axum's `Json` gives, through [`encode`]).
+fn json_answer<T: serde::Serialize + ?Sized>(value: &T) -> Result<Response, WireError> {
+    Ok(json_bytes(Bytes::from(encode(value, 4 * 1024)?)))
+}
+
 fn json_bytes(b: Bytes) -> Response {
     ([(header::CONTENT_TYPE, "application/json")], b).into_response()
 }
@@ -227,10 +239,7 @@ async fn solve(
     let (sol, cache) =
         with_deadline(svc.deadline_from(arrival.map(|a| a.0)), svc.solve(problem)).await?;
     // Written into one buffer of an answer's size (about 7 kB) instead of growing from 128 B.
-    let mut out = Vec::with_capacity(8 * 1024);
-    serde_json::to_writer(&mut out, &SolveResponse::from(&sol.0))
-        .map_err(|e| WireError::new(ErrorKind::Internal, e.to_string()))?;
-    let answer = Bytes::from(out);
+    let answer = Bytes::from(encode(&SolveResponse::from(&sol.0), 8 * 1024)?);
     // Only a request whose problem was solved before goes into the answer cache: one asked
     // once (most of a planner's uncached traffic) would only cost an insert (issue 12
     // profile: the cache's bookkeeping was a tenth of such a request).
@@ -268,11 +277,10 @@ async fn sweep(
                 result: SolveResponse::from(&s),
             })
             .collect();
-        return Ok(Json(SweepResponse {
+        return json_answer(&SweepResponse {
             parameter: parsed.parameter,
             points,
-        })
-        .into_response());
+        });
     }
     // NDJSON: chunk by chunk, one line per point in order.
     let lines = svc.sweep_stream(parsed.points, deadline).map(|r| {
@@ -329,14 +337,14 @@ async fn discard_body(body: Body, max_bytes: usize, max_time: std::time::Duratio
 fn ndjson_lines<T: serde::Serialize>(
     items: impl IntoIterator<Item = T>,
 ) -> Result<String, WireError> {
-    let mut s = String::new();
+    let mut s = Vec::new();
     for item in items {
-        let line = serde_json::to_string(&item)
+        json_out::extend(&mut s, &item)
             .map_err(|e| WireError::new(ErrorKind::Internal, format!("cannot encode: {e}")))?;
-        s.push_str(&line);
-        s.push('\n');
+        s.push(b'\n');
     }
-    Ok(s)
+    // JSON text is UTF-8 (serde_json's strings, ASCII names and numbers).
+    String::from_utf8(s).map_err(|e| WireError::new(ErrorKind::Internal, e.to_string()))
 }
 
 /// An NDJSON response of `chunks` of lines, in order; a failure after the start is a last line
@@ -399,7 +407,7 @@ async fn traversability(
         let cells = svc
             .batch_all(parsed.cells, parsed.setup.uncertainty, permit, deadline)
             .await?;
-        return Ok(Json(TraversabilityResponse { cells }).into_response());
+        return json_answer(&TraversabilityResponse { cells });
     }
     let stream = svc.batch_cells(parsed.cells, parsed.setup.uncertainty, 0, permit);
     let lines = stream.map(|r| r.and_then(ndjson_lines));

@@ -6,6 +6,7 @@ pub mod costgrid;
 pub mod envelope;
 pub mod error;
 pub mod fast_request;
+pub mod json_out;
 pub mod request;
 pub mod response;
 pub mod schema;
