@@ -290,7 +290,19 @@ impl Service {
     /// solve runs on its request's thread without the cache's wait list: two identical ones
     /// at the same moment cost one more solve of tens of µs, less than the list's bookkeeping
     /// on every request).
-    pub async fn solve(&self, p: Problem) -> Result<(Arc<ColdSolve>, CacheStatus), WireError> {
+    ///
+    /// The future is boxed: it is over 5 kB (the cache's futures around a pool job), and
+    /// inside a handler's future it was copied with it on every request (axum and tonic box a
+    /// handler's whole future; callgrind of an uncached `/v1/solve`: 22 000 of 315 000
+    /// instructions per request, gone with this box).
+    pub fn solve(
+        &self,
+        p: Problem,
+    ) -> futures::future::BoxFuture<'_, Result<(Arc<ColdSolve>, CacheStatus), WireError>> {
+        Box::pin(self.solve_unboxed(p))
+    }
+
+    async fn solve_unboxed(&self, p: Problem) -> Result<(Arc<ColdSolve>, CacheStatus), WireError> {
         let key = cache_key(&p);
         if is_short(&p) {
             if let Some(hit) = self.cache.get(&key).await {
