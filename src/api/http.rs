@@ -196,7 +196,17 @@ fn json_body(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result
 /// The JSON text of an answer ([`json_out`]: serde_json's bytes, written faster), in a buffer
 /// of `capacity` bytes to start with.
 fn encode<T: serde::Serialize + ?Sized>(value: &T, capacity: usize) -> Result<Vec<u8>, WireError> {
-    json_out::to_vec(value, capacity)
+    let mut out = Vec::with_capacity(capacity);
+    encode_into(&mut out, value)?;
+    Ok(out)
+}
+
+/// [`encode`] appended to `out`.
+fn encode_into<T: serde::Serialize + ?Sized>(
+    out: &mut Vec<u8>,
+    value: &T,
+) -> Result<(), WireError> {
+    json_out::extend(out, value)
         .map_err(|e| WireError::new(ErrorKind::Internal, format!("cannot encode: {e}")))
 }
 
@@ -336,21 +346,19 @@ async fn discard_body(body: Body, max_bytes: usize, max_time: std::time::Duratio
 /// then the `{ "error" }` line), never an empty line.
 fn ndjson_lines<T: serde::Serialize>(
     items: impl IntoIterator<Item = T>,
-) -> Result<String, WireError> {
+) -> Result<Vec<u8>, WireError> {
     let mut s = Vec::new();
     for item in items {
-        json_out::extend(&mut s, &item)
-            .map_err(|e| WireError::new(ErrorKind::Internal, format!("cannot encode: {e}")))?;
+        encode_into(&mut s, &item)?;
         s.push(b'\n');
     }
-    // JSON text is UTF-8 (serde_json's strings, ASCII names and numbers).
-    String::from_utf8(s).map_err(|e| WireError::new(ErrorKind::Internal, e.to_string()))
+    Ok(s)
 }
 
 /// An NDJSON response of `chunks` of lines, in order; a failure after the start is a last line
 /// `{ "error": … }` in the api.md error shape.
 fn ndjson_response(
-    chunks: impl futures::Stream<Item = Result<String, WireError>> + Send + 'static,
+    chunks: impl futures::Stream<Item = Result<Vec<u8>, WireError>> + Send + 'static,
 ) -> Response {
     let body = chunks.scan(false, |failed, r| {
         if *failed {
@@ -358,7 +366,7 @@ fn ndjson_response(
         }
         let text = r.unwrap_or_else(|e| {
             *failed = true;
-            format!("{}\n", json!({ "error": e.body() }))
+            format!("{}\n", json!({ "error": e.body() })).into_bytes()
         });
         futures::future::ready(Some(Ok::<_, std::convert::Infallible>(Bytes::from(text))))
     });

@@ -302,6 +302,7 @@ impl Service {
         Box::pin(self.solve_unboxed(p))
     }
 
+    /// The body of [`Service::solve`].
     async fn solve_unboxed(&self, p: Problem) -> Result<(Arc<ColdSolve>, CacheStatus), WireError> {
         let key = cache_key(&p);
         if is_short(&p) {
