@@ -509,6 +509,10 @@ fn to_json<T: serde::Serialize>(v: &T) -> Result<String, WireError> {
 /// `slopesteer serve`: a multi-threaded runtime, logging (and the OTLP export, which lives on
 /// the runtime), the server until SIGTERM/SIGINT.
 fn serve(config: crate::config::ServeConfig) -> i32 {
+    if !config.transparent_huge_pages {
+        // Before the runtime and the caches allocate (see the flag's documentation).
+        crate::service::memory::disable_transparent_huge_pages();
+    }
     let rt = match tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()

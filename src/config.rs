@@ -79,6 +79,12 @@ pub struct ServeConfig {
     /// one; 0: off.
     #[arg(long, env = "SLOPESTEER_MEMORY_TARGET_MIB")]
     pub memory_target_mib: Option<u64>,
+    /// Let the kernel back this process's heap with transparent huge pages (2 MiB). Off by
+    /// default: mimalloc asks for them on its arenas, and a huge page counts whole in the
+    /// resident set while only part of it is in use (issue 12: RSS peak under the load-test
+    /// batches 175–183 MB with them, 131–133 MB without, at the same rate).
+    #[arg(long, env = "SLOPESTEER_TRANSPARENT_HUGE_PAGES")]
+    pub transparent_huge_pages: bool,
     /// API keys, comma-separated (empty: authentication off). Prefer the file in deployments.
     #[arg(long, env = "SLOPESTEER_API_KEYS", hide_env_values = true)]
     pub api_keys: Option<String>,
@@ -175,6 +181,7 @@ impl ServeConfig {
             drain_grace_ms: 0,
             drain_timeout_ms: 20_000,
             memory_target_mib: None,
+            transparent_huge_pages: false,
             api_keys: None,
             api_keys_file: None,
             public_metrics: false,

@@ -27,4 +27,14 @@ fn loadtest_smoke_passes_and_writes_its_report() {
         assert!(r["shed"].as_u64().unwrap() > 0, "{r}");
     }
     assert_eq!(report["healthy_after"], true);
+    // The server's peak RSS is read (its own server): at least the largest RSS of any row.
+    let peak = report["server_peak_rss_kb"]
+        .as_u64()
+        .expect("peak RSS read");
+    let largest = rows
+        .iter()
+        .filter_map(|r| r["rss_kb_after"].as_u64())
+        .max()
+        .expect("rows have RSS");
+    assert!(peak >= largest, "peak {peak} kB below a row's {largest} kB");
 }

@@ -183,3 +183,23 @@ async fn unread_streams_and_huge_batches_stay_under_a_512_mib_container() {
         hwm_streams / 1024
     );
 }
+
+/// Issue 12 (RSS): `serve` turns transparent huge pages off for its process unless
+/// `--transparent-huge-pages` is given (the kernel's own view, `THP_enabled` of
+/// `/proc/PID/status`).
+#[cfg(target_os = "linux")]
+#[test]
+fn serve_keeps_transparent_huge_pages_off_unless_asked() {
+    let off = ServerProcess::start(&[]);
+    assert_eq!(
+        off.status_kib("THP_enabled:"),
+        0,
+        "huge pages left on by default"
+    );
+    let on = ServerProcess::start(&["--transparent-huge-pages"]);
+    assert_eq!(
+        on.status_kib("THP_enabled:"),
+        1,
+        "the flag did not keep them on"
+    );
+}

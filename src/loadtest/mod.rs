@@ -127,9 +127,18 @@ impl OwnServer {
     }
 
     fn rss_kb(&self) -> Option<u64> {
+        self.status_kb("VmRSS:")
+    }
+
+    /// The server's peak resident set so far (`VmHWM`), kB.
+    fn peak_rss_kb(&self) -> Option<u64> {
+        self.status_kb("VmHWM:")
+    }
+
+    fn status_kb(&self, field: &str) -> Option<u64> {
         let s = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).ok()?;
         s.lines()
-            .find(|l| l.starts_with("VmRSS:"))?
+            .find(|l| l.starts_with(field))?
             .split_whitespace()
             .nth(1)?
             .parse()
@@ -470,6 +479,9 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
             }
         }
         let healthy_after = healthy(&clients).await;
+        // The peak over the scenarios, before wrk and h2load add load of their own.
+        let server_peak_rss_kb = own.as_ref().and_then(|s| s.peak_rss_kb());
+        let whole_suite = cfg.scenarios.is_empty() && !cfg.smoke;
         let solve_us = scenario::solve_time_us(500);
         // The external generators on the same endpoints, same pinning and duration.
         let external = if cfg.smoke {
@@ -521,7 +533,20 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
                 .as_ref()
                 .map_or("unpinned".into(), |c| format!("taskset -c {c}")),
             smoke: cfg.smoke,
-            targets: targets(&rows, solve_us, server_cores(cfg), &external),
+            targets: {
+                let mut t = targets(&rows, solve_us, server_cores(cfg), &external);
+                if let (Some(kb), true) = (server_peak_rss_kb, whole_suite) {
+                    // Issue 12: the whole suite, the default 64 MiB cache.
+                    t.push(Target {
+                        what: "server peak RSS over the whole suite (VmHWM), MB (10^6 B)".into(),
+                        value: kb as f64 * 1024.0 / 1e6,
+                        target: "<= 160".into(),
+                        met: kb * 1024 <= 160_000_000,
+                    });
+                }
+                t
+            },
+            server_peak_rss_kb,
             rows,
             external,
             healthy_after,

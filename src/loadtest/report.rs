@@ -168,6 +168,9 @@ pub struct Report {
     pub external: Vec<super::external::External>,
     /// `/healthz` and gRPC health after the run.
     pub healthy_after: bool,
+    /// The server's peak resident set over the scenarios (`VmHWM`, read before wrk and
+    /// h2load run), kB; when the suite started the server.
+    pub server_peak_rss_kb: Option<u64>,
     /// Machine pauses (see [`super::machine_pauses`]).
     pub pauses: Pauses,
 }
@@ -235,6 +238,12 @@ impl Report {
                 t.value,
                 t.target,
                 if t.met { "met" } else { "not met" }
+            ));
+        }
+        if let Some(kb) = self.server_peak_rss_kb {
+            s.push_str(&format!(
+                "\nServer peak RSS over the scenarios (VmHWM): {:.1} MB (10^6 B).\n",
+                kb as f64 * 1024.0 / 1e6
             ));
         }
         s.push_str(&format!(

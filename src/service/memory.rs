@@ -11,6 +11,36 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
+/// Turns transparent huge pages off for this whole process (`prctl(PR_SET_THP_DISABLE)`; it
+/// applies to every later page fault, of mappings made before as well). mimalloc `madvise`s
+/// its arenas for huge pages, and a 2 MiB page is resident as a whole once one byte of it is
+/// touched: under cache churn and batches that kept 40–60 MB more resident (issue 12).
+/// Returns whether the kernel took it (Linux only; elsewhere nothing is done).
+pub fn disable_transparent_huge_pages() -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: PR_SET_THP_DISABLE takes integer arguments only and touches no memory of ours.
+        unsafe { libc::prctl(libc::PR_SET_THP_DISABLE, 1, 0, 0, 0) == 0 }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        false
+    }
+}
+
+/// Whether transparent huge pages are off for this process (`PR_GET_THP_DISABLE`).
+pub fn transparent_huge_pages_disabled() -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: as above; the call only reads the process's flag.
+        unsafe { libc::prctl(libc::PR_GET_THP_DISABLE, 0, 0, 0, 0) == 1 }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        false
+    }
+}
+
 /// Resident set size of this process, bytes (`VmRSS` of `/proc/self/status`).
 pub fn rss_bytes() -> Option<u64> {
     proc_status_kib("VmRSS:").map(|k| k * 1024)
@@ -103,6 +133,19 @@ impl MemoryGuard {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn huge_pages_turn_off_for_the_process() {
+        assert!(disable_transparent_huge_pages(), "prctl refused");
+        assert!(transparent_huge_pages_disabled());
+        let status = std::fs::read_to_string("/proc/self/status").unwrap();
+        assert_eq!(
+            parse_status_kib(&status, "THP_enabled:"),
+            Some(0),
+            "{status}"
+        );
+    }
 
     #[test]
     fn status_and_limits_parse() {
