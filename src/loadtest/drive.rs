@@ -177,13 +177,34 @@ pub async fn open(
     let window = Arc::new(tokio::sync::Semaphore::new(in_flight.max(1)));
     let total = Arc::new(std::sync::Mutex::new(Stats::new()));
     let mut tasks = tokio::task::JoinSet::new();
-    for k in 0..n {
-        let due = started + period.mul_f64(k as f64);
-        // A late request goes at once (tokio's timers fire on a 1 ms tick even for a deadline
-        // already past).
-        if Instant::now() < due {
-            tokio::time::sleep_until(due.into()).await;
-        }
+    // The schedule is kept by a thread of its own that sleeps to each due time
+    // (`nanosleep`, tens of µs late) and hands the request's number over. tokio's timers
+    // fire on a 1 ms tick and round a deadline up to it, so sleeping in the runtime sent
+    // every request up to a ms late and in bursts of a tick's worth (issue 12: the median
+    // lag was about 1 ms, which alone took half of the 2 ms p99 target).
+    // The schedule starts when the thread does, so that its start-up is not a backlog.
+    let (tx, mut due_now) = tokio::sync::mpsc::unbounded_channel::<(u64, Instant)>();
+    let clock = std::thread::Builder::new()
+        .name("loadtest-clock".into())
+        .spawn(move || {
+            let start = Instant::now();
+            for k in 0..n {
+                let due = start + period.mul_f64(k as f64);
+                let now = Instant::now();
+                if now < due {
+                    std::thread::sleep(due - now);
+                }
+                // The receiver is gone only when the dispatcher stopped (window closed).
+                if tx.send((k, due)).is_err() {
+                    break;
+                }
+            }
+        });
+    if let Err(e) = &clock {
+        let mut s = total.lock().unwrap_or_else(|e| e.into_inner());
+        s.record(Outcome::Other(format!("clock thread: {e}")), Duration::ZERO);
+    }
+    while let Some((k, due)) = due_now.recv().await {
         let Ok(permit) = window.clone().acquire_owned().await else {
             break;
         };

@@ -443,6 +443,20 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
                         // At most 256 requests in flight (connections): more than the server
                         // admits (workers + queue), so that overload has something to shed,
                         // and room for the half rate's bursts (Little: 40 000/s × 2 ms = 80).
+                        if t == Transport::Http {
+                            // Open the window's connections first, as wrk2 does: otherwise a
+                            // backlog of a few ms made hyper open a hundred connections at
+                            // once in the measured run, and the storm of connects fed the
+                            // backlog (connections went from 22 to 262 within the half-rate
+                            // run; its lag p99 was 13–38 ms in three of five runs).
+                            drive::closed(
+                                256,
+                                Duration::from_secs(2),
+                                512,
+                                clients.call(Scenario::Ceiling, t),
+                            )
+                            .await;
+                        }
                         let st = drive::open(rate, duration, cfg.max_requests, 256, call).await;
                         (st, None, Some(rate))
                     }

@@ -80,6 +80,36 @@ impl Scenario {
 pub const SWEEP_POINTS: usize = 72;
 /// Cells of a batch request.
 pub const BATCH_CELLS: usize = 500;
+
+/// What the generator reads of a batch answer: the whole body is parsed (it must be JSON),
+/// its cells counted without building a tree of them (issue 12: the generator shares the
+/// cores with the server, and a `Value` of 500 cells cost it more than the server's parse).
+#[derive(serde::Deserialize)]
+struct BatchCells {
+    cells: Vec<serde::de::IgnoredAny>,
+}
+
+/// The JSON body of a batch of `(slope, heading)` cells, written straight into its bytes, its
+/// numbers as serde_json writes them (`zmij`; the cells' numbers are finite).
+fn batch_body(cells: &[(f64, f64)]) -> Vec<u8> {
+    let mut s = String::with_capacity(160 + cells.len() * 72);
+    let mut number = zmij::Buffer::new();
+    s.push_str(
+        r#"{"vehicle":{"preset":"bv206_class"},"terrain":{"soil":{"preset":"dry_sand"}},"model":{"preset":"paper"},"cells":["#,
+    );
+    for (i, (slope, heading)) in cells.iter().enumerate() {
+        if i > 0 {
+            s.push(',');
+        }
+        s.push_str(r#"{"slope_deg":"#);
+        s.push_str(number.format_finite(*slope));
+        s.push_str(r#","heading_deg":"#);
+        s.push_str(number.format_finite(*heading));
+        s.push_str(r#","articulation_deg":19}"#);
+    }
+    s.push_str("]}");
+    s.into_bytes()
+}
 /// Requests in the hot (cached) set.
 pub const HOT: usize = 16;
 
@@ -490,18 +520,8 @@ impl Clients {
             .collect();
         match t {
             Transport::Http => {
-                let v = json!({
-                    "vehicle": { "preset": "bv206_class" },
-                    "terrain": { "soil": { "preset": "dry_sand" } },
-                    "model": { "preset": "paper" },
-                    "cells": cells.iter().map(|(s, h)| json!({ "slope_deg": s, "heading_deg": h, "articulation_deg": 19 })).collect::<Vec<_>>(),
-                });
                 let r = match self
-                    .post(
-                        "/v1/traversability",
-                        serde_json::to_vec(&v).unwrap_or_default(),
-                        None,
-                    )
+                    .post("/v1/traversability", batch_body(&cells), None)
                     .await
                 {
                     Ok(r) => r,
@@ -510,10 +530,12 @@ impl Clients {
                 if r.status() != 200 {
                     return http_status(&r);
                 }
-                match r.json::<Value>().await {
-                    Ok(v) if v["cells"].as_array().map(Vec::len) == Some(BATCH_CELLS) => {
-                        Outcome::Ok
-                    }
+                let bytes = match r.bytes().await {
+                    Ok(b) => b,
+                    Err(e) => return Outcome::Other(format!("batch body: {e}")),
+                };
+                match serde_json::from_slice::<BatchCells>(&bytes) {
+                    Ok(v) if v.cells.len() == BATCH_CELLS => Outcome::Ok,
                     Ok(_) => Outcome::Other("batch answer without every cell".into()),
                     Err(e) => Outcome::Other(format!("batch body: {e}")),
                 }
@@ -627,5 +649,34 @@ mod tests {
             let text: Value = serde_json::from_slice(&solve_body(s, h, 20.0)).unwrap();
             assert_eq!(text, solve_json(s, h, 20.0), "{u}");
         }
+    }
+
+    /// The batch body written by hand is the JSON tree the generator used to build, and the
+    /// answer reader counts cells (and refuses what is not JSON).
+    #[test]
+    fn batch_body_is_the_batch_json() {
+        let cells: Vec<(f64, f64)> = [0, 1, 1799, 1800, 6_479_999, 987_654_321]
+            .into_iter()
+            .map(unique)
+            .chain([(0.1 + 0.2, 1e-7), (59.999_999_999_9, 359.9)])
+            .collect();
+        let text: Value = serde_json::from_slice(&batch_body(&cells)).unwrap();
+        let tree = json!({
+            "vehicle": { "preset": "bv206_class" },
+            "terrain": { "soil": { "preset": "dry_sand" } },
+            "model": { "preset": "paper" },
+            "cells": cells.iter().map(|(s, h)| json!({ "slope_deg": s, "heading_deg": h, "articulation_deg": 19 })).collect::<Vec<_>>(),
+        });
+        assert_eq!(text, tree);
+        let answer = br#"{"cells":[{"status":"ok","x":[1,2]},{"status":"slide"}],"other":{"a":1}}"#;
+        assert_eq!(
+            serde_json::from_slice::<BatchCells>(answer)
+                .unwrap()
+                .cells
+                .len(),
+            2
+        );
+        assert!(serde_json::from_slice::<BatchCells>(br#"{"cells":[{"status":"ok"},]}"#).is_err());
+        assert!(serde_json::from_slice::<BatchCells>(br#"{"verdicts":[]}"#).is_err());
     }
 }
