@@ -135,14 +135,10 @@ impl OwnServer {
         self.status_kb("VmHWM:")
     }
 
+    /// A `kB` field of the server's `/proc/PID/status`.
     fn status_kb(&self, field: &str) -> Option<u64> {
         let s = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).ok()?;
-        s.lines()
-            .find(|l| l.starts_with(field))?
-            .split_whitespace()
-            .nth(1)?
-            .parse()
-            .ok()
+        crate::service::memory::parse_status_kib(&s, field)
     }
 
     /// SIGTERM, then up to 30 s for the drain, then SIGKILL.

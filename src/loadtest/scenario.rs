@@ -80,6 +80,8 @@ impl Scenario {
 pub const SWEEP_POINTS: usize = 72;
 /// Cells of a batch request.
 pub const BATCH_CELLS: usize = 500;
+/// Requests in the hot (cached) set.
+pub const HOT: usize = 16;
 
 /// What the generator reads of a batch answer: the whole body is parsed (it must be JSON),
 /// its cells counted without building a tree of them (issue 12: the generator shares the
@@ -110,8 +112,6 @@ fn batch_body(cells: &[(f64, f64)]) -> Vec<u8> {
     s.push_str("]}");
     s.into_bytes()
 }
-/// Requests in the hot (cached) set.
-pub const HOT: usize = 16;
 
 /// The generator's HTTP/1.1 client for small requests: hyper's own pooled client, without
 /// reqwest's per-request URL parsing, header building and policy layers (issue 12: reqwest

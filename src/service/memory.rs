@@ -56,7 +56,8 @@ fn proc_status_kib(field: &str) -> Option<u64> {
     parse_status_kib(&text, field)
 }
 
-fn parse_status_kib(text: &str, field: &str) -> Option<u64> {
+/// A `kB` field of a `/proc/PID/status` text (`VmRSS:`, `VmHWM:`), KiB.
+pub(crate) fn parse_status_kib(text: &str, field: &str) -> Option<u64> {
     let line = text.lines().find(|l| l.starts_with(field))?;
     line[field.len()..]
         .trim()
