@@ -66,6 +66,23 @@ pub struct EquilibriumSystem {
     /// unknowns (drift, belt speeds) leave the loads as they were, and the state (pressures,
     /// sinkage, the bulldozing wedge's minimum) is the dearest part of an evaluation.
     state_memo: [std::cell::Cell<Option<StateMemo>>; 2],
+    /// The last evaluation with the bits of the iterate it was taken at: a solve ends by
+    /// evaluating its converged point, which Newton's line search has just evaluated (one
+    /// whole quadrature of four tracks saved per Janosi–Hanamoto solve). A clone starts
+    /// without it: clones are made to change settings (the coarse quadrature, the chord's
+    /// Jacobian), and a clone's evaluations must be its own.
+    eval_memo: EvalMemo,
+}
+
+/// The one-entry memo of [`EquilibriumSystem::evaluate`]: the iterate's bits and its
+/// evaluation. Cloning gives an empty memo.
+#[derive(Debug, Default)]
+struct EvalMemo(std::cell::Cell<Option<([u64; MAX_DIM], Eval)>>);
+
+impl Clone for EvalMemo {
+    fn clone(&self) -> Self {
+        EvalMemo::default()
+    }
 }
 
 /// A unit's load state with the bits of the loads (`f`, joint force) it was computed from.
@@ -244,6 +261,7 @@ impl EquilibriumSystem {
             fixed: [None, None],
             approximate_jacobian: false,
             state_memo: Default::default(),
+            eval_memo: Default::default(),
         };
         // Loads are fixed when nothing in them depends on the unknowns.
         let op = &problem.operating_point;
@@ -523,6 +541,19 @@ impl EquilibriumSystem {
 
     /// Evaluates every force and the scaled residuals at `u` (spec §5.2, Appendix A).
     pub fn evaluate(&self, u: &Vector) -> Result<Eval, EvalFailure> {
+        let key = u.map(f64::to_bits);
+        if let Some((seen, ev)) = self.eval_memo.0.get()
+            && seen == key
+        {
+            return Ok(ev);
+        }
+        let ev = self.evaluate_afresh(u)?;
+        self.eval_memo.0.set(Some((key, ev)));
+        Ok(ev)
+    }
+
+    /// [`EquilibriumSystem::evaluate`] without the memo.
+    fn evaluate_afresh(&self, u: &Vector) -> Result<Eval, EvalFailure> {
         let mut cfg = self.decode(u)?;
         let li = self.load_inputs(&cfg);
         let (omega, eps, psi, a_g) = (li.omega, li.eps, li.psi, li.a_g);
@@ -953,5 +984,38 @@ mod tests {
             }
         }
         assert_eq!(differenced, 16);
+    }
+
+    /// The evaluation memo answers the same iterate with the same evaluation, and a clone with
+    /// another quadrature evaluates afresh (it must not see its original's memo).
+    #[test]
+    fn evaluation_memo_stays_with_its_system() {
+        let mut p = presets::reference_problem(12.0, 75.0, 22.0);
+        p.model.shear_law = ShearLaw::Fjh;
+        p.operating_point.steer = Steer::Curvature(1.0 / 30.0);
+        let s = EquilibriumSystem::new(&p);
+        let u = s.initial_guess();
+        let first = s.evaluate(&u).unwrap().residual;
+        assert_eq!(s.evaluate(&u).unwrap().residual, first);
+        let mut coarse = s.clone();
+        let mut fresh = EquilibriumSystem::new(&p);
+        let res = crate::model::physics::friction::quadrature::Resolution {
+            y_points: 16,
+            x_points: 2,
+        };
+        for sys in [&mut coarse, &mut fresh] {
+            for unit in &mut sys.units {
+                unit.quadrature = Some(res);
+            }
+        }
+        let c = coarse.evaluate(&u).unwrap().residual;
+        assert_eq!(c, fresh.evaluate(&u).unwrap().residual);
+        assert_ne!(c, first, "the coarse quadrature gives other residuals");
+        // And the original still answers with its own.
+        let mut v = u;
+        v[0] *= 1.01;
+        let other = s.evaluate(&v).unwrap().residual;
+        assert_ne!(other, first);
+        assert_eq!(s.evaluate(&u).unwrap().residual, first);
     }
 }
