@@ -180,16 +180,28 @@ impl UnitModel {
     /// Ground forces on both tracks (inner, outer) in the slip states `slip` (spec §4.4–4.6,
     /// terrain.md §1 for straight travel).
     pub fn forces(&self, st: &UnitState, slip: [Slip; 2]) -> [TrackForces; 2] {
+        self.forces_given(st, slip, None)
+    }
+
+    /// [`UnitModel::forces`] with the tracks' friction resultants already known when given
+    /// (the solver's fused evaluation has them from the closed form's gradient, bit for bit).
+    pub fn forces_given(
+        &self,
+        st: &UnitState,
+        slip: [Slip; 2],
+        friction: Option<[Friction; 2]>,
+    ) -> [TrackForces; 2] {
         let mut out = [TrackForces::default(); 2];
         for i in 0..2 {
             let slip = &slip[i];
             let patch = &st.patch[i];
-            let fr = match (self.law, self.quadrature, slip.centre()) {
-                (Law::Coulomb { mu }, None, Some((xi, d))) => {
+            let fr = match (friction, self.law, self.quadrature, slip.centre()) {
+                (Some(given), ..) => given[i],
+                (None, Law::Coulomb { mu }, None, Some((xi, d))) => {
                     friction::closed_form::coulomb(patch, mu, xi, d)
                 }
-                (law, None, None) => friction::uniform::straight(patch, &law, slip),
-                (law, res, _) => friction::quadrature::integrate(
+                (None, law, None, None) => friction::uniform::straight(patch, &law, slip),
+                (None, law, res, _) => friction::quadrature::integrate(
                     patch,
                     &law,
                     slip,

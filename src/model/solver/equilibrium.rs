@@ -2,7 +2,7 @@
 //! whole-vehicle balance post-check (§5.5(5)). Canonical left turn.
 
 use crate::model::inputs::{AzimuthMode, Closure, GRAVITY, Problem, Steer, Turn};
-use crate::model::physics::friction::Slip;
+use crate::model::physics::friction::{Friction, Law, Slip};
 use crate::model::physics::kinematics::{self, cg_acceleration_of, rear_velocity, rot};
 use crate::model::physics::loads::LoadFailure;
 use crate::model::physics::track::{self, TrackForces, UnitModel, UnitState};
@@ -552,8 +552,60 @@ impl EquilibriumSystem {
         Ok(ev)
     }
 
+    /// [`EquilibriumSystem::evaluate`] and, where the closed-form Coulomb Jacobian applies
+    /// ([`EquilibriumSystem::fused_jacobian`]), that Jacobian at `u` into `jac[..dim, ..dim]` in
+    /// the same pass (returns `true`): the closed form's gradient carries the friction values
+    /// (bit for bit those of the plain evaluation), so a Newton step's trial point, once
+    /// accepted, has its Jacobian for little more than its residuals (issue 12: the evaluation
+    /// and the Jacobian were each about 45 % of an uncached solve, computing the same corner
+    /// functions twice). With `false`, `jac` is not to be read.
+    pub fn evaluate_with_jacobian(
+        &self,
+        u: &Vector,
+        jac: &mut Matrix,
+    ) -> Result<(Eval, bool), EvalFailure> {
+        if !self.fused_jacobian() {
+            return Ok((self.evaluate(u)?, false));
+        }
+        let key = u.map(f64::to_bits);
+        if let Some((seen, ev)) = self.eval_memo.0.get()
+            && seen == key
+        {
+            return Ok((ev, self.jacobian_into(u, jac)));
+        }
+        let mut friction = [Friction::default(); 4];
+        if !self.track_jacobian(u, jac, &mut friction) {
+            return Ok((self.evaluate(u)?, false));
+        }
+        let ev = self.evaluate_afresh_given(u, Some(&friction))?;
+        self.eval_memo.0.set(Some((key, ev)));
+        self.add_joint_turning(&ev, jac);
+        Ok((ev, true))
+    }
+
+    /// Whether [`EquilibriumSystem::evaluate_with_jacobian`] fuses: the closed-form Jacobian
+    /// applies and it is exact (Coulomb in closed form on both units, so the gradient's values
+    /// are the evaluation's forces).
+    pub fn fused_jacobian(&self) -> bool {
+        self.analytic_jacobian()
+            && self
+                .units
+                .iter()
+                .all(|u| matches!(u.law, Law::Coulomb { .. }) && u.quadrature.is_none())
+    }
+
     /// [`EquilibriumSystem::evaluate`] without the memo.
     fn evaluate_afresh(&self, u: &Vector) -> Result<Eval, EvalFailure> {
+        self.evaluate_afresh_given(u, None)
+    }
+
+    /// [`EquilibriumSystem::evaluate_afresh`] with the four tracks' friction resultants given
+    /// (from the closed form's gradient) instead of computed.
+    fn evaluate_afresh_given(
+        &self,
+        u: &Vector,
+        friction: Option<&[Friction; 4]>,
+    ) -> Result<Eval, EvalFailure> {
         let mut cfg = self.decode(u)?;
         let li = self.load_inputs(&cfg);
         let (omega, eps, psi, a_g) = (li.omega, li.eps, li.psi, li.a_g);
@@ -563,7 +615,8 @@ impl EquilibriumSystem {
         for k in 0..2 {
             let um = &self.units[k];
             let st = self.unit_state(k, &li)?;
-            let tf = um.forces(&st, [cfg.slip(2 * k), cfg.slip(2 * k + 1)]);
+            let given = friction.map(|f| [f[2 * k], f[2 * k + 1]]);
+            let tf = um.forces_given(&st, [cfg.slip(2 * k), cfg.slip(2 * k + 1)], given);
             let e = um.external(&st, &tf, eps);
             external[k] = e;
             tracks[2 * k] = tf[0];
@@ -668,6 +721,25 @@ impl EquilibriumSystem {
     /// and the closure's `λ` (mode A) or `ν = κ λ` (curvature mode) map; in curvature mode also
     /// the articulation's own term, the rear unit's joint load `−R(β) J` turning with `β`.
     fn jacobian_into(&self, u: &Vector, jac: &mut Matrix) -> bool {
+        let mut friction = [Friction::default(); 4];
+        if !self.track_jacobian(u, jac, &mut friction) {
+            return false;
+        }
+        if !matches!(self.mode, Mode::Articulation(_)) {
+            // The joint term needs the front unit's forces at `u`: Newton has just evaluated
+            // `u`, so this is the memo's.
+            let Ok(ev) = self.evaluate(u) else {
+                return false;
+            };
+            self.add_joint_turning(&ev, jac);
+        }
+        true
+    }
+
+    /// The tracks' part of [`EquilibriumSystem::jacobian_into`] (everything but the joint
+    /// load's turn with `β`), with the closed form's friction values at `u` into `friction`
+    /// (the Coulomb-equivalent ones for the Janosi–Hanamoto laws' approximate Jacobian).
+    fn track_jacobian(&self, u: &Vector, jac: &mut Matrix, friction: &mut [Friction; 4]) -> bool {
         if !self.analytic_jacobian() {
             return false;
         }
@@ -677,7 +749,6 @@ impl EquilibriumSystem {
         let n = self.dim;
         let (sb, cb) = cfg.beta.sin_cos();
         let curvature = matches!(self.mode, Mode::Curvature(_));
-        let turning = !matches!(self.mode, Mode::Articulation(_));
         let (Some(Ok(front)), Some(Ok(rear))) = (&self.fixed[0], &self.fixed[1]) else {
             return false;
         };
@@ -723,7 +794,7 @@ impl EquilibriumSystem {
         for k in 0..2 {
             let st = states[k];
             let um = &self.units[k];
-            let Some([xk, yk]) = cfg.centre(k) else {
+            let Some([xk, _]) = cfg.centre(k) else {
                 return false;
             };
             for i in 0..2 {
@@ -736,14 +807,19 @@ impl EquilibriumSystem {
                         tan_phi + c / st.pressure[i].mean(um.width)
                     }
                 };
-                let xi = xk + cfg.belt[idx] / cfg.kappa;
-                let [_, gx, gd] =
+                // The centre as the evaluation's forces take it (`Slip::centre`), so that the
+                // values are theirs bit for bit; `D = Y_k`.
+                let Some((xi, d)) = cfg.slip(idx).centre() else {
+                    return false;
+                };
+                let [value, gx, gd] =
                     crate::model::physics::friction::closed_form::coulomb_with_gradient(
                         &st.patch[i],
                         mu,
                         xi,
-                        yk,
+                        d,
                     );
+                friction[idx] = value;
                 // The wedge moves with the unit centre (X_k, D = Y_k), not with ξ.
                 let [db_d, db_x] = if um.bulldozing {
                     track::bulldozing_mean_gradient(st.bulldoze[i], st.patch[i].y, &cfg.slip(idx))
@@ -797,24 +873,26 @@ impl EquilibriumSystem {
                 jac[(r, j)] = col[r];
             }
         }
-        if turning {
-            // β = u0 also turns the joint load onto the rear unit, `J_2 = −R(β) J` with
-            // `J = −(front external force)`: ∂J_2/∂β = −R(β + π/2) J, into the rear's three
-            // residuals (assemble's rows with J, M_J eliminated; M_J does not turn).
-            // (One more closed-form evaluation of the front unit: Newton's residual at `u`
-            // does not reach the Jacobian. Loads fixed: no yaw acceleration.)
-            let (um, st) = (&self.units[0], states[0]);
-            let tf = um.forces(st, [cfg.slip(0), cfg.slip(1)]);
-            let e0 = um.external(st, &tf, 0.0);
-            let joint = [-e0[0], -e0[1]];
-            let dj2 = neg(rot(cfg.beta + std::f64::consts::FRAC_PI_2, joint));
-            let (l2, m2) = (self.arms().1, &self.units[1]);
-            let (f, mm) = (m2.mass * GRAVITY, m2.mass * GRAVITY * m2.length);
-            jac[(0, 0)] += dj2[0] / f;
-            jac[(1, 0)] += dj2[1] / f;
-            jac[(2, 0)] -= l2 * dj2[0] / mm;
-        }
         true
+    }
+
+    /// The rest of the closed-form Jacobian on a turn (modes B and curvature), from the
+    /// evaluation `ev` at the same iterate: β = u0 also turns the joint load onto the rear unit,
+    /// `J_2 = −R(β) J` with `J = −(front external force)`: ∂J_2/∂β = −R(β + π/2) J, into the
+    /// rear's three residuals (assemble's rows with J, M_J eliminated; M_J does not turn).
+    /// Nothing in mode A, where β is given.
+    fn add_joint_turning(&self, ev: &Eval, jac: &mut Matrix) {
+        if matches!(self.mode, Mode::Articulation(_)) {
+            return;
+        }
+        let e0 = ev.external[0];
+        let joint = [-e0[0], -e0[1]];
+        let dj2 = neg(rot(ev.cfg.beta + std::f64::consts::FRAC_PI_2, joint));
+        let (l2, m2) = (self.arms().1, &self.units[1]);
+        let (f, mm) = (m2.mass * GRAVITY, m2.mass * GRAVITY * m2.length);
+        jac[(0, 0)] += dj2[0] / f;
+        jac[(1, 0)] += dj2[1] / f;
+        jac[(2, 0)] -= l2 * dj2[0] / mm;
     }
 
     /// Whole-vehicle in-plane balance in front-unit (slope-rotated) axes, where the joint terms
@@ -886,6 +964,16 @@ impl System for EquilibriumSystem {
     }
     fn jacobian(&self, u: &Vector, jac: &mut Matrix) -> bool {
         self.jacobian_into(u, jac)
+    }
+    fn residual_with_jacobian(
+        &self,
+        u: &Vector,
+        r: &mut Vector,
+        jac: &mut Matrix,
+    ) -> Result<bool, EvalFailure> {
+        let (ev, fused) = self.evaluate_with_jacobian(u, jac)?;
+        *r = ev.residual;
+        Ok(fused)
     }
 }
 
@@ -984,6 +1072,86 @@ mod tests {
             }
         }
         assert_eq!(differenced, 16);
+    }
+
+    /// The fused evaluation ([`EquilibriumSystem::evaluate_with_jacobian`]) gives, bit for bit,
+    /// the plain evaluation and the separate closed-form Jacobian of a fresh system, every
+    /// closure in modes A, B and curvature; it fuses exactly where the Coulomb closed form
+    /// applies (not with the exact azimuth's turning rear loads, nor with a Janosi–Hanamoto law).
+    #[test]
+    fn fused_evaluation_is_the_plain_one_bit_for_bit() {
+        let closures = [
+            Closure::Lock,
+            Closure::Diff,
+            Closure::Slip,
+            Closure::Prescribed([1.05, 0.98, 1.02]),
+        ];
+        let mut cases = Vec::new();
+        for closure in closures {
+            cases.push(problem(closure));
+            for (k, turn) in [(1.0 / 9.0, Turn::Left), (1.0 / 400.0, Turn::Right)] {
+                for azimuth in [AzimuthMode::Paper, AzimuthMode::Exact] {
+                    let mut p = problem(closure);
+                    p.operating_point.steer = Steer::Curvature(k);
+                    p.operating_point.turn = turn;
+                    p.model.azimuth_mode = azimuth;
+                    cases.push(p);
+                    p.operating_point.steer = Steer::Radius(1.0 / k);
+                    cases.push(p);
+                }
+            }
+        }
+        let mut fjh = problem(Closure::Lock);
+        fjh.model.shear_law = ShearLaw::Fjh;
+        cases.push(fjh);
+        let mut fused_cases = 0;
+        for p in cases {
+            let fused_sys = EquilibriumSystem::new(&p);
+            let mut u = fused_sys.initial_guess();
+            u[0] *= 1.08;
+            let mut jac = Matrix::identity();
+            let (ev, fused) = fused_sys.evaluate_with_jacobian(&u, &mut jac).unwrap();
+            let plain_sys = EquilibriumSystem::new(&p);
+            let plain = plain_sys.evaluate(&u).unwrap();
+            let what = format!("{:?} {:?}", p.model.closure, p.operating_point.steer);
+            assert_eq!(
+                ev.residual.map(f64::to_bits),
+                plain.residual.map(f64::to_bits),
+                "{what}"
+            );
+            for (a, b) in ev.tracks.iter().zip(&plain.tracks) {
+                let f = |t: &TrackForces| {
+                    [t.friction.fx, t.friction.fy, t.friction.m_o, t.fbx, t.mb].map(f64::to_bits)
+                };
+                assert_eq!(f(a), f(b), "{what}");
+            }
+            let exact_rear = p.model.azimuth_mode == AzimuthMode::Exact
+                && !matches!(p.operating_point.steer, Steer::Articulation(_));
+            let coulomb = p.model.shear_law == ShearLaw::Coulomb;
+            assert_eq!(fused, !exact_rear && coulomb, "{what}");
+            if !fused {
+                continue;
+            }
+            fused_cases += 1;
+            let mut separate = Matrix::identity();
+            assert!(plain_sys.jacobian(&u, &mut separate), "{what}");
+            for i in 0..fused_sys.dim {
+                for j in 0..fused_sys.dim {
+                    assert_eq!(
+                        jac[(i, j)].to_bits(),
+                        separate[(i, j)].to_bits(),
+                        "{what} [{i},{j}]"
+                    );
+                }
+            }
+            // The memo's path (the iterate evaluated already) gives the same again.
+            let mut again = Matrix::identity();
+            let (ev2, fused2) = fused_sys.evaluate_with_jacobian(&u, &mut again).unwrap();
+            assert!(fused2);
+            assert_eq!(ev2.residual, ev.residual);
+            assert_eq!(again, jac, "{what}");
+        }
+        assert_eq!(fused_cases, 20);
     }
 
     /// The evaluation memo answers the same iterate with the same evaluation, and a clone with

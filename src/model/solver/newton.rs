@@ -26,6 +26,19 @@ pub trait System {
     fn jacobian(&self, _u: &Vector, _jac: &mut Matrix) -> bool {
         false
     }
+    /// Residuals at `u` as [`System::residual`], and, where the system gets its closed-form
+    /// Jacobian at `u` for little more in the same pass, that Jacobian into `jac[..dim, ..dim]`
+    /// (returns `true`; the Jacobian must be the one [`System::jacobian`] gives at `u`). With
+    /// `false` (the default) Newton does not read `jac` and asks [`System::jacobian`] when it
+    /// needs one.
+    fn residual_with_jacobian(
+        &self,
+        u: &Vector,
+        r: &mut Vector,
+        _jac: &mut Matrix,
+    ) -> Result<bool, Self::Failure> {
+        self.residual(u, r).map(|()| false)
+    }
     /// Whether [`System::jacobian`] is exact (taken afresh at every iterate) or an
     /// approximation that Newton may keep and update like a finite-difference one.
     fn jacobian_is_exact(&self) -> bool {
@@ -147,16 +160,30 @@ fn solve_inner<S: System>(
         termination: t,
         last_failure: lf,
     };
-    if let Err(f) = sys.residual(&u, &mut r) {
-        return report(
-            u,
-            [f64::INFINITY; MAX_DIM],
-            0,
-            1,
-            Termination::InvalidStart,
-            Some(f),
-        );
-    }
+    // An exact Jacobian is taken afresh at every iterate, so Newton asks the system for it
+    // with the residuals (one pass where the system fuses the two) whenever the next
+    // iteration will take one: always, unless the matrix in hand may still be kept (a seed,
+    // or an approximation, with `reuse_jacobian`).
+    let exact = sys.jacobian_is_exact();
+    let mut next_jac = Matrix::identity();
+    let start = if exact && !(seeded && cfg.reuse_jacobian) {
+        sys.residual_with_jacobian(&u, &mut r, &mut next_jac)
+    } else {
+        sys.residual(&u, &mut r).map(|()| false)
+    };
+    let mut next_ready = match start {
+        Ok(ready) => ready,
+        Err(f) => {
+            return report(
+                u,
+                [f64::INFINITY; MAX_DIM],
+                0,
+                1,
+                Termination::InvalidStart,
+                Some(f),
+            );
+        }
+    };
     if r[..n].iter().any(|x| !x.is_finite()) {
         return report(u, r, 0, 1, Termination::InvalidStart, None);
     }
@@ -168,7 +195,14 @@ fn solve_inner<S: System>(
         // Closed-form Jacobian when the system has one; else central differences, one-sided
         // where a neighbour cannot be evaluated (or the previous one, when it still contracts).
         let reuse = keepable && cfg.reuse_jacobian && !fresh_needed;
-        let analytic = !reuse && sys.jacobian(&u, jac);
+        let analytic = !reuse
+            && if next_ready {
+                *jac = next_jac;
+                true
+            } else {
+                sys.jacobian(&u, jac)
+            };
+        next_ready = false;
         keepable = reuse || !analytic || !sys.jacobian_is_exact();
         fresh_needed = true;
         for j in (0..n).filter(|_| !analytic && !reuse) {
@@ -182,7 +216,7 @@ fn solve_inner<S: System>(
         for i in 0..n {
             rhs[i] = -r[i];
         }
-        let delta = match jac.lu().solve(&rhs) {
+        let delta = match solve_leading_block(jac, &rhs, n) {
             Some(d) if d.iter().all(|x| x.is_finite()) => d,
             _ => {
                 return report(
@@ -206,6 +240,8 @@ fn solve_inner<S: System>(
         let r0 = norm2(&r, n);
         let mut t = 1.0;
         let mut accepted = false;
+        // Whether the next iteration takes a fresh Jacobian whatever this step does.
+        let fuse = exact && !(keepable && cfg.reuse_jacobian);
         while t >= cfg.min_step {
             let mut trial = u;
             for j in 0..n {
@@ -213,8 +249,13 @@ fn solve_inner<S: System>(
             }
             let mut rt = [0.0; MAX_DIM];
             evaluations += 1;
-            match sys.residual(&trial, &mut rt) {
-                Ok(()) if rt[..n].iter().all(|x| x.is_finite()) => {
+            let eval = if fuse {
+                sys.residual_with_jacobian(&trial, &mut rt, &mut next_jac)
+            } else {
+                sys.residual(&trial, &mut rt).map(|()| false)
+            };
+            match eval {
+                Ok(ready) if rt[..n].iter().all(|x| x.is_finite()) => {
                     let rn = norm2(&rt, n);
                     if rn <= (1.0 - 1e-4 * t) * r0 {
                         // A full step that halved the residual: the Jacobian, updated with
@@ -225,11 +266,12 @@ fn solve_inner<S: System>(
                         }
                         u = trial;
                         r = rt;
+                        next_ready = ready;
                         accepted = true;
                         break;
                     }
                 }
-                Ok(()) => {}
+                Ok(_) => {}
                 Err(f) => last_failure = Some(f),
             }
             t *= 0.5;
@@ -262,6 +304,43 @@ fn solve_inner<S: System>(
         Termination::MaxIterations,
         last_failure,
     )
+}
+
+/// Solves `jac δ = rhs` on the leading `n × n` block by nalgebra's LU with partial pivoting,
+/// at that block's own fixed size (one instance per dimension). The padded `MAX_DIM` matrix
+/// gives the same `δ` (its identity rows and columns past `n` take no pivot and no
+/// elimination), but its LU did the whole 9 × 9 work: 2 600 instructions a step for the
+/// 3 unknowns of a LOCK solve, about a tenth of the solve (issue 12). `None` when the block
+/// is singular or `n` is out of range.
+fn solve_leading_block(
+    jac: &Matrix,
+    rhs: &SVector<f64, MAX_DIM>,
+    n: usize,
+) -> Option<SVector<f64, MAX_DIM>> {
+    // One arm per size: nalgebra's LU bounds (`DimMin`, `ToTypenum`) hold for each literal
+    // size but cannot be written for a generic `const N`.
+    macro_rules! at {
+        ($n:literal) => {{
+            let a: SMatrix<f64, $n, $n> = jac.fixed_view::<$n, $n>(0, 0).into_owned();
+            let b: SVector<f64, $n> = rhs.fixed_rows::<$n>(0).into_owned();
+            let x = a.lu().solve(&b)?;
+            let mut out = SVector::<f64, MAX_DIM>::zeros();
+            out.fixed_rows_mut::<$n>(0).copy_from(&x);
+            Some(out)
+        }};
+    }
+    match n {
+        1 => at!(1),
+        2 => at!(2),
+        3 => at!(3),
+        4 => at!(4),
+        5 => at!(5),
+        6 => at!(6),
+        7 => at!(7),
+        8 => at!(8),
+        9 => at!(9),
+        _ => None,
+    }
 }
 
 /// A chord system (spec §5.5 [D]): the residuals of `fine`, and as its Jacobian the central
@@ -430,6 +509,136 @@ mod tests {
         let rep = solve(&Rosen, &u0, &NewtonConfig::default());
         assert_eq!(rep.termination, Termination::Converged);
         assert!((rep.u[0] - 1.0).abs() < 1e-9 && (rep.u[1] - 1.0).abs() < 1e-9);
+    }
+
+    /// Rosenbrock's system with its exact Jacobian, fused with the residuals or not, counting
+    /// the separate Jacobian calls.
+    struct RosenExact {
+        fused: bool,
+        jacobian_calls: std::cell::Cell<usize>,
+    }
+    impl RosenExact {
+        fn jac_at(u: &Vector, jac: &mut Matrix) {
+            jac[(0, 0)] = -20.0 * u[0];
+            jac[(0, 1)] = 10.0;
+            jac[(1, 0)] = -1.0;
+            jac[(1, 1)] = 0.0;
+        }
+    }
+    impl System for RosenExact {
+        type Failure = ();
+        fn dim(&self) -> usize {
+            2
+        }
+        fn scale(&self, _: usize) -> f64 {
+            1.0
+        }
+        fn residual(&self, u: &Vector, r: &mut Vector) -> Result<(), ()> {
+            Rosen.residual(u, r)
+        }
+        fn jacobian(&self, u: &Vector, jac: &mut Matrix) -> bool {
+            self.jacobian_calls.set(self.jacobian_calls.get() + 1);
+            Self::jac_at(u, jac);
+            true
+        }
+        fn residual_with_jacobian(
+            &self,
+            u: &Vector,
+            r: &mut Vector,
+            jac: &mut Matrix,
+        ) -> Result<bool, ()> {
+            Rosen.residual(u, r)?;
+            if self.fused {
+                Self::jac_at(u, jac);
+            }
+            Ok(self.fused)
+        }
+    }
+
+    /// A system that gives its Jacobian with the residuals is never asked for it separately,
+    /// and Newton takes exactly the iterates it takes with separate Jacobians.
+    #[test]
+    fn fused_jacobian_is_used_and_changes_no_iterate() {
+        let mut u0 = [0.0; MAX_DIM];
+        u0[0] = -1.2;
+        u0[1] = 1.0;
+        let run = |fused| {
+            let sys = RosenExact {
+                fused,
+                jacobian_calls: std::cell::Cell::new(0),
+            };
+            let rep = solve(&sys, &u0, &NewtonConfig::default());
+            (rep, sys.jacobian_calls.get())
+        };
+        let (plain, plain_calls) = run(false);
+        let (fused, fused_calls) = run(true);
+        assert_eq!(plain.termination, Termination::Converged);
+        assert_eq!(fused_calls, 0, "the fused Jacobian was not used");
+        assert_eq!(plain_calls, plain.iterations + 1);
+        assert_eq!(fused.iterations, plain.iterations);
+        assert_eq!(fused.evaluations, plain.evaluations);
+        assert_eq!(fused.u.map(f64::to_bits), plain.u.map(f64::to_bits));
+        // A seed kept with `reuse_jacobian` is not replaced by a fused one.
+        let sys = RosenExact {
+            fused: true,
+            jacobian_calls: std::cell::Cell::new(0),
+        };
+        let mut seed = Matrix::identity();
+        RosenExact::jac_at(&u0, &mut seed);
+        let cfg = NewtonConfig {
+            reuse_jacobian: true,
+            ..NewtonConfig::default()
+        };
+        let (rep, _) = solve_seeded(&sys, &u0, Some(&seed), &cfg);
+        assert_eq!(rep.termination, Termination::Converged);
+    }
+
+    /// The leading block's solve is the padded matrix's solve: the same `δ` for every
+    /// dimension, with pivoting (a zero leading entry), and `None` for a singular block.
+    #[test]
+    fn leading_block_solve_matches_the_padded_lu() {
+        for n in 1..=MAX_DIM {
+            let mut jac = Matrix::identity();
+            let mut rhs = SVector::<f64, MAX_DIM>::zeros();
+            for i in 0..n {
+                rhs[i] = 1.0 + i as f64 * 0.37;
+                for j in 0..n {
+                    // Diagonally weak, zero at (0, 0): row exchanges are needed.
+                    jac[(i, j)] = if i == 0 && j == 0 {
+                        0.0
+                    } else {
+                        ((i * 7 + j * 3) % 11) as f64 - 4.5 + if i == j { 0.5 } else { 0.0 }
+                    };
+                }
+            }
+            let block = solve_leading_block(&jac, &rhs, n);
+            let padded = jac.lu().solve(&rhs);
+            match (block, padded) {
+                (Some(b), Some(p)) => {
+                    for i in 0..MAX_DIM {
+                        assert!(
+                            (b[i] - p[i]).abs() <= 1e-12 * (1.0 + p[i].abs()),
+                            "{n}: {i}"
+                        );
+                    }
+                    // And it solves the system.
+                    let r = jac * b - rhs;
+                    assert!(r.amax() < 1e-10, "{n}: residual {}", r.amax());
+                }
+                (None, None) => assert_eq!(n, 1, "only the 1 x 1 zero block is singular"),
+                (b, p) => panic!("{n}: {b:?} vs {p:?}"),
+            }
+        }
+        let mut singular = Matrix::identity();
+        for i in 0..3 {
+            for j in 0..3 {
+                singular[(i, j)] = (i + j) as f64;
+            }
+        }
+        let rhs = SVector::<f64, MAX_DIM>::repeat(1.0);
+        assert!(solve_leading_block(&singular, &rhs, 3).is_none());
+        assert!(solve_leading_block(&singular, &rhs, 0).is_none());
+        assert!(solve_leading_block(&singular, &rhs, 10).is_none());
     }
 
     struct NoRoot;

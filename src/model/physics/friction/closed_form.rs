@@ -74,22 +74,24 @@ fn corner_with_gradient(u: f64, w: f64) -> ([f64; 6], [f64; 6], [f64; 6]) {
 /// Coulomb resultants and their derivatives with respect to the IC position `ξ` and `D`:
 /// `(value, ∂/∂ξ, ∂/∂D)`. Used for the solver's analytic Jacobian.
 pub fn coulomb_with_gradient(patch: &Patch, mu: f64, xi: f64, d: f64) -> [Friction; 3] {
-    let us = [patch.x[0] - xi, patch.x[1] - xi];
-    let ws = [patch.y[0] - d, patch.y[1] - d];
-    let mut i = [0.0; 6];
-    let mut di_u = [0.0; 6];
-    let mut di_w = [0.0; 6];
-    for (a, u) in us.iter().enumerate() {
-        for (b, w) in ws.iter().enumerate() {
-            let sign = if a == b { 1.0 } else { -1.0 };
-            let (v, gu, gw) = corner_with_gradient(*u, *w);
-            for k in 0..6 {
-                i[k] += sign * v[k];
-                di_u[k] += sign * gu[k];
-                di_w[k] += sign * gw[k];
-            }
+    let (u1, u2) = (patch.x[0] - xi, patch.x[1] - xi);
+    let (w1, w2) = (patch.y[0] - d, patch.y[1] - d);
+    let c22 = corner_with_gradient(u2, w2);
+    let c12 = corner_with_gradient(u1, w2);
+    let c21 = corner_with_gradient(u2, w1);
+    let c11 = corner_with_gradient(u1, w1);
+    // Summed in [`coulomb`]'s order, so the value is its value bit for bit (a fused
+    // evaluation takes its forces from here).
+    let combine = |c22: [f64; 6], c12: [f64; 6], c21: [f64; 6], c11: [f64; 6]| {
+        let mut s = [0.0; 6];
+        for k in 0..6 {
+            s[k] = c22[k] - c12[k] - c21[k] + c11[k];
         }
-    }
+        s
+    };
+    let i = combine(c22.0, c12.0, c21.0, c11.0);
+    let di_u = combine(c22.1, c12.1, c21.1, c11.1);
+    let di_w = combine(c22.2, c12.2, c21.2, c11.2);
     let big_p = patch.p0 + patch.p1 * d;
     let p1 = patch.p1;
     let fx = mu * (big_p * i[0] + p1 * i[1]);
@@ -216,8 +218,10 @@ mod tests {
         for (patch, xi, d) in patches() {
             let [v, dxi, dd] = coulomb_with_gradient(&patch, 0.5, xi, d);
             let c = coulomb(&patch, 0.5, xi, d);
+            // Bit for bit: the solver's fused evaluation takes its forces from the gradient's
+            // value, and its answers must be those of the plain evaluation.
             for (a, b) in [(v.fx, c.fx), (v.fy, c.fy), (v.m_o, c.m_o), (v.m_ic, c.m_ic)] {
-                assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
+                assert_eq!(a.to_bits(), b.to_bits(), "{a} vs {b} at {xi}, {d}");
             }
             // h large enough that the corner sums' round-off does not swamp the difference.
             let h = 1e-4;
