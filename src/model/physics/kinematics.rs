@@ -3,7 +3,12 @@
 /// 2-D rotation `Rz(β)` applied to `v`: unit-1 components → unit-2 components (spec §2.3).
 #[inline]
 pub fn rot(beta: f64, v: [f64; 2]) -> [f64; 2] {
-    let (s, c) = beta.sin_cos();
+    rot_by(beta.sin_cos(), v)
+}
+
+/// [`rot`] with `(sin β, cos β)` given.
+#[inline]
+pub fn rot_by((s, c): (f64, f64), v: [f64; 2]) -> [f64; 2] {
     [c * v[0] - s * v[1], s * v[0] + c * v[1]]
 }
 
@@ -59,7 +64,18 @@ pub fn point_velocity(r: [f64; 2], omega: f64) -> [f64; 2] {
 /// `κ = 0` both units translate with one velocity, `Rz(β)(û_1, ŵ_1)` (terrain.md §1).
 #[inline]
 pub fn rear_velocity(front: [f64; 2], kappa: f64, beta: f64, l1: f64, l2: f64) -> [f64; 2] {
-    let (s, c) = beta.sin_cos();
+    rear_velocity_by(front, kappa, beta.sin_cos(), l1, l2)
+}
+
+/// [`rear_velocity`] with `(sin β, cos β)` given.
+#[inline]
+pub fn rear_velocity_by(
+    front: [f64; 2],
+    kappa: f64,
+    (s, c): (f64, f64),
+    l1: f64,
+    l2: f64,
+) -> [f64; 2] {
     let lateral = front[0] + kappa * l1;
     [
         kappa * l2 + lateral * c - front[1] * s,

@@ -3,7 +3,9 @@
 
 use crate::model::inputs::{AzimuthMode, Closure, GRAVITY, Problem, Steer, Turn};
 use crate::model::physics::friction::{Friction, Law, Slip};
-use crate::model::physics::kinematics::{self, cg_acceleration_of, rear_velocity, rot};
+use crate::model::physics::kinematics::{
+    self, cg_acceleration_of, rear_velocity, rear_velocity_by, rot, rot_by,
+};
 use crate::model::physics::loads::LoadFailure;
 use crate::model::physics::track::{self, TrackForces, UnitModel, UnitState};
 use crate::model::solver::newton::{MAX_DIM, Matrix, System, Vector};
@@ -72,6 +74,14 @@ pub struct EquilibriumSystem {
     /// without it: clones are made to change settings (the coarse quadrature, the chord's
     /// Jacobian), and a clone's evaluations must be its own.
     eval_memo: EvalMemo,
+    /// `sin β`, `cos β` of the last articulation asked, with its bits: an evaluation rotates
+    /// by the same β in the decoding, the loads, the residuals and every Jacobian column
+    /// (about ten `sin_cos` of one angle; issue 12). A pure function of its key, so a clone
+    /// may keep it.
+    beta_trig: std::cell::Cell<(u64, f64, f64)>,
+    /// In-plane gravity of each unit with the bits of the heading it was taken at: the
+    /// headings change only with β, and not at all in mode A or with the paper's azimuth.
+    gravity_memo: [std::cell::Cell<(u64, [f64; 2])>; 2],
 }
 
 /// The one-entry memo of [`EquilibriumSystem::evaluate`]: the iterate's bits and its
@@ -262,6 +272,10 @@ impl EquilibriumSystem {
             approximate_jacobian: false,
             state_memo: Default::default(),
             eval_memo: Default::default(),
+            beta_trig: std::cell::Cell::new((f64::NAN.to_bits(), f64::NAN, f64::NAN)),
+            gravity_memo: std::array::from_fn(|_| {
+                std::cell::Cell::new((f64::NAN.to_bits(), [f64::NAN; 2]))
+            }),
         };
         // Loads are fixed when nothing in them depends on the unknowns.
         let op = &problem.operating_point;
@@ -303,6 +317,29 @@ impl EquilibriumSystem {
     pub fn gravity(&self, psi: f64) -> [f64; 2] {
         let (s, c) = psi.sin_cos();
         [-self.g_slope * s, -self.g_slope * c]
+    }
+
+    /// [`EquilibriumSystem::gravity`] of unit `k` at `psi`, kept for the next call at the same
+    /// heading (the same bits: the value is the function's).
+    fn unit_gravity(&self, k: usize, psi: f64) -> [f64; 2] {
+        let (key, g) = self.gravity_memo[k].get();
+        if key == psi.to_bits() {
+            return g;
+        }
+        let g = self.gravity(psi);
+        self.gravity_memo[k].set((psi.to_bits(), g));
+        g
+    }
+
+    /// `(sin β, cos β)`, kept for the next call with the same β (the same bits).
+    fn beta_sin_cos(&self, beta: f64) -> (f64, f64) {
+        let (key, s, c) = self.beta_trig.get();
+        if key == beta.to_bits() {
+            return (s, c);
+        }
+        let (s, c) = beta.sin_cos();
+        self.beta_trig.set((beta.to_bits(), s, c));
+        (s, c)
     }
 
     /// Kinematic initial guess (spec §5.5(1)); in curvature mode no drift (`δ_1 = 0`) and the
@@ -429,7 +466,10 @@ impl EquilibriumSystem {
                 (k, u[0], [s, c])
             }
         };
-        let velocity = [front, rear_velocity(front, kappa, beta, l1, l2)];
+        let velocity = [
+            front,
+            rear_velocity_by(front, kappa, self.beta_sin_cos(beta), l1, l2),
+        ];
         // Closure unknowns are λ (modes A, B) or ν (curvature mode); ν = κ λ.
         let per_speed = |x: f64| match self.mode {
             Mode::Curvature(_) => x,
@@ -484,7 +524,10 @@ impl EquilibriumSystem {
         let omega = op.speed * cfg.kappa;
         let eps = op.acceleration * cfg.kappa;
         let psi = self.headings(cfg.beta);
-        let joint_on = [cfg.joint, neg(rot(cfg.beta, cfg.joint))];
+        let joint_on = [
+            cfg.joint,
+            neg(rot_by(self.beta_sin_cos(cfg.beta), cfg.joint)),
+        ];
         let mut a_g = [[0.0; 2]; 2];
         let mut f = [[0.0; 2]; 2];
         let mut joint = [[0.0; 2]; 2];
@@ -498,7 +541,7 @@ impl EquilibriumSystem {
                 op.acceleration,
                 m.centripetal,
             );
-            let g = self.gravity(psi[k]);
+            let g = self.unit_gravity(k, psi[k]);
             f[k] = [g[0] - a_g[k][0], g[1] - a_g[k][1]];
             if m.joint_load_transfer {
                 joint[k] = joint_on[k];
@@ -663,7 +706,7 @@ impl EquilibriumSystem {
         } else {
             (joint, m_j)
         };
-        let j2 = neg(rot(beta, joint));
+        let j2 = neg(rot_by(self.beta_sin_cos(beta), joint));
         let mut residual = [0.0; MAX_DIM];
         let mut n = 0;
         let s = |k: usize| {
@@ -747,7 +790,7 @@ impl EquilibriumSystem {
             return false;
         };
         let n = self.dim;
-        let (sb, cb) = cfg.beta.sin_cos();
+        let (sb, cb) = self.beta_sin_cos(cfg.beta);
         let curvature = matches!(self.mode, Mode::Curvature(_));
         let (Some(Ok(front)), Some(Ok(rear))) = (&self.fixed[0], &self.fixed[1]) else {
             return false;
@@ -1152,6 +1195,21 @@ mod tests {
             assert_eq!(again, jac, "{what}");
         }
         assert_eq!(fused_cases, 20);
+    }
+
+    /// The trigonometry and gravity memos answer each angle with that angle's own values,
+    /// whatever was asked before (per unit for gravity).
+    #[test]
+    fn trig_and_gravity_memos_answer_their_own_key() {
+        let s = EquilibriumSystem::new(&presets::reference_problem(12.0, 75.0, 22.0));
+        let bits = |(a, b): (f64, f64)| (a.to_bits(), b.to_bits());
+        for beta in [0.3, 0.3, -0.1, 0.3, 0.0, -0.0, 1e-300, 0.3] {
+            assert_eq!(bits(s.beta_sin_cos(beta)), bits(beta.sin_cos()), "{beta}");
+        }
+        for (k, psi) in [(0, 1.0), (1, 1.2), (0, 1.0), (1, 1.0), (0, 1.2), (1, 1.2)] {
+            assert_eq!(s.unit_gravity(k, psi), s.gravity(psi), "{k} {psi}");
+        }
+        assert_ne!(s.gravity(1.0), s.gravity(1.2));
     }
 
     /// The evaluation memo answers the same iterate with the same evaluation, and a clone with
