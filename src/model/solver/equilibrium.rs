@@ -1032,11 +1032,11 @@ mod tests {
         p
     }
 
-    /// The closed-form Jacobian equals central differences of the residuals, every closure, in
-    /// mode A, mode B and curvature mode (tight and wide turns, both turn directions, the
-    /// paper's and the exact azimuth).
-    #[test]
-    fn analytic_jacobian_matches_finite_differences() {
+    /// The Jacobian tests' problems: every closure in mode A, and in curvature mode and mode B
+    /// on a tight left and a wide right turn under the paper's and the exact azimuth; each with
+    /// an offset of the drift unknown off the kinematic point (rad in mode A and curvature
+    /// mode, m of `Y_1` in mode B) so that every term is exercised.
+    fn jacobian_cases() -> Vec<(Problem, f64)> {
         let closures = [
             Closure::Lock,
             Closure::Diff,
@@ -1053,12 +1053,20 @@ mod tests {
                     p.operating_point.turn = turn;
                     p.model.azimuth_mode = azimuth;
                     cases.push((p, 0.04));
-                    // Mode B: the drift unknown is Y_1 (m).
                     p.operating_point.steer = Steer::Radius(1.0 / k);
                     cases.push((p, 0.3));
                 }
             }
         }
+        cases
+    }
+
+    /// The closed-form Jacobian equals central differences of the residuals, every closure, in
+    /// mode A, mode B and curvature mode (tight and wide turns, both turn directions, the
+    /// paper's and the exact azimuth).
+    #[test]
+    fn analytic_jacobian_matches_finite_differences() {
+        let cases = jacobian_cases();
         let mut differenced = 0;
         for (p, off) in cases {
             let closure = p.model.closure;
@@ -1123,27 +1131,7 @@ mod tests {
     /// applies (not with the exact azimuth's turning rear loads, nor with a Janosi–Hanamoto law).
     #[test]
     fn fused_evaluation_is_the_plain_one_bit_for_bit() {
-        let closures = [
-            Closure::Lock,
-            Closure::Diff,
-            Closure::Slip,
-            Closure::Prescribed([1.05, 0.98, 1.02]),
-        ];
-        let mut cases = Vec::new();
-        for closure in closures {
-            cases.push(problem(closure));
-            for (k, turn) in [(1.0 / 9.0, Turn::Left), (1.0 / 400.0, Turn::Right)] {
-                for azimuth in [AzimuthMode::Paper, AzimuthMode::Exact] {
-                    let mut p = problem(closure);
-                    p.operating_point.steer = Steer::Curvature(k);
-                    p.operating_point.turn = turn;
-                    p.model.azimuth_mode = azimuth;
-                    cases.push(p);
-                    p.operating_point.steer = Steer::Radius(1.0 / k);
-                    cases.push(p);
-                }
-            }
-        }
+        let mut cases: Vec<Problem> = jacobian_cases().into_iter().map(|(p, _)| p).collect();
         let mut fjh = problem(Closure::Lock);
         fjh.model.shear_law = ShearLaw::Fjh;
         cases.push(fjh);
