@@ -215,15 +215,50 @@ fn request_handles(
     made
 }
 
+/// The handles of the per-solve series, whose label sets are fixed (the statuses, hit and
+/// miss): looking each up in the recorder's registry on every solve (building its key,
+/// hashing it) was about 2 900 instructions of an uncached `/v1/solve`'s 230 000, and 1 200 of
+/// every cached one (issue 12 callgrind profile).
+struct SolveHandles {
+    /// `slopesteer_solves_total` by [`Status::ALL`] index.
+    solves: [metrics::Counter; 7],
+    /// `slopesteer_solver_iterations`.
+    iterations: metrics::Histogram,
+    /// `slopesteer_cache_requests_total`: hit, miss.
+    cache: [metrics::Counter; 2],
+}
+
+fn solve_handles() -> &'static SolveHandles {
+    static H: OnceLock<SolveHandles> = OnceLock::new();
+    H.get_or_init(|| {
+        // The recorder first: a handle made before it is installed would count nowhere.
+        handle();
+        SolveHandles {
+            solves: crate::model::Status::ALL
+                .map(|s| metrics::counter!("slopesteer_solves_total", "status" => s.name())),
+            iterations: metrics::histogram!("slopesteer_solver_iterations"),
+            cache: [CacheStatus::Hit, CacheStatus::Miss].map(
+                |c| metrics::counter!("slopesteer_cache_requests_total", "result" => c.as_str()),
+            ),
+        }
+    })
+}
+
 /// A solve finished (iterations and status).
 pub fn solved(s: &Solution) {
-    metrics::counter!("slopesteer_solves_total", "status" => s.status.name()).increment(1);
-    metrics::histogram!("slopesteer_solver_iterations").record(s.solver.iterations as f64);
+    let h = solve_handles();
+    // `Status::ALL` is in declaration order (a test holds it), so the discriminant indexes it.
+    h.solves[s.status as usize].increment(1);
+    h.iterations.record(s.solver.iterations as f64);
 }
 
 /// Cache lookup outcome.
 pub fn cache(s: CacheStatus) {
-    metrics::counter!("slopesteer_cache_requests_total", "result" => s.as_str()).increment(1);
+    let i = match s {
+        CacheStatus::Hit => 0,
+        CacheStatus::Miss => 1,
+    };
+    solve_handles().cache[i].increment(1);
 }
 
 /// A request was shed.
@@ -272,6 +307,15 @@ pub fn cache_size(entries: u64, bytes: u64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `Status::ALL` is in declaration order, so a status's discriminant indexes the solve
+    /// counters made from it (`solved`).
+    #[test]
+    fn status_discriminants_index_all() {
+        for (i, s) in crate::model::Status::ALL.iter().enumerate() {
+            assert_eq!(*s as usize, i, "{s:?}");
+        }
+    }
 
     /// The label set is exactly the proto's methods plus health and reflection.
     #[test]

@@ -86,7 +86,7 @@ async fn metrics_are_described_and_label_grpc_by_method_and_code() {
     let mut c = grpc(&s).await;
     let ok =
         slopesteer::api::grpc::preset_request("bv206_class", "dry_sand", "paper", 10.0, 0.0, 20.0);
-    c.solve(ok.clone()).await.unwrap();
+    let solved_status = c.solve(ok.clone()).await.unwrap().into_inner().status;
     let mut bad = ok.clone();
     bad.terrain.as_mut().unwrap().slope_deg = Some(75.0);
     assert_eq!(
@@ -155,6 +155,18 @@ async fn metrics_are_described_and_label_grpc_by_method_and_code() {
         "{m}"
     );
     assert!(grpc("unmatched", "UNIMPLEMENTED") >= Some(1.0), "{m}");
+    // The per-solve series count under the solve's own labels.
+    assert!(
+        value(
+            &m,
+            &[&format!(
+                "slopesteer_solves_total{{status=\"{solved_status}\"}}"
+            )]
+        ) >= Some(1.0),
+        "{solved_status}: {m}"
+    );
+    assert!(value(&m, &["slopesteer_cache_requests_total{result=\"miss\"}"]) >= Some(1.0));
+    assert!(value(&m, &["slopesteer_solver_iterations_count"]) >= Some(1.0));
     assert!(
         !m.contains("status=\"200\",transport=\"grpc\"")
             && grpc("/slopesteer.v1.Slopesteer/Solve", "200").is_none()
