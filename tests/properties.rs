@@ -6,6 +6,7 @@ mod common;
 use common::*;
 use proptest::prelude::*;
 use slopesteer::model::planning::sweep::{SweepParameter, SweepValue, solve_all, sweep};
+use slopesteer::model::solver::equilibrium::EquilibriumSystem;
 use slopesteer::model::solver::newton::Termination;
 use slopesteer::model::*;
 use slopesteer::wire::response::SolveResponse;
@@ -107,6 +108,22 @@ proptest! {
                 prop_assert!((fa.tractive_force - fb.tractive_force).abs() <= tol(fa.tractive_force), "track {} tractive {} vs {}", i, fa.tractive_force, fb.tractive_force);
                 prop_assert!((fa.lateral_force + fb.lateral_force).abs() <= tol(fa.lateral_force), "track {} lateral {} vs {}", i, fa.lateral_force, fb.lateral_force);
             }
+        }
+    }
+
+    /// At every equilibrium the tracks' shear balances compaction, gravity, inertia and
+    /// bulldozing, so it never asks more than the ground's capacity: the bound behind the
+    /// `slide` answer of a failed solve whose loads outgrow the ground
+    /// (`EquilibriumSystem::ground_deficit`) never fires on an answer that exists.
+    #[test]
+    fn converged_answers_ask_no_more_than_the_ground_gives(p in problem()) {
+        let (s, warm) = solve_with(&p, &SolveOptions::default(), None).unwrap();
+        if let Some(w) = warm {
+            let setup = EquilibriumSystem::new(&p);
+            let cfg = setup.decode(w.unknowns()).expect("a converged state decodes");
+            let deficit = setup.ground_deficit(&cfg).expect("a converged state has loads");
+            let mg = (p.vehicle.front.mass + p.vehicle.rear.mass) * 9.8;
+            prop_assert!(deficit <= 1e-6 * mg, "deficit {} N, status {:?}", deficit, s.status);
         }
     }
 

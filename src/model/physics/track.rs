@@ -103,6 +103,15 @@ pub struct TrackForces {
     pub rc: f64,
 }
 
+/// Upper bounds on what the ground gives one unit in its plane ([`UnitModel::ground_capacity`]), N.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GroundCapacity {
+    /// `Σ ∫ τ_max dA` over both tracks: no slip state shears more.
+    pub shear: f64,
+    /// `Σ R'_b L_c`: no wedge side pushes more (0 without bulldozing).
+    pub bulldozing: f64,
+}
+
 impl UnitModel {
     /// Loads (L2) only, without the pressure distribution: always defined.
     pub fn loads(&self, g_normal: f64, f: [f64; 2], joint: [f64; 2]) -> UnitLoads {
@@ -224,6 +233,29 @@ impl UnitModel {
             };
         }
         out
+    }
+
+    /// What the ground can give this unit at most, whatever the slip (spec §4.3–4.5), N: the
+    /// tracks' shear capacity `Σ ∫ τ_max dA` (COULOMB and FJH `μ1 F_z`, MCJH `c b L_c + F_z tan φ`:
+    /// `1 − e^(−j/K) < 1`) and a bound on the bulldozing force, `Σ R'_b(z0) L_c` (the wedge side
+    /// is at most 1 in magnitude; the deepest rut bounds LOCAL sinkage, `R'_b` growing with `z0`).
+    pub fn ground_capacity(&self, st: &UnitState) -> GroundCapacity {
+        let mut cap = GroundCapacity::default();
+        for (i, p) in st.pressure.iter().enumerate() {
+            let lc = p.contact_length();
+            cap.shear += match self.law {
+                Law::Coulomb { mu } | Law::Fjh { mu, .. } => mu * p.load,
+                Law::Mcjh { c, tan_phi, .. } => c * self.width * lc + tan_phi * p.load,
+            };
+            if self.bulldozing && !self.soil.rigid {
+                let rb = match self.sinkage_mode {
+                    SinkageMode::Mean => st.bulldoze[i],
+                    SinkageMode::Local => soil::bulldozing_per_length(&self.soil, st.sinkage[i]),
+                };
+                cap.bulldozing += rb * lc;
+            }
+        }
+        cap
     }
 
     /// External in-plane load on the unit without the joint, about its centre (spec §5.2):

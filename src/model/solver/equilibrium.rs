@@ -582,6 +582,35 @@ impl EquilibriumSystem {
         }
     }
 
+    /// How far the ground falls short of holding the whole vehicle at `cfg`'s loads, N (spec
+    /// §5.5(5), §5.6). The tracks' shear `S`, the bulldozing forces `b_k x̂_k` (lateral to each
+    /// unit, `|b_k| ≤` [`track::GroundCapacity::bulldozing`]) and the in-plane load `V` (compaction
+    /// resistances, gravity and inertia of both units; the joint cancels) sum to zero at every
+    /// equilibrium, so `|S| ≥ dist(V, {b_1 x̂_1 + b_2 x̂_2})`, and `|S|` is at most the shear
+    /// capacity. This returns that distance minus the capacity: positive means no slip state
+    /// balances these loads. `None` when a unit has no admissible pressure distribution at
+    /// `cfg` (a tip).
+    pub fn ground_deficit(&self, cfg: &Config) -> Option<f64> {
+        let li = self.load_inputs(cfg);
+        let mut load = [[0.0; 2]; 2];
+        let mut shear = 0.0;
+        let mut wedge = [0.0; 2];
+        for (k, um) in self.units.iter().enumerate() {
+            let st = um.state(self.g_normal, li.f[k], li.joint[k]).ok()?;
+            let cap = um.ground_capacity(&st);
+            shear += cap.shear;
+            wedge[k] = cap.bulldozing;
+            let rc: f64 = st.compaction.iter().sum();
+            load[k] = [um.mass * li.f[k][0], um.mass * li.f[k][1] - rc];
+        }
+        // In rear-unit axes (`rot_by(β)` takes front-unit axes to rear-unit axes).
+        let sc = self.beta_sin_cos(cfg.beta);
+        let front = rot_by(sc, load[0]);
+        let v = [front[0] + load[1][0], front[1] + load[1][1]];
+        let sides = [rot_by(sc, [wedge[0], 0.0]), [wedge[1], 0.0]];
+        Some(distance_to_parallelogram(v, sides) - shear)
+    }
+
     /// Evaluates every force and the scaled residuals at `u` (spec §5.2, Appendix A).
     pub fn evaluate(&self, u: &Vector) -> Result<Eval, EvalFailure> {
         let key = u.map(f64::to_bits);
@@ -1020,6 +1049,35 @@ impl System for EquilibriumSystem {
     }
 }
 
+/// Distance from `p` to the parallelogram `{t_1 a_1 + t_2 a_2 : |t_k| ≤ 1}` (centred on the
+/// origin; it may be flat), in the plane. Zero inside; else the nearest of its four edges.
+fn distance_to_parallelogram(p: [f64; 2], [a1, a2]: [[f64; 2]; 2]) -> f64 {
+    let det = a1[0] * a2[1] - a1[1] * a2[0];
+    if det != 0.0 {
+        let t1 = (p[0] * a2[1] - p[1] * a2[0]) / det;
+        let t2 = (a1[0] * p[1] - a1[1] * p[0]) / det;
+        if t1.abs() <= 1.0 && t2.abs() <= 1.0 {
+            return 0.0;
+        }
+    }
+    let segment = |c: [f64; 2], h: [f64; 2]| {
+        // Distance from p to the segment c ± h.
+        let d = [p[0] - c[0], p[1] - c[1]];
+        let hh = h[0] * h[0] + h[1] * h[1];
+        let t = if hh > 0.0 {
+            ((d[0] * h[0] + d[1] * h[1]) / hh).clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        (d[0] - t * h[0]).hypot(d[1] - t * h[1])
+    };
+    let neg = |a: [f64; 2]| [-a[0], -a[1]];
+    segment(a1, a2)
+        .min(segment(neg(a1), a2))
+        .min(segment(a2, a1))
+        .min(segment(neg(a2), a1))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1059,6 +1117,32 @@ mod tests {
             }
         }
         cases
+    }
+
+    /// The parallelogram distance by hand: inside and on the boundary zero; beyond an edge the
+    /// perpendicular gap; beyond a corner the distance to it; a flat one (parallel sides, the
+    /// units in line) is the segment of their summed lengths.
+    #[test]
+    fn parallelogram_distance_by_hand() {
+        let square = [[1.0, 0.0], [0.0, 2.0]];
+        assert_eq!(distance_to_parallelogram([0.5, -1.5], square), 0.0);
+        assert_eq!(distance_to_parallelogram([1.0, 2.0], square), 0.0);
+        assert!((distance_to_parallelogram([0.3, 5.0], square) - 3.0).abs() < 1e-15);
+        assert!((distance_to_parallelogram([-4.0, 0.0], square) - 3.0).abs() < 1e-15);
+        assert!((distance_to_parallelogram([4.0, 6.0], square) - 5.0).abs() < 1e-15);
+        // Sheared: sides (1, 0) and (1, 1), corners (±2, ±1) and (0, ±1); (0, 3) is 2 above the
+        // top edge y = 1, x ∈ [0, 2].
+        let sheared = [[1.0, 0.0], [1.0, 1.0]];
+        assert!((distance_to_parallelogram([0.0, 3.0], sheared) - 2.0).abs() < 1e-15);
+        assert_eq!(distance_to_parallelogram([1.9, 0.95], sheared), 0.0);
+        // (3, 0): right edge from (2, 1) to (0, −1), the line x − y = 1: distance 2/√2.
+        assert!((distance_to_parallelogram([3.0, 0.0], sheared) - 2f64.sqrt()).abs() < 1e-15);
+        let flat = [[2.0, 0.0], [1.0, 0.0]];
+        assert_eq!(distance_to_parallelogram([-3.0, 0.0], flat), 0.0);
+        assert!((distance_to_parallelogram([1.0, 0.5], flat) - 0.5).abs() < 1e-15);
+        assert!((distance_to_parallelogram([6.0, 4.0], flat) - 5.0).abs() < 1e-15);
+        let none = [[0.0, 0.0], [0.0, 0.0]];
+        assert!((distance_to_parallelogram([3.0, 4.0], none) - 5.0).abs() < 1e-15);
     }
 
     /// The closed-form Jacobian equals central differences of the residuals, every closure, in

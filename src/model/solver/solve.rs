@@ -58,6 +58,13 @@ pub struct WarmStart {
     layout: (usize, u8, bool, bool),
 }
 
+impl WarmStart {
+    /// The converged unknowns, in [`EquilibriumSystem`]'s layout for the same problem.
+    pub fn unknowns(&self) -> &Vector {
+        &self.u
+    }
+}
+
 /// What a warm start must share with the system it starts: the unknowns' meaning.
 fn layout(s: &EquilibriumSystem) -> (usize, u8, bool, bool) {
     (
@@ -143,7 +150,13 @@ fn solve_seeded(
         return Ok((sol, None));
     }
     let seed = warm.and_then(|(w, j)| j.filter(|_| w.layout == layout(&setup)));
-    let search = equilibrium_search(&setup, p, opts, warm.map(|(w, _)| w), seed);
+    let mut search = equilibrium_search(&setup, p, opts, warm.map(|(w, _)| w), seed);
+    if !search.converged()
+        && opts.continuation
+        && matches!(setup.mode, Mode::Curvature(k) if k == 0.0)
+    {
+        mirror_fallback(&setup, p, opts, &mut search);
+    }
     if opts.cancelled() {
         // The search may have been cut short: what it found is no answer.
         return Err(ModelError::Cancelled);
@@ -470,6 +483,81 @@ fn equilibrium_search(
     search
 }
 
+/// Straight travel's last resort (terrain.md §1). The mirror image of the question (heading
+/// `−θ`, the vehicle mirrored: [`mirrored_straight`]) is the same physics, but Newton and the
+/// continuation take other paths on it, and one can find the equilibrium that the other misses
+/// (seen: a side slope under DIFF with joint load transfer converged at θ = 269.4° after seven
+/// continuation stages and stalled at θ = 90.6°). The mirror image's equilibrium, mirrored
+/// back ([`mirror_unknowns`]), starts Newton on this question; so a question and its mirror
+/// image find an equilibrium alike.
+fn mirror_fallback(
+    setup: &EquilibriumSystem,
+    p: &Problem,
+    opts: &SolveOptions,
+    search: &mut Search,
+) {
+    let q = mirrored_straight(p);
+    if q == *p || opts.cancelled() {
+        return;
+    }
+    let image = make_setup(&q, opts);
+    let found = equilibrium_search(&image, &q, opts, None, None);
+    search.iterations += found.iterations;
+    search.evaluations += found.evaluations;
+    search.stages += found.stages;
+    if !found.converged() {
+        return;
+    }
+    let u = mirror_unknowns(&image, &found.report.u);
+    search.offer(setup, newton::solve(setup, &u, &opts.newton));
+    if search.converged() {
+        search.fold = None;
+        search.branch_end = None;
+    }
+}
+
+/// The mirror image of a straight-travel question in the fall line: heading `−θ`, lateral CG
+/// offsets negated, the steering cylinders swapped side for side, and PRESCRIBED ratios
+/// re-based on the other front track (`v_i = ρ_i v_1` with the tracks swapped in pairs:
+/// `ρ' = (1/ρ_2, ρ_4/ρ_2, ρ_3/ρ_2)`).
+fn mirrored_straight(p: &Problem) -> Problem {
+    let mut q = *p;
+    q.operating_point.heading = -p.operating_point.heading;
+    q.vehicle.front.cg_lateral_offset = -p.vehicle.front.cg_lateral_offset;
+    q.vehicle.rear.cg_lateral_offset = -p.vehicle.rear.cg_lateral_offset;
+    std::mem::swap(&mut q.vehicle.steering.left, &mut q.vehicle.steering.right);
+    if let Closure::Prescribed([r2, r3, r4]) = p.model.closure {
+        q.model.closure = Closure::Prescribed([1.0 / r2, r4 / r2, r3 / r2]);
+    }
+    q
+}
+
+/// A state of the mirror image's system (`image`, straight travel) as the unknowns of the
+/// question it mirrors: articulation, drift, lateral joint force and joint moment change sign;
+/// belt speeds swap in pairs (DIFF's `(ν_1, ν_2, ν_3)` becomes `(ν_2, ν_1, ν_4)` with
+/// `ν_4 = ν_1 + ν_2 − ν_3`; PRESCRIBED's `ν_1` is the image's `ν_2 = ρ'_2 ν'_1`); the common
+/// belt speed (LOCK) and the common slip (SLIP) stay.
+fn mirror_unknowns(image: &EquilibriumSystem, u: &Vector) -> Vector {
+    let mut m = *u;
+    m[0] = -u[0];
+    m[1] = -u[1];
+    match image.problem.model.closure {
+        Closure::Lock | Closure::Slip => {}
+        Closure::Diff => {
+            m[2] = u[3];
+            m[3] = u[2];
+            m[4] = u[2] + u[3] - u[4];
+        }
+        Closure::Prescribed(rho) => m[2] = rho[0] * u[2],
+    }
+    if !image.eliminate {
+        let j0 = 2 + image.closure_params;
+        m[j0] = -u[j0];
+        m[j0 + 2] = -u[j0 + 2];
+    }
+    m
+}
+
 /// Continuation in the motion (spec §5.5(4) extended): the centripetal and inertial loads grow
 /// with `v²` and `a`, so solve the turn at rest on the target slope first, then scale speed and
 /// acceleration up to the target, halving a step that fails. Bounded at 24 stages.
@@ -554,9 +642,12 @@ fn classify_converged(
 /// continuation branch when it folded below the target, else the iterate of the target problem
 /// closest to equilibrium (never a rejected line-search trial). A tip there is a tip; a branch
 /// that ends below the target, or an iterate whose radius (mode A) or articulation (mode B) ran
-/// away past three times the kinematic range, slides; so does, in curvature mode, an iterate
-/// whose drift angle ran away (`|δ_k| ≥` [`RUNAWAY_DRIFT`], terrain.md §1); anything else is
-/// numerical.
+/// away past three times the kinematic range, slides; so does an iterate whose loads ask more of
+/// the ground than its shear and bulldozing can give ([`EquilibriumSystem::ground_deficit`]:
+/// no equilibrium exists there, the spec's "necessary condition" of `SLIDE`, e.g. a vehicle
+/// sunk so deep that its compaction resistance exceeds every track's shear strength), and, in
+/// curvature mode, an iterate whose drift angle ran away (`|δ_k| ≥` [`RUNAWAY_DRIFT`],
+/// terrain.md §1); anything else is numerical.
 fn classify_failed(setup: &EquilibriumSystem, search: &Search) -> (Status, PreLoads) {
     let u = search.branch_end.unwrap_or(search.report.u);
     let cfg = setup
@@ -567,6 +658,10 @@ fn classify_failed(setup: &EquilibriumSystem, search: &Search) -> (Status, PreLo
         return (tip, pre);
     }
     if search.fold.is_some() {
+        return (Status::Slide, pre);
+    }
+    if setup.ground_deficit(&cfg).is_some_and(|d| d > 0.0) {
+        // The resistances and gravity outgrow what the ground can give at these loads.
         return (Status::Slide, pre);
     }
     let (l1, l2) = setup.arms();
@@ -1014,6 +1109,7 @@ fn build(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::inputs::*;
     use crate::model::presets;
 
     /// The whole-vehicle balance (spec §5.5(5)) about `O_1` and about `O_s` both close on a
@@ -1045,5 +1141,300 @@ mod tests {
         let ev = setup.evaluate(&u).unwrap();
         assert!(setup.balance_check(&ev) > 1.0);
         assert!(setup.balance_about_turning_centre(&ev) > 1.0);
+    }
+
+    /// The CI case of `right_turn_mirrors_left_turn` that answered `slide` one way and
+    /// `no_convergence` the other: a 10.9 t rear unit on 0.71 m shoes over a soil with
+    /// `n = 0.2` sinks 200 m (Bekker's law taken at its word), so its compaction resistance
+    /// (about 16 MN a track) dwarfs what any track can shear (about 110 kN in all). No
+    /// equilibrium exists at any heading: the answer is `slide` (spec §5.6: the necessary
+    /// condition), the same for the mirrored question, on level ground too; never the
+    /// numerical `no_convergence`.
+    #[test]
+    fn a_vehicle_sunk_past_its_shear_strength_slides_in_every_direction() {
+        let mut p = presets::reference_problem(0.0, 0.0, 0.0);
+        p.vehicle.front = UnitParams {
+            mass: 3000.0,
+            yaw_inertia: 3060.0,
+            cg_height: 0.8450914582024887,
+            cg_lateral_offset: 0.0,
+            cg_longitudinal_offset: -0.04209692353521095,
+            joint_distance: 2.0581824308014576,
+        };
+        p.vehicle.rear = UnitParams {
+            mass: 10888.188661369677,
+            yaw_inertia: 2550.0,
+            cg_height: 1.0390131701575924,
+            cg_lateral_offset: 0.0,
+            cg_longitudinal_offset: 0.4209983646780464,
+            joint_distance: 2.750304431914942,
+        };
+        p.vehicle.track.contact_length = 1.2061113928259535;
+        p.vehicle.track.width = 0.706897603440576;
+        p.vehicle.joint.max_articulation = 0.6108652381980153;
+        p.terrain.soil = Soil {
+            n: 0.2,
+            kc: 2560.0,
+            kphi: 43120.0,
+            cohesion: 1380.0,
+            friction_angle: 0.6632251157578453,
+            shear_modulus: 0.025,
+            unit_weight: 17000.0,
+            shoe_friction_angle: 0.2617993877991494,
+            track_friction: 1.134156380715496,
+            rigid: false,
+        };
+        p.operating_point = OperatingPoint {
+            heading: 3.1664340519915095,
+            steer: Steer::Curvature(0.0),
+            speed: 1.917918783616392,
+            acceleration: 0.0,
+            turn: Turn::Left,
+        };
+        p.model = ModelOptions {
+            closure: Closure::Slip,
+            shear_law: ShearLaw::Mcjh,
+            bulldozing: true,
+            compaction: true,
+            centripetal: true,
+            joint_load_transfer: false,
+            azimuth_mode: AzimuthMode::Exact,
+            sinkage_mode: SinkageMode::Mean,
+        };
+        for slope in [0.053894509187455635, 0.0] {
+            p.terrain.slope = slope;
+            let setup = EquilibriumSystem::new(&p);
+            // Independent of any iterate: at the kinematic configuration already the rear
+            // tracks sink 200 m and the load outgrows the capacity by two orders of magnitude.
+            let cfg = setup.kinematic_config();
+            let rear = setup.units[1]
+                .state(setup.g_normal, setup.load_inputs(&cfg).f[1], [0.0; 2])
+                .unwrap();
+            assert!(rear.sinkage[0] > 100.0, "{:?}", rear.sinkage);
+            let cap = setup.units[1].ground_capacity(&rear).shear;
+            assert!(
+                rear.compaction[0] > 100.0 * cap,
+                "{} vs {cap}",
+                rear.compaction[0]
+            );
+            assert!(setup.ground_deficit(&cfg).unwrap() > 1e7);
+            for heading in [0.0, 1.0, 3.1664340519915095, 4.5] {
+                let mut left = p;
+                left.operating_point.heading = heading;
+                let mut right = left;
+                right.operating_point.heading = -heading;
+                right.operating_point.turn = Turn::Right;
+                for q in [left, right] {
+                    let s = solve(&q).unwrap();
+                    assert_eq!(s.status, Status::Slide, "slope {slope} heading {heading}");
+                    assert!(!s.feasible);
+                }
+            }
+        }
+    }
+
+    /// Another CI case of `right_turn_mirrors_left_turn`: straight travel across an 8.9° slope
+    /// (DIFF, MCJH, joint load transfer, LOCAL sinkage) converged facing one way (θ = 269.4°)
+    /// and stalled, answered `slide`, on its mirror image (θ = 90.6°, the vehicle mirrored).
+    /// Each now falls back on the other's equilibrium: both hold, with the mirrored loads and
+    /// forces (tracks swapped side for side, lateral forces negated) to the certified balance.
+    #[test]
+    fn straight_travel_falls_back_on_its_mirror_images_equilibrium() {
+        let p: Problem = Problem {
+            vehicle: Vehicle {
+                front: UnitParams {
+                    mass: 3000.0,
+                    yaw_inertia: 3060.0,
+                    cg_height: 1.0610542131780711,
+                    cg_lateral_offset: 0.0,
+                    cg_longitudinal_offset: -0.5250909828689857,
+                    joint_distance: 2.1040917790217675,
+                },
+                rear: UnitParams {
+                    mass: 2500.0,
+                    yaw_inertia: 2550.0,
+                    cg_height: 0.6278362872075437,
+                    cg_lateral_offset: 0.18972498224075623,
+                    cg_longitudinal_offset: 0.0,
+                    joint_distance: 2.545566685997393,
+                },
+                track: TrackParams {
+                    contact_length: 1.6,
+                    width: 0.5198789742726588,
+                    gauge: 1.2,
+                    sprocket_radius: 0.25,
+                    internal_resistance: 0.05,
+                },
+                joint: JointParams {
+                    height: 1.211298944339088,
+                    max_articulation: 1.0604579946202268,
+                },
+                steering: SteeringParams {
+                    left: Cylinder {
+                        bore: 0.063,
+                        rod: 0.035,
+                    },
+                    right: Cylinder {
+                        bore: 0.063,
+                        rod: 0.035,
+                    },
+                    max_pressure: 14000000.0,
+                    anchor_lateral: 0.25,
+                    anchor_front: 0.35,
+                    anchor_rear: 0.35,
+                },
+            },
+            terrain: Terrain {
+                slope: 0.15543029339647135,
+                soil: Soil {
+                    n: 0.2,
+                    kc: 2560.0,
+                    kphi: 43120.0,
+                    cohesion: 1380.0,
+                    friction_angle: 0.6632251157578453,
+                    shear_modulus: 0.025,
+                    unit_weight: 17000.0,
+                    shoe_friction_angle: 0.2617993877991494,
+                    track_friction: 1.105899637024771,
+                    rigid: false,
+                },
+            },
+            operating_point: OperatingPoint {
+                heading: 4.701757621885177,
+                steer: Steer::Curvature(0.0),
+                speed: 5.560842751928227,
+                acceleration: 0.0,
+                turn: Turn::Right,
+            },
+            model: ModelOptions {
+                closure: Closure::Diff,
+                shear_law: ShearLaw::Mcjh,
+                bulldozing: true,
+                compaction: true,
+                centripetal: true,
+                joint_load_transfer: true,
+                azimuth_mode: AzimuthMode::Exact,
+                sinkage_mode: SinkageMode::Local,
+            },
+        };
+        let mut left = p;
+        left.operating_point.turn = Turn::Left;
+        let right = mirrored_straight(&left);
+        let (l, r) = (solve(&left).unwrap(), solve(&right).unwrap());
+        assert_eq!((l.status, r.status), (Status::Ok, Status::Ok));
+        let mg = (p.vehicle.front.mass + p.vehicle.rear.mass) * GRAVITY;
+        for i in 0..4 {
+            let (a, b) = (&l.tracks[i], &r.tracks[i ^ 1]);
+            assert!(
+                (a.vertical_load - b.vertical_load).abs() <= 1e-6 * mg,
+                "track {i}"
+            );
+            let (fa, fb) = (a.forces.unwrap(), b.forces.unwrap());
+            assert!((fa.tractive_force - fb.tractive_force).abs() <= 1e-6 * mg);
+            assert!((fa.lateral_force + fb.lateral_force).abs() <= 1e-6 * mg);
+        }
+        let (bl, br) = (
+            l.vehicle.articulation.unwrap(),
+            r.vehicle.articulation.unwrap(),
+        );
+        assert!((bl + br).abs() <= 1e-9, "{bl} {br}");
+        // The mirror of the mirror is the question itself.
+        assert_eq!(mirrored_straight(&right), left);
+    }
+
+    /// The unknowns' mirror is an involution on each closure's layout, and it maps the mirror
+    /// image's equilibrium onto the question's: the residuals there vanish as they do on the
+    /// image (a PRESCRIBED drive too, whose ratios are re-based on the other track).
+    #[test]
+    fn mirrored_unknowns_solve_the_question() {
+        let mut p = presets::reference_problem(10.0, 60.0, 0.0);
+        p.operating_point.steer = Steer::Curvature(0.0);
+        p.model.shear_law = ShearLaw::Fjh;
+        p.vehicle.rear.cg_lateral_offset = 0.05;
+        for closure in [
+            Closure::Lock,
+            Closure::Diff,
+            Closure::Slip,
+            Closure::Prescribed([1.02, 0.99, 1.01]),
+        ] {
+            for transfer in [false, true] {
+                p.model.closure = closure;
+                p.model.joint_load_transfer = transfer;
+                let q = mirrored_straight(&p);
+                let image = EquilibriumSystem::new(&q);
+                let (s, warm) = solve_with(&q, &SolveOptions::default(), None).unwrap();
+                assert_eq!(s.status, Status::Ok, "{closure:?} {transfer}");
+                let warm = warm.unwrap();
+                let u = mirror_unknowns(&image, warm.unknowns());
+                let setup = EquilibriumSystem::new(&p);
+                let r = setup.evaluate(&u).unwrap().residual;
+                assert!(
+                    r.iter().all(|x| x.abs() <= 1e-9),
+                    "{closure:?} {transfer}: {r:?}"
+                );
+                let back = mirror_unknowns(&setup, &u);
+                let u0 = warm.unknowns();
+                for j in 0..setup.dim {
+                    assert!(
+                        (back[j] - u0[j]).abs() <= 1e-12 * u0[j].abs().max(1.0),
+                        "{j}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The ground's capacity by hand (spec §4.3): MCJH `c b L_c + F_z tan φ` per track, COULOMB
+    /// and FJH `μ1 F_z`; the bulldozing bound `R'_b L_c` per track, zero when it is off.
+    #[test]
+    fn ground_capacity_is_the_hand_sum_of_the_tracks() {
+        let mut p = presets::reference_problem(10.0, 60.0, 20.0);
+        p.model.bulldozing = true;
+        p.terrain.soil.rigid = false;
+        for law in [ShearLaw::Coulomb, ShearLaw::Fjh, ShearLaw::Mcjh] {
+            p.model.shear_law = law;
+            let setup = EquilibriumSystem::new(&p);
+            let cfg = setup.kinematic_config();
+            let li = setup.load_inputs(&cfg);
+            for k in 0..2 {
+                let um = &setup.units[k];
+                let st = um.state(setup.g_normal, li.f[k], li.joint[k]).unwrap();
+                let soil = &p.terrain.soil;
+                let (mut shear, mut wedge) = (0.0, 0.0);
+                for pr in &st.pressure {
+                    let lc = pr.y_hi - pr.y_lo;
+                    shear += match law {
+                        ShearLaw::Mcjh => {
+                            soil.cohesion * p.vehicle.track.width * lc
+                                + pr.load * soil.friction_angle.tan()
+                        }
+                        _ => soil.track_friction * pr.load,
+                    };
+                    let z0 = (pr.load / (p.vehicle.track.width * lc) / pr_keq(soil, &p, lc))
+                        .powf(1.0 / soil.n);
+                    wedge += crate::model::physics::soil::bulldozing_per_length(soil, z0) * lc;
+                }
+                let cap = um.ground_capacity(&st);
+                assert!((cap.shear - shear).abs() <= 1e-9 * shear, "{law:?} {k}");
+                assert!(wedge > 0.0);
+                assert!(
+                    (cap.bulldozing - wedge).abs() <= 1e-9 * wedge,
+                    "{law:?} {k}"
+                );
+            }
+        }
+        p.model.bulldozing = false;
+        let setup = EquilibriumSystem::new(&p);
+        let cfg = setup.kinematic_config();
+        let li = setup.load_inputs(&cfg);
+        let st = setup.units[0]
+            .state(setup.g_normal, li.f[0], li.joint[0])
+            .unwrap();
+        assert_eq!(setup.units[0].ground_capacity(&st).bulldozing, 0.0);
+    }
+
+    /// Bekker's `k_eq` (spec §4.1) for the hand calculation.
+    fn pr_keq(soil: &Soil, p: &Problem, lc: f64) -> f64 {
+        soil.kc / p.vehicle.track.width.min(lc) + soil.kphi
     }
 }
