@@ -1172,18 +1172,7 @@ mod tests {
         p.vehicle.track.contact_length = 1.2061113928259535;
         p.vehicle.track.width = 0.706897603440576;
         p.vehicle.joint.max_articulation = 0.6108652381980153;
-        p.terrain.soil = Soil {
-            n: 0.2,
-            kc: 2560.0,
-            kphi: 43120.0,
-            cohesion: 1380.0,
-            friction_angle: 0.6632251157578453,
-            shear_modulus: 0.025,
-            unit_weight: 17000.0,
-            shoe_friction_angle: 0.2617993877991494,
-            track_friction: 1.134156380715496,
-            rigid: false,
-        };
+        p.terrain.soil = ci_soil(1.134156380715496);
         p.operating_point = OperatingPoint {
             heading: 3.1664340519915095,
             steer: Steer::Curvature(0.0),
@@ -1286,18 +1275,7 @@ mod tests {
             },
             terrain: Terrain {
                 slope: 0.15543029339647135,
-                soil: Soil {
-                    n: 0.2,
-                    kc: 2560.0,
-                    kphi: 43120.0,
-                    cohesion: 1380.0,
-                    friction_angle: 0.6632251157578453,
-                    shear_modulus: 0.025,
-                    unit_weight: 17000.0,
-                    shoe_friction_angle: 0.2617993877991494,
-                    track_friction: 1.105899637024771,
-                    rigid: false,
-                },
+                soil: ci_soil(1.105899637024771),
             },
             operating_point: OperatingPoint {
                 heading: 4.701757621885177,
@@ -1431,6 +1409,23 @@ mod tests {
             .state(setup.g_normal, li.f[0], li.joint[0])
             .unwrap();
         assert_eq!(setup.units[0].ground_capacity(&st).bulldozing, 0.0);
+    }
+
+    /// The soil that both CI cases above drew (the property tests' generator: `n = 0.2`, a
+    /// cohesive-frictional soil), with their track friction `μ1`.
+    fn ci_soil(track_friction: f64) -> Soil {
+        Soil {
+            n: 0.2,
+            kc: 2560.0,
+            kphi: 43120.0,
+            cohesion: 1380.0,
+            friction_angle: 0.6632251157578453,
+            shear_modulus: 0.025,
+            unit_weight: 17000.0,
+            shoe_friction_angle: 0.2617993877991494,
+            track_friction,
+            rigid: false,
+        }
     }
 
     /// Bekker's `k_eq` (spec §4.1) for the hand calculation.
