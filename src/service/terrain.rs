@@ -238,7 +238,7 @@ pub struct CachedSolves {
 
 impl Service {
     /// The cold solve of every problem, each exactly `/v1/solve`'s: from the equilibrium cache
-    /// where it is there, else solved in chunks of [`MAP_CHUNK`] on as many solver threads as
+    /// where it is there, else solved in chunks of `MAP_CHUNK` on as many solver threads as
     /// there are (each job checks its cancellation between solves) and cached. Duplicates are
     /// solved once.
     pub async fn cold_solves_cached(

@@ -38,7 +38,7 @@ impl Bands<'_> {
     }
 }
 
-/// A GeoTIFF's pixels as pixel-interleaved strips of [`STRIP_ROWS`] rows (the last one
+/// A GeoTIFF's pixels as pixel-interleaved strips of `STRIP_ROWS` rows (the last one
 /// shorter), each `rows × cols × bands` values, as [`strips_of`] builds them.
 #[derive(Debug, Clone)]
 pub enum Strips {

@@ -42,7 +42,7 @@ pub fn extend<T: Serialize + ?Sized>(
     }
 }
 
-/// A shape that [`Writer`] leaves to serde_json.
+/// A shape that `Writer` leaves to serde_json.
 #[derive(Debug)]
 pub struct Unsupported;
 

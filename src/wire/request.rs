@@ -1,5 +1,5 @@
 //! Request DTOs of api.md, preset merging (RFC 7396 merge patch over the named preset) and the
-//! conversion to the core's typed [`Problem`] (degrees → radians here, nowhere else).
+//! conversion to the core's typed [`Problem`](crate::model::Problem) (degrees → radians here, nowhere else).
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};

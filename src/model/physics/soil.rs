@@ -73,8 +73,8 @@ impl Wedge {
 /// (spec §4.5).
 ///
 /// The spec names golden-section search for the minimum; in `u = cot η` the wedge force is a
-/// quadratic over a linear function ([`Wedge`]), so its minimum has the closed form of
-/// [`Wedge::minimum`], exact to rounding (the tests compare it with Brent's minimiser on the
+/// quadratic over a linear function (`Wedge`), so its minimum has the closed form of
+/// `Wedge::minimum`, exact to rounding (the tests compare it with Brent's minimiser on the
 /// formula as the spec writes it). It runs four times per evaluation when the loads move,
 /// so the closed form replaced an iterative search (6–9 `sin_cos` per call).
 pub fn bulldozing_per_length(soil: &Soil, z0: f64) -> f64 {

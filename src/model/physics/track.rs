@@ -300,7 +300,7 @@ impl UnitModel {
 }
 
 /// Drift angle (lateral sliding over longitudinal velocity) below which the wedge builds up
-/// smoothly, rad [D]. The rigid-plastic wedge switches sides with the sign of the lateral
+/// smoothly, rad \[D\]. The rigid-plastic wedge switches sides with the sign of the lateral
 /// sliding, which is set-valued where that sliding is zero: at one line `y = D` of a turn, and
 /// over the whole track at exactly zero drift on straight travel. The side is blended over
 /// sliding drifts of ±1e-4 rad (0.006°) by a C¹ cubic on every turn and on straight travel
@@ -334,7 +334,7 @@ fn blended_sign_slope(t: f64) -> f64 {
 /// straight travel (where the sign is one number for the whole track) needs one. Here the sign
 /// is of the lateral sliding velocity `V_x = u − κ y` itself, blended in the sliding drift
 /// `t = V_x/(δ₀ ŵ)`, `ŵ = max(|w|, 1e-3)`, `δ₀` = [`WEDGE_DRIFT_BLEND`]: `side(y) = −S(t0 − c y)`
-/// with `t0 = u/(δ₀ ŵ)` and `c = κ/(δ₀ ŵ)`, `S` the [`blended_sign`]. On a turn of radius `R` the
+/// with `t0 = u/(δ₀ ŵ)` and `c = κ/(δ₀ ŵ)`, `S` the `blended_sign`. On a turn of radius `R` the
 /// blend is the band `|y − D| < δ₀ R` (1 mm at `R` = 10 m: the force is the spec's to round-off,
 /// since the blend is odd about `D`); on a near-straight turn (`R` of hundreds of km, `D` far off
 /// the track for the smallest drift) it is the straight-travel wedge, which the bare `sgn` made a

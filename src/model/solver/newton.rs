@@ -343,7 +343,7 @@ fn solve_leading_block(
     }
 }
 
-/// A chord system (spec §5.5 [D]): the residuals of `fine`, and as its Jacobian the central
+/// A chord system (spec §5.5 \[D\]): the residuals of `fine`, and as its Jacobian the central
 /// differences of `coarse`, a cheaper model of the same equations in the same unknowns (for the
 /// Janosi–Hanamoto laws: the same integrals on a coarse quadrature). Newton on it converges
 /// linearly at the rate of the two Jacobians' relative difference, at one `fine` evaluation per

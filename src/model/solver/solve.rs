@@ -13,11 +13,11 @@ use crate::model::solver::equilibrium::{Config, EquilibriumSystem, Eval, EvalFai
 use crate::model::solver::newton::{self, Matrix, NewtonConfig, Report, Termination, Vector};
 
 /// Factor on the kinematic radius beyond which a converged turn counts as sliding (spec §5.6,
-/// a [D] choice).
+/// a \[D\] choice).
 pub const SLIDE_RADIUS_FACTOR: f64 = 3.0;
 
 /// Curvature mode: a failed solve whose drift angle reached this at its last iterate slides
-/// (terrain.md §1: the drift runs away toward 90°), rad (45°, a [D] choice).
+/// (terrain.md §1: the drift runs away toward 90°), rad (45°, a \[D\] choice).
 pub const RUNAWAY_DRIFT: f64 = std::f64::consts::FRAC_PI_4;
 
 /// Solver options beyond the problem itself.
@@ -88,8 +88,8 @@ pub fn solve(p: &Problem) -> Result<Solution, ModelError> {
 /// Returns the answer and, when it converged, a warm start for the next neighbour.
 ///
 /// Order (spec §5.6): the checks that need no solve (tips at the kinematic guess, the steer
-/// angle, `tan α ≥ μ1`), then the Newton cascade ([`equilibrium_search`]), then the
-/// classification of its outcome ([`classify_converged`] / [`classify_failed`]).
+/// angle, `tan α ≥ μ1`), then the Newton cascade (`equilibrium_search`), then the
+/// classification of its outcome (`classify_converged` / `classify_failed`).
 pub fn solve_with(
     p: &Problem,
     opts: &SolveOptions,
