@@ -91,6 +91,19 @@ pub struct Vehicle {
     pub steering: SteeringParams,
 }
 
+impl Vehicle {
+    /// The vehicle's mirror image in its longitudinal plane (spec §2.6): lateral CG offsets
+    /// negated, the left and right steering cylinders swapped. Right turns are solved as the
+    /// mirrored vehicle's left turn; straight travel's mirror image uses it too.
+    pub fn mirrored(&self) -> Vehicle {
+        let mut v = *self;
+        v.front.cg_lateral_offset = -self.front.cg_lateral_offset;
+        v.rear.cg_lateral_offset = -self.rear.cg_lateral_offset;
+        std::mem::swap(&mut v.steering.left, &mut v.steering.right);
+        v
+    }
+}
+
 /// Soil (spec §1.3) plus the track–soil friction coefficient `μ1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Soil {

@@ -205,12 +205,7 @@ impl EquilibriumSystem {
             problem.operating_point.turn = Turn::Left;
         }
         if problem.operating_point.turn == Turn::Right {
-            problem.vehicle.front.cg_lateral_offset = -p.vehicle.front.cg_lateral_offset;
-            problem.vehicle.rear.cg_lateral_offset = -p.vehicle.rear.cg_lateral_offset;
-            std::mem::swap(
-                &mut problem.vehicle.steering.left,
-                &mut problem.vehicle.steering.right,
-            );
+            problem.vehicle = p.vehicle.mirrored();
         }
         let v = &problem.vehicle;
         let m = &problem.model;

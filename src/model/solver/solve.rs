@@ -516,16 +516,13 @@ fn mirror_fallback(
     }
 }
 
-/// The mirror image of a straight-travel question in the fall line: heading `−θ`, lateral CG
-/// offsets negated, the steering cylinders swapped side for side, and PRESCRIBED ratios
-/// re-based on the other front track (`v_i = ρ_i v_1` with the tracks swapped in pairs:
-/// `ρ' = (1/ρ_2, ρ_4/ρ_2, ρ_3/ρ_2)`).
+/// The mirror image of a straight-travel question in the fall line: heading `−θ`, the vehicle
+/// [`Vehicle::mirrored`](crate::model::Vehicle::mirrored), and PRESCRIBED ratios re-based on the other front track (`v_i = ρ_i
+/// v_1` with the tracks swapped in pairs: `ρ' = (1/ρ_2, ρ_4/ρ_2, ρ_3/ρ_2)`).
 fn mirrored_straight(p: &Problem) -> Problem {
     let mut q = *p;
     q.operating_point.heading = -p.operating_point.heading;
-    q.vehicle.front.cg_lateral_offset = -p.vehicle.front.cg_lateral_offset;
-    q.vehicle.rear.cg_lateral_offset = -p.vehicle.rear.cg_lateral_offset;
-    std::mem::swap(&mut q.vehicle.steering.left, &mut q.vehicle.steering.right);
+    q.vehicle = p.vehicle.mirrored();
     if let Closure::Prescribed([r2, r3, r4]) = p.model.closure {
         q.model.closure = Closure::Prescribed([1.0 / r2, r4 / r2, r3 / r2]);
     }
