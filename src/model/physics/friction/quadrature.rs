@@ -305,11 +305,12 @@ fn accumulate_lines<const CAP: usize>(
 
 /// `e^z` for `z ≤ 0` (NaN stays NaN): Cody–Waite reduction `z = r ln 2 + t`, `|t| ≤ ln 2 / 2`,
 /// with fdlibm's split of ln 2, then the Taylor polynomial of degree 13 (truncation below 5e-18
-/// relative, evaluated by Estrin's scheme) and `2^r` built in the exponent bits. Below `z = −708` it returns `e^−708`
-/// (3e-308), which leaves `1 − e^z` at exactly 1 as the true value does. Written out because
-/// libm's `exp` is a call that keeps the line loop scalar, and a SIMD crate's `exp` is fixed at
-/// the build's baseline vectors and pays for the whole `f64` range (overflow, subnormals,
-/// infinities) that this loop never sees. Within 2 ulp of libm (test).
+/// relative; evaluated by Estrin's scheme) and `2^r` built in the exponent bits. Below
+/// `z = −708` it returns `e^−708` (3e-308), which leaves `1 − e^z` at exactly 1 as the true
+/// value does. Written out because libm's `exp` is a call that keeps the line loop scalar, and
+/// a SIMD crate's `exp` is fixed at the build's baseline vectors and pays for the whole `f64`
+/// range (overflow, subnormals, infinities) that this loop never sees. Within 2 ulp of libm
+/// (test).
 #[inline(always)]
 fn exp_nonpositive(z: f64) -> f64 {
     // fdlibm's ln2_hi (its low 32 bits zero, so `r · LN2_HI` is exact) and ln2_lo.
@@ -321,8 +322,8 @@ fn exp_nonpositive(z: f64) -> f64 {
     let shifted = z * std::f64::consts::LOG2_E + ROUND;
     let r = shifted - ROUND;
     let t = (z - r * LN2_HI) - r * LN2_LO;
-    // Estrin's scheme: pairs, then pairs of pairs (a dependency chain of five multiply–adds
-    // instead of Horner's thirteen, which left the line loop waiting on latency).
+    // Estrin's scheme: pairs, then pairs of pairs (a dependency chain of five multiply-and-add
+    // steps instead of Horner's thirteen, which left the line loop waiting on latency).
     let c = |k: f64| 1.0 / k;
     let t2 = t * t;
     let t4 = t2 * t2;
