@@ -18,10 +18,29 @@ pub struct SlopeAspect {
 /// Below this slope a cell is flat: heading 0 (terrain.md §3), rad (0.01°).
 pub const FLAT_SLOPE: f64 = 0.01 * std::f64::consts::PI / 180.0;
 
+/// `x.rem_euclid(2π)`, bit for bit, without its `fmod` where `|x| < 4π` (every heading and
+/// aspect of a map: a map asks 16 M of them, and the software `fmod` was a tenth of a
+/// cached map's lattice). In that range `fmod(x, 2π)` is `x` or `x ∓ 2π`, and the
+/// subtraction is exact (Sterbenz's lemma: `2π ≤ |x| < 4π` is within a factor 2 of `2π`);
+/// the sign of a zero is kept as `fmod` keeps it.
+pub fn rem_turn(x: f64) -> f64 {
+    use std::f64::consts::TAU;
+    let a = x.abs();
+    let r = if a < TAU {
+        x
+    } else if a < 2.0 * TAU {
+        // fmod's result takes the sign of x: −(|x| − 2π) for negative x (−0 at x = −2π).
+        if x > 0.0 { x - TAU } else { -(a - TAU) }
+    } else {
+        return x.rem_euclid(TAU);
+    };
+    if r < 0.0 { r + TAU } else { r }
+}
+
 /// Slope and aspect from the rise toward east and north, m/m.
 pub fn slope_aspect(g_e: f64, g_n: f64) -> SlopeAspect {
     let slope = g_e.hypot(g_n).atan();
-    let aspect = (-g_e).atan2(-g_n).rem_euclid(std::f64::consts::TAU);
+    let aspect = rem_turn((-g_e).atan2(-g_n));
     SlopeAspect {
         slope,
         aspect,
@@ -119,7 +138,7 @@ pub fn heading(cell: &SlopeAspect, azimuth: f64, side: Side) -> f64 {
         Side::Right => azimuth - uphill,
     };
     // rem_euclid can return 2π itself for a tiny negative input; fold it to 0.
-    let t = theta.rem_euclid(std::f64::consts::TAU);
+    let t = rem_turn(theta);
     if t >= std::f64::consts::TAU { 0.0 } else { t }
 }
 
@@ -128,6 +147,45 @@ mod tests {
     use super::super::grid::Units;
     use super::*;
     use std::f64::consts::{PI, TAU};
+
+    /// `rem_turn` is `rem_euclid(2π)` bit for bit: edges of its ranges and their neighbours,
+    /// zeros of both signs, NaN and infinities, and 200 000 values spread over ±5π.
+    #[test]
+    fn rem_turn_is_rem_euclid_bit_for_bit() {
+        let up = |x: f64| f64::from_bits(x.to_bits() + 1);
+        let down = |x: f64| f64::from_bits(x.to_bits() - 1);
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            -f64::INFINITY,
+            1e-300,
+            -1e-300,
+        ];
+        for e in [PI, TAU, 2.0 * TAU, 3.0 * TAU] {
+            for x in [e, -e] {
+                xs.extend([x, up(x), down(x), up(up(x)), down(down(x))]);
+            }
+        }
+        let mut r = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..200_000 {
+            r ^= r << 13;
+            r ^= r >> 7;
+            r ^= r << 17;
+            xs.push(((r >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10.0 * PI);
+        }
+        let mut checked = 0;
+        for x in xs {
+            let (got, want) = (rem_turn(x), x.rem_euclid(TAU));
+            assert!(
+                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                "{x:e}: {got:e} against {want:e}"
+            );
+            checked += 1;
+        }
+        assert!(checked > 200_000);
+    }
 
     /// A `rows × cols` grid of the plane `z = z0 + s_e x + s_n y` (x east, y north, metres).
     fn plane(rows: usize, cols: usize, cell: [f64; 2], s_e: f64, s_n: f64) -> Grid {

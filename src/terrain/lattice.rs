@@ -68,14 +68,73 @@ pub struct LatticeMap {
 /// whole number (0.1, 0.25, 1) divide instead of multiplying, so that 123 × 0.1° is the
 /// double nearest 12.3 and prints as `12.3`.
 fn round_to(x: f64, step: f64) -> (i64, f64) {
-    let k = (x / step).round() as i64;
-    let inv = 1.0 / step;
-    let value = if (inv - inv.round()).abs() < 1e-9 {
-        k as f64 / inv.round()
+    let s = Step::new(step);
+    let k = s.index(x);
+    (k, s.value(k))
+}
+
+/// `x.round() as i64` (ties away from zero) without a call and without a branch on the
+/// fraction: the baseline x86-64 build has no rounding instruction, so `round` is a libm
+/// call, and a map rounds 16 M headings whose fractions are as good as random (a branch on
+/// them mispredicts every other time). Below 2^52 the truncation by `as` and the fraction
+/// `x − trunc(x)` are exact.
+fn round_half_away(x: f64) -> i64 {
+    if x.abs() < 4_503_599_627_370_496.0 {
+        let t = x as i64;
+        let f = x - t as f64;
+        t + i64::from(f >= 0.5) - i64::from(f <= -0.5)
     } else {
-        k as f64 * step
-    };
-    (k, value)
+        x.round() as i64
+    }
+}
+
+/// One lattice step, with what does not depend on the value worked out once (see
+/// [`round_to`], which it computes in two halves: the index per pair, the value per point).
+#[derive(Debug, Clone, Copy)]
+struct Step {
+    step: f64,
+    /// `1 / step` where it is a whole number.
+    whole: Option<f64>,
+}
+
+impl Step {
+    fn new(step: f64) -> Step {
+        let inv = 1.0 / step;
+        Step {
+            step,
+            whole: ((inv - inv.round()).abs() < 1e-9).then(|| inv.round()),
+        }
+    }
+
+    /// The index of the multiple nearest `x`.
+    fn index(&self, x: f64) -> i64 {
+        round_half_away(x / self.step)
+    }
+
+    /// The multiple of index `k`, degrees.
+    fn value(&self, k: i64) -> f64 {
+        match self.whole {
+            Some(w) => k as f64 / w,
+            None => k as f64 * self.step,
+        }
+    }
+
+    /// The least heading index whose value is 360° (within 1e-9°, where the heading folds to
+    /// 0°), `None` where no index reaches it: `value` never decreases as `k` grows, so a
+    /// bisection over every `i64 ≥ 0` finds it in at most 64 steps.
+    fn full_turn(&self) -> Option<i64> {
+        let turned = |k: i64| self.value(k) >= 360.0 - 1e-9;
+        if !turned(i64::MAX) {
+            return None;
+        }
+        // value(0) = 0 is not a full turn.
+        let (mut lo, mut hi) = (0i64, i64::MAX);
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            if turned(mid) { hi = mid } else { lo = mid }
+        }
+        Some(hi)
+    }
 }
 
 /// The lattice points seen so far by (slope index, heading index): a table where the lattice
@@ -207,6 +266,13 @@ fn one_direction(
     let mut seen: Vec<Option<Seen>> = (0..256).map(|_| None).collect();
     let mut tables = 0;
     let mut exact_seen: HashMap<Key, u32> = HashMap::new();
+    let heading_step = match lattice {
+        Lattice::Rounded {
+            heading_step_deg, ..
+        } => Some(Step::new(heading_step_deg)),
+        Lattice::Exact => None,
+    };
+    let full_turn = heading_step.and_then(|s| s.full_turn());
     let index = cells
         .iter()
         .enumerate()
@@ -217,15 +283,13 @@ fn one_direction(
                 Some(s) => s[i]?,
             };
             let theta = heading(c, a, side);
-            let id = match lattice {
-                Lattice::Rounded {
-                    heading_step_deg, ..
-                } => {
+            let id = match heading_step {
+                Some(step) => {
                     let (ks, s) = slopes[i];
-                    let (mut kh, mut h) = round_to(theta.to_degrees(), heading_step_deg);
+                    let mut kh = step.index(theta.to_degrees());
                     // 360° is 0°.
-                    if h >= 360.0 - 1e-9 {
-                        (kh, h) = (0, 0.0);
+                    if full_turn.is_some_and(|t| kh >= t) {
+                        kh = 0;
                     }
                     let seen = seen[soil as usize].get_or_insert_with(|| {
                         tables += 1;
@@ -240,14 +304,14 @@ fn one_direction(
                             Key(soil, ks, kh),
                             LatticePoint {
                                 slope_deg: s,
-                                heading_deg: h,
+                                heading_deg: step.value(kh),
                                 soil,
                             },
                         ));
                         (points.len() - 1) as u32
                     })
                 }
-                Lattice::Exact => {
+                None => {
                     let key = Key(soil, c.slope.to_bits() as i64, theta.to_bits() as i64);
                     *exact_seen.entry(key).or_insert_with(|| {
                         points.push((
@@ -272,6 +336,125 @@ fn one_direction(
 mod tests {
     use super::super::geometry::slope_aspect;
     use super::*;
+
+    /// The rounding as it was first written, with libm's `round` and the value worked out
+    /// per call: the reference for the split rounding of [`Step`].
+    fn plain_round_to(x: f64, step: f64) -> f64 {
+        let k = (x / step).round() as i64;
+        let inv = 1.0 / step;
+        if (inv - inv.round()).abs() < 1e-9 {
+            k as f64 / inv.round()
+        } else {
+            k as f64 * step
+        }
+    }
+
+    /// `round_half_away` is `round() as i64`: ties of both signs and their neighbours, the
+    /// edges of the fast range, zeros, NaN, infinities, and 300 000 values of every scale.
+    #[test]
+    fn round_half_away_is_rounds_index() {
+        let up = |x: f64| f64::from_bits(x.to_bits() + 1);
+        let down = |x: f64| f64::from_bits(x.to_bits() - 1);
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            -f64::INFINITY,
+            1e300,
+            -1e300,
+        ];
+        for t in [
+            0.5,
+            1.5,
+            2.5,
+            1e6 + 0.5,
+            4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+        ] {
+            for x in [t, -t] {
+                xs.extend([x, up(x), down(x)]);
+            }
+        }
+        let mut r = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..300_000 {
+            r ^= r << 13;
+            r ^= r >> 7;
+            r ^= r << 17;
+            let scale = [1.0, 10.0, 360.0, 1e6, 1e16][(r % 5) as usize];
+            xs.push(((r >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * scale);
+        }
+        let n = xs.len();
+        for x in xs {
+            assert_eq!(round_half_away(x), x.round() as i64, "{x:e}");
+        }
+        assert!(n > 300_000);
+    }
+
+    /// The index of a full turn is where the value first reaches 360° (less 1e-9°), for the
+    /// default step, whole inverses, other steps up to the wire's 45° and steps so fine that
+    /// the index saturates: below it no index folds, at and above it every index does.
+    #[test]
+    fn full_turn_is_where_the_heading_folds() {
+        let mut folded = 0;
+        for step in [
+            1.0,
+            0.1,
+            0.25,
+            0.2,
+            1.0 / 3.0,
+            0.7,
+            7.0,
+            22.5,
+            45.0,
+            1e-7,
+            3e-9,
+            1e-300,
+        ] {
+            let s = Step::new(step);
+            let turned = |k: i64| s.value(k) >= 360.0 - 1e-9;
+            match s.full_turn() {
+                Some(t) => {
+                    assert!(turned(t) && !turned(t - 1), "step {step}: {t}");
+                    for k in [
+                        t - 3,
+                        t - 2,
+                        t - 1,
+                        t,
+                        t + 1,
+                        t + 2,
+                        t / 2,
+                        t.saturating_mul(2),
+                    ] {
+                        assert_eq!(k >= t, turned(k), "step {step}, k {k}");
+                    }
+                    folded += 1;
+                }
+                None => assert!(!turned(i64::MAX), "step {step}"),
+            }
+            // Every index a heading in [0°, 360°) can round to agrees with the plain rule.
+            for x in [
+                0.0,
+                0.4,
+                179.5,
+                359.4,
+                359.5,
+                359.6,
+                359.999_999_999,
+                359.999_999_999_9,
+            ] {
+                let k = s.index(x);
+                let plain = plain_round_to(x, step);
+                assert_eq!(s.value(k).to_bits(), plain.to_bits(), "step {step}, {x}");
+                assert_eq!(
+                    s.full_turn().is_some_and(|t| k >= t),
+                    plain >= 360.0 - 1e-9,
+                    "step {step}, {x}"
+                );
+            }
+        }
+        assert_eq!(folded, 11, "every step but 1e-300 reaches a full turn");
+    }
 
     #[test]
     fn cells_share_their_lattice_points() {
@@ -374,8 +557,8 @@ mod tests {
                                 slope_step_deg,
                                 heading_step_deg,
                             } => {
-                                let s = round_to(c.slope.to_degrees(), slope_step_deg).1;
-                                let mut h = round_to(theta.to_degrees(), heading_step_deg).1;
+                                let s = plain_round_to(c.slope.to_degrees(), slope_step_deg);
+                                let mut h = plain_round_to(theta.to_degrees(), heading_step_deg);
                                 if h >= 360.0 - 1e-9 {
                                     h = 0.0;
                                 }

@@ -259,9 +259,11 @@ pub struct Summary {
 }
 
 /// Counts over the layers, in one pass over the (cell, direction) pairs, on the rayon pool in
-/// blocks of cells (the counts, minima and maxima merge in any order to the same numbers).
-/// Each lattice point's status and cost are looked up once, so the pass over 16 M pairs reads
-/// two small per-point tables.
+/// blocks of cells (the counts merge in any order to the same numbers). Each pair reads its
+/// lattice point's status code from one small per-point table and adds to counters of its own
+/// direction, without a branch on the answer: consecutive pairs are other directions, so no
+/// counter waits on the one before, and feasibility (code 0) is as good as random. The cost
+/// range is taken over the lattice points, each of which answers at least one pair.
 pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
     use rayon::prelude::*;
     const BLOCK: usize = 4096;
@@ -271,8 +273,6 @@ pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
         .iter()
         .map(|a| status_code(Some(a.status)))
         .collect();
-    let feasible: Vec<bool> = answers.iter().map(|a| a.status == Status::Ok).collect();
-    let costs: Vec<Option<f64>> = answers.iter().map(|a| a.cost).collect();
     let part = |b: usize| {
         let mut p = Counts::new(layers.len());
         for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
@@ -282,20 +282,17 @@ pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
                 None => plan.cells[i].is_some(),
             };
             let mut ok = 0;
-            for (d, l) in layers.iter().enumerate() {
+            for ((l, statuses), feasible) in layers
+                .iter()
+                .zip(p.statuses.iter_mut())
+                .zip(p.feasible_per_direction.iter_mut())
+            {
                 let Some(k) = l.index[i] else { continue };
-                let k = k as usize;
-                p.statuses[codes[k] as usize] += 1;
-                if feasible[k] {
-                    p.feasible_per_direction[d] += 1;
-                    ok += 1;
-                }
-                if let Some(c) = costs[k] {
-                    p.cost_range = Some(
-                        p.cost_range
-                            .map_or((c, c), |(lo, hi)| (lo.min(c), hi.max(c))),
-                    );
-                }
+                let code = codes[k as usize];
+                statuses[usize::from(code & 7)] += 1;
+                let f = usize::from(code == 0);
+                *feasible += f;
+                ok += f;
             }
             if known {
                 p.known_cells += 1;
@@ -309,6 +306,12 @@ pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
         .into_par_iter()
         .map(part)
         .reduce(|| Counts::new(layers.len()), Counts::merge);
+    let mut statuses = [0usize; 8];
+    for d in &c.statuses {
+        for (a, b) in statuses.iter_mut().zip(d) {
+            *a += b;
+        }
+    }
     Summary {
         known_cells: c.known_cells,
         passable_any: c.passable_any,
@@ -316,7 +319,7 @@ pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
         feasible_per_direction: c.feasible_per_direction,
         status_counts: Status::ALL
             .iter()
-            .map(|s| (*s, c.statuses[status_code(Some(*s)) as usize]))
+            .map(|s| (*s, statuses[status_code(Some(*s)) as usize]))
             .collect(),
         max_slope_deg: plan
             .cells
@@ -324,7 +327,9 @@ pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
             .flatten()
             .map(|c| c.slope.to_degrees())
             .reduce_with(f64::max),
-        cost_range: c.cost_range,
+        cost_range: answers.iter().filter_map(|a| a.cost).fold(None, |r, c| {
+            Some(r.map_or((c, c), |(lo, hi): (f64, f64)| (lo.min(c), hi.max(c))))
+        }),
     }
 }
 
@@ -334,8 +339,9 @@ struct Counts {
     passable_any: usize,
     passable_all: usize,
     feasible_per_direction: Vec<usize>,
-    statuses: [usize; 7],
-    cost_range: Option<(f64, f64)>,
+    /// Per direction, pairs by status code (0–6; 7 unused, so that the code masked to 3 bits
+    /// indexes it without a bound check).
+    statuses: Vec<[usize; 8]>,
 }
 
 impl Counts {
@@ -345,8 +351,7 @@ impl Counts {
             passable_any: 0,
             passable_all: 0,
             feasible_per_direction: vec![0; directions],
-            statuses: [0; 7],
-            cost_range: None,
+            statuses: vec![[0; 8]; directions],
         }
     }
 
@@ -362,12 +367,10 @@ impl Counts {
             *a += b;
         }
         for (a, b) in self.statuses.iter_mut().zip(o.statuses) {
-            *a += b;
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
         }
-        self.cost_range = match (self.cost_range, o.cost_range) {
-            (Some((a, b)), Some((c, d))) => Some((a.min(c), b.max(d))),
-            (x, None) | (None, x) => x,
-        };
         self
     }
 }

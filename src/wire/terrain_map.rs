@@ -506,17 +506,31 @@ pub fn map_geotiff(a: &MapAnswer, status: bool) -> Result<Vec<u8>, WireError> {
     use crate::terrain::geotiff_out::{Strips, encode_strips, strips_of};
     let internal = |e: String| WireError::new(super::ErrorKind::Internal, e);
     let g = &a.request.grid;
-    let layers = a.layers();
-    let n = layers.len();
-    // The pixels straight from the layers, strip by strip (no per-band copy of the map).
+    let index = &a.plan.lattice.index;
+    let n = index.len();
+    // The pixels straight from the lattice index, strip by strip (no per-band copy of the
+    // map), through one table per lattice point: each pixel is one index and one table read,
+    // not the layer's status or cost and its conversion (16 M pixels for a million cells).
     if status {
+        let codes: Vec<u8> = a
+            .answers
+            .iter()
+            .map(|p| crate::terrain::map::status_code(Some(p.status)))
+            .collect();
         let strips = strips_of(g, n, |k, i| {
-            crate::terrain::map::status_code(layers[k].status(i))
+            index[k][i].map_or(crate::terrain::map::status_code(None), |p| {
+                codes[p as usize]
+            })
         });
         encode_strips(g, n, &Strips::U8(strips), Some(255.0)).map_err(internal)
     } else {
+        let costs: Vec<f32> = a
+            .answers
+            .iter()
+            .map(|p| p.cost.map_or(COST_NODATA, |c| c as f32))
+            .collect();
         let strips = strips_of(g, n, |k, i| {
-            layers[k].cost(i).map_or(COST_NODATA, |c| c as f32)
+            index[k][i].map_or(COST_NODATA, |p| costs[p as usize])
         });
         encode_strips(g, n, &Strips::F32(strips), Some(COST_NODATA as f64)).map_err(internal)
     }
@@ -613,6 +627,95 @@ mod tests {
             .violations[0]
             .field
             .clone()
+    }
+
+    /// Every pixel of both GeoTIFF answers is its layer's cost or status code (NoData and 255
+    /// where unknown): a bumpy grid with holes, 5 directions, answers of every status with and
+    /// without costs, decoded back by the `tiff` crate.
+    #[test]
+    fn geotiff_pixels_are_the_layers() {
+        use crate::model::Status;
+        use crate::terrain::map;
+        let (rows, cols) = (37, 29);
+        let z: Vec<Value> = (0..rows * cols)
+            .map(|i| {
+                let (r, c) = ((i / cols) as f64, (i % cols) as f64);
+                if i % 53 == 7 {
+                    Value::Null
+                } else {
+                    json!(20.0 * (0.2 * r).sin() * (0.15 * c).cos() + 0.5 * r)
+                }
+            })
+            .collect();
+        let v = request(json!({
+            "dem": { "rows": rows, "cols": cols, "cell_size_m": [10, 10], "origin": [0, 370],
+                     "crs": "EPSG:32616", "elevation_m": z },
+            "directions": { "count": 5 }
+        }));
+        let request = parse_map_request(v, None, None, 1 << 26).unwrap();
+        let plan = map::plan(
+            &request.grid,
+            None,
+            &request.base,
+            &request.azimuths(),
+            request.lattice,
+        );
+        let answers: Vec<map::PointAnswer> = (0..plan.problems.len())
+            .map(|k| {
+                let status = Status::ALL[k % 7];
+                map::PointAnswer {
+                    status,
+                    cost: (status == Status::Ok && k % 3 != 0).then_some(0.01 * k as f64),
+                }
+            })
+            .collect();
+        let summary = map::summary(&plan, &map::layers(&plan, &answers));
+        let a = MapAnswer {
+            request,
+            plan,
+            answers,
+            summary,
+            stats: MapStats {
+                cells: rows * cols,
+                lattice_points: 0,
+                solved: 0,
+                cache_hits: 0,
+                beyond_slope_range: 0,
+                ms: 0.0,
+            },
+        };
+        let layers = a.layers();
+        assert!(a.answers.len() > 50, "{} points", a.answers.len());
+        let (mut unknown, mut costed, mut checked) = (0, 0, 0);
+        for status in [false, true] {
+            let bytes = map_geotiff(&a, status).unwrap();
+            let mut dec = tiff::decoder::Decoder::new(std::io::Cursor::new(bytes)).unwrap();
+            assert_eq!(dec.dimensions().unwrap(), (cols as u32, rows as u32));
+            let pixels = dec.read_image().unwrap();
+            for i in 0..rows * cols {
+                for (k, l) in layers.iter().enumerate() {
+                    let at = i * layers.len() + k;
+                    match &pixels {
+                        tiff::decoder::DecodingResult::F32(p) if !status => {
+                            let want = l.cost(i).map_or(COST_NODATA, |c| c as f32);
+                            assert_eq!(p[at].to_bits(), want.to_bits(), "cell {i} band {k}");
+                            costed += usize::from(l.cost(i).is_some());
+                        }
+                        tiff::decoder::DecodingResult::U8(p) if status => {
+                            assert_eq!(p[at], map::status_code(l.status(i)), "cell {i} band {k}");
+                            unknown += usize::from(l.status(i).is_none());
+                        }
+                        _ => panic!("status {status}: wrong sample type"),
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 2 * rows * cols * 5);
+        assert!(
+            unknown > 5 * (rows + cols) && costed > 100,
+            "{unknown} {costed}"
+        );
     }
 
     #[test]
