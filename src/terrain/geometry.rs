@@ -152,29 +152,10 @@ mod tests {
     /// zeros of both signs, NaN and infinities, and 200 000 values spread over ±5π.
     #[test]
     fn rem_turn_is_rem_euclid_bit_for_bit() {
-        let up = |x: f64| f64::from_bits(x.to_bits() + 1);
-        let down = |x: f64| f64::from_bits(x.to_bits() - 1);
-        let mut xs = vec![
-            0.0,
-            -0.0,
-            f64::NAN,
-            f64::INFINITY,
-            -f64::INFINITY,
-            1e-300,
-            -1e-300,
-        ];
-        for e in [PI, TAU, 2.0 * TAU, 3.0 * TAU] {
-            for x in [e, -e] {
-                xs.extend([x, up(x), down(x), up(up(x)), down(down(x))]);
-            }
-        }
-        let mut r = 0x2545_f491_4f6c_dd1du64;
-        for _ in 0..200_000 {
-            r ^= r << 13;
-            r ^= r >> 7;
-            r ^= r << 17;
-            xs.push(((r >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10.0 * PI);
-        }
+        let xs =
+            super::super::edge_values(1e-300, &[PI, TAU, 2.0 * TAU, 3.0 * TAU], 200_000, |_| {
+                5.0 * PI
+            });
         let mut checked = 0;
         for x in xs {
             let (got, want) = (rem_turn(x), x.rem_euclid(TAU));

@@ -88,8 +88,8 @@ fn round_half_away(x: f64) -> i64 {
     }
 }
 
-/// One lattice step, with what does not depend on the value worked out once (see
-/// [`round_to`], which it computes in two halves: the index per pair, the value per point).
+/// One lattice step, its parts that do not depend on the value rounded worked out once.
+/// [`round_to`] in two halves: the index (per pair of a map) and the value (per new point).
 #[derive(Debug, Clone, Copy)]
 struct Step {
     step: f64,
@@ -353,37 +353,17 @@ mod tests {
     /// edges of the fast range, zeros, NaN, infinities, and 300 000 values of every scale.
     #[test]
     fn round_half_away_is_rounds_index() {
-        let up = |x: f64| f64::from_bits(x.to_bits() + 1);
-        let down = |x: f64| f64::from_bits(x.to_bits() - 1);
-        let mut xs = vec![
-            0.0,
-            -0.0,
-            f64::NAN,
-            f64::INFINITY,
-            -f64::INFINITY,
-            1e300,
-            -1e300,
-        ];
-        for t in [
+        let edges = [
             0.5,
             1.5,
             2.5,
             1e6 + 0.5,
             4_503_599_627_370_495.5,
             4_503_599_627_370_496.0,
-        ] {
-            for x in [t, -t] {
-                xs.extend([x, up(x), down(x)]);
-            }
-        }
-        let mut r = 0x9e37_79b9_7f4a_7c15u64;
-        for _ in 0..300_000 {
-            r ^= r << 13;
-            r ^= r >> 7;
-            r ^= r << 17;
-            let scale = [1.0, 10.0, 360.0, 1e6, 1e16][(r % 5) as usize];
-            xs.push(((r >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * scale);
-        }
+        ];
+        let xs = super::super::edge_values(1e300, &edges, 300_000, |r| {
+            [1.0, 10.0, 360.0, 1e6, 1e16][(r % 5) as usize]
+        });
         let n = xs.len();
         for x in xs {
             assert_eq!(round_half_away(x), x.round() as i64, "{x:e}");

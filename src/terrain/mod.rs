@@ -22,3 +22,40 @@ pub mod path;
 pub mod picture;
 pub mod route;
 pub mod soil_map;
+
+/// Inputs of the bit-for-bit checks of the terrain's fast paths (`geometry::rem_turn`,
+/// `lattice::round_half_away`): zeros of both signs, NaN, both infinities and `±extra`; each
+/// of `edges` with both signs and two neighbouring doubles on each side; then `random`
+/// xorshift values `(2u − 1) · scale(r)`, `u` uniform in [0, 1) and `r` the generator's state.
+#[cfg(test)]
+pub(crate) fn edge_values(
+    extra: f64,
+    edges: &[f64],
+    random: usize,
+    scale: impl Fn(u64) -> f64,
+) -> Vec<f64> {
+    let up = |x: f64| f64::from_bits(x.to_bits() + 1);
+    let down = |x: f64| f64::from_bits(x.to_bits() - 1);
+    let mut xs = vec![
+        0.0,
+        -0.0,
+        f64::NAN,
+        f64::INFINITY,
+        -f64::INFINITY,
+        extra,
+        -extra,
+    ];
+    for &e in edges {
+        for x in [e, -e] {
+            xs.extend([x, up(x), down(x), up(up(x)), down(down(x))]);
+        }
+    }
+    let mut r = 0x9e37_79b9_7f4a_7c15u64;
+    for _ in 0..random {
+        r ^= r << 13;
+        r ^= r >> 7;
+        r ^= r << 17;
+        xs.push((2.0 * ((r >> 11) as f64 / (1u64 << 53) as f64) - 1.0) * scale(r));
+    }
+    xs
+}
