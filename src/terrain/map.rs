@@ -176,6 +176,14 @@ pub fn status_code(s: Option<Status>) -> u8 {
     }
 }
 
+/// The status code of each lattice point's answer (`answers[k]` for point `k`).
+pub fn status_codes(answers: &[PointAnswer]) -> Vec<u8> {
+    answers
+        .iter()
+        .map(|a| status_code(Some(a.status)))
+        .collect()
+}
+
 /// One direction's layer: status and cost per cell, row-major (`None`: unknown / no cost), as a
 /// view of the plan's lattice index and the lattice points' answers. Nothing is stored per
 /// (cell, direction) beyond the index the plan already holds: a million-cell map in 16
@@ -197,6 +205,13 @@ impl<'a> Layer<'a> {
     /// No cells.
     pub fn is_empty(&self) -> bool {
         self.index.is_empty()
+    }
+
+    /// The lattice point answering `cell` (its index into the answers), `None` where it is
+    /// unknown: for passes over many cells that look each point's value up in a table of
+    /// their own ([`status_codes`], a cost per point).
+    pub fn point(&self, cell: usize) -> Option<u32> {
+        self.index[cell]
     }
 
     /// Status of `cell`; `None` where it is unknown (no slope, or no soil).
@@ -269,10 +284,7 @@ pub fn summary(plan: &MapPlan, layers: &[Layer]) -> Summary {
     const BLOCK: usize = 4096;
     let n = plan.cells.len();
     let answers = layers.first().map_or(&[][..], |l| l.answers);
-    let codes: Vec<u8> = answers
-        .iter()
-        .map(|a| status_code(Some(a.status)))
-        .collect();
+    let codes = status_codes(answers);
     let part = |b: usize| {
         let mut p = Counts::new(layers.len());
         for i in b * BLOCK..((b + 1) * BLOCK).min(n) {

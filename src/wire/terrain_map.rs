@@ -504,23 +504,20 @@ pub const COST_NODATA: f32 = -9999.0;
 /// the uint8 status codes (255 unknown).
 pub fn map_geotiff(a: &MapAnswer, status: bool) -> Result<Vec<u8>, WireError> {
     use crate::terrain::geotiff_out::{Strips, encode_strips, strips_of};
+    use crate::terrain::map::{status_code, status_codes};
     let internal = |e: String| WireError::new(super::ErrorKind::Internal, e);
     let g = &a.request.grid;
-    let index = &a.plan.lattice.index;
-    let n = index.len();
-    // The pixels straight from the lattice index, strip by strip (no per-band copy of the
-    // map), through one table per lattice point: each pixel is one index and one table read,
-    // not the layer's status or cost and its conversion (16 M pixels for a million cells).
+    let layers = a.layers();
+    let n = layers.len();
+    // The pixels straight from the layers, strip by strip (no per-band copy of the map),
+    // through one table per lattice point: each pixel is one index and one table read, not
+    // the layer's status or cost and its conversion (16 M pixels for a million cells).
     if status {
-        let codes: Vec<u8> = a
-            .answers
-            .iter()
-            .map(|p| crate::terrain::map::status_code(Some(p.status)))
-            .collect();
+        let codes = status_codes(&a.answers);
         let strips = strips_of(g, n, |k, i| {
-            index[k][i].map_or(crate::terrain::map::status_code(None), |p| {
-                codes[p as usize]
-            })
+            layers[k]
+                .point(i)
+                .map_or(status_code(None), |p| codes[p as usize])
         });
         encode_strips(g, n, &Strips::U8(strips), Some(255.0)).map_err(internal)
     } else {
@@ -530,7 +527,9 @@ pub fn map_geotiff(a: &MapAnswer, status: bool) -> Result<Vec<u8>, WireError> {
             .map(|p| p.cost.map_or(COST_NODATA, |c| c as f32))
             .collect();
         let strips = strips_of(g, n, |k, i| {
-            index[k][i].map_or(COST_NODATA, |p| costs[p as usize])
+            layers[k]
+                .point(i)
+                .map_or(COST_NODATA, |p| costs[p as usize])
         });
         encode_strips(g, n, &Strips::F32(strips), Some(COST_NODATA as f64)).map_err(internal)
     }
