@@ -464,6 +464,28 @@ pub fn bulldozing_mean_gradient(rb: f64, y: [f64; 2], slip: &Slip) -> [[f64; 2];
     g
 }
 
+/// `∂(F_bx, M_b)/∂u` and `∂(F_bx, M_b)/∂w` of [`bulldozing_mean`] on straight travel
+/// (`κ = 0`, for the closed-form Jacobian of terrain.md §1): the side `−S(t0)` is one number
+/// for the whole track, `t0 = u/(δ₀ ŵ)` with `ŵ = max(|w|, 1e-3)`, so `F_bx = R'_b side L_c` and
+/// `M_b = −R'_b side (y_hi² − y_lo²)/2`, and only the blend's slope `S'(t0)` moves them.
+pub fn bulldozing_straight_gradient(rb: f64, y: [f64; 2], slip: &Slip) -> [[f64; 2]; 2] {
+    debug_assert!(slip.kappa == 0.0, "straight travel has κ = 0");
+    let side = WedgeSide::of(slip);
+    let t0 = side.t0;
+    // ∂side/∂t0 = −S'(t0); ∂t0/∂u = 1/(δ₀ ŵ), ∂t0/∂w = −t0 sgn(w)/|w| unless ŵ is clamped.
+    let ds = -blended_sign_slope(t0);
+    let dt = [
+        1.0 / (WEDGE_DRIFT_BLEND * slip.w.abs().max(1e-3)),
+        if slip.w.abs() > 1e-3 {
+            -t0 * slip.w.signum() / slip.w.abs()
+        } else {
+            0.0
+        },
+    ];
+    let (len, first) = (y[1] - y[0], (y[1] * y[1] - y[0] * y[0]) / 2.0);
+    dt.map(|d| [rb * ds * d * len, -rb * ds * d * first])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

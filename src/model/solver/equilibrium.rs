@@ -8,7 +8,7 @@ use crate::model::physics::kinematics::{
 };
 use crate::model::physics::loads::LoadFailure;
 use crate::model::physics::track::{self, TrackForces, UnitModel, UnitState};
-use crate::model::solver::newton::{MAX_DIM, Matrix, System, Vector};
+use crate::model::solver::newton::{MAX_DIM, Matrix, NewtonConfig, System, Vector};
 
 /// Why one evaluation of the residuals failed (spec §5.5(2)): the iterate is rejected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -63,6 +63,9 @@ pub struct EquilibriumSystem {
     /// Use the Coulomb closed-form Jacobian as an approximate Jacobian for the Janosi–Hanamoto
     /// laws (a chord iteration: each step costs one quadrature evaluation).
     pub approximate_jacobian: bool,
+    /// Difference every column of the Jacobian even where a closed form applies (the
+    /// solver's fallback where the closed form's Newton did not converge).
+    pub differenced_jacobian: bool,
     /// The last load state of each unit with the loads it was computed from (bits of
     /// `f` and the joint force): Newton's finite-difference columns that move only slip
     /// unknowns (drift, belt speeds) leave the loads as they were, and the state (pressures,
@@ -82,6 +85,8 @@ pub struct EquilibriumSystem {
     /// In-plane gravity of each unit with the bits of the heading it was taken at: the
     /// headings change only with β, and not at all in mode A or with the paper's azimuth.
     gravity_memo: [std::cell::Cell<(u64, [f64; 2])>; 2],
+    /// Evaluations made inside the Jacobian so far ([`System::jacobian_evaluations`]).
+    jacobian_evaluations: std::cell::Cell<usize>,
 }
 
 /// The one-entry memo of [`EquilibriumSystem::evaluate`]: the iterate's bits and its
@@ -265,12 +270,14 @@ impl EquilibriumSystem {
             r_ref,
             fixed: [None, None],
             approximate_jacobian: false,
+            differenced_jacobian: false,
             state_memo: Default::default(),
             eval_memo: Default::default(),
             beta_trig: std::cell::Cell::new((f64::NAN.to_bits(), f64::NAN, f64::NAN)),
             gravity_memo: std::array::from_fn(|_| {
                 std::cell::Cell::new((f64::NAN.to_bits(), [f64::NAN; 2]))
             }),
+            jacobian_evaluations: std::cell::Cell::new(0),
         };
         // Loads are fixed when nothing in them depends on the unknowns.
         let op = &problem.operating_point;
@@ -655,6 +662,7 @@ impl EquilibriumSystem {
     /// are the evaluation's forces).
     pub fn fused_jacobian(&self) -> bool {
         self.analytic_jacobian()
+            && !self.rear_loads_turn_with_beta()
             && self
                 .units
                 .iter()
@@ -756,29 +764,42 @@ impl EquilibriumSystem {
         (residual, joint, m_j)
     }
 
-    /// True when the closed-form Jacobian applies: the loads fixed, `J` and `M_J` eliminated,
-    /// the sinkage MEAN and the shear COULOMB in closed form, in every steer mode: mode A,
-    /// mode B and curvature-mode turns (`κ > 0`, terrain.md §1). In modes B and curvature the
-    /// loads are fixed only with the paper's azimuth (spec §2.1): with the exact one the rear
-    /// unit's gravity heading `θ − β`, so its loads, turn with `β`, and the Jacobian is
-    /// differenced. (In mode A the Janosi–Hanamoto laws may take the Coulomb Jacobian as an
-    /// approximate one, [`EquilibriumSystem::approximate_jacobian`]; in the other modes, whose
-    /// wide turns those laws solve far from their Coulomb limit, they do not.)
+    /// True when the closed-form Jacobian applies: the loads fixed (or only the rear unit's
+    /// turning with β, below), `J` and `M_J` eliminated, the sinkage MEAN, and the shear
+    /// COULOMB in closed form, in every steer mode: mode A, mode B and curvature-mode turns
+    /// (`κ > 0`, terrain.md §1); or, on straight travel (`κ = 0`), a Janosi–Hanamoto law in
+    /// its uniform-field closed form. In modes B and curvature the loads are fixed only with
+    /// the paper's azimuth (spec §2.1): with the exact one the rear unit's gravity heading
+    /// `θ − β`, so its loads, turn with `β`; then the β column alone is differenced
+    /// ([`EquilibriumSystem::rear_loads_turn_with_beta`]). (In mode A the Janosi–Hanamoto laws
+    /// may take the Coulomb Jacobian as an approximate one,
+    /// [`EquilibriumSystem::approximate_jacobian`]; on turns in the other modes, whose wide
+    /// turns those laws solve far from their Coulomb limit, they do not.)
     pub fn analytic_jacobian(&self) -> bool {
         use crate::model::physics::friction::Law;
         let mode_a = matches!(self.mode, Mode::Articulation(_));
+        let straight = matches!(self.mode, Mode::Curvature(k) if k == 0.0);
         let turning = match self.mode {
             Mode::Articulation(_) => false,
             Mode::Radius(_) => true,
             Mode::Curvature(k) => k > 0.0,
         };
-        (mode_a || turning)
+        (mode_a || turning || straight)
+            && !self.differenced_jacobian
             && self.eliminate
-            && self.fixed.iter().all(|f| matches!(f, Some(Ok(_))))
+            && (self.fixed.iter().all(|f| matches!(f, Some(Ok(_))))
+                || self.rear_loads_turn_with_beta())
             && self.units.iter().all(|u| {
                 let coulomb = matches!(u.law, Law::Coulomb { .. });
-                (coulomb && u.quadrature.is_none()
-                    || !coulomb && mode_a && self.approximate_jacobian)
+                let closed_form = if straight {
+                    // The uniform field's closed form (terrain.md §1), exact: not for COULOMB,
+                    // whose straight travel is indeterminate.
+                    !coulomb
+                } else {
+                    coulomb || mode_a && self.approximate_jacobian
+                };
+                closed_form
+                    && u.quadrature.is_none()
                     && u.sinkage_mode == crate::model::inputs::SinkageMode::Mean
             })
     }
@@ -800,6 +821,42 @@ impl EquilibriumSystem {
             };
             self.add_joint_turning(&ev, jac);
         }
+        !self.rear_loads_turn_with_beta() || self.difference_beta_column(u, jac)
+    }
+
+    /// Whether the loads are fixed but for the rear unit's, which turn with β: the exact
+    /// azimuth (rear gravity heading `θ − β`, spec §2.1) in modes B and curvature, at rest or
+    /// at steady speed without centripetal loads or joint load transfer. The closed form then
+    /// holds for every column of the Jacobian but β's, whose load part (pressures, sinkage,
+    /// the wedge's minimum) has none: it is differenced (`difference_beta_column`).
+    pub fn rear_loads_turn_with_beta(&self) -> bool {
+        matches!(self.fixed, [Some(Ok(_)), None])
+    }
+
+    /// The Jacobian's β column (`u[0]`) by central differences of the residuals with Newton's
+    /// step (`h = 1e-6 × scale`), replacing the closed form's column, whose rear loads stood
+    /// still: two evaluations, counted in [`System::jacobian_evaluations`], that leave the
+    /// evaluation memo alone. (Not one-sided: the wedge's blend band curves the residuals on
+    /// the scale of 1e-4 rad, and a forward difference was 3 % off on a 400 m turn.) `false`
+    /// where a neighbour cannot be evaluated (Newton then differences every column,
+    /// one-sided where it must).
+    fn difference_beta_column(&self, u: &Vector, jac: &mut Matrix) -> bool {
+        let h = NewtonConfig::default().fd_step * self.scale_of(0);
+        let (mut up, mut dn) = (*u, *u);
+        up[0] += h;
+        dn[0] -= h;
+        self.jacobian_evaluations
+            .set(self.jacobian_evaluations.get() + 2);
+        let (Ok(ep), Ok(em)) = (self.evaluate_afresh(&up), self.evaluate_afresh(&dn)) else {
+            return false;
+        };
+        for i in 0..self.dim {
+            let d = (ep.residual[i] - em.residual[i]) / (2.0 * h);
+            if !d.is_finite() {
+                return false;
+            }
+            jac[(i, 0)] = d;
+        }
         true
     }
 
@@ -816,10 +873,24 @@ impl EquilibriumSystem {
         let n = self.dim;
         let (sb, cb) = self.beta_sin_cos(cfg.beta);
         let curvature = matches!(self.mode, Mode::Curvature(_));
-        let (Some(Ok(front)), Some(Ok(rear))) = (&self.fixed[0], &self.fixed[1]) else {
+        let Some(Ok(front)) = &self.fixed[0] else {
             return false;
         };
+        // The rear state at `u` where it turns with β (the memo's: Newton has just evaluated
+        // `u`); its own β derivative is differenced afterwards.
+        let rear = match &self.fixed[1] {
+            Some(Ok(rear)) => *rear,
+            Some(Err(_)) => return false,
+            None => match self.unit_state(1, &self.load_inputs(&cfg)) {
+                Ok(rear) => rear,
+                Err(_) => return false,
+            },
+        };
+        let rear = &rear;
         let states = [front, rear];
+        if cfg.kappa == 0.0 {
+            return self.straight_track_jacobian(u, &cfg, [front, rear], jac, friction);
+        }
         // ∂(X_k, Y_k)/∂(u0, u1) (dxy[k][0] = ∂X_k, dxy[k][1] = ∂Y_k).
         let dxy = if let Mode::Radius(r) = self.mode {
             // u = (β, Y_1), X_1 = −sqrt(R² − Y_1²); the rear from (G1) with β variable.
@@ -943,6 +1014,101 @@ impl EquilibriumSystem {
         true
     }
 
+    /// [`EquilibriumSystem::track_jacobian`] on straight travel (terrain.md §1): the uniform
+    /// field's closed form ([`straight_gradient`](crate::model::physics::friction::uniform::straight_gradient)) and the wedge's side
+    /// ([`track::bulldozing_straight_gradient`]) in each track's slip state `(u_k, w_k, ν_i)`,
+    /// chained through the unknowns `(β, δ_1, closure)`: the front unit's velocity is
+    /// `(sin δ_1, cos δ_1)`, the rear's the same turned by β, `(sin(δ_1 − β), cos(δ_1 − β))`,
+    /// and the belts follow the closure. `false` where a track has no derivative (pure
+    /// rolling with the belt at rest).
+    fn straight_track_jacobian(
+        &self,
+        u: &Vector,
+        cfg: &Config,
+        states: [&UnitState; 2],
+        jac: &mut Matrix,
+        friction: &mut [Friction; 4],
+    ) -> bool {
+        use crate::model::physics::friction::uniform;
+        let n = self.dim;
+        // ∂(û_k, ŵ_k)/∂(β, δ_1): (ŵ, −û) in δ_1 for both, the rear's opposite in β.
+        let dvel = |k: usize| {
+            let [uk, wk] = cfg.velocity[k];
+            let sign_beta = if k == 0 { 0.0 } else { -1.0 };
+            [[sign_beta * wk, wk], [-sign_beta * uk, -uk]]
+        };
+        let closure = self.problem.model.closure;
+        let mut dext = [[[0.0; MAX_DIM]; 3]; 2];
+        let mut dft = [[0.0; MAX_DIM]; 4];
+        for k in 0..2 {
+            let st = states[k];
+            let um = &self.units[k];
+            let dv = dvel(k);
+            for i in 0..2 {
+                let idx = 2 * k + i;
+                let slip = cfg.slip(idx);
+                let Some(g) = uniform::straight_gradient(&st.patch[i], &um.law, &slip) else {
+                    return false;
+                };
+                friction[idx] = uniform::straight(&st.patch[i], &um.law, &slip);
+                let db = if um.bulldozing {
+                    track::bulldozing_straight_gradient(st.bulldoze[i], st.patch[i].y, &slip)
+                } else {
+                    [[0.0; 2]; 2]
+                };
+                // ∂(external x, y, moment)/∂(u, w, ν) of this track.
+                let dq = [
+                    [g[0][0] + db[0][0], g[0][1], g[0][2] + db[0][1]],
+                    [g[1][0] + db[1][0], g[1][1], g[1][2] + db[1][1]],
+                    g[2],
+                ];
+                for j in 0..n {
+                    let (du, dw) = if j < 2 {
+                        (dv[0][j], dv[1][j])
+                    } else {
+                        (0.0, 0.0)
+                    };
+                    let dnu = match closure {
+                        Closure::Lock => f64::from(j == 2),
+                        Closure::Diff => match (idx, j) {
+                            (0, 2) | (1, 3) | (2, 4) | (3, 2) | (3, 3) => 1.0,
+                            (3, 4) => -1.0,
+                            _ => 0.0,
+                        },
+                        // ν_i = (1 + s) ŵ_k at κ = 0.
+                        Closure::Slip => {
+                            if j == 2 {
+                                cfg.velocity[k][1]
+                            } else {
+                                (1.0 + u[2]) * dw
+                            }
+                        }
+                        Closure::Prescribed(rho) => {
+                            if j == 2 {
+                                if idx == 0 { 1.0 } else { rho[idx - 1] }
+                            } else {
+                                0.0
+                            }
+                        }
+                    };
+                    for c in 0..3 {
+                        dext[k][c][j] += dq[0][c] * du + dq[1][c] * dw + dq[2][c] * dnu;
+                    }
+                    dft[idx][j] = g[0][1] * du + g[1][1] * dw + g[2][1] * dnu;
+                }
+            }
+        }
+        for j in 0..n {
+            let ext = [0, 1].map(|k| [dext[k][0][j], dext[k][1][j], dext[k][2][j]]);
+            let ft = [0, 1, 2, 3].map(|i| dft[i][j]);
+            let (col, _, _) = self.assemble(&ext, &ft, [0.0; 2], 0.0, cfg.beta);
+            for r in 0..n {
+                jac[(r, j)] = col[r];
+            }
+        }
+        true
+    }
+
     /// The rest of the closed-form Jacobian on a turn (modes B and curvature), from the
     /// evaluation `ev` at the same iterate: β = u0 also turns the joint load onto the rear unit,
     /// `J_2 = −R(β) J` with `J = −(front external force)`: ∂J_2/∂β = −R(β + π/2) J, into the
@@ -1031,6 +1197,9 @@ impl System for EquilibriumSystem {
     }
     fn jacobian(&self, u: &Vector, jac: &mut Matrix) -> bool {
         self.jacobian_into(u, jac)
+    }
+    fn jacobian_evaluations(&self) -> usize {
+        self.jacobian_evaluations.get()
     }
     fn residual_with_jacobian(
         &self,
@@ -1142,7 +1311,7 @@ mod tests {
 
     /// The closed-form Jacobian equals central differences of the residuals, every closure, in
     /// mode A, mode B and curvature mode (tight and wide turns, both turn directions, the
-    /// paper's and the exact azimuth).
+    /// paper's and the exact azimuth, whose β column is differenced).
     #[test]
     fn analytic_jacobian_matches_finite_differences() {
         let cases = jacobian_cases();
@@ -1154,20 +1323,17 @@ mod tests {
             u[1] = off; // off the kinematic point so every term is exercised
             u[0] *= 1.08;
             let mut jac = Matrix::identity();
-            // The exact azimuth turns the rear loads with β in modes B and curvature: no
-            // closed form there.
+            // The exact azimuth turns the rear loads with β in modes B and curvature: the
+            // closed form with its β column differenced there (two evaluations, counted).
             let turning_rear = p.model.azimuth_mode == AzimuthMode::Exact
                 && !matches!(p.operating_point.steer, Steer::Articulation(_));
+            assert_eq!(s.rear_loads_turn_with_beta(), turning_rear);
+            let before = s.jacobian_evaluations();
             let analytic = s.jacobian(&u, &mut jac);
-            assert_eq!(
-                analytic, !turning_rear,
-                "{closure:?} {:?}",
-                p.operating_point.steer
-            );
-            if turning_rear {
-                differenced += 1;
-                continue;
-            }
+            assert!(analytic, "{closure:?} {:?}", p.operating_point.steer);
+            let used = s.jacobian_evaluations() - before;
+            assert_eq!(used, if turning_rear { 2 } else { 0 });
+            differenced += usize::from(turning_rear);
             // Central differences at several steps (of each unknown's scale), and the analytic
             // entry must match the best of them: on curvature mode's wide turn the closed form's
             // round-off with the ICs 400 m away (about 1e-12 of the residual) swamps steps of
@@ -1202,6 +1368,92 @@ mod tests {
             }
         }
         assert_eq!(differenced, 16);
+    }
+
+    /// Straight travel's closed-form Jacobian (terrain.md §1) equals central differences of
+    /// the residuals: FJH and MCJH, every closure, with and without the bulldozing wedge, at
+    /// pure rolling (where a solve starts, `V = 0`), with the drift inside the wedge's blend
+    /// band and well outside it, and with the articulation and the belts off their rolling
+    /// values; under the paper's azimuth and the exact one, whose rear loads turn with β (that
+    /// column differenced, two evaluations counted).
+    #[test]
+    fn straight_travel_jacobian_matches_finite_differences() {
+        let closures = [
+            Closure::Lock,
+            Closure::Diff,
+            Closure::Slip,
+            Closure::Prescribed([1.05, 0.98, 1.02]),
+        ];
+        let mut checked = 0;
+        for law in [ShearLaw::Fjh, ShearLaw::Mcjh] {
+            for closure in closures {
+                for (bulldozing, azimuth) in [false, true]
+                    .into_iter()
+                    .flat_map(|b| [(b, AzimuthMode::Paper), (b, AzimuthMode::Exact)])
+                {
+                    let mut p = presets::reference_problem(14.0, 70.0, 22.0);
+                    p.terrain.soil = presets::soil("sandy_loam_22").unwrap();
+                    p.model.shear_law = law;
+                    p.model.closure = closure;
+                    p.model.bulldozing = bulldozing;
+                    p.model.azimuth_mode = azimuth;
+                    p.operating_point.steer = Steer::Curvature(0.0);
+                    let s = EquilibriumSystem::new(&p);
+                    let rolling = s.initial_guess();
+                    // (β, δ_1, closure offset): rolling, drift in the blend (±1e-4 rad), out of
+                    // it with β and the belts moved.
+                    for (beta, drift, belt) in [
+                        (0.0, 0.0, 0.0),
+                        (0.0, 4e-5, 0.0),
+                        (0.03, 0.05, 0.04),
+                        (-0.02, -0.1, -0.03),
+                    ] {
+                        let mut u = rolling;
+                        u[0] = beta;
+                        u[1] = drift;
+                        for j in 2..2 + s.closure_params {
+                            u[j] += belt * (1.0 + 0.3 * j as f64);
+                        }
+                        let mut jac = Matrix::identity();
+                        let before = s.jacobian_evaluations();
+                        assert!(s.jacobian(&u, &mut jac), "{law:?} {closure:?} {u:?}");
+                        let exact = azimuth == AzimuthMode::Exact;
+                        assert_eq!(s.rear_loads_turn_with_beta(), exact);
+                        assert_eq!(s.jacobian_evaluations() - before, if exact { 2 } else { 0 });
+                        for j in 0..s.dim {
+                            let fd_at = |step: f64| {
+                                let h = step * s.scale_of(j);
+                                let (mut up, mut dn) = (u, u);
+                                up[j] += h;
+                                dn[j] -= h;
+                                let rp = s.evaluate(&up).unwrap().residual;
+                                let rm = s.evaluate(&dn).unwrap().residual;
+                                (0..s.dim)
+                                    .map(|i| (rp[i] - rm[i]) / (2.0 * h))
+                                    .collect::<Vec<_>>()
+                            };
+                            // The blend band is 1e-4 rad wide: small steps there.
+                            let fds: Vec<Vec<f64>> =
+                                [1e-9, 1e-8, 1e-7, 1e-6, 1e-5].map(fd_at).into();
+                            for i in 0..s.dim {
+                                let (err, fd) =
+                                    fds.iter().map(|f| ((jac[(i, j)] - f[i]).abs(), f[i])).fold(
+                                        (f64::INFINITY, 0.0),
+                                        |a, b| if b.0 < a.0 { b } else { a },
+                                    );
+                                assert!(
+                                    err < 1e-6 * (1.0 + fd.abs()),
+                                    "{law:?} {closure:?} bulldozing {bulldozing} u {u:?} [{i},{j}]: {} vs {fd}",
+                                    jac[(i, j)]
+                                );
+                            }
+                        }
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 2 * 4 * 4 * 4);
     }
 
     /// The fused evaluation ([`EquilibriumSystem::evaluate_with_jacobian`]) gives, bit for bit,

@@ -44,6 +44,12 @@ pub trait System {
     fn jacobian_is_exact(&self) -> bool {
         true
     }
+    /// Residual evaluations that [`System::jacobian`] has made so far, all calls together (a
+    /// closed form with a column differenced); Newton counts the ones made during its solve
+    /// into [`Report::evaluations`].
+    fn jacobian_evaluations(&self) -> usize {
+        0
+    }
 }
 
 /// Fixed-size Newton matrix; rows/columns past `dim` stay identity.
@@ -151,12 +157,13 @@ fn solve_inner<S: System>(
     let mut r = [0.0; MAX_DIM];
     let mut evaluations = 1;
     let mut last_failure = None;
-    let report = |u: Vector, r: Vector, it, ev, t, lf| Report {
+    let in_jacobians = sys.jacobian_evaluations();
+    let report = |u: Vector, r: Vector, it, ev: usize, t, lf| Report {
         u,
         r,
         residual_inf: norm_inf(&r, n),
         iterations: it,
-        evaluations: ev,
+        evaluations: ev + (sys.jacobian_evaluations() - in_jacobians),
         termination: t,
         last_failure: lf,
     };
@@ -591,6 +598,48 @@ mod tests {
         };
         let (rep, _) = solve_seeded(&sys, &u0, Some(&seed), &cfg);
         assert_eq!(rep.termination, Termination::Converged);
+    }
+
+    /// Evaluations a system makes inside its Jacobian count in the report: a Rosenbrock
+    /// system that says each Jacobian cost three evaluations reports three more per Jacobian
+    /// than the same system without them, over the same iterates; and a count the system had
+    /// before the solve is not charged to it.
+    #[test]
+    fn evaluations_inside_jacobians_are_counted() {
+        struct Charged(RosenExact, usize);
+        impl System for Charged {
+            type Failure = ();
+            fn dim(&self) -> usize {
+                2
+            }
+            fn scale(&self, _: usize) -> f64 {
+                1.0
+            }
+            fn residual(&self, u: &Vector, r: &mut Vector) -> Result<(), ()> {
+                self.0.residual(u, r)
+            }
+            fn jacobian(&self, u: &Vector, jac: &mut Matrix) -> bool {
+                self.0.jacobian(u, jac)
+            }
+            fn jacobian_evaluations(&self) -> usize {
+                self.1 + 3 * self.0.jacobian_calls.get()
+            }
+        }
+        let mut u0 = [0.0; MAX_DIM];
+        u0[0] = -1.2;
+        u0[1] = 1.0;
+        let exact = || RosenExact {
+            fused: false,
+            jacobian_calls: std::cell::Cell::new(0),
+        };
+        let plain = solve(&exact(), &u0, &NewtonConfig::default());
+        let sys = Charged(exact(), 40);
+        let charged = solve(&sys, &u0, &NewtonConfig::default());
+        let calls = sys.0.jacobian_calls.get();
+        assert_eq!(charged.termination, Termination::Converged);
+        assert!(calls > 0);
+        assert_eq!(charged.u.map(f64::to_bits), plain.u.map(f64::to_bits));
+        assert_eq!(charged.evaluations, plain.evaluations + 3 * calls);
     }
 
     /// The leading block's solve is the padded matrix's solve: the same `δ` for every

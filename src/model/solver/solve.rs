@@ -431,6 +431,17 @@ fn equilibrium_search(
         let (r, jac) = newton::solve_seeded(setup, &start, seed, &opts.newton);
         search.offer_with(setup, r, jac);
     }
+    if !search.converged() && setup.rear_loads_turn_with_beta() && setup.analytic_jacobian() {
+        // The closed form with its β column differenced (the exact azimuth in modes B and
+        // curvature) takes other paths than the finite differences that solved these before
+        // it: where it fails, they get their turn from the same start. (Seen on census seed
+        // 11 with an earlier variant: a COULOMB turn at R = 534 m, its ICs inside the
+        // contacts, went from `ok` to `no_convergence`.)
+        let mut fd = setup.clone();
+        fd.differenced_jacobian = true;
+        let (r, jac) = newton::solve_seeded(&fd, &start, seed, &opts.newton);
+        search.offer_with(setup, r, jac);
+    }
     if janosi && !search.converged() {
         // Plain Newton on the target, from the approximate iteration's last point.
         let from = if setup.evaluate(&search.report.u).is_ok() {

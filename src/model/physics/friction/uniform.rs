@@ -103,6 +103,114 @@ pub fn straight(patch: &Patch, law: &Law, slip: &Slip) -> Friction {
     }
 }
 
+/// `G_m(c, L) = ∫₀ᴸ σᵐ e^(−c σ) dσ` for m = 1, 2, 3 (the `c`-derivatives of
+/// [`mobilised_moments`]: `∂E_n/∂c = G_(n+1)`): by the series while `x = c L < 2`, else
+/// `m!/c^(m+1) (1 − e^(−x) Σ_(j≤m) x^j/j!)`; 0 at `c = ∞`.
+pub fn exponential_moments(c: f64, l: f64) -> [f64; 3] {
+    let x = c * l;
+    if x.is_infinite() {
+        return [0.0; 3];
+    }
+    if x >= 2.0 {
+        let e = (-x).exp();
+        let (x2, x3) = (x * x, x * x * x);
+        let part = [1.0 + x, 1.0 + x + x2 / 2.0, 1.0 + x + x2 / 2.0 + x3 / 6.0];
+        let fact = [1.0, 2.0, 6.0];
+        return std::array::from_fn(|i| fact[i] / c.powi(i as i32 + 2) * (1.0 - e * part[i]));
+    }
+    // e^(−cσ) = Σ (−x)^k/k! (σ/L)^k: G_m = L^(m+1) Σ (−x)^k / (k! (m + k + 1)); at x < 2 the
+    // terms fall below 1e-18 of the sum by k = 30.
+    let mut sum = [0.0; 3];
+    let mut term = 1.0; // (−x)^k / k!
+    for k in 0..40 {
+        if k > 0 {
+            term *= -x / k as f64;
+        }
+        for (m, s) in sum.iter_mut().enumerate() {
+            *s += term / (m + 1 + k + 1) as f64;
+        }
+        if term.abs() < 1e-18 * sum[2].abs() {
+            break;
+        }
+    }
+    [l * l * sum[0], l.powi(3) * sum[1], l.powi(4) * sum[2]]
+}
+
+/// `∂(F_x, F_y, M_O)/∂(u, w, ν)` of [`straight`] (rows: the slip state's `u`, `w`, `ν`;
+/// columns: `F_x`, `F_y`, `M_O`), for the closed-form Jacobian of straight travel. With
+/// `V = (u, w − ν)`, `s = |V|`, `e = −V/s` and `c = s/(|ν| K)`, the resultants are `e F(c)`
+/// and `e_y x_c F(c) − e_x M(c)` (`F = b I_0`, `M = b I_1` of [`straight`]), whose
+/// `c`-derivatives come from [`exponential_moments`]. At `V = 0` (pure rolling, where a
+/// straight solve starts) it is the elastic limit `F ≈ s F'(0)`, smooth through zero: the
+/// force is linear in `V` there. `None` where no derivative exists: no sliding and no
+/// Janosi–Hanamoto rate (COULOMB, or a belt at rest), where the force jumps.
+pub fn straight_gradient(patch: &Patch, law: &Law, slip: &Slip) -> Option<[[f64; 3]; 3]> {
+    let [vx, vy] = slip.velocity_at(0.0, 0.0);
+    let s = vx.hypot(vy);
+    let [lo, hi] = patch.y;
+    let l = (hi - lo).max(0.0);
+    let b = patch.x[1] - patch.x[0];
+    let x_c = 0.5 * (patch.x[0] + patch.x[1]);
+    let (a, bb, k) = match *law {
+        Law::Coulomb { mu } => (mu * patch.p0, mu * patch.p1, None),
+        Law::Fjh { mu, k } => (mu * patch.p0, mu * patch.p1, Some(k)),
+        Law::Mcjh { c, tan_phi, k } => (c + tan_phi * patch.p0, tan_phi * patch.p1, Some(k)),
+    };
+    let (y_in, sgn) = if slip.nu >= 0.0 {
+        (hi, -1.0)
+    } else {
+        (lo, 1.0)
+    };
+    let nu_abs = slip.nu.abs();
+    // c per unit sliding speed, 1/m (none: fully mobilised at any sliding).
+    let rate = match k {
+        Some(k) if nu_abs > 1e-12 => Some(1.0 / (nu_abs * k)),
+        _ => None,
+    };
+    let big_p = a + bb * y_in;
+    let q = sgn * bb;
+    // `I_0`, `I_1` of [`straight`] from moments `E_0..E_2` (or their c-derivatives).
+    let integrals = |e: [f64; 3]| {
+        let i0 = big_p * e[0] + q * e[1];
+        (b * i0, b * (y_in * i0 + sgn * (big_p * e[1] + q * e[2])))
+    };
+    // Derivatives along (V_x, V_y), then `∂/∂ν = −∂/∂V_y` plus the rate's own `|ν|`.
+    let (d_vx, d_vy, d_nu) = if s == 0.0 {
+        let r = rate?;
+        // E_n ≈ c L^(n+2)/(n+2) as c → 0.
+        let (k0, k1) = integrals([l * l / 2.0, l.powi(3) / 3.0, l.powi(4) / 4.0]);
+        let (k0, k1) = (r * k0, r * k1);
+        // F_x = −k0 V_x, F_y = −k0 V_y, M_O = −x_c k0 V_y + k1 V_x; the rate's `|ν|` enters
+        // multiplied by s = 0.
+        ([-k0, 0.0, k1], [0.0, -k0, -x_c * k0], [0.0; 3])
+    } else {
+        let c = rate.map_or(f64::INFINITY, |r| s * r);
+        let (f, m) = integrals(mobilised_moments(c, l));
+        let (df, dm) = integrals(exponential_moments(c, l));
+        let (ex, ey) = (-vx / s, -vy / s);
+        let s3 = s * s * s;
+        // ∂e/∂V_x, ∂e/∂V_y.
+        let de = [[-vy * vy / s3, vx * vy / s3], [vx * vy / s3, -vx * vx / s3]];
+        // ∂c/∂V_x, ∂c/∂V_y, and ∂c/∂ν through |ν| (0 when fully mobilised).
+        let dc = rate.map_or([0.0; 3], |r| {
+            [r * vx / s, r * vy / s, -c * slip.nu.signum() / nu_abs]
+        });
+        let column = |dex: f64, dey: f64, dc: f64| {
+            [
+                dex * f + ex * df * dc,
+                dey * f + ey * df * dc,
+                x_c * (dey * f + ey * df * dc) - dex * m - ex * dm * dc,
+            ]
+        };
+        (
+            column(de[0][0], de[0][1], dc[0]),
+            column(de[1][0], de[1][1], dc[1]),
+            column(0.0, 0.0, dc[2]),
+        )
+    };
+    Some([d_vx, d_vy, std::array::from_fn(|i| d_nu[i] - d_vy[i])])
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::quadrature::{Resolution, integrate};
@@ -193,6 +301,124 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// `G_m = ∫ σᵐ e^(−cσ)` against a fine quadrature on both branches (series below
+    /// `x = c L = 2`, closed form above), and as the `c`-derivative of [`mobilised_moments`]
+    /// (central differences); 0 when fully mobilised.
+    #[test]
+    fn exponential_moments_match_quadrature_and_differences() {
+        let gl = gauss_quad::GaussLegendre::new(std::num::NonZeroUsize::new(200).unwrap());
+        let mut differenced = 0;
+        for (c, l) in [
+            (1e-9, 3.0),
+            (0.05, 3.0),
+            (0.6, 3.0),
+            (0.66, 3.0),
+            (0.7, 3.0),
+            (40.0, 3.0),
+            (900.0, 1.2),
+        ] {
+            let g = exponential_moments(c, l);
+            for m in 1..4 {
+                let f = |s: f64| s.powi(m) * (-c * s).exp();
+                let split = (5.0 / c).min(l);
+                let q = gl.integrate(0.0, split, f) + gl.integrate(split, l, f);
+                let e = g[m as usize - 1];
+                assert!((e - q).abs() <= 1e-12 * q.abs(), "m {m} c {c}: {e} vs {q}");
+                // E_n = ∫ σⁿ (1 − e^(−cσ)), so ∂E_n/∂c = ∫ σⁿ⁺¹ e^(−cσ) = G_(n+1).
+                // (Where G is below 1e-9 of E's scale Lᵐ, the difference of two E's is all
+                // round-off: the quadrature above is the check there.)
+                if e > 1e-9 * l.powi(m) {
+                    let h = 1e-4 * c;
+                    let d = (mobilised_moment(m as usize - 1, c + h, l)
+                        - mobilised_moment(m as usize - 1, c - h, l))
+                        / (2.0 * h);
+                    assert!(
+                        (d - e).abs() <= 1e-5 * e.abs(),
+                        "dE/dc m {m} c {c}: {d} vs {e}"
+                    );
+                    differenced += 1;
+                }
+            }
+        }
+        assert_eq!(differenced, 7 * 3 - 1);
+        assert_eq!(exponential_moments(f64::INFINITY, 2.0), [0.0; 3]);
+    }
+
+    /// [`straight_gradient`] equals central differences of [`straight`] in `u`, `w` and `ν`:
+    /// FJH and MCJH, sliding every way, belts running either way, and at pure rolling
+    /// (`V = 0`, the elastic limit; the differences straddle it, where the force is linear).
+    /// COULOMB at rest and a resting belt without sliding have none.
+    #[test]
+    fn straight_gradient_matches_differences() {
+        let laws = [
+            Law::Fjh { mu: 0.6, k: 0.025 },
+            Law::Mcjh {
+                c: 1040.0,
+                tan_phi: 28f64.to_radians().tan(),
+                k: 0.04,
+            },
+        ];
+        let mut checked = 0;
+        for law in laws {
+            for (u, w, nu) in [
+                (0.04, 0.999, 1.06),
+                (-0.2, 0.98, 0.95),
+                (0.0, 1.0, 1.3),
+                (0.01, 1.0, -0.2),
+                (0.0, 1.0, 1.0),
+                (3e-3, 0.9, 0.9),
+            ] {
+                for pt in [patch(-0.625, 12e3, 3e3), patch(0.625, 9e3, -4e3)] {
+                    let slip = Slip {
+                        kappa: 0.0,
+                        u,
+                        w,
+                        nu,
+                    };
+                    let g = straight_gradient(&pt, &law, &slip).unwrap();
+                    for var in 0..3 {
+                        let at = |h: f64| {
+                            let mut s = slip;
+                            match var {
+                                0 => s.u += h,
+                                1 => s.w += h,
+                                _ => s.nu += h,
+                            }
+                            let f = straight(&pt, &law, &s);
+                            [f.fx, f.fy, f.m_o]
+                        };
+                        let h = 1e-7;
+                        let (p, m) = (at(h), at(-h));
+                        for c in 0..3 {
+                            let d = (p[c] - m[c]) / (2.0 * h);
+                            assert!(
+                                (g[var][c] - d).abs() <= 1e-5 * (1.0 + d.abs()),
+                                "{law:?} {slip:?} var {var} comp {c}: {} vs {d}",
+                                g[var][c]
+                            );
+                        }
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 2 * 6 * 2 * 3);
+        let rolling = Slip {
+            kappa: 0.0,
+            u: 0.0,
+            w: 1.0,
+            nu: 1.0,
+        };
+        let pt = patch(0.625, 9e3, 0.0);
+        assert!(straight_gradient(&pt, &Law::Coulomb { mu: 0.5 }, &rolling).is_none());
+        let resting = Slip {
+            nu: 0.0,
+            w: 0.0,
+            ..rolling
+        };
+        assert!(straight_gradient(&pt, &laws[0], &resting).is_none());
     }
 
     /// No sliding, no stress; the stress opposes the sliding; nearly rolling, the force is
