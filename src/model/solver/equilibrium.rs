@@ -1003,15 +1003,30 @@ impl EquilibriumSystem {
                 }
             }
         }
+        self.assemble_columns(&dext, &dft, cfg.beta, jac);
+        true
+    }
+
+    /// The Jacobian's columns from the derivatives of the units' external loads (`dext[k][c][j]`:
+    /// unit `k`, component x, y, moment, unknown `j`) and of the tracks' tractive forces
+    /// (`dft[i][j]`), through [`EquilibriumSystem::assemble`], which is linear in them with the
+    /// joint force and moment eliminated.
+    fn assemble_columns(
+        &self,
+        dext: &[[[f64; MAX_DIM]; 3]; 2],
+        dft: &[[f64; MAX_DIM]; 4],
+        beta: f64,
+        jac: &mut Matrix,
+    ) {
+        let n = self.dim;
         for j in 0..n {
             let ext = [0, 1].map(|k| [dext[k][0][j], dext[k][1][j], dext[k][2][j]]);
             let ft = [0, 1, 2, 3].map(|i| dft[i][j]);
-            let (col, _, _) = self.assemble(&ext, &ft, [0.0; 2], 0.0, cfg.beta);
+            let (col, _, _) = self.assemble(&ext, &ft, [0.0; 2], 0.0, beta);
             for r in 0..n {
                 jac[(r, j)] = col[r];
             }
         }
-        true
     }
 
     /// [`EquilibriumSystem::track_jacobian`] on straight travel (terrain.md §1): the uniform
@@ -1098,14 +1113,7 @@ impl EquilibriumSystem {
                 }
             }
         }
-        for j in 0..n {
-            let ext = [0, 1].map(|k| [dext[k][0][j], dext[k][1][j], dext[k][2][j]]);
-            let ft = [0, 1, 2, 3].map(|i| dft[i][j]);
-            let (col, _, _) = self.assemble(&ext, &ft, [0.0; 2], 0.0, cfg.beta);
-            for r in 0..n {
-                jac[(r, j)] = col[r];
-            }
-        }
+        self.assemble_columns(&dext, &dft, cfg.beta, jac);
         true
     }
 
@@ -1339,35 +1347,46 @@ mod tests {
             // round-off with the ICs 400 m away (about 1e-12 of the residual) swamps steps of
             // 1e-6 in the drift and belt columns, while the β column (curved on the scale of
             // 1e-3) needs small ones (measured over steps 1e-6 … 1e-1).
-            for j in 0..s.dim {
-                let fd_at = |step: f64| {
-                    let h = step * s.scale_of(j);
-                    let (mut up, mut dn) = (u, u);
-                    up[j] += h;
-                    dn[j] -= h;
-                    let rp = s.evaluate(&up).unwrap().residual;
-                    let rm = s.evaluate(&dn).unwrap().residual;
-                    (0..s.dim)
-                        .map(|i| (rp[i] - rm[i]) / (2.0 * h))
-                        .collect::<Vec<_>>()
-                };
-                let fds: Vec<Vec<f64>> = [1e-6, 1e-5, 1e-4, 1e-3].map(fd_at).into();
-                for i in 0..s.dim {
-                    let (err, fd) = fds
-                        .iter()
-                        .map(|f| ((jac[(i, j)] - f[i]).abs(), f[i]))
-                        .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
-                    let tol = 1e-6 * (1.0 + fd.abs());
-                    assert!(
-                        err < tol,
-                        "{closure:?} {:?} [{i},{j}]: {} vs {fd}",
-                        p.operating_point.steer,
-                        jac[(i, j)]
-                    );
-                }
-            }
+            let what = format!("{closure:?} {:?}", p.operating_point.steer);
+            assert_jacobian_is_differences(&s, &u, &jac, &[1e-6, 1e-5, 1e-4, 1e-3], &what);
         }
         assert_eq!(differenced, 16);
+    }
+
+    /// Each entry of `jac` (at `u`) within 1e-6 (relative to 1 + the entry) of the closest of
+    /// the residuals' central differences at `steps` (of each unknown's scale).
+    fn assert_jacobian_is_differences(
+        s: &EquilibriumSystem,
+        u: &Vector,
+        jac: &Matrix,
+        steps: &[f64],
+        what: &str,
+    ) {
+        for j in 0..s.dim {
+            let fd_at = |step: &f64| {
+                let h = step * s.scale_of(j);
+                let (mut up, mut dn) = (*u, *u);
+                up[j] += h;
+                dn[j] -= h;
+                let rp = s.evaluate(&up).unwrap().residual;
+                let rm = s.evaluate(&dn).unwrap().residual;
+                (0..s.dim)
+                    .map(|i| (rp[i] - rm[i]) / (2.0 * h))
+                    .collect::<Vec<_>>()
+            };
+            let fds: Vec<Vec<f64>> = steps.iter().map(fd_at).collect();
+            for i in 0..s.dim {
+                let (err, fd) = fds
+                    .iter()
+                    .map(|f| ((jac[(i, j)] - f[i]).abs(), f[i]))
+                    .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
+                assert!(
+                    err < 1e-6 * (1.0 + fd.abs()),
+                    "{what} u {u:?} [{i},{j}]: {} vs {fd}",
+                    jac[(i, j)]
+                );
+            }
+        }
     }
 
     /// Straight travel's closed-form Jacobian (terrain.md §1) equals central differences of
@@ -1420,34 +1439,10 @@ mod tests {
                         let exact = azimuth == AzimuthMode::Exact;
                         assert_eq!(s.rear_loads_turn_with_beta(), exact);
                         assert_eq!(s.jacobian_evaluations() - before, if exact { 2 } else { 0 });
-                        for j in 0..s.dim {
-                            let fd_at = |step: f64| {
-                                let h = step * s.scale_of(j);
-                                let (mut up, mut dn) = (u, u);
-                                up[j] += h;
-                                dn[j] -= h;
-                                let rp = s.evaluate(&up).unwrap().residual;
-                                let rm = s.evaluate(&dn).unwrap().residual;
-                                (0..s.dim)
-                                    .map(|i| (rp[i] - rm[i]) / (2.0 * h))
-                                    .collect::<Vec<_>>()
-                            };
-                            // The blend band is 1e-4 rad wide: small steps there.
-                            let fds: Vec<Vec<f64>> =
-                                [1e-9, 1e-8, 1e-7, 1e-6, 1e-5].map(fd_at).into();
-                            for i in 0..s.dim {
-                                let (err, fd) =
-                                    fds.iter().map(|f| ((jac[(i, j)] - f[i]).abs(), f[i])).fold(
-                                        (f64::INFINITY, 0.0),
-                                        |a, b| if b.0 < a.0 { b } else { a },
-                                    );
-                                assert!(
-                                    err < 1e-6 * (1.0 + fd.abs()),
-                                    "{law:?} {closure:?} bulldozing {bulldozing} u {u:?} [{i},{j}]: {} vs {fd}",
-                                    jac[(i, j)]
-                                );
-                            }
-                        }
+                        // The blend band is 1e-4 rad wide: small steps there.
+                        let what = format!("{law:?} {closure:?} bulldozing {bulldozing}");
+                        let steps = [1e-9, 1e-8, 1e-7, 1e-6, 1e-5];
+                        assert_jacobian_is_differences(&s, &u, &jac, &steps, &what);
                         checked += 1;
                     }
                 }

@@ -67,39 +67,63 @@ pub fn straight(patch: &Patch, law: &Law, slip: &Slip) -> Friction {
         return Friction::default();
     }
     let (e_x, e_y) = (-vx / speed, -vy / speed);
-    let [lo, hi] = patch.y;
-    let l = (hi - lo).max(0.0);
-    let b = patch.x[1] - patch.x[0];
-    let x_c = 0.5 * (patch.x[0] + patch.x[1]);
-    // τ₀(y) = A + B y without the mobilisation, per unit area.
-    let (a, bb, k) = match *law {
-        Law::Coulomb { mu } => (mu * patch.p0, mu * patch.p1, None),
-        Law::Fjh { mu, k } => (mu * patch.p0, mu * patch.p1, Some(k)),
-        Law::Mcjh { c, tan_phi, k } => (c + tan_phi * patch.p0, tan_phi * patch.p1, Some(k)),
-    };
-    // Entry end and the direction σ runs in: y = y_in + sgn σ.
-    let (y_in, sgn) = if slip.nu >= 0.0 {
-        (hi, -1.0)
-    } else {
-        (lo, 1.0)
-    };
-    let c = match k {
-        None => f64::INFINITY,
-        Some(_) if slip.nu.abs() <= 1e-12 => f64::INFINITY,
-        Some(k) => speed / (slip.nu.abs() * k),
-    };
-    let big_p = a + bb * y_in;
-    let q = sgn * bb;
-    let [e0, e1, e2] = mobilised_moments(c, l);
-    // ∫ τ dy and ∫ τ y dy over the contact, per unit width.
-    let i0 = big_p * e0 + q * e1;
-    let i1 = y_in * i0 + sgn * (big_p * e1 + q * e2);
-    let (f, fy_moment) = (b * i0, b * i1);
+    let t = Uniform::new(patch, law, slip.nu);
+    let c = t.nu_k.map_or(f64::INFINITY, |nu_k| speed / nu_k);
+    let (f, fy_moment) = t.integrals(mobilised_moments(c, t.l));
     Friction {
         fx: e_x * f,
         fy: e_y * f,
-        m_o: e_y * x_c * f - e_x * fy_moment,
+        m_o: e_y * t.x_c * f - e_x * fy_moment,
         m_ic: 0.0,
+    }
+}
+
+/// What [`straight`] and [`straight_gradient`] take from the contact, the law and the belt,
+/// whatever the sliding: the stress bound along the distance `σ = |y − y_in|` from the entry
+/// end, `τ₀ = P + Q σ` per unit area, and `|ν| K`, the sliding speed per unit `c`.
+struct Uniform {
+    /// Contact length `L_c`, width `b` and lateral centre `x_c`, m.
+    l: f64,
+    b: f64,
+    x_c: f64,
+    /// Entry end, m, and the direction σ runs in: `y = y_in + sgn σ`.
+    y_in: f64,
+    sgn: f64,
+    /// `P`, Pa, and `Q`, Pa/m.
+    big_p: f64,
+    q: f64,
+    /// `|ν| K`, m (none: fully mobilised at any sliding, COULOMB or a belt at rest).
+    nu_k: Option<f64>,
+}
+
+impl Uniform {
+    fn new(patch: &Patch, law: &Law, nu: f64) -> Uniform {
+        let [lo, hi] = patch.y;
+        // τ₀(y) = A + B y without the mobilisation, per unit area.
+        let (a, bb, k) = match *law {
+            Law::Coulomb { mu } => (mu * patch.p0, mu * patch.p1, None),
+            Law::Fjh { mu, k } => (mu * patch.p0, mu * patch.p1, Some(k)),
+            Law::Mcjh { c, tan_phi, k } => (c + tan_phi * patch.p0, tan_phi * patch.p1, Some(k)),
+        };
+        let (y_in, sgn) = if nu >= 0.0 { (hi, -1.0) } else { (lo, 1.0) };
+        Uniform {
+            l: (hi - lo).max(0.0),
+            b: patch.x[1] - patch.x[0],
+            x_c: 0.5 * (patch.x[0] + patch.x[1]),
+            y_in,
+            sgn,
+            big_p: a + bb * y_in,
+            q: sgn * bb,
+            nu_k: k.filter(|_| nu.abs() > 1e-12).map(|k| nu.abs() * k),
+        }
+    }
+
+    /// `(b I_0, b I_1)`: the force magnitude `∫ τ dA` and its first moment `∫ τ y dA` from the
+    /// moments `E_0..E_2` of the mobilisation (or, for their `c`-derivatives, `G_1..G_3`).
+    fn integrals(&self, e: [f64; 3]) -> (f64, f64) {
+        let i0 = self.big_p * e[0] + self.q * e[1];
+        let i1 = self.y_in * i0 + self.sgn * (self.big_p * e[1] + self.q * e[2]);
+        (self.b * i0, self.b * i1)
     }
 }
 
@@ -147,53 +171,34 @@ pub fn exponential_moments(c: f64, l: f64) -> [f64; 3] {
 pub fn straight_gradient(patch: &Patch, law: &Law, slip: &Slip) -> Option<[[f64; 3]; 3]> {
     let [vx, vy] = slip.velocity_at(0.0, 0.0);
     let s = vx.hypot(vy);
-    let [lo, hi] = patch.y;
-    let l = (hi - lo).max(0.0);
-    let b = patch.x[1] - patch.x[0];
-    let x_c = 0.5 * (patch.x[0] + patch.x[1]);
-    let (a, bb, k) = match *law {
-        Law::Coulomb { mu } => (mu * patch.p0, mu * patch.p1, None),
-        Law::Fjh { mu, k } => (mu * patch.p0, mu * patch.p1, Some(k)),
-        Law::Mcjh { c, tan_phi, k } => (c + tan_phi * patch.p0, tan_phi * patch.p1, Some(k)),
-    };
-    let (y_in, sgn) = if slip.nu >= 0.0 {
-        (hi, -1.0)
-    } else {
-        (lo, 1.0)
-    };
-    let nu_abs = slip.nu.abs();
-    // c per unit sliding speed, 1/m (none: fully mobilised at any sliding).
-    let rate = match k {
-        Some(k) if nu_abs > 1e-12 => Some(1.0 / (nu_abs * k)),
-        _ => None,
-    };
-    let big_p = a + bb * y_in;
-    let q = sgn * bb;
-    // `I_0`, `I_1` of [`straight`] from moments `E_0..E_2` (or their c-derivatives).
-    let integrals = |e: [f64; 3]| {
-        let i0 = big_p * e[0] + q * e[1];
-        (b * i0, b * (y_in * i0 + sgn * (big_p * e[1] + q * e[2])))
-    };
+    let t = Uniform::new(patch, law, slip.nu);
+    let (l, x_c) = (t.l, t.x_c);
+    // c per unit sliding speed, 1/m.
+    let rate = t.nu_k.map(|nu_k| 1.0 / nu_k);
     // Derivatives along (V_x, V_y), then `∂/∂ν = −∂/∂V_y` plus the rate's own `|ν|`.
     let (d_vx, d_vy, d_nu) = if s == 0.0 {
         let r = rate?;
         // E_n ≈ c L^(n+2)/(n+2) as c → 0.
-        let (k0, k1) = integrals([l * l / 2.0, l.powi(3) / 3.0, l.powi(4) / 4.0]);
+        let (k0, k1) = t.integrals([l * l / 2.0, l.powi(3) / 3.0, l.powi(4) / 4.0]);
         let (k0, k1) = (r * k0, r * k1);
         // F_x = −k0 V_x, F_y = −k0 V_y, M_O = −x_c k0 V_y + k1 V_x; the rate's `|ν|` enters
         // multiplied by s = 0.
         ([-k0, 0.0, k1], [0.0, -k0, -x_c * k0], [0.0; 3])
     } else {
-        let c = rate.map_or(f64::INFINITY, |r| s * r);
-        let (f, m) = integrals(mobilised_moments(c, l));
-        let (df, dm) = integrals(exponential_moments(c, l));
+        let c = t.nu_k.map_or(f64::INFINITY, |nu_k| s / nu_k);
+        let (f, m) = t.integrals(mobilised_moments(c, l));
+        let (df, dm) = t.integrals(exponential_moments(c, l));
         let (ex, ey) = (-vx / s, -vy / s);
         let s3 = s * s * s;
         // ∂e/∂V_x, ∂e/∂V_y.
         let de = [[-vy * vy / s3, vx * vy / s3], [vx * vy / s3, -vx * vx / s3]];
         // ∂c/∂V_x, ∂c/∂V_y, and ∂c/∂ν through |ν| (0 when fully mobilised).
         let dc = rate.map_or([0.0; 3], |r| {
-            [r * vx / s, r * vy / s, -c * slip.nu.signum() / nu_abs]
+            [
+                r * vx / s,
+                r * vy / s,
+                -c * slip.nu.signum() / slip.nu.abs(),
+            ]
         });
         let column = |dex: f64, dey: f64, dc: f64| {
             [
@@ -246,6 +251,27 @@ mod tests {
         assert!((e - (2e-12 - 8e-24 / 6.0)).abs() < 1e-12 * 2e-12);
     }
 
+    /// An FJH and an MCJH law of the tests.
+    fn janosi_laws() -> [Law; 2] {
+        [
+            Law::Fjh { mu: 0.6, k: 0.025 },
+            Law::Mcjh {
+                c: 1040.0,
+                tan_phi: 28f64.to_radians().tan(),
+                k: 0.04,
+            },
+        ]
+    }
+
+    /// Slip states `(u, w, ν)` of the tests: sliding sideways, forward and backward, belts
+    /// running either way.
+    const SLIPS: [(f64, f64, f64); 4] = [
+        (0.04, 0.999, 1.06),
+        (-0.2, 0.98, 0.95),
+        (0.0, 1.0, 1.3),
+        (0.01, 1.0, -0.2),
+    ];
+
     fn patch(x: f64, p0: f64, p1: f64) -> Patch {
         Patch {
             x: [x - 0.31, x + 0.31],
@@ -264,22 +290,9 @@ mod tests {
             y_points: 256,
             x_points: 8,
         };
-        let laws = [
-            Law::Fjh { mu: 0.6, k: 0.025 },
-            Law::Mcjh {
-                c: 1040.0,
-                tan_phi: 28f64.to_radians().tan(),
-                k: 0.04,
-            },
-        ];
+        let laws = janosi_laws();
         for law in laws {
-            for (u, w, nu) in [
-                (0.04, 0.999, 1.06),
-                (-0.2, 0.98, 0.95),
-                (0.0, 1.0, 1.3),
-                (0.01, 1.0, -0.2),
-                (0.5, 0.0, 0.0),
-            ] {
+            for (u, w, nu) in SLIPS.into_iter().chain([(0.5, 0.0, 0.0)]) {
                 for pt in [patch(-0.625, 12e3, 3e3), patch(0.625, 9e3, -4e3)] {
                     let slip = Slip {
                         kappa: 0.0,
@@ -352,24 +365,10 @@ mod tests {
     /// COULOMB at rest and a resting belt without sliding have none.
     #[test]
     fn straight_gradient_matches_differences() {
-        let laws = [
-            Law::Fjh { mu: 0.6, k: 0.025 },
-            Law::Mcjh {
-                c: 1040.0,
-                tan_phi: 28f64.to_radians().tan(),
-                k: 0.04,
-            },
-        ];
+        let laws = janosi_laws();
         let mut checked = 0;
         for law in laws {
-            for (u, w, nu) in [
-                (0.04, 0.999, 1.06),
-                (-0.2, 0.98, 0.95),
-                (0.0, 1.0, 1.3),
-                (0.01, 1.0, -0.2),
-                (0.0, 1.0, 1.0),
-                (3e-3, 0.9, 0.9),
-            ] {
+            for (u, w, nu) in SLIPS.into_iter().chain([(0.0, 1.0, 1.0), (3e-3, 0.9, 0.9)]) {
                 for pt in [patch(-0.625, 12e3, 3e3), patch(0.625, 9e3, -4e3)] {
                     let slip = Slip {
                         kappa: 0.0,
