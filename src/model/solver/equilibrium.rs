@@ -862,7 +862,7 @@ impl EquilibriumSystem {
 
     /// The tracks' part of [`EquilibriumSystem::jacobian_into`] (everything but the joint
     /// load's turn with `β`), with the closed form's friction values at `u` into `friction`
-    /// (the Coulomb-equivalent ones for the Janosi–Hanamoto laws' approximate Jacobian).
+    /// (the Coulomb-equivalent ones for the Janosi–Hanamoto laws' approximate Jacobian; none on straight travel, which never fuses).
     fn track_jacobian(&self, u: &Vector, jac: &mut Matrix, friction: &mut [Friction; 4]) -> bool {
         if !self.analytic_jacobian() {
             return false;
@@ -889,7 +889,8 @@ impl EquilibriumSystem {
         let rear = &rear;
         let states = [front, rear];
         if cfg.kappa == 0.0 {
-            return self.straight_track_jacobian(u, &cfg, [front, rear], jac, friction);
+            // (No friction values: straight travel never fuses, `fused_jacobian` being COULOMB's.)
+            return self.straight_track_jacobian(u, &cfg, [front, rear], jac);
         }
         // ∂(X_k, Y_k)/∂(u0, u1) (dxy[k][0] = ∂X_k, dxy[k][1] = ∂Y_k).
         let dxy = if let Mode::Radius(r) = self.mode {
@@ -1042,7 +1043,6 @@ impl EquilibriumSystem {
         cfg: &Config,
         states: [&UnitState; 2],
         jac: &mut Matrix,
-        friction: &mut [Friction; 4],
     ) -> bool {
         use crate::model::physics::friction::uniform;
         let n = self.dim;
@@ -1065,7 +1065,6 @@ impl EquilibriumSystem {
                 let Some(g) = uniform::straight_gradient(&st.patch[i], &um.law, &slip) else {
                     return false;
                 };
-                friction[idx] = uniform::straight(&st.patch[i], &um.law, &slip);
                 let db = if um.bulldozing {
                     track::bulldozing_straight_gradient(st.bulldoze[i], st.patch[i].y, &slip)
                 } else {
