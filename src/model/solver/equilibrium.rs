@@ -22,6 +22,14 @@ pub enum EvalFailure {
     Geometry,
 }
 
+/// How far (in each unknown's scale) the iterate may move from where the β column's load part
+/// was differenced before it is taken afresh (`EquilibriumSystem::difference_beta_column`).
+/// Measured on the straight FJH `paper` solve (exact azimuth, the bench's problem over side slopes
+/// of 10–20°, the mean of 5 000 solves): a reach of 0.1, 0.3, 1 and 3 took 13.9, 13.9, 12.9 and 12.8
+/// evaluations a solve, against 15.9 with Broyden's update alone and 21.7 with the part
+/// differenced at every Jacobian.
+pub const BETA_LOAD_PART_REACH: f64 = 1.0;
+
 /// The steer input, canonical sign (β > 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Mode {
@@ -87,6 +95,10 @@ pub struct EquilibriumSystem {
     gravity_memo: [std::cell::Cell<(u64, [f64; 2])>; 2],
     /// Evaluations made inside the Jacobian so far ([`System::jacobian_evaluations`]).
     jacobian_evaluations: std::cell::Cell<usize>,
+    /// The β column's load part (its central difference less the closed form's column, whose
+    /// rear loads stood still) and the iterate where it was differenced
+    /// (`EquilibriumSystem::difference_beta_column`).
+    beta_load_part: std::cell::Cell<Option<(Vector, Vector)>>,
 }
 
 /// The one-entry memo of [`EquilibriumSystem::evaluate`]: the iterate's bits and its
@@ -278,6 +290,7 @@ impl EquilibriumSystem {
                 std::cell::Cell::new((f64::NAN.to_bits(), [f64::NAN; 2]))
             }),
             jacobian_evaluations: std::cell::Cell::new(0),
+            beta_load_part: std::cell::Cell::new(None),
         };
         // Loads are fixed when nothing in them depends on the unknowns.
         let op = &problem.operating_point;
@@ -764,14 +777,16 @@ impl EquilibriumSystem {
         (residual, joint, m_j)
     }
 
-    /// True when the closed-form Jacobian applies: the loads fixed (or only the rear unit's
-    /// turning with β, below), `J` and `M_J` eliminated, the sinkage MEAN, and the shear
-    /// COULOMB in closed form, in every steer mode: mode A, mode B and curvature-mode turns
-    /// (`κ > 0`, terrain.md §1); or, on straight travel (`κ = 0`), a Janosi–Hanamoto law in
-    /// its uniform-field closed form. In modes B and curvature the loads are fixed only with
-    /// the paper's azimuth (spec §2.1): with the exact one the rear unit's gravity heading
-    /// `θ − β`, so its loads, turn with `β`; then the β column alone is differenced
-    /// ([`EquilibriumSystem::rear_loads_turn_with_beta`]). (In mode A the Janosi–Hanamoto laws
+    /// True when the closed-form Jacobian applies: the loads fixed (or, on straight travel,
+    /// only the rear unit's turning with β, below), `J` and `M_J` eliminated, the sinkage
+    /// MEAN, and the shear COULOMB in closed form, in every steer mode: mode A, mode B and
+    /// curvature-mode turns (`κ > 0`, terrain.md §1); or, on straight travel (`κ = 0`), a
+    /// Janosi–Hanamoto law in its uniform-field closed form. In modes B and curvature the loads
+    /// are fixed only with the paper's azimuth (spec §2.1): with the exact one the rear unit's
+    /// gravity heading `θ − β`, so its loads, turn with `β`. On straight travel the β column
+    /// alone is then differenced ([`EquilibriumSystem::rear_loads_turn_with_beta`]); turns
+    /// difference every column (a closed form with only β differenced moved a COULOMB turn at
+    /// R = 363 m, census seed 12, from `ok` to `slide`). (In mode A the Janosi–Hanamoto laws
     /// may take the Coulomb Jacobian as an approximate one,
     /// [`EquilibriumSystem::approximate_jacobian`]; on turns in the other modes, whose wide
     /// turns those laws solve far from their Coulomb limit, they do not.)
@@ -788,7 +803,7 @@ impl EquilibriumSystem {
             && !self.differenced_jacobian
             && self.eliminate
             && (self.fixed.iter().all(|f| matches!(f, Some(Ok(_))))
-                || self.rear_loads_turn_with_beta())
+                || straight && self.rear_loads_turn_with_beta())
             && self.units.iter().all(|u| {
                 let coulomb = matches!(u.law, Law::Coulomb { .. });
                 let closed_form = if straight {
@@ -826,21 +841,37 @@ impl EquilibriumSystem {
 
     /// Whether the loads are fixed but for the rear unit's, which turn with β: the exact
     /// azimuth (rear gravity heading `θ − β`, spec §2.1) in modes B and curvature, at rest or
-    /// at steady speed without centripetal loads or joint load transfer. The closed form then
-    /// holds for every column of the Jacobian but β's, whose load part (pressures, sinkage,
-    /// the wedge's minimum) has none: it is differenced (`difference_beta_column`).
+    /// at steady speed without centripetal loads or joint load transfer. On straight travel
+    /// the closed form then holds for every column of the Jacobian but β's, whose load part
+    /// (pressures, sinkage, the wedge's minimum) has none: it is differenced
+    /// (`difference_beta_column`). Turns then difference every column.
     pub fn rear_loads_turn_with_beta(&self) -> bool {
         matches!(self.fixed, [Some(Ok(_)), None])
     }
 
-    /// The Jacobian's β column (`u[0]`) by central differences of the residuals with Newton's
-    /// step (`h = 1e-6 × scale`), replacing the closed form's column, whose rear loads stood
-    /// still: two evaluations, counted in [`System::jacobian_evaluations`], that leave the
-    /// evaluation memo alone. (Not one-sided: the wedge's blend band curves the residuals on
-    /// the scale of 1e-4 rad, and a forward difference was 3 % off on a 400 m turn.) `false`
-    /// where a neighbour cannot be evaluated (Newton then differences every column,
-    /// one-sided where it must).
+    /// The Jacobian's β column (`u[0]`) with the rear loads' turn with β in it, on top of the
+    /// closed form's column, whose rear loads stood still. Its load part (the difference of
+    /// the two) is taken by central differences of the residuals with Newton's step
+    /// (`h = 1e-6 × scale`): two evaluations, counted in [`System::jacobian_evaluations`],
+    /// that leave the evaluation memo alone; it is kept and reused while every unknown stays
+    /// within [`BETA_LOAD_PART_REACH`] of its scale from where it was taken, and taken afresh
+    /// beyond. So the Jacobian is approximate there (`jacobian_is_exact` false) and Newton
+    /// keeps it, Broyden-updated, while its steps contract. (Central, not one-sided: the
+    /// wedge's blend band curves the residuals on the scale of 1e-4 rad, and a forward
+    /// difference was 3 % off on a 400 m turn.) `false` where a neighbour cannot be evaluated
+    /// (Newton then differences every column, one-sided where it must).
     fn difference_beta_column(&self, u: &Vector, jac: &mut Matrix) -> bool {
+        if let Some((at, load)) = self.beta_load_part.get() {
+            let moved = (0..self.dim)
+                .map(|j| ((u[j] - at[j]) / self.scale_of(j)).abs())
+                .fold(0.0, f64::max);
+            if moved <= BETA_LOAD_PART_REACH {
+                for i in 0..self.dim {
+                    jac[(i, 0)] += load[i];
+                }
+                return true;
+            }
+        }
         let h = NewtonConfig::default().fd_step * self.scale_of(0);
         let (mut up, mut dn) = (*u, *u);
         up[0] += h;
@@ -850,13 +881,16 @@ impl EquilibriumSystem {
         let (Ok(ep), Ok(em)) = (self.evaluate_afresh(&up), self.evaluate_afresh(&dn)) else {
             return false;
         };
+        let mut load = [0.0; MAX_DIM];
         for i in 0..self.dim {
             let d = (ep.residual[i] - em.residual[i]) / (2.0 * h);
             if !d.is_finite() {
                 return false;
             }
+            load[i] = d - jac[(i, 0)];
             jac[(i, 0)] = d;
         }
+        self.beta_load_part.set(Some((*u, load)));
         true
     }
 
@@ -1208,6 +1242,11 @@ impl System for EquilibriumSystem {
     fn jacobian_evaluations(&self) -> usize {
         self.jacobian_evaluations.get()
     }
+    /// Not where the β column's load part is reused
+    /// (`EquilibriumSystem::difference_beta_column`).
+    fn jacobian_is_exact(&self) -> bool {
+        !self.rear_loads_turn_with_beta()
+    }
     fn residual_with_jacobian(
         &self,
         u: &Vector,
@@ -1318,7 +1357,8 @@ mod tests {
 
     /// The closed-form Jacobian equals central differences of the residuals, every closure, in
     /// mode A, mode B and curvature mode (tight and wide turns, both turn directions, the
-    /// paper's and the exact azimuth, whose β column is differenced).
+    /// paper's azimuth; under the exact one, whose rear loads turn with β, turns have no
+    /// closed form: straight travel's hybrid is in the next test).
     #[test]
     fn analytic_jacobian_matches_finite_differences() {
         let cases = jacobian_cases();
@@ -1330,17 +1370,23 @@ mod tests {
             u[1] = off; // off the kinematic point so every term is exercised
             u[0] *= 1.08;
             let mut jac = Matrix::identity();
-            // The exact azimuth turns the rear loads with β in modes B and curvature: the
-            // closed form with its β column differenced there (two evaluations, counted).
+            // The exact azimuth turns the rear loads with β in modes B and curvature: turns
+            // there have no closed form (every column differenced by Newton).
             let turning_rear = p.model.azimuth_mode == AzimuthMode::Exact
                 && !matches!(p.operating_point.steer, Steer::Articulation(_));
             assert_eq!(s.rear_loads_turn_with_beta(), turning_rear);
             let before = s.jacobian_evaluations();
             let analytic = s.jacobian(&u, &mut jac);
-            assert!(analytic, "{closure:?} {:?}", p.operating_point.steer);
-            let used = s.jacobian_evaluations() - before;
-            assert_eq!(used, if turning_rear { 2 } else { 0 });
-            differenced += usize::from(turning_rear);
+            assert_eq!(
+                analytic, !turning_rear,
+                "{closure:?} {:?}",
+                p.operating_point.steer
+            );
+            assert_eq!(s.jacobian_evaluations(), before);
+            if turning_rear {
+                differenced += 1;
+                continue;
+            }
             // Central differences at several steps (of each unknown's scale), and the analytic
             // entry must match the best of them: on curvature mode's wide turn the closed form's
             // round-off with the ICs 400 m away (about 1e-12 of the residual) swamps steps of
@@ -1416,8 +1462,8 @@ mod tests {
                     p.model.bulldozing = bulldozing;
                     p.model.azimuth_mode = azimuth;
                     p.operating_point.steer = Steer::Curvature(0.0);
-                    let s = EquilibriumSystem::new(&p);
-                    let rolling = s.initial_guess();
+                    let closure_params = EquilibriumSystem::new(&p).closure_params;
+                    let rolling = EquilibriumSystem::new(&p).initial_guess();
                     // (β, δ_1, closure offset): rolling, drift in the blend (±1e-4 rad), out of
                     // it with β and the belts moved.
                     for (beta, drift, belt) in [
@@ -1429,15 +1475,17 @@ mod tests {
                         let mut u = rolling;
                         u[0] = beta;
                         u[1] = drift;
-                        for j in 2..2 + s.closure_params {
+                        for j in 2..2 + closure_params {
                             u[j] += belt * (1.0 + 0.3 * j as f64);
                         }
+                        // A fresh system: no load part of the β column kept from elsewhere.
+                        let s = EquilibriumSystem::new(&p);
                         let mut jac = Matrix::identity();
-                        let before = s.jacobian_evaluations();
                         assert!(s.jacobian(&u, &mut jac), "{law:?} {closure:?} {u:?}");
                         let exact = azimuth == AzimuthMode::Exact;
                         assert_eq!(s.rear_loads_turn_with_beta(), exact);
-                        assert_eq!(s.jacobian_evaluations() - before, if exact { 2 } else { 0 });
+                        assert_eq!(System::jacobian_is_exact(&s), !exact);
+                        assert_eq!(s.jacobian_evaluations(), if exact { 2 } else { 0 });
                         // The blend band is 1e-4 rad wide: small steps there.
                         let what = format!("{law:?} {closure:?} bulldozing {bulldozing}");
                         let steps = [1e-9, 1e-8, 1e-7, 1e-6, 1e-5];
@@ -1448,6 +1496,70 @@ mod tests {
             }
         }
         assert_eq!(checked, 2 * 4 * 4 * 4);
+    }
+
+    /// Under the exact azimuth, straight travel's β column keeps its load part (the rear
+    /// loads' turn with β) while the iterate stays within `BETA_LOAD_PART_REACH` scales of
+    /// where it was differenced: no evaluations, the closed form's columns those of a fresh
+    /// system, and the β column the fresh system's closed-form part plus the kept load part.
+    /// Beyond the reach it is differenced afresh and is the residuals' differences again.
+    #[test]
+    fn straight_travel_beta_load_part_is_kept_within_its_reach() {
+        let mut kept_cases = 0;
+        for law in [ShearLaw::Fjh, ShearLaw::Mcjh] {
+            for closure in [Closure::Lock, Closure::Slip, Closure::Diff] {
+                let mut p = presets::reference_problem(14.0, 70.0, 22.0);
+                p.terrain.soil = presets::soil("sandy_loam_22").unwrap();
+                p.model.shear_law = law;
+                p.model.closure = closure;
+                p.model.azimuth_mode = AzimuthMode::Exact;
+                p.operating_point.steer = Steer::Curvature(0.0);
+                let s = EquilibriumSystem::new(&p);
+                let mut u = s.initial_guess();
+                u[0] = 0.01;
+                u[1] = 0.02;
+                let mut jac = Matrix::identity();
+                assert!(s.jacobian(&u, &mut jac));
+                assert_eq!(s.jacobian_evaluations(), 2);
+                let (_, kept) = s.beta_load_part.get().unwrap();
+                // Within the reach: every unknown moved by half of it.
+                let mut near = u;
+                for j in 0..s.dim {
+                    near[j] += 0.5 * BETA_LOAD_PART_REACH * s.scale_of(j);
+                }
+                let mut reused = Matrix::identity();
+                assert!(s.jacobian(&near, &mut reused));
+                assert_eq!(s.jacobian_evaluations(), 2, "{law:?} {closure:?}: kept");
+                let fresh_sys = EquilibriumSystem::new(&p);
+                let mut fresh = Matrix::identity();
+                assert!(fresh_sys.jacobian(&near, &mut fresh));
+                let (_, own) = fresh_sys.beta_load_part.get().unwrap();
+                for i in 0..s.dim {
+                    for j in 1..s.dim {
+                        assert_eq!(reused[(i, j)].to_bits(), fresh[(i, j)].to_bits());
+                    }
+                    let closed_form = fresh[(i, 0)] - own[i];
+                    let want = closed_form + kept[i];
+                    assert!(
+                        (reused[(i, 0)] - want).abs() <= 1e-9 * (1.0 + want.abs()),
+                        "{law:?} {closure:?} [{i},0]: {} vs {want}",
+                        reused[(i, 0)]
+                    );
+                }
+                // The kept part is not the fresh one there (else this checked nothing).
+                assert!((0..s.dim).any(|i| (kept[i] - own[i]).abs() > 1e-9 * (1.0 + own[i].abs())));
+                kept_cases += 1;
+                // Beyond the reach (β alone moved by 1.5 of it): differenced afresh.
+                let mut far = u;
+                far[0] += 1.5 * BETA_LOAD_PART_REACH * s.scale_of(0);
+                let mut again = Matrix::identity();
+                assert!(s.jacobian(&far, &mut again));
+                assert_eq!(s.jacobian_evaluations(), 4, "{law:?} {closure:?}: afresh");
+                let what = format!("{law:?} {closure:?} beyond the reach");
+                assert_jacobian_is_differences(&s, &far, &again, &[1e-7, 1e-6, 1e-5], &what);
+            }
+        }
+        assert_eq!(kept_cases, 6);
     }
 
     /// The fused evaluation ([`EquilibriumSystem::evaluate_with_jacobian`]) gives, bit for bit,

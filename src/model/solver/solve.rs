@@ -432,8 +432,8 @@ fn equilibrium_search(
         search.offer_with(setup, r, jac);
     }
     if !search.converged() && setup.rear_loads_turn_with_beta() && setup.analytic_jacobian() {
-        // The closed form with its β column differenced (the exact azimuth in modes B and
-        // curvature) takes other paths than the finite differences that solved these before
+        // The closed form with its β column differenced (straight travel under the exact
+        // azimuth) takes other paths than the finite differences that solved these before
         // it: where it fails, they get their turn from the same start. (Seen on census seed
         // 11 with an earlier variant: a COULOMB turn at R = 534 m, its ICs inside the
         // contacts, went from `ok` to `no_convergence`.)
