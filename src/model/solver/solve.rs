@@ -432,11 +432,11 @@ fn equilibrium_search(
         search.offer_with(setup, r, jac);
     }
     if !search.converged() && setup.rear_loads_turn_with_beta() && setup.analytic_jacobian() {
-        // The closed form with its β column differenced (straight travel under the exact
-        // azimuth) takes other paths than the finite differences that solved these before
-        // it: where it fails, they get their turn from the same start. (Seen on census seed
-        // 11 with an earlier variant: a COULOMB turn at R = 534 m, its ICs inside the
-        // contacts, went from `ok` to `no_convergence`.)
+        // Straight travel under the exact azimuth iterates on the closed form with its β
+        // column's load part kept (an approximate Jacobian), which takes other paths than the
+        // finite differences that solved these before it: where it fails, they get their turn
+        // from the same start. (The same hybrid on turns changed census answers twice, see
+        // `EquilibriumSystem::analytic_jacobian`; turns no longer take it.)
         let mut fd = setup.clone();
         fd.differenced_jacobian = true;
         let (r, jac) = newton::solve_seeded(&fd, &start, seed, &opts.newton);
