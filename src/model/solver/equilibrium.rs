@@ -78,7 +78,9 @@ pub struct EquilibriumSystem {
     /// `f` and the joint force): Newton's finite-difference columns that move only slip
     /// unknowns (drift, belt speeds) leave the loads as they were, and the state (pressures,
     /// sinkage, the bulldozing wedge's minimum) is the dearest part of an evaluation.
-    state_memo: [std::cell::Cell<Option<StateMemo>>; 2],
+    /// (`RefCell`, not `Cell`: a `Cell` of it is read by copying it whole, about 380 bytes,
+    /// to compare a key of 32; profiles of the straight solve had such copies at 17 %.)
+    state_memo: [std::cell::RefCell<Option<StateMemo>>; 2],
     /// The last evaluation with the bits of the iterate it was taken at: a solve ends by
     /// evaluating its converged point, which Newton's line search has just evaluated (one
     /// whole quadrature of four tracks saved per Janosi–Hanamoto solve). A clone starts
@@ -102,9 +104,11 @@ pub struct EquilibriumSystem {
 }
 
 /// The one-entry memo of [`EquilibriumSystem::evaluate`]: the iterate's bits and its
-/// evaluation. Cloning gives an empty memo.
+/// evaluation. Cloning gives an empty memo. A `RefCell`, so that the key is compared and the
+/// residuals read in place: a `Cell` is read by copying the whole entry (1.3 kB) and written
+/// by swapping it out, three copies of it per evaluation.
 #[derive(Debug, Default)]
-struct EvalMemo(std::cell::Cell<Option<([u64; MAX_DIM], Eval)>>);
+struct EvalMemo(std::cell::RefCell<Option<([u64; MAX_DIM], Eval)>>);
 
 impl Clone for EvalMemo {
     fn clone(&self) -> Self {
@@ -576,7 +580,10 @@ impl EquilibriumSystem {
     /// the next call with the same loads).
     fn unit_state(&self, k: usize, li: &LoadInputs) -> Result<UnitState, EvalFailure> {
         if let Some(fixed) = &self.fixed[k] {
-            return (*fixed).map_err(|f| EvalFailure::Load(k, f));
+            return match fixed {
+                Ok(st) => Ok(*st),
+                Err(f) => Err(EvalFailure::Load(k, *f)),
+            };
         }
         let (f, j) = (li.f[k], li.joint[k]);
         let key = [
@@ -585,16 +592,16 @@ impl EquilibriumSystem {
             j[0].to_bits(),
             j[1].to_bits(),
         ];
-        match self.state_memo[k].get() {
-            Some((seen, st)) if seen == key => Ok(st),
-            _ => {
-                let st = self.units[k]
-                    .state(self.g_normal, f, j)
-                    .map_err(|e| EvalFailure::Load(k, e))?;
-                self.state_memo[k].set(Some((key, st)));
-                Ok(st)
-            }
+        if let Some((seen, st)) = &*self.state_memo[k].borrow()
+            && *seen == key
+        {
+            return Ok(*st);
         }
+        let st = self.units[k]
+            .state(self.g_normal, f, j)
+            .map_err(|e| EvalFailure::Load(k, e))?;
+        *self.state_memo[k].borrow_mut() = Some((key, st));
+        Ok(st)
     }
 
     /// How far the ground falls short of holding the whole vehicle at `cfg`'s loads, N (spec
@@ -629,14 +636,30 @@ impl EquilibriumSystem {
     /// Evaluates every force and the scaled residuals at `u` (spec §5.2, Appendix A).
     pub fn evaluate(&self, u: &Vector) -> Result<Eval, EvalFailure> {
         let key = u.map(f64::to_bits);
-        if let Some((seen, ev)) = self.eval_memo.0.get()
-            && seen == key
+        if let Some((seen, ev)) = &*self.eval_memo.0.borrow()
+            && *seen == key
         {
-            return Ok(ev);
+            return Ok(*ev);
         }
         let ev = self.evaluate_afresh(u)?;
-        self.eval_memo.0.set(Some((key, ev)));
+        *self.eval_memo.0.borrow_mut() = Some((key, ev));
         Ok(ev)
+    }
+
+    /// The scaled residuals of [`EquilibriumSystem::evaluate`] at `u` into `r`, the evaluation
+    /// kept in the memo (read there in place: Newton needs only the residuals).
+    fn residual_into(&self, u: &Vector, r: &mut Vector) -> Result<(), EvalFailure> {
+        let key = u.map(f64::to_bits);
+        if let Some((seen, ev)) = &*self.eval_memo.0.borrow()
+            && *seen == key
+        {
+            *r = ev.residual;
+            return Ok(());
+        }
+        let ev = self.evaluate_afresh(u)?;
+        *r = ev.residual;
+        *self.eval_memo.0.borrow_mut() = Some((key, ev));
+        Ok(())
     }
 
     /// [`EquilibriumSystem::evaluate`] and, where the closed-form Coulomb Jacobian applies
@@ -655,9 +678,11 @@ impl EquilibriumSystem {
             return Ok((self.evaluate(u)?, false));
         }
         let key = u.map(f64::to_bits);
-        if let Some((seen, ev)) = self.eval_memo.0.get()
-            && seen == key
-        {
+        let seen = match &*self.eval_memo.0.borrow() {
+            Some((seen, ev)) if *seen == key => Some(*ev),
+            _ => None,
+        };
+        if let Some(ev) = seen {
             return Ok((ev, self.jacobian_into(u, jac)));
         }
         let mut friction = [Friction::default(); 4];
@@ -665,7 +690,7 @@ impl EquilibriumSystem {
             return Ok((self.evaluate(u)?, false));
         }
         let ev = self.evaluate_afresh_given(u, Some(&friction))?;
-        self.eval_memo.0.set(Some((key, ev)));
+        *self.eval_memo.0.borrow_mut() = Some((key, ev));
         self.add_joint_turning(&ev, jac);
         Ok((ev, true))
     }
@@ -697,36 +722,32 @@ impl EquilibriumSystem {
         let mut cfg = self.decode(u)?;
         let li = self.load_inputs(&cfg);
         let (omega, eps, psi, a_g) = (li.omega, li.eps, li.psi, li.a_g);
-        let mut states = [None, None];
+        // Built in place and read by reference: each `UnitState` is 344 bytes, and copies of
+        // it (by value into an `Option`, out again for each track) were most of the `memcpy`
+        // that profiles of the straight solve showed at 17 %.
+        let states = [self.unit_state(0, &li)?, self.unit_state(1, &li)?];
         let mut tracks = [TrackForces::default(); 4];
         let mut external = [[0.0; 3]; 2];
-        for k in 0..2 {
+        for (k, st) in states.iter().enumerate() {
             let um = &self.units[k];
-            let st = self.unit_state(k, &li)?;
             let given = friction.map(|f| [f[2 * k], f[2 * k + 1]]);
-            let tf = um.forces_given(&st, [cfg.slip(2 * k), cfg.slip(2 * k + 1)], given);
-            let e = um.external(&st, &tf, eps);
+            let tf = um.forces_given(st, [cfg.slip(2 * k), cfg.slip(2 * k + 1)], given);
+            let e = um.external(st, &tf, eps);
             external[k] = e;
             tracks[2 * k] = tf[0];
             tracks[2 * k + 1] = tf[1];
-            states[k] = Some(st);
         }
-        let ft = [0, 1, 2, 3]
-            .map(|i| tracks[i].friction.fy + states[i / 2].map_or(0.0, |s| s.internal[i % 2]));
+        let ft = [0, 1, 2, 3].map(|i| tracks[i].friction.fy + states[i / 2].internal[i % 2]);
         let (residual, joint, m_j) = self.assemble(&external, &ft, cfg.joint, cfg.m_j, cfg.beta);
         cfg.joint = joint;
         cfg.m_j = m_j;
-        let st = [
-            states[0].expect("unit 0 evaluated"),
-            states[1].expect("unit 1 evaluated"),
-        ];
         Ok(Eval {
             cfg,
             psi,
             omega,
             eps,
             a_g,
-            states: st,
+            states,
             tracks,
             external,
             residual,
@@ -1232,9 +1253,7 @@ impl System for EquilibriumSystem {
         self.scale_of(j)
     }
     fn residual(&self, u: &Vector, r: &mut Vector) -> Result<(), EvalFailure> {
-        let ev = self.evaluate(u)?;
-        *r = ev.residual;
-        Ok(())
+        self.residual_into(u, r)
     }
     fn jacobian(&self, u: &Vector, jac: &mut Matrix) -> bool {
         self.jacobian_into(u, jac)
@@ -1253,6 +1272,11 @@ impl System for EquilibriumSystem {
         r: &mut Vector,
         jac: &mut Matrix,
     ) -> Result<bool, EvalFailure> {
+        if !self.fused_jacobian() {
+            // Without the fused closed form this is the plain residual (read in the memo).
+            self.residual_into(u, r)?;
+            return Ok(false);
+        }
         let (ev, fused) = self.evaluate_with_jacobian(u, jac)?;
         *r = ev.residual;
         Ok(fused)
