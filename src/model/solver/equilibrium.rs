@@ -915,6 +915,78 @@ impl EquilibriumSystem {
         true
     }
 
+    /// Straight travel (`κ = 0`) with joint load transfer (`J`, `M_J` unknowns, spec §3.3):
+    /// the loads move with `J` and, under the exact azimuth, with β (and with `δ_1` under an
+    /// acceleration, whose `a_G` follows the velocity), but not with the slip unknowns. So the
+    /// uniform field's closed form holds for the slip columns at the iterate's loads, `M_J`'s
+    /// column is linear, and only the load-moving columns are differenced
+    /// (`EquilibriumSystem::straight_joint_load_jacobian`): 6 evaluations a Jacobian
+    /// instead of 16 for DIFF's 8 unknowns (the map's `physical` + FJH solve, issue 11).
+    /// Janosi–Hanamoto laws in their closed form, MEAN sinkage, not after the fallback.
+    pub fn straight_with_joint_loads(&self) -> bool {
+        use crate::model::physics::friction::Law;
+        matches!(self.mode, Mode::Curvature(k) if k == 0.0)
+            && !self.eliminate
+            && !self.differenced_jacobian
+            && self.units.iter().all(|u| {
+                !matches!(u.law, Law::Coulomb { .. })
+                    && u.quadrature.is_none()
+                    && u.sinkage_mode == crate::model::inputs::SinkageMode::Mean
+            })
+    }
+
+    /// The Jacobian of [`EquilibriumSystem::straight_with_joint_loads`] at `u`: the slip
+    /// columns by [`EquilibriumSystem::straight_track_jacobian`] at the loads of `u`, `M_J`'s
+    /// in closed form (it enters the two moment residuals alone), and the columns of β, `J`
+    /// (and `δ_1` under an acceleration) by central differences of the residuals with
+    /// Newton's step, counted in [`System::jacobian_evaluations`]. `false` where a track has
+    /// no derivative or a neighbour cannot be evaluated (Newton then differences every
+    /// column, one-sided where it must).
+    fn straight_joint_load_jacobian(&self, u: &Vector, jac: &mut Matrix) -> bool {
+        let Ok(cfg) = self.decode(u) else {
+            return false;
+        };
+        let li = self.load_inputs(&cfg);
+        let (Ok(front), Ok(rear)) = (self.unit_state(0, &li), self.unit_state(1, &li)) else {
+            return false;
+        };
+        if !self.straight_track_jacobian(u, &cfg, [&front, &rear], jac) {
+            return false;
+        }
+        let j0 = 2 + self.closure_params;
+        // M_J: `+M_J` in the front moment residual, `−M_J` in the rear one (spec §5.2).
+        let moment = |k: usize| {
+            let um = &self.units[k];
+            um.mass * GRAVITY * um.length
+        };
+        for i in 0..self.dim {
+            jac[(i, j0 + 2)] = 0.0;
+        }
+        jac[(2, j0 + 2)] = 1.0 / moment(0);
+        jac[(5, j0 + 2)] = -1.0 / moment(1);
+        let accelerating = self.problem.operating_point.acceleration != 0.0;
+        let differenced = [Some(0), accelerating.then_some(1), Some(j0), Some(j0 + 1)];
+        for j in differenced.into_iter().flatten() {
+            let h = NewtonConfig::default().fd_step * self.scale_of(j);
+            let (mut up, mut dn) = (*u, *u);
+            up[j] += h;
+            dn[j] -= h;
+            self.jacobian_evaluations
+                .set(self.jacobian_evaluations.get() + 2);
+            let (Ok(ep), Ok(em)) = (self.evaluate_afresh(&up), self.evaluate_afresh(&dn)) else {
+                return false;
+            };
+            for i in 0..self.dim {
+                let d = (ep.residual[i] - em.residual[i]) / (2.0 * h);
+                if !d.is_finite() {
+                    return false;
+                }
+                jac[(i, j)] = d;
+            }
+        }
+        true
+    }
+
     /// The tracks' part of [`EquilibriumSystem::jacobian_into`] (everything but the joint
     /// load's turn with `β`), with the closed form's friction values at `u` into `friction`
     /// (the Coulomb-equivalent ones for the Janosi–Hanamoto laws' approximate Jacobian; none on straight travel, which never fuses).
@@ -1256,6 +1328,9 @@ impl System for EquilibriumSystem {
         self.residual_into(u, r)
     }
     fn jacobian(&self, u: &Vector, jac: &mut Matrix) -> bool {
+        if self.straight_with_joint_loads() {
+            return self.straight_joint_load_jacobian(u, jac);
+        }
         self.jacobian_into(u, jac)
     }
     fn jacobian_evaluations(&self) -> usize {
@@ -1263,8 +1338,11 @@ impl System for EquilibriumSystem {
     }
     /// Not where the β column's load part is reused
     /// (`EquilibriumSystem::difference_beta_column`).
+    /// Nor where straight travel's load columns are differenced
+    /// (`EquilibriumSystem::straight_with_joint_loads`): Newton then keeps and Broyden-updates
+    /// that Jacobian as it does an all-differenced one.
     fn jacobian_is_exact(&self) -> bool {
-        !self.rear_loads_turn_with_beta()
+        !self.rear_loads_turn_with_beta() && !self.straight_with_joint_loads()
     }
     fn residual_with_jacobian(
         &self,
@@ -1520,6 +1598,102 @@ mod tests {
             }
         }
         assert_eq!(checked, 2 * 4 * 4 * 4);
+    }
+
+    /// Straight travel with joint load transfer (the map's `physical` preset): the closed
+    /// form's slip columns, `M_J`'s linear one and the differenced load columns (β, `J`, and
+    /// `δ_1` under an acceleration) together are the residuals' differences, for both
+    /// Janosi–Hanamoto laws, every closure, both azimuths, at rest and accelerating, at points
+    /// off rolling with a joint force and moment; 2 evaluations per differenced column.
+    #[test]
+    fn straight_travel_with_joint_loads_jacobian_matches_finite_differences() {
+        let closures = [
+            Closure::Lock,
+            Closure::Diff,
+            Closure::Slip,
+            Closure::Prescribed([1.05, 0.98, 1.02]),
+        ];
+        let mut checked = 0;
+        for law in [ShearLaw::Fjh, ShearLaw::Mcjh] {
+            for closure in closures {
+                for azimuth in [AzimuthMode::Paper, AzimuthMode::Exact] {
+                    for acceleration in [0.0, 0.4] {
+                        let mut p = presets::reference_problem(14.0, 70.0, 22.0);
+                        p.model = presets::model("physical").unwrap();
+                        p.terrain.soil = presets::soil("sandy_loam_22").unwrap();
+                        p.model.shear_law = law;
+                        p.model.closure = closure;
+                        p.model.azimuth_mode = azimuth;
+                        p.operating_point.steer = Steer::Curvature(0.0);
+                        p.operating_point.acceleration = acceleration;
+                        let s = EquilibriumSystem::new(&p);
+                        assert!(s.straight_with_joint_loads());
+                        assert!(!s.analytic_jacobian());
+                        let j0 = 2 + s.closure_params;
+                        let mut u = s.initial_guess();
+                        u[0] = 0.02;
+                        u[1] = 0.04;
+                        for j in 2..j0 {
+                            u[j] += 0.03 * (1.0 + 0.3 * j as f64);
+                        }
+                        let mg = s.units[0].mass * GRAVITY;
+                        u[j0] = 0.08 * mg;
+                        u[j0 + 1] = -0.05 * mg;
+                        u[j0 + 2] = 0.02 * mg * s.units[0].length;
+                        let mut jac = Matrix::identity();
+                        assert!(System::jacobian(&s, &u, &mut jac), "{law:?} {closure:?}");
+                        assert!(!System::jacobian_is_exact(&s));
+                        let columns = if acceleration != 0.0 { 4 } else { 3 };
+                        assert_eq!(s.jacobian_evaluations(), 2 * columns);
+                        let what = format!("{law:?} {closure:?} {azimuth:?} a = {acceleration}");
+                        let steps = [1e-9, 1e-8, 1e-7, 1e-6, 1e-5];
+                        assert_jacobian_is_differences(&s, &u, &jac, &steps, &what);
+                        // After the fallback's switch every column is differenced by Newton.
+                        let mut fd = s.clone();
+                        fd.differenced_jacobian = true;
+                        assert!(!fd.straight_with_joint_loads());
+                        assert!(!System::jacobian(&fd, &u, &mut jac));
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 2 * 4 * 2 * 2);
+    }
+
+    /// The map's solve on that Jacobian converges to the all-differenced Newton's
+    /// equilibrium (same status, each unknown to 1e-7 of its scale) from the same start, in
+    /// fewer evaluations.
+    #[test]
+    fn straight_travel_with_joint_loads_solves_as_the_differenced_newton() {
+        let mut fewer = 0;
+        for (slope, heading) in [(6.0, 0.0), (14.0, 70.0), (18.0, 150.0), (22.0, 250.0)] {
+            let mut p = presets::reference_problem(slope, heading, 22.0);
+            p.model = presets::model("physical").unwrap();
+            p.model.shear_law = ShearLaw::Fjh;
+            p.terrain.soil = presets::soil("dry_sand").unwrap();
+            p.operating_point.steer = Steer::Curvature(0.0);
+            let s = EquilibriumSystem::new(&p);
+            let mut fd = s.clone();
+            fd.differenced_jacobian = true;
+            let u0 = s.initial_guess();
+            let cfg = NewtonConfig::default();
+            let a = crate::model::solver::newton::solve(&s, &u0, &cfg);
+            let b = crate::model::solver::newton::solve(&fd, &u0, &cfg);
+            let what = format!("slope {slope} heading {heading}");
+            assert_eq!(a.termination, b.termination, "{what}");
+            assert_eq!(
+                a.termination,
+                crate::model::solver::newton::Termination::Converged,
+                "{what}"
+            );
+            for j in 0..s.dim {
+                let d = (a.u[j] - b.u[j]).abs() / s.scale_of(j);
+                assert!(d < 1e-7, "{what}: unknown {j} {} vs {}", a.u[j], b.u[j]);
+            }
+            fewer += usize::from(a.evaluations < b.evaluations);
+        }
+        assert_eq!(fewer, 4);
     }
 
     /// Under the exact azimuth, straight travel's β column keeps its load part (the rear

@@ -431,12 +431,17 @@ fn equilibrium_search(
         let (r, jac) = newton::solve_seeded(setup, &start, seed, &opts.newton);
         search.offer_with(setup, r, jac);
     }
-    if !search.converged() && setup.rear_loads_turn_with_beta() && setup.analytic_jacobian() {
+    if !search.converged()
+        && (setup.rear_loads_turn_with_beta() && setup.analytic_jacobian()
+            || setup.straight_with_joint_loads())
+    {
         // Straight travel under the exact azimuth iterates on the closed form with its β
-        // column's load part kept (an approximate Jacobian), which takes other paths than the
-        // finite differences that solved these before it: where it fails, they get their turn
-        // from the same start. (The same hybrid on turns changed census answers twice, see
-        // `EquilibriumSystem::analytic_jacobian`; turns no longer take it.)
+        // column's load part kept (an approximate Jacobian), and with joint load transfer on
+        // the closed form's slip columns beside differenced load columns: both take other
+        // paths than the finite differences that solved these before them. Where they fail,
+        // the differences get their turn from the same start. (The same hybrid on turns
+        // changed census answers twice, see `EquilibriumSystem::analytic_jacobian`; turns no
+        // longer take it.)
         let mut fd = setup.clone();
         fd.differenced_jacobian = true;
         let (r, jac) = newton::solve_seeded(&fd, &start, seed, &opts.newton);
