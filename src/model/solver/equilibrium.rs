@@ -1396,6 +1396,14 @@ mod tests {
     use crate::model::inputs::*;
     use crate::model::presets;
 
+    /// Every closure, the prescribed one with unequal ratios.
+    const CLOSURES: [Closure; 4] = [
+        Closure::Lock,
+        Closure::Diff,
+        Closure::Slip,
+        Closure::Prescribed([1.05, 0.98, 1.02]),
+    ];
+
     fn problem(closure: Closure) -> Problem {
         let mut p = presets::reference_problem(12.0, 75.0, 22.0);
         p.model.closure = closure;
@@ -1407,12 +1415,7 @@ mod tests {
     /// an offset of the drift unknown off the kinematic point (rad in mode A and curvature
     /// mode, m of `Y_1` in mode B) so that every term is exercised.
     fn jacobian_cases() -> Vec<(Problem, f64)> {
-        let closures = [
-            Closure::Lock,
-            Closure::Diff,
-            Closure::Slip,
-            Closure::Prescribed([1.05, 0.98, 1.02]),
-        ];
+        let closures = CLOSURES;
         let mut cases = Vec::new();
         for closure in closures {
             cases.push((problem(closure), 0.13));
@@ -1544,12 +1547,7 @@ mod tests {
     /// column differenced, two evaluations counted).
     #[test]
     fn straight_travel_jacobian_matches_finite_differences() {
-        let closures = [
-            Closure::Lock,
-            Closure::Diff,
-            Closure::Slip,
-            Closure::Prescribed([1.05, 0.98, 1.02]),
-        ];
+        let closures = CLOSURES;
         let mut checked = 0;
         for law in [ShearLaw::Fjh, ShearLaw::Mcjh] {
             for closure in closures {
@@ -1607,12 +1605,7 @@ mod tests {
     /// off rolling with a joint force and moment; 2 evaluations per differenced column.
     #[test]
     fn straight_travel_with_joint_loads_jacobian_matches_finite_differences() {
-        let closures = [
-            Closure::Lock,
-            Closure::Diff,
-            Closure::Slip,
-            Closure::Prescribed([1.05, 0.98, 1.02]),
-        ];
+        let closures = CLOSURES;
         let mut checked = 0;
         for law in [ShearLaw::Fjh, ShearLaw::Mcjh] {
             for closure in closures {
