@@ -893,26 +893,41 @@ impl EquilibriumSystem {
                 return true;
             }
         }
-        let h = NewtonConfig::default().fd_step * self.scale_of(0);
-        let (mut up, mut dn) = (*u, *u);
-        up[0] += h;
-        dn[0] -= h;
-        self.jacobian_evaluations
-            .set(self.jacobian_evaluations.get() + 2);
-        let (Ok(ep), Ok(em)) = (self.evaluate_afresh(&up), self.evaluate_afresh(&dn)) else {
+        let Some(d) = self.central_difference(u, 0) else {
             return false;
         };
         let mut load = [0.0; MAX_DIM];
         for i in 0..self.dim {
-            let d = (ep.residual[i] - em.residual[i]) / (2.0 * h);
-            if !d.is_finite() {
-                return false;
-            }
-            load[i] = d - jac[(i, 0)];
-            jac[(i, 0)] = d;
+            load[i] = d[i] - jac[(i, 0)];
+            jac[(i, 0)] = d[i];
         }
         self.beta_load_part.set(Some((*u, load)));
         true
+    }
+
+    /// Column `j` of the Jacobian at `u` by central differences of the residuals with
+    /// Newton's step (`h = fd_step × scale`): two evaluations, counted in
+    /// [`System::jacobian_evaluations`], that leave the evaluation memo alone. `None` where a
+    /// neighbour cannot be evaluated or a difference is not finite.
+    fn central_difference(&self, u: &Vector, j: usize) -> Option<Vector> {
+        let h = NewtonConfig::default().fd_step * self.scale_of(j);
+        let (mut up, mut dn) = (*u, *u);
+        up[j] += h;
+        dn[j] -= h;
+        self.jacobian_evaluations
+            .set(self.jacobian_evaluations.get() + 2);
+        let (ep, em) = (
+            self.evaluate_afresh(&up).ok()?,
+            self.evaluate_afresh(&dn).ok()?,
+        );
+        let mut d = [0.0; MAX_DIM];
+        for i in 0..self.dim {
+            d[i] = (ep.residual[i] - em.residual[i]) / (2.0 * h);
+            if !d[i].is_finite() {
+                return None;
+            }
+        }
+        Some(d)
     }
 
     /// Straight travel (`κ = 0`) with joint load transfer (`J`, `M_J` unknowns, spec §3.3):
@@ -959,29 +974,17 @@ impl EquilibriumSystem {
             let um = &self.units[k];
             um.mass * GRAVITY * um.length
         };
-        for i in 0..self.dim {
-            jac[(i, j0 + 2)] = 0.0;
-        }
+        // (`straight_track_jacobian` left the column zero: no track moves with `M_J`.)
         jac[(2, j0 + 2)] = 1.0 / moment(0);
         jac[(5, j0 + 2)] = -1.0 / moment(1);
         let accelerating = self.problem.operating_point.acceleration != 0.0;
         let differenced = [Some(0), accelerating.then_some(1), Some(j0), Some(j0 + 1)];
         for j in differenced.into_iter().flatten() {
-            let h = NewtonConfig::default().fd_step * self.scale_of(j);
-            let (mut up, mut dn) = (*u, *u);
-            up[j] += h;
-            dn[j] -= h;
-            self.jacobian_evaluations
-                .set(self.jacobian_evaluations.get() + 2);
-            let (Ok(ep), Ok(em)) = (self.evaluate_afresh(&up), self.evaluate_afresh(&dn)) else {
+            let Some(d) = self.central_difference(u, j) else {
                 return false;
             };
             for i in 0..self.dim {
-                let d = (ep.residual[i] - em.residual[i]) / (2.0 * h);
-                if !d.is_finite() {
-                    return false;
-                }
-                jac[(i, j)] = d;
+                jac[(i, j)] = d[i];
             }
         }
         true
