@@ -37,4 +37,16 @@ fn loadtest_smoke_passes_and_writes_its_report() {
         .max()
         .expect("rows have RSS");
     assert!(peak >= largest, "peak {peak} kB below a row's {largest} kB");
+    // Every row says how much the hypervisor stole during it (Linux: /proc/stat), in whole
+    // clock ticks of 10 ms, and no more than the row lasted.
+    if cfg!(target_os = "linux") {
+        for r in rows {
+            let ms = r["steal_ms"]
+                .as_f64()
+                .unwrap_or_else(|| panic!("steal_ms: {r}"));
+            let seconds = r["seconds"].as_f64().expect("seconds");
+            assert!(ms >= 0.0 && ms <= seconds * 1e3 + 10.0, "{r}");
+            assert!((ms / 10.0 - (ms / 10.0).round()).abs() < 1e-6, "{r}");
+        }
+    }
 }

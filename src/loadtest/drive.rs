@@ -187,6 +187,8 @@ pub async fn open(
     let clock = std::thread::Builder::new()
         .name("loadtest-clock".into())
         .spawn(move || {
+            // Best effort: without the permission the clock stays a normal thread.
+            let _ = realtime_if_permitted();
             let start = Instant::now();
             for k in 0..n {
                 let due = start + period.mul_f64(k as f64);
@@ -238,6 +240,25 @@ pub async fn open(
     let mut out = total.lock().unwrap_or_else(|e| e.into_inner()).clone();
     out.seconds = started.elapsed().as_secs_f64();
     out
+}
+
+/// Asks for `SCHED_FIFO` (lowest real-time priority) for the calling thread, where the
+/// process may (root or `CAP_SYS_NICE`); otherwise leaves it as it is. The clock thread shares
+/// the generator's core with the runtime's thread, and the fair scheduler lets a running
+/// thread finish its slice (a few ms) before a woken one runs, so each due time could be
+/// passed by that much (issue 12). The clock thread sleeps between due times and only hands a
+/// number over, so as a real-time thread it takes no more of the core than before.
+fn realtime_if_permitted() -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        let param = libc::sched_param { sched_priority: 1 };
+        // SAFETY: `param` is a valid sched_param that outlives the call; pid 0 = this thread.
+        unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) == 0 }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        false
+    }
 }
 
 #[cfg(test)]

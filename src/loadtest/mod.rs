@@ -224,6 +224,46 @@ pub fn machine_pauses(spin: Duration) -> report::Pauses {
     p
 }
 
+/// Each CPU's hypervisor steal time so far (`/proc/stat`, the 8th number of a `cpuN` line),
+/// in clock ticks; `None` where the file is not there (not Linux).
+fn steal_ticks() -> Option<Vec<u64>> {
+    parse_steal_ticks(&std::fs::read_to_string("/proc/stat").ok()?)
+}
+
+/// The per-CPU steal of a `/proc/stat` text (see [`steal_ticks`]).
+fn parse_steal_ticks(stat: &str) -> Option<Vec<u64>> {
+    let per_cpu: Vec<u64> = stat
+        .lines()
+        .filter(|l| l.starts_with("cpu") && !l.starts_with("cpu "))
+        .filter_map(|l| l.split_whitespace().nth(8)?.parse().ok())
+        .collect();
+    (!per_cpu.is_empty()).then_some(per_cpu)
+}
+
+/// The most steal of any one CPU between two readings of [`steal_ticks`], ms (a tick is
+/// `1 / sysconf(_SC_CLK_TCK)` s, 10 ms on Linux). On a shared VM, steal is the time the host ran
+/// something else on a virtual CPU: a tail latency cannot be shorter than such a pause
+/// (issue 12: each HTTP half-rate p99 miss, 5–17 ms, came with 20–30 ms of steal).
+fn steal_ms(before: Option<&[u64]>, after: Option<&[u64]>, tick_s: f64) -> Option<f64> {
+    let (b, a) = (before?, after?);
+    (b.len() == a.len()).then(|| {
+        b.iter()
+            .zip(a)
+            .map(|(b, a)| a.saturating_sub(*b))
+            .max()
+            .unwrap_or(0) as f64
+            * tick_s
+            * 1e3
+    })
+}
+
+/// Seconds per `/proc/stat` tick.
+fn clock_tick_s() -> f64 {
+    // SAFETY: sysconf takes an integer name and touches no memory of ours.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    if hz > 0 { 1.0 / hz as f64 } else { 0.01 }
+}
+
 /// Runs the suite; returns the process exit code.
 pub fn run(cfg: LoadtestConfig) -> i32 {
     if let Some(cpus) = &cfg.client_cpus {
@@ -413,6 +453,7 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
             let mut rate_of = std::collections::HashMap::new();
             for &s in &scenarios {
                 let before = rss();
+                let mut steal_before = steal_ticks();
                 let call = clients.call(s, t);
                 let (stats, clients_n, target): (Stats, Option<usize>, Option<f64>) = match s {
                     Scenario::CachedHalfRate | Scenario::Overload => {
@@ -453,6 +494,8 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
                             )
                             .await;
                         }
+                        // Steal of the measured run only, not of the warm-up's.
+                        steal_before = steal_ticks();
                         let st = drive::open(rate, duration, cfg.max_requests, 256, call).await;
                         (st, None, Some(rate))
                     }
@@ -470,7 +513,12 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
                         None,
                     ),
                 };
-                let row = Row::new(s, t, clients_n, target, &stats, (before, rss()));
+                let mut row = Row::new(s, t, clients_n, target, &stats, (before, rss()));
+                row.steal_ms = steal_ms(
+                    steal_before.as_deref(),
+                    steal_ticks().as_deref(),
+                    clock_tick_s(),
+                );
                 rate_of.insert(s, row.ok_rate);
                 rows.push(row);
             }
@@ -696,4 +744,48 @@ fn targets(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const STAT: &str = "cpu  100 0 50 900 0 0 7 30 0 0
+cpu0 50 0 25 450 0 0 3 10 0 0
+cpu1 50 0 25 450 0 0 4 20 0 0
+intr 12345
+ctxt 678
+";
+
+    #[test]
+    fn steal_is_read_per_cpu_without_the_total_line() {
+        assert_eq!(parse_steal_ticks(STAT), Some(vec![10, 20]));
+        assert_eq!(parse_steal_ticks("intr 1\n"), None);
+    }
+
+    #[test]
+    fn steal_ms_is_the_largest_per_cpu_increase() {
+        let later = STAT
+            .replace("cpu0 50 0 25 450 0 0 3 10", "cpu0 60 0 25 450 0 0 3 11")
+            .replace("cpu1 50 0 25 450 0 0 4 20", "cpu1 60 0 25 450 0 0 4 23");
+        let (b, a) = (parse_steal_ticks(STAT), parse_steal_ticks(&later));
+        // cpu1: 3 ticks of 10 ms, more than cpu0's one.
+        let ms = steal_ms(b.as_deref(), a.as_deref(), 0.01).unwrap();
+        assert!((ms - 30.0).abs() < 1e-9, "{ms}");
+        assert_eq!(steal_ms(b.as_deref(), b.as_deref(), 0.01), Some(0.0));
+        // CPUs came or went between the readings, or no readings: no figure.
+        assert_eq!(steal_ms(b.as_deref(), Some(&[1, 2, 3][..]), 0.01), None);
+        assert_eq!(steal_ms(None, a.as_deref(), 0.01), None);
+    }
+
+    #[test]
+    fn this_machine_has_a_clock_tick_and_a_steal_reading() {
+        let tick = clock_tick_s();
+        assert!(tick > 0.0 && tick <= 0.1, "{tick}");
+        #[cfg(target_os = "linux")]
+        {
+            let n = steal_ticks().expect("/proc/stat on Linux").len();
+            assert!(n >= 1);
+        }
+    }
 }

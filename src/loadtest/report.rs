@@ -78,6 +78,10 @@ pub struct Row {
     /// Server RSS after, kB.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rss_kb_after: Option<u64>,
+    /// Hypervisor steal during the scenario, the most of any one CPU, ms (`/proc/stat`, 10 ms
+    /// steps): time a shared VM's host took the CPU away, which no tail latency can beat.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steal_ms: Option<f64>,
     /// The first unexpected outcomes.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub other_examples: Vec<String>,
@@ -118,6 +122,7 @@ impl Row {
             generator_lag_us: percentiles(&s.lag_us),
             rss_kb_before: rss.0,
             rss_kb_after: rss.1,
+            steal_ms: None,
             other_examples: s.other_examples.clone(),
         }
     }
@@ -183,7 +188,7 @@ impl Report {
     /// The table (markdown, also printed).
     pub fn table(&self) -> String {
         let mut s = String::from(
-            "| scenario | transport | mode | ok/s | × ceiling | p50 ms | p90 ms | p99 ms | max ms | p99 from send ms | lag p99 ms | ok | shed | deadline | other | RSS kB before→after |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+            "| scenario | transport | mode | ok/s | × ceiling | p50 ms | p90 ms | p99 ms | max ms | p99 from send ms | lag p99 ms | ok | shed | deadline | other | RSS kB before→after | steal ms |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
         for r in &self.rows {
             let mode = match (r.clients, r.target_rate) {
@@ -192,7 +197,7 @@ impl Report {
                 _ => r.mode.into(),
             };
             s.push_str(&format!(
-                "| {} | {:?} | {} | {:.0} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                "| {} | {:?} | {} | {:.0} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 r.scenario.name(),
                 r.transport,
                 mode,
@@ -212,6 +217,7 @@ impl Report {
                     (Some(a), Some(b)) => format!("{a}→{b}"),
                     _ => "-".into(),
                 },
+                r.steal_ms.map_or("-".into(), |ms| format!("{ms:.0}")),
             ));
         }
         s
@@ -230,6 +236,7 @@ impl Report {
             self.pauses.longest_ms
         );
         s.push_str(&self.table());
+        s.push_str("\nsteal ms: the most time the hypervisor took any one CPU away during the row (`/proc/stat`, 10 ms steps); a p99 of a row with steal is bounded below by it.\n");
         s.push_str("\nTargets (issue 5; figures of this run, not assertions):\n\n");
         for t in &self.targets {
             s.push_str(&format!(
