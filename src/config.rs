@@ -109,6 +109,19 @@ pub struct ServeConfig {
         default_value_t = 10_000
     )]
     pub header_read_timeout_ms: u64,
+    /// Most connections open at once from one peer address, per port (0: no cap); past it a
+    /// new connection from that address is closed at once. Half of `--max-connections`: one
+    /// address (an idle flood, or a load balancer) cannot hold every slot.
+    #[arg(
+        long,
+        env = "SLOPESTEER_MAX_CONNECTIONS_PER_PEER",
+        default_value_t = 512
+    )]
+    pub max_connections_per_peer: usize,
+    /// A connection with no request in flight for this long is closed, ms (HTTP/2: GOAWAY):
+    /// idle HTTP/2 connections that only answer pings hold no slot past it.
+    #[arg(long, env = "SLOPESTEER_IDLE_TIMEOUT_MS", default_value_t = 60_000)]
+    pub idle_timeout_ms: u64,
     /// HTTP/2 concurrent streams per connection.
     #[arg(
         long,
@@ -191,6 +204,8 @@ impl ServeConfig {
             max_concurrent_batches: 4,
             max_connections: 1024,
             header_read_timeout_ms: 10_000,
+            max_connections_per_peer: 512,
+            idle_timeout_ms: 60_000,
             max_streams_per_connection: 64,
             http2_ping_ms: 20_000,
             max_header_bytes: 64 << 10,
@@ -223,6 +238,8 @@ impl ServeConfig {
             max_streams: self.max_streams_per_connection.max(1),
             ping_interval: Duration::from_millis(self.http2_ping_ms.max(1)),
             max_header_bytes: self.max_header_bytes.max(1024),
+            max_connections_per_peer: self.max_connections_per_peer,
+            idle_timeout: Duration::from_millis(self.idle_timeout_ms.max(1)),
         }
     }
 

@@ -281,6 +281,11 @@ pub fn connection_refused() {
     metrics::counter!("slopesteer_connections_refused_total").increment(1);
 }
 
+/// A connection was closed for having no request in flight for the idle time-out.
+pub fn connection_idle_closed() {
+    metrics::counter!("slopesteer_connections_idle_closed_total").increment(1);
+}
+
 /// A TLS handshake failed or timed out (bad or missing client certificate, plain text on a TLS
 /// port, a stalled client).
 pub fn tls_handshake_failed() {

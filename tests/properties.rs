@@ -98,6 +98,16 @@ proptest! {
         if straight && !(converged(&l) && converged(&r)) {
             return Ok(());
         }
+        // Straight travel is the limit of left turns (terrain.md §1). Where a wedge holds a
+        // unit without sliding (its drift exactly 0, the switch point on the track), the
+        // rigid-plastic wedge at zero sliding is set-valued, and the mirror image of the left
+        // turns' limit is the right turns' limit, another member of that set, not the mirrored
+        // question's own left-turn limit. The rule holds where every unit slides.
+        let held = |s: &Solution| s.units.iter().any(|u| u.side_slip == Some(0.0));
+        let wedge = p.model.bulldozing && !p.terrain.soil.rigid;
+        if straight && wedge && (held(&l) || held(&r)) {
+            return Ok(());
+        }
         let mg = (p.vehicle.front.mass + p.vehicle.rear.mass) * 9.8;
         let tol = |x: f64| if straight { 1e-6 * mg } else { 1e-9 * x.abs().max(1.0) };
         let partner = |i: usize| if straight { i ^ 1 } else { i };

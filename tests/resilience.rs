@@ -646,3 +646,146 @@ async fn api_keys_and_cors_origins() {
         200
     );
 }
+
+/// An HTTP/2 (h2c) connection from `source` that sends no request and answers the server's
+/// pings (hyper's client connection, polled in its own task); resolves when the server closes
+/// it.
+async fn idle_h2c(
+    source: std::net::IpAddr,
+    server: std::net::SocketAddr,
+) -> Option<tokio::task::JoinHandle<()>> {
+    let socket = tokio::net::TcpSocket::new_v4().ok()?;
+    socket.bind(std::net::SocketAddr::new(source, 0)).ok()?;
+    let tcp = tokio::time::timeout(Duration::from_secs(5), socket.connect(server))
+        .await
+        .ok()?
+        .ok()?;
+    let io = hyper_util::rt::TokioIo::new(tcp);
+    let (send, conn) = tokio::time::timeout(
+        Duration::from_secs(5),
+        hyper::client::conn::http2::handshake::<_, _, http_body_util::Empty<axum::body::Bytes>>(
+            hyper_util::rt::TokioExecutor::new(),
+            io,
+        ),
+    )
+    .await
+    .ok()?
+    .ok()?;
+    Some(tokio::spawn(async move {
+        let _keep = send;
+        let _ = tokio::time::timeout(Duration::from_secs(120), conn).await;
+    }))
+}
+
+/// `GET /healthz` on a fresh connection from 127.0.0.1: served within a second.
+async fn fresh_healthz(addr: std::net::SocketAddr) -> bool {
+    let c = reqwest::Client::builder()
+        .pool_max_idle_per_host(0)
+        .timeout(Duration::from_secs(1))
+        .build()
+        .unwrap();
+    c.get(format!("http://{addr}/healthz"))
+        .send()
+        .await
+        .is_ok_and(|r| r.status() == 200)
+}
+
+/// 1 030 idle h2c connections from one address (127.0.0.2) that only answer pings cannot take
+/// the 1 024 connection slots of the defaults: one peer holds at most
+/// `--max-connections-per-peer` (512), the rest are closed at once, and a client from another
+/// address is served every time.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn idle_h2_connections_from_one_peer_leave_room_for_others() {
+    let s = spawn(|_| {}).await;
+    let cfg = slopesteer::config::ServeConfig::default_for_tests();
+    assert_eq!(
+        (cfg.max_connections, cfg.max_connections_per_peer),
+        (1024, 512)
+    );
+    let attacker: std::net::IpAddr = "127.0.0.2".parse().unwrap();
+    let mut held = Vec::new();
+    for _ in 0..1030 {
+        if let Some(h) = idle_h2c(attacker, s.addr).await {
+            held.push(h);
+        }
+    }
+    // Those past the cap were accepted by the kernel, then closed by the server.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let open = held.iter().filter(|h| !h.is_finished()).count();
+    assert!((400..=512).contains(&open), "{open} idle connections open");
+    let mut served = 0;
+    for _ in 0..20 {
+        served += usize::from(fresh_healthz(s.addr).await);
+    }
+    assert!(
+        served >= 18,
+        "{served} of 20 served beside the idle connections"
+    );
+    for h in held {
+        h.abort();
+    }
+}
+
+/// A connection with no request in flight for `--idle-timeout-ms` is closed (HTTP/2: a GOAWAY),
+/// while one that keeps asking stays open.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn idle_h2_connections_are_closed_after_the_idle_timeout() {
+    let s = spawn(|c| c.idle_timeout_ms = 600).await;
+    let local: std::net::IpAddr = "127.0.0.1".parse().unwrap();
+    let idle = idle_h2c(local, s.addr).await.expect("h2c connects");
+    let started = std::time::Instant::now();
+    let closed = tokio::time::timeout(Duration::from_secs(5), idle).await;
+    assert!(
+        closed.is_ok(),
+        "the idle connection is still open after 5 s"
+    );
+    assert!(started.elapsed() >= Duration::from_millis(500));
+    // A busy connection: a request every 200 ms, each answered on the same connection.
+    let c = reqwest::Client::builder()
+        .http2_prior_knowledge()
+        .build()
+        .unwrap();
+    for _ in 0..8 {
+        let r = c.get(url(&s, "/healthz")).send().await.unwrap();
+        assert_eq!(r.status(), 200);
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+    let m = c
+        .get(url(&s, "/metrics"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(
+        m.contains("slopesteer_connections_idle_closed_total"),
+        "{m}"
+    );
+}
+
+/// Every answer says `x-content-type-options: nosniff` (the JSON API, the OpenAPI document,
+/// the docs page, errors); without TLS there is no HSTS header (it is sent over TLS only).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn answers_carry_nosniff() {
+    let s = spawn(|_| {}).await;
+    let c = reqwest::Client::new();
+    let solve = post(&s, "/v1/solve", &request(10.0)).await;
+    let mut answers = vec![("/v1/solve", solve)];
+    for path in ["/openapi.json", "/docs/", "/healthz", "/nowhere"] {
+        answers.push((path, c.get(url(&s, path)).send().await.unwrap()));
+    }
+    for (path, r) in answers {
+        assert_eq!(
+            r.headers()
+                .get("x-content-type-options")
+                .map(|v| v.to_str().unwrap().to_string()),
+            Some("nosniff".to_string()),
+            "{path}"
+        );
+        assert!(
+            r.headers().get("strict-transport-security").is_none(),
+            "{path}"
+        );
+    }
+}

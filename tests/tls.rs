@@ -81,6 +81,19 @@ async fn tls_serves_json_and_grpc_and_refuses_plain_text() {
         .send()
         .await;
     assert!(plain.is_err(), "plain text on a TLS port: {plain:?}");
+    // Over TLS every answer asks browsers to stay on HTTPS (RFC 6797), and says nosniff.
+    let health = http1(s.addr, &h1, "GET", "/healthz", &[], "")
+        .await
+        .unwrap()
+        .to_ascii_lowercase();
+    assert!(
+        health.contains("strict-transport-security: max-age=31536000"),
+        "{health}"
+    );
+    assert!(
+        health.contains("x-content-type-options: nosniff"),
+        "{health}"
+    );
     let m = http1(s.addr, &h1, "GET", "/metrics", &[], "")
         .await
         .unwrap();

@@ -2,7 +2,8 @@
 //! `authorization: Bearer KEY` or `x-api-key: KEY`, except health (`/healthz`, `/readyz`, gRPC
 //! health), CORS preflights, and `/metrics` when `--public-metrics` is set. A missing or wrong
 //! key is 401 (`unauthenticated`, `www-authenticate: Bearer`) or gRPC UNAUTHENTICATED. Keys are
-//! compared in constant time (`subtle`), so the time of a refusal tells nothing of a key.
+//! kept and compared as SHA-256 digests, 32 bytes whatever the key's length, in constant time
+//! (`subtle`), so the time of a refusal tells nothing of a key, its length included.
 
 use crate::wire::WireError;
 use std::path::Path;
@@ -19,7 +20,8 @@ use crate::wire::ErrorKind;
 /// The configured keys (empty: authentication off).
 #[derive(Debug, Clone, Default)]
 pub struct ApiKeys {
-    keys: Vec<Vec<u8>>,
+    /// SHA-256 of each key.
+    keys: Vec<[u8; 32]>,
     public_metrics: bool,
 }
 
@@ -50,7 +52,7 @@ impl ApiKeys {
             );
         }
         Ok(ApiKeys {
-            keys,
+            keys: keys.iter().map(|k| digest(k)).collect(),
             public_metrics,
         })
     }
@@ -60,13 +62,13 @@ impl ApiKeys {
         !self.keys.is_empty()
     }
 
-    /// True when `offered` is one of the keys; every key is compared, each in constant time.
+    /// True when `offered` is one of the keys; every key's digest is compared with the
+    /// offered one's, each in constant time over the same 32 bytes.
     pub fn accepts(&self, offered: &[u8]) -> bool {
+        let offered = digest(offered);
         self.keys
             .iter()
-            .fold(subtle::Choice::from(0), |ok, k| {
-                ok | k.as_slice().ct_eq(offered)
-            })
+            .fold(subtle::Choice::from(0), |ok, k| ok | k.ct_eq(&offered))
             .into()
     }
 
@@ -81,6 +83,14 @@ impl ApiKeys {
             || path.starts_with("/grpc.health.v1.Health/")
             || (self.public_metrics && path == "/metrics")
     }
+}
+
+/// SHA-256 of a key (ring's, already linked for TLS).
+fn digest(key: &[u8]) -> [u8; 32] {
+    let d = ring::digest::digest(&ring::digest::SHA256, key);
+    let mut out = [0u8; 32];
+    out.copy_from_slice(d.as_ref());
+    out
 }
 
 /// The key a request offers, if any.

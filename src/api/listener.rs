@@ -6,25 +6,34 @@
 //! - a header-read time-out: hyper arms it whenever it waits for a request head, so it also
 //!   closes slowloris connections, connections that never send a byte, and idle HTTP/1.1
 //!   keep-alive connections;
+//! - a cap on connections per peer address, so one client (or a flood from one address) cannot
+//!   take every slot;
+//! - an idle time-out for connections with no request in flight (an HTTP/2 connection that
+//!   only answers pings holds no slot past it: it gets a GOAWAY and is closed);
 //! - HTTP/2: concurrent streams per connection, header-list size, pending-reset cap, and
 //!   keep-alive pings that close dead peers;
 //! - optional TLS ([`super::tls`]): the handshake runs in the connection's own task under the
 //!   header-read time-out, so a client that stalls it holds only its own connection slot;
 //! - graceful shutdown: stop accepting, let open connections finish, within the caller's drain.
 
+use std::collections::HashMap;
 use std::convert::Infallible;
 use std::future::Future;
-use std::sync::Arc;
-use std::time::Duration;
+use std::net::IpAddr;
+use std::pin::Pin;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::task::{Context, Poll};
+use std::time::{Duration, Instant};
 
 use axum::Router;
 use axum::extract::Request;
 use hyper::body::Incoming;
 use hyper_util::rt::{TokioExecutor, TokioIo, TokioTimer};
 use hyper_util::server::conn::auto::Builder;
-use hyper_util::server::graceful::GracefulShutdown;
+use hyper_util::server::graceful::GracefulConnection;
 use tokio::net::TcpListener;
-use tokio::sync::Semaphore;
+use tokio::sync::{Semaphore, watch};
 use tower::ServiceExt;
 
 /// Connection limits (flags in [`crate::config::ServeConfig`]).
@@ -40,6 +49,121 @@ pub struct ConnLimits {
     pub ping_interval: Duration,
     /// Largest request header list, bytes (both protocols).
     pub max_header_bytes: usize,
+    /// Most connections open at once from one peer address (0: no cap).
+    pub max_connections_per_peer: usize,
+    /// A connection with no request in flight for this long is closed (HTTP/2: GOAWAY).
+    pub idle_timeout: Duration,
+}
+
+/// Open connections by peer address (the per-peer cap).
+#[derive(Debug, Default)]
+struct Peers(Mutex<HashMap<IpAddr, usize>>);
+
+impl Peers {
+    /// Counts a connection from `ip` unless it already has `cap` open (0: no cap).
+    fn admit(self: &Arc<Self>, ip: IpAddr, cap: usize) -> Option<PeerSlot> {
+        let mut m = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        let n = m.entry(ip).or_insert(0);
+        if cap > 0 && *n >= cap {
+            return None;
+        }
+        *n += 1;
+        Some(PeerSlot {
+            peers: self.clone(),
+            ip,
+        })
+    }
+}
+
+/// One counted connection of a peer; uncounted when dropped.
+struct PeerSlot {
+    peers: Arc<Peers>,
+    ip: IpAddr,
+}
+
+impl Drop for PeerSlot {
+    fn drop(&mut self) {
+        let mut m = self.peers.0.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(n) = m.get_mut(&self.ip) {
+            *n -= 1;
+            if *n == 0 {
+                m.remove(&self.ip);
+            }
+        }
+    }
+}
+
+/// Requests in flight on one connection and when the last one ended (for the idle time-out).
+/// A request counts from its head until its response body is done or dropped, so a long
+/// stream (an NDJSON sweep, a gRPC server stream) keeps its connection busy.
+#[derive(Debug)]
+struct Activity {
+    in_flight: AtomicUsize,
+    /// Milliseconds since `epoch` when a request last ended.
+    last_ms: AtomicU64,
+    epoch: Instant,
+}
+
+impl Activity {
+    fn new() -> Arc<Self> {
+        Arc::new(Activity {
+            in_flight: AtomicUsize::new(0),
+            last_ms: AtomicU64::new(0),
+            epoch: Instant::now(),
+        })
+    }
+
+    fn begin(self: &Arc<Self>) -> Busy {
+        self.in_flight.fetch_add(1, Ordering::Relaxed);
+        Busy(self.clone())
+    }
+
+    /// Time since the connection last had a request in flight (zero while one is).
+    fn idle_for(&self) -> Duration {
+        if self.in_flight.load(Ordering::Relaxed) > 0 {
+            return Duration::ZERO;
+        }
+        let last = Duration::from_millis(self.last_ms.load(Ordering::Relaxed));
+        self.epoch.elapsed().saturating_sub(last)
+    }
+}
+
+/// One request in flight; ends when dropped.
+struct Busy(Arc<Activity>);
+
+impl Drop for Busy {
+    fn drop(&mut self) {
+        let a = &self.0;
+        a.last_ms
+            .store(a.epoch.elapsed().as_millis() as u64, Ordering::Relaxed);
+        a.in_flight.fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
+/// A response body that keeps its request counted as in flight until it is done or dropped.
+struct Tracked {
+    inner: axum::body::Body,
+    _busy: Busy,
+}
+
+impl http_body::Body for Tracked {
+    type Data = axum::body::Bytes;
+    type Error = axum::Error;
+
+    fn poll_frame(
+        mut self: Pin<&mut Self>,
+        cx: &mut Context<'_>,
+    ) -> Poll<Option<Result<http_body::Frame<Self::Data>, Self::Error>>> {
+        Pin::new(&mut self.inner).poll_frame(cx)
+    }
+
+    fn is_end_stream(&self) -> bool {
+        self.inner.is_end_stream()
+    }
+
+    fn size_hint(&self) -> http_body::SizeHint {
+        self.inner.size_hint()
+    }
 }
 
 /// Serves `router` on `listener` (over TLS when `tls` is given) until `shutdown` resolves, then
@@ -68,10 +192,13 @@ pub async fn serve(
         .keep_alive_timeout(limits.ping_interval);
     let builder = Arc::new(builder);
     let open = Arc::new(Semaphore::new(limits.max_connections));
-    let graceful = GracefulShutdown::new();
+    let peers = Arc::new(Peers::default());
+    // Stop: every open connection shuts down gracefully (HTTP/2 GOAWAY, HTTP/1.1 after the
+    // request in flight), and `serve` returns once all have closed.
+    let (stop, stopped) = watch::channel(false);
     tokio::pin!(shutdown);
     loop {
-        let (tcp, _peer) = tokio::select! {
+        let (tcp, peer) = tokio::select! {
             r = listener.accept() => match r {
                 Ok(x) => x,
                 Err(e) => {
@@ -83,6 +210,11 @@ pub async fn serve(
             },
             _ = &mut shutdown => break,
         };
+        let Some(slot) = peers.admit(peer.ip(), limits.max_connections_per_peer) else {
+            crate::metrics::connection_refused();
+            drop(tcp);
+            continue;
+        };
         let Ok(permit) = open.clone().try_acquire_owned() else {
             crate::metrics::connection_refused();
             drop(tcp);
@@ -91,27 +223,38 @@ pub async fn serve(
         // Small gRPC frames must not wait for Nagle/delayed-ACK (~40 ms on loopback).
         let _ = tcp.set_nodelay(true);
         let router = router.clone();
+        let activity = Activity::new();
+        let seen = activity.clone();
         let service = hyper::service::service_fn(move |req: Request<Incoming>| {
             let router = router.clone();
+            let busy = seen.begin();
             async move {
+                let resp = router
+                    .oneshot(req.map(axum::body::Body::new))
+                    .await
+                    .unwrap_or_else(|e| match e {});
                 Ok::<_, Infallible>(
-                    router
-                        .oneshot(req.map(axum::body::Body::new))
-                        .await
-                        .unwrap_or_else(|e| match e {}),
+                    resp.map(|inner| axum::body::Body::new(Tracked { inner, _busy: busy })),
                 )
             }
         });
         let builder = builder.clone();
-        let watcher = graceful.watcher();
+        let mut stopped = stopped.clone();
         let tls = tls.as_ref().map(|t| t.acceptor());
         crate::metrics::connections(1.0);
         tokio::spawn(async move {
             let _permit = permit;
+            let _slot = slot;
             match tls {
                 None => {
                     let conn = builder.serve_connection_with_upgrades(TokioIo::new(tcp), service);
-                    let _ = watcher.watch(conn.into_owned()).await;
+                    drive(
+                        conn.into_owned(),
+                        &activity,
+                        limits.idle_timeout,
+                        &mut stopped,
+                    )
+                    .await;
                 }
                 Some(acceptor) => {
                     let handshake =
@@ -120,7 +263,13 @@ pub async fn serve(
                         Ok(Ok(stream)) => {
                             let conn = builder
                                 .serve_connection_with_upgrades(TokioIo::new(stream), service);
-                            let _ = watcher.watch(conn.into_owned()).await;
+                            drive(
+                                conn.into_owned(),
+                                &activity,
+                                limits.idle_timeout,
+                                &mut stopped,
+                            )
+                            .await;
                         }
                         Ok(Err(e)) => {
                             crate::metrics::tls_handshake_failed();
@@ -137,5 +286,42 @@ pub async fn serve(
         });
     }
     drop(listener);
-    graceful.shutdown().await;
+    let _ = stop.send(true);
+    // Every connection task holds a permit until its connection has closed.
+    let _ = open
+        .acquire_many(u32::try_from(limits.max_connections).unwrap_or(u32::MAX))
+        .await;
+}
+
+/// Runs one connection to its end: shut down gracefully when the server stops, or when no
+/// request has been in flight on it for `idle` (checked a few times per `idle`).
+async fn drive<C: GracefulConnection>(
+    conn: C,
+    activity: &Activity,
+    idle: Duration,
+    stopped: &mut watch::Receiver<bool>,
+) {
+    tokio::pin!(conn);
+    let check = (idle / 4).max(Duration::from_millis(10));
+    let mut closing = *stopped.borrow();
+    if closing {
+        conn.as_mut().graceful_shutdown();
+    }
+    loop {
+        tokio::select! {
+            _ = conn.as_mut() => return,
+            r = stopped.wait_for(|s| *s), if !closing => {
+                let _ = r;
+                conn.as_mut().graceful_shutdown();
+                closing = true;
+            }
+            _ = tokio::time::sleep(check), if !closing => {
+                if activity.idle_for() >= idle {
+                    crate::metrics::connection_idle_closed();
+                    conn.as_mut().graceful_shutdown();
+                    closing = true;
+                }
+            }
+        }
+    }
 }

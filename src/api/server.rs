@@ -137,7 +137,32 @@ pub fn app(svc: Arc<Service>, grpc: tonic::service::Routes, keys: Arc<ApiKeys>) 
         .method_not_allowed_fallback(method_not_allowed)
         .layer(middleware::from_fn_with_state(keys, require_key))
         .layer(middleware::from_fn(super::observe::observe))
+        .layer(middleware::map_response_with_state(
+            svc.config.tls_cert.is_some(),
+            security_headers,
+        ))
         .layer(cors)
+}
+
+/// Headers on every answer: `x-content-type-options: nosniff` (no browser reads a JSON, NDJSON
+/// or TIFF answer as something else), and with TLS on `strict-transport-security` for a year
+/// (RFC 6797; sent over TLS only, where it counts).
+async fn security_headers(
+    axum::extract::State(tls): axum::extract::State<bool>,
+    mut r: axum::response::Response,
+) -> axum::response::Response {
+    let h = r.headers_mut();
+    h.insert(
+        axum::http::header::X_CONTENT_TYPE_OPTIONS,
+        axum::http::HeaderValue::from_static("nosniff"),
+    );
+    if tls {
+        h.insert(
+            axum::http::header::STRICT_TRANSPORT_SECURITY,
+            axum::http::HeaderValue::from_static("max-age=31536000"),
+        );
+    }
+    r
 }
 
 /// CORS for browsers (grpc-web, the JSON API): `*` for any origin, else the listed origins

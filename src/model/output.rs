@@ -59,6 +59,13 @@ pub enum Warning {
     FullLateralSkid,
     /// `v²/R_1 > 0.05 g` with centripetal off.
     CentripetalNeglected,
+    /// The solver saw a second equilibrium at the same input; the answer is the one with the
+    /// smaller `max_k |δ_k|` (spec §5.6, two roots).
+    MultipleRoots,
+    /// Straight travel in which a unit's wedge holds it without sliding: the rigid-plastic
+    /// answer is one of a set (the wedge depends on the direction of sliding only), and turns
+    /// however wide carry the wedge's full resisting moment (terrain.md §1).
+    WedgeHeld,
     /// A failure condition that holds in addition to the status.
     Also(Status),
 }
@@ -70,6 +77,8 @@ impl Warning {
             Warning::PartialContact => "partial_contact",
             Warning::FullLateralSkid => "full_lateral_skid",
             Warning::CentripetalNeglected => "centripetal_neglected",
+            Warning::MultipleRoots => "multiple_roots",
+            Warning::WedgeHeld => "wedge_held",
             Warning::Also(s) => s.name(),
         }
     }

@@ -275,12 +275,16 @@ pub fn soil_names() -> Vec<&'static str> {
 pub const PRESET_TRACK_FRICTION: f64 = 0.5;
 
 /// A soil preset by name. `hard_surface` is rigid: its Bekker and wedge numbers are ignored
-/// (they are set to the dry-sand row so that the record stays complete).
+/// (they are set to the dry-sand row so that the record stays complete), and its shear strength
+/// is the tracks' friction, `c = 0` and `φ = atan μ1` (spec §7.4; the MCJH law takes them from
+/// `μ1` on any rigid surface, whatever the record says).
 pub fn soil(name: &str) -> Option<Soil> {
     if name == "hard_surface" {
         let mut s = soil("dry_sand")?;
         s.rigid = true;
         s.shear_modulus = 0.005;
+        s.cohesion = 0.0;
+        s.friction_angle = PRESET_TRACK_FRICTION.atan();
         return Some(s);
     }
     let r = SOIL_ROWS.iter().find(|r| r.0 == name)?;

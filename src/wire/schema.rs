@@ -70,12 +70,18 @@ pub fn cell_limiting_factor() -> RefOr<Schema> {
 pub fn warnings() -> RefOr<Schema> {
     ArrayBuilder::new()
         .items(string_enum(
-            "A warning: `partial_contact`, `full_lateral_skid`, `centripetal_neglected`, or an \
-             infeasible status that also holds besides `status`.",
+            "A warning: `partial_contact`, `full_lateral_skid`, `centripetal_neglected`, \
+             `multiple_roots` (a second equilibrium was seen; the answer is the one with the \
+             smaller side slip), `wedge_held` (straight travel in which a unit's bulldozing \
+             wedge holds it without sliding: one answer of a statically indeterminate set; \
+             turns however wide carry the wedge's full resisting moment), or an infeasible \
+             status that also holds besides `status`.",
             [
                 "partial_contact",
                 "full_lateral_skid",
                 "centripetal_neglected",
+                "multiple_roots",
+                "wedge_held",
             ]
             .into_iter()
             .chain(infeasible_names()),

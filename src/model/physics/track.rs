@@ -41,6 +41,9 @@ pub struct UnitModel {
     pub sinkage_mode: SinkageMode,
     /// Force the quadrature path even for Coulomb (reference/testing).
     pub quadrature: Option<Resolution>,
+    /// Drift blend of the wedge's side, rad ([`WEDGE_DRIFT_BLEND`]; the solver widens it only
+    /// on the way to an answer, never in one).
+    pub wedge_blend: f64,
 }
 
 /// Track centre-lines `x_i`: inner (left) `−B/2`, outer (right) `+B/2`.
@@ -56,6 +59,14 @@ pub fn law(shear: ShearLaw, s: &Soil) -> Law {
         },
         ShearLaw::Fjh => Law::Fjh {
             mu: s.track_friction,
+            k: s.shear_modulus,
+        },
+        // A rigid surface has no soil to shear: the rubber–ground contact is the Coulomb
+        // friction of the tracks, `c = 0`, `φ = atan μ1` (spec §7.4), whatever the soil
+        // record's (ignored) cohesion and friction angle.
+        ShearLaw::Mcjh if s.rigid => Law::Mcjh {
+            c: 0.0,
+            tan_phi: s.track_friction,
             k: s.shear_modulus,
         },
         ShearLaw::Mcjh => Law::Mcjh {
@@ -221,7 +232,9 @@ impl UnitModel {
                 (0.0, 0.0)
             } else {
                 match self.sinkage_mode {
-                    SinkageMode::Mean => bulldozing_mean(st.bulldoze[i], patch.y, slip),
+                    SinkageMode::Mean => {
+                        bulldozing_mean(st.bulldoze[i], patch.y, slip, self.wedge_blend)
+                    }
                     SinkageMode::Local => self.bulldozing_local(st, i, slip),
                 }
             };
@@ -280,7 +293,7 @@ impl UnitModel {
     /// [`WedgeSide`] (the contact cut where the side starts and ends its blend, spec §4.5).
     fn bulldozing_local(&self, st: &UnitState, i: usize, slip: &Slip) -> (f64, f64) {
         let p = &st.pressure[i];
-        let side = WedgeSide::of(slip);
+        let side = WedgeSide::of(slip, self.wedge_blend);
         let (cuts, n) = side.pieces(p.y_lo, p.y_hi);
         let mut fx = 0.0;
         let mut m = 0.0;
@@ -299,13 +312,27 @@ impl UnitModel {
     }
 }
 
-/// Drift angle (lateral sliding over longitudinal velocity) below which the wedge builds up
-/// smoothly, rad \[D\]. The rigid-plastic wedge switches sides with the sign of the lateral
-/// sliding, which is set-valued where that sliding is zero: at one line `y = D` of a turn, and
-/// over the whole track at exactly zero drift on straight travel. The side is blended over
-/// sliding drifts of ±1e-4 rad (0.006°) by a C¹ cubic on every turn and on straight travel
-/// alike ([`WedgeSide`]), so the equations stay smooth for Newton and `κ → 0+` meets `κ = 0`.
-pub const WEDGE_DRIFT_BLEND: f64 = 1e-4;
+/// Drift angle (lateral sliding over longitudinal velocity) over which a turn's wedge side is
+/// blended besides its band ([`WEDGE_BAND`]), rad \[D\]: none, so the band of a turn is `ε`
+/// at every radius and the wedge is spec §4.5's `sgn(y − D)` at full value on every valid turn
+/// (a parameter of [`WedgeSide`] all the same: the solver's homotopy widens it on its way to
+/// an answer).
+pub const WEDGE_DRIFT_BLEND: f64 = 0.0;
+
+/// Drift blend of the wedge on straight travel, rad \[D\]. At `κ = 0` the lateral sliding is
+/// one number per unit, so the side is one number too, `sgn` of the drift, set-valued where the
+/// drift is zero: a unit whose wedge holds it without sliding (a side inside `(−1, 1)`) is then
+/// statically indeterminate, as COULOMB straight travel is (terrain.md §1, and for the same
+/// reason: the wedge depends on the direction of sliding only). The blend picks the member in
+/// which the wedge adds no yaw moment, so that level straight travel carries no lateral force;
+/// the `κ → 0+` limit of turns, whose wedge resists their rotation with its full moment however
+/// wide they are, is another member, and the answer says so (`wedge_held`).
+pub const STRAIGHT_WEDGE_BLEND: f64 = 1e-4;
+
+/// Half-width of the band about the line `y = D` of a turn over which the side is blended, m
+/// \[D\] (spec §4.5's smoothed sign, a length and not a drift: the bulldozing force of a turn
+/// is the spec's `sgn(y − D)` wedge whatever the radius).
+pub const WEDGE_BAND: f64 = 1e-3;
 
 /// The C¹ sign of the blend: `sgn t` for `|t| ≥ 1`, `t (3 − t²)/2` inside.
 #[inline]
@@ -330,17 +357,14 @@ fn blended_sign_slope(t: f64) -> f64 {
 /// The side the wedge pushes along a track (spec §4.5): `+1` toward `+x` where the track slides
 /// toward `−x` (ahead of the IC on a left turn), `−1` where it slides toward `+x` (behind it).
 ///
-/// Spec §4.5 writes it as `sgn(y − D)` on a turn; its LOCAL note allows a smoothed sign, and
-/// straight travel (where the sign is one number for the whole track) needs one. Here the sign
-/// is of the lateral sliding velocity `V_x = u − κ y` itself, blended in the sliding drift
-/// `t = V_x/(δ₀ ŵ)`, `ŵ = max(|w|, 1e-3)`, `δ₀` = [`WEDGE_DRIFT_BLEND`]: `side(y) = −S(t0 − c y)`
-/// with `t0 = u/(δ₀ ŵ)` and `c = κ/(δ₀ ŵ)`, `S` the `blended_sign`. On a turn of radius `R` the
-/// blend is the band `|y − D| < δ₀ R` (1 mm at `R` = 10 m: the force is the spec's to round-off,
-/// since the blend is odd about `D`); on a near-straight turn (`R` of hundreds of km, `D` far off
-/// the track for the smallest drift) it is the straight-travel wedge, which the bare `sgn` made a
-/// step in the drift of width `L/R` that no Newton iteration could cross (issue 11: such route
-/// samples took thousands of evaluations, and a cold solve answered `slide` where the vehicle
-/// holds).
+/// Spec §4.5 writes it as `sgn(y − D)` on a turn; its LOCAL note allows a smoothed sign. Here
+/// the sign is of the lateral sliding velocity `V_x = u − κ y` itself, blended over
+/// `|V_x| < s = δ₀ ŵ + κ ε`: `side(y) = −S((u − κ y)/s)`, `ŵ = max(|w|, 1e-3)`,
+/// `δ₀` the unit's drift blend ([`WEDGE_DRIFT_BLEND`]), `ε` = [`WEDGE_BAND`], `S` the
+/// `blended_sign`. On a turn of radius `R` the blend is the band `|y − D| < ε + δ₀ R` (1 mm with
+/// the model's `δ₀ = 0`), and the force is the spec's to round-off while the band lies inside the contact,
+/// the blend being odd about `D`: the wedge does not fade as the radius grows. Straight travel
+/// blends in the drift alone ([`STRAIGHT_WEDGE_BLEND`]).
 #[derive(Debug, Clone, Copy)]
 pub struct WedgeSide {
     t0: f64,
@@ -348,13 +372,20 @@ pub struct WedgeSide {
 }
 
 impl WedgeSide {
-    /// The side of `slip`'s track.
-    pub fn of(slip: &Slip) -> WedgeSide {
-        let scale = 1.0 / (WEDGE_DRIFT_BLEND * slip.w.abs().max(1e-3));
+    /// The side of `slip`'s track, with the drift blend `blend` (rad, [`WEDGE_DRIFT_BLEND`]).
+    pub fn of(slip: &Slip, blend: f64) -> WedgeSide {
+        let scale = 1.0 / Self::width(slip, blend);
         WedgeSide {
             t0: slip.u * scale,
             c: slip.kappa * scale,
         }
+    }
+
+    /// The blend's half-width in the lateral sliding velocity, `s = δ₀ ŵ + κ ε` (per unit
+    /// reference speed).
+    #[inline]
+    fn width(slip: &Slip, blend: f64) -> f64 {
+        (blend * slip.w.abs().max(1e-3) + slip.kappa * WEDGE_BAND).max(f64::MIN_POSITIVE)
     }
 
     /// Blend coordinate `t` at `y`.
@@ -402,8 +433,8 @@ const BAND_POINTS: usize = 3;
 /// and `−R'_b ∫ y side` over the contact, with the side of [`WedgeSide`]: exactly the spec's
 /// `F_bx = R'_b((a2 − a1) − (b2 − b1))` and `M_b` outside the blend band (by pieces, in closed
 /// form), the blend band's cubic by three-point Gauss–Legendre (exact).
-pub fn bulldozing_mean(rb: f64, y: [f64; 2], slip: &Slip) -> (f64, f64) {
-    let side = WedgeSide::of(slip);
+pub fn bulldozing_mean(rb: f64, y: [f64; 2], slip: &Slip, blend: f64) -> (f64, f64) {
+    let side = WedgeSide::of(slip, blend);
     let (cuts, n) = side.pieces(y[0], y[1]);
     let (mut f, mut m) = (0.0, 0.0);
     for k in 0..n {
@@ -430,11 +461,13 @@ pub fn bulldozing_mean(rb: f64, y: [f64; 2], slip: &Slip) -> (f64, f64) {
 /// blend band, integrated there exactly by three-point Gauss–Legendre. Outside the band the
 /// side is constant, so with the band inside the contact `∂F_bx/∂D = −2 R'_b` and
 /// `∂M_b/∂D = 2 R'_b D` (the spec's full-contact formulas differentiated).
-pub fn bulldozing_mean_gradient(rb: f64, y: [f64; 2], slip: &Slip) -> [[f64; 2]; 2] {
-    let side = WedgeSide::of(slip);
+pub fn bulldozing_mean_gradient(rb: f64, y: [f64; 2], slip: &Slip, blend: f64) -> [[f64; 2]; 2] {
+    let side = WedgeSide::of(slip, blend);
     let (cuts, n) = side.pieces(y[0], y[1]);
-    // ŵ = |w| = κ |X| unless clamped; t = (D − y)/(δ₀ |X|): ∂t/∂D = c, ∂t/∂X = −t/X = κ t/w.
+    // ŵ = |w| = κ |X| unless clamped; t = κ (D − y)/s, s = δ₀ ŵ + κ ε: ∂t/∂D = c and
+    // ∂t/∂X = −(t/s) ∂s/∂X = t δ₀ κ sgn(w)/s.
     let w_free = slip.w.abs() > 1e-3;
+    let dt_dx = blend * slip.kappa * slip.w.signum() / WedgeSide::width(slip, blend);
     let mut g = [[0.0; 2]; 2];
     for k in 0..n {
         let (a, b) = (cuts[k], cuts[k + 1]);
@@ -447,14 +480,7 @@ pub fn bulldozing_mean_gradient(rb: f64, y: [f64; 2], slip: &Slip) -> [[f64; 2];
             let tt = side.t(yy);
             // ∂side/∂t = −S'(t).
             let ds = -blended_sign_slope(tt) * w * h;
-            let dt = [
-                side.c,
-                if w_free {
-                    slip.kappa * tt / slip.w
-                } else {
-                    0.0
-                },
-            ];
+            let dt = [side.c, if w_free { tt * dt_dx } else { 0.0 }];
             for q in 0..2 {
                 g[q][0] += rb * ds * dt[q];
                 g[q][1] -= rb * ds * dt[q] * yy;
@@ -466,16 +492,21 @@ pub fn bulldozing_mean_gradient(rb: f64, y: [f64; 2], slip: &Slip) -> [[f64; 2];
 
 /// `∂(F_bx, M_b)/∂u` and `∂(F_bx, M_b)/∂w` of [`bulldozing_mean`] on straight travel
 /// (`κ = 0`, for the closed-form Jacobian of terrain.md §1): the side `−S(t0)` is one number
-/// for the whole track, `t0 = u/(δ₀ ŵ)` with `ŵ = max(|w|, 1e-3)`, so `F_bx = R'_b side L_c` and
+/// for the whole track, `t0 = u/(δ₀ ŵ)` with `ŵ = max(|w|, 1e-3)` ([`WedgeSide`] at `κ = 0`), so `F_bx = R'_b side L_c` and
 /// `M_b = −R'_b side (y_hi² − y_lo²)/2`, and only the blend's slope `S'(t0)` moves them.
-pub fn bulldozing_straight_gradient(rb: f64, y: [f64; 2], slip: &Slip) -> [[f64; 2]; 2] {
+pub fn bulldozing_straight_gradient(
+    rb: f64,
+    y: [f64; 2],
+    slip: &Slip,
+    blend: f64,
+) -> [[f64; 2]; 2] {
     debug_assert!(slip.kappa == 0.0, "straight travel has κ = 0");
-    let side = WedgeSide::of(slip);
+    let side = WedgeSide::of(slip, blend);
     let t0 = side.t0;
     // ∂side/∂t0 = −S'(t0); ∂t0/∂u = 1/(δ₀ ŵ), ∂t0/∂w = −t0 sgn(w)/|w| unless ŵ is clamped.
     let ds = -blended_sign_slope(t0);
     let dt = [
-        1.0 / (WEDGE_DRIFT_BLEND * slip.w.abs().max(1e-3)),
+        1.0 / WedgeSide::width(slip, blend),
         if slip.w.abs() > 1e-3 {
             -t0 * slip.w.signum() / slip.w.abs()
         } else {
@@ -490,22 +521,35 @@ pub fn bulldozing_straight_gradient(rb: f64, y: [f64; 2], slip: &Slip) -> [[f64;
 mod tests {
     use super::*;
 
+    /// A drift blend for the unit tests of straight travel's uniform side, rad.
+    const B: f64 = 1e-6;
+
     #[test]
     fn bulldozing_full_contact_closed_form() {
         // Full contact, |D| ≤ L/2: F_bx = −2 R'_b D, M_b = −R'_b (L²/4 − D²) (spec §4.5). The
-        // blend band |y − D| < h, h = δ₀ |X| (0.9 mm here), leaves the force exact (the blend
+        // blend band |y − D| < h, h = ε + δ₀ |X| (1.009 mm here), leaves the force exact (the blend
         // is odd about D) and adds to the moment exactly −R'_b ∫ s (S(s/h) − sgn s) ds =
         // 0.2 R'_b h² (hand integral: ∫₀¹ τ (3τ − τ³)/2 dτ = 0.4 against ∫₀¹ τ dτ = 0.5).
         let (rb, l) = (73.38, 1.9);
-        let h = WEDGE_DRIFT_BLEND * 9.0;
+        let h = WEDGE_BAND + WEDGE_DRIFT_BLEND * 9.0;
         for d in [-0.9, -0.3, 0.0, 0.42] {
-            let (f, m) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &Slip::from_centre(-9.0, d, 9.0));
+            let (f, m) = bulldozing_mean(
+                rb,
+                [-l / 2.0, l / 2.0],
+                &Slip::from_centre(-9.0, d, 9.0),
+                WEDGE_DRIFT_BLEND,
+            );
             assert!((f + 2.0 * rb * d).abs() < 1e-12);
             let spec = -rb * (l * l / 4.0 - d * d);
             assert!((m - spec - 0.2 * rb * h * h).abs() < 1e-12, "{m} vs {spec}");
         }
         // IC outside the contact: the whole track slides one way.
-        let (f, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &Slip::from_centre(-9.0, 2.0, 9.0));
+        let (f, _) = bulldozing_mean(
+            rb,
+            [-l / 2.0, l / 2.0],
+            &Slip::from_centre(-9.0, 2.0, 9.0),
+            WEDGE_DRIFT_BLEND,
+        );
         assert!((f + rb * l).abs() < 1e-12);
         // Straight travel drifting toward +x (u > 0) is the limit D → +∞: all behind the IC.
         let straight = |u: f64| Slip {
@@ -515,17 +559,17 @@ mod tests {
             nu: 1.02,
         };
         let far = Slip::from_centre(-1e9, 1e7, 1e9);
-        let (f0, m0) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(0.05));
-        let (f1, m1) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &far);
+        let (f0, m0) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(0.05), B);
+        let (f1, m1) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &far, B);
         assert!((f0 - f1).abs() < 1e-12 * rb && (m0 - m1).abs() < 1e-12 * rb);
         assert!((f0 + rb * l).abs() < 1e-12 * rb);
         // No drift, no wedge; and the blend is odd in the drift.
         assert_eq!(
-            bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(0.0)).0,
+            bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(0.0), B).0,
             0.0
         );
-        let (fp, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(3e-5));
-        let (fm, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(-3e-5));
+        let (fp, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(3e-7), B);
+        let (fm, _) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(-3e-7), B);
         assert!(fp < 0.0 && (fp + fm).abs() < 1e-12 && fp.abs() < rb * l);
     }
 
@@ -544,9 +588,13 @@ mod tests {
             (-3000.0, -1.0),
             (5000.0, 0.4),
         ] {
-            let g = bulldozing_mean_gradient(rb, y, &Slip::from_centre(x, d, 9.0));
-            let at = |x: f64, d: f64| bulldozing_mean(rb, y, &Slip::from_centre(x, d, 9.0));
-            let h = 1e-6 * x.abs().max(1.0) * WEDGE_DRIFT_BLEND;
+            let g =
+                bulldozing_mean_gradient(rb, y, &Slip::from_centre(x, d, 9.0), WEDGE_DRIFT_BLEND);
+            let at = |x: f64, d: f64| {
+                bulldozing_mean(rb, y, &Slip::from_centre(x, d, 9.0), WEDGE_DRIFT_BLEND)
+            };
+            let band = WEDGE_BAND + WEDGE_DRIFT_BLEND * x.abs();
+            let h = 1e-6 * band;
             let fd = |q: usize| {
                 let (dx, dd) = if q == 0 { (0.0, h) } else { (h, 0.0) };
                 let (p, m) = (at(x + dx, d + dd), at(x - dx, d - dd));
@@ -555,7 +603,7 @@ mod tests {
             for q in 0..2 {
                 let n = fd(q);
                 for c in 0..2 {
-                    let scale = rb / (WEDGE_DRIFT_BLEND * x.abs());
+                    let scale = rb / band;
                     assert!(
                         (g[q][c] - n[c]).abs() <= 1e-5 * scale,
                         "X {x} D {d} q {q} c {c}: {} vs {}",
@@ -569,52 +617,50 @@ mod tests {
         assert!(checked >= 8, "{checked} derivatives were not zero");
     }
 
-    /// The wedge is continuous in the drift on a near-straight turn and meets straight travel
-    /// as `κ → 0+`: at `R` = 400 km the bare `sgn(y − D)` of spec §4.5 flipped the whole
-    /// wedge between drifts a few µrad apart; blended, the force moves at most at the blend's
-    /// slope `3 R'_b L/(2 δ₀ ŵ)` per unit drift, and equals the straight one to `O(κ)`.
+    /// The wedge of a near-straight turn is spec §4.5's whatever the radius (it does not fade
+    /// as `R` grows): with the IC at `D = u/κ` on the track `F_bx = −2 R'_b D` and
+    /// `M_b = −R'_b (L²/4 − D²)`, off it the whole track slides one way (`∓R'_b L`); and the
+    /// force is continuous in the drift, a ramp across the contact.
     #[test]
-    fn near_straight_wedge_is_continuous_and_meets_straight_travel() {
+    fn near_straight_wedge_is_the_spec_wedge_at_any_radius() {
         let (rb, l) = (73.38, 1.9);
         let y = [-l / 2.0, l / 2.0];
-        let slip = |kappa: f64, u: f64| Slip {
-            kappa,
-            u,
-            w: 1.0,
-            nu: 1.02,
-        };
-        let slope = 1.5 * rb * l / WEDGE_DRIFT_BLEND;
-        for kappa in [2.4e-6, 1e-5] {
-            let mut last = bulldozing_mean(rb, y, &slip(kappa, -3e-4));
-            let mut moved = 0.0f64;
-            for k in 1..=600 {
-                let u = -3e-4 + k as f64 * 1e-6;
-                let now = bulldozing_mean(rb, y, &slip(kappa, u));
+        for kappa in [1e-3, 2.4e-6, 1e-7] {
+            let slip = |d: f64| Slip {
+                kappa,
+                u: kappa * d,
+                w: 1.0,
+                nu: 1.02,
+            };
+            for d in [-0.9, -0.3, 0.0, 0.42, 0.9] {
+                let (f, m) = bulldozing_mean(rb, y, &slip(d), WEDGE_DRIFT_BLEND);
                 assert!(
-                    (now.0 - last.0).abs() <= slope * 1e-6 * (1.0 + 1e-9),
-                    "κ {kappa} u {u}: {} then {}",
-                    last.0,
-                    now.0
+                    (f + 2.0 * rb * d).abs() <= 1e-9 * rb,
+                    "κ {kappa} D {d}: {f}"
                 );
-                moved = moved.max((now.0 - last.0).abs());
-                last = now;
+                let spec = -rb * (l * l / 4.0 - d * d);
+                // The 1 mm band's own moment, 0.2 R'_b ε² (see the full-contact test).
+                let band = 0.2 * rb * WEDGE_BAND * WEDGE_BAND;
+                assert!((m - spec - band).abs() <= 1e-9 * rb, "κ {kappa} D {d}: {m}");
             }
-            // It does swing from one side to the other over that drift range.
-            assert!(moved > 0.1 * slope * 1e-6);
-        }
-        for u in [-3e-4, -5e-5, 0.0, 2e-5, 1e-3] {
-            let s0 = bulldozing_mean(rb, y, &slip(0.0, u));
-            for kappa in [1e-9, 1e-7] {
-                let s = bulldozing_mean(rb, y, &slip(kappa, u));
-                let bound = slope * kappa * l;
+            for d in [-5.0, 1.5, 1e4] {
+                let (f, _) = bulldozing_mean(rb, y, &slip(d), WEDGE_DRIFT_BLEND);
                 assert!(
-                    (s.0 - s0.0).abs() <= bound,
-                    "u {u} κ {kappa}: {s:?} vs {s0:?}"
+                    (f + rb * l * f64::signum(d)).abs() <= 1e-9 * rb,
+                    "κ {kappa} D {d}"
                 );
+            }
+            // Continuous: across the contact in steps of 1 cm of D the force moves by at
+            // most 2 R'_b × 1 cm.
+            let mut last = bulldozing_mean(rb, y, &slip(-1.2), WEDGE_DRIFT_BLEND).0;
+            for k in 1..=240 {
+                let now =
+                    bulldozing_mean(rb, y, &slip(-1.2 + 0.01 * k as f64), WEDGE_DRIFT_BLEND).0;
                 assert!(
-                    (s.1 - s0.1).abs() <= bound * l,
-                    "u {u} κ {kappa}: {s:?} vs {s0:?}"
+                    (now - last).abs() <= 2.0 * rb * 0.01 * (1.0 + 1e-9),
+                    "κ {kappa}"
                 );
+                last = now;
             }
         }
     }

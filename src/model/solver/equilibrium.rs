@@ -251,6 +251,11 @@ impl EquilibriumSystem {
             bulldozing: m.bulldozing && !soil.rigid,
             compaction: m.compaction && !soil.rigid,
             sinkage_mode: m.sinkage_mode,
+            wedge_blend: if matches!(p.operating_point.steer, Steer::Curvature(k) if k == 0.0) {
+                track::STRAIGHT_WEDGE_BLEND
+            } else {
+                track::WEDGE_DRIFT_BLEND
+            },
             quadrature: None,
         };
         let units = [unit(&v.front), unit(&v.rear)];
@@ -1091,7 +1096,12 @@ impl EquilibriumSystem {
                 friction[idx] = value;
                 // The wedge moves with the unit centre (X_k, D = Y_k), not with ξ.
                 let [db_d, db_x] = if um.bulldozing {
-                    track::bulldozing_mean_gradient(st.bulldoze[i], st.patch[i].y, &cfg.slip(idx))
+                    track::bulldozing_mean_gradient(
+                        st.bulldoze[i],
+                        st.patch[i].y,
+                        &cfg.slip(idx),
+                        um.wedge_blend,
+                    )
                 } else {
                     [[0.0; 2]; 2]
                 };
@@ -1196,7 +1206,12 @@ impl EquilibriumSystem {
                     return false;
                 };
                 let db = if um.bulldozing {
-                    track::bulldozing_straight_gradient(st.bulldoze[i], st.patch[i].y, &slip)
+                    track::bulldozing_straight_gradient(
+                        st.bulldoze[i],
+                        st.patch[i].y,
+                        &slip,
+                        um.wedge_blend,
+                    )
                 } else {
                     [[0.0; 2]; 2]
                 };

@@ -196,6 +196,7 @@ pub fn solve_single_unit(p: &SingleUnit) -> Result<SingleUnitSolution, ModelErro
         bulldozing: p.bulldozing && !p.soil.rigid,
         compaction: p.compaction && !p.soil.rigid,
         sinkage_mode: SinkageMode::Mean,
+        wedge_blend: crate::model::physics::track::WEDGE_DRIFT_BLEND,
         quadrature: p.quadrature,
     };
     let (s, c) = p.heading.sin_cos();

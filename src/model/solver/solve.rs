@@ -180,23 +180,124 @@ fn solve_seeded(
     let Some(ev) = ev else {
         let (status, pre) = classify_failed(&setup, &search);
         info.continuation_slope = search.fold;
-        return Ok((build(&setup, status, Vec::new(), None, &pre, info), None));
+        // A tip comes first; the input's steer-angle rule, when it also holds, is a warning.
+        let warnings = if matches!(status, Status::TipLateral | Status::TipPitch)
+            && steer_limit_from_input(&setup)
+        {
+            vec![Warning::Also(Status::SteerAngleLimit)]
+        } else {
+            Vec::new()
+        };
+        return Ok((build(&setup, status, warnings, None, &pre, info), None));
+    };
+    let (ev, u, second_root) = match second_root(&setup, p, opts, &ev, &mut info) {
+        Some((other, u_other)) if max_drift(&other) < max_drift(&ev) => (other, u_other, true),
+        Some(_) => (ev, search.report.u, true),
+        None => (ev, search.report.u, false),
     };
     let balance = setup.balance_check(&ev);
     info.balance_check = Some(balance);
-    let (status, warnings) = classify_converged(&setup, &ev, balance);
+    let (status, mut warnings) = classify_converged(&setup, &ev, balance);
+    if second_root {
+        warnings.push(Warning::MultipleRoots);
+    }
+    if wedge_held(&setup, &ev) {
+        warnings.push(Warning::WedgeHeld);
+    }
     let pre = PreLoads::from_eval(&ev);
     let sol = build(&setup, status, warnings, Some(&ev), &pre, info);
     Ok((
         sol,
         Some(ChainStart {
             warm: WarmStart {
-                u: search.report.u,
+                u,
                 layout: layout(&setup),
             },
             jacobian: search.jacobian,
         }),
     ))
+}
+
+/// A near-straight turn's start (curvature mode, `κ > 0`, unknowns β and `δ_1` first) from
+/// straight travel's equilibrium `u` of `straight`: its unknowns, but where a unit's wedge
+/// holds it there ([`wedge_held`]), that unit turns about an IC on its track, so its drift
+/// `κ D` is nearly zero rather than the straight answer's drift inside the blend (which, over
+/// `κ`, would put the IC far off the track): β from the drifts and the kinematic part
+/// `κ (l1 + l2)` (small angles).
+fn near_straight_start(
+    setup: &EquilibriumSystem,
+    straight: &EquilibriumSystem,
+    u: &Vector,
+) -> Vector {
+    let mut out = *u;
+    let (Mode::Curvature(k), Ok(ev)) = (setup.mode, straight.evaluate(u)) else {
+        return out;
+    };
+    let held = |j: usize| {
+        let m = &straight.units[j];
+        m.bulldozing && !m.soil.rigid && ev.cfg.drift(j).abs() < 2.0 * m.wedge_blend
+    };
+    if held(0) || held(1) {
+        let drift = |j: usize| if held(j) { 0.0 } else { ev.cfg.drift(j) };
+        let (l1, l2) = setup.arms();
+        out[0] = drift(0) - drift(1) + k * (l1 + l2);
+        out[1] = drift(0);
+    }
+    out
+}
+
+/// Straight travel with a unit that its wedge holds without sliding: the wedge on (not
+/// rigid), `κ = 0`, and the unit's drift inside the side's blend (twice
+/// [`track::STRAIGHT_WEDGE_BLEND`]): the rigid-plastic answer is then one of a set (see
+/// `STRAIGHT_WEDGE_BLEND`), and turns however wide carry the wedge's full resisting moment.
+fn wedge_held(setup: &EquilibriumSystem, ev: &Eval) -> bool {
+    matches!(setup.mode, Mode::Curvature(k) if k == 0.0)
+        && (0..2).any(|k| {
+            let u = &setup.units[k];
+            u.bulldozing && !u.soil.rigid && ev.cfg.drift(k).abs() < 2.0 * u.wedge_blend
+        })
+}
+
+/// Side slip beyond which a converged answer is checked against the branch that continuation
+/// follows from level ground (spec §5.6, two roots), rad \[D\]: the reference vehicle's
+/// sliding answers stay below it, while a second root far out on the slip (one census input had
+/// equilibria at 14° and 81°) lies above.
+pub const SECOND_ROOT_PROBE_DRIFT: f64 = 0.5;
+
+/// `max_k |δ_k|` of an evaluation, rad.
+fn max_drift(ev: &Eval) -> f64 {
+    (0..2).map(|k| ev.cfg.drift(k).abs()).fold(0.0, f64::max)
+}
+
+/// Two roots (spec §5.6): when the converged answer `ev` slides sideways by more than
+/// [`SECOND_ROOT_PROBE_DRIFT`], follows the branch from level ground and the kinematic start
+/// (the slope continuation) to the target and returns its equilibrium when that is a different
+/// one (its drift differs by more than 1e-6 rad). The caller keeps the root with the smaller
+/// `max_k |δ_k|` and warns `multiple_roots`. Counted in `info`.
+fn second_root(
+    setup: &EquilibriumSystem,
+    p: &Problem,
+    opts: &SolveOptions,
+    ev: &Eval,
+    info: &mut SolverInfo,
+) -> Option<(Eval, Vector)> {
+    if !opts.continuation || max_drift(ev) <= SECOND_ROOT_PROBE_DRIFT || opts.cancelled() {
+        return None;
+    }
+    let c = continuation(p, opts);
+    info.iterations += c.iterations;
+    info.evaluations += c.evaluations;
+    info.continuation_stages += c.stages;
+    let u = c.reached_target?;
+    let r = newton::solve(setup, &u, &opts.newton);
+    info.iterations += r.iterations;
+    info.evaluations += r.evaluations;
+    if r.termination != Termination::Converged {
+        return None;
+    }
+    let other = setup.evaluate(&r.u).ok()?;
+    let distinct = (0..2).any(|k| (other.cfg.drift(k) - ev.cfg.drift(k)).abs() > 1e-6);
+    distinct.then_some((other, r.u))
 }
 
 fn make_setup(p: &Problem, opts: &SolveOptions) -> EquilibriumSystem {
@@ -233,35 +334,55 @@ fn coarse_setup(setup: &EquilibriumSystem) -> EquilibriumSystem {
     c
 }
 
-/// The checks of spec §5.6 that come before any solve: tips at the kinematic guess (exact
-/// unless the loads depend on the solution), the steer angle (mode A: `β > β_max`; mode B:
-/// `β_kin(R) ≥ β_max`, which also covers radii whose no-skid articulation reaches 89°, where
-/// no articulated pair exists), and `tan α ≥ μ1`. Returns the answer when one fires.
-fn pre_check(setup: &EquilibriumSystem) -> Option<Solution> {
-    let pre = PreLoads::at(setup, &setup.kinematic_config());
-    let mut status = pre.tip_status();
-    let mut warnings = Vec::new();
+/// Whether the loads do not depend on the unknowns: both units' load states are fixed (no
+/// acceleration, centripetal or joint load transfer, and a rear heading that does not turn
+/// with an unknown β). Only then are the loads at the kinematic guess the answer's loads.
+fn loads_known(setup: &EquilibriumSystem) -> bool {
+    setup.fixed.iter().all(Option::is_some)
+}
+
+/// The steer-angle rule decided from the input alone (spec §5.6): mode A asks for
+/// `β > β_max`; mode B's no-skid articulation `β_kin(R) ≥ β_max` (which also covers radii whose
+/// no-skid articulation reaches 89°, where no articulated pair exists).
+fn steer_limit_from_input(setup: &EquilibriumSystem) -> bool {
     let beta_max = setup.problem.vehicle.joint.max_articulation;
-    let steer_limit = match setup.mode {
+    let (l1, l2) = setup.arms();
+    match setup.mode {
         Mode::Articulation(b) => b > beta_max,
         Mode::Radius(r) => {
-            let (l1, l2) = setup.arms();
             kinematics::kinematic_articulation(r, l1, l2).is_none_or(|b| b >= beta_max)
         }
         Mode::Curvature(k) => {
-            let (l1, l2) = setup.arms();
             k > 0.0
                 && kinematics::kinematic_articulation(1.0 / k, l1, l2).is_none_or(|b| b >= beta_max)
         }
-    };
-    if steer_limit {
+    }
+}
+
+/// The checks of spec §5.6 that come before any solve, where they can be decided there: tips
+/// and the steer angle ([`steer_limit_from_input`]) when the loads are known before the solve
+/// ([`loads_known`]), and `tan α ≥ μ1`. Returns the answer when one fires. Loads that move
+/// with the unknowns are judged where the solve ends (spec §5.6: at the converged solution, or
+/// the last iterate when it fails), never at the starting guess while a solve could move them:
+/// such a question goes to the solve, unless the friction gate shuts it. Past the gate no
+/// equilibrium exists and no solve runs, so the kinematic guess is the last (and only) iterate,
+/// and a tip there is the answer as on any failed solve.
+fn pre_check(setup: &EquilibriumSystem) -> Option<Solution> {
+    let soil = &setup.problem.terrain.soil;
+    let gate = setup.problem.terrain.slope.tan() >= soil.track_friction;
+    if !loads_known(setup) && !gate {
+        return None;
+    }
+    let pre = PreLoads::at(setup, &setup.kinematic_config());
+    let mut status = pre.tip_status();
+    let mut warnings = Vec::new();
+    if steer_limit_from_input(setup) {
         match status {
             None => status = Some(Status::SteerAngleLimit),
             Some(_) => warnings.push(Warning::Also(Status::SteerAngleLimit)),
         }
     }
-    let soil = &setup.problem.terrain.soil;
-    if setup.problem.terrain.slope.tan() >= soil.track_friction {
+    if gate {
         match status {
             None => status = Some(Status::Slide),
             Some(_) => warnings.push(Warning::Also(Status::Slide)),
@@ -382,7 +503,7 @@ fn equilibrium_search(
         search.iterations += r.iterations;
         search.evaluations += r.evaluations;
         if r.termination == Termination::Converged {
-            start = r.u;
+            start = near_straight_start(setup, &s, &r.u);
         }
     } else if warm.is_none() && janosi && !straight {
         let mut q = *p;
@@ -456,6 +577,10 @@ fn equilibrium_search(
         };
         search.offer(setup, newton::solve(setup, &from, &opts.newton));
     }
+    if !search.converged() && setup.units.iter().any(|u| u.bulldozing && !u.soil.rigid) {
+        blend_homotopy(setup, opts, &start, &mut search);
+    }
+
     if !search.converged() && warm.is_some() {
         // A warm start that fails must leave the point no worse off than a cold solve: run the
         // whole cold cascade (with the Coulomb start of the Janosi–Hanamoto laws).
@@ -497,6 +622,41 @@ fn equilibrium_search(
         }
     }
     search
+}
+
+/// Drift blends of the wedge's side that [`blend_homotopy`] solves on, widest first, rad.
+const HOMOTOPY_BLENDS: [f64; 4] = [1e-5, 1e-6, 1e-7, 1e-8];
+
+/// The wedge's side is a step in the sliding direction (spec §4.5), blended over a band of
+/// [`track::WEDGE_BAND`] plus [`track::WEDGE_DRIFT_BLEND`] in the drift: where an equilibrium
+/// lies on that steep step (a wedge that holds its unit almost without sliding), Newton may not
+/// find it. Solve on wider blends first and narrow them back to the model's, each solve
+/// starting from the last ([`HOMOTOPY_BLENDS`]); the answer is Newton's on the model itself
+/// from there. Counted in `search`.
+fn blend_homotopy(
+    setup: &EquilibriumSystem,
+    opts: &SolveOptions,
+    start: &Vector,
+    search: &mut Search,
+) {
+    let mut u = *start;
+    for blend in HOMOTOPY_BLENDS {
+        if opts.cancelled() {
+            return;
+        }
+        let mut wide = setup.clone();
+        for unit in &mut wide.units {
+            unit.wedge_blend = blend;
+        }
+        let r = newton::solve(&wide, &u, &opts.newton);
+        search.iterations += r.iterations;
+        search.evaluations += r.evaluations;
+        if r.termination != Termination::Converged {
+            return;
+        }
+        u = r.u;
+    }
+    search.offer(setup, newton::solve(setup, &u, &opts.newton));
 }
 
 /// Straight travel's last resort (terrain.md §1). The mirror image of the question (heading
@@ -615,7 +775,9 @@ fn motion_continuation(p: &Problem, opts: &SolveOptions) -> Continued {
 }
 
 /// Status and warnings of a converged answer (spec §5.6). The loads there are positive and the
-/// pressure centres inside the footprints (else it would not have evaluated). Mode B allows
+/// pressure centres inside the footprints (else it would not have evaluated); the input's
+/// steer-angle rule, which the pre-check leaves to the solve when the loads move with the
+/// unknowns, comes first. Mode B allows
 /// counter-steer (`β < 0`); the `R_1 > 3 R_kin` slide rule is mode A's.
 fn classify_converged(
     setup: &EquilibriumSystem,
@@ -624,6 +786,11 @@ fn classify_converged(
 ) -> (Status, Vec<Warning>) {
     let total_mass = setup.units[0].mass + setup.units[1].mass;
     let mut failed = Vec::new();
+    // The input's steer-angle rule (reached here only when the loads waited for the solve).
+    let steer_limit = steer_limit_from_input(setup);
+    if steer_limit {
+        failed.push(Status::SteerAngleLimit);
+    }
     if balance > 1e-6 * total_mass * GRAVITY {
         failed.push(Status::NoConvergence);
     }
@@ -631,7 +798,7 @@ fn classify_converged(
     let (l1, l2) = setup.arms();
     match setup.mode {
         Mode::Radius(_) | Mode::Curvature(_) => {
-            if beta.abs() > setup.problem.vehicle.joint.max_articulation {
+            if !steer_limit && beta.abs() > setup.problem.vehicle.joint.max_articulation {
                 failed.push(Status::SteerAngleLimit);
             }
         }
@@ -669,6 +836,9 @@ fn classify_failed(setup: &EquilibriumSystem, search: &Search) -> (Status, PreLo
     let pre = PreLoads::at(setup, &cfg);
     if let Some(tip) = pre.tip_status() {
         return (tip, pre);
+    }
+    if steer_limit_from_input(setup) {
+        return (Status::SteerAngleLimit, pre);
     }
     if search.fold.is_some() {
         return (Status::Slide, pre);
@@ -776,10 +946,28 @@ fn continuation(p: &Problem, opts: &SolveOptions) -> Continued {
         return c;
     };
     let mut step = (target - alpha) / 4.0;
+    // The last converged step, for the secant predictor: `u` extrapolated along the branch
+    // reaches a state that the previous one alone may not (a branch that bends as the slope
+    // grows; spec §5.5(4)).
+    let mut last: Option<(f64, Vector)> = None;
     while alpha < target && c.stages < MAX_STAGES && !opts.cancelled() {
         let next = (alpha + step).min(target);
-        match run(&mut c, &at(next, steer), &u) {
+        let s = at(next, steer);
+        let predicted = last.map(|(a0, u0)| {
+            let f = (next - alpha) / (alpha - a0);
+            let mut v = u;
+            for j in 0..v.len() {
+                v[j] += f * (u[j] - u0[j]);
+            }
+            v
+        });
+        let found = match predicted.filter(|v| s.evaluate(v).is_ok()) {
+            Some(v) => run(&mut c, &s, &v).or_else(|| run(&mut c, &s, &u)),
+            None => run(&mut c, &s, &u),
+        };
+        match found {
             Some(v) => {
+                last = Some((alpha, u));
                 alpha = next;
                 u = v;
             }
