@@ -427,3 +427,36 @@ async fn every_format_and_the_multipart_upload() {
     .unwrap();
     assert_eq!(e["violations"][0]["field"], "dem", "{e}");
 }
+
+/// A multipart body takes each part once (a second `dem` is refused naming it, not decoded
+/// twice), and an unknown part's name comes back cut to 64 characters, however long it is.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn multipart_parts_once_each_and_short_errors() {
+    let s = spawn(|_| {}).await;
+    let mut dem = plane_dem(6, 7, 10.0, 100.0);
+    let z: Vec<f64> = serde_json::from_value(dem["elevation_m"].clone()).unwrap();
+    dem["elevation_m"] = json!(z.iter().map(|v| *v as f32 as f64).collect::<Vec<f64>>());
+    let mut req = map_request(dem.clone());
+    req.as_object_mut().unwrap().remove("dem");
+    let tiff = plane_tiff(&dem);
+    let request = ("request", "application/json", req.to_string().into_bytes());
+    let (ct, body) = multipart(&[
+        request.clone(),
+        ("dem", "image/tiff", tiff.clone()),
+        ("dem", "image/tiff", tiff.clone()),
+    ]);
+    let r = post_raw(&s, "/v1/terrain/map", &ct, "application/json", body).await;
+    assert_eq!(r.status(), 400);
+    let e: Value = r.json().await.unwrap();
+    assert_eq!(e["violations"][0]["field"], "dem", "{e}");
+    let long = "x".repeat(1 << 20);
+    let (ct, body) = multipart(&[request, (long.as_str(), "text/plain", b"1".to_vec())]);
+    let r = post_raw(&s, "/v1/terrain/map", &ct, "application/json", body).await;
+    assert_eq!(r.status(), 400);
+    let text = r.text().await.unwrap();
+    assert!(text.len() < 1024, "{} bytes of error", text.len());
+    assert!(
+        text.contains(&"x".repeat(64)) && !text.contains(&"x".repeat(65)),
+        "{text}"
+    );
+}

@@ -532,8 +532,12 @@ async fn terrain_body(
         .trim()
         .to_ascii_lowercase();
     if essence != "multipart/form-data" {
+        // Up to the map body limit of JSON with the DEM inline: parsed off the runtime's threads.
         let body = json_body(headers, body)?;
-        return Ok((crate::wire::request::parse_json(&body)?, None, None));
+        let v = svc
+            .run_blocking(move |_| crate::wire::request::parse_json(&body))
+            .await??;
+        return Ok((v, None, None));
     }
     let body = body.map_err(|e| {
         if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
@@ -557,32 +561,59 @@ async fn terrain_body(
             format!("malformed multipart body: {e}"),
         )
     };
+    // The parts as they came (each at most once), then decoded off the runtime's threads: a
+    // GeoTIFF's decoding is CPU work in proportion to its cells.
+    let (mut dem_bytes, mut soil_bytes) = (None, None);
     while let Some(field) = parts.next_field().await.map_err(bad)? {
         let name = field.name().unwrap_or("").to_string();
         let bytes = field.bytes().await.map_err(bad)?;
-        match name.as_str() {
-            "request" => request = Some(crate::wire::request::parse_json(&bytes)?),
-            "dem" => {
-                dem = Some(crate::wire::terrain_map::decode_dem(
-                    &bytes,
-                    "dem",
-                    svc.config.max_map_cells,
-                )?)
+        let slot = match name.as_str() {
+            "request" => {
+                if request.is_some() {
+                    return Err(WireError::field(
+                        "request",
+                        "given twice: one part of each name",
+                    ));
+                }
+                request = Some(crate::wire::request::parse_json(&bytes)?);
+                continue;
             }
-            "soil_map" => {
-                soil_map = Some(crate::wire::terrain_map::decode_soil_map(
-                    &bytes,
-                    "soil_map",
-                    svc.config.max_map_cells,
-                )?)
-            }
+            "dem" => &mut dem_bytes,
+            "soil_map" => &mut soil_bytes,
             other => {
+                // The name as given, cut to 64 characters: an error never echoes a large part.
+                let shown: String = other.chars().take(64).collect();
+                let cut = if shown.len() < other.len() { "…" } else { "" };
                 return Err(WireError::field(
-                    other,
+                    format!("{shown}{cut}"),
                     "unknown part, expected request, dem and soil_map",
                 ));
             }
+        };
+        if slot.is_some() {
+            return Err(WireError::field(
+                &name,
+                "given twice: one part of each name",
+            ));
         }
+        *slot = Some(bytes);
+    }
+    let max_cells = svc.config.max_map_cells;
+    if let Some(bytes) = dem_bytes {
+        dem = Some(
+            svc.run_blocking(move |_| {
+                crate::wire::terrain_map::decode_dem(&bytes, "dem", max_cells)
+            })
+            .await??,
+        );
+    }
+    if let Some(bytes) = soil_bytes {
+        soil_map = Some(
+            svc.run_blocking(move |_| {
+                crate::wire::terrain_map::decode_soil_map(&bytes, "soil_map", max_cells)
+            })
+            .await??,
+        );
     }
     let request = request.ok_or_else(|| WireError::field("request", "missing part"))?;
     let dem = dem.ok_or_else(|| WireError::field("dem", "missing part"))?;
