@@ -203,3 +203,91 @@ fn serve_keeps_transparent_huge_pages_off_unless_asked() {
         "the flag did not keep them on"
     );
 }
+
+/// A TIFF header that claims a `rows × cols` float32 Deflate raster with 16 bytes of strip: what
+/// a decompression bomb's header says (its strip never gets decoded here).
+fn bomb_header(rows: u32, cols: u32) -> Vec<u8> {
+    let mut t = b"II*\0".to_vec();
+    t.extend_from_slice(&8u32.to_le_bytes());
+    // (tag, type, value): type 3 SHORT, 4 LONG; one value each.
+    let entries: [(u16, u16, u32); 10] = [
+        (256, 4, cols),
+        (257, 4, rows),
+        (258, 3, 32),
+        (259, 3, 8),
+        (262, 3, 1),
+        (273, 4, 8 + 2 + 10 * 12 + 4),
+        (277, 3, 1),
+        (278, 4, rows),
+        (279, 4, 16),
+        (339, 3, 3),
+    ];
+    t.extend_from_slice(&(entries.len() as u16).to_le_bytes());
+    for (tag, ty, v) in entries {
+        t.extend_from_slice(&tag.to_le_bytes());
+        t.extend_from_slice(&ty.to_le_bytes());
+        t.extend_from_slice(&1u32.to_le_bytes());
+        if ty == 3 {
+            t.extend_from_slice(&(v as u16).to_le_bytes());
+            t.extend_from_slice(&[0, 0]);
+        } else {
+            t.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    t.extend_from_slice(&0u32.to_le_bytes());
+    t.extend_from_slice(&[0x78, 0x9c, 0x63, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0]);
+    t
+}
+
+/// Terrain uploads are admitted from their headers (issue: decompression bombs): with a 384 MiB
+/// target the terrain share is 192 MiB; an 8 000 × 8 000 float32 DEM (one bomb, then four at
+/// once) and twelve 3 000 × 3 000 ones at once are each refused with 413 naming `dem` before a
+/// sample is decoded, the server's peak RSS stays far below the target, and `/healthz`
+/// answers within a second right after.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn terrain_uploads_are_admitted_from_their_headers() {
+    let server = ServerProcess::start(&["--memory-target-mib", "384"]);
+    let url = format!("http://{}/v1/terrain/map", server.addr);
+    let request = json!({ "vehicle": { "preset": "bv206_class" }, "soil": { "preset": "dry_sand" },
+        "model": { "preset": "physical", "shear_law": "fjh" }, "directions": { "count": 4 },
+        "motion": { "curvature_per_m": 0 } });
+    let body = |rows: u32, cols: u32| {
+        let b = "slopesteer-bomb-boundary";
+        let mut v = format!("--{b}\r\nContent-Disposition: form-data; name=\"request\"\r\n\r\n{request}\r\n--{b}\r\nContent-Disposition: form-data; name=\"dem\"; filename=\"dem.tif\"\r\nContent-Type: image/tiff\r\n\r\n").into_bytes();
+        v.extend_from_slice(&bomb_header(rows, cols));
+        v.extend_from_slice(format!("\r\n--{b}--\r\n").as_bytes());
+        (format!("multipart/form-data; boundary={b}"), v)
+    };
+    let client = reqwest::Client::builder()
+        .timeout(Duration::from_secs(20))
+        .build()
+        .unwrap();
+    for (rows, at_once) in [(8000, 1), (8000, 4), (3000, 12)] {
+        let sends = (0..at_once).map(|_| {
+            let (ct, b) = body(rows, rows);
+            client.post(&url).header("content-type", ct).body(b).send()
+        });
+        let answers = futures::future::join_all(sends).await;
+        for a in answers {
+            let r = a.expect("an answer");
+            // 413 for what can never fit, or 503 while the upload permits are taken.
+            let status = r.status().as_u16();
+            assert!(status == 413 || status == 503, "{rows}²: {status}");
+            let e: Value = r.json().await.unwrap();
+            if status == 413 {
+                assert_eq!(e["violations"][0]["field"], "dem", "{e}");
+            }
+        }
+        let t0 = std::time::Instant::now();
+        let h = client
+            .get(format!("http://{}/healthz", server.addr))
+            .timeout(Duration::from_secs(1))
+            .send()
+            .await
+            .expect("/healthz within 1 s");
+        assert_eq!(h.status(), 200);
+        assert!(t0.elapsed() < Duration::from_secs(1));
+    }
+    let peak = server.status_kib("VmHWM:");
+    assert!(peak < 384 * 1024, "peak RSS {peak} kB");
+}

@@ -126,12 +126,18 @@ fn route(path: &str, svc: &Arc<Service>) -> axum::routing::MethodRouter<HttpStat
             )),
         "/v1/envelope" => post(envelope),
         "/v1/costmap" => post(costmap),
-        "/v1/terrain/map" => {
-            post(terrain_map).layer(DefaultBodyLimit::max(svc.config.max_map_body_bytes))
-        }
-        "/v1/terrain/route" => {
-            post(terrain_route).layer(DefaultBodyLimit::max(svc.config.max_map_body_bytes))
-        }
+        "/v1/terrain/map" => post(terrain_map)
+            .layer(DefaultBodyLimit::max(svc.config.max_map_body_bytes))
+            .layer(axum::middleware::from_fn_with_state(
+                svc.clone(),
+                admit_terrain_body,
+            )),
+        "/v1/terrain/route" => post(terrain_route)
+            .layer(DefaultBodyLimit::max(svc.config.max_map_body_bytes))
+            .layer(axum::middleware::from_fn_with_state(
+                svc.clone(),
+                admit_terrain_body,
+            )),
         "/v1/presets" => get(presets),
         "/v1/presets/{kind}/{name}" => get(preset),
         "/healthz" => get(healthz),
@@ -315,6 +321,22 @@ async fn admit_batch_body(State(svc): State<Arc<Service>>, req: Request, next: N
             // unread data resets the connection, and a client still uploading its batch then
             // sees the reset instead of this 503 (tests/memory.rs caught it now and then).
             discard_body(req.into_body(), svc.config.max_batch_body_bytes, LINGER).await;
+            let mut r = e.into_response();
+            r.headers_mut()
+                .insert(header::CONNECTION, HeaderValue::from_static("close"));
+            r
+        }
+    }
+}
+
+/// Sheds a terrain request (map or route) before its body (up to `--max-map-body-bytes`) is
+/// read when as many are already being answered as batches may be read, or while the resident
+/// set is above its target; the permit is held until the answer is built.
+async fn admit_terrain_body(State(svc): State<Arc<Service>>, req: Request, next: Next) -> Response {
+    match svc.admit_terrain_request() {
+        Ok(_permit) => next.run(req).await,
+        Err(e) => {
+            discard_body(req.into_body(), svc.config.max_map_body_bytes, LINGER).await;
             let mut r = e.into_response();
             r.headers_mut()
                 .insert(header::CONNECTION, HeaderValue::from_static("close"));
@@ -512,11 +534,13 @@ async fn terrain_body(
     svc: &Service,
     headers: &HeaderMap,
     body: Result<Bytes, BytesRejection>,
+    map: bool,
 ) -> Result<
     (
         Value,
         Option<crate::terrain::grid::Grid>,
         Option<crate::terrain::grid::Grid>,
+        Option<crate::service::budget::WorkPermit>,
     ),
     WireError,
 > {
@@ -534,10 +558,13 @@ async fn terrain_body(
     if essence != "multipart/form-data" {
         // Up to the map body limit of JSON with the DEM inline: parsed off the runtime's threads.
         let body = json_body(headers, body)?;
+        // A JSON tree takes tens of bytes a number (measured: 62 MiB of inline DEM took
+        // 2.7 GB): the share is reserved from the body's size before it is parsed.
+        let held = svc.reserve_terrain_memory(body.len() as u64 * JSON_TREE_BYTES, "dem")?;
         let v = svc
             .run_blocking(move |_| crate::wire::request::parse_json(&body))
             .await??;
-        return Ok((v, None, None));
+        return Ok((v, None, None, held));
     }
     let body = body.map_err(|e| {
         if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
@@ -599,6 +626,21 @@ async fn terrain_body(
         *slot = Some(bytes);
     }
     let max_cells = svc.config.max_map_cells;
+    // The decoded size from the headers before any sample is decoded: the grids (raw samples,
+    // elevations, geometry) and, for a map, its layers and encoded answer per direction.
+    let cells = |b: &Option<Bytes>| {
+        b.as_deref()
+            .and_then(crate::terrain::geotiff::dimensions)
+            .map_or(0u64, |(r, c)| (r as u64).saturating_mul(c as u64))
+    };
+    let directions = if map {
+        request.as_ref().map_or(16, map_directions)
+    } else {
+        1
+    };
+    let decoded = (cells(&dem_bytes) + cells(&soil_bytes)).saturating_mul(GRID_BYTES_PER_CELL)
+        + cells(&dem_bytes).saturating_mul(directions * LAYER_BYTES_PER_CELL_DIRECTION);
+    let held = svc.reserve_terrain_memory(decoded, "dem")?;
     if let Some(bytes) = dem_bytes {
         dem = Some(
             svc.run_blocking(move |_| {
@@ -617,7 +659,37 @@ async fn terrain_body(
     }
     let request = request.ok_or_else(|| WireError::field("request", "missing part"))?;
     let dem = dem.ok_or_else(|| WireError::field("dem", "missing part"))?;
-    Ok((request, Some(dem), soil_map))
+    Ok((request, Some(dem), soil_map, held))
+}
+
+/// Bytes a number of a JSON body takes as a parsed tree and its grid, per body byte (a number
+/// is a few bytes of text and a 32-byte `Value` in a growing array, then a 16-byte elevation).
+const JSON_TREE_BYTES: u64 = 24;
+
+/// Bytes per cell of a decoded raster: the raw samples (up to 8), their f64 copy (8) and the
+/// grid's elevations (16).
+const GRID_BYTES_PER_CELL: u64 = 32;
+
+/// Bytes per cell and direction of a map: its layers' lattice indices, the answer's table and
+/// the encoded output.
+const LAYER_BYTES_PER_CELL_DIRECTION: u64 = 16;
+
+/// The directions a map request asks for (terrain.md §4: `count`, or the azimuths, else 16),
+/// for its admission; the parse checks them.
+fn map_directions(v: &Value) -> u64 {
+    match v.get("directions") {
+        Some(d) => d
+            .get("count")
+            .and_then(Value::as_u64)
+            .or_else(|| {
+                d.get("azimuths_deg")
+                    .and_then(Value::as_array)
+                    .map(|a| a.len() as u64)
+            })
+            .unwrap_or(1)
+            .clamp(1, 72),
+        None => 16,
+    }
 }
 
 #[utoipa::path(post, path = "/v1/terrain/map", tag = "terrain",
@@ -638,7 +710,7 @@ async fn terrain_map(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, WireError> {
-    let (v, dem, soils) = terrain_body(&svc, &headers, body).await?;
+    let (v, dem, soils, _held) = terrain_body(&svc, &headers, body, true).await?;
     let req = crate::wire::terrain_map::parse_map_request(v, dem, soils, svc.config.max_map_cells)?;
     let format = map_format(&headers, uri.query());
     if format == MapFormat::Json {
@@ -676,7 +748,7 @@ async fn terrain_route(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, WireError> {
-    let (v, dem, soils) = terrain_body(&svc, &headers, body).await?;
+    let (v, dem, soils, _held) = terrain_body(&svc, &headers, body, false).await?;
     let req =
         crate::wire::terrain_route::parse_route_request(v, dem, soils, svc.config.max_batch_cells)?;
     let deadline = svc.deadline_from(arrival.map(|a| a.0));

@@ -88,6 +88,61 @@ impl Service {
         })
     }
 
+    /// Admits one more terrain request (map or route) to be read and answered, before its body
+    /// (up to `--max-map-body-bytes`) is read: at most `--max-concurrent-batches` at once, and
+    /// none while the resident set is above its target; else sheds at once.
+    pub fn admit_terrain_request(&self) -> Result<WorkPermit, WireError> {
+        self.memory_ok()?;
+        admit(&self.terrain_requests, || {
+            format!(
+                "{} terrain requests are being answered; retry later",
+                self.config.max_concurrent_batches
+            )
+        })
+    }
+
+    /// Reserves `bytes` of the terrain share of the memory target (half of it) for what a
+    /// terrain request decodes and builds, named `field` in errors: 413 when it can never fit,
+    /// 503 while other terrain requests hold the share. `None` without a memory target.
+    pub fn reserve_terrain_memory(
+        &self,
+        bytes: u64,
+        field: &str,
+    ) -> Result<Option<WorkPermit>, WireError> {
+        let Some((sem, share)) = &self.terrain_memory else {
+            return Ok(None);
+        };
+        let want = u32::try_from(bytes.div_ceil(1 << 20))
+            .unwrap_or(u32::MAX)
+            .max(1);
+        if want > *share {
+            let mut e = WireError::field(
+                field,
+                format!("needs about {want} MiB decoded, at most {share} MiB"),
+            );
+            e.kind = ErrorKind::PayloadTooLarge;
+            e.message = format!(
+                "decoded, this terrain and its layers need about {want} MiB; at most {share} MiB \
+                 (half of the memory target) go to terrain requests: send a smaller DEM or fewer \
+                 directions"
+            );
+            return Err(e);
+        }
+        match sem.clone().try_acquire_many_owned(want) {
+            Ok(p) => Ok(Some(WorkPermit(p))),
+            Err(_) => {
+                metrics::shed();
+                Err(WireError::new(
+                    ErrorKind::Overloaded,
+                    format!(
+                        "the terrain share of memory ({share} MiB) is taken by other requests; \
+                         retry later"
+                    ),
+                ))
+            }
+        }
+    }
+
     /// Admits one more bidirectional stream, or sheds at once past `--max-streams`.
     pub fn admit_stream(&self) -> Result<WorkPermit, WireError> {
         self.memory_ok()?;

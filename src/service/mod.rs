@@ -109,6 +109,11 @@ pub struct Service {
     streams: Arc<Semaphore>,
     /// Batch request bodies being read and parsed at once.
     batch_bodies: Arc<Semaphore>,
+    /// Terrain requests (maps, routes) being read and answered at once.
+    terrain_requests: Arc<Semaphore>,
+    /// The terrain share of the memory target, MiB: what decoded DEMs and their layers may
+    /// take at once (half the target; without a target, no share is kept).
+    terrain_memory: Option<(Arc<Semaphore>, u32)>,
     /// The RSS against its target.
     pub memory: memory::MemoryGuard,
 }
@@ -162,8 +167,15 @@ impl Service {
             config.memory_target_mib,
             memory::cgroup_limit_bytes(),
         ));
+        let terrain_memory = memory.target().map(|t| {
+            let mib = u32::try_from((t >> 20) / 2).unwrap_or(u32::MAX).max(1);
+            (Arc::new(Semaphore::new(mib as usize)), mib)
+        });
+        let terrain_requests = Arc::new(Semaphore::new(config.max_concurrent_batches.max(1)));
         Arc::new(Service {
             memory,
+            terrain_requests,
+            terrain_memory,
             work,
             streams,
             batch_bodies,

@@ -129,6 +129,14 @@ pub fn decode_soil_classes(
     decode_raster(bytes, part, max_cells, Raster::SoilClasses)
 }
 
+/// The raster's `(rows, cols)` from its header alone, without decoding a sample (for admission
+/// before the decode); `None` where the file is no readable TIFF.
+pub fn dimensions(bytes: &[u8]) -> Option<(usize, usize)> {
+    let mut dec = Decoder::new(Cursor::new(bytes)).ok()?;
+    let (cols, rows) = dec.dimensions().ok()?;
+    Some((rows as usize, cols as usize))
+}
+
 fn decode_raster(
     bytes: &[u8],
     part: &str,
