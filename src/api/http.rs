@@ -315,17 +315,7 @@ async fn sweep(
 async fn admit_batch_body(State(svc): State<Arc<Service>>, req: Request, next: Next) -> Response {
     match svc.admit_batch_body() {
         Ok(_permit) => next.run(req).await,
-        Err(e) => {
-            // Lingering close (as nginx does): read and drop what the client is still
-            // sending, bounded in bytes and time, before answering. Closing a socket with
-            // unread data resets the connection, and a client still uploading its batch then
-            // sees the reset instead of this 503 (tests/memory.rs caught it now and then).
-            discard_body(req.into_body(), svc.config.max_batch_body_bytes, LINGER).await;
-            let mut r = e.into_response();
-            r.headers_mut()
-                .insert(header::CONNECTION, HeaderValue::from_static("close"));
-            r
-        }
+        Err(e) => refuse_upload(req, svc.config.max_batch_body_bytes, e).await,
     }
 }
 
@@ -335,14 +325,20 @@ async fn admit_batch_body(State(svc): State<Arc<Service>>, req: Request, next: N
 async fn admit_terrain_body(State(svc): State<Arc<Service>>, req: Request, next: Next) -> Response {
     match svc.admit_terrain_request() {
         Ok(_permit) => next.run(req).await,
-        Err(e) => {
-            discard_body(req.into_body(), svc.config.max_map_body_bytes, LINGER).await;
-            let mut r = e.into_response();
-            r.headers_mut()
-                .insert(header::CONNECTION, HeaderValue::from_static("close"));
-            r
-        }
+        Err(e) => refuse_upload(req, svc.config.max_map_body_bytes, e).await,
     }
+}
+
+/// The answer to a shed upload, after a lingering close (as nginx does): what the client is
+/// still sending is read and dropped, bounded in bytes and time, before answering. Closing a
+/// socket with unread data resets the connection, and a client still uploading its batch then
+/// sees the reset instead of this 503 (tests/memory.rs caught it now and then).
+async fn refuse_upload(req: Request, max_bytes: usize, e: WireError) -> Response {
+    discard_body(req.into_body(), max_bytes, LINGER).await;
+    let mut r = e.into_response();
+    r.headers_mut()
+        .insert(header::CONNECTION, HeaderValue::from_static("close"));
+    r
 }
 
 /// Longest a shed batch's upload is read and dropped before its 503 is sent.
