@@ -115,10 +115,11 @@ fn of_two_roots_the_smaller_side_slip_is_the_answer() {
 }
 
 /// A missed root: straight travel across a 21.6° slope (MCJH, prescribed belt ratios, joint
-/// load transfer) whose slope continuation from level ground stalled and answered `slide`; the
-/// secant predictor along the branch reaches the equilibrium.
+/// load transfer, the wedge on) that answered `slide`; the solve on wider wedge blends narrowed
+/// back to the model's (the solver's blend homotopy) reaches the equilibrium. (Census seed 38,
+/// request 1175: `slide` without the homotopy, `ok` with it.)
 #[test]
-fn slope_continuation_follows_a_bending_branch() {
+fn a_wider_wedge_blend_leads_to_a_missed_root() {
     let p = problem(
         r#"{"model": {"closure": "prescribed", "prescribed_ratios": [1.1711356214188045, 7.443008539772105, 1.125543325838925], "preset": "physical", "shear_law": "mcjh"}, "operating_point": {"acceleration_m_per_s2": 0.0, "curvature_per_m": 0.0, "heading_deg": 566.5276990057278, "speed_m_per_s": 1.8817762455918758, "turn": "left"}, "terrain": {"slope_deg": 21.575041020044637, "soil": {"preset": "clayey_soil_38", "track_friction_coefficient": 0.7043803424012794}}, "vehicle": {"front": {"joint_distance_m": 2.0980047138125517, "mass_kg": 2796.8436426843173}, "joint": {"height_m": 0.3709783251661394, "max_articulation_deg": 65.1184610622885}, "preset": "bv206_class", "rear": {"cg_lateral_offset_m": 0.06393258892266648, "joint_distance_m": 2.7604678375850735, "mass_kg": 10064.271271310527}, "track": {"contact_length_m": 3.1545227585578934, "gauge_m": 1.25, "width_m": 0.6591537159192127}}}"#,
     );
