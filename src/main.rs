@@ -9,6 +9,7 @@ use clap::Parser;
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() {
+    slopesteer::service::memory::configure_allocator();
     let cli = slopesteer::cli::Cli::parse();
     std::process::exit(slopesteer::cli::run(cli));
 }

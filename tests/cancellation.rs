@@ -92,7 +92,7 @@ fn sigterm_during_long_work_exits_within_the_drain_deadline() {
     ]);
     let addr = server.addr.clone();
     let body = huge_envelope().to_string();
-    std::thread::spawn(move || {
+    let client = std::thread::spawn(move || {
         use std::io::{Read, Write};
         let mut tcp = std::net::TcpStream::connect(&addr).unwrap();
         tcp.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
@@ -102,8 +102,9 @@ fn sigterm_during_long_work_exits_within_the_drain_deadline() {
         );
         tcp.write_all(head.as_bytes()).unwrap();
         tcp.write_all(body.as_bytes()).unwrap();
-        let mut sink = [0u8; 4096];
-        let _ = tcp.read(&mut sink);
+        let mut answer = Vec::new();
+        let _ = tcp.read_to_end(&mut answer);
+        String::from_utf8_lossy(&answer).into_owned()
     });
     std::thread::sleep(Duration::from_millis(1500));
     let child = &mut server.child;
@@ -132,4 +133,13 @@ fn sigterm_during_long_work_exits_within_the_drain_deadline() {
         "{:?}",
         sent.elapsed()
     );
+    // The request cut short by the drain deadline is answered, not reset: 503 with
+    // `retry-after`, so that a client retries on another replica.
+    let answer = client.join().unwrap();
+    assert!(answer.starts_with("HTTP/1.1 503"), "{answer}");
+    assert!(
+        answer.to_ascii_lowercase().contains("retry-after:"),
+        "{answer}"
+    );
+    assert!(answer.contains("shutting down"), "{answer}");
 }

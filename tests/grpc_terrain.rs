@@ -500,3 +500,30 @@ async fn bad_terrain_requests_name_their_field() {
         ["route.coordinates[1]"]
     );
 }
+
+/// gRPC terrain requests are admitted as HTTP's are, before anything is decoded: a GeoTIFF
+/// whose header claims 8 000 × 8 000 float32 cells (a decompression bomb) is refused naming
+/// `dem` on a map and on a route, and a map that fits is still answered.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn grpc_terrain_is_admitted_from_the_geotiff_header() {
+    let s = spawn(|c| c.memory_target_mib = Some(384)).await;
+    let mut c = grpc(&s).await;
+    let bomb = common::bomb_header(8000, 8000);
+    let r = map_pb_request(pb::terrain_map_request::Dem::DemGeotiff(bomb.clone()));
+    let st = map_stream(&mut c, r).await.unwrap_err();
+    assert_eq!(fields(&st), ["dem"], "{st:?}");
+    assert!(st.message().contains("MiB"), "{st:?}");
+    let (v, so, m) = setup_pb();
+    let route = pb::RouteCheckRequest {
+        vehicle: Some(v),
+        soil: Some(so),
+        model: Some(m),
+        dem: Some(pb::route_check_request::Dem::DemGeotiff(bomb)),
+        coordinates: vec![0.0, 0.0, 10.0, 10.0],
+        ..Default::default()
+    };
+    assert_eq!(fields(&c.route_check(route).await.unwrap_err()), ["dem"]);
+    let z = plane(5, 5, 5.0, 0.0);
+    let ok = map_pb_request(pb::terrain_map_request::Dem::DemGrid(dem_pb(5, 5, &z)));
+    assert!(map_stream(&mut c, ok).await.is_ok());
+}

@@ -4,8 +4,10 @@
 //!   (a good and a bad request) and the preset route on the real server; what the typed client
 //!   parsed equals the service's own HTTP answer;
 //! - `schemathesis` sends schema-derived positive and negative inputs to every operation and
-//!   finds no 5xx, no answer that breaks its declared schema, status or content type, and no
-//!   schema-violating request accepted.
+//!   finds no 5xx, no answer that breaks its declared schema, status or content type, no
+//!   schema-violating request accepted and no schema-valid request refused (its hooks,
+//!   `tests/openapi/schemathesis_hooks.py`, keep positive cases within the rules the schema
+//!   states in words: between a vehicle's fields, a DEM that is a grid, a route on its DEM).
 //!
 //! The tools come from PyPI. These tests are `#[ignore]`d so that a plain `cargo test` runs on
 //! a machine without them (listed as ignored, never passed by skipping); `.ci/run` installs
@@ -179,6 +181,26 @@ async fn a_generated_python_client_calls_solve() {
     s.shutdown();
 }
 
+/// A 5 × 5 float32 GeoTIFF of 10 m cells on a 5° plane, and its extent as the hooks read it
+/// (`x_west,x_east,y_south,y_north`).
+fn small_dem() -> (Vec<u8>, String) {
+    use slopesteer::terrain::{geotiff_out, grid};
+    let g = grid::Grid {
+        rows: 5,
+        cols: 5,
+        cell_size: [10.0, 10.0],
+        origin: [431_000.0, 5_251_000.0],
+        crs: Some("EPSG:32633".into()),
+        units: grid::Units::Metres,
+        elevation: Vec::new(),
+    };
+    let rise = 5f32.to_radians().tan() * 10.0;
+    let band = vec![(0..25).map(|i| 100.0 + rise * (i / 5) as f32).collect()];
+    let tiff = geotiff_out::encode(&g, geotiff_out::Bands::F32(&band), None).expect("encodes");
+    let [x0, x1, y0, y1] = g.extent();
+    (tiff, format!("{x0},{x1},{y0},{y1}"))
+}
+
 /// schemathesis' configuration: 504 is the request deadline answering, a declared outcome (a
 /// valid request too heavy for the 10 s default: a 72 × 31 cost layer with FJH and DIFF takes
 /// about 13 s on one core), not a fault. 500 (a bug) and 503 stay failures, and the test also
@@ -194,44 +216,69 @@ async fn schemathesis_finds_no_server_error_and_no_schema_breach() {
     let s = spawn(|_| {}).await;
     let dir = temp("schemathesis");
     std::fs::write(dir.0.join("schemathesis.toml"), SCHEMATHESIS_TOML).expect("write");
-    let mut cmd = Command::new(tool("schemathesis"));
-    cmd.current_dir(&dir.0)
-        .arg("run")
-        .arg(format!("http://{}/openapi.json", s.addr))
-        .args([
-            "--checks",
+    // The DEM the hooks put into positive multipart cases: 5 × 5 cells of 10 m on a 5° plane.
+    let (grid, extent) = small_dem();
+    let dem = dir.0.join("dem.tif");
+    std::fs::write(&dem, grid).expect("write");
+    // Two runs: every phase (the schema's examples, its boundaries, fuzzing) with the checks of
+    // answers and of schema-violating requests; then fuzzing (where the hooks keep positive
+    // cases within the rules the schema states in words) with the check that no schema-valid
+    // request is refused.
+    for (phases, checks) in [
+        (
+            "examples,coverage,fuzzing,stateful",
             "not_a_server_error,response_schema_conformance,content_type_conformance,\
              status_code_conformance,negative_data_rejection",
-            "--max-examples",
-            "25",
-            "--seed",
-            "14",
-            "--workers",
-            "1",
-            "--request-timeout",
-            "30",
-            "--generation-database",
-            "none",
-            "--no-color",
-        ]);
-    let out = tokio::task::spawn_blocking(move || run(cmd, Duration::from_secs(900)))
-        .await
-        .expect("joins");
-    assert_success(&out, "schemathesis");
-    let text = String::from_utf8_lossy(&out.stdout);
-    println!("{text}");
-    eprintln!(
-        "{}",
-        text.lines()
-            .filter(|l| l.contains("passed") || l.contains(" in "))
-            .collect::<Vec<_>>()
-            .join("\n")
-    );
-    // It did test every operation (a run that reached nothing would also exit 0).
-    assert!(
-        text.contains("Tested: 12"),
-        "schemathesis did not test all 12 operations:\n{text}"
-    );
+        ),
+        ("fuzzing", "not_a_server_error,positive_data_acceptance"),
+    ] {
+        let mut cmd = Command::new(tool("schemathesis"));
+        cmd.current_dir(&dir.0)
+            .env(
+                "SCHEMATHESIS_HOOKS",
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/openapi/schemathesis_hooks.py"),
+            )
+            .env("SLOPESTEER_BASE_URL", format!("http://{}", s.addr))
+            .env("SLOPESTEER_DEM_TIFF", &dem)
+            .env("SLOPESTEER_DEM_EXTENT", &extent)
+            .arg("run")
+            .arg(format!("http://{}/openapi.json", s.addr))
+            .args([
+                "--phases",
+                phases,
+                "--checks",
+                checks,
+                "--max-examples",
+                "25",
+                "--seed",
+                "14",
+                "--workers",
+                "1",
+                "--request-timeout",
+                "30",
+                "--generation-database",
+                "none",
+                "--no-color",
+            ]);
+        let out = tokio::task::spawn_blocking(move || run(cmd, Duration::from_secs(900)))
+            .await
+            .expect("joins");
+        assert_success(&out, &format!("schemathesis ({checks})"));
+        let text = String::from_utf8_lossy(&out.stdout);
+        println!("{text}");
+        eprintln!(
+            "{}",
+            text.lines()
+                .filter(|l| l.contains("passed") || l.contains(" in "))
+                .collect::<Vec<_>>()
+                .join("\n")
+        );
+        // It did test every operation (a run that reached nothing would also exit 0).
+        assert!(
+            text.contains("Tested: 12"),
+            "schemathesis did not test all 12 operations:\n{text}"
+        );
+    }
     // The server's own counters: many requests, every one answered, none with 500 or 503.
     let metrics = reqwest::get(format!("http://{}/metrics", s.addr))
         .await

@@ -243,7 +243,70 @@ async fn bad_routes_name_the_field() {
     let mut polygon = route_request(dem.clone(), vec![[1.0, 2.0], [3.0, 4.0]], "fjh");
     polygon["route"]["type"] = json!("Polygon");
     assert_eq!(field(polygon).await, "route.type");
-    let mut dense = route_request(dem, vec![[0.0, 0.0], [600.0, 600.0]], "fjh");
+    let mut dense = route_request(dem.clone(), vec![[0.0, 0.0], [600.0, 600.0]], "fjh");
     dense["sample_spacing_m"] = json!(0.001);
     assert_eq!(field(dense).await, "sample_spacing_m");
+    // Entirely off the DEM (x 0 … 600, y 0 … 600), and lon/lat on a projected DEM.
+    let reason = |v: Value| async move {
+        let r = post(s, "/v1/terrain/route", &v).await;
+        assert_eq!(r.status(), 400);
+        let e: Value = r.json().await.unwrap();
+        assert_eq!(e["violations"][0]["field"], "route.coordinates", "{e}");
+        e["violations"][0]["reason"].as_str().unwrap().to_string()
+    };
+    let off = reason(route_request(
+        dem.clone(),
+        vec![[700.0, 100.0], [900.0, 500.0]],
+        "fjh",
+    ))
+    .await;
+    assert!(
+        off.contains("entirely outside") && off.contains("x 0 … 600"),
+        "{off}"
+    );
+    let mut utm = dem.clone();
+    utm["origin"] = json!([431_000.0, 5_251_000.0]);
+    let lon_lat = reason(route_request(
+        utm.clone(),
+        vec![[14.1, 47.4], [14.2, 47.41]],
+        "fjh",
+    ))
+    .await;
+    assert!(lon_lat.contains("longitudes and latitudes"), "{lon_lat}");
+    // Crossing the DEM with both ends outside is a route on it.
+    let across = post(
+        s,
+        "/v1/terrain/route",
+        &route_request(dem, vec![[-100.0, 300.0], [700.0, 300.0]], "fjh"),
+    )
+    .await;
+    assert_eq!(across.status(), 200);
+}
+
+/// A route of a million vertices inside its DEM is parsed, planned and encoded within the
+/// request deadline (1.5 s here): its answer (200) or 504 comes by the deadline plus a
+/// margin, not after the work.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_million_vertex_route_answers_within_its_deadline() {
+    let s = spawn(|c| c.request_timeout_ms = 1_500).await;
+    let n = 1_000_000;
+    let coords: Vec<[f64; 2]> = (0..n)
+        .map(|k| {
+            let t = k as f64 / n as f64;
+            [10.0 + 580.0 * t, 300.0 + 100.0 * (t * 40.0).sin()]
+        })
+        .collect();
+    let body = serde_json::to_vec(&route_request(plane_dem(5.0, 0.0), coords, "fjh")).unwrap();
+    let t0 = std::time::Instant::now();
+    let r = reqwest::Client::new()
+        .post(common::server::url(&s, "/v1/terrain/route"))
+        .header("content-type", "application/json")
+        .body(body)
+        .send()
+        .await
+        .unwrap();
+    let took = t0.elapsed();
+    let status = r.status().as_u16();
+    assert!(status == 200 || status == 504, "{status}");
+    assert!(took < std::time::Duration::from_millis(3_500), "{took:?}");
 }

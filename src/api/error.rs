@@ -19,7 +19,7 @@ pub fn http_status(kind: ErrorKind) -> StatusCode {
         ErrorKind::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
         ErrorKind::PayloadTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
         ErrorKind::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
-        ErrorKind::Overloaded => StatusCode::SERVICE_UNAVAILABLE,
+        ErrorKind::Overloaded | ErrorKind::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
         ErrorKind::DeadlineExceeded => StatusCode::GATEWAY_TIMEOUT,
         ErrorKind::Unauthenticated => StatusCode::UNAUTHORIZED,
         ErrorKind::Internal => StatusCode::INTERNAL_SERVER_ERROR,
@@ -35,6 +35,8 @@ pub fn grpc_code(kind: ErrorKind) -> tonic::Code {
         ErrorKind::PayloadTooLarge => tonic::Code::InvalidArgument,
         ErrorKind::UnsupportedMediaType => tonic::Code::InvalidArgument,
         ErrorKind::Overloaded => tonic::Code::ResourceExhausted,
+        // What gRPC clients' retry policies retry on another backend.
+        ErrorKind::ShuttingDown => tonic::Code::Unavailable,
         ErrorKind::DeadlineExceeded => tonic::Code::DeadlineExceeded,
         ErrorKind::Unauthenticated => tonic::Code::Unauthenticated,
         ErrorKind::Internal => tonic::Code::Internal,
@@ -70,7 +72,7 @@ impl IntoResponse for WireError {
                 HeaderValue::from_static("Bearer realm=\"slopesteer\""),
             );
         }
-        if self.kind == ErrorKind::Overloaded {
+        if matches!(self.kind, ErrorKind::Overloaded | ErrorKind::ShuttingDown) {
             resp.headers_mut().insert(
                 header::RETRY_AFTER,
                 HeaderValue::from_str(&RETRY_AFTER_S.to_string()).expect("digits"),
@@ -93,6 +95,7 @@ mod tests {
             ErrorKind::PayloadTooLarge,
             ErrorKind::UnsupportedMediaType,
             ErrorKind::Overloaded,
+            ErrorKind::ShuttingDown,
             ErrorKind::DeadlineExceeded,
             ErrorKind::Unauthenticated,
             ErrorKind::Internal,

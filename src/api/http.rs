@@ -282,6 +282,9 @@ async fn sweep(
 ) -> Result<Response, WireError> {
     let body = json_body(&headers, body)?;
     let parsed = parse_sweep_request(&body, svc.config.max_sweep_points)?;
+    // A sweep's points are solves: they take the work budget as a batch's cells do, until
+    // the last one has been answered (also when the client reads slowly).
+    let permit = svc.reserve_cells(parsed.points.len(), 1)?;
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
     if !accepts(&headers, NDJSON) {
         let points = svc
@@ -299,7 +302,7 @@ async fn sweep(
         });
     }
     // NDJSON: chunk by chunk, one line per point in order.
-    let lines = svc.sweep_stream(parsed.points, deadline).map(|r| {
+    let lines = svc.sweep_stream(parsed.points, deadline, permit).map(|r| {
         r.and_then(|chunk| {
             ndjson_lines(chunk.into_iter().map(|(p, sol)| SweepPointOut {
                 value: p.value,
@@ -556,7 +559,10 @@ async fn terrain_body(
         let body = json_body(headers, body)?;
         // A JSON tree takes tens of bytes a number (measured: 62 MiB of inline DEM took
         // 2.7 GB): the share is reserved from the body's size before it is parsed.
-        let held = svc.reserve_terrain_memory(body.len() as u64 * JSON_TREE_BYTES, "dem")?;
+        let held = svc.reserve_terrain_memory(
+            body.len() as u64 * crate::service::budget::JSON_TREE_BYTES,
+            "dem",
+        )?;
         let v = svc
             .run_blocking(move |_| crate::wire::request::parse_json(&body))
             .await??;
@@ -634,8 +640,14 @@ async fn terrain_body(
     } else {
         1
     };
-    let decoded = (cells(&dem_bytes) + cells(&soil_bytes)).saturating_mul(GRID_BYTES_PER_CELL)
-        + cells(&dem_bytes).saturating_mul(directions * LAYER_BYTES_PER_CELL_DIRECTION);
+    let decoded = crate::service::budget::terrain_bytes(
+        crate::service::budget::TerrainCells {
+            dem: cells(&dem_bytes),
+            soil_map: cells(&soil_bytes),
+            inline: 0,
+        },
+        directions,
+    );
     let held = svc.reserve_terrain_memory(decoded, "dem")?;
     if let Some(bytes) = dem_bytes {
         dem = Some(
@@ -658,21 +670,9 @@ async fn terrain_body(
     Ok((request, Some(dem), soil_map, held))
 }
 
-/// Bytes a number of a JSON body takes as a parsed tree and its grid, per body byte (a number
-/// is a few bytes of text and a 32-byte `Value` in a growing array, then a 16-byte elevation).
-const JSON_TREE_BYTES: u64 = 24;
-
-/// Bytes per cell of a decoded raster: the raw samples (up to 8), their f64 copy (8) and the
-/// grid's elevations (16).
-const GRID_BYTES_PER_CELL: u64 = 32;
-
-/// Bytes per cell and direction of a map: its layers' lattice indices, the answer's table and
-/// the encoded output.
-const LAYER_BYTES_PER_CELL_DIRECTION: u64 = 16;
-
 /// The directions a map request asks for (terrain.md §4: `count`, or the azimuths, else 16),
 /// for its admission; the parse checks them.
-fn map_directions(v: &Value) -> u64 {
+pub(crate) fn map_directions(v: &Value) -> u64 {
     match v.get("directions") {
         Some(d) => d
             .get("count")
@@ -707,7 +707,11 @@ async fn terrain_map(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, WireError> {
     let (v, dem, soils, _held) = terrain_body(&svc, &headers, body, true).await?;
-    let req = crate::wire::terrain_map::parse_map_request(v, dem, soils, svc.config.max_map_cells)?;
+    // Building the grid of an inline DEM is CPU work in proportion to its cells.
+    let max = svc.config.max_map_cells;
+    let req = svc
+        .run_blocking(move |_| crate::wire::terrain_map::parse_map_request(v, dem, soils, max))
+        .await??;
     let format = map_format(&headers, uri.query());
     if format == MapFormat::Json {
         crate::wire::terrain_map::json_answer_fits(&req)?;
@@ -745,16 +749,11 @@ async fn terrain_route(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, WireError> {
     let (v, dem, soils, _held) = terrain_body(&svc, &headers, body, false).await?;
-    let req =
-        crate::wire::terrain_route::parse_route_request(v, dem, soils, svc.config.max_batch_cells)?;
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
-    let (req, samples) = svc.route_check(req, deadline).await?;
-    let body = crate::wire::terrain_route::route_geojson(&req, &samples);
-    Ok((
-        [(header::CONTENT_TYPE, "application/geo+json")],
-        body.to_string(),
-    )
-        .into_response())
+    let body = svc
+        .route_answer(v, dem, soils, deadline, |geojson| Ok(geojson.to_string()))
+        .await?;
+    Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
 }
 
 /// All presets by kind, with their values.

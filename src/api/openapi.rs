@@ -287,7 +287,7 @@ fn outputs_schema() -> RefOr<Schema> {
 fn soil_classes_schema() -> RefOr<Schema> {
     let v = json!({
         "type": "object",
-        "description": "Soil legend: class code (0–254, as a string key) → soil, with `soil_map`; instead of `soil`.",
+        "description": "Soil legend: class code (1–255, as a string key; 0 and no data are unknown soil) → soil, with `soil_map`; instead of `soil`.",
         "additionalProperties": { "$ref": "#/components/schemas/SoilInput" }
     });
     serde_json::from_value(v).expect("static schema")
@@ -692,6 +692,15 @@ const INPUTS: [(&str, &str, Option<&str>); 7] = [
     ("Model", "ModelInput", Some("model")),
 ];
 
+/// The rules between a vehicle's fields that a JSON Schema cannot state (spec §1), as the
+/// vehicle's description says them; `tests/openapi/schemathesis_hooks.py` keeps schemathesis'
+/// positive cases within them.
+const CROSS_FIELD_RULES: &str = " Rules between fields, on the vehicle after the merge (spec §1): \
+     `track.width_m < track.gauge_m`; for each unit `|cg_lateral_offset_m| < track.gauge_m / 2`, \
+     `|cg_longitudinal_offset_m| < track.contact_length_m / 2` and \
+     `track.contact_length_m / 2 < joint_distance_m ≤ 20`; `steering.rod_m < steering.bore_m`. \
+     A request that breaks one is answered 400 naming the field.";
+
 /// Rewrites `$ref`s to the full schemas into their `*Input` forms.
 fn to_input_refs(v: &mut Value) {
     match v {
@@ -740,8 +749,24 @@ fn add_inputs(schemas: &mut Map<String, Value>) {
                 );
             }
         }
+        if full == "Vehicle" {
+            text.push_str(CROSS_FIELD_RULES);
+        }
+        if full == "Soil" {
+            text.push_str(
+                " Rule between fields, on the soil after the merge (spec §1.3): \
+                 `shoe_friction_angle_deg ≤ friction_angle_deg` and their sum below 90.",
+            );
+        }
         obj.insert("description".into(), json!(text));
         to_input_refs(&mut s);
+        if preset.is_some() {
+            // What the server enforces: a preset, or every field of the full schema.
+            s["anyOf"] = json!([
+                { "required": ["preset"] },
+                { "$ref": format!("#/components/schemas/{full}") },
+            ]);
+        }
         schemas.insert(input.into(), s);
     }
 }
@@ -825,6 +850,364 @@ fn binary_media(doc: &mut Value) {
     }
 }
 
+/// The `request` part of the multipart map and route bodies as what it is: the JSON request
+/// without `dem` (which is the `dem` part), sent as `application/json`.
+fn multipart_parts(doc: &mut Value) {
+    for (multipart, json_request) in [
+        ("TerrainMapMultipart", "TerrainMapRequest"),
+        ("TerrainRouteMultipart", "TerrainRouteRequest"),
+    ] {
+        let Some(mut request) = doc
+            .pointer(&format!("/components/schemas/{json_request}"))
+            .cloned()
+        else {
+            continue;
+        };
+        if let Some(Value::Object(props)) = request.get_mut("properties") {
+            props.remove("dem");
+        }
+        if let Some(Value::Array(required)) = request.get_mut("required") {
+            required.retain(|r| r != "dem");
+        }
+        request["description"] = json!("The request JSON without `dem` (the `dem` part).");
+        if let Some(part) = doc.pointer_mut(&format!(
+            "/components/schemas/{multipart}/properties/request"
+        )) {
+            *part = request;
+        }
+    }
+    let Some(Value::Object(paths)) = doc.get_mut("paths") else {
+        return;
+    };
+    for path in ["/v1/terrain/map", "/v1/terrain/route"] {
+        if let Some(media) = paths
+            .get_mut(path)
+            .and_then(|p| p.pointer_mut("/post/requestBody/content/multipart~1form-data"))
+        {
+            media["encoding"] = json!({ "request": { "contentType": "application/json" } });
+        }
+    }
+}
+
+/// A property schema without `null` among its types: `[T, "null"]` → `T`, and a `oneOf` or
+/// `anyOf` of `{ "type": "null" }` and one other → that other.
+fn not_null(p: &mut Value) {
+    if let Some(Value::Array(types)) = p.get_mut("type") {
+        types.retain(|t| t != "null");
+        if types.len() == 1 {
+            p["type"] = types[0].clone();
+        }
+        return;
+    }
+    for key in ["oneOf", "anyOf"] {
+        if let Some(Value::Array(alts)) = p.get(key) {
+            let rest: Vec<Value> = alts
+                .iter()
+                .filter(|a| a.get("type").and_then(Value::as_str) != Some("null"))
+                .cloned()
+                .collect();
+            if rest.len() == 1 && alts.len() == 2 {
+                let obj = p.as_object_mut().expect("object");
+                obj.remove(key);
+                let keep = rest.into_iter().next().expect("one");
+                for (k, v) in keep.as_object().cloned().unwrap_or_default() {
+                    obj.entry(k).or_insert(v);
+                }
+            }
+        }
+    }
+}
+
+/// The soil legend's keys as a pattern (class codes 1–255), on every legend in `v` (utoipa's
+/// `Schema` has no `propertyNames`).
+fn legend_keys(v: &mut Value) {
+    match v {
+        Value::Object(m) => {
+            let legend = m
+                .get("additionalProperties")
+                .and_then(|a| a.get("$ref"))
+                .and_then(Value::as_str)
+                == Some("#/components/schemas/SoilInput");
+            if legend {
+                m.insert(
+                    "propertyNames".into(),
+                    json!({ "pattern": "^(25[0-5]|2[0-4][0-9]|1[0-9][0-9]|[1-9][0-9]?)$" }),
+                );
+            }
+            m.values_mut().for_each(legend_keys);
+        }
+        Value::Array(a) => a.iter_mut().for_each(legend_keys),
+        _ => {}
+    }
+}
+
+/// The `allOf` of object schemas `name` is made of, as one object schema that refuses unknown
+/// members (`additionalProperties: false` inside an `allOf` part would refuse the other parts'
+/// members).
+fn flatten(schemas: &mut Map<String, Value>, name: &str) {
+    let Some(Value::Array(parts)) = schemas.get(name).and_then(|s| s.get("allOf")).cloned() else {
+        return;
+    };
+    let (mut props, mut required) = (Map::new(), Vec::new());
+    for part in parts {
+        let part = match part.get("$ref").and_then(Value::as_str) {
+            Some(r) => r
+                .strip_prefix("#/components/schemas/")
+                .and_then(|n| schemas.get(n))
+                .cloned()
+                .unwrap_or_default(),
+            None => part,
+        };
+        if let Some(Value::Object(p)) = part.get("properties") {
+            props.extend(p.clone());
+        }
+        if let Some(Value::Array(r)) = part.get("required") {
+            required.extend(r.iter().cloned());
+        }
+    }
+    let s = schemas.get_mut(name).expect("present");
+    let obj = s.as_object_mut().expect("object");
+    obj.remove("allOf");
+    obj.insert("type".into(), json!("object"));
+    obj.insert("properties".into(), Value::Object(props));
+    obj.insert("required".into(), Value::Array(required));
+    obj.insert("additionalProperties".into(), json!(false));
+}
+
+/// What the server enforces of the requests, said in the schema where JSON Schema can say it
+/// without conditionals (which schemathesis does not generate from). The rest is said in
+/// words: between a vehicle's fields and its preset ([`CROSS_FIELD_RULES`]), and between a
+/// request's members ([`MEMBER_RULES`]); `tests/openapi/schemathesis_hooks.py` keeps the
+/// positive cases within them.
+/// - in the nested objects of the hand-read requests (`directions`, `motion`, a route), a
+///   member is absent or a value, never `null`;
+/// - a solve's `terrain.slope_deg` and `operating_point.heading_deg` are required, and a solve
+///   has exactly one of `articulation_deg`, `radius_m` and `curvature_per_m`;
+/// - a multipart body has no parts but `request`, `dem` and `soil_map`;
+/// - a map's `directions` has exactly one of `count` and `azimuths_deg`;
+/// - the JSON form of a map or route has its `dem`, whose `cell_size_m` and `origin` are pairs;
+///   a route vertex is `[x, y]` or `[x, y, z]`;
+/// - a batch has at least one cell;
+/// - the soil ranges of spec §1.3 (they hold for a rigid soil's record too), and a soil legend's
+///   keys are class codes;
+/// - a count (`dem.rows`, `dem.cols`, `directions.count`, `soil_uncertainty.samples`) may be
+///   written `52.0`, which JSON Schema's `integer` includes.
+fn request_rules(doc: &mut Value) {
+    legend_keys(doc);
+    let Some(Value::Object(out)) = doc.pointer_mut("/components/schemas") else {
+        return;
+    };
+    for name in ["MapDirections", "MapMotion", "MapLattice", "RouteGeometry"] {
+        if let Some(Value::Object(props)) = out.get_mut(name).and_then(|s| s.get_mut("properties"))
+        {
+            props.values_mut().for_each(not_null);
+        }
+    }
+    if let Some(r) = out.get_mut("SolveRequest") {
+        r["properties"]["terrain"] = json!({
+            "allOf": [
+                { "$ref": "#/components/schemas/TerrainInput" },
+                { "required": ["slope_deg"], "properties": { "slope_deg": {
+                    "type": "number", "minimum": 0.0, "exclusiveMaximum": 60.0 } } },
+            ],
+            "description": "Slope and soil.",
+        });
+    }
+    // `required` of a typed request's member means a number too: `null` is its absence.
+    let given = |k: &str| json!({ "required": [k], "properties": { k: { "type": "number" } } });
+    let one_steer = json!([
+        given("articulation_deg"),
+        given("radius_m"),
+        given("curvature_per_m"),
+    ]);
+    if let Some(r) = out.get_mut("SolveRequest") {
+        r["properties"]["operating_point"] = json!({
+            "allOf": [
+                { "$ref": "#/components/schemas/OperatingPoint" },
+                { "allOf": [given("heading_deg")], "oneOf": one_steer },
+            ],
+            "description": "Heading, exactly one steer input, speed, acceleration, turn side.",
+        });
+    }
+    // The typed and the hand-read requests refuse members they do not know.
+    for name in [
+        "SolveRequest",
+        "SweepRequest",
+        "TraversabilityRequest",
+        "TerrainMapRequest",
+        "TerrainRouteRequest",
+        "VehicleInput",
+        "UnitInput",
+        "TrackInput",
+        "JointInput",
+        "SteeringInput",
+        "SoilInput",
+        "ModelInput",
+        "TerrainInput",
+        "SoilTerrainInput",
+        "OperatingPoint",
+        "InlineDemDto",
+        "MapDirections",
+        "MapMotion",
+        "MapLattice",
+        "RouteGeometry",
+        "ValueGrid",
+        "SweepSpec",
+    ] {
+        if let Some(r) = out.get_mut(name) {
+            r["additionalProperties"] = json!(false);
+        }
+    }
+    for name in ["TerrainMapMultipart", "TerrainRouteMultipart"] {
+        if let Some(r) = out
+            .get_mut(name)
+            .and_then(|m| m.pointer_mut("/properties/request"))
+        {
+            r["additionalProperties"] = json!(false);
+        }
+    }
+    if let Some(Value::Object(props)) = out
+        .get_mut("InlineDemDto")
+        .and_then(|d| d.get_mut("properties"))
+    {
+        for pair in ["cell_size_m", "origin"] {
+            if let Some(p) = props.get_mut(pair) {
+                p["minItems"] = json!(2);
+                p["maxItems"] = json!(2);
+            }
+        }
+        if let Some(items) = props
+            .get_mut("cell_size_m")
+            .and_then(|p| p.get_mut("items"))
+        {
+            items["exclusiveMinimum"] = json!(0.0);
+        }
+    }
+    for name in ["TerrainMapMultipart", "TerrainRouteMultipart"] {
+        if let Some(m) = out.get_mut(name) {
+            m["additionalProperties"] = json!(false);
+        }
+    }
+    for (name, rules) in MEMBER_RULES {
+        if let Some(Value::Object(r)) = out.get_mut(name) {
+            let d = r.entry("description").or_insert_with(|| json!(""));
+            let text = format!(
+                "{} Rules between members: {rules}",
+                d.as_str().unwrap_or("")
+            );
+            *d = json!(text.trim_start());
+        }
+    }
+    for name in ["TerrainMapRequest", "TerrainRouteRequest"] {
+        if let Some(r) = out.get_mut(name) {
+            if let Some(Value::Array(req)) = r.get_mut("required") {
+                req.push(json!("dem"));
+            }
+            if let Some(d) = r.pointer_mut("/properties/dem") {
+                not_null(d);
+            }
+        }
+    }
+    if let Some(r) = out.get_mut("TraversabilityRequest") {
+        r["properties"]["cells"]["minItems"] = json!(1);
+    }
+    if let Some(d) = out.get_mut("MapDirections") {
+        // `oneOf`: exactly one branch holds, so not both.
+        d["oneOf"] = json!([{ "required": ["count"] }, { "required": ["azimuths_deg"] }]);
+        d["properties"]["azimuths_deg"]["minItems"] = json!(1);
+    }
+    if let Some(c) = out.get_mut("RouteGeometry") {
+        c["properties"]["coordinates"]["items"] = json!({
+            "type": "array", "items": { "type": "number" }, "minItems": 2, "maxItems": 3,
+            "description": "[x, y] in the DEM's CRS (a third value, elevation, is ignored)."
+        });
+    }
+    if let Some(p) = out
+        .get_mut("SoilUncertainty")
+        .and_then(|u| u.pointer_mut("/properties/parameters"))
+    {
+        p["minProperties"] = json!(1);
+        let names = crate::model::planning::uncertain::SOIL_PARAMETERS.map(|(_, n)| n);
+        p["propertyNames"] = json!({ "enum": names });
+    }
+    for name in ["TerrainInput", "SoilTerrainInput"] {
+        if let Some(p) = out
+            .get_mut(name)
+            .and_then(|t| t.pointer_mut("/properties/slope_deg"))
+        {
+            not_null(p);
+        }
+    }
+    for name in ["CostmapRequest", "EnvelopeRequest"] {
+        flatten(out, name);
+    }
+    for name in ["Soil", "SoilInput"] {
+        let Some(Value::Object(props)) = out.get_mut(name).and_then(|s| s.get_mut("properties"))
+        else {
+            continue;
+        };
+        for (field, range) in [
+            ("n", json!({ "minimum": 0.1, "maximum": 2.0 })),
+            ("kc", json!({ "minimum": 0.0, "maximum": 1e9 })),
+            ("kphi", json!({ "exclusiveMinimum": 0.0, "maximum": 1e12 })),
+            ("cohesion_pa", json!({ "minimum": 0.0, "maximum": 1e6 })),
+            (
+                "friction_angle_deg",
+                json!({ "minimum": 0.0, "maximum": 50.0 }),
+            ),
+            (
+                "unit_weight_n_per_m3",
+                json!({ "minimum": 1000.0, "maximum": 25000.0 }),
+            ),
+            // At most `friction_angle_deg`: a rule between fields (see `MEMBER_RULES`).
+            ("shoe_friction_angle_deg", json!({ "minimum": 0.0 })),
+        ] {
+            if let (Some(Value::Object(p)), Value::Object(r)) = (props.get_mut(field), range) {
+                p.extend(r);
+            }
+        }
+    }
+}
+
+/// The rules between a request's members that the schema leaves to words (they depend on
+/// another member's value), by request schema.
+const MEMBER_RULES: [(&str, &str); 6] = [
+    (
+        "SweepRequest",
+        "`terrain.slope_deg` and `operating_point.heading_deg` are required unless swept; \
+         `operating_point` has exactly one of `articulation_deg`, `radius_m` and \
+         `curvature_per_m`, or none when one of them is swept.",
+    ),
+    (
+        "EnvelopeRequest",
+        "with `quantity: max_slope` (the default) no `terrain.slope_deg` and exactly one of \
+         `articulation_deg`, `radius_m` and `curvature_per_m`; with `min_radius` \
+         `terrain.slope_deg` and none of them; `headings` has at most 3 600 values.",
+    ),
+    (
+        "CostmapRequest",
+        "no `terrain.slope_deg` (the columns are the slopes); exactly one of \
+         `articulation_deg`, `radius_m` and `curvature_per_m`.",
+    ),
+    (
+        "TraversabilityRequest",
+        "no `terrain.slope_deg` (each cell has its slope); with `invalid_cells: reject` (the \
+         default) every cell is valid (the operating point's ranges, a slope in [0, 60), \
+         exactly one of `articulation_deg`, `radius_m` and `curvature_per_m`), with `report` an \
+         invalid cell is answered `invalid` in its place.",
+    ),
+    (
+        "TerrainMapRequest",
+        "either `soil`, or `soil_classes` with `soil_map`; straight travel (`motion` without \
+         a turn) needs `model.shear_law` fjh or mcjh.",
+    ),
+    (
+        "TerrainRouteRequest",
+        "either `soil`, or `soil_classes` with `soil_map`; the route meets the DEM; \
+         `model.shear_law` is fjh or mcjh (a route runs straight in places).",
+    ),
+];
+
 /// The finished document as JSON (built once per process).
 pub fn document() -> &'static Value {
     static DOC: std::sync::OnceLock<Value> = std::sync::OnceLock::new();
@@ -836,6 +1219,8 @@ pub fn document() -> &'static Value {
             add_inputs(schemas);
         }
         binary_media(&mut doc);
+        multipart_parts(&mut doc);
+        request_rules(&mut doc);
         for (path, example) in examples() {
             if let Some(Value::Object(media)) = doc.pointer_mut(&format!(
                 "/paths/{}/post/requestBody/content/application~1json",

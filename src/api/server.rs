@@ -227,11 +227,17 @@ impl Running {
     }
 }
 
+/// At most this much of the drain deadline is kept to answer the requests cancelled at its
+/// end (with 503 and `retry-after`) before their connections are dropped.
+const DRAIN_FLUSH: Duration = Duration::from_secs(1);
+
 /// Binds and starts serving in the background.
 pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
     crate::metrics::handle();
     let drain = Duration::from_millis(config.drain_timeout_ms);
     let grace = Duration::from_millis(config.drain_grace_ms);
+    // The end of the drain deadline kept for answering the requests its cancellation cut short.
+    let flush = (drain / 4).min(DRAIN_FLUSH);
     let listener = TcpListener::bind(config.listen).await?;
     let addr = listener.local_addr()?;
     let grpc_listener = match config.grpc_listen {
@@ -320,9 +326,15 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
     });
     let sampled = svc.clone();
     let sampler = tokio::spawn(async move {
-        let mut tick = tokio::time::interval(crate::service::memory::MemoryGuard::SAMPLE_EVERY);
-        loop {
+        use crate::service::memory::{MemoryGuard, return_freed_memory};
+        let mut tick = tokio::time::interval(MemoryGuard::SAMPLE_EVERY);
+        let every = (MemoryGuard::COLLECT_EVERY.as_millis() / MemoryGuard::SAMPLE_EVERY.as_millis())
+            .max(1) as u64;
+        for n in 0u64.. {
             tick.tick().await;
+            if n % every == 0 {
+                return_freed_memory();
+            }
             let rss = sampled.memory.sample();
             crate::metrics::memory(rss, sampled.memory.target().unwrap_or(0));
         }
@@ -368,13 +380,17 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
             // Serve until stopped; then give in-flight work the drain deadline.
             tokio::select! {
                 r = &mut serve => r,
-                _ = drainer => match tokio::time::timeout(drain, &mut serve).await {
+                _ = drainer => match tokio::time::timeout(drain - flush, &mut serve).await {
                     Ok(r) => r,
                     Err(_) => {
-                        // Whatever still runs stops within one solve and frees its thread.
+                        // Whatever still runs stops within one solve and frees its thread; its
+                        // request is answered 503 (gRPC UNAVAILABLE) in the flush time that is
+                        // left, rather than reset.
                         tracing::warn!("drain deadline passed; cancelling running work");
                         svc3.cancel_all();
-                        Ok(())
+                        tokio::time::timeout(flush, &mut serve)
+                            .await
+                            .unwrap_or(Ok(()))
                     }
                 },
             }

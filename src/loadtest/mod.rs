@@ -538,7 +538,17 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
         }
         let healthy_after = healthy(&clients).await;
         // The peak over the scenarios, before wrk and h2load add load of their own.
-        let server_peak_rss_kb = own.as_ref().and_then(|s| s.peak_rss_kb());
+        // VmHWM misses a peak that the allocator handed back with madvise before it was read
+        // (the kernel updates the high-water mark lazily): at least every row's RSS.
+        let rows_rss = rows
+            .iter()
+            .flat_map(|r| [r.rss_kb_before, r.rss_kb_after])
+            .flatten()
+            .max();
+        let server_peak_rss_kb = own
+            .as_ref()
+            .and_then(|s| s.peak_rss_kb())
+            .map(|p| p.max(rows_rss.unwrap_or(0)));
         let whole_suite = cfg.scenarios.is_empty() && !cfg.smoke;
         let solve_us = scenario::solve_time_us(500);
         // The external generators on the same endpoints, same pinning and duration.
@@ -596,7 +606,7 @@ async fn suite(cfg: &LoadtestConfig) -> Result<Report, String> {
                 if let (Some(kb), true) = (server_peak_rss_kb, whole_suite) {
                     // Issue 12: the whole suite, the default 64 MiB cache.
                     t.push(Target {
-                        what: "server peak RSS over the whole suite (VmHWM), MB (10^6 B)".into(),
+                        what: "server peak RSS over the whole suite (VmHWM, at least every row's RSS), MB (10^6 B)".into(),
                         value: kb as f64 * 1024.0 / 1e6,
                         target: "<= 160".into(),
                         met: kb * 1024 <= 160_000_000,

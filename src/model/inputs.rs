@@ -432,52 +432,36 @@ impl Problem {
             1.2,
         );
         c.closed("terrain.soil.shear_modulus_m", so.shear_modulus, 0.001, 0.1);
-        if so.rigid {
-            // A hard surface ignores the Bekker and wedge parameters; they must still be numbers.
-            for (f, v) in [
-                ("terrain.soil.n", so.n),
-                ("terrain.soil.kc", so.kc),
-                ("terrain.soil.kphi", so.kphi),
-                ("terrain.soil.cohesion_pa", so.cohesion),
-                ("terrain.soil.friction_angle_deg", so.friction_angle),
-                ("terrain.soil.unit_weight_n_per_m3", so.unit_weight),
-                (
-                    "terrain.soil.shoe_friction_angle_deg",
-                    so.shoe_friction_angle,
-                ),
-            ] {
-                c.finite(f, v);
-            }
-        } else {
-            c.closed("terrain.soil.n", so.n, 0.1, 2.0);
-            c.closed("terrain.soil.kc", so.kc, 0.0, 1e9);
-            c.positive("terrain.soil.kphi", so.kphi, 1e12);
-            c.closed("terrain.soil.cohesion_pa", so.cohesion, 0.0, 1e6);
-            c.closed(
-                "terrain.soil.friction_angle_deg",
-                deg(so.friction_angle),
-                0.0,
-                50.0,
-            );
-            c.closed(
-                "terrain.soil.unit_weight_n_per_m3",
-                so.unit_weight,
-                1e3,
-                25e3,
-            );
-            let phi = deg(so.friction_angle);
-            let phiw = deg(so.shoe_friction_angle);
-            c.rule(
-                phiw >= 0.0 && phiw <= phi.max(0.0) && phi + phiw < 90.0,
-                "terrain.soil.shoe_friction_angle_deg",
-                || {
-                    format!(
-                        "must be in [0, friction_angle_deg = {}] and below 90 - friction_angle_deg",
-                        show(phi)
-                    )
-                },
-            );
-        }
+        // The ranges of spec §1.3 hold for every soil record, a rigid one's too (it ignores
+        // them, and the hard-surface preset keeps the dry-sand numbers).
+        c.closed("terrain.soil.n", so.n, 0.1, 2.0);
+        c.closed("terrain.soil.kc", so.kc, 0.0, 1e9);
+        c.positive("terrain.soil.kphi", so.kphi, 1e12);
+        c.closed("terrain.soil.cohesion_pa", so.cohesion, 0.0, 1e6);
+        c.closed(
+            "terrain.soil.friction_angle_deg",
+            deg(so.friction_angle),
+            0.0,
+            50.0,
+        );
+        c.closed(
+            "terrain.soil.unit_weight_n_per_m3",
+            so.unit_weight,
+            1e3,
+            25e3,
+        );
+        let phi = deg(so.friction_angle);
+        let phiw = deg(so.shoe_friction_angle);
+        c.rule(
+            phiw >= 0.0 && phiw <= phi.max(0.0) && phi + phiw < 90.0,
+            "terrain.soil.shoe_friction_angle_deg",
+            || {
+                format!(
+                    "must be in [0, friction_angle_deg = {}] and below 90 - friction_angle_deg",
+                    show(phi)
+                )
+            },
+        );
 
         let op = &self.operating_point;
         c.finite("operating_point.heading_deg", op.heading);

@@ -101,6 +101,20 @@ impl Service {
         })
     }
 
+    /// Admits a gRPC terrain request (already received whole by tonic, within its message
+    /// limit) before anything is decoded: a terrain permit as HTTP takes before the body, and
+    /// the memory share of [`terrain_bytes`] for its cells (`dem`, `soil_map` and whether the
+    /// DEM came inline) and `directions`.
+    pub fn admit_grpc_terrain(
+        &self,
+        cells: TerrainCells,
+        directions: u64,
+    ) -> Result<(WorkPermit, Option<WorkPermit>), WireError> {
+        let permit = self.admit_terrain_request()?;
+        let held = self.reserve_terrain_memory(terrain_bytes(cells, directions), "dem")?;
+        Ok((permit, held))
+    }
+
     /// Reserves `bytes` of the terrain share of the memory target (half of it) for what a
     /// terrain request decodes and builds, named `field` in errors: 413 when it can never fit,
     /// 503 while other terrain requests hold the share. `None` without a memory target.
@@ -166,4 +180,47 @@ impl Service {
             ),
         ))
     }
+}
+
+/// The cells of a terrain request's rasters, known before they are decoded (a GeoTIFF's header,
+/// an inline grid's length).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TerrainCells {
+    /// DEM cells.
+    pub dem: u64,
+    /// Soil-map cells (0 without one).
+    pub soil_map: u64,
+    /// Cells that arrive as an inline JSON grid (their tree is built before the grid).
+    pub inline: u64,
+}
+
+/// Bytes a cell of a raster takes from its upload to the answer: the body, the raw samples,
+/// their f64 copy, the grid's elevations, slope and aspect and the lattice index per cell.
+/// Measured peak (VmHWM less the idle server, debug build) of one float32 3 000 × 3 000 map:
+/// 72 B a cell plus 13 B a cell and direction; rounded up.
+const GRID_BYTES_PER_CELL: u64 = 80;
+
+/// Bytes a cell and direction of a map take: its layers' lattice indices, the answer's table
+/// and the encoded output (measured 13, see above).
+const LAYER_BYTES_PER_CELL_DIRECTION: u64 = 16;
+
+/// Bytes an inline cell's JSON value takes while the grid is built from it.
+const INLINE_BYTES_PER_CELL: u64 = 32;
+
+/// Bytes a JSON body takes as a parsed tree and its grid, per body byte (a number is a few bytes
+/// of text and a 32-byte `Value` in a growing array, then a 16-byte elevation). Measured: a
+/// 15.5 MB inline DEM of 1 500 × 1 500 cells (one direction) peaked at 16.5 B a body byte.
+pub const JSON_TREE_BYTES: u64 = 24;
+
+/// The memory a terrain request decodes and builds, bytes: its grids and, for a map
+/// (`directions` ≥ 1; a route is 1), its layers and encoded answer per direction.
+pub fn terrain_bytes(cells: TerrainCells, directions: u64) -> u64 {
+    (cells.dem + cells.soil_map)
+        .saturating_mul(GRID_BYTES_PER_CELL)
+        .saturating_add(cells.inline.saturating_mul(INLINE_BYTES_PER_CELL))
+        .saturating_add(
+            cells
+                .dem
+                .saturating_mul(directions.saturating_mul(LAYER_BYTES_PER_CELL_DIRECTION)),
+        )
 }

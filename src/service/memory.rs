@@ -28,6 +28,33 @@ pub fn disable_transparent_huge_pages() -> bool {
     }
 }
 
+/// mimalloc v3's option numbers (`mi_option_e` in its `mimalloc.h`; the Rust bindings name
+/// only the v2 ones).
+const MI_OPTION_PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
+const MI_OPTION_ARENA_PURGE_MULT: libmimalloc_sys::mi_option_t = 24;
+
+/// Lets freed memory go back to the OS about a second after it is freed (mimalloc's purge
+/// delay, 1 s, without its tenfold multiplier for arenas): a terrain map frees hundreds of MB
+/// at once, and the resident set is what the memory target and the container's limit count.
+/// The purge happens when the allocator next runs on some thread; [`return_freed_memory`]
+/// makes sure it does. Call once, first thing in `main`.
+pub fn configure_allocator() {
+    // SAFETY: mi_option_set takes an option number and a value; it only stores the value.
+    unsafe {
+        libmimalloc_sys::mi_option_set(MI_OPTION_PURGE_DELAY, 1000);
+        libmimalloc_sys::mi_option_set(MI_OPTION_ARENA_PURGE_MULT, 1);
+    }
+}
+
+/// Returns the memory whose purge delay has passed to the OS (`mi_collect(false)`: collects
+/// the calling thread's heap and purges expired arena memory). Cheap; the memory sampler calls
+/// it every [`MemoryGuard::COLLECT_EVERY`], so memory freed by threads that then go idle (the
+/// solver pool after a map) does not stay resident.
+pub fn return_freed_memory() {
+    // SAFETY: mi_collect has no preconditions.
+    unsafe { libmimalloc_sys::mi_collect(false) }
+}
+
 /// Whether transparent huge pages are off for this process (`PR_GET_THP_DISABLE`).
 pub fn transparent_huge_pages_disabled() -> bool {
     #[cfg(target_os = "linux")]
@@ -99,6 +126,9 @@ pub struct MemoryGuard {
 impl MemoryGuard {
     /// How often the sampler reads the RSS.
     pub const SAMPLE_EVERY: Duration = Duration::from_millis(100);
+
+    /// How often the sampler hands freed memory back to the OS ([`return_freed_memory`]).
+    pub const COLLECT_EVERY: Duration = Duration::from_secs(1);
 
     /// A guard for `target` bytes (`None`: never sheds).
     pub fn new(target: Option<u64>) -> Self {

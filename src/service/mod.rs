@@ -128,6 +128,13 @@ impl Drop for CancelOnDrop {
     }
 }
 
+/// Chunks of a streamed sweep solved ahead of its reader.
+pub const SWEEP_AHEAD: usize = 4;
+
+/// How long past its deadline a streamed sweep waits for a reader that does not read before
+/// it drops the rest (and frees its share of the work budget).
+pub const SLOW_READER_GRACE: Duration = Duration::from_secs(5);
+
 /// Approximate in-memory size of one cached answer, bytes.
 const SOLUTION_WEIGHT: u32 = std::mem::size_of::<ColdSolve>() as u32 + 64;
 
@@ -265,11 +272,25 @@ impl Service {
             crate::metrics::in_flight(-1.0);
             out
         });
-        task.await.map_err(|e| {
+        let out = task.await.map_err(|e| {
             // The panic's text and the task id are for the log, not for the client.
             tracing::error!(error = %e, "solver task failed");
             solver_failed()
-        })
+        })?;
+        self.unless_stopping(out)
+    }
+
+    /// `out`, or `shutting_down` once the drain deadline has cancelled the work (whose answer
+    /// may then be cut short).
+    fn unless_stopping<T>(&self, out: T) -> Result<T, WireError> {
+        if self.shutdown.is_cancelled() {
+            return Err(WireError::new(
+                ErrorKind::ShuttingDown,
+                "the server is shutting down (its drain deadline passed); retry on another \
+                 replica",
+            ));
+        }
+        Ok(out)
     }
 
     /// Runs a short piece of CPU work (a closed-form solve, tens of µs) on the calling runtime
@@ -292,10 +313,11 @@ impl Service {
         crate::metrics::in_flight(1.0);
         let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(&opts)));
         crate::metrics::in_flight(-1.0);
-        out.map_err(|_| {
+        let out = out.map_err(|_| {
             tracing::error!("solver panicked");
             solver_failed()
-        })
+        })?;
+        self.unless_stopping(out)
     }
 
     /// One solve through the cache; concurrent identical requests are solved once (a short
@@ -387,29 +409,77 @@ impl Service {
     /// point to point exactly as [`Service::solve_points`] does for the whole sweep, so the
     /// streamed and the whole answer are the same. The stream ends with `deadline_exceeded`
     /// once `deadline` has passed; dropping it cancels the chunk in flight.
+    ///
+    /// The chunks are solved by a task of their own at most [`SWEEP_AHEAD`] chunks ahead of the
+    /// reader; `permit` (the sweep's share of the work budget) and the points are held by that
+    /// task, which ends [`SLOW_READER_GRACE`] after the deadline at the latest, also when the
+    /// client stops reading: then the stream's last item is a `deadline_exceeded` kept for it.
     pub fn sweep_stream(
         self: &Arc<Self>,
         points: Vec<SweepPoint>,
         deadline: Duration,
+        permit: budget::WorkPermit,
     ) -> impl Stream<Item = Result<Vec<(SweepPoint, Solution)>, WireError>> + Send + 'static {
         let svc = self.clone();
-        let mut points = points.into_iter();
-        let chunks = std::iter::from_fn(move || {
-            let c: Vec<SweepPoint> = points
-                .by_ref()
-                .take(model::planning::sweep::CHUNK)
-                .collect();
-            (!c.is_empty()).then_some(c)
-        });
-        let answered = futures::stream::iter(chunks).then(move |chunk| {
-            let svc = svc.clone();
-            async move {
-                let problems = chunk.iter().map(|p| p.problem).collect();
-                let solved = svc.solve_points(problems).await?;
-                Ok(chunk.into_iter().zip(solved).collect())
+        let (tx, rx) = tokio::sync::mpsc::channel(SWEEP_AHEAD + 1);
+        tokio::spawn(async move {
+            let _permit = permit;
+            // One place kept for the last item, whatever the reader does.
+            let Ok(last) = tx.clone().reserve_owned().await else {
+                return;
+            };
+            let mut points = points.into_iter();
+            let chunks = std::iter::from_fn(move || {
+                let c: Vec<SweepPoint> = points
+                    .by_ref()
+                    .take(model::planning::sweep::CHUNK)
+                    .collect();
+                (!c.is_empty()).then_some(c)
+            });
+            let answered = futures::stream::iter(chunks).then(move |chunk| {
+                let svc = svc.clone();
+                async move {
+                    let problems = chunk.iter().map(|p| p.problem).collect();
+                    let solved = svc.solve_points(problems).await?;
+                    Ok(chunk.into_iter().zip(solved).collect())
+                }
+            });
+            let answers = until(answered, deadline);
+            let run = async {
+                futures::pin_mut!(answers);
+                loop {
+                    // A reader that goes away cancels the chunk in flight (issue 10).
+                    let next = tokio::select! {
+                        r = answers.next() => r,
+                        _ = tx.closed() => return None,
+                    };
+                    match next {
+                        None => return None,
+                        Some(Err(e)) => return Some(e),
+                        Some(Ok(c)) => {
+                            if tx.send(Ok(c)).await.is_err() {
+                                return None;
+                            }
+                        }
+                    }
+                }
+            };
+            let end = match tokio::time::timeout(deadline + SLOW_READER_GRACE, run).await {
+                Ok(end) => end,
+                Err(_) => Some(WireError::new(
+                    ErrorKind::DeadlineExceeded,
+                    format!(
+                        "the answers were not read within {} ms of the deadline; the rest of \
+                         the sweep was dropped",
+                        SLOW_READER_GRACE.as_millis()
+                    ),
+                )),
+            };
+            if let Some(e) = end {
+                last.send(Err(e));
             }
         });
-        until(answered, deadline)
+        tokio_stream::wrappers::ReceiverStream::new(rx)
     }
 
     /// A whole sweep within `deadline`, split over the solver threads at chunk boundaries

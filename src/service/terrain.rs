@@ -380,6 +380,34 @@ impl Service {
     /// A route check within `deadline` (terrain.md §5): one curvature-mode solve per sample,
     /// chained along the route ([`Service::route_verdicts`]; the same route asked again solves
     /// nothing).
+    /// A route check from its request JSON (with the DEM and soil map when they came as
+    /// files), answered as `encode` makes of its GeoJSON: parsing, planning and encoding all on
+    /// the solver pool and within `deadline` (a route of a million vertices is CPU work too).
+    pub async fn route_answer<T: Send + 'static>(
+        &self,
+        v: serde_json::Value,
+        dem: Option<crate::terrain::grid::Grid>,
+        soils: Option<crate::terrain::grid::Grid>,
+        deadline: Duration,
+        encode: impl FnOnce(&serde_json::Value) -> Result<T, WireError> + Send + 'static,
+    ) -> Result<T, WireError> {
+        let max = self.config.max_batch_cells;
+        with_deadline(deadline, async {
+            let req = self
+                .run_blocking(move |_| {
+                    crate::wire::terrain_route::parse_route_request(v, dem, soils, max)
+                })
+                .await??;
+            let (req, samples) = self.route_check(req, deadline).await?;
+            self.run_blocking(move |_| {
+                encode(&crate::wire::terrain_route::route_geojson(&req, &samples))
+            })
+            .await?
+        })
+        .await
+    }
+
+    /// The samples of a parsed route check with their verdicts, within `deadline`.
     pub async fn route_check(
         &self,
         req: RouteRequest,

@@ -156,6 +156,16 @@ impl Grid {
         }
     }
 
+    /// The grid's extent `[x_west, x_east, y_south, y_north]`, CRS units.
+    pub fn extent(&self) -> [f64; 4] {
+        [
+            self.origin[0],
+            self.origin[0] + self.cols as f64 * self.cell_size[0],
+            self.origin[1] - self.rows as f64 * self.cell_size[1],
+            self.origin[1],
+        ]
+    }
+
     /// Centre of cell `(row, col)` in CRS coordinates `[x, y]`.
     pub fn cell_centre(&self, row: usize, col: usize) -> [f64; 2] {
         [

@@ -16,6 +16,40 @@ fn cell_of(grid: &Grid, p: [f64; 2]) -> Option<usize> {
     inside.then(|| row as usize * grid.cols + col as usize)
 }
 
+/// True when some part of the polyline `route` (CRS units) lies on `grid`'s extent: the
+/// segments clipped to the extent's rectangle (Liang–Barsky), so a route whose vertices all lie
+/// outside but which crosses the DEM counts.
+pub fn meets_extent(grid: &Grid, route: &[[f64; 2]]) -> bool {
+    let [x0, x1, y0, y1] = grid.extent();
+    let inside = |p: &[f64; 2]| (x0..=x1).contains(&p[0]) && (y0..=y1).contains(&p[1]);
+    if route.iter().any(inside) {
+        return true;
+    }
+    route.windows(2).any(|w| {
+        let (a, b) = (w[0], w[1]);
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        // Each edge: p·t ≤ q for t in the part of the segment inside it.
+        for (p, q) in [
+            (-d[0], a[0] - x0),
+            (d[0], x1 - a[0]),
+            (-d[1], a[1] - y0),
+            (d[1], y1 - a[1]),
+        ] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    return false;
+                }
+            } else if p < 0.0 {
+                t0 = t0.max(q / p);
+            } else {
+                t1 = t1.min(q / p);
+            }
+        }
+        t0 <= t1
+    })
+}
+
 /// Below this |κ| a sample is straight travel (terrain.md §5), 1/m.
 pub const STRAIGHT_CURVATURE: f64 = 1e-6;
 
@@ -241,6 +275,24 @@ mod tests {
                 .filter(|x| x.distance > 20.0 && x.distance < 440.0)
                 .all(|x| { x.turn == Turn::Right && (x.curvature + 1.0 / r).abs() < 0.01 / r })
         );
+    }
+
+    #[test]
+    fn a_route_meets_the_extent_when_a_vertex_or_a_segment_is_on_it() {
+        // 10 × 10 cells of 10 m: x 0…100, y 0…100.
+        let g = plane(10, 10, 0.1);
+        assert_eq!(g.extent(), [0.0, 100.0, 0.0, 100.0]);
+        assert!(meets_extent(&g, &[[10.0, 10.0], [500.0, 10.0]]));
+        // Both ends outside, the segment across.
+        assert!(meets_extent(&g, &[[-50.0, 50.0], [150.0, 50.0]]));
+        assert!(meets_extent(&g, &[[-50.0, 150.0], [150.0, -50.0]]));
+        // Outside: beside it, and a diagonal that passes a corner.
+        assert!(!meets_extent(&g, &[[140.0, 10.0], [140.0, 90.0]]));
+        assert!(!meets_extent(&g, &[[-60.0, 90.0], [10.0, 160.0]]));
+        // Longitude and latitude on a projected DEM far from the origin.
+        let mut far = plane(10, 10, 0.1);
+        far.origin = [500_000.0, 4_100_000.0];
+        assert!(!meets_extent(&far, &[[-86.5, 34.7], [-86.49, 34.71]]));
     }
 
     #[test]

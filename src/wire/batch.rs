@@ -147,7 +147,7 @@ pub fn parse_cell(base: &Problem, cell: Value, i: usize) -> Result<Problem, Wire
         &at,
     )?;
     let mut p = *base;
-    p.terrain.slope = c.slope_deg.to_radians();
+    p.terrain.slope = crate::wire::request::slope_radians(c.slope_deg);
     p.operating_point.heading = if c.heading_deg.is_finite() {
         c.heading_deg.rem_euclid(360.0).to_radians()
     } else {

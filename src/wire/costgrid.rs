@@ -37,7 +37,10 @@ impl ParsedCostGrid {
 
     /// Slopes in radians.
     pub fn slopes_rad(&self) -> Vec<f64> {
-        self.slopes_deg.iter().map(|s| s.to_radians()).collect()
+        self.slopes_deg
+            .iter()
+            .map(|s| crate::wire::request::slope_radians(*s))
+            .collect()
     }
 }
 

@@ -19,6 +19,9 @@ pub enum ErrorKind {
     UnsupportedMediaType,
     /// Load shed.
     Overloaded,
+    /// The drain deadline passed while the request was being answered (the server is
+    /// stopping): api.md's `overloaded` code, so a client retries elsewhere.
+    ShuttingDown,
     /// Deadline passed.
     DeadlineExceeded,
     /// No valid API key (when keys are configured).
@@ -36,7 +39,7 @@ impl ErrorKind {
             ErrorKind::MethodNotAllowed => "method_not_allowed",
             ErrorKind::PayloadTooLarge => "payload_too_large",
             ErrorKind::UnsupportedMediaType => "unsupported_media_type",
-            ErrorKind::Overloaded => "overloaded",
+            ErrorKind::Overloaded | ErrorKind::ShuttingDown => "overloaded",
             ErrorKind::DeadlineExceeded => "deadline_exceeded",
             ErrorKind::Unauthenticated => "unauthenticated",
             ErrorKind::Internal => "internal",

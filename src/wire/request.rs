@@ -110,8 +110,8 @@ pub struct VehicleDto {
     pub steering: SteeringDto,
 }
 
-/// Soil, every field given (after the preset merge; spec §1.3, §7.4). The Bekker and wedge
-/// ranges apply when `rigid` is false; a hard surface only needs them finite.
+/// Soil, every field given (after the preset merge; spec §1.3, §7.4). The ranges of spec §1.3
+/// hold for a rigid soil's record too (a hard surface ignores its Bekker and wedge numbers).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(as = Soil)]
@@ -447,6 +447,9 @@ fn resolve_preset(obj: &mut Value, kind: &str, path: &str) -> Result<(), WireErr
         return Ok(());
     };
     let Some(name) = map.remove("preset") else {
+        // Without a preset the object is merged onto nothing: a member given as `null` is
+        // absent (RFC 7396), so a defaulted one (`sinkage_mode`) takes its default.
+        map.retain(|_, v| !v.is_null());
         return Ok(());
     };
     let field = if path.is_empty() {
@@ -561,7 +564,7 @@ impl SolveRequestDto {
             },
             joint: model::JointParams {
                 height: v.joint.height_m,
-                max_articulation: v.joint.max_articulation_deg.to_radians(),
+                max_articulation: positive_radians(v.joint.max_articulation_deg),
             },
             steering: model::SteeringParams {
                 left: cyl,
@@ -587,7 +590,7 @@ impl SolveRequestDto {
         };
         let is = |name: &str| swept == Some(name);
         let slope = match self.terrain.slope_deg {
-            Some(x) => x.to_radians(),
+            Some(x) => slope_radians(x),
             None if is("slope_deg") => 0.0,
             None => return Err(WireError::field("terrain.slope_deg", "missing field")),
         };
@@ -693,7 +696,7 @@ pub(crate) fn steer_of(
     at: &str,
 ) -> Result<model::Steer, WireError> {
     Ok(match (articulation_deg, radius_m, curvature_per_m) {
-        (Some(b), None, None) => model::Steer::Articulation(b.to_radians()),
+        (Some(b), None, None) => model::Steer::Articulation(positive_radians(b)),
         (None, Some(r), None) => model::Steer::Radius(r),
         (None, None, Some(k)) => model::Steer::Curvature(k),
         (None, None, None) if swept == Some("articulation_deg") => model::Steer::Articulation(0.1),
@@ -706,4 +709,29 @@ pub(crate) fn steer_of(
             ));
         }
     })
+}
+
+/// A slope in degrees to radians, keeping a slope below 60° below it: the degrees just under
+/// 60 (59.99999999999999) round to 60° in radians, which spec §1.3's `[0, 60°)` would then
+/// refuse although the input was in range.
+pub(crate) fn slope_radians(deg: f64) -> f64 {
+    let r = deg.to_radians();
+    let max = 60f64.to_radians();
+    if deg < 60.0 && r >= max {
+        max.next_down()
+    } else {
+        r
+    }
+}
+
+/// Degrees to radians, keeping a positive angle positive: the smallest degrees a JSON number
+/// can hold underflow to 0 rad, which the `> 0` ranges of spec §1 would then refuse although
+/// the input was in range.
+fn positive_radians(deg: f64) -> f64 {
+    let r = deg.to_radians();
+    if deg > 0.0 && r == 0.0 {
+        f64::MIN_POSITIVE
+    } else {
+        r
+    }
 }

@@ -16,7 +16,12 @@ pub const MAX_HEADINGS: usize = 3600;
 /// The request's top-level object.
 pub(crate) fn object(v: Value) -> Result<Map<String, Value>, WireError> {
     match v {
-        Value::Object(m) => Ok(m),
+        // A top-level member given as `null` is absent, as in the typed requests (where `null`
+        // is `None`) and as the OpenAPI document says (`type: [T, "null"]`).
+        Value::Object(mut m) => {
+            m.retain(|_, v| !v.is_null());
+            Ok(m)
+        }
         _ => Err(WireError::field("", "the request must be a JSON object")),
     }
 }

@@ -9,13 +9,28 @@ use super::error::WireError;
 use super::request::typed;
 use crate::terrain::grid::{Grid, GridError, Units};
 
+/// A count as JSON Schema's `integer` has it: `52` or `52.0` (serde's `usize` takes only the
+/// first).
+pub(crate) fn integral<'de, D: serde::Deserializer<'de>>(d: D) -> Result<usize, D::Error> {
+    let x = f64::deserialize(d)?;
+    if x >= 0.0 && x.fract() == 0.0 && x <= u32::MAX as f64 {
+        Ok(x as usize)
+    } else {
+        Err(serde::de::Error::custom(format!(
+            "must be a whole number ≥ 0, got {x}"
+        )))
+    }
+}
+
 /// The inline grid as sent.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InlineDemDto {
     /// Rows, north to south.
+    #[serde(deserialize_with = "integral")]
     pub rows: usize,
     /// Columns, west to east.
+    #[serde(deserialize_with = "integral")]
     pub cols: usize,
     /// `[dx, dy]`, CRS units (metres, or degrees for a geographic CRS).
     pub cell_size_m: [f64; 2],

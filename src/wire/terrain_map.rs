@@ -169,9 +169,11 @@ fn directions(v: Option<Value>) -> Result<Vec<f64>, WireError> {
     let m = v.as_object().ok_or_else(bad)?;
     match (m.get("count"), m.get("azimuths_deg"), m.len()) {
         (Some(n), None, 1) => {
+            // A whole number, `8` or `8.0` (JSON Schema's `integer` is both).
             let n = n
-                .as_u64()
-                .filter(|n| (1..=MAX_DIRECTIONS as u64).contains(n));
+                .as_f64()
+                .filter(|n| n.fract() == 0.0 && (1.0..=MAX_DIRECTIONS as f64).contains(n))
+                .map(|n| n as u64);
             let n = n.ok_or_else(|| {
                 WireError::field(
                     "directions.count",

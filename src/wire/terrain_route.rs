@@ -81,6 +81,9 @@ pub fn parse_route_request(
              travel is statically indeterminate (terrain.md §1)",
         ));
     }
+    if !crate::terrain::route::meets_extent(&grid, &coordinates) {
+        return Err(off_the_dem(&grid, &coordinates));
+    }
     // Default spacing: half the smallest metric cell side.
     let spacing = spacing.unwrap_or_else(|| {
         let [dx, dy] = grid.metric_cell_size(grid.rows / 2);
@@ -110,6 +113,31 @@ pub fn parse_route_request(
         spacing,
         window,
     })
+}
+
+/// The error of a route that lies entirely outside its DEM, with the DEM's extent, and a hint
+/// when a projected DEM was given what look like longitudes and latitudes.
+fn off_the_dem(grid: &Grid, coordinates: &[[f64; 2]]) -> WireError {
+    let [x0, x1, y0, y1] = grid.extent();
+    let units = match grid.units {
+        crate::terrain::grid::Units::Metres => "m",
+        crate::terrain::grid::Units::Degrees => "°",
+    };
+    let crs = grid.crs.as_deref().unwrap_or("the DEM's CRS");
+    let mut reason = format!(
+        "the route lies entirely outside the DEM, whose extent in {crs} is x {x0} … {x1} {units}, \
+         y {y0} … {y1} {units}"
+    );
+    let lon_lat = coordinates
+        .iter()
+        .all(|p| p[0].abs() <= 180.0 && p[1].abs() <= 90.0);
+    if grid.units == crate::terrain::grid::Units::Metres && lon_lat {
+        reason.push_str(
+            ": these look like longitudes and latitudes; give the route in the DEM's projected \
+             coordinates",
+        );
+    }
+    WireError::field("route.coordinates", reason)
 }
 
 /// A route error naming `route.coordinates[i]` (or `route.coordinates`).

@@ -55,6 +55,7 @@ pub(crate) struct UncertaintyDto {
     method: MethodDto,
     /// Samples per cell, 1 to 1000.
     #[schema(minimum = 1, maximum = 1000)]
+    #[serde(deserialize_with = "crate::wire::terrain::integral")]
     samples: usize,
     /// Seed of the pseudo-random draws (the same seed gives the same answer).
     #[serde(default)]

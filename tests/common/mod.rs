@@ -92,3 +92,38 @@ pub fn single_unit(gauge: f64, width: f64, radius: f64, law: ShearLaw) -> single
         quadrature: None,
     }
 }
+
+/// A TIFF header that claims a `rows × cols` float32 Deflate raster with 16 bytes of strip: what
+/// a decompression bomb's header says (its strip never gets decoded here).
+pub fn bomb_header(rows: u32, cols: u32) -> Vec<u8> {
+    let mut t = b"II*\0".to_vec();
+    t.extend_from_slice(&8u32.to_le_bytes());
+    // (tag, type, value): type 3 SHORT, 4 LONG; one value each.
+    let entries: [(u16, u16, u32); 10] = [
+        (256, 4, cols),
+        (257, 4, rows),
+        (258, 3, 32),
+        (259, 3, 8),
+        (262, 3, 1),
+        (273, 4, 8 + 2 + 10 * 12 + 4),
+        (277, 3, 1),
+        (278, 4, rows),
+        (279, 4, 16),
+        (339, 3, 3),
+    ];
+    t.extend_from_slice(&(entries.len() as u16).to_le_bytes());
+    for (tag, ty, v) in entries {
+        t.extend_from_slice(&tag.to_le_bytes());
+        t.extend_from_slice(&ty.to_le_bytes());
+        t.extend_from_slice(&1u32.to_le_bytes());
+        if ty == 3 {
+            t.extend_from_slice(&(v as u16).to_le_bytes());
+            t.extend_from_slice(&[0, 0]);
+        } else {
+            t.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    t.extend_from_slice(&0u32.to_le_bytes());
+    t.extend_from_slice(&[0x78, 0x9c, 0x63, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0]);
+    t
+}

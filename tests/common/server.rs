@@ -42,6 +42,9 @@ pub struct ServerProcess {
     pub child: std::process::Child,
     /// `host:port` it listens on.
     pub addr: String,
+    /// The largest `VmRSS` sampled every 10 ms since the start or the last [`Self::reset_peak`],
+    /// KiB, and the flag that stops the sampler.
+    sampled: std::sync::Arc<(std::sync::atomic::AtomicU64, std::sync::atomic::AtomicBool)>,
 }
 
 impl ServerProcess {
@@ -69,7 +72,55 @@ impl ServerProcess {
         };
         // Drain stderr so the child never blocks on a full pipe.
         std::thread::spawn(move || for _ in lines {});
-        ServerProcess { child, addr }
+        // VmHWM misses a peak that the allocator hands back with madvise before it is read
+        // (the kernel updates the high-water mark lazily), so the resident set is also sampled.
+        let sampled = std::sync::Arc::new((
+            std::sync::atomic::AtomicU64::new(0),
+            std::sync::atomic::AtomicBool::new(false),
+        ));
+        let (s, pid) = (sampled.clone(), child.id());
+        std::thread::spawn(move || {
+            use std::sync::atomic::Ordering;
+            // Bounded: until the server is dropped, or an hour.
+            for _ in 0..360_000 {
+                if s.1.load(Ordering::Relaxed) {
+                    break;
+                }
+                if let Some(kib) = std::fs::read_to_string(format!("/proc/{pid}/status"))
+                    .ok()
+                    .and_then(|t| {
+                        t.lines()
+                            .find(|l| l.starts_with("VmRSS:"))
+                            .and_then(|l| l[6..].trim().trim_end_matches("kB").trim().parse().ok())
+                    })
+                {
+                    s.0.fetch_max(kib, Ordering::Relaxed);
+                }
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+        });
+        ServerProcess {
+            child,
+            addr,
+            sampled,
+        }
+    }
+
+    /// Resets the peak resident set (`VmHWM` and the sampled peak) to the current one
+    /// (`/proc/PID/clear_refs`).
+    pub fn reset_peak(&self) {
+        std::fs::write(format!("/proc/{}/clear_refs", self.child.id()), "5")
+            .expect("/proc clear_refs");
+        self.sampled
+            .0
+            .store(0, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// The peak resident set since the start or the last [`Self::reset_peak`], KiB: the larger
+    /// of `VmHWM` and the sampled `VmRSS`.
+    pub fn peak_kib(&self) -> u64 {
+        self.status_kib("VmHWM:")
+            .max(self.sampled.0.load(std::sync::atomic::Ordering::Relaxed))
     }
 
     /// A `/proc/PID/status` field in KiB (`VmHWM:`, `VmRSS:`).
@@ -91,6 +142,9 @@ impl ServerProcess {
 
 impl Drop for ServerProcess {
     fn drop(&mut self) {
+        self.sampled
+            .1
+            .store(true, std::sync::atomic::Ordering::Relaxed);
         let _ = self.child.kill();
         let _ = self.child.wait();
     }

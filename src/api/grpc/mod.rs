@@ -124,7 +124,8 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         Ok(resp)
     }
 
-    type SweepStream = ReceiverStream<Result<pb::SweepPoint, Status>>;
+    type SweepStream =
+        std::pin::Pin<Box<dyn futures::Stream<Item = Result<pb::SweepPoint, Status>> + Send>>;
 
     async fn sweep(
         &self,
@@ -134,42 +135,39 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         let r = req.into_inner();
         let v = sweep_json(r).map_err(status)?;
         let parsed = parse_sweep_value(v, self.svc.config.max_sweep_points).map_err(status)?;
-        let (tx, rx) = tokio::sync::mpsc::channel(64);
-        let svc = self.svc.clone();
-        tokio::spawn(async move {
-            let answers = svc.sweep_stream(parsed.points, deadline);
-            futures::pin_mut!(answers);
-            let mut index = 0u32;
-            loop {
-                // A client that goes away cancels the chunk in flight (issue 10).
-                let chunk = tokio::select! {
-                    r = answers.next() => r,
-                    _ = tx.closed() => return,
+        // A sweep's points take the work budget until its stream ends (see `sweep_stream`: a
+        // client that does not read holds it until shortly after the deadline, not beyond).
+        let permit = self
+            .svc
+            .reserve_cells(parsed.points.len(), 1)
+            .map_err(status)?;
+        let answers = self.svc.sweep_stream(parsed.points, deadline, permit);
+        let mut index = 0u32;
+        let messages = answers
+            .map(move |chunk| {
+                let items: Vec<Result<pb::SweepPoint, Status>> = match chunk {
+                    Err(e) => vec![Err(e.to_status())],
+                    Ok(c) => c
+                        .into_iter()
+                        .map(|(p, sol)| {
+                            let m = sweep_point_pb(index, &p.value, &sol).map_err(status);
+                            index += 1;
+                            m
+                        })
+                        .collect(),
                 };
-                let chunk = match chunk {
-                    None => return,
-                    Some(Ok(c)) => c,
-                    Some(Err(e)) => {
-                        let _ = tx.send(Err(e.to_status())).await;
-                        return;
-                    }
-                };
-                for (p, sol) in chunk {
-                    let msg = match sweep_point_pb(index, &p.value, &sol) {
-                        Ok(m) => m,
-                        Err(e) => {
-                            let _ = tx.send(Err(status(e))).await;
-                            return;
-                        }
-                    };
-                    index += 1;
-                    if tx.send(Ok(msg)).await.is_err() {
-                        return; // client went away
-                    }
-                }
-            }
-        });
-        Ok(Response::new(ReceiverStream::new(rx)))
+                futures::stream::iter(items)
+            })
+            .flatten()
+            // The first error is the stream's last item.
+            .scan(false, |failed, item| {
+                let out = (!*failed).then(|| {
+                    *failed = item.is_err();
+                    item
+                });
+                futures::future::ready(out)
+            });
+        Ok(Response::new(Box::pin(messages)))
     }
 
     async fn traversability(
@@ -396,11 +394,24 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
     ) -> Result<Response<Self::TerrainMapStream>, Status> {
         let deadline = self.deadline(&req);
         let max = self.svc.config.max_map_cells;
-        let ((v, dem, soils), format, rows) =
-            terrain::map_request(req.get_ref(), max).map_err(status)?;
-        drop(req);
-        let parsed =
-            crate::wire::terrain_map::parse_map_request(v, dem, soils, max).map_err(status)?;
+        let r = req.into_inner();
+        // Held until the answer has been streamed: the map stays in memory until then.
+        let permits = self
+            .svc
+            .admit_grpc_terrain(terrain::map_cells(&r), terrain::map_directions(&r))
+            .map_err(status)?;
+        // Decoding and parsing are CPU work in proportion to the cells: on the solver pool.
+        let (parsed, format, rows) = self
+            .svc
+            .run_blocking(move |_| {
+                let ((v, dem, soils), format, rows) = terrain::map_request(&r, max)?;
+                drop(r);
+                let parsed = crate::wire::terrain_map::parse_map_request(v, dem, soils, max)?;
+                Ok::<_, WireError>((parsed, format, rows))
+            })
+            .await
+            .and_then(|x| x)
+            .map_err(status)?;
         let answer = self
             .svc
             .terrain_map(parsed, deadline)
@@ -422,6 +433,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         };
         let (tx, rx) = tokio::sync::mpsc::channel(4);
         tokio::spawn(async move {
+            let _permits = permits;
             // Every send waits for the client; one that went away ends the stream.
             if tx
                 .send(Ok(terrain::map_header(&answer, format)))
@@ -459,22 +471,22 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         req: Request<pb::RouteCheckRequest>,
     ) -> Result<Response<pb::RouteCheckResponse>, Status> {
         let deadline = self.deadline(&req);
-        let (v, dem, soils) =
-            terrain::route_request(req.get_ref(), self.svc.config.max_map_cells).map_err(status)?;
-        let parsed = crate::wire::terrain_route::parse_route_request(
-            v,
-            dem,
-            soils,
-            self.svc.config.max_batch_cells,
-        )
-        .map_err(status)?;
-        let (parsed, samples) = self
-            .svc
-            .route_check(parsed, deadline)
-            .await
+        let svc = &self.svc;
+        let r = req.into_inner();
+        let max = svc.config.max_map_cells;
+        let (_permit, _held) = svc
+            .admit_grpc_terrain(terrain::route_cells(&r), 1)
             .map_err(status)?;
-        let geojson = crate::wire::terrain_route::route_geojson(&parsed, &samples);
-        Ok(Response::new(terrain::route_pb(&geojson).map_err(status)?))
+        let answer = with_deadline(deadline, async {
+            let (v, dem, soils) = svc
+                .run_blocking(move |_| terrain::route_request(&r, max))
+                .await??;
+            svc.route_answer(v, dem, soils, deadline, terrain::route_pb)
+                .await
+        })
+        .await
+        .map_err(status)?;
+        Ok(Response::new(answer))
     }
 
     async fn list_presets(

@@ -158,6 +158,56 @@ macro_rules! terrain_parts {
     }};
 }
 
+/// The raster cells of a `TerrainMapRequest` or `RouteCheckRequest` from the GeoTIFF headers
+/// and the inline grids' lengths, before anything is decoded (for its admission).
+macro_rules! terrain_cells {
+    ($r:expr, $module:ident) => {{
+        use pb::$module::{Dem, SoilMap};
+        let header = |b: &[u8]| {
+            crate::terrain::geotiff::dimensions(b)
+                .map_or(0u64, |(r, c)| (r as u64).saturating_mul(c as u64))
+        };
+        let (dem, inline) = match &$r.dem {
+            Some(Dem::DemGeotiff(b)) => (header(b), 0),
+            Some(Dem::DemGrid(g)) => (g.elevation_m.len() as u64, g.elevation_m.len() as u64),
+            None => (0, 0),
+        };
+        let soil_map = match &$r.soil_map {
+            Some(SoilMap::SoilMapGeotiff(b)) => header(b),
+            Some(SoilMap::SoilMapClasses(c)) => c.classes.len() as u64,
+            None => 0,
+        };
+        crate::service::budget::TerrainCells {
+            dem,
+            soil_map,
+            inline,
+        }
+    }};
+}
+
+/// The cells of a map request (see `terrain_cells`).
+pub fn map_cells(r: &pb::TerrainMapRequest) -> crate::service::budget::TerrainCells {
+    terrain_cells!(r, terrain_map_request)
+}
+
+/// The cells of a route check (see `terrain_cells`).
+pub fn route_cells(r: &pb::RouteCheckRequest) -> crate::service::budget::TerrainCells {
+    terrain_cells!(r, route_check_request)
+}
+
+/// The directions a map request asks for (`count`, or the azimuths, else 16), for its
+/// admission; the parse checks them.
+pub fn map_directions(r: &pb::TerrainMapRequest) -> u64 {
+    match &r.directions {
+        Some(d) => d
+            .count
+            .map(u64::from)
+            .unwrap_or(d.azimuths_deg.len() as u64)
+            .clamp(1, 72),
+        None => 16,
+    }
+}
+
 /// What a terrain request becomes: its JSON, the DEM and the soil map when they came as files.
 pub type TerrainParts = (Value, Option<Grid>, Option<Grid>);
 

@@ -220,7 +220,12 @@ impl UnitModel {
                 (None, Law::Coulomb { mu }, None, Some((xi, d))) => {
                     friction::closed_form::coulomb(patch, mu, xi, d)
                 }
-                (None, law, None, None) => friction::uniform::straight(patch, &law, slip),
+                // Straight travel only at κ = 0 exactly: a track whose κ is below zero (an
+                // iterate of a near-straight turn) has no centre on its side either, and is
+                // integrated.
+                (None, law, None, None) if slip.kappa == 0.0 => {
+                    friction::uniform::straight(patch, &law, slip)
+                }
                 (None, law, res, _) => friction::quadrature::integrate(
                     patch,
                     &law,
