@@ -637,3 +637,22 @@ async fn invalid_cells_are_reported_and_the_rest_solved() {
         .collect();
     assert_eq!(statuses, ["invalid"; 3]);
 }
+
+/// A cost layer at the smallest positive articulation a JSON number holds (5e-324°, kept
+/// positive in radians): some iterates of its near-straight turns give a track a curvature just
+/// below zero, which once took the straight-travel friction (a debug assertion, 500) instead
+/// of the integral. Every cell is answered.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_cost_layer_at_the_smallest_articulation_is_answered() {
+    let s = spawn(|_| {}).await;
+    let body = json!({
+        "model": { "compaction": true, "bulldozing": false, "joint_load_transfer": false,
+                   "shear_law": "fjh", "centripetal": false, "closure": "diff",
+                   "azimuth_mode": "paper" },
+        "articulation_deg": 5e-324, "cost": "traction_effort",
+        "terrain": { "soil": { "preset": "heavy_clay_40", "rigid": false } },
+        "vehicle": { "preset": "bv206_class" }
+    });
+    let r = post(&s, "/v1/costmap", &body).await;
+    assert_eq!(r.status(), 200, "{:?}", r.text().await);
+}
