@@ -3,7 +3,9 @@
 //! requests (`cargo run --release --example census_dump`), pinned by their inputs.
 
 use slopesteer::model::solver::equilibrium::EquilibriumSystem;
-use slopesteer::model::solver::newton::Termination;
+mod common;
+
+use slopesteer::model::solver::newton::{self, Termination};
 use slopesteer::model::*;
 use slopesteer::wire::request::parse_solve_request;
 
@@ -165,4 +167,68 @@ fn hard_surface_shears_by_the_track_friction() {
     let s = presets::soil("hard_surface").unwrap();
     assert_eq!(s.cohesion, 0.0);
     assert!((s.friction_angle.tan() - s.track_friction).abs() < 1e-15);
+}
+
+/// A wedge that resists the turn more than the tracks can turn the vehicle (spec §4.5, §5.6):
+/// LOCAL sinkage in soils whose sinkage grows as `p^(1/n)` with `n` = 0.11–0.2 puts ruts of
+/// metres under a pressure peak, and wedge forces of 10³–10⁷ times the weight. The wedge can
+/// only cancel its own lateral force with its line in the middle of the rut, where it resists
+/// the rotation with the rut's whole moment: no slip state holds these turns, and the answer
+/// is `slide` (they answered `no_convergence`). The same turns without the wedge are solved.
+#[test]
+fn a_wedge_that_outweighs_the_tracks_slides() {
+    let cases = [
+        // Coulomb, equal slip, a near-level slope, a 5.6e6 m radius.
+        r#"{"model": {"bulldozing": true, "closure": "slip", "preset": "paper", "shear_law": "coulomb", "sinkage_mode": "local"}, "operating_point": {"acceleration_m_per_s2": 0.0, "curvature_per_m": 1.7881375783585838e-07, "heading_deg": -223.82790733438947, "speed_m_per_s": 2.7106834811936062, "turn": "right"}, "terrain": {"slope_deg": 0.46948924118463964, "soil": {"preset": "sandy_loam_22", "track_friction_coefficient": 0.9439237288421594}}, "vehicle": {"front": {"cg_height_m": 1.0016507375917907, "joint_distance_m": 2.0677387822434694}, "preset": "compact", "rear": {"cg_height_m": 2.758025225654395, "cg_lateral_offset_m": 0.2617626681907797, "joint_distance_m": 2.4002763650461807, "mass_kg": 7611.238796434322}, "track": {"contact_length_m": 1.0332650624872204, "gauge_m": 1.2, "width_m": 0.474868968649295}}}"#,
+        // Coulomb, differentials, joint load transfer (physical preset), heavy clay at 21°.
+        r#"{"model": {"bulldozing": true, "closure": "diff", "compaction": false, "preset": "physical", "shear_law": "coulomb"}, "operating_point": {"acceleration_m_per_s2": 0.0, "curvature_per_m": 1.1021018843965506e-06, "heading_deg": 587.1694580571075, "speed_m_per_s": 4.183698439865388, "turn": "right"}, "terrain": {"slope_deg": 21.13997327044487, "soil": {"preset": "heavy_clay_40"}}, "vehicle": {"front": {"cg_lateral_offset_m": 0.49465158440774304, "joint_distance_m": 2.3278852244086212}, "preset": "bv206_class", "rear": {"joint_distance_m": 1.7070855620674417, "mass_kg": 14890.076359081177}, "track": {"contact_length_m": 1.9, "gauge_m": 1.25, "width_m": 0.33095221378669193}}}"#,
+        // FJH, mode A at 42.9°, prescribed ratios, braking.
+        r#"{"model": {"centripetal": false, "closure": "prescribed", "prescribed_ratios": [1.247265783294454, 1.1629107602687803, 1.1488732772738413], "preset": "paper", "shear_law": "fjh"}, "operating_point": {"acceleration_m_per_s2": -2.0880268151565917, "articulation_deg": 42.85905615949179, "heading_deg": 425.46263330503416, "speed_m_per_s": 2.7618425115641916, "turn": "right"}, "terrain": {"slope_deg": 13.831321930344718, "soil": {"preset": "heavy_clay_40"}}, "vehicle": {"front": {"cg_height_m": 1.9768417963591391, "joint_distance_m": 2.8535689497124483, "mass_kg": 393.6596852292374}, "joint": {"height_m": 0.22008141325492314, "max_articulation_deg": 64.28437308535865}, "preset": "bv206_class", "rear": {"joint_distance_m": 1.7569915301697674, "mass_kg": 8199.804158086794}, "track": {"contact_length_m": 1.9, "gauge_m": 1.25, "width_m": 0.07268331269574647}}}"#,
+    ];
+    for json in cases {
+        let p = problem(json);
+        let s = solve(&p).unwrap();
+        assert_eq!(s.status, Status::Slide, "{json}: {:?}", s.solver);
+        assert!(!converged(&s));
+        let sys = EquilibriumSystem::new(&p);
+        let deficit = sys.turning_deficit(&sys.kinematic_config()).unwrap();
+        assert!(deficit > 0.0, "{json}: {deficit}");
+        // Without the wedge the bound has nothing to say and the turn is held.
+        let mut q = p;
+        q.model.bulldozing = false;
+        let bare = EquilibriumSystem::new(&q);
+        assert_eq!(bare.turning_deficit(&bare.kinematic_config()), None);
+        let t = solve(&q).unwrap();
+        assert!(converged(&t), "{json} without the wedge: {:?}", t.solver);
+    }
+}
+
+/// The turning bound is a necessary condition of an equilibrium: it never fires at one.
+/// Every converged turn with the wedge among random valid requests over the whole domain
+/// (`common::domain`), Newton from the kinematic start.
+#[test]
+fn the_turning_bound_holds_at_every_equilibrium() {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4242);
+    let mut checked = 0;
+    for _ in 0..2000 {
+        let req = common::domain::random_request(&mut rng);
+        let Ok(p) = parse_solve_request(req.to_string().as_bytes()) else {
+            panic!("the generator makes valid requests: {req}");
+        };
+        let s = EquilibriumSystem::new(&p);
+        let r = newton::solve(&s, &s.initial_guess(), &newton::NewtonConfig::default());
+        if r.termination != Termination::Converged {
+            continue;
+        }
+        let Ok(ev) = s.evaluate(&r.u) else { continue };
+        if let Some(d) = s.turning_deficit(&ev.cfg) {
+            assert!(d <= 0.0, "{req}: the bound fires at a root ({d} N m)");
+            checked += 1;
+        }
+    }
+    assert!(
+        checked >= 300,
+        "only {checked} turns with the wedge converged"
+    );
 }

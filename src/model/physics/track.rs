@@ -114,6 +114,20 @@ pub struct TrackForces {
     pub rc: f64,
 }
 
+/// Gauss points per track of [`UnitModel::ground_strips`].
+pub const GROUND_STRIPS: usize = 16;
+
+/// One strip of a track's contact ([`UnitModel::ground_strips`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GroundStrip {
+    /// Centre of the strip on the track line, unit axes, m.
+    pub at: [f64; 2],
+    /// Shear capacity `τ_max b dy`, N.
+    pub shear: f64,
+    /// Wedge weight `R'_b dy`, N (the wedge pushes it `±x`).
+    pub wedge: f64,
+}
+
 /// Upper bounds on what the ground gives one unit in its plane ([`UnitModel::ground_capacity`]), N.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GroundCapacity {
@@ -274,6 +288,43 @@ impl UnitModel {
             }
         }
         cap
+    }
+
+    /// What the ground can give this unit along its tracks, element by element (spec §4.3–4.5),
+    /// for bounds on the moments it can resist ([`GROUND_STRIPS`] Gauss points per track over
+    /// its contact): each strip's position `(x_i, y)` in unit axes, its shear capacity `τ_max b
+    /// dy` (N, the [`UnitModel::ground_capacity`] integrand) and its wedge weight `R'_b(z) dy`
+    /// (N, 0 without bulldozing; LOCAL sinkage at the strip's own pressure).
+    pub fn ground_strips(&self, st: &UnitState) -> [GroundStrip; 2 * GROUND_STRIPS] {
+        let lines = track_lines(self.gauge);
+        let wedge = self.bulldozing && !self.soil.rigid;
+        let mut out = [GroundStrip::default(); 2 * GROUND_STRIPS];
+        for (i, p) in st.pressure.iter().enumerate() {
+            let (h, c) = (0.5 * p.contact_length(), 0.5 * (p.y_lo + p.y_hi));
+            for (j, &(t, w)) in quadrature::rule(GROUND_STRIPS).iter().enumerate() {
+                let y = c + h * t;
+                let q = p.at(y);
+                let dy = w * h;
+                let tau = match self.law {
+                    Law::Coulomb { mu } | Law::Fjh { mu, .. } => mu * q,
+                    Law::Mcjh { c, tan_phi, .. } => c + tan_phi * q,
+                };
+                let rb = match (wedge, self.sinkage_mode) {
+                    (false, _) => 0.0,
+                    (true, SinkageMode::Mean) => st.bulldoze[i],
+                    (true, SinkageMode::Local) => soil::bulldozing_per_length(
+                        &self.soil,
+                        soil::sinkage(&self.soil, st.k_eq[i], q),
+                    ),
+                };
+                out[i * GROUND_STRIPS + j] = GroundStrip {
+                    at: [lines[i], y],
+                    shear: tau * self.width * dy,
+                    wedge: rb * dy,
+                };
+            }
+        }
+        out
     }
 
     /// External in-plane load on the unit without the joint, about its centre (spec §5.2):

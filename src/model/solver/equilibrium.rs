@@ -638,6 +638,175 @@ impl EquilibriumSystem {
         Some(distance_to_parallelogram(v, sides) - shear)
     }
 
+    /// How far the ground falls short of holding a turn at `cfg`'s loads, N m (spec §4.5, §5.6),
+    /// or `None` on straight travel, without the wedge, or where a unit has no admissible
+    /// pressure distribution (a tip). Positive means that no slip state holds the turn.
+    ///
+    /// On a turn (`Ω > 0`) the wedge pushes each strip of a track toward `+x` ahead of the line
+    /// `y = Y_k` where its unit's lateral sliding changes sign and toward `−x` behind it: a
+    /// lateral force `Σ w sgn(y − Y_k)` (strip weights `w = R'_b dy`,
+    /// [`UnitModel::ground_strips`]) with the moment `−Σ w (y − P_y) sgn(y − Y_k)` about a
+    /// point `P`. The wedge cannot both cancel its own lateral force and leave the turn free: a
+    /// line `Y_k` in the middle of a deep rut resists the rotation with the rut's whole moment,
+    /// one beyond it pushes the unit sideways with its whole force. The shear of a strip gives
+    /// at most `τ_max b dy` in whatever direction it slides, so at most `τ_max b dy (|r − P| +
+    /// b/2)` about `P`; the joint cancels, and gravity, inertia and compaction come with the
+    /// loads. So at an equilibrium, for some `Y_0`, `Y_1`, the moment about every `P` of the
+    /// loads and the wedge is within the shear's bound.
+    ///
+    /// The search: each unit's `Y_k` runs over the cells between its strips, sorted along the
+    /// unit (a wedge whose line lies inside a strip is a mixture of the cell's two ends, and a
+    /// smoothed sign a mixture of steps); for every pair of cells, the largest shortfall over a
+    /// grid of points `P` (the track lines and beside them, from a contact length ahead of the
+    /// vehicle to one behind it, and far points in 16 directions for the forces), less 2 % of
+    /// the bounds, which clears their quadrature's error. The answer is the smallest over the
+    /// pairs. Each unit's `Y_k` and every strip's direction are taken free, so this is a
+    /// necessary condition of an equilibrium only: positive proves that none exists.
+    pub fn turning_deficit(&self, cfg: &Config) -> Option<f64> {
+        const STRIPS: usize = 2 * track::GROUND_STRIPS;
+        if cfg.kappa <= 0.0 || !self.units.iter().any(|u| u.bulldozing && !u.soil.rigid) {
+            return None;
+        }
+        let li = self.load_inputs(cfg);
+        let (l1, l2) = self.arms();
+        let sc = self.beta_sin_cos(cfg.beta);
+        // Unit-2 vectors into unit-1 axes, and O_2 from O_1 (as in `balance_check`).
+        let back = (-sc.0, sc.1);
+        let r12 = {
+            let d = rot_by(back, [0.0, -l2]);
+            [d[0], -l1 + d[1]]
+        };
+        let mut strips = [[track::GroundStrip::default(); STRIPS]; 2];
+        let mut given_force = [0.0; 2];
+        let mut given_moment = 0.0; // about O_1
+        for (k, um) in self.units.iter().enumerate() {
+            let st = um.state(self.g_normal, li.f[k], li.joint[k]).ok()?;
+            strips[k] = um.ground_strips(&st);
+            strips[k].sort_by(|a, b| a.at[1].total_cmp(&b.at[1]));
+            let lines = track::track_lines(um.gauge);
+            let (m, f, c) = (um.mass, li.f[k], um.cg_offset);
+            let rc = st.compaction;
+            let force = [m * f[0], m * f[1] - rc[0] - rc[1]];
+            let moment = m * (c[0] * f[1] - c[1] * f[0])
+                - lines[0] * rc[0]
+                - lines[1] * rc[1]
+                - um.yaw_inertia * li.eps;
+            let (force, o) = if k == 0 {
+                (force, [0.0, 0.0])
+            } else {
+                (rot_by(back, force), r12)
+            };
+            given_force[0] += force[0];
+            given_force[1] += force[1];
+            given_moment += moment + o[0] * force[1] - o[1] * force[0];
+        }
+        // The points P, in unit-1 axes.
+        const ACROSS: usize = 7;
+        const ALONG: usize = 33;
+        const FAR: usize = 16;
+        const POINTS: usize = ACROSS * ALONG + FAR;
+        let lc = self.units[0].length.max(self.units[1].length);
+        let gauge = self.problem.vehicle.track.gauge;
+        let half_b = 0.5 * self.problem.vehicle.track.width;
+        let (y_top, y_bottom) = (lc, -(l1 + l2) - lc);
+        let far = 1e4 * (l1 + l2 + lc);
+        let point = |n: usize| {
+            if n < ACROSS * ALONG {
+                let (ix, iy) = ((n / ALONG) as f64 - 3.0, (n % ALONG) as f64);
+                [
+                    ix * gauge / 2.0,
+                    y_top + (y_bottom - y_top) * iy / (ALONG - 1) as f64,
+                ]
+            } else {
+                let a = std::f64::consts::TAU * (n - ACROSS * ALONG) as f64 / FAR as f64;
+                [far * a.cos(), far * a.sin()]
+            }
+        };
+        // Per point: the given loads' moment; per unit and line position `a` (strips `j < a`
+        // behind the line, the rest ahead), the interval of the lateral forces' moment (the
+        // wedge `w`, plus a lateral shear between 0 and `τ_max b dy` the same way); per track,
+        // its longitudinal shear's moment `(x_i − P_x) Σ τ_max b dy` (the shear along a track
+        // has one sign: `ξ_i − x_i`'s) and the width's slack `Σ τ_max b dy · b/2`.
+        let mut given = [0.0; POINTS];
+        let mut lateral = vec![[[(0.0, 0.0); STRIPS + 1]; 2]; POINTS];
+        let mut along = vec![[[(0.0, 0.0); 2]; 2]; POINTS];
+        for n in 0..POINTS {
+            let p = point(n);
+            given[n] = given_moment - (p[0] * given_force[1] - p[1] * given_force[0]);
+            for (k, unit) in strips.iter().enumerate() {
+                let pk = if k == 0 {
+                    p
+                } else {
+                    rot_by(sc, [p[0] - r12[0], p[1] - r12[1]])
+                };
+                let lines = track::track_lines(self.units[k].gauge);
+                // A strip pushed +x (ahead of the line) gives −(y − P_y) c, c ∈ [w, w + T].
+                let ends = |s: &track::GroundStrip| {
+                    let arm = -(s.at[1] - pk[1]);
+                    let (e1, e2) = (arm * s.wedge, arm * (s.wedge + s.shear));
+                    (e1.min(e2), e1.max(e2))
+                };
+                let (mut lo, mut hi) = (0.0, 0.0);
+                for s in unit {
+                    let (a, b) = ends(s);
+                    lo += a;
+                    hi += b;
+                }
+                // Moving the line past strip j turns its push from +x to −x.
+                lateral[n][k][0] = (lo, hi);
+                for (j, s) in unit.iter().enumerate() {
+                    let (a, b) = ends(s);
+                    lo += -b - a;
+                    hi += -a - b;
+                    lateral[n][k][j + 1] = (lo, hi);
+                }
+                for (i, line) in lines.iter().enumerate() {
+                    let t: f64 = unit
+                        .iter()
+                        .filter(|s| s.at[0] == *line)
+                        .map(|s| s.shear)
+                        .sum();
+                    along[n][k][i] = ((line - pk[0]) * t, t * half_b);
+                }
+            }
+        }
+        let mut least = f64::INFINITY;
+        for a in 0..STRIPS {
+            for b in 0..STRIPS {
+                for signs in 0..16u32 {
+                    // The largest shortfall of these line cells and shear signs over the points.
+                    let mut most = f64::NEG_INFINITY;
+                    for n in 0..POINTS {
+                        let cell = |k: usize, c: usize| {
+                            let (x, y) = (lateral[n][k][c], lateral[n][k][c + 1]);
+                            (x.0.min(y.0), x.1.max(y.1))
+                        };
+                        let (f, r) = (cell(0, a), cell(1, b));
+                        let (mut lo, mut hi) = (f.0 + r.0, f.1 + r.1);
+                        for track in 0..4 {
+                            let (v, slack) = along[n][track / 2][track % 2];
+                            let v = if signs >> track & 1 == 1 { v } else { -v };
+                            lo += v.min(0.0) - slack;
+                            hi += v.max(0.0) + slack;
+                        }
+                        let need = -given[n];
+                        let gap = (lo - need).max(need - hi).max(0.0);
+                        let margin = 0.02 * (hi - lo + given[n].abs());
+                        most = most.max(gap - margin);
+                        if most >= least {
+                            break;
+                        }
+                    }
+                    if most <= 0.0 {
+                        return Some(most);
+                    }
+                    least = least.min(most);
+                }
+            }
+        }
+        Some(least)
+    }
+
     /// Evaluates every force and the scaled residuals at `u` (spec §5.2, Appendix A).
     pub fn evaluate(&self, u: &Vector) -> Result<Eval, EvalFailure> {
         let key = u.map(f64::to_bits);

@@ -847,6 +847,10 @@ fn classify_failed(setup: &EquilibriumSystem, search: &Search) -> (Status, PreLo
         // The resistances and gravity outgrow what the ground can give at these loads.
         return (Status::Slide, pre);
     }
+    if setup.turning_deficit(&cfg).is_some_and(|d| d > 0.0) {
+        // The wedge resists the turn more than the tracks and the slope can turn it.
+        return (Status::Slide, pre);
+    }
     let (l1, l2) = setup.arms();
     let decoded = setup.decode(&u).is_ok();
     let runaway = match setup.mode {
@@ -1595,6 +1599,12 @@ mod tests {
                 }
                 let cap = um.ground_capacity(&st);
                 assert!((cap.shear - shear).abs() <= 1e-9 * shear, "{law:?} {k}");
+                // The strips of the turning bound sum to the same capacities (MEAN sinkage).
+                let strips = um.ground_strips(&st);
+                let strip_shear: f64 = strips.iter().map(|s| s.shear).sum();
+                let strip_wedge: f64 = strips.iter().map(|s| s.wedge).sum();
+                assert!((strip_shear - shear).abs() <= 1e-9 * shear, "{law:?} {k}");
+                assert!((strip_wedge - wedge).abs() <= 1e-9 * wedge, "{law:?} {k}");
                 assert!(wedge > 0.0);
                 assert!(
                     (cap.bulldozing - wedge).abs() <= 1e-9 * wedge,
