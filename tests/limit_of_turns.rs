@@ -130,10 +130,9 @@ fn turns_agree_across_modes_and_tend_to_straight_travel() {
                         let mk = |steer| problem(soil, preset, law, closure, slope, heading, steer);
                         let at = format!("{soil} {preset} {law:?} {closure:?} {slope}° {heading}°");
                         let base = solve(&mk(Steer::Curvature(1e-2))).unwrap();
-                        // Evaluations against those at R = 100 m: the 3× is not met
-                        // everywhere yet (a known shortfall, the worst printed below); 6× holds
-                        // the present solver to what it does.
-                        let budget = 6 * base.solver.evaluations.max(1);
+                        // Evaluations against those at R = 100 m: at most 3× (mode B's wide
+                        // turns start from curvature mode's, which start from straight travel).
+                        let budget = 3 * base.solver.evaluations.max(1);
                         let solve_counted = |steer| {
                             let s = solve(&mk(steer)).unwrap();
                             assert!(

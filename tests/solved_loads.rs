@@ -232,3 +232,33 @@ fn the_turning_bound_holds_at_every_equilibrium() {
         "only {checked} turns with the wedge converged"
     );
 }
+
+/// Two roots of a wide mode-B turn (R = 496 m, MCJH, prescribed ratios, dry sand at 23°): the
+/// start from the Coulomb answer led to a root with side slips of 3.6° and 0.3°; the start from
+/// the same turn in curvature mode (which starts from straight travel) finds the one of 0.51°
+/// and 0.10°, the smaller `max_k |δ_k|` of spec §5.6, and the turn that curvature mode answers
+/// at `κ = 1/R` (terrain.md §1).
+#[test]
+fn a_wide_radius_turn_takes_the_curvature_modes_root() {
+    let json = r#"{"model": {"closure": "prescribed", "compaction": true, "prescribed_ratios": [1.0922360320354245, 1.1002502607958777, 0.9970640167668517], "preset": "physical", "shear_law": "mcjh"}, "operating_point": {"acceleration_m_per_s2": 1.5953818616677022, "heading_deg": 181.07889932172986, "radius_m": 496.28173233321456, "speed_m_per_s": 2.861220467719685, "turn": "right"}, "terrain": {"slope_deg": 23.00668230131567, "soil": {"preset": "dry_sand"}}, "vehicle": {"front": {"cg_height_m": 2.539397447610258, "cg_lateral_offset_m": -0.06843695304158917, "joint_distance_m": 3.130953661897083, "mass_kg": 3757.7742443682796}, "preset": "bv206_class", "rear": {"cg_height_m": 0.13134048460606343, "cg_longitudinal_offset_m": -0.689141684736455, "joint_distance_m": 1.1789695677676089, "mass_kg": 9263.04968040803}, "track": {"contact_length_m": 1.9, "gauge_m": 1.25, "width_m": 0.3873401105967528}}}"#;
+    let p = problem(json);
+    let s = solve(&p).unwrap();
+    assert!(converged(&s), "{:?}", s.solver);
+    let max_drift = |s: &Solution| {
+        s.units
+            .iter()
+            .map(|u| u.side_slip.unwrap().abs())
+            .fold(0.0, f64::max)
+    };
+    assert!(max_drift(&s) < 0.02, "{}", max_drift(&s));
+    let mut q = p;
+    q.operating_point.steer = Steer::Curvature(1.0 / 496.28173233321456);
+    let c = solve(&q).unwrap();
+    assert!(converged(&c), "{:?}", c.solver);
+    let (a, b) = (
+        s.vehicle.steering_moment.unwrap(),
+        c.vehicle.steering_moment.unwrap(),
+    );
+    assert!((a - b).abs() <= 1e-6 * a.abs().max(b.abs()), "{a} vs {b}");
+    assert!((max_drift(&s) - max_drift(&c)).abs() < 1e-8);
+}

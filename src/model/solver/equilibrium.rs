@@ -648,20 +648,28 @@ impl EquilibriumSystem {
     /// [`UnitModel::ground_strips`]) with the moment `−Σ w (y − P_y) sgn(y − Y_k)` about a
     /// point `P`. The wedge cannot both cancel its own lateral force and leave the turn free: a
     /// line `Y_k` in the middle of a deep rut resists the rotation with the rut's whole moment,
-    /// one beyond it pushes the unit sideways with its whole force. The shear of a strip gives
-    /// at most `τ_max b dy` in whatever direction it slides, so at most `τ_max b dy (|r − P| +
-    /// b/2)` about `P`; the joint cancels, and gravity, inertia and compaction come with the
-    /// loads. So at an equilibrium, for some `Y_0`, `Y_1`, the moment about every `P` of the
-    /// loads and the wedge is within the shear's bound.
+    /// one beyond it pushes the unit sideways with its whole force. The shear opposes the
+    /// sliding (spec §4.2, every law): its lateral part changes side on the same line as the
+    /// wedge, and its longitudinal part keeps one side along a whole track (the side of
+    /// `ξ_i − x_i`, also across the track's width), each at most `τ_max b dy` a strip
+    /// ([`UnitModel::ground_strips`]). The joint cancels; gravity, inertia and compaction come
+    /// with the loads. So at an equilibrium, for some lines `Y_0`, `Y_1` and sides of the four
+    /// tracks' longitudinal shear, the moment about every point `P` of the loads, the wedge and
+    /// the shear balances with lateral shears in `[0, τ_max b dy]` on the wedge's side and
+    /// longitudinal ones in `[0, τ_max b dy]` on the track's side (the longitudinal arm give or
+    /// take `b/2`).
     ///
     /// The search: each unit's `Y_k` runs over the cells between its strips, sorted along the
-    /// unit (a wedge whose line lies inside a strip is a mixture of the cell's two ends, and a
-    /// smoothed sign a mixture of steps); for every pair of cells, the largest shortfall over a
-    /// grid of points `P` (the track lines and beside them, from a contact length ahead of the
-    /// vehicle to one behind it, and far points in 16 directions for the forces), less 2 % of
-    /// the bounds, which clears their quadrature's error. The answer is the smallest over the
-    /// pairs. Each unit's `Y_k` and every strip's direction are taken free, so this is a
-    /// necessary condition of an equilibrium only: positive proves that none exists.
+    /// unit (a line inside a strip is a mixture of the cell's two ends, a smoothed sign a
+    /// mixture of steps), and the tracks' sides over their 16 choices; for each, the largest
+    /// shortfall over a grid of points `P` (the track lines and beside them, from a contact
+    /// length ahead of the vehicle to one behind it, and far points in 16 directions for the
+    /// forces), less 2 % of the interval and the loads' moment, which clears the quadrature's
+    /// error. The answer is the smallest over the choices. The lines, the sides and each
+    /// strip's share of lateral and longitudinal shear are taken free, so this is a necessary
+    /// condition of an equilibrium only: positive proves that none exists. (A disc `α² + γ² ≤
+    /// 1` for the shares in place of the box barely moves the bound on the census cases and
+    /// costs a table per side choice.)
     pub fn turning_deficit(&self, cfg: &Config) -> Option<f64> {
         const STRIPS: usize = 2 * track::GROUND_STRIPS;
         if cfg.kappa <= 0.0 || !self.units.iter().any(|u| u.bulldozing && !u.soil.rigid) {

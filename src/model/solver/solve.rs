@@ -246,6 +246,24 @@ fn near_straight_start(
     out
 }
 
+/// Mode B's unknowns (`β`, `Y_1`, `λ_i` or the slip, `J`, `M_J`) of the turn whose curvature-mode
+/// unknowns (`β`, `δ_1`, `ν_i` or the slip, `J`, `M_J`) at `κ = 1/R` are `u`: `Y_1 = R sin δ_1`
+/// (the front velocity per unit speed is `(κ Y_1, κ √(R² − Y_1²))` in mode B, `(sin δ_1, cos δ_1)`
+/// in curvature mode) and `λ = ν R`.
+fn radius_unknowns(setup: &EquilibriumSystem, u: &Vector) -> Vector {
+    let Mode::Radius(r) = setup.mode else {
+        return *u;
+    };
+    let mut out = *u;
+    out[1] = r * u[1].sin();
+    if setup.problem.model.closure != Closure::Slip {
+        for j in 2..2 + setup.closure_params {
+            out[j] = u[j] * r;
+        }
+    }
+    out
+}
+
 /// Straight travel with a unit that its wedge holds without sliding: the wedge on (not
 /// rigid), `κ = 0`, and the unit's drift inside the side's blend (twice
 /// [`track::STRAIGHT_WEDGE_BLEND`]): the rigid-plastic answer is then one of a set (see
@@ -495,7 +513,40 @@ fn equilibrium_search(
     let straight = matches!(setup.mode, Mode::Curvature(k) if k == 0.0);
     let near_straight =
         matches!(setup.mode, Mode::Curvature(k) if k > 0.0 && k < NEAR_STRAIGHT_CURVATURE);
-    if warm.is_none() && janosi && near_straight {
+    let near_straight_radius =
+        matches!(setup.mode, Mode::Radius(r) if 1.0 / r < NEAR_STRAIGHT_CURVATURE);
+    // A wide mode-B turn starts from the same turn in curvature mode (its own near-straight
+    // start from straight travel), whose drift and belt speeds per unit speed stay finite as
+    // the radius grows, where mode B's IC offset and `λ` grow with it (the chord from the
+    // Coulomb answer took 4× the evaluations of R = 100 m at 10 km). Only from a twin that
+    // does not crab (`max |δ_k|` within [`SECOND_ROOT_PROBE_DRIFT`]): a crabbing one may lead
+    // to another of two roots than the Coulomb start's.
+    let twin_start = (warm.is_none() && janosi && near_straight_radius)
+        .then(|| {
+            let Mode::Radius(r) = setup.mode else {
+                return None;
+            };
+            let mut q = setup.problem;
+            q.operating_point.steer = Steer::Curvature(1.0 / r);
+            let twin = make_setup(&q, opts);
+            let twin_opts = SolveOptions {
+                continuation: false,
+                ..opts.clone()
+            };
+            let found = equilibrium_search(&twin, &q, &twin_opts, None, None);
+            search.iterations += found.iterations;
+            search.evaluations += found.evaluations;
+            let ev = found
+                .converged()
+                .then(|| twin.evaluate(&found.report.u).ok())
+                .flatten()?;
+            (max_drift(&ev) <= SECOND_ROOT_PROBE_DRIFT)
+                .then(|| radius_unknowns(setup, &found.report.u))
+        })
+        .flatten();
+    if let Some(u) = twin_start {
+        start = u;
+    } else if warm.is_none() && janosi && near_straight {
         let mut q = setup.problem;
         q.operating_point.steer = Steer::Curvature(0.0);
         let s = EquilibriumSystem::new(&q);
