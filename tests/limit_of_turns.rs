@@ -121,9 +121,11 @@ fn turns_agree_across_modes_and_tend_to_straight_travel() {
     let worst = std::cell::Cell::new(0.0f64);
     for soil in ["snow_sweden", "dry_sand", "sandy_loam_15"] {
         for preset in ["paper", "physical"] {
-            // Not COULOMB: near-straight COULOMB turns with the wedge on (a ramp of width κ L in
-            // the drift) may stall from R of a few km, prescribed ratios worst (a known
-            // shortfall; `coulomb_turning_moment_does_not_fade_with_radius` covers the law).
+            // Not COULOMB (a known shortfall; `coulomb_turning_moment_does_not_fade_with_radius`
+            // covers the law): under prescribed ratios near-straight COULOMB turns with the
+            // wedge on stall from κ = 1e-4, and at κ = 1e-7 the others stop at a residual of
+            // about 1.5e-9, the round-off of belt speeds per unit speed `ν ≈ 1` whose slips
+            // `ν − w − κ x` are of order κ L (from κ = 1e-2 to 1e-6 they are the same solve).
             for law in [ShearLaw::Fjh, ShearLaw::Mcjh] {
                 for closure in CLOSURES {
                     for (slope, heading) in [(5.0, 90.0), (12.0, 240.0)] {
