@@ -691,14 +691,14 @@ impl EquilibriumSystem {
             let st = um.state(self.g_normal, li.f[k], li.joint[k]).ok()?;
             strips[k] = um.ground_strips(&st);
             strips[k].sort_by(|a, b| a.at[1].total_cmp(&b.at[1]));
-            let lines = track::track_lines(um.gauge);
-            let (m, f, c) = (um.mass, li.f[k], um.cg_offset);
-            let rc = st.compaction;
-            let force = [m * f[0], m * f[1] - rc[0] - rc[1]];
-            let moment = m * (c[0] * f[1] - c[1] * f[0])
-                - lines[0] * rc[0]
-                - lines[1] * rc[1]
-                - um.yaw_inertia * li.eps;
+            // The unit's external load with no shear and no wedge: gravity, inertia and
+            // compaction.
+            let compaction_only = [0, 1].map(|i| TrackForces {
+                rc: st.compaction[i],
+                ..TrackForces::default()
+            });
+            let [fx, fy, moment] = um.external(&st, &compaction_only, li.eps);
+            let force = [fx, fy];
             let (force, o) = if k == 0 {
                 (force, [0.0, 0.0])
             } else {
@@ -778,29 +778,42 @@ impl EquilibriumSystem {
                 }
             }
         }
+        // The shortfall of line cells `a`, `b` and shear signs at point `n`.
+        let shortfall = |a: usize, b: usize, signs: u32, n: usize| {
+            let cell = |k: usize, c: usize| {
+                let (x, y) = (lateral[n][k][c], lateral[n][k][c + 1]);
+                (x.0.min(y.0), x.1.max(y.1))
+            };
+            let (f, r) = (cell(0, a), cell(1, b));
+            let (mut lo, mut hi) = (f.0 + r.0, f.1 + r.1);
+            for track in 0..4 {
+                let (v, slack) = along[n][track / 2][track % 2];
+                let v = if signs >> track & 1 == 1 { v } else { -v };
+                lo += v.min(0.0) - slack;
+                hi += v.max(0.0) + slack;
+            }
+            let need = -given[n];
+            let gap = (lo - need).max(need - hi).max(0.0);
+            gap - 0.02 * (hi - lo + given[n].abs())
+        };
         let mut least = f64::INFINITY;
+        // The point that refuted the last choice is tried first: neighbouring choices are
+        // mostly refuted by the same point, and a choice stops at the first point whose
+        // shortfall reaches the smallest so far (the order changes no result).
+        let mut hint = 0;
         for a in 0..STRIPS {
             for b in 0..STRIPS {
                 for signs in 0..16u32 {
                     // The largest shortfall of these line cells and shear signs over the points.
                     let mut most = f64::NEG_INFINITY;
-                    for n in 0..POINTS {
-                        let cell = |k: usize, c: usize| {
-                            let (x, y) = (lateral[n][k][c], lateral[n][k][c + 1]);
-                            (x.0.min(y.0), x.1.max(y.1))
-                        };
-                        let (f, r) = (cell(0, a), cell(1, b));
-                        let (mut lo, mut hi) = (f.0 + r.0, f.1 + r.1);
-                        for track in 0..4 {
-                            let (v, slack) = along[n][track / 2][track % 2];
-                            let v = if signs >> track & 1 == 1 { v } else { -v };
-                            lo += v.min(0.0) - slack;
-                            hi += v.max(0.0) + slack;
+                    let first = hint;
+                    let order = std::iter::once(first).chain((0..POINTS).filter(|&m| m != first));
+                    for n in order {
+                        let s = shortfall(a, b, signs, n);
+                        if s > most {
+                            most = s;
+                            hint = n;
                         }
-                        let need = -given[n];
-                        let gap = (lo - need).max(need - hi).max(0.0);
-                        let margin = 0.02 * (hi - lo + given[n].abs());
-                        most = most.max(gap - margin);
                         if most >= least {
                             break;
                         }

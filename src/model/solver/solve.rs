@@ -513,37 +513,33 @@ fn equilibrium_search(
     let straight = matches!(setup.mode, Mode::Curvature(k) if k == 0.0);
     let near_straight =
         matches!(setup.mode, Mode::Curvature(k) if k > 0.0 && k < NEAR_STRAIGHT_CURVATURE);
-    let near_straight_radius =
-        matches!(setup.mode, Mode::Radius(r) if 1.0 / r < NEAR_STRAIGHT_CURVATURE);
     // A wide mode-B turn starts from the same turn in curvature mode (its own near-straight
     // start from straight travel), whose drift and belt speeds per unit speed stay finite as
     // the radius grows, where mode B's IC offset and `λ` grow with it (the chord from the
     // Coulomb answer took 4× the evaluations of R = 100 m at 10 km). Only from a twin that
     // does not crab (`max |δ_k|` within [`SECOND_ROOT_PROBE_DRIFT`]): a crabbing one may lead
     // to another of two roots than the Coulomb start's.
-    let twin_start = (warm.is_none() && janosi && near_straight_radius)
-        .then(|| {
-            let Mode::Radius(r) = setup.mode else {
-                return None;
-            };
-            let mut q = setup.problem;
-            q.operating_point.steer = Steer::Curvature(1.0 / r);
-            let twin = make_setup(&q, opts);
-            let twin_opts = SolveOptions {
-                continuation: false,
-                ..opts.clone()
-            };
-            let found = equilibrium_search(&twin, &q, &twin_opts, None, None);
-            search.iterations += found.iterations;
-            search.evaluations += found.evaluations;
-            let ev = found
-                .converged()
-                .then(|| twin.evaluate(&found.report.u).ok())
-                .flatten()?;
-            (max_drift(&ev) <= SECOND_ROOT_PROBE_DRIFT)
-                .then(|| radius_unknowns(setup, &found.report.u))
-        })
-        .flatten();
+    let twin_radius = match setup.mode {
+        Mode::Radius(r) if warm.is_none() && janosi && 1.0 / r < NEAR_STRAIGHT_CURVATURE => Some(r),
+        _ => None,
+    };
+    let twin_start = twin_radius.and_then(|r| {
+        let mut q = setup.problem;
+        q.operating_point.steer = Steer::Curvature(1.0 / r);
+        let twin = make_setup(&q, opts);
+        let twin_opts = SolveOptions {
+            continuation: false,
+            ..opts.clone()
+        };
+        let found = equilibrium_search(&twin, &q, &twin_opts, None, None);
+        search.iterations += found.iterations;
+        search.evaluations += found.evaluations;
+        let ev = found
+            .converged()
+            .then(|| twin.evaluate(&found.report.u).ok())
+            .flatten()?;
+        (max_drift(&ev) <= SECOND_ROOT_PROBE_DRIFT).then(|| radius_unknowns(setup, &found.report.u))
+    });
     if let Some(u) = twin_start {
         start = u;
     } else if warm.is_none() && janosi && near_straight {
