@@ -121,11 +121,8 @@ fn turns_agree_across_modes_and_tend_to_straight_travel() {
     let worst = std::cell::Cell::new(0.0f64);
     for soil in ["snow_sweden", "dry_sand", "sandy_loam_15"] {
         for preset in ["paper", "physical"] {
-            // Not COULOMB (a known shortfall; `coulomb_turning_moment_does_not_fade_with_radius`
-            // covers the law): under prescribed ratios near-straight COULOMB turns with the
-            // wedge on stall from κ = 1e-4, and at κ = 1e-7 the others stop at a residual of
-            // about 1.5e-9, the round-off of belt speeds per unit speed `ν ≈ 1` whose slips
-            // `ν − w − κ x` are of order κ L (from κ = 1e-2 to 1e-6 they are the same solve).
+            // COULOMB has no κ = 0 answer to tend to (straight travel's force split is
+            // indeterminate): `coulomb_turns_agree_across_modes_and_tend_to_their_limit`.
             for law in [ShearLaw::Fjh, ShearLaw::Mcjh] {
                 for closure in CLOSURES {
                     for (slope, heading) in [(5.0, 90.0), (12.0, 240.0)] {
@@ -230,4 +227,106 @@ fn turns_agree_across_modes_and_tend_to_straight_travel() {
         held_cases >= 5 && held_cases + 5 <= limits,
         "{held_cases} of {limits} held"
     );
+}
+
+/// COULOMB, every closure, both presets, soft soils with the wedge on: mode B at 1 and 10 km
+/// equals curvature mode at `1/R`, every turn from 1 km to 10 000 km converges, and the turns
+/// meet their limit linearly in κ (the κ = 1e-7 turn stands for it: straight travel under
+/// COULOMB has no unique answer, terrain.md §1), each within 3× the evaluations at 100 m.
+/// Before, the belts' unknowns `ν ≈ 1` kept only `2e-16/κ` m of their ICs' positions, the
+/// articulation was differenced and tested on the scale 0.1 where it is of order κ L, and the
+/// closed-form integrals of a track whose IC lay kilometres off (PRESCRIBED belts that slip by
+/// 2 %) cancelled to no digit: the turns stalled from κ = 1e-7 (LOCK, DIFF, SLIP) and 1e-5
+/// (PRESCRIBED).
+#[test]
+fn coulomb_turns_agree_across_modes_and_tend_to_their_limit() {
+    let mut compared = 0;
+    let mut limits = 0;
+    let worst = std::cell::Cell::new(0.0f64);
+    for soil in ["snow_sweden", "dry_sand", "sandy_loam_15"] {
+        for preset in ["paper", "physical"] {
+            for closure in CLOSURES {
+                for (slope, heading) in [(5.0, 90.0), (12.0, 240.0)] {
+                    let law = ShearLaw::Coulomb;
+                    let mk = |steer| problem(soil, preset, law, closure, slope, heading, steer);
+                    let at = format!("{soil} {preset} {closure:?} {slope}° {heading}°");
+                    let base = solve(&mk(Steer::Curvature(1e-2))).unwrap();
+                    let budget = 3 * base.solver.evaluations.max(1);
+                    let solve_counted = |steer| {
+                        let s = solve(&mk(steer)).unwrap();
+                        assert!(
+                            s.solver.evaluations <= budget,
+                            "{at} {steer:?}: {} evaluations, {} at R = 100 m",
+                            s.solver.evaluations,
+                            base.solver.evaluations
+                        );
+                        let ratio =
+                            s.solver.evaluations as f64 / base.solver.evaluations.max(1) as f64;
+                        worst.set(worst.get().max(ratio));
+                        s
+                    };
+                    for r in [1_000.0, 10_000.0] {
+                        let b = solve_counted(Steer::Radius(r));
+                        let c = solve_counted(Steer::Curvature(1.0 / r));
+                        assert_eq!(b.status, c.status, "{at} R {r}");
+                        assert_eq!(converged(&b), converged(&c), "{at} R {r}");
+                        if !converged(&b) {
+                            continue;
+                        }
+                        let tol = 1e-6 * mg(&mk(Steer::Radius(r)));
+                        for ((name, x, force), (_, y, _)) in
+                            quantities(&b).into_iter().zip(quantities(&c))
+                        {
+                            let floor = if force { tol } else { 1e-9 };
+                            assert!(
+                                (x - y).abs() <= 1e-7 * x.abs().max(y.abs()) + floor,
+                                "{at} R {r} {name}: mode B {x} vs κ {y}"
+                            );
+                        }
+                        compared += 1;
+                    }
+                    let turns: Vec<_> = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7]
+                        .map(|k| solve_counted(Steer::Curvature(k)))
+                        .into();
+                    if !converged(&turns[0]) {
+                        continue;
+                    }
+                    for (s, k) in turns.iter().zip([1e-3, 1e-4, 1e-5, 1e-6, 1e-7]) {
+                        assert!(converged(s), "{at}: κ = 1e-3 converged, κ = {k} did not");
+                        assert_eq!(s.status, turns[0].status, "{at} κ {k}");
+                    }
+                    let mgv = mg(&mk(Steer::Curvature(1e-7)));
+                    let (q0, q4, q5) = (
+                        quantities(&turns[4]),
+                        quantities(&turns[1]),
+                        quantities(&turns[2]),
+                    );
+                    for (((name, x0, force), (_, x4, _)), (_, x5, _)) in q0.iter().zip(&q4).zip(&q5)
+                    {
+                        let (d4, d5) = ((x4 - x0).abs(), (x5 - x0).abs());
+                        // x(κ) − x(lim) ≈ c κ: at most a fifth at 1e-5 of 1e-4's, above the
+                        // solver's certified balance (1e-6 m g) and 1e-9 rad.
+                        let floor = if *force { 1e-6 * mgv } else { 1e-9 };
+                        assert!(
+                            d5 <= d4 / 5.0 + floor,
+                            "{at} {name}: |x(1e-5) − x(lim)| {d5} vs |x(1e-4) − x(lim)| {d4}"
+                        );
+                        let cap = if *force {
+                            1e-3 * mgv
+                        } else {
+                            0.01f64.to_radians()
+                        };
+                        assert!(d5 < cap, "{at} {name}: {x5} vs the limit {x0}");
+                    }
+                    limits += 1;
+                }
+            }
+        }
+    }
+    println!(
+        "{compared} mode-B comparisons, {limits} limits; most evaluations against R = 100 m: {:.1}×",
+        worst.get()
+    );
+    assert!(compared >= 80, "{compared} mode-B comparisons");
+    assert!(limits >= 40, "{limits} limits checked");
 }

@@ -608,12 +608,7 @@ mod tests {
         );
         assert!((f + rb * l).abs() < 1e-12);
         // Straight travel drifting toward +x (u > 0) is the limit D → +∞: all behind the IC.
-        let straight = |u: f64| Slip {
-            kappa: 0.0,
-            u,
-            w: 1.0,
-            nu: 1.02,
-        };
+        let straight = |u: f64| Slip::new(0.0, u, 1.0, 1.02);
         let far = Slip::from_centre(-1e9, 1e7, 1e9);
         let (f0, m0) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &straight(0.05), B);
         let (f1, m1) = bulldozing_mean(rb, [-l / 2.0, l / 2.0], &far, B);
@@ -682,12 +677,7 @@ mod tests {
         let (rb, l) = (73.38, 1.9);
         let y = [-l / 2.0, l / 2.0];
         for kappa in [1e-3, 2.4e-6, 1e-7] {
-            let slip = |d: f64| Slip {
-                kappa,
-                u: kappa * d,
-                w: 1.0,
-                nu: 1.02,
-            };
+            let slip = |d: f64| Slip::new(kappa, kappa * d, 1.0, 1.02);
             for d in [-0.9, -0.3, 0.0, 0.42, 0.9] {
                 let (f, m) = bulldozing_mean(rb, y, &slip(d), WEDGE_DRIFT_BLEND);
                 assert!(

@@ -38,7 +38,8 @@ pub enum Mode {
     /// `R_1` given, m.
     Radius(f64),
     /// Curvature `κ = 1/R_1 ≥ 0` given, 1/m (terrain.md §1; 0 is straight travel). Unknowns
-    /// `β`, the drift angle `δ_1` and belt speeds per unit speed `ν_i = v_i/v`.
+    /// `β`, the drift angle `δ_1` and belt speeds per unit speed less 1, `ν_i − 1 = v_i/v − 1`
+    /// (SLIP: the slip).
     Curvature(f64),
 }
 
@@ -135,6 +136,9 @@ pub struct Config {
     pub beta: f64,
     /// Belt speeds per unit speed of `O_1`, `ν_i = v_i/v = κ λ_i`, tracks 1–4.
     pub belt: [f64; 4],
+    /// Each belt's speed over that of its unit's centre along the unit's axis, `ν_i − ŵ_k`,
+    /// per unit speed of `O_1`, kept to its own digits ([`Slip::excess`]).
+    pub excess: [f64; 4],
     /// Joint force on the front unit `J`, front axes, N.
     pub joint: [f64; 2],
     /// Steering moment on the front unit `M_J`, N m.
@@ -173,6 +177,7 @@ impl Config {
             u,
             w,
             nu: self.belt[i],
+            excess: self.excess[i],
         }
     }
 }
@@ -400,21 +405,141 @@ impl EquilibriumSystem {
         let half_b = self.problem.vehicle.track.gauge / 2.0;
         let w1 = 1.0;
         let w2 = rear_velocity([0.0, 1.0], kappa, beta, l1, l2)[1];
-        let per = |nu: f64| match self.mode {
-            Mode::Curvature(_) => nu,
+        // Curvature mode's unknowns are `ν_i − 1` ([`EquilibriumSystem::decode`]); the rear
+        // no-skid speed less 1 is `−(1 − ŵ_2)`, here at δ_1 = 0.
+        let (sb, cb) = self.beta_sin_cos(beta);
+        let w2_less_1 = -(sb * sb / (1.0 + cb) - kappa * l1 * sb);
+        let per = |nu: f64, nu_less_1: f64| match self.mode {
+            Mode::Curvature(_) => nu_less_1,
             _ => nu / kappa,
         };
         match self.problem.model.closure {
-            Closure::Lock => u[2] = per(w1),
+            Closure::Lock => u[2] = per(w1, 0.0),
             Closure::Diff => {
-                u[2] = per(w1 - kappa * half_b);
-                u[3] = per(w1 + kappa * half_b);
-                u[4] = per(w2 - kappa * half_b);
+                u[2] = per(w1 - kappa * half_b, -kappa * half_b);
+                u[3] = per(w1 + kappa * half_b, kappa * half_b);
+                u[4] = per(w2 - kappa * half_b, w2_less_1 - kappa * half_b);
             }
             Closure::Slip => u[2] = 0.0,
-            Closure::Prescribed(_) => u[2] = per(w1 - kappa * half_b),
+            Closure::Prescribed(_) => u[2] = per(w1 - kappa * half_b, -kappa * half_b),
         }
         u
+    }
+
+    /// PRESCRIBED belt ratios: the kinematic guess with each track in turn at its no-skid
+    /// speed `ν_i = κ x_i + ŵ_k` (the first is [`EquilibriumSystem::initial_guess`]), and the
+    /// others following their ratios; empty for the other closures. Under COULOMB the
+    /// tracks that slide by a finite fraction of the speed give their whole `μ W` whatever the
+    /// slip, so from a start where the wrong tracks slide the residual is flat in the belt
+    /// speed over the whole range between, and Newton cannot cross it.
+    pub fn prescribed_starts(&self) -> Vec<Vector> {
+        let Closure::Prescribed(rho) = self.problem.model.closure else {
+            return Vec::new();
+        };
+        let guess = self.initial_guess();
+        let (l1, _) = self.arms();
+        let kappa = match self.mode {
+            Mode::Articulation(_) | Mode::Radius(_) => 1.0 / self.r_ref,
+            Mode::Curvature(k) => k,
+        };
+        let (sb, cb) = self.beta_sin_cos(guess[0]);
+        let beta_guess = !matches!(self.mode, Mode::Articulation(_));
+        // ŵ_k − 1 at the kinematic guess (δ_1 = 0), as in `initial_guess`.
+        let w_less_1 = [
+            0.0,
+            if beta_guess {
+                -(sb * sb / (1.0 + cb) - kappa * l1 * sb)
+            } else {
+                0.0
+            },
+        ];
+        let lines = track::track_lines(self.problem.vehicle.track.gauge);
+        let ratio = [1.0, rho[0], rho[1], rho[2]];
+        (0..4)
+            .map(|i| {
+                let mut u = guess;
+                // ν_1 = ν_i/ρ_i; curvature mode carries ν_1 − 1, modes A and B λ_1 = ν_1/κ.
+                let less_1 = (w_less_1[i / 2] + kappa * lines[i % 2] + (1.0 - ratio[i])) / ratio[i];
+                u[2] = match self.mode {
+                    Mode::Curvature(_) => less_1,
+                    _ => (1.0 + less_1) / kappa,
+                };
+                u
+            })
+            .collect()
+    }
+
+    /// PRESCRIBED belt ratios: the kinematic guess with the belts' common speed (the first
+    /// track's, `u[2]`) where the whole vehicle's tractive and resisting forces balance along
+    /// the front unit's axis, found between the [`EquilibriumSystem::prescribed_starts`] (and
+    /// as far beyond them as they spread) by regula falsi; `None` for the other closures or
+    /// where the balance has no sign change there. The sum grows with the belt speed, every
+    /// track pulling harder as its belt runs faster, so the balance picks which tracks run near
+    /// their no-skid speed and which slide by the fraction of the speed the ratios impose:
+    /// under COULOMB both happen, and Newton cannot cross from one to the other (see
+    /// `prescribed_starts`).
+    /// Returns the start (if any) and the evaluations it took.
+    pub fn prescribed_balanced_start(&self) -> (Option<Vector>, usize) {
+        let evaluations = std::cell::Cell::new(0);
+        let start = self.balanced_start(&evaluations);
+        (start, evaluations.get())
+    }
+
+    fn balanced_start(&self, evaluations: &std::cell::Cell<usize>) -> Option<Vector> {
+        let starts = self.prescribed_starts();
+        let first = *starts.first()?;
+        let (lo, hi) = starts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), u| {
+                (a.min(u[2]), b.max(u[2]))
+            });
+        let widen = (hi - lo).max(1e-6 * self.scale_of(2));
+        let at = |x: f64| {
+            let mut u = first;
+            u[2] = x;
+            u
+        };
+        let balance = |x: f64| -> Option<f64> {
+            evaluations.set(evaluations.get() + 1);
+            let ev = self.evaluate(&at(x)).ok()?;
+            let rear = rot_by(
+                (-ev.cfg.beta.sin(), ev.cfg.beta.cos()),
+                [ev.external[1][0], ev.external[1][1]],
+            );
+            Some(ev.external[0][1] + rear[1])
+        };
+        // Regula falsi with the Illinois halving (a bracketing scalar root of a monotone,
+        // piecewise smooth function in a dozen evaluations; no crate here offers it).
+        let (mut a, mut b) = (lo - widen, hi + widen);
+        let (mut fa, mut fb) = (balance(a)?, balance(b)?);
+        if fa * fb > 0.0 {
+            return None;
+        }
+        // A millimetre of the tracks' IC offsets: `κ` mm of belt speed per unit speed in
+        // curvature mode, a millimetre of `λ` in modes A and B.
+        let l = self.units[0].length;
+        let tol = match self.mode {
+            Mode::Curvature(k) => 1e-3 * k * l,
+            _ => 1e-3 * l,
+        }
+        .max(4.0 * f64::EPSILON * a.abs().max(b.abs()));
+        let mut side = 0;
+        for _ in 0..40 {
+            let x = (a * fb - b * fa) / (fb - fa);
+            let fx = balance(x)?;
+            if fx * fb < 0.0 {
+                (a, fa) = (b, fb);
+                side = 0;
+            } else {
+                fa *= if side == 1 { 0.5 } else { 1.0 };
+                side = 1;
+            }
+            (b, fb) = (x, fx);
+            if (b - a).abs() <= tol || fx == 0.0 {
+                break;
+            }
+        }
+        Some(at(b))
     }
 
     /// Typical magnitude of unknown `j` (spec §5.5(2)). In curvature mode the drift and the
@@ -426,16 +551,34 @@ impl EquilibriumSystem {
         let l = self.units[0].length;
         let r = self.r_ref.max(l);
         let closure = j >= 2 && j < 2 + self.closure_params;
+        // COULOMB's slip scale in curvature mode: κ L where the belts follow the turn, and no
+        // less than the spread of PRESCRIBED belt ratios, which make the tracks slip by that
+        // fraction of the speed however wide the turn.
+        let coulomb_scale = |k: f64| {
+            let spread = match self.problem.model.closure {
+                Closure::Prescribed(rho) => rho.iter().fold(0.0f64, |m, r| m.max((r - 1.0).abs())),
+                _ => 0.0,
+            };
+            (k * l).max(spread).max(1e-12)
+        };
         match (self.mode, j) {
             (_, j) if j == 2 + self.closure_params + 2 => mg * l,
             (_, j) if j >= 2 + self.closure_params => mg,
             (Mode::Articulation(_), 0) => r,
+            // Under COULOMB a wide turn's articulation, like its drift, is of order κ L: on
+            // the scale 0.1 a difference step would move the rear unit's IC by metres, and the
+            // convergence test would let β err by a millimetre of IC per 1e-7 1/m.
+            (Mode::Curvature(k), 0)
+                if self.problem.model.shear_law == crate::model::inputs::ShearLaw::Coulomb =>
+            {
+                coulomb_scale(k).min(0.1)
+            }
             (Mode::Radius(_) | Mode::Curvature(_), 0) => 0.1,
             (Mode::Curvature(k), _) => {
                 let coulomb =
                     self.problem.model.shear_law == crate::model::inputs::ShearLaw::Coulomb;
                 if coulomb {
-                    (k * l).max(1e-12)
+                    coulomb_scale(k)
                 } else if closure {
                     (k * l).clamp(0.05, 1.0)
                 } else {
@@ -470,6 +613,19 @@ impl EquilibriumSystem {
         self.decode_unchecked(&self.initial_guess())
     }
 
+    /// `1 − ŵ_k` of each unit in curvature mode, without cancellation: the front's is
+    /// `1 − cos δ_1`, the rear's (G1: `ŵ_2 = ŵ_1 cos β + (û_1 + κ l_1) sin β`)
+    /// `(1 − cos δ_1) + cos δ_1 (1 − cos β) − (û_1 + κ l_1) sin β`.
+    fn one_less_w(&self, velocity: &[[f64; 2]; 2], beta: f64, kappa: f64) -> [f64; 2] {
+        let (l1, _) = self.arms();
+        let [u1, w1] = velocity[0];
+        let (sb, cb) = self.beta_sin_cos(beta);
+        // 1 − cos x = sin² x/(1 + cos x), for |x| < 90°.
+        let front = u1 * u1 / (1.0 + w1);
+        let rear = front + w1 * (sb * sb / (1.0 + cb)) - (u1 + kappa * l1) * sb;
+        [front, rear]
+    }
+
     fn decode_unchecked(&self, u: &Vector) -> Config {
         let (l1, l2) = self.arms();
         // (κ, β, front velocity per unit speed); modes A and B from the turning centre.
@@ -494,32 +650,60 @@ impl EquilibriumSystem {
             front,
             rear_velocity_by(front, kappa, self.beta_sin_cos(beta), l1, l2),
         ];
-        // Closure unknowns are λ (modes A, B) or ν (curvature mode); ν = κ λ.
-        let per_speed = |x: f64| match self.mode {
-            Mode::Curvature(_) => x,
-            _ => kappa * x,
-        };
         let lines = track::track_lines(self.problem.vehicle.track.gauge);
-        let belt = match self.problem.model.closure {
-            Closure::Lock => [per_speed(u[2]); 4],
-            Closure::Diff => {
-                let [a, b, c] = [u[2], u[3], u[4]].map(per_speed);
-                [a, b, c, a + b - c]
+        let w = [velocity[0][1], velocity[1][1]];
+        let unit_of = |i: usize| i / 2;
+        let line_of = |i: usize| lines[i % 2];
+        let (belt, excess) = match (self.mode, self.problem.model.closure) {
+            (_, Closure::Slip) => {
+                // Equal slip: ν_i = (1 + s)(κ x_i + ŵ_k), the no-skid speed times (1 + s), so
+                // ν_i − ŵ_k = s ŵ_k + (1 + s) κ x_i.
+                let s = u[2];
+                let belt =
+                    std::array::from_fn(|i| (1.0 + s) * (kappa * line_of(i) + w[unit_of(i)]));
+                let excess =
+                    std::array::from_fn(|i| s * w[unit_of(i)] + (1.0 + s) * kappa * line_of(i));
+                (belt, excess)
             }
-            Closure::Slip => {
-                // Equal slip: ν_i = (1 + s)(κ x_i + ŵ_k), the no-skid speed times (1 + s).
-                let k = 1.0 + u[2];
-                let w = [velocity[0][1], velocity[1][1]];
-                [
-                    k * (kappa * lines[0] + w[0]),
-                    k * (kappa * lines[1] + w[0]),
-                    k * (kappa * lines[0] + w[1]),
-                    k * (kappa * lines[1] + w[1]),
-                ]
+            (Mode::Curvature(_), closure) => {
+                // The unknowns are `ν_i − 1` (per unit speed of O_1, whose speed is 1): near
+                // straight travel the belts run at about 1 while they slip by about κ L, and
+                // `ν_i − ŵ_k = (ν_i − 1) + (1 − ŵ_k)` keeps its digits ([`Slip::excess`]).
+                let less_1: [f64; 4] = match closure {
+                    Closure::Lock => [u[2]; 4],
+                    Closure::Diff => [u[2], u[3], u[4], u[2] + u[3] - u[4]],
+                    Closure::Prescribed(rho) => {
+                        let a = u[2];
+                        [
+                            a,
+                            rho[0] * a + (rho[0] - 1.0),
+                            rho[1] * a + (rho[1] - 1.0),
+                            rho[2] * a + (rho[2] - 1.0),
+                        ]
+                    }
+                    Closure::Slip => unreachable!("matched above"),
+                };
+                let one_less_w = self.one_less_w(&velocity, beta, kappa);
+                (
+                    less_1.map(|e| 1.0 + e),
+                    std::array::from_fn(|i| less_1[i] + one_less_w[unit_of(i)]),
+                )
             }
-            Closure::Prescribed(rho) => {
-                let a = per_speed(u[2]);
-                [a, rho[0] * a, rho[1] * a, rho[2] * a]
+            (_, closure) => {
+                // λ_i (modes A, B), ν = κ λ.
+                let belt: [f64; 4] = match closure {
+                    Closure::Lock => [kappa * u[2]; 4],
+                    Closure::Diff => {
+                        let [a, b, c] = [u[2], u[3], u[4]].map(|x| kappa * x);
+                        [a, b, c, a + b - c]
+                    }
+                    Closure::Prescribed(rho) => {
+                        let a = kappa * u[2];
+                        [a, rho[0] * a, rho[1] * a, rho[2] * a]
+                    }
+                    Closure::Slip => unreachable!("matched above"),
+                };
+                (belt, std::array::from_fn(|i| belt[i] - w[unit_of(i)]))
             }
         };
         let j0 = 2 + self.closure_params;
@@ -533,6 +717,7 @@ impl EquilibriumSystem {
             velocity,
             beta,
             belt,
+            excess,
             joint,
             m_j,
         }

@@ -249,7 +249,7 @@ fn near_straight_start(
 /// Mode B's unknowns (`β`, `Y_1`, `λ_i` or the slip, `J`, `M_J`) of the turn whose curvature-mode
 /// unknowns (`β`, `δ_1`, `ν_i` or the slip, `J`, `M_J`) at `κ = 1/R` are `u`: `Y_1 = R sin δ_1`
 /// (the front velocity per unit speed is `(κ Y_1, κ √(R² − Y_1²))` in mode B, `(sin δ_1, cos δ_1)`
-/// in curvature mode) and `λ = ν R`.
+/// in curvature mode) and `λ = ν R` (curvature mode's unknowns are `ν − 1`).
 fn radius_unknowns(setup: &EquilibriumSystem, u: &Vector) -> Vector {
     let Mode::Radius(r) = setup.mode else {
         return *u;
@@ -258,7 +258,8 @@ fn radius_unknowns(setup: &EquilibriumSystem, u: &Vector) -> Vector {
     out[1] = r * u[1].sin();
     if setup.problem.model.closure != Closure::Slip {
         for j in 2..2 + setup.closure_params {
-            out[j] = u[j] * r;
+            // Curvature mode's unknowns are `ν_i − 1`.
+            out[j] = (1.0 + u[j]) * r;
         }
     }
     out
@@ -520,12 +521,16 @@ fn equilibrium_search(
     // does not crab (`max |δ_k|` within [`SECOND_ROOT_PROBE_DRIFT`]): a crabbing one may lead
     // to another of two roots than the Coulomb start's.
     let twin_radius = match setup.mode {
-        Mode::Radius(r) if warm.is_none() && janosi && 1.0 / r < NEAR_STRAIGHT_CURVATURE => Some(r),
+        Mode::Radius(r) if warm.is_none() && 1.0 / r < NEAR_STRAIGHT_CURVATURE => Some(r),
         _ => None,
     };
     let twin_start = twin_radius.and_then(|r| {
         let mut q = setup.problem;
         q.operating_point.steer = Steer::Curvature(1.0 / r);
+        // `setup.problem` is already the canonical left turn (its vehicle mirrored for a right
+        // turn, spec §2.6): a twin that still said `Right` would be mirrored back and solve
+        // the other vehicle.
+        q.operating_point.turn = Turn::Left;
         let twin = make_setup(&q, opts);
         let twin_opts = SolveOptions {
             continuation: false,
@@ -541,6 +546,16 @@ fn equilibrium_search(
         (max_drift(&ev) <= SECOND_ROOT_PROBE_DRIFT).then(|| radius_unknowns(setup, &found.report.u))
     });
     if let Some(u) = twin_start {
+        start = u;
+    } else if let Some(u) = (warm.is_none() && !janosi)
+        .then(|| {
+            let (u, evaluations) = setup.prescribed_balanced_start();
+            search.evaluations += evaluations;
+            u
+        })
+        .flatten()
+    {
+        // PRESCRIBED under COULOMB: the belts where the vehicle's forces balance lengthwise.
         start = u;
     } else if warm.is_none() && janosi && near_straight {
         let mut q = setup.problem;
@@ -614,6 +629,20 @@ fn equilibrium_search(
         fd.differenced_jacobian = true;
         let (r, jac) = newton::solve_seeded(&fd, &start, seed, &opts.newton);
         search.offer_with(setup, r, jac);
+    }
+    if !janosi && !search.converged() && warm.is_none() {
+        // PRESCRIBED under COULOMB: each track in turn at its no-skid speed, the others
+        // sliding by the fraction of the speed that the ratios fix (`prescribed_starts`).
+        for u in setup.prescribed_starts().iter() {
+            if search.converged() {
+                break;
+            }
+            if *u == start {
+                continue;
+            }
+            let (r, jac) = newton::solve_seeded(setup, u, None, &opts.newton);
+            search.offer_with(setup, r, jac);
+        }
     }
     if janosi && !search.converged() {
         // Plain Newton on the target, from the approximate iteration's last point.
@@ -754,7 +783,7 @@ fn mirrored_straight(p: &Problem) -> Problem {
 
 /// A state of the mirror image's system (`image`, straight travel) as the unknowns of the
 /// question it mirrors: articulation, drift, lateral joint force and joint moment change sign;
-/// belt speeds swap in pairs (DIFF's `(ν_1, ν_2, ν_3)` becomes `(ν_2, ν_1, ν_4)` with
+/// belt speeds (as `ν − 1`) swap in pairs (DIFF's `(ν_1, ν_2, ν_3)` becomes `(ν_2, ν_1, ν_4)` with
 /// `ν_4 = ν_1 + ν_2 − ν_3`; PRESCRIBED's `ν_1` is the image's `ν_2 = ρ'_2 ν'_1`); the common
 /// belt speed (LOCK) and the common slip (SLIP) stay.
 fn mirror_unknowns(image: &EquilibriumSystem, u: &Vector) -> Vector {
@@ -768,7 +797,8 @@ fn mirror_unknowns(image: &EquilibriumSystem, u: &Vector) -> Vector {
             m[3] = u[2];
             m[4] = u[2] + u[3] - u[4];
         }
-        Closure::Prescribed(rho) => m[2] = rho[0] * u[2],
+        // Curvature mode's unknown is `ν_1 − 1`: `ν'_1 − 1 = ρ_2 (ν_1 − 1) + (ρ_2 − 1)`.
+        Closure::Prescribed(rho) => m[2] = rho[0] * u[2] + (rho[0] - 1.0),
     }
     if !image.eliminate {
         let j0 = 2 + image.closure_params;

@@ -4,6 +4,15 @@
 //! `F_x = μ ∬ p w/ρ`, `F_y = −μ ∬ p u/ρ`, `M_IC = −μ ∬ p (u² + w²)/ρ`,
 //! `M_O = M_IC + ξ F_y − D F_x`. Each double integral is a sum of a corner function `G(u, w)`
 //! with `∂²G/∂u∂w = integrand` over the four corners of the patch: sqrt/log/atan terms.
+//!
+//! The corner sums cancel as the IC moves away: each corner value grows like the square of its
+//! distance while the resultants stay of the patch's size, so at 100 m the closed form keeps
+//! ten digits, at 1 km seven and at 10 km none of the moment's. Where the IC lies beyond
+//! [`FAR_FIELD_RATIO`] half-sides from the patch's centre, the integrand is smooth across the
+//! patch (its nearest singularity that far away) and an 8 × 8 Gauss–Legendre product rule is
+//! exact to round-off, so the resultants come from that rule instead (`far_field`). Wide
+//! turns put sliding tracks' ICs there: a belt that slips by 2 % of the speed at `R = 100 km`
+//! has its IC 2 km from the track.
 
 use super::{EPS, Friction, Patch};
 
@@ -71,9 +80,95 @@ fn corner_with_gradient(u: f64, w: f64) -> ([f64; 6], [f64; 6], [f64; 6]) {
     (value, du, dw)
 }
 
+/// Distance of the IC from the patch's centre, in the patch's larger half-side, beyond which
+/// the resultants come from `far_field`. An `n`-point Gauss rule errs by about `ρ^(−2n)`
+/// for an integrand whose singularity (here the IC, off by `ε` into the complex plane) lies
+/// at `ρ ≈ 2 a` half-sides (`a` this ratio less one); at 12 and `n = 8`, about `1e-21`. The
+/// closed form keeps 13 digits up to it.
+pub const FAR_FIELD_RATIO: f64 = 12.0;
+
+/// Points of the far-field Gauss–Legendre rule along each side.
+const FAR_FIELD_POINTS: usize = 8;
+
+/// Whether the IC `(ξ, D)` lies in the far field of `patch` ([`FAR_FIELD_RATIO`]).
+fn is_far(patch: &Patch, xi: f64, d: f64) -> bool {
+    let (hx, hy) = (
+        0.5 * (patch.x[1] - patch.x[0]),
+        0.5 * (patch.y[1] - patch.y[0]),
+    );
+    let (cx, cy) = (
+        0.5 * (patch.x[1] + patch.x[0]),
+        0.5 * (patch.y[1] + patch.y[0]),
+    );
+    (xi - cx).hypot(d - cy) > FAR_FIELD_RATIO * hx.max(hy)
+}
+
+/// The resultants and their `ξ`, `D` derivatives (as [`coulomb_with_gradient`]) by an 8 × 8
+/// Gauss–Legendre product rule over the patch, the moments taken directly about `O` and the
+/// IC: for a far IC the integrand is smooth and the rule exact to round-off, where the
+/// corner sums cancel (see the module's notes). Element force `μ p (w, −u)/ρ` with
+/// `u = x − ξ`, `w = y − D`, `ρ = √(u² + w² + ε²)`.
+fn far_field(patch: &Patch, mu: f64, xi: f64, d: f64) -> [Friction; 3] {
+    let rule = super::quadrature::rule(FAR_FIELD_POINTS);
+    let (hx, hy) = (
+        0.5 * (patch.x[1] - patch.x[0]),
+        0.5 * (patch.y[1] - patch.y[0]),
+    );
+    let (cx, cy) = (
+        0.5 * (patch.x[1] + patch.x[0]),
+        0.5 * (patch.y[1] + patch.y[0]),
+    );
+    let e2 = EPS * EPS;
+    // Sums of value, ∂/∂ξ and ∂/∂D of (f_x, f_y, x f_y − y f_x, u f_y − w f_x) per μ.
+    let mut acc = [[0.0f64; 4]; 3];
+    for &(ty, wy) in rule {
+        let y = cy + hy * ty;
+        let w = y - d;
+        let p = patch.p0 + patch.p1 * y;
+        for &(tx, wx) in rule {
+            let x = cx + hx * tx;
+            let u = x - xi;
+            let r2 = u * u + w * w + e2;
+            let inv = 1.0 / r2.sqrt();
+            let inv3 = inv / r2;
+            let wt = wx * wy * hx * hy * p;
+            // f_x = p w/ρ, f_y = −p u/ρ; ∂u/∂ξ = ∂w/∂D = −1.
+            let (fx, fy) = (w * inv, -u * inv);
+            let (fx_xi, fy_xi) = (w * u * inv3, inv - u * u * inv3);
+            let (fx_d, fy_d) = (-inv + w * w * inv3, -u * w * inv3);
+            // Moments about O (x f_y − y f_x) and about the IC (u f_y − w f_x = −(u² + w²)/ρ).
+            let mo = x * fy - y * fx;
+            let mo_xi = x * fy_xi - y * fx_xi;
+            let mo_d = x * fy_d - y * fx_d;
+            let q = u * u + w * w;
+            let mic = -q * inv;
+            let mic_xi = 2.0 * u * inv - q * u * inv3;
+            let mic_d = 2.0 * w * inv - q * w * inv3;
+            for (a, v) in acc.iter_mut().zip([
+                [fx, fy, mo, mic],
+                [fx_xi, fy_xi, mo_xi, mic_xi],
+                [fx_d, fy_d, mo_d, mic_d],
+            ]) {
+                for k in 0..4 {
+                    a[k] += wt * v[k];
+                }
+            }
+        }
+    }
+    acc.map(|a| Friction {
+        fx: mu * a[0],
+        fy: mu * a[1],
+        m_o: mu * a[2],
+        m_ic: mu * a[3],
+    })
+}
+
 /// Coulomb resultants and their derivatives with respect to the IC position `ξ` and `D`:
 /// `(value, ∂/∂ξ, ∂/∂D)`. Used for the solver's analytic Jacobian.
 pub fn coulomb_with_gradient(patch: &Patch, mu: f64, xi: f64, d: f64) -> [Friction; 3] {
+    if is_far(patch, xi, d) {
+        return far_field(patch, mu, xi, d);
+    }
     let (u1, u2) = (patch.x[0] - xi, patch.x[1] - xi);
     let (w1, w2) = (patch.y[0] - d, patch.y[1] - d);
     let c22 = corner_with_gradient(u2, w2);
@@ -131,6 +226,9 @@ pub fn coulomb_with_gradient(patch: &Patch, mu: f64, xi: f64, d: f64) -> [Fricti
 
 /// Coulomb (`τ = μ p`) friction resultants of one track with IC at `(xi, d)`.
 pub fn coulomb(patch: &Patch, mu: f64, xi: f64, d: f64) -> Friction {
+    if is_far(patch, xi, d) {
+        return far_field(patch, mu, xi, d)[0];
+    }
     let (u1, u2) = (patch.x[0] - xi, patch.x[1] - xi);
     let (w1, w2) = (patch.y[0] - d, patch.y[1] - d);
     let c22 = corner(u2, w2);
@@ -209,6 +307,81 @@ mod tests {
                 q.m_o
             );
             assert!(cf.m_ic <= 0.0);
+        }
+    }
+
+    /// An IC from 10 m to 1 000 km off (a sliding track of a wide turn): the resultants keep
+    /// their digits (against the reference quadrature to 1e-9 relative; the corner sums alone
+    /// lost every digit of the moment at 10 km), are continuous where the far-field rule takes
+    /// over, and the far field's gradient is that of its values.
+    #[test]
+    fn far_ics_keep_their_digits() {
+        let res = Resolution {
+            y_points: 64,
+            x_points: 6,
+        };
+        let (patch, _, _) = patches()[1];
+        for d in [10.0, 1e2, 1e3, 1e4, 1e5, 1e6] {
+            for (xi, dd) in [(-d, -0.3 * d), (0.9 * d, 0.5), (0.2, -d)] {
+                let cf = coulomb(&patch, 0.5, xi, dd);
+                let k = 1e-3;
+                let slip = Slip {
+                    kappa: k,
+                    u: k * dd,
+                    w: 1.0,
+                    nu: 1.0 + k * xi,
+                    excess: k * xi,
+                };
+                let q = integrate(&patch, &Law::Coulomb { mu: 0.5 }, &slip, res);
+                let scale = cf.fx.abs().max(cf.fy.abs());
+                for (a, b, what) in [
+                    (cf.fx, q.fx, "fx"),
+                    (cf.fy, q.fy, "fy"),
+                    (cf.m_o, q.m_o, "m_o"),
+                ] {
+                    assert!(
+                        (a - b).abs() <= 1e-9 * scale,
+                        "{what}: {a} vs {b} at {xi}, {dd}"
+                    );
+                }
+            }
+        }
+        // Across the switch to the far-field rule the two evaluations agree to 1e-12.
+        let h = 0.5 * (patch.y[1] - patch.y[0]);
+        let cx = 0.5 * (patch.x[0] + patch.x[1]);
+        let edge = FAR_FIELD_RATIO * h;
+        let inside = cx + edge * (1.0 - 1e-9);
+        assert!(!is_far(&patch, inside, 0.0));
+        assert!(is_far(&patch, cx + edge * (1.0 + 1e-9), 0.0));
+        let near = coulomb(&patch, 0.5, inside, 0.0);
+        let far = far_field(&patch, 0.5, inside, 0.0)[0];
+        for (a, b) in [(near.fx, far.fx), (near.fy, far.fy), (near.m_o, far.m_o)] {
+            assert!((a - b).abs() <= 1e-12 * near.fy.abs(), "{a} vs {b}");
+        }
+        let (xi, d) = (-300.0, 40.0);
+        let [v, dxi, dd] = coulomb_with_gradient(&patch, 0.5, xi, d);
+        assert_eq!(v, coulomb(&patch, 0.5, xi, d));
+        let step = 1e-3;
+        for (an, p, m) in [
+            (
+                dxi,
+                coulomb(&patch, 0.5, xi + step, d),
+                coulomb(&patch, 0.5, xi - step, d),
+            ),
+            (
+                dd,
+                coulomb(&patch, 0.5, xi, d + step),
+                coulomb(&patch, 0.5, xi, d - step),
+            ),
+        ] {
+            for (a, pp, mm) in [
+                (an.fx, p.fx, m.fx),
+                (an.fy, p.fy, m.fy),
+                (an.m_o, p.m_o, m.m_o),
+            ] {
+                let num = (pp - mm) / (2.0 * step);
+                assert!((a - num).abs() <= 1e-6 * (1.0 + num.abs()), "{a} vs {num}");
+            }
         }
     }
 

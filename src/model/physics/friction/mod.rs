@@ -46,6 +46,13 @@ pub struct Slip {
     pub w: f64,
     /// Belt speed `ν = κ λ_i`, per unit reference speed.
     pub nu: f64,
+    /// The belt's speed over that of `O_k` along the unit's axis, `ν − w`, per unit reference
+    /// speed. Carried apart from `ν` and `w` because near straight travel both are about 1
+    /// while this difference is of order `κ L` under COULOMB: as a difference of the two it
+    /// would keep only `2e-16/κ` m of the IC's lateral position `ξ = (ν − w)/κ`, and the
+    /// forces of a track whose IC lies within it move by `2 μ W/b` per metre of `ξ`
+    /// (terrain.md §1: the turns must reach their limit at every radius).
+    pub excess: f64,
 }
 
 impl Slip {
@@ -57,18 +64,31 @@ impl Slip {
             u: y_k,
             w: -x_k,
             nu: lambda,
+            excess: lambda + x_k,
+        }
+    }
+
+    /// The velocity form from `(κ, u, w, ν)`, with `ν − w` as their difference (exact enough
+    /// wherever the slip is not of order `κ L` at `w ≈ 1`; see [`Slip::excess`]).
+    pub fn new(kappa: f64, u: f64, w: f64, nu: f64) -> Slip {
+        Slip {
+            kappa,
+            u,
+            w,
+            nu,
+            excess: nu - w,
         }
     }
 
     /// The track's instantaneous centre `(ξ, D)` in unit axes, m; `None` at `κ = 0`.
     pub fn centre(&self) -> Option<(f64, f64)> {
-        (self.kappa > 0.0).then(|| ((self.nu - self.w) / self.kappa, self.u / self.kappa))
+        (self.kappa > 0.0).then(|| (self.excess / self.kappa, self.u / self.kappa))
     }
 
     /// Sliding velocity `V_s` at `(x, y)`, per unit reference speed.
     #[inline]
     pub fn velocity_at(&self, x: f64, y: f64) -> [f64; 2] {
-        [self.u - self.kappa * y, self.w + self.kappa * x - self.nu]
+        [self.u - self.kappa * y, self.kappa * x - self.excess]
     }
 }
 

@@ -234,7 +234,7 @@ fn integrate_in<const CAP: usize>(
         }
     }
     let along = Along {
-        vy0: slip.w - slip.nu,
+        vy0: -slip.excess,
         kappa,
         // Friction direction regularised by ε (§4.2), in velocity units: κ ε.
         eps2: (kappa * EPS) * (kappa * EPS),
@@ -503,30 +503,10 @@ mod tests {
             Slip::from_centre(-900.0, 0.1, 899.2),
             Slip::from_centre(0.9, 0.3, 1.0),
             Slip::from_centre(-3.0, -2.5, -0.5),
-            Slip {
-                kappa: 0.002,
-                u: 0.003,
-                w: 1.0,
-                nu: 1.004,
-            },
-            Slip {
-                kappa: 0.0,
-                u: 0.03,
-                w: 0.998,
-                nu: 1.07,
-            },
-            Slip {
-                kappa: 0.0,
-                u: 0.0,
-                w: 1.0,
-                nu: 1.0,
-            },
-            Slip {
-                kappa: 0.0,
-                u: 0.02,
-                w: 1.0,
-                nu: 0.0,
-            },
+            Slip::new(0.002, 0.003, 1.0, 1.004),
+            Slip::new(0.0, 0.03, 0.998, 1.07),
+            Slip::new(0.0, 0.0, 1.0, 1.0),
+            Slip::new(0.0, 0.02, 1.0, 0.0),
         ];
         (patch, laws, slips)
     }
@@ -672,12 +652,7 @@ mod tests {
     /// (terrain.md §1: `j = |V_s| (y_in − y)/ν`).
     #[test]
     fn straight_travel_displacement_is_time_times_sliding_velocity() {
-        let slip = Slip {
-            kappa: 0.0,
-            u: 0.03,
-            w: 0.998,
-            nu: 1.07,
-        };
+        let slip = Slip::new(0.0, 0.03, 0.998, 1.07);
         let v = slip.velocity_at(0.4, -0.2);
         let (y_in, y) = (1.8, -0.6);
         let d = Displacement::at(&slip, y, y_in);

@@ -294,12 +294,7 @@ mod tests {
         for law in laws {
             for (u, w, nu) in SLIPS.into_iter().chain([(0.5, 0.0, 0.0)]) {
                 for pt in [patch(-0.625, 12e3, 3e3), patch(0.625, 9e3, -4e3)] {
-                    let slip = Slip {
-                        kappa: 0.0,
-                        u,
-                        w,
-                        nu,
-                    };
+                    let slip = Slip::new(0.0, u, w, nu);
                     let cf = straight(&pt, &law, &slip);
                     let q = integrate(&pt, &law, &slip, res);
                     let scale = cf.fx.hypot(cf.fy).max(1.0);
@@ -370,12 +365,7 @@ mod tests {
         for law in laws {
             for (u, w, nu) in SLIPS.into_iter().chain([(0.0, 1.0, 1.0), (3e-3, 0.9, 0.9)]) {
                 for pt in [patch(-0.625, 12e3, 3e3), patch(0.625, 9e3, -4e3)] {
-                    let slip = Slip {
-                        kappa: 0.0,
-                        u,
-                        w,
-                        nu,
-                    };
+                    let slip = Slip::new(0.0, u, w, nu);
                     let g = straight_gradient(&pt, &law, &slip).unwrap();
                     for var in 0..3 {
                         let at = |h: f64| {
@@ -385,6 +375,7 @@ mod tests {
                                 1 => s.w += h,
                                 _ => s.nu += h,
                             }
+                            s.excess = s.nu - s.w;
                             let f = straight(&pt, &law, &s);
                             [f.fx, f.fy, f.m_o]
                         };
@@ -404,19 +395,10 @@ mod tests {
             }
         }
         assert_eq!(checked, 2 * 6 * 2 * 3);
-        let rolling = Slip {
-            kappa: 0.0,
-            u: 0.0,
-            w: 1.0,
-            nu: 1.0,
-        };
+        let rolling = Slip::new(0.0, 0.0, 1.0, 1.0);
         let pt = patch(0.625, 9e3, 0.0);
         assert!(straight_gradient(&pt, &Law::Coulomb { mu: 0.5 }, &rolling).is_none());
-        let resting = Slip {
-            nu: 0.0,
-            w: 0.0,
-            ..rolling
-        };
+        let resting = Slip::new(0.0, 0.0, 0.0, 0.0);
         assert!(straight_gradient(&pt, &laws[0], &resting).is_none());
     }
 
@@ -426,18 +408,7 @@ mod tests {
     fn straight_travel_stress_opposes_sliding_and_vanishes_without_it() {
         let law = Law::Fjh { mu: 0.6, k: 0.025 };
         let pt = patch(0.625, 12e3, 0.0);
-        let at = |u: f64, nu: f64| {
-            straight(
-                &pt,
-                &law,
-                &Slip {
-                    kappa: 0.0,
-                    u,
-                    w: 1.0,
-                    nu,
-                },
-            )
-        };
+        let at = |u: f64, nu: f64| straight(&pt, &law, &Slip::new(0.0, u, 1.0, nu));
         assert_eq!(at(0.0, 1.0), Friction::default());
         let f = at(0.02, 1.05);
         // V = (0.02, −0.05): ground pushes toward −x and +y (traction).
