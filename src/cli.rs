@@ -179,10 +179,7 @@ fn route(
     })?;
     let v = crate::wire::request::parse_json(&text)?;
     let req = crate::wire::terrain_route::parse_route_request(v, Some(grid), soils, max_samples)?;
-    let mut c = crate::config::ServeConfig::default_for_tests();
-    c.request_timeout_ms = CLI_DEADLINE.as_millis() as u64;
-    c.memory_target_mib = Some(0);
-    let svc = Service::new(c);
+    let svc = Service::new(cli_config());
     let (req, samples) = block_on(svc.route_check(req, CLI_DEADLINE))?;
     to_json(&crate::wire::terrain_route::route_geojson(&req, &samples))
 }
@@ -228,13 +225,22 @@ fn read_input(path: &PathBuf) -> std::io::Result<Vec<u8>> {
 /// The use cases with the CLI's settings: the service's defaults with the request limits the
 /// command allows, a work budget as large as them, and no deadline to speak of (30 days).
 fn service(max_cells: usize, max_points: usize) -> Arc<Service> {
-    let mut c = crate::config::ServeConfig::default_for_tests();
-    c.max_batch_cells = max_cells;
-    c.max_inflight_cells = max_cells;
-    c.max_sweep_points = max_points;
-    c.request_timeout_ms = CLI_DEADLINE.as_millis() as u64;
-    c.memory_target_mib = Some(0);
-    Service::new(c)
+    Service::new(crate::config::ServeConfig {
+        max_batch_cells: max_cells,
+        max_inflight_cells: max_cells,
+        max_sweep_points: max_points,
+        ..cli_config()
+    })
+}
+
+/// The service's defaults with the CLI's deadline ([`CLI_DEADLINE`]) and no memory target (one
+/// run, one request: nothing to shed it for).
+fn cli_config() -> crate::config::ServeConfig {
+    crate::config::ServeConfig {
+        request_timeout_ms: CLI_DEADLINE.as_millis() as u64,
+        memory_target_mib: Some(0),
+        ..Default::default()
+    }
 }
 
 /// The CLI's deadline: a run is bounded by its input limits, not by time.
@@ -431,11 +437,10 @@ fn map(
             _ => MapFormat::Json,
         }
     });
-    let mut c = crate::config::ServeConfig::default_for_tests();
-    c.max_map_cells = max_map_cells;
-    c.request_timeout_ms = CLI_DEADLINE.as_millis() as u64;
-    c.memory_target_mib = Some(0);
-    let svc = Service::new(c);
+    let svc = Service::new(crate::config::ServeConfig {
+        max_map_cells,
+        ..cli_config()
+    });
     if format == MapFormat::Json {
         crate::wire::terrain_map::json_answer_fits(&req)?;
     }
