@@ -244,29 +244,6 @@ impl ServeConfig {
         }
     }
 
-    /// Connection limits of the accept loop.
-    pub fn conn_limits(&self) -> crate::api::listener::ConnLimits {
-        crate::api::listener::ConnLimits {
-            max_connections: self.max_connections.max(1),
-            header_read_timeout: Duration::from_millis(self.header_read_timeout_ms.max(1)),
-            max_streams: self.max_streams_per_connection.max(1),
-            ping_interval: Duration::from_millis(self.http2_ping_ms.max(1)),
-            max_header_bytes: self.max_header_bytes.max(1024),
-            max_connections_per_peer: self.max_connections_per_peer,
-            idle_timeout: Duration::from_millis(self.idle_timeout_ms.max(1)),
-        }
-    }
-
-    /// TLS files, when TLS is on.
-    pub fn tls_files(&self) -> Option<crate::api::tls::TlsFiles> {
-        Some(crate::api::tls::TlsFiles {
-            cert: self.tls_cert.clone()?,
-            key: self.tls_key.clone()?,
-            client_ca: self.tls_client_ca.clone(),
-            client_optional: self.tls_client_optional,
-        })
-    }
-
     /// HTTP deadline.
     pub fn request_timeout(&self) -> Duration {
         Duration::from_millis(self.request_timeout_ms)

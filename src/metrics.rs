@@ -5,7 +5,25 @@ use std::sync::OnceLock;
 use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
 
 use crate::model::Solution;
-use crate::service::CacheStatus;
+
+/// Whether an answer came from the cache.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CacheStatus {
+    /// Served from the cache (or from a concurrent identical solve).
+    Hit,
+    /// Solved for this request.
+    Miss,
+}
+
+impl CacheStatus {
+    /// `hit` / `miss` for the `x-cache` header and metadata.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CacheStatus::Hit => "hit",
+            CacheStatus::Miss => "miss",
+        }
+    }
+}
 
 /// The process-wide recorder (installed once; tests share it), with every metric described
 /// (`# HELP`) and every counter of a fixed label set present from the start.

@@ -16,6 +16,7 @@
 //!   header-read time-out, so a client that stalls it holds only its own connection slot;
 //! - graceful shutdown: stop accepting, let open connections finish, within the caller's drain.
 
+use crate::config::ServeConfig;
 use std::collections::HashMap;
 use std::convert::Infallible;
 use std::future::Future;
@@ -53,6 +54,21 @@ pub struct ConnLimits {
     pub max_connections_per_peer: usize,
     /// A connection with no request in flight for this long is closed (HTTP/2: GOAWAY).
     pub idle_timeout: Duration,
+}
+
+impl ConnLimits {
+    /// The accept loop's limits from the service's flags.
+    pub fn of(c: &ServeConfig) -> ConnLimits {
+        ConnLimits {
+            max_connections: c.max_connections.max(1),
+            header_read_timeout: Duration::from_millis(c.header_read_timeout_ms.max(1)),
+            max_streams: c.max_streams_per_connection.max(1),
+            ping_interval: Duration::from_millis(c.http2_ping_ms.max(1)),
+            max_header_bytes: c.max_header_bytes.max(1024),
+            max_connections_per_peer: c.max_connections_per_peer,
+            idle_timeout: Duration::from_millis(c.idle_timeout_ms.max(1)),
+        }
+    }
 }
 
 /// Open connections by peer address (the per-peer cap).

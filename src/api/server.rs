@@ -250,7 +250,9 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
         None => None,
     };
     let ops_addr = ops_listener.as_ref().map(|l| l.local_addr()).transpose()?;
-    let tls = config.tls_files().map(super::tls::Tls::new).transpose()?;
+    let tls = super::tls::TlsFiles::of(&config)
+        .map(super::tls::Tls::new)
+        .transpose()?;
     let config_keys = (
         config.api_keys.clone(),
         config.api_keys_file.clone(),
@@ -284,7 +286,7 @@ pub async fn start(config: ServeConfig) -> std::io::Result<Running> {
     let wait = |mut rx: watch::Receiver<bool>| async move {
         let _ = rx.wait_for(|s| *s).await;
     };
-    let limits = svc.config.conn_limits();
+    let limits = super::listener::ConnLimits::of(&svc.config);
     let main = super::listener::serve(listener, router, limits, tls.clone(), wait(closed.clone()));
     let second = grpc_listener.map(|l| {
         let r = Router::new()

@@ -6,6 +6,7 @@
 //! replace ours (connection cap, header time-out) and `tonic`'s TLS covers only gRPC; the PEM
 //! parsing, verification and handshakes are rustls's.
 
+use crate::config::ServeConfig;
 use std::io;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, RwLock};
@@ -29,6 +30,18 @@ pub struct TlsFiles {
     /// With `client_ca`: also accept clients that present no certificate (those that present
     /// one must still present a valid one).
     pub client_optional: bool,
+}
+
+impl TlsFiles {
+    /// The PEM files of the service's flags, when TLS is on.
+    pub fn of(c: &ServeConfig) -> Option<TlsFiles> {
+        Some(TlsFiles {
+            cert: c.tls_cert.clone()?,
+            key: c.tls_key.clone()?,
+            client_ca: c.tls_client_ca.clone(),
+            client_optional: c.tls_client_optional,
+        })
+    }
 }
 
 fn bad(path: &Path, what: impl std::fmt::Display) -> io::Error {

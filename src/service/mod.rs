@@ -37,24 +37,8 @@ use crate::wire::{ErrorKind, WireError};
 #[derive(Debug, Clone, Copy)]
 pub struct Arrival(pub std::time::Instant);
 
-/// Whether an answer came from the cache.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CacheStatus {
-    /// Served from the cache (or from a concurrent identical solve).
-    Hit,
-    /// Solved for this request.
-    Miss,
-}
-
-impl CacheStatus {
-    /// `hit` / `miss` for the `x-cache` header and metadata.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            CacheStatus::Hit => "hit",
-            CacheStatus::Miss => "miss",
-        }
-    }
-}
+/// Whether an answer came from the cache (a metrics label, defined beside the metrics).
+pub use crate::metrics::CacheStatus;
 
 /// Cache key: the canonical validated problem (after preset merge and unit conversion), so two
 /// requests that mean the same thing share it ([`key::ProblemKey`]).
