@@ -90,16 +90,23 @@ pub const FAR_FIELD_RATIO: f64 = 12.0;
 /// Points of the far-field Gauss–Legendre rule along each side.
 const FAR_FIELD_POINTS: usize = 8;
 
+/// The patch's half-sides `(h_x, h_y)` and centre `(c_x, c_y)`, m.
+fn half_sides_and_centre(patch: &Patch) -> ([f64; 2], [f64; 2]) {
+    (
+        [
+            0.5 * (patch.x[1] - patch.x[0]),
+            0.5 * (patch.y[1] - patch.y[0]),
+        ],
+        [
+            0.5 * (patch.x[1] + patch.x[0]),
+            0.5 * (patch.y[1] + patch.y[0]),
+        ],
+    )
+}
+
 /// Whether the IC `(ξ, D)` lies in the far field of `patch` ([`FAR_FIELD_RATIO`]).
 fn is_far(patch: &Patch, xi: f64, d: f64) -> bool {
-    let (hx, hy) = (
-        0.5 * (patch.x[1] - patch.x[0]),
-        0.5 * (patch.y[1] - patch.y[0]),
-    );
-    let (cx, cy) = (
-        0.5 * (patch.x[1] + patch.x[0]),
-        0.5 * (patch.y[1] + patch.y[0]),
-    );
+    let ([hx, hy], [cx, cy]) = half_sides_and_centre(patch);
     (xi - cx).hypot(d - cy) > FAR_FIELD_RATIO * hx.max(hy)
 }
 
@@ -110,14 +117,7 @@ fn is_far(patch: &Patch, xi: f64, d: f64) -> bool {
 /// `u = x − ξ`, `w = y − D`, `ρ = √(u² + w² + ε²)`.
 fn far_field(patch: &Patch, mu: f64, xi: f64, d: f64) -> [Friction; 3] {
     let rule = super::quadrature::rule(FAR_FIELD_POINTS);
-    let (hx, hy) = (
-        0.5 * (patch.x[1] - patch.x[0]),
-        0.5 * (patch.y[1] - patch.y[0]),
-    );
-    let (cx, cy) = (
-        0.5 * (patch.x[1] + patch.x[0]),
-        0.5 * (patch.y[1] + patch.y[0]),
-    );
+    let ([hx, hy], [cx, cy]) = half_sides_and_centre(patch);
     let e2 = EPS * EPS;
     // Sums of value, ∂/∂ξ and ∂/∂D of (f_x, f_y, x f_y − y f_x, u f_y − w f_x) per μ.
     let mut acc = [[0.0f64; 4]; 3];
