@@ -6,15 +6,17 @@ WORKDIR /src
 COPY Cargo.toml Cargo.lock build.rs ./
 COPY proto ./proto
 COPY src ./src
+# The workspace's other member (the load-test suite): cargo reads its manifest, the image
+# does not build it.
+COPY loadtest ./loadtest
 COPY benches ./benches
 COPY examples ./examples
 # The web page's files, embedded in the binary.
 COPY web ./web
-# The service only: without the `loadtest` feature (the load generator is a development tool),
-# and without debug info, symbols stripped (the repository's release profile keeps line tables
+# The service only (the load-test suite is a development tool), without debug info, symbols stripped (the repository's release profile keeps line tables
 # for profiling; the image needs none).
 ENV CARGO_PROFILE_RELEASE_DEBUG=0 CARGO_PROFILE_RELEASE_STRIP=symbols
-RUN cargo build --release --locked --no-default-features --bin slopesteer
+RUN cargo build --release --locked -p slopesteer --bin slopesteer
 
 FROM docker.io/library/debian:bookworm-slim AS runtime
 RUN apt-get update && apt-get install -y --no-install-recommends curl ca-certificates \

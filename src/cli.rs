@@ -40,9 +40,6 @@ pub struct Cli {
 pub enum Command {
     /// Run the HTTP/JSON + gRPC service (one port; see README for flags and SLOPESTEER_* vars).
     Serve(Box<crate::config::ServeConfig>),
-    /// Run the load-test suite (starts and stops its own server unless --target is given).
-    #[cfg(feature = "loadtest")]
-    Loadtest(crate::loadtest::LoadtestConfig),
     /// Print the HTTP API's OpenAPI 3.1 document (what `/openapi.json` serves).
     Openapi,
     /// Solve one SolveRequest (api.md) and print the SolveResponse.
@@ -316,8 +313,6 @@ pub fn envelope_json(text: &[u8]) -> Result<EnvelopeResponse, WireError> {
 pub fn run(cli: Cli) -> i32 {
     let path = match &cli.command {
         Command::Serve(config) => return serve((**config).clone()),
-        #[cfg(feature = "loadtest")]
-        Command::Loadtest(config) => return crate::loadtest::run(config.clone()),
         Command::Openapi => {
             let doc = crate::api::openapi::document();
             println!(
@@ -364,8 +359,6 @@ pub fn run(cli: Cli) -> i32 {
     };
     let answer = match &cli.command {
         Command::Serve(_) => unreachable!("handled above"),
-        #[cfg(feature = "loadtest")]
-        Command::Loadtest(_) => unreachable!("handled above"),
         Command::Openapi => unreachable!("handled above"),
         Command::Solve { .. } => solve_json(&text).and_then(|r| to_json(&r)),
         Command::Sweep { max_points, .. } => {

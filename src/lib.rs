@@ -17,8 +17,6 @@ pub mod pb {
 }
 pub mod api;
 pub mod config;
-#[cfg(feature = "loadtest")]
-pub mod loadtest;
 pub mod metrics;
 pub mod service;
 pub mod telemetry;

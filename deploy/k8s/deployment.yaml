@@ -84,7 +84,7 @@ spec:
           ports:
             - { name: https, containerPort: 8080, protocol: TCP }
             - { name: ops, containerPort: 9090, protocol: TCP }
-          # Sized from `slopesteer loadtest` (README "Load tests"): RSS ~225 MB with the default
+          # Sized from `slopesteer-loadtest` (docs/performance.md): RSS ~225 MB with the default
           # caches full after a minute of mixed and uncached load, flat under 3x overload.
           resources:
             requests: { cpu: "1", memory: "256Mi" }

@@ -1,10 +1,12 @@
-//! `slopesteer loadtest` (issue 5): a bounded load-test suite for a 2-core machine, on the
-//! project's own HTTP and gRPC clients, with a ceiling measured in the same run.
+//! The load-test suite of the slopesteer service: bounded scenarios sized for a 2-core machine,
+//! on the project's own HTTP and gRPC clients, with a ceiling measured in the same run.
 //!
-//! Without `--target` it starts this binary's `serve --loadtest-ceiling` on an ephemeral
-//! loopback port (optionally pinned with `taskset`), runs every scenario on both transports,
-//! checks the server's health, stops it with SIGTERM and writes `report.json` and `report.md`.
-//! A target must be a loopback address unless `--allow-remote` is given.
+//! Without `--target` it starts the service binary (`--server-bin`, by default `slopesteer`
+//! beside this executable) as `serve --loadtest-ceiling` on an ephemeral loopback port
+//! (optionally pinned with `taskset`), runs every scenario on both transports, checks the
+//! server's health, stops it with SIGTERM and writes `report.json` and `report.md`. A target
+//! must be a loopback address unless `--allow-remote` is given. It talks to the server only
+//! through the public HTTP and gRPC API.
 
 pub mod drive;
 pub mod external;
@@ -23,9 +25,16 @@ use drive::Stats;
 use report::{Report, Row, Target};
 use scenario::{Clients, Scenario, Transport};
 
-/// `slopesteer loadtest` settings.
+/// The gRPC service whose health the suite checks (`proto/slopesteer/v1/slopesteer.proto`).
+const GRPC_SERVICE: &str = "slopesteer.v1.Slopesteer";
+
+/// `slopesteer-loadtest` settings.
 #[derive(Debug, Clone, Args)]
 pub struct LoadtestConfig {
+    /// The service binary the suite starts when no `--target` is given; by default
+    /// `slopesteer` in this executable's directory (where cargo builds both).
+    #[arg(long, env = "SLOPESTEER_BIN")]
+    pub server_bin: Option<PathBuf>,
     /// Base URL of a running server (`http://127.0.0.1:8080`, started with
     /// `--loadtest-ceiling`); without it the suite starts and stops its own.
     #[arg(long)]
@@ -67,6 +76,27 @@ pub struct LoadtestConfig {
     pub request_timeout_ms: u64,
 }
 
+/// The service binary to start: `--server-bin`, else `slopesteer` beside this executable (or
+/// beside its directory, for a test binary under `deps/`).
+fn server_bin(cfg: &LoadtestConfig) -> Result<PathBuf, String> {
+    if let Some(p) = &cfg.server_bin {
+        return Ok(p.clone());
+    }
+    let me = std::env::current_exe().map_err(|e| format!("own executable: {e}"))?;
+    let name = format!("slopesteer{}", std::env::consts::EXE_SUFFIX);
+    me.ancestors()
+        .skip(1)
+        .take(2)
+        .map(|dir| dir.join(&name))
+        .find(|p| p.is_file())
+        .ok_or_else(|| {
+            format!(
+                "no {name} beside {}: build it (`cargo build --release -p slopesteer`) or give --server-bin",
+                me.display()
+            )
+        })
+}
+
 /// The server the suite started.
 struct OwnServer {
     child: Child,
@@ -75,7 +105,7 @@ struct OwnServer {
 
 impl OwnServer {
     fn start(cfg: &LoadtestConfig) -> Result<OwnServer, String> {
-        let exe = std::env::current_exe().map_err(|e| format!("own executable: {e}"))?;
+        let exe = server_bin(cfg)?;
         let mut args: Vec<String> = vec![
             "serve".into(),
             "--listen".into(),
@@ -127,18 +157,18 @@ impl OwnServer {
     }
 
     fn rss_kb(&self) -> Option<u64> {
-        self.status_kb("VmRSS:")
+        self.status()?.vmrss
     }
 
     /// The server's peak resident set so far (`VmHWM`), kB.
     fn peak_rss_kb(&self) -> Option<u64> {
-        self.status_kb("VmHWM:")
+        self.status()?.vmhwm
     }
 
-    /// A `kB` field of the server's `/proc/PID/status`.
-    fn status_kb(&self, field: &str) -> Option<u64> {
-        let s = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).ok()?;
-        crate::service::memory::parse_status_kib(&s, field)
+    /// The server's `/proc/PID/status`.
+    fn status(&self) -> Option<procfs::process::Status> {
+        let pid = i32::try_from(self.child.id()).ok()?;
+        procfs::process::Process::new(pid).ok()?.status().ok()
     }
 
     /// SIGTERM, then up to 30 s for the drain, then SIGKILL.
@@ -194,7 +224,7 @@ async fn healthy(c: &Clients) -> bool {
     let mut h = tonic_health::pb::health_client::HealthClient::new(c.grpc[0].clone());
     let grpc = matches!(
         h.check(tonic_health::pb::HealthCheckRequest {
-            service: crate::api::server::SERVICE_NAME.into(),
+            service: GRPC_SERVICE.into(),
         })
         .await,
         Ok(r) if r.get_ref().status == tonic_health::pb::health_check_response::ServingStatus::Serving as i32

@@ -5,14 +5,14 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
-use axum::body::Bytes;
+use bytes::Bytes;
 use serde_json::{Value, json};
 use tonic::transport::Channel;
 
 use super::drive::{Call, Outcome};
-use crate::pb;
-use crate::pb::ceiling_client::CeilingClient;
-use crate::pb::slopesteer_client::SlopesteerClient;
+use slopesteer::pb;
+use slopesteer::pb::ceiling_client::CeilingClient;
+use slopesteer::pb::slopesteer_client::SlopesteerClient;
 
 /// Transport of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -76,6 +76,9 @@ impl Scenario {
     }
 }
 
+/// The NDJSON media type (the API's streamed answers).
+const NDJSON: &str = "application/x-ndjson";
+
 /// Points of a sweep request.
 pub const SWEEP_POINTS: usize = 72;
 /// Cells of a batch request.
@@ -131,8 +134,8 @@ pub struct Clients {
     /// HTTP client of the solve and ceiling requests.
     fast: FastHttp,
     /// `/v1/solve` and `/v1/ceiling` on the target.
-    solve_uri: axum::http::Uri,
-    ceiling_uri: axum::http::Uri,
+    solve_uri: http::Uri,
+    ceiling_uri: http::Uri,
     /// Client time-out of one request.
     timeout: std::time::Duration,
     /// gRPC channels (HTTP/2 connections), used round-robin.
@@ -166,7 +169,7 @@ fn solve_body(slope: f64, heading: f64, beta: f64) -> Bytes {
 }
 
 fn solve_pb(slope: f64, heading: f64, beta: f64) -> pb::SolveRequest {
-    crate::api::grpc::preset_request("bv206_class", "dry_sand", "paper", slope, heading, beta)
+    slopesteer::api::grpc::preset_request("bv206_class", "dry_sand", "paper", slope, heading, beta)
 }
 
 /// The `k`-th member of the hot set.
@@ -260,7 +263,7 @@ impl Clients {
     ) -> Result<Clients, String> {
         let uri = |path: &str| {
             format!("{base}{path}")
-                .parse::<axum::http::Uri>()
+                .parse::<http::Uri>()
                 .map_err(|e| format!("{base}{path}: {e}"))
         };
         let (solve_uri, ceiling_uri) = (uri("/v1/solve")?, uri("/v1/ceiling")?);
@@ -340,10 +343,10 @@ impl Clients {
         } else {
             &self.solve_uri
         };
-        let req = match axum::http::Request::post(uri.clone())
+        let req = match http::Request::post(uri.clone())
             .header(
-                axum::http::header::CONTENT_TYPE,
-                axum::http::HeaderValue::from_static("application/json"),
+                http::header::CONTENT_TYPE,
+                http::HeaderValue::from_static("application/json"),
             )
             .body(http_body_util::Full::new(body))
         {
@@ -357,7 +360,7 @@ impl Clients {
                 .await
                 .map_err(|e| Outcome::Other(format!("HTTP transport: {e}")))?;
             let status = r.status().as_u16();
-            let retry_after = r.headers().contains_key(axum::http::header::RETRY_AFTER);
+            let retry_after = r.headers().contains_key(http::header::RETRY_AFTER);
             let body = r
                 .into_body()
                 .collect()
@@ -423,7 +426,7 @@ impl Clients {
                     .post(
                         "/v1/sweep",
                         serde_json::to_vec(&v).unwrap_or_default(),
-                        Some(crate::api::http::NDJSON),
+                        Some(NDJSON),
                     )
                     .await
                 {
@@ -619,7 +622,7 @@ pub fn solve_time_us(n: u64) -> f64 {
     let t0 = std::time::Instant::now();
     for u in 0..n {
         let (slope, heading) = unique(u);
-        let _ = crate::model::solve(&crate::model::presets::reference_problem(
+        let _ = slopesteer::model::solve(&slopesteer::model::presets::reference_problem(
             slope, heading, 20.0,
         ));
     }

@@ -7,8 +7,8 @@ use std::process::Command;
 #[test]
 fn loadtest_smoke_passes_and_writes_its_report() {
     let out = std::env::temp_dir().join(format!("slopesteer-loadtest-{}", std::process::id()));
-    let status = Command::new(env!("CARGO_BIN_EXE_slopesteer"))
-        .args(["loadtest", "--smoke", "--out"])
+    let status = Command::new(env!("CARGO_BIN_EXE_slopesteer-loadtest"))
+        .args(["--smoke", "--out"])
         .arg(&out)
         .status()
         .expect("the binary runs");

@@ -7,7 +7,7 @@
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use axum::body::Bytes;
+use bytes::Bytes;
 
 /// One external measurement.
 #[derive(Debug, Clone, serde::Serialize)]

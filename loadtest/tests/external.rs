@@ -12,9 +12,8 @@ use std::process::Command;
 #[ignore = "needs wrk and h2load (Debian wrk, nghttp2-client); .ci/run installs them"]
 fn the_suite_measures_wrk_and_h2load_beside_itself() {
     let out = std::env::temp_dir().join(format!("slopesteer-loadtest-ext-{}", std::process::id()));
-    let status = Command::new(env!("CARGO_BIN_EXE_slopesteer"))
+    let status = Command::new(env!("CARGO_BIN_EXE_slopesteer-loadtest"))
         .args([
-            "loadtest",
             "--scenarios",
             "ceiling,uncached_solve",
             "--seconds",
