@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the physics core (issue 2 targets): one equilibrium (paper preset,
+//! Criterion benchmarks of the physics core: one equilibrium (paper preset,
 //! RV-5), one with FJH shear, the reference quadrature path, and a 360-point heading sweep on one
 //! and on two threads.
 
@@ -34,7 +34,7 @@ fn single(c: &mut Criterion) {
     c.bench_function("solve/rv5_physical_preset", |b| {
         b.iter(|| solve(black_box(&phys)).unwrap())
     });
-    // Curvature mode (terrain.md §1): straight travel on a side slope (closed-form FJH), and
+    // Curvature mode (terrain §1): straight travel on a side slope (closed-form FJH), and
     // the curvature-mode turn next to the mode-B solve it replaces.
     for preset in ["paper", "physical"] {
         let mut s = presets::reference_problem(15.0, 90.0, 20.0);
@@ -75,7 +75,7 @@ fn single(c: &mut Criterion) {
     }
 }
 
-/// A route's chunk of samples (terrain.md §5) along a wide bend on a slope, chained as the
+/// A route's chunk of samples (terrain §5) along a wide bend on a slope, chained as the
 /// route check solves them, against the same samples solved cold.
 fn chains(c: &mut Criterion) {
     let problems: Vec<Problem> = (0..planning::chain::CHAIN)

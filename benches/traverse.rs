@@ -1,4 +1,4 @@
-//! Criterion benchmarks of issue 4's planner queries on the core (uncached by construction):
+//! Criterion benchmarks of the planner queries on the core (uncached by construction):
 //! a 10 000-cell batch, a 72-heading slope envelope, a 72-heading radius envelope, and an
 //! uncertain-soil batch. Threads = the rayon pool (all cores) unless named `1_thread`.
 

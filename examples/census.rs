@@ -1,4 +1,4 @@
-//! Census of random valid requests over the whole validated domain (issue 9): panics, errors,
+//! Census of random valid requests over the whole validated domain: panics, errors,
 //! non-finite numbers, statuses, and solve vs slope-sweep agreement.
 //!
 //! `cargo run --release --example census -- [N=2000] [SEED=9]`; prints the summary and every

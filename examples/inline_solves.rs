@@ -1,4 +1,4 @@
-//! How long the solves that run on a request's own thread take (issue 12): random valid
+//! How long the solves that run on a request's own thread take: random valid
 //! requests over the whole validated domain (the census generator), those that
 //! `service::is_short` sends inline, each solved cold once; prints, per steer mode, fixed loads
 //! and closure, the count, median, p99 and slowest solve time, then the whole set's median,

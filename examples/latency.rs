@@ -1,4 +1,4 @@
-//! Loopback latency of one cached and one uncached solve, over HTTP and gRPC (issue 3 note).
+//! Loopback latency of one cached and one uncached solve, over HTTP and gRPC.
 //!
 //! `cargo run --release --example latency -- 127.0.0.1:8080 [N]` against a running
 //! `slopesteer serve`. Sequential requests on one kept-alive connection; prints median and p90.

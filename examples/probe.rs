@@ -1,4 +1,4 @@
-//! Resilience probes of issue 10 against a running server (loopback), with the server's memory
+//! Resilience probes against a running server (loopback), with the server's memory
 //! read from `/proc/PID/status`:
 //!
 //! ```sh

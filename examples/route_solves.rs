@@ -165,7 +165,7 @@ fn main() {
         }
         let t = slopesteer::model::solve_with(p, &tight, None)
             .expect("valid")
-            .0;
+            .solution;
         if let (Some(a), Some(b), Some(t)) = (pressure(c), pressure(k), pressure(&t)) {
             let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1.0);
             apart = apart.max(rel(a, b));

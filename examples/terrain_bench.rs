@@ -1,4 +1,4 @@
-//! Terrain speed figures of issue 11 (a benchmark run, not a test): a synthetic hilly DEM of
+//! Terrain speed figures (a benchmark run, not a test): a synthetic hilly DEM of
 //! `N × N` cells (default 1000) written as a GeoTIFF, mapped in 16 directions with straight
 //! travel (`physical` + `fjh`, default lattice) through the same path as `slopesteer map`
 //! (GeoTIFF decode, map, GeoTIFF encode), uncached and then cached; and a route of 10 000

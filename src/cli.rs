@@ -1,7 +1,7 @@
 //! Command line: `slopesteer solve|sweep|traverse|envelope|costmap [FILE|-]`.
 //!
-//! Each reads api.md JSON and prints the answer JSON on stdout. Exit 0 when the question was
-//! answered (an infeasible turn is an answer), 2 with the api.md error JSON on stderr for invalid
+//! Each reads docs/api.md JSON and prints the answer JSON on stdout. Exit 0 when the question was
+//! answered (an infeasible turn is an answer), 2 with the docs/api.md error JSON on stderr for invalid
 //! input, 1 for anything else (the input cannot be read, an output file cannot be written, an
 //! internal error), also with the error JSON on stderr when there is one.
 //!
@@ -42,7 +42,7 @@ pub enum Command {
     Serve(Box<crate::config::ServeConfig>),
     /// Print the HTTP API's OpenAPI 3.1 document (what `/openapi.json` serves).
     Openapi,
-    /// Solve one SolveRequest (api.md) and print the SolveResponse.
+    /// Solve one SolveRequest (docs/api.md) and print the SolveResponse.
     Solve {
         /// Request file, or `-` (default) for standard input.
         #[arg(default_value = "-")]
@@ -86,7 +86,7 @@ pub enum Command {
         #[arg(long, default_value_t = DEFAULT_MAX_CELLS)]
         max_cells: usize,
     },
-    /// Traversability map of a DEM (terrain.md §4): the request's vehicle, soil, model,
+    /// Traversability map of a DEM (terrain §4): the request's vehicle, soil, model,
     /// directions, motion, cost and lattice over the GeoTIFF's cells; writes the answer.
     Map {
         /// The DEM, a GeoTIFF.
@@ -106,11 +106,11 @@ pub enum Command {
         #[arg(long, default_value_t = 67_108_864)]
         max_map_cells: usize,
         /// Soil per cell: a uint8 GeoTIFF of classes on the DEM's grid, with `soil_classes`
-        /// in the request (terrain.md §3).
+        /// in the request (terrain §3).
         #[arg(long)]
         soil_map: Option<PathBuf>,
     },
-    /// Route check over a DEM (terrain.md §5): one curvature-mode solve per sample; prints the
+    /// Route check over a DEM (terrain §5): one curvature-mode solve per sample; prints the
     /// GeoJSON FeatureCollection.
     Route {
         /// The DEM, a GeoTIFF.
@@ -122,7 +122,7 @@ pub enum Command {
         #[arg(long, default_value_t = DEFAULT_MAX_CELLS)]
         max_samples: usize,
         /// Soil per cell: a uint8 GeoTIFF of classes on the DEM's grid, with `soil_classes`
-        /// in the request (terrain.md §3).
+        /// in the request (terrain §3).
         #[arg(long)]
         soil_map: Option<PathBuf>,
     },
@@ -168,13 +168,7 @@ fn route(
     soil_map: Option<&PathBuf>,
 ) -> Result<String, WireError> {
     let (grid, soils) = read_rasters(dem, soil_map, 1 << 28)?;
-    let text = read_input(request).map_err(|e| {
-        WireError::new(
-            ErrorKind::InvalidArgument,
-            format!("cannot read {}: {e}", request.display()),
-        )
-    })?;
-    let v = crate::wire::request::parse_json(&text)?;
+    let v = read_request_json(request)?;
     let req = crate::wire::terrain_route::parse_route_request(v, Some(grid), soils, max_samples)?;
     let svc = Service::new(cli_config());
     let (req, samples) = block_on(svc.route_check(req, CLI_DEADLINE))?;
@@ -207,6 +201,17 @@ impl From<MapFormat> for crate::wire::terrain_map::MapFormat {
             MapFormat::Png => W::Png,
         }
     }
+}
+
+/// A request file (or standard input) as a JSON tree; an unreadable file is invalid input.
+fn read_request_json(request: &PathBuf) -> Result<serde_json::Value, WireError> {
+    let text = read_input(request).map_err(|e| {
+        WireError::new(
+            ErrorKind::InvalidArgument,
+            format!("cannot read {}: {e}", request.display()),
+        )
+    })?;
+    crate::wire::request::parse_json(&text)
 }
 
 fn read_input(path: &PathBuf) -> std::io::Result<Vec<u8>> {
@@ -265,7 +270,7 @@ pub fn solve_json(text: &[u8]) -> Result<SolveResponse, WireError> {
     let problem = parse_solve_request(text)?;
     let svc = service(DEFAULT_MAX_CELLS, DEFAULT_MAX_POINTS);
     let (sol, _) = block_on(svc.solve(problem))?;
-    Ok(SolveResponse::from(&sol.0))
+    Ok(SolveResponse::from(&sol.solution))
 }
 
 /// Solves a sweep request given as JSON text (chunks on every solver thread).
@@ -289,14 +294,14 @@ pub fn sweep_json(text: &[u8], max_points: usize) -> Result<SweepResponse, WireE
 pub fn traverse_json(text: &[u8], max_cells: usize) -> Result<TraversabilityResponse, WireError> {
     let parsed = parse_traversability_request(text, max_cells)?;
     let svc = service(max_cells, DEFAULT_MAX_POINTS);
-    let per_cell = parsed
-        .setup
-        .uncertainty
-        .as_ref()
-        .map_or(1, |u| u.samples + 1);
+    let per_cell = parsed.shared.solves_per_cell();
     let permit = svc.reserve_cells(parsed.cells.len(), per_cell)?;
-    let cells =
-        block_on(svc.batch_all(parsed.cells, parsed.setup.uncertainty, permit, CLI_DEADLINE))?;
+    let cells = block_on(svc.batch_all(
+        parsed.cells,
+        parsed.shared.uncertainty,
+        permit,
+        CLI_DEADLINE,
+    ))?;
     Ok(TraversabilityResponse { cells })
 }
 
@@ -413,13 +418,7 @@ fn map(
     soil_map: Option<&PathBuf>,
 ) -> Result<String, WireError> {
     let (grid, soils) = read_rasters(dem, soil_map, max_map_cells)?;
-    let text = read_input(request).map_err(|e| {
-        WireError::new(
-            ErrorKind::InvalidArgument,
-            format!("cannot read {}: {e}", request.display()),
-        )
-    })?;
-    let v = crate::wire::request::parse_json(&text)?;
+    let v = read_request_json(request)?;
     let req = crate::wire::terrain_map::parse_map_request(v, Some(grid), soils, max_map_cells)?;
     let format = format.unwrap_or_else(|| {
         let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("");
@@ -434,17 +433,16 @@ fn map(
         max_map_cells,
         ..cli_config()
     });
-    if format == MapFormat::Json {
-        crate::wire::terrain_map::json_answer_fits(&req)?;
-    }
-    let answer = block_on(svc.terrain_map(req, CLI_DEADLINE))?;
-    let bytes = match format {
+    let (answer, bytes) = match format {
         MapFormat::Json => {
+            // Pretty, as every answer the command line prints.
+            crate::wire::terrain_map::json_answer_fits(&req)?;
+            let answer = block_on(svc.terrain_map(req, CLI_DEADLINE))?;
             let json = to_json(&crate::wire::terrain_map::map_json(&answer))?;
             if out.as_os_str() == "-" {
                 return Ok(json);
             }
-            json.into_bytes()
+            (answer, json.into_bytes())
         }
         binary => {
             if out.as_os_str() == "-" {
@@ -453,7 +451,7 @@ fn map(
                     "a binary answer needs a file: give --out FILE (.tif, .zip, .png)",
                 ));
             }
-            crate::wire::terrain_map::MapFormat::from(binary).encode(&answer)?
+            block_on(svc.terrain_map_encoded(req, binary.into(), CLI_DEADLINE))?
         }
     };
     std::fs::write(out, &bytes).map_err(|e| {

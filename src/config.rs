@@ -46,7 +46,7 @@ pub struct ServeConfig {
     /// Largest body of a traversability request (HTTP) or gRPC message, bytes.
     #[arg(long, env = "SLOPESTEER_MAX_BATCH_BODY_BYTES", default_value_t = ServeConfig::default().max_batch_body_bytes)]
     pub max_batch_body_bytes: usize,
-    /// Most cells × directions of one terrain map (terrain.md §4).
+    /// Most cells × directions of one terrain map (terrain §4).
     #[arg(long, env = "SLOPESTEER_MAX_MAP_CELLS", default_value_t = ServeConfig::default().max_map_cells)]
     pub max_map_cells: usize,
     /// Largest body of a terrain map or route request (JSON or multipart with the DEM), bytes.
@@ -81,7 +81,7 @@ pub struct ServeConfig {
     pub memory_target_mib: Option<u64>,
     /// Let the kernel back this process's heap with transparent huge pages (2 MiB). Off by
     /// default: mimalloc asks for them on its arenas, and a huge page counts whole in the
-    /// resident set while only part of it is in use (issue 12: RSS peak under the load-test
+    /// resident set while only part of it is in use (RSS peak under the load-test
     /// batches 175–183 MB with them, 131–133 MB without, at the same rate).
     #[arg(long, env = "SLOPESTEER_TRANSPARENT_HUGE_PAGES")]
     pub transparent_huge_pages: bool,

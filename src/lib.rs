@@ -1,7 +1,9 @@
 //! slopesteer: steady slope steering of articulated tracked vehicles.
 //!
-//! `model` is the physics core (spec.md); `wire` is the JSON contract of api.md shared by the CLI
-//! and the transports.
+//! `model` is the physics core (`docs/model.md`); `wire` is the JSON contract of `docs/api.md`
+//! shared by the CLI and the transports; `terrain` reads elevation models and computes their
+//! geometry (`docs/terrain.md`). Doc comments cite those pages' sections as `model §N` and
+//! `terrain §N`.
 
 pub mod cli;
 pub mod model;

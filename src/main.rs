@@ -3,8 +3,8 @@
 use clap::Parser;
 
 /// mimalloc instead of glibc's malloc: an uncached request allocates and frees a few hundred
-/// small blocks (request, answer, cache entry), and glibc's bins were a tenth of its time
-/// (issue 12 profile).
+/// small blocks (request, answer, cache entry), and glibc's bins were a tenth of its time in a
+/// profile.
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 

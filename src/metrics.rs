@@ -205,7 +205,7 @@ const MAX_REQUEST_HANDLES: usize = 4096;
 /// The counter and histogram of a request's labels, kept once made: the label sets are
 /// bounded (our routes and the `unmatched` label, HTTP status codes, gRPC code names), and
 /// building the labels and hashing them into the recorder's registry on every request was
-/// about 4 000 instructions of an uncached solve's 315 000 (issue 12 callgrind profile).
+/// about 4 000 instructions of an uncached solve's 315 000 (a callgrind profile).
 fn request_handles(
     transport: &'static str,
     route: String,
@@ -236,7 +236,7 @@ fn request_handles(
 /// The handles of the per-solve series, whose label sets are fixed (the statuses, hit and
 /// miss): looking each up in the recorder's registry on every solve (building its key,
 /// hashing it) was about 2 900 instructions of an uncached `/v1/solve`'s 230 000, and 1 200 of
-/// every cached one (issue 12 callgrind profile).
+/// every cached one (a callgrind profile).
 struct SolveHandles {
     /// `slopesteer_solves_total` by [`Status::ALL`] index.
     solves: [metrics::Counter; 7],

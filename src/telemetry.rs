@@ -1,5 +1,5 @@
 //! Logging and tracing: tracing-subscriber with an env-filter, pretty or JSON lines, and
-//! optionally (issue 14.4, `--otlp-endpoint`, off by default) every request span exported to an
+//! optionally (`--otlp-endpoint`, off by default) every request span exported to an
 //! OpenTelemetry collector over OTLP/gRPC, as a child of the caller's W3C `traceparent`.
 
 use opentelemetry::trace::{

@@ -159,7 +159,7 @@ async fn sweeps_keep_order_on_both_transports() {
     let mut k = 0;
     while let Some(p) = stream.message().await.unwrap() {
         assert_eq!(p.index, k);
-        // `value` as in HTTP: a google.protobuf.Value holding the number (issue 14).
+        // `value` as in HTTP: a google.protobuf.Value holding the number.
         assert_eq!(
             p.value.and_then(|v| v.kind),
             Some(prost_types::value::Kind::NumberValue(15.0 * k as f64))
@@ -221,7 +221,7 @@ async fn presets_health_and_reflection() {
         .unwrap()
         .into_inner();
     assert_eq!(l.presets.len(), 2);
-    // Each preset's values as a protobuf Struct equal to the HTTP preset answer (issue 14).
+    // Each preset's values as a protobuf Struct equal to the HTTP preset answer.
     fn json_of(v: &prost_types::Value) -> Value {
         use prost_types::value::Kind;
         match v.kind.as_ref().unwrap() {
@@ -317,7 +317,7 @@ async fn presets_health_and_reflection() {
         names.contains(&"grpc.health.v1.Health".to_string()),
         "{names:?}"
     );
-    // Only what is served: the load-test Ceiling service is not (issue 14).
+    // Only what is served: the load-test Ceiling service is not.
     let mut sorted = names.clone();
     sorted.sort();
     assert_eq!(
@@ -559,7 +559,7 @@ async fn shutdown_lets_in_flight_requests_finish() {
         .expect("stops after draining");
 }
 
-/// The drain a load balancer sees (issue 14): after SIGTERM (`shutdown`), for the grace period
+/// The drain a load balancer sees: after SIGTERM (`shutdown`), for the grace period
 /// `/readyz` answers 503 and gRPC health NOT_SERVING while new requests on new connections are
 /// still answered; after it the listener refuses connections; a stream in flight throughout
 /// finishes with every point.

@@ -1,4 +1,4 @@
-//! `curvature_per_m` on the wire (terrain.md §1): solve, sweeps, traversability cells and
+//! `curvature_per_m` on the wire (terrain §1): solve, sweeps, traversability cells and
 //! envelopes over real HTTP and gRPC against the running server.
 
 mod common;

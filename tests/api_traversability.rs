@@ -313,7 +313,7 @@ async fn envelope_and_cost_layer_agree_across_transports() {
         .into_inner();
     assert_eq!(g.quantity, "max_slope");
     for (a, b) in g.points.iter().zip(pts) {
-        // Present at every heading, 0 included (issue 14).
+        // Present at every heading, 0 included.
         assert_eq!(a.heading_deg, b["heading_deg"].as_f64());
         assert!(a.heading_deg.is_some());
         assert_eq!(a.max_slope_deg, b["max_slope_deg"].as_f64());
@@ -447,7 +447,7 @@ async fn batch_limits_and_bad_cells_are_clear_errors() {
     assert_eq!(e["violations"][0]["field"], "quantity");
 }
 
-/// `"invalid_cells": "report"` (issue 14): a batch with invalid cells answers every cell in
+/// `"invalid_cells": "report"`: a batch with invalid cells answers every cell in
 /// order, each invalid one `{ status: invalid, violations }` naming its own field and the valid
 /// ones exactly as a batch of the valid cells alone answers them (indices and warm-start cells
 /// in the request's numbering); NDJSON, gRPC unary and the gRPC stream say the same; the default

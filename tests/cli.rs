@@ -151,7 +151,7 @@ fn traverse_rejects_a_bad_cell_with_exit_2() {
     assert_eq!(e["violations"][0]["field"], "cells[0]");
 }
 
-/// Exit codes (issue 9 item 7): 0 answered, 2 invalid input, 1 anything else. A cost layer
+/// Exit codes: 0 answered, 2 invalid input, 1 anything else. A cost layer
 /// whose output file cannot be written is not invalid input; and the panic that a tight radius
 /// used to cause (exit 101) is an answer.
 #[test]
@@ -175,7 +175,7 @@ fn exit_codes_tell_invalid_input_from_other_failures() {
 }
 
 /// The command line is a third face of the same use cases: for every example request it
-/// prints exactly what the running server answers over HTTP (issue 15).
+/// prints exactly what the running server answers over HTTP.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_command_line_answers_what_the_server_answers() {
     let s = common::server::spawn(|_| {}).await;

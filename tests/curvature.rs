@@ -1,4 +1,4 @@
-//! Curvature mode and straight travel (terrain.md §1, "Must hold"): one named test per item,
+//! Curvature mode and straight travel (terrain §1, "Must hold"): one named test per item,
 //! on the model's own answers.
 
 use slopesteer::model::*;
@@ -135,11 +135,11 @@ fn straight_travel_is_the_limit_of_small_curvature() {
 }
 
 /// Near-straight turns (R of 100 km to 10 000 km: a route's gentlest bends) with the wedge on
-/// solve cold to an equilibrium and meet straight travel linearly in κ. With spec §4.5's bare
+/// solve cold to an equilibrium and meet straight travel linearly in κ. With model §4.5's bare
 /// `sgn(y − D)` the wedge swung from one side to the other between drifts `L κ` apart, and a
 /// route sample (`physical` + FJH at 3 m/s, a right turn whose canonical left turn is the first
-/// case here, spec §2.6) took 2 232 evaluations chained and answered `slide` cold; the side is
-/// now spec §4.5's on every turn (blended over a millimetre band, no fade with the radius).
+/// case here, model §2.6) took 2 232 evaluations chained and answered `slide` cold; the side is
+/// now model §4.5's on every turn (blended over a millimetre band, no fade with the radius).
 /// Where straight travel has a unit held by its wedge (`wedge_held`: the rigid-plastic answer at
 /// κ = 0 is one of a set), the turns meet their own limit, the κ = 1e-7 turn.
 #[test]
@@ -296,7 +296,7 @@ fn sloped_straight_travel_carries_the_weight_component() {
     }
 }
 
-/// COULOMB at κ = 0 is refused naming `model.shear_law` (terrain.md §1), and only at κ = 0.
+/// COULOMB at κ = 0 is refused naming `model.shear_law` (terrain §1), and only at κ = 0.
 #[test]
 fn coulomb_straight_travel_is_refused() {
     let p = problem(

@@ -111,7 +111,7 @@ async fn manifests_match_the_server() {
     );
     assert!(drain_grace > 0 && ServeConfig::default_for_tests().drain_grace_ms == 0);
 
-    // Hardened pod and container (issue 14).
+    // Hardened pod and container.
     let pod = &d["spec"]["template"]["spec"];
     let psc = &pod["securityContext"];
     assert_eq!(psc["runAsNonRoot"].as_bool(), Some(true));

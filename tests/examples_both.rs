@@ -1,5 +1,5 @@
-//! Every example request under `examples/` through both transports (issue 14): each is sent as
-//! it is to its HTTP route and, rewritten into protobuf by the JSON mapping rules the README
+//! Every example request under `examples/` through both transports: each is sent as
+//! it is to its HTTP route and, rewritten into protobuf by the JSON mapping rules docs/api.md
 //! states (same field names, enums as `PREFIX_WORD`), to its gRPC method; the answers agree.
 //! A new example without a route here fails the test, so the walk stays complete.
 
@@ -17,7 +17,7 @@ fn text(v: &Value, k: &str) -> Option<String> {
     v.get(k).and_then(Value::as_str).map(str::to_string)
 }
 
-/// An api.md enum word as the proto value of the enum whose values start with `prefix`.
+/// An docs/api.md enum word as the proto value of the enum whose values start with `prefix`.
 fn enum_value(v: &Value, k: &str, prefix: &str, from: fn(&str) -> Option<i32>) -> i32 {
     match v.get(k).and_then(Value::as_str) {
         None => 0,

@@ -1,4 +1,4 @@
-//! Reference tables RV-1 … RV-11 of spec §8.2 (our prototype's numbers, not the paper's), to the
+//! Reference tables RV-1 … RV-11 of model §8.2 (our prototype's numbers, not the paper's), to the
 //! tolerance stated there: 0.5 % relative or 5 N / 5 N m / 0.005 m, whichever is larger.
 
 mod common;
@@ -166,7 +166,7 @@ fn rv3_level_ground_lock_and_diff() {
     }
 }
 
-/// The Steeds closed form for one narrow track (spec §4.4): |F_y| and |M_c| at IC offset `a`.
+/// The Steeds closed form for one narrow track (model §4.4): |F_y| and |M_c| at IC offset `a`.
 fn steeds(mu: f64, f: f64, l: f64, a: f64) -> (f64, f64) {
     let fy = mu * f * (2.0 * a / l) * (l / (2.0 * a)).asinh();
     let mc =
@@ -268,7 +268,7 @@ fn rv5_fine_quadrature_agrees() {
         }),
         ..SolveOptions::default()
     };
-    let (q, _) = solve_with(&p, &fine, None).unwrap();
+    let q = solve_with(&p, &fine, None).unwrap().solution;
     let c = solved(&p);
     for (a, b) in tractive(&q).iter().zip(tractive(&c)) {
         assert!((a - b).abs() < 0.3, "{a} vs {b}");

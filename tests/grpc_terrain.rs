@@ -1,4 +1,4 @@
-//! gRPC `TerrainMap` and `RouteCheck` (terrain.md §4, §5) against the running server, compared
+//! gRPC `TerrainMap` and `RouteCheck` (terrain §4, §5) against the running server, compared
 //! with what HTTP answers for the same request: the row blocks reassemble into the JSON answer's
 //! layers and geometry bit for bit (and cover every row once, in order), the file formats are the
 //! HTTP bytes, a GeoTIFF DEM sent as `dem_geotiff` answers as its inline grid, the route's samples

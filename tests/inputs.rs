@@ -39,7 +39,7 @@ fn err_field(v: &Value) -> (String, String) {
     (first.field.clone(), first.reason.clone())
 }
 
-/// The table of issue 2: each invalid input names its field (and the range where there is one).
+/// The table of invalid inputs: each invalid input names its field (and the range where there is one).
 #[test]
 fn invalid_inputs_name_their_field() {
     let mut both = request();

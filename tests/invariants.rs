@@ -1,4 +1,4 @@
-//! Hard invariants and limiting cases H1–H13 of spec §8.1.
+//! Hard invariants and limiting cases H1–H13 of model §8.1.
 
 mod common;
 use common::*;
@@ -67,7 +67,7 @@ fn h2_joint_action_reaction() {
         let s = solved(&p);
         let v = &s.vehicle;
         let (j, j2) = (v.joint_force.unwrap(), v.joint_force_rear.unwrap());
-        // Each unit's own in-plane force balance from the outputs (spec §5.2 E_kx, E_ky): ground
+        // Each unit's own in-plane force balance from the outputs (model §5.2 E_kx, E_ky): ground
         // forces, gravity, d'Alembert force and the joint force that unit receives (J on the
         // front, the reported rear-unit force on the rear), so the rear force is −J seen from
         // the front only if the rear unit balances with it.
@@ -142,7 +142,7 @@ fn h3_level_ground_is_heading_independent() {
     }
 }
 
-/// H4: a right turn is the mirror image of the left turn at the same θ (spec §2.6): lateral
+/// H4: a right turn is the mirror image of the left turn at the same θ (model §2.6): lateral
 /// quantities and yaw moments flip, inner/outer and tractive forces are kept. A lateral CG
 /// offset is mirrored too.
 #[test]
@@ -231,7 +231,7 @@ fn h5_load_closed_form() {
     assert!(s.tracks[0].vertical_load < s.tracks[1].vertical_load);
 }
 
-/// H6: pressure styles at α = 20°, θ = 0 (spec §8.1, corrected rear-unit values).
+/// H6: pressure styles at α = 20°, θ = 0 (model §8.1, corrected rear-unit values).
 #[test]
 fn h6_pressure_styles() {
     let s = solve(&reference(20.0, 0.0, 20.0)).unwrap();
@@ -335,7 +335,7 @@ fn h8_steeds_radius_independence() {
 }
 
 /// H9: with FJH shear the turning resistance moment falls monotonically with R, with the
-/// prototype's values (spec §8.1: 6102, 5736, 4885, 3647, 2004 N m, printed to 1 N m). The
+/// prototype's values (model §8.1: 6102, 5736, 4885, 3647, 2004 N m, printed to 1 N m). The
 /// spec names W and B only; the values are those of the vehicle's own track width b = 0.62 m
 /// (the narrow b = 0.01 of H7 gives 5578 … 1592 N m).
 #[test]
@@ -440,7 +440,7 @@ fn h11_understeer_reference_cases() {
 }
 
 /// H12 at the solution, independently of the arm formulas: at `p_req` the cylinder forces,
-/// applied at the front anchors along the lines to the rear anchors (spec §6.4 geometry, built
+/// applied at the front anchors along the lines to the rear anchors (model §6.4 geometry, built
 /// here from the anchor coordinates), have the moment `M_J` about the joint; and their sum is
 /// the reported net cylinder force `J − pin`.
 #[test]
@@ -505,7 +505,7 @@ fn h13_quadrature_robustness() {
                 quadrature: Some(res),
                 ..SolveOptions::default()
             };
-            solve_with(&p, &o, None).unwrap().0
+            solve_with(&p, &o, None).unwrap().solution
         };
         let a = run(Resolution::REFERENCE);
         let b = run(Resolution {

@@ -1,5 +1,5 @@
-//! The bulldozing wedge of spec §4.5 at full value against the sliding direction whatever the
-//! radius, and straight travel as the limit of turns (terrain.md §1): mode B at `R` and
+//! The bulldozing wedge of model §4.5 at full value against the sliding direction whatever the
+//! radius, and straight travel as the limit of turns (terrain §1): mode B at `R` and
 //! curvature mode at `κ = 1/R` agree, the turns from `R` = 1 km to 10 000 km tend to a limit
 //! linearly in κ, which is the `κ = 0` answer wherever every unit slides; and no solve of that
 //! sweep takes more than three times the evaluations of the same solve at `R` = 100 m. Where a
@@ -110,7 +110,7 @@ fn wide_turns_keep_the_full_wedge() {
 
 /// Every law and closure, both presets, soft soils: mode B at 1 and 10 km equals curvature mode
 /// at `1/R`, and under the slip-dependent laws the turns meet their limit linearly in κ
-/// (terrain.md §1 rates: the difference at 1e-5 1/m at most a fifth of that at 1e-4, and below
+/// (terrain §1 rates: the difference at 1e-5 1/m at most a fifth of that at 1e-4, and below
 /// 1e-3 m g and 0.01°), the limit being straight travel's answer wherever every unit slides.
 /// Evaluations of every solve of the sweep stay within 3× those at 100 m.
 #[test]
@@ -197,7 +197,7 @@ fn turns_agree_across_modes_and_tend_to_straight_travel() {
                         {
                             let (d4, d5) = ((x4 - x0).abs(), (x5 - x0).abs());
                             // x(κ) − x(lim) ≈ c (κ − lim): at most a fifth at 1e-5 of 1e-4's.
-                            // Floors: the solver's certified balance (1e-6 m g, spec §5.5(5)),
+                            // Floors: the solver's certified balance (1e-6 m g, model §5.5(5)),
                             // which straight travel's closed-form integrals and the turns'
                             // quadrature meet each their own way, and 1e-9 rad.
                             let floor = if *force { 1e-6 * mgv } else { 1e-9 };
@@ -232,7 +232,7 @@ fn turns_agree_across_modes_and_tend_to_straight_travel() {
 /// COULOMB, every closure, both presets, soft soils with the wedge on: mode B at 1 and 10 km
 /// equals curvature mode at `1/R`, every turn from 1 km to 10 000 km converges, and the turns
 /// meet their limit linearly in κ (the κ = 1e-7 turn stands for it: straight travel under
-/// COULOMB has no unique answer, terrain.md §1), each within 3× the evaluations at 100 m.
+/// COULOMB has no unique answer, terrain §1), each within 3× the evaluations at 100 m.
 /// Before, the belts' unknowns `ν ≈ 1` kept only `2e-16/κ` m of their ICs' positions, the
 /// articulation was differenced and tested on the scale 0.1 where it is of order κ L, and the
 /// closed-form integrals of a track whose IC lay kilometres off (PRESCRIBED belts that slip by

@@ -1,4 +1,4 @@
-//! What an operator sees (issue 14): `/metrics` with `# HELP` for every metric, process and
+//! What an operator sees: `/metrics` with `# HELP` for every metric, process and
 //! build-info metrics, counters present before they fire, gRPC requests labelled by method and
 //! gRPC status code (errors, unknown methods and streams alike); the request id accepted or
 //! made and echoed on both transports; and the request id and W3C trace id in every log line of

@@ -1,4 +1,4 @@
-//! The OpenAPI document against the service it describes (issue 14.1):
+//! The OpenAPI document against the service it describes:
 //! - its routes are the router's routes, both ways, and each answers on the real server;
 //! - every request example in it validates against its request schema, is answered 200 by the
 //!   real server, and the answer (JSON, or each NDJSON line) validates against the response

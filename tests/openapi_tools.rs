@@ -1,4 +1,4 @@
-//! The OpenAPI document against tools we did not write (issue 14.1):
+//! The OpenAPI document against tools we did not write:
 //! - `openapi-spec-validator` checks it against the OpenAPI 3.1 meta-schema;
 //! - `openapi-python-client` generates a Python client from it, which then calls `/v1/solve`
 //!   (a good and a bad request) and the preset route on the real server; what the typed client

@@ -1,4 +1,4 @@
-//! The OpenTelemetry export (issue 14.4): the real binary with `--otlp-endpoint` sends its
+//! The OpenTelemetry export: the real binary with `--otlp-endpoint` sends its
 //! request spans over OTLP/gRPC to a collector started here (a tonic `TraceService` on
 //! loopback, from the opentelemetry-proto definitions). A request with a W3C `traceparent` is
 //! exported as a child of the caller's span, in the caller's trace; one without starts its own

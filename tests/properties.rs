@@ -1,4 +1,4 @@
-//! Property tests over random valid inputs (issue 2): no panic, finite outputs, residual and
+//! Property tests over random valid inputs: no panic, finite outputs, residual and
 //! balance at tolerance whenever the status is `ok`, mirror symmetry, θ-independence at α = 0,
 //! and parallel sweeps identical to sequential ones.
 
@@ -75,10 +75,10 @@ proptest! {
         right.vehicle.front.cg_lateral_offset = -left.vehicle.front.cg_lateral_offset;
         right.vehicle.rear.cg_lateral_offset = -left.vehicle.rear.cg_lateral_offset;
         if p.operating_point.steer == Steer::Curvature(0.0) {
-            // Straight travel has no side (terrain.md §1: `turn` is ignored); its mirror image
+            // Straight travel has no side (terrain §1: `turn` is ignored); its mirror image
             // is the mirrored vehicle on the mirrored heading.
             right.operating_point.heading = -left.operating_point.heading;
-            // Not with PRESCRIBED belt speeds: v_i = ρ_i v_1 (spec §5) is written relative to
+            // Not with PRESCRIBED belt speeds: v_i = ρ_i v_1 (model §5) is written relative to
             // track 1, so the mirror (ρ' = (1/ρ_2, ρ_4/ρ_2, ρ_3/ρ_2)) starts Newton elsewhere,
             // and straight travel with prescribed speeds can hold several equilibria (seen:
             // track loads 15.7 and 13.8 kN, articulation −0.07° and −5.8°, each at residual
@@ -98,7 +98,7 @@ proptest! {
         if straight && !(converged(&l) && converged(&r)) {
             return Ok(());
         }
-        // Straight travel is the limit of left turns (terrain.md §1). Where a wedge holds a
+        // Straight travel is the limit of left turns (terrain §1). Where a wedge holds a
         // unit without sliding (its drift exactly 0, the switch point on the track), the
         // rigid-plastic wedge at zero sliding is set-valued, and the mirror image of the left
         // turns' limit is the right turns' limit, another member of that set, not the mirrored
@@ -127,7 +127,7 @@ proptest! {
     /// (`EquilibriumSystem::ground_deficit`) never fires on an answer that exists.
     #[test]
     fn converged_answers_ask_no_more_than_the_ground_gives(p in problem()) {
-        let (s, warm) = solve_with(&p, &SolveOptions::default(), None).unwrap();
+        let slopesteer::model::Solved { solution: s, warm_start: warm } = solve_with(&p, &SolveOptions::default(), None).unwrap();
         if let Some(w) = warm {
             let setup = EquilibriumSystem::new(&p);
             let cfg = setup.decode(w.unknowns()).expect("a converged state decodes");

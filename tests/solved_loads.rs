@@ -1,5 +1,5 @@
-//! Statuses from solved loads, missed roots and the two-roots rule (spec §5.6), and the rigid
-//! surface's shear strength (spec §7.4): regression cases from a census of random valid
+//! Statuses from solved loads, missed roots and the two-roots rule (model §5.6), and the rigid
+//! surface's shear strength (model §7.4): regression cases from a census of random valid
 //! requests (`cargo run --release --example census_dump`), pinned by their inputs.
 
 use slopesteer::model::solver::equilibrium::EquilibriumSystem;
@@ -20,7 +20,7 @@ fn converged(s: &Solution) -> bool {
 /// Whether the loads at the solver's kinematic start tip a track (a load ≤ 0).
 fn start_tips(p: &Problem) -> bool {
     let s = EquilibriumSystem::new(p);
-    let li = s.load_inputs(&s.kinematic_config());
+    let li = s.load_inputs(&s.kinematic_state());
     (0..2).any(|k| {
         s.units[k]
             .loads(s.g_normal, li.f[k], li.joint[k])
@@ -64,7 +64,7 @@ fn tips_are_judged_at_the_solution_where_loads_move() {
         let tips = start_tips(&p);
         let pitch = {
             let sys = EquilibriumSystem::new(&p);
-            let li = sys.load_inputs(&sys.kinematic_config());
+            let li = sys.load_inputs(&sys.kinematic_state());
             (0..2).any(|k| {
                 sys.units[k]
                     .state(sys.g_normal, li.f[k], li.joint[k])
@@ -90,7 +90,7 @@ fn fixed_loads_still_tip_before_the_solve() {
     assert!(s.tracks.iter().any(|t| t.vertical_load <= 0.0));
 }
 
-/// Two equilibria at one input (spec §5.6): the direct solve converged at side slips of
+/// Two equilibria at one input (model §5.6): the direct solve converged at side slips of
 /// 54° and 43°; the branch followed from level ground holds the turn at 10° and 0.4°. The
 /// answer is the one with the smaller `max_k |δ_k|`, with the warning `multiple_roots`.
 #[test]
@@ -134,7 +134,7 @@ fn a_wider_wedge_blend_leads_to_a_missed_root() {
     }
 }
 
-/// A rigid surface shears as the tracks' friction (spec §7.4: `c = 0`, `φ = atan μ1`): its
+/// A rigid surface shears as the tracks' friction (model §7.4: `c = 0`, `φ = atan μ1`): its
 /// MCJH law is FJH's, `τ = μ1 σ (1 − e^(−j/K))`, so the two laws answer alike, whatever the
 /// soil record's cohesion and friction angle, and `μ1` moves both.
 #[test]
@@ -169,7 +169,7 @@ fn hard_surface_shears_by_the_track_friction() {
     assert!((s.friction_angle.tan() - s.track_friction).abs() < 1e-15);
 }
 
-/// A wedge that resists the turn more than the tracks can turn the vehicle (spec §4.5, §5.6):
+/// A wedge that resists the turn more than the tracks can turn the vehicle (model §4.5, §5.6):
 /// LOCAL sinkage in soils whose sinkage grows as `p^(1/n)` with `n` = 0.11–0.2 puts ruts of
 /// metres under a pressure peak, and wedge forces of 10³–10⁷ times the weight. The wedge can
 /// only cancel its own lateral force with its line in the middle of the rut, where it resists
@@ -191,13 +191,13 @@ fn a_wedge_that_outweighs_the_tracks_slides() {
         assert_eq!(s.status, Status::Slide, "{json}: {:?}", s.solver);
         assert!(!converged(&s));
         let sys = EquilibriumSystem::new(&p);
-        let deficit = sys.turning_deficit(&sys.kinematic_config()).unwrap();
+        let deficit = sys.turning_deficit(&sys.kinematic_state()).unwrap();
         assert!(deficit > 0.0, "{json}: {deficit}");
         // Without the wedge the bound has nothing to say and the turn is held.
         let mut q = p;
         q.model.bulldozing = false;
         let bare = EquilibriumSystem::new(&q);
-        assert_eq!(bare.turning_deficit(&bare.kinematic_config()), None);
+        assert_eq!(bare.turning_deficit(&bare.kinematic_state()), None);
         let t = solve(&q).unwrap();
         assert!(converged(&t), "{json} without the wedge: {:?}", t.solver);
     }
@@ -236,8 +236,8 @@ fn the_turning_bound_holds_at_every_equilibrium() {
 /// Two roots of a wide mode-B turn (R = 496 m, MCJH, prescribed ratios, dry sand at 23°): the
 /// start from the Coulomb answer led to a root with side slips of 3.6° and 0.3°; the start from
 /// the same turn in curvature mode (which starts from straight travel) finds the one of 0.51°
-/// and 0.10°, the smaller `max_k |δ_k|` of spec §5.6, and the turn that curvature mode answers
-/// at `κ = 1/R` (terrain.md §1).
+/// and 0.10°, the smaller `max_k |δ_k|` of model §5.6, and the turn that curvature mode answers
+/// at `κ = 1/R` (terrain §1).
 #[test]
 fn a_wide_radius_turn_takes_the_curvature_modes_root() {
     let json = r#"{"model": {"closure": "prescribed", "compaction": true, "prescribed_ratios": [1.0922360320354245, 1.1002502607958777, 0.9970640167668517], "preset": "physical", "shear_law": "mcjh"}, "operating_point": {"acceleration_m_per_s2": 1.5953818616677022, "heading_deg": 181.07889932172986, "radius_m": 496.28173233321456, "speed_m_per_s": 2.861220467719685, "turn": "right"}, "terrain": {"slope_deg": 23.00668230131567, "soil": {"preset": "dry_sand"}}, "vehicle": {"front": {"cg_height_m": 2.539397447610258, "cg_lateral_offset_m": -0.06843695304158917, "joint_distance_m": 3.130953661897083, "mass_kg": 3757.7742443682796}, "preset": "bv206_class", "rear": {"cg_height_m": 0.13134048460606343, "cg_longitudinal_offset_m": -0.689141684736455, "joint_distance_m": 1.1789695677676089, "mass_kg": 9263.04968040803}, "track": {"contact_length_m": 1.9, "gauge_m": 1.25, "width_m": 0.3873401105967528}}}"#;

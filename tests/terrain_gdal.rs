@@ -1,4 +1,4 @@
-//! Terrain against a reader and a writer we did not write (terrain.md §6, issue 11): GDAL's
+//! Terrain against a reader and a writer we did not write (terrain §6): GDAL's
 //! `gdal_translate` writes DEMs in the layouts planners have (int16 tiled Deflate, float32
 //! stripped LZW, float64 uncompressed, geographic) from a grid made here; our decoder reads
 //! them to the same values, and our Horn slope and aspect agree with `gdaldem slope` and
@@ -352,7 +352,7 @@ fn gdalinfo_reads_our_geotiff_bands() {
 
 /// `slopesteer map` end to end on a DEM that GDAL wrote: the cost and status GeoTIFFs it writes
 /// are read by `gdalinfo` with the DEM's size, georeferencing and CRS, one band per direction,
-/// the terrain.md §4 NoData values, and band statistics equal to the JSON answer's layers.
+/// the terrain §4 NoData values, and band statistics equal to the JSON answer's layers.
 #[test]
 #[ignore = "needs gdal-bin; .ci/run installs it and runs these"]
 fn the_map_command_writes_geotiffs_that_gdal_reads() {

@@ -1,4 +1,4 @@
-//! The map query (terrain.md §4, §6) against the running server and the binary: a tilted plane's
+//! The map query (terrain §4, §6) against the running server and the binary: a tilted plane's
 //! cells have the plane's slope and aspect, each (cell, direction) answer is `/v1/solve` at its
 //! lattice point bit for bit, a second identical map solves nothing, bad inputs name their
 //! field, and `slopesteer map` writes a GeoTIFF with the DEM's grid.
@@ -276,7 +276,7 @@ async fn post_raw(
         .unwrap()
 }
 
-/// Every answer format of terrain.md §4 by `Accept`, and the DEM as a multipart GeoTIFF part:
+/// Every answer format of terrain §4 by `Accept`, and the DEM as a multipart GeoTIFF part:
 /// the JSON equals the inline grid's; the GeoTIFF is a TIFF; the nav2 zip holds a PGM + YAML
 /// per direction plus `any` and `all`, read by map_server's rules (origin at the lower-left
 /// corner, raw values: 0–99 cost, 100 lethal, 255 unknown); the PNG decodes to the grid with a

@@ -1,4 +1,4 @@
-//! The route check (terrain.md §5, §6) against the running server: a straight line on a plane
+//! The route check (terrain §5, §6) against the running server: a straight line on a plane
 //! is straight travel at every sample, a circle of radius R gives κ = 1/R (±1 %) and the
 //! mode-B answer, a route leaving the DEM is unknown there and not feasible, bad inputs name
 //! their field.

@@ -1,4 +1,4 @@
-//! Soil per cell (terrain.md §3) against the running server and the binary: a map with a soil
+//! Soil per cell (terrain §3) against the running server and the binary: a map with a soil
 //! map answers each cell as the single-soil map of its class does, bit for bit (and, after
 //! those, solves nothing); class 0 is unknown; the GeoTIFF soil map (multipart, gRPC, CLI)
 //! equals the inline classes; a route takes the soil of the cell each sample lies in; a class

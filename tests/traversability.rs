@@ -1,4 +1,4 @@
-//! Traversability, envelopes, uncertain soil and the cost layer (issue 4), through the api.md
+//! Traversability, envelopes, uncertain soil and the cost layer, through the docs/api.md
 //! JSON entry points and the core: every limiting factor reached by a physical input, envelope
 //! trends and symmetry, probability limits, batch = single.
 
@@ -64,7 +64,7 @@ fn a_gentle_turn_is_feasible_with_positive_margins_and_a_cost() {
     assert!(v.effort().expect("feasible") > 0.0);
 }
 
-/// Hand calculation (spec §5.6): with `a = 0` the front unit at heading 90° tips when
+/// Hand calculation (model §5.6): with `a = 0` the front unit at heading 90° tips when
 /// `h tan α ≥ B/2`. Raise the CG to 1.5 m and μ1 to 0.9 so that tipping comes before sliding:
 /// `α* = atan(0.625 / 1.5) = 22.62°`.
 #[test]
@@ -333,7 +333,7 @@ fn uncertain(cells: Value, parameters: Value, samples: usize, method: &str) -> V
 fn probabilities_of(body: &[u8]) -> Vec<uncertain::CellProbability> {
     let parsed = parse_traversability_request(body, DEFAULT_MAX_CELLS).expect("valid");
     let problems = parsed.problems();
-    let u = parsed.setup.uncertainty.expect("uncertain");
+    let u = parsed.shared.uncertainty.expect("uncertain");
     uncertain::probabilities(&problems, &u, &SolveOptions::default(), true).expect("valid")
 }
 

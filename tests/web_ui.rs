@@ -1,4 +1,4 @@
-//! The web page in a real browser (issue 13): headless Chromium driven through WebDriver
+//! The web page in a real browser: headless Chromium driven through WebDriver
 //! (chromedriver, with fantoccini) against the real server on an ephemeral port. For each view
 //! it loads the page, submits the example and checks what a person would: the status text, the
 //! number of plotted points and series, and a value on the page equal to the API's answer for

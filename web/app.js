@@ -34,7 +34,7 @@ async function answer(r) {
   return { ok: r.ok, status: r.status, json };
 }
 
-// The violation's message next to the input it names (api.md error shape).
+// The violation's message next to the input it names (docs/api.md error shape).
 function clearErrors(box) {
   $(box).replaceChildren();
   document.querySelectorAll(".field-error").forEach((e) => { e.classList.remove("field-error"); e.removeAttribute("aria-invalid"); });

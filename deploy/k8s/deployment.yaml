@@ -71,7 +71,7 @@ spec:
             # Probes and Prometheus on their own plain port (kubelet gRPC probes speak no TLS);
             # keep it unexposed by the Service.
             - { name: SLOPESTEER_OPS_LISTEN, value: "0.0.0.0:9090" }
-            # Limits sized for the 512 MiB limit (README "Limits").
+            # Limits sized for the 512 MiB limit (README "Configuration").
             - { name: SLOPESTEER_MAX_INFLIGHT_CELLS, value: "100000" }
             - { name: SLOPESTEER_MAX_CONCURRENT_BATCHES, value: "4" }
             - { name: SLOPESTEER_MAX_CONNECTIONS, value: "1024" }

@@ -163,7 +163,7 @@ pub async fn closed(clients: usize, duration: Duration, max_requests: u64, call:
 /// One dispatcher rather than a fixed set of sequential senders: a sender can only send its
 /// next request after its last answer, so at tens of thousands of requests per second the
 /// senders whose answers were a little slow fell hundreds of ms behind their schedule while
-/// the generator's core was half idle (issue 12).
+/// the generator's core was half idle.
 pub async fn open(
     rate: f64,
     duration: Duration,
@@ -180,7 +180,7 @@ pub async fn open(
     // The schedule is kept by a thread of its own that sleeps to each due time
     // (`nanosleep`, tens of µs late) and hands the request's number over. tokio's timers
     // fire on a 1 ms tick and round a deadline up to it, so sleeping in the runtime sent
-    // every request up to a ms late and in bursts of a tick's worth (issue 12: the median
+    // every request up to a ms late and in bursts of a tick's worth (the median
     // lag was about 1 ms, which alone took half of the 2 ms p99 target).
     // The schedule starts when the thread does, so that its start-up is not a backlog.
     let (tx, mut due_now) = tokio::sync::mpsc::unbounded_channel::<(u64, Instant)>();
@@ -246,7 +246,7 @@ pub async fn open(
 /// process may (root or `CAP_SYS_NICE`); otherwise leaves it as it is. The clock thread shares
 /// the generator's core with the runtime's thread, and the fair scheduler lets a running
 /// thread finish its slice (a few ms) before a woken one runs, so each due time could be
-/// passed by that much (issue 12). The clock thread sleeps between due times and only hands a
+/// passed by that much. The clock thread sleeps between due times and only hands a
 /// number over, so as a real-time thread it takes no more of the core than before.
 fn realtime_if_permitted() -> bool {
     #[cfg(target_os = "linux")]

@@ -1,4 +1,4 @@
-//! The external generators the suite checks itself against (issue 12): `wrk` (HTTP/1.1) and
+//! The external generators the suite checks itself against: `wrk` (HTTP/1.1) and
 //! `h2load` (HTTP/2, here gRPC over h2c), run with the suite's own pinning (children inherit
 //! its CPU affinity), the same connections and the same duration, when they are installed
 //! (Debian `wrk`, `nghttp2-client`). Their rates say whether the suite's ratios measure the

@@ -273,7 +273,7 @@ fn parse_steal_ticks(stat: &str) -> Option<Vec<u64>> {
 /// The most steal of any one CPU between two readings of [`steal_ticks`], ms (a tick is
 /// `1 / sysconf(_SC_CLK_TCK)` s, 10 ms on Linux). On a shared VM, steal is the time the host ran
 /// something else on a virtual CPU: a tail latency cannot be shorter than such a pause
-/// (issue 12: each HTTP half-rate p99 miss, 5–17 ms, came with 20–30 ms of steal).
+/// (each HTTP half-rate p99 miss, 5–17 ms, came with 20–30 ms of steal).
 fn steal_ms(before: Option<&[u64]>, after: Option<&[u64]>, tick_s: f64) -> Option<f64> {
     let (b, a) = (before?, after?);
     (b.len() == a.len()).then(|| {
@@ -309,7 +309,7 @@ pub fn run(cfg: LoadtestConfig) -> i32 {
         }
     }
     // On one CPU (pinned), one thread: the suite, its clients and their connections then share
-    // it without cross-thread wake-ups (issue 12: with a worker thread beside the main thread
+    // it without cross-thread wake-ups (with a worker thread beside the main thread
     // on one core, the open-loop senders fell hundreds of ms behind their schedule).
     let one_cpu = std::thread::available_parallelism().is_ok_and(|n| n.get() == 1);
     let built = if one_cpu {

@@ -128,7 +128,7 @@ impl Row {
     }
 }
 
-/// A target of issue 5 and whether this run met it (figures, not assertions).
+/// A target of the suite and whether this run met it (figures, not assertions).
 #[derive(Debug, Clone, Serialize)]
 pub struct Target {
     /// What is compared.
@@ -237,7 +237,7 @@ impl Report {
         );
         s.push_str(&self.table());
         s.push_str("\nsteal ms: the most time the hypervisor took any one CPU away during the row (`/proc/stat`, 10 ms steps); a p99 of a row with steal is bounded below by it.\n");
-        s.push_str("\nTargets (issue 5; figures of this run, not assertions):\n\n");
+        s.push_str("\nTargets (figures of this run, not assertions):\n\n");
         for t in &self.targets {
             s.push_str(&format!(
                 "- {}: {:.3} (target {}) — {}\n",

@@ -87,7 +87,7 @@ pub const BATCH_CELLS: usize = 500;
 pub const HOT: usize = 16;
 
 /// What the generator reads of a batch answer: the whole body is parsed (it must be JSON),
-/// its cells counted without building a tree of them (issue 12: the generator shares the
+/// its cells counted without building a tree of them (the generator shares the
 /// cores with the server, and a `Value` of 500 cells cost it more than the server's parse).
 #[derive(serde::Deserialize)]
 struct BatchCells {
@@ -117,7 +117,7 @@ fn batch_body(cells: &[(f64, f64)]) -> Vec<u8> {
 }
 
 /// The generator's HTTP/1.1 client for small requests: hyper's own pooled client, without
-/// reqwest's per-request URL parsing, header building and policy layers (issue 12: reqwest
+/// reqwest's per-request URL parsing, header building and policy layers (reqwest
 /// reached a fraction of `wrk`'s rate on the same pinned core).
 type FastHttp = hyper_util::client::legacy::Client<
     hyper_util::client::legacy::connect::HttpConnector,
@@ -150,7 +150,7 @@ pub struct Clients {
     hot_pb: Arc<Vec<pb::SolveRequest>>,
 }
 
-/// A mode-A solve request (api.md JSON) at a slope, heading and articulation.
+/// A mode-A solve request (docs/api.md JSON) at a slope, heading and articulation.
 fn solve_json(slope: f64, heading: f64, beta: f64) -> Value {
     json!({
         "vehicle": { "preset": "bv206_class" },

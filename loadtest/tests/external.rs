@@ -1,4 +1,4 @@
-//! The suite's check of its own generator against wrk and h2load (issue 12), black box: the
+//! The suite's check of its own generator against wrk and h2load, black box: the
 //! real binary starts its own server, runs the ceiling and the uncached solves on both
 //! transports for a second, then wrk (HTTP ceiling and uncached solves) and h2load (gRPC
 //! ceiling) with the same connections and duration, and writes their rates beside its own.

@@ -1,4 +1,4 @@
-//! The load-test suite's smoke run (issue 5), black box: the real binary starts its own server
+//! The load-test suite's smoke run, black box: the real binary starts its own server
 //! on a loopback port, drives every scenario over HTTP and gRPC for a moment, checks every
 //! answer, and exits 0 only when nothing unexpected happened (asserts no timing).
 

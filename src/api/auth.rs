@@ -1,4 +1,4 @@
-//! API keys (issue 10): off unless keys are configured; then every request needs one, in
+//! API keys: off unless keys are configured; then every request needs one, in
 //! `authorization: Bearer KEY` or `x-api-key: KEY`, except health (`/healthz`, `/readyz`, gRPC
 //! health), CORS preflights, and `/metrics` when `--public-metrics` is set. A missing or wrong
 //! key is 401 (`unauthenticated`, `www-authenticate: Bearer`) or gRPC UNAUTHENTICATED. Keys are

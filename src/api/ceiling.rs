@@ -1,4 +1,4 @@
-//! Load-test ceiling (issue 5), only with `serve --loadtest-ceiling`: endpoints that go through
+//! Load-test ceiling, only with `serve --loadtest-ceiling`: endpoints that go through
 //! the same HTTP and gRPC stacks (routing, middleware, body read or protobuf decode, encode) but
 //! neither validate nor solve, and answer a fixed body of the size of a real answer (the
 //! reference RV-5 solve). A load test reports its figures as a ratio to these.
@@ -16,7 +16,7 @@ use crate::model::{presets, solve};
 use crate::pb;
 use crate::wire::response::SolveResponse;
 
-/// The reference answer served by the ceiling (the RV-5 solve, spec §8.2).
+/// The reference answer served by the ceiling (the RV-5 solve, model §8.2).
 pub fn reference_answer() -> SolveResponse {
     let p = presets::reference_problem(10.0, 60.0, 20.0);
     let sol = solve(&p).expect("the reference problem is valid");

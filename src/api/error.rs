@@ -1,5 +1,5 @@
 //! The two mappings of the one error type ([`WireError`], what the wire parsers and the use
-//! cases return): HTTP status + api.md JSON body, and gRPC status + `google.rpc.BadRequest`
+//! cases return): HTTP status + docs/api.md JSON body, and gRPC status + `google.rpc.BadRequest`
 //! details. Both matches are exhaustive.
 
 use axum::http::{HeaderValue, StatusCode, header};
@@ -11,7 +11,7 @@ use crate::wire::{ErrorKind, WireError};
 /// Seconds a shed client is told to wait.
 pub const RETRY_AFTER_S: u64 = 1;
 
-/// HTTP status of an error kind (api.md table).
+/// HTTP status of an error kind (docs/api.md table).
 pub fn http_status(kind: ErrorKind) -> StatusCode {
     match kind {
         ErrorKind::InvalidArgument => StatusCode::BAD_REQUEST,
@@ -26,7 +26,7 @@ pub fn http_status(kind: ErrorKind) -> StatusCode {
     }
 }
 
-/// gRPC code of an error kind (api.md table).
+/// gRPC code of an error kind (docs/api.md table).
 pub fn grpc_code(kind: ErrorKind) -> tonic::Code {
     match kind {
         ErrorKind::InvalidArgument => tonic::Code::InvalidArgument,

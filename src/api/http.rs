@@ -40,7 +40,9 @@ use crate::wire::{ErrorBody, ErrorKind, WireError, json_out};
                        whether, and at what cost, the vehicle holds a steady turn on a slope of a \
                        given soil. SI units, angles in degrees. Errors have one JSON shape \
                        (`ErrorBody`); an infeasible turn is an answer, not an error. The same \
-                       calls are served over gRPC (package `slopesteer.v1`, see proto/)."
+                       calls are served over gRPC (package `slopesteer.v1`, see proto/). Sections cited as \
+                       `model §N` and `terrain §N` are those of docs/model.md and \
+                       docs/terrain.md in the repository."
     ),
     components(schemas(
         ErrorBody,
@@ -81,11 +83,32 @@ use crate::wire::{ErrorBody, ErrorKind, WireError, json_out};
 )]
 pub struct ApiDoc;
 
+/// The error answers every JSON route shares, for the OpenAPI document.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)]
+enum JsonErrors {
+    /// invalid input: names each offending field and its allowed range
+    #[response(status = 400)]
+    InvalidArgument(ErrorBody),
+    /// body too large
+    #[response(status = 413)]
+    PayloadTooLarge(ErrorBody),
+    /// content-type is not application/json
+    #[response(status = 415)]
+    UnsupportedMediaType(ErrorBody),
+    /// overloaded (retry-after)
+    #[response(status = 503)]
+    Overloaded(ErrorBody),
+    /// deadline exceeded
+    #[response(status = 504)]
+    DeadlineExceeded(ErrorBody),
+}
+
 /// NDJSON media type.
 pub const NDJSON: &str = "application/x-ndjson";
 
 /// HTTP's encoded answers of `/v1/solve`: request body → response body.
-pub type HttpAnswers = super::answers::AnswerCache<Bytes, Bytes>;
+pub type HttpAnswers = crate::service::answers::AnswerCache<Bytes, Bytes>;
 
 /// What the HTTP handlers share: the service, and this transport's answer cache.
 #[derive(Clone, axum::extract::FromRef)]
@@ -175,6 +198,36 @@ pub fn ops_routes(svc: Arc<Service>) -> Router {
         .with_state(svc)
 }
 
+/// What every JSON route reads first: the body (a JSON content type, within the route's body
+/// limit), the other headers, and the deadline counted from the request's arrival.
+struct JsonCall {
+    body: Bytes,
+    headers: HeaderMap,
+    deadline: std::time::Duration,
+}
+
+impl<S> axum::extract::FromRequest<S> for JsonCall
+where
+    S: Send + Sync,
+    Arc<Service>: axum::extract::FromRef<S>,
+{
+    type Rejection = WireError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, WireError> {
+        let svc = <Arc<Service> as axum::extract::FromRef<S>>::from_ref(state);
+        let arrival = req.extensions().get::<Arrival>().copied();
+        let (mut parts, body) = req.into_parts();
+        let headers = std::mem::take(&mut parts.headers);
+        let request = Request::from_parts(parts, body);
+        let body = <Bytes as axum::extract::FromRequest<S>>::from_request(request, state).await;
+        Ok(JsonCall {
+            body: json_body(&headers, body)?,
+            headers,
+            deadline: svc.deadline_from(arrival),
+        })
+    }
+}
+
 /// Body must be JSON; its size is limited by the router's body limit.
 fn json_body(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<Bytes, WireError> {
     let ct = headers
@@ -232,60 +285,44 @@ fn with_cache_header(mut resp: Response, status: CacheStatus) -> Response {
 }
 
 #[utoipa::path(post, path = "/v1/solve", tag = "solve",
-    request_body(content = SolveRequest, description = "SolveRequest (api.md)", content_type = "application/json"),
+    request_body(content = SolveRequest, description = "SolveRequest (docs/api.md)", content_type = "application/json"),
     responses((status = 200, description = "SolveResponse; an infeasible turn is an answer (`feasible: false`, `status` says why)", body = SolveResponse),
-              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
-              (status = 413, description = "body too large", body = ErrorBody),
-              (status = 415, description = "content-type is not application/json", body = ErrorBody),
-              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
-              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
+              JsonErrors))]
 async fn solve(
     State(svc): State<Arc<Service>>,
     State(answers): State<Arc<HttpAnswers>>,
-    arrival: Option<Extension<Arrival>>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
+    JsonCall { body, deadline, .. }: JsonCall,
 ) -> Result<Response, WireError> {
-    let body = json_body(&headers, body)?;
-    if let Some(answer) = answers.get(&body).await {
-        return Ok(with_cache_header(json_bytes(answer), CacheStatus::Hit));
-    }
-    svc.shed_early()?;
-    let problem = parse_solve_request(&body)?;
-    let (sol, cache) =
-        with_deadline(svc.deadline_from(arrival.map(|a| a.0)), svc.solve(problem)).await?;
-    // Written into one buffer of an answer's size (about 7 kB) instead of growing from 128 B.
-    let answer = Bytes::from(encode(&SolveResponse::from(&sol.0), 8 * 1024)?);
-    // Only a request whose problem was solved before goes into the answer cache: one asked
-    // once (most of a planner's uncached traffic) would only cost an insert (issue 12
-    // profile: the cache's bookkeeping was a tenth of such a request).
-    if cache == CacheStatus::Hit {
-        answers.insert(body, answer.clone()).await;
-    }
+    let (answer, cache) = answers
+        .solve(
+            &svc,
+            body,
+            deadline,
+            |body| parse_solve_request(body),
+            // Written into one buffer of an answer's size (about 7 kB), not grown from 128 B.
+            |sol| Ok(Bytes::from(encode(&SolveResponse::from(sol), 8 * 1024)?)),
+        )
+        .await?;
     Ok(with_cache_header(json_bytes(answer), cache))
 }
 
 #[utoipa::path(post, path = "/v1/sweep", tag = "solve",
-    request_body(content = SweepRequest, description = "SolveRequest plus `sweep` (api.md)", content_type = "application/json"),
+    request_body(content = SweepRequest, description = "SolveRequest plus `sweep` (docs/api.md)", content_type = "application/json"),
     responses((status = 200, description = "`{ parameter, points }`; with `Accept: application/x-ndjson` one `{ value, result }` object per line (an error after the stream started is a last line in the error shape)",
                content((SweepResponse = "application/json"), (SweepPointOut = "application/x-ndjson"))),
-              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
-              (status = 413, description = "body too large", body = ErrorBody),
-              (status = 415, description = "content-type is not application/json", body = ErrorBody),
-              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
-              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
+              JsonErrors))]
 async fn sweep(
     State(svc): State<Arc<Service>>,
-    arrival: Option<Extension<Arrival>>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
+    JsonCall {
+        body,
+        headers,
+        deadline,
+    }: JsonCall,
 ) -> Result<Response, WireError> {
-    let body = json_body(&headers, body)?;
     let parsed = parse_sweep_request(&body, svc.config.max_sweep_points)?;
     // A sweep's points are solves: they take the work budget as a batch's cells do, until
     // the last one has been answered (also when the client reads slowly).
     let permit = svc.reserve_cells(parsed.points.len(), 1)?;
-    let deadline = svc.deadline_from(arrival.map(|a| a.0));
     if !accepts(&headers, NDJSON) {
         let points = svc
             .sweep_all(parsed.points, deadline)
@@ -314,7 +351,7 @@ async fn sweep(
 }
 
 /// Sheds a batch request before its body (up to `--max-batch-body-bytes`) is read when
-/// `--max-concurrent-batches` bodies are already being read and parsed (issue 10).
+/// `--max-concurrent-batches` bodies are already being read and parsed.
 async fn admit_batch_body(State(svc): State<Arc<Service>>, req: Request, next: Next) -> Response {
     match svc.admit_batch_body() {
         Ok(_permit) => next.run(req).await,
@@ -377,7 +414,7 @@ fn ndjson_lines<T: serde::Serialize>(
 }
 
 /// An NDJSON response of `chunks` of lines, in order; a failure after the start is a last line
-/// `{ "error": … }` in the api.md error shape.
+/// `{ "error": … }` in the docs/api.md error shape.
 fn ndjson_response(
     chunks: impl futures::Stream<Item = Result<Vec<u8>, WireError>> + Send + 'static,
 ) -> Response {
@@ -405,63 +442,48 @@ fn accepts(headers: &HeaderMap, media: &str) -> bool {
 }
 
 #[utoipa::path(post, path = "/v1/traversability", tag = "traversability",
-    request_body(content = TraversabilityRequest, description = "Batch traversability (api.md)", content_type = "application/json"),
+    request_body(content = TraversabilityRequest, description = "Batch traversability (docs/api.md)", content_type = "application/json"),
     responses((status = 200, description = "`{ cells }` in request order; with `Accept: application/x-ndjson` one cell per line",
                content((TraversabilityResponse = "application/json"), (CellOut = "application/x-ndjson"))),
-              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
-              (status = 413, description = "body too large", body = ErrorBody),
-              (status = 415, description = "content-type is not application/json", body = ErrorBody),
-              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
-              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
+              JsonErrors))]
 async fn traversability(
     State(svc): State<Arc<Service>>,
-    arrival: Option<Extension<Arrival>>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
+    JsonCall {
+        body,
+        headers,
+        deadline,
+    }: JsonCall,
 ) -> Result<Response, WireError> {
-    let body = json_body(&headers, body)?;
     let (parsed, mut permit) =
         parse_traversability_admitted(&body, svc.config.max_batch_cells, |n| {
             svc.reserve_cells(n, 1)
         })?;
     drop(body);
-    let deadline = svc.deadline_from(arrival.map(|a| a.0));
-    let per_cell = parsed
-        .setup
-        .uncertainty
-        .as_ref()
-        .map_or(1, |u| u.samples + 1);
+    let per_cell = parsed.shared.solves_per_cell();
     svc.grow_cells(&mut permit, parsed.cells.len(), per_cell)?;
     if !accepts(&headers, NDJSON) {
         let cells = svc
-            .batch_all(parsed.cells, parsed.setup.uncertainty, permit, deadline)
+            .batch_all(parsed.cells, parsed.shared.uncertainty, permit, deadline)
             .await?;
         return json_answer(&TraversabilityResponse { cells });
     }
-    let stream = svc.batch_cells(parsed.cells, parsed.setup.uncertainty, 0, permit);
+    let stream = svc.batch_cells(parsed.cells, parsed.shared.uncertainty, 0, permit);
     let lines = stream.map(|r| r.and_then(ndjson_lines));
     Ok(ndjson_response(crate::service::until(lines, deadline)))
 }
 
 #[utoipa::path(post, path = "/v1/envelope", tag = "traversability",
-    request_body(content = EnvelopeRequest, description = "Envelope (api.md)", content_type = "application/json"),
+    request_body(content = EnvelopeRequest, description = "Envelope (docs/api.md)", content_type = "application/json"),
     responses((status = 200, description = "One point per heading", body = EnvelopeResponse),
-              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
-              (status = 413, description = "body too large", body = ErrorBody),
-              (status = 415, description = "content-type is not application/json", body = ErrorBody),
-              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
-              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
+              JsonErrors))]
 async fn envelope(
     State(svc): State<Arc<Service>>,
-    arrival: Option<Extension<Arrival>>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
+    JsonCall { body, deadline, .. }: JsonCall,
 ) -> Result<Response, WireError> {
-    let body = json_body(&headers, body)?;
     let parsed = parse_envelope_request(&body)?;
     let headings = parsed.headings_rad();
     let b = with_deadline(
-        svc.deadline_from(arrival.map(|a| a.0)),
+        deadline,
         svc.envelope(parsed.base, &headings, parsed.quantity, parsed.options),
     )
     .await?;
@@ -472,21 +494,18 @@ async fn envelope(
     request_body(content = CostmapRequest, description = "Cost layer over headings × slopes", content_type = "application/json"),
     responses((status = 200, description = "The heading × slope grid as JSON, or with `Accept: application/octet-stream` the binary grid (u32 LE header length, JSON header, float32 LE row-major costs, NaN = lethal)",
                content((CostGridResponse = "application/json"), (Vec<u8> = "application/octet-stream"))),
-              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
-              (status = 413, description = "body too large", body = ErrorBody),
-              (status = 415, description = "content-type is not application/json", body = ErrorBody),
-              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
-              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
+              JsonErrors))]
 async fn costmap(
     State(svc): State<Arc<Service>>,
-    arrival: Option<Extension<Arrival>>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
+    JsonCall {
+        body,
+        headers,
+        deadline,
+    }: JsonCall,
 ) -> Result<Response, WireError> {
-    let body = json_body(&headers, body)?;
     let parsed = parse_costgrid_request(&body, svc.config.max_batch_cells)?;
     let g = with_deadline(
-        svc.deadline_from(arrival.map(|a| a.0)),
+        deadline,
         svc.cost_grid(
             parsed.base,
             &parsed.headings_rad(),
@@ -528,7 +547,7 @@ fn map_format(headers: &HeaderMap, query: Option<&str>) -> MapFormat {
 
 /// A map or route request from its body: JSON with an inline DEM, or `multipart/form-data`
 /// with the parts `request` (JSON), `dem` (GeoTIFF) and optionally `soil_map` (uint8 GeoTIFF
-/// of soil classes) (terrain.md §2, §3).
+/// of soil classes) (terrain §2, §3).
 async fn terrain_body(
     svc: &Service,
     headers: &HeaderMap,
@@ -670,7 +689,7 @@ async fn terrain_body(
     Ok((request, Some(dem), soil_map, held))
 }
 
-/// The directions a map request asks for (terrain.md §4: `count`, or the azimuths, else 16),
+/// The directions a map request asks for (terrain §4: `count`, or the azimuths, else 16),
 /// for its admission; the parse checks them.
 pub(crate) fn map_directions(v: &Value) -> u64 {
     match v.get("directions") {
@@ -689,16 +708,12 @@ pub(crate) fn map_directions(v: &Value) -> u64 {
 }
 
 #[utoipa::path(post, path = "/v1/terrain/map", tag = "terrain",
-    request_body(description = "Map query (terrain.md §4): JSON with the DEM inline, or multipart/form-data with the DEM as a GeoTIFF",
+    request_body(description = "Map query (terrain §4): JSON with the DEM inline, or multipart/form-data with the DEM as a GeoTIFF",
                  content((TerrainMapRequest = "application/json"), (TerrainMapMultipart = "multipart/form-data"))),
     params(("layer" = Option<String>, Query, description = "`status`: with `Accept: image/tiff`, the uint8 status codes (0 ok, 1 tip_lateral, 2 tip_pitch, 3 slide, 4 steer_angle_limit, 5 steer_pressure, 6 no_convergence, 255 unknown) instead of the float32 costs")),
     responses((status = 200, description = "Chosen by `Accept`: JSON layers; a GeoTIFF with one band per direction (float32 costs, NoData −9999, or uint8 statuses with `?layer=status`); a zip of nav2 map_server PGM + YAML per direction plus `any` and `all`; a PNG picture of the `any` layer with a legend",
                content((TerrainMapResponse = "application/json"), (Vec<u8> = "image/tiff"), (Vec<u8> = "application/zip"), (Vec<u8> = "image/png"))),
-              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
-              (status = 413, description = "body too large", body = ErrorBody),
-              (status = 415, description = "content-type is not application/json", body = ErrorBody),
-              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
-              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
+              JsonErrors))]
 async fn terrain_map(
     State(svc): State<Arc<Service>>,
     arrival: Option<Extension<Arrival>>,
@@ -713,35 +728,17 @@ async fn terrain_map(
         .run_blocking(move |_| crate::wire::terrain_map::parse_map_request(v, dem, soils, max))
         .await??;
     let format = map_format(&headers, uri.query());
-    if format == MapFormat::Json {
-        crate::wire::terrain_map::json_answer_fits(&req)?;
-    }
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
-    let answer = svc.terrain_map(req, deadline).await?;
-    // Encoding a large map is CPU work: on the solver pool, like the map itself (as gRPC does).
-    let bytes = svc
-        .run_blocking(move |_| {
-            if format == MapFormat::Json {
-                serde_json::to_vec(&crate::wire::terrain_map::map_json(&answer))
-                    .map_err(|e| WireError::new(ErrorKind::Internal, e.to_string()))
-            } else {
-                format.encode(&answer)
-            }
-        })
-        .await??;
+    let (_, bytes) = svc.terrain_map_encoded(req, format, deadline).await?;
     Ok(([(header::CONTENT_TYPE, format.media_type())], bytes).into_response())
 }
 
 #[utoipa::path(post, path = "/v1/terrain/route", tag = "terrain",
-    request_body(description = "Route check (terrain.md §5): JSON with the DEM inline, or multipart/form-data with the DEM as a GeoTIFF",
+    request_body(description = "Route check (terrain §5): JSON with the DEM inline, or multipart/form-data with the DEM as a GeoTIFF",
                  content((TerrainRouteRequest = "application/json"), (TerrainRouteMultipart = "multipart/form-data"))),
     responses((status = 200, description = "GeoJSON FeatureCollection: one Point per sample and the route's LineString",
                content((TerrainRouteResponse = "application/geo+json"))),
-              (status = 400, description = "invalid input: names each offending field and its allowed range", body = ErrorBody),
-              (status = 413, description = "body too large", body = ErrorBody),
-              (status = 415, description = "content-type is not application/json", body = ErrorBody),
-              (status = 503, description = "overloaded (retry-after)", body = ErrorBody),
-              (status = 504, description = "deadline exceeded", body = ErrorBody)))]
+              JsonErrors))]
 async fn terrain_route(
     State(svc): State<Arc<Service>>,
     arrival: Option<Extension<Arrival>>,

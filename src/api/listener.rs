@@ -1,4 +1,4 @@
-//! The accept loop (issue 10): hyper-util's auto (HTTP/1.1 + h2c) connection builder with the
+//! The accept loop: hyper-util's auto (HTTP/1.1 + h2c) connection builder with the
 //! limits `axum::serve` does not expose.
 //!
 //! - a cap on concurrent connections: past it a new connection is closed at once (and counted),

@@ -3,7 +3,6 @@
 //! reflection and graceful shutdown (`server`), its accept loop and TLS (`listener`, `tls`),
 //! API keys (`auth`), the load-test ceiling (`ceiling`), and the error mappings (`error`).
 
-pub mod answers;
 pub mod auth;
 pub mod ceiling;
 pub mod error;

@@ -1,4 +1,4 @@
-//! Per-request observation for both transports (issue 14): the request id (the client's
+//! Per-request observation for both transports: the request id (the client's
 //! `x-request-id` or a new one, echoed), the W3C trace context, one span per request whose
 //! fields every log line of the request carries, and the request counter and latency histogram
 //! labelled by route and outcome: the HTTP status, or for gRPC the status code's name, read from
@@ -190,7 +190,7 @@ pub async fn observe(mut req: Request, next: Next) -> Response {
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
         .is_some_and(|c| c.starts_with("application/grpc"));
-    // Labels come from a fixed set (issue 10): the router's routes, the served gRPC methods
+    // Labels come from a fixed set: the router's routes, the served gRPC methods
     // (by their own path: the router matches them all as one `/{*rest}` route), and
     // `unmatched` for any other path, so no request can add series.
     let matched = req.extensions().get::<MatchedPath>();

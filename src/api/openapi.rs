@@ -1,14 +1,14 @@
-//! The OpenAPI 3.1 document of the HTTP API (issue 14.1): the paths come from the handlers'
+//! The OpenAPI 3.1 document of the HTTP API: the paths come from the handlers'
 //! `#[utoipa::path]` annotations in `http`, the schemas from the wire DTOs' `ToSchema` derives
 //! (field doc comments are the descriptions, with units and ranges), plus the request shapes
 //! that the parsers read from JSON without a DTO of their own, declared here.
 //!
 //! Two things are added after generation (see [`document`]):
 //! - the `*Input` schemas of what a request may send for `vehicle`, `soil` and `model`: the full
-//!   DTO's properties, none required, plus `preset` (api.md: the named preset is the base and
+//!   DTO's properties, none required, plus `preset` (docs/api.md: the named preset is the base and
 //!   every field given overrides it, RFC 7396). They are derived from the full schemas, so both
 //!   stay one list of fields;
-//! - the api.md examples (the files under `examples/`) as the request bodies' examples.
+//! - the docs/api.md examples (the files under `examples/`) as the request bodies' examples.
 
 #![allow(dead_code)] // The types below exist for their schemas; nothing constructs them.
 
@@ -21,7 +21,7 @@ use crate::wire::batch::CellDto;
 use crate::wire::envelope::Quantity;
 use crate::wire::request::{OperatingPointDto, TurnDto, preset_names};
 use crate::wire::response::MarginsOut;
-use crate::wire::setup::GridDto;
+use crate::wire::shared::GridDto;
 use crate::wire::sweep::SweepSpec;
 use crate::wire::terrain::InlineDemDto;
 use crate::wire::terrain_map::{GridOut, MapStats};
@@ -65,7 +65,7 @@ pub(crate) struct SoilTerrainInput {
     soil: (),
 }
 
-/// SolveRequest (api.md): one steady turn on a plane slope.
+/// SolveRequest (docs/api.md): one steady turn on a plane slope.
 #[derive(ToSchema)]
 #[schema(as = SolveRequest)]
 pub(crate) struct SolveRequest {
@@ -81,7 +81,7 @@ pub(crate) struct SolveRequest {
     model: (),
 }
 
-/// A SolveRequest plus `sweep` (api.md): the swept value replaces the one in the base request,
+/// A SolveRequest plus `sweep` (docs/api.md): the swept value replaces the one in the base request,
 /// which may then omit it.
 #[derive(ToSchema)]
 #[schema(as = SweepRequest)]
@@ -112,7 +112,7 @@ pub(crate) enum InvalidCellsName {
     Report,
 }
 
-/// Batch traversability (api.md): one vehicle, soil and model, many cells; answers in request
+/// Batch traversability (docs/api.md): one vehicle, soil and model, many cells; answers in request
 /// order.
 #[derive(ToSchema)]
 #[schema(as = TraversabilityRequest)]
@@ -157,7 +157,7 @@ pub(crate) struct TopLevelOperatingPoint {
     turn: Option<TurnDto>,
 }
 
-/// Envelope (api.md): per heading, the largest feasible slope (`max_slope`, default) or the
+/// Envelope (docs/api.md): per heading, the largest feasible slope (`max_slope`, default) or the
 /// smallest feasible radius on the given slope (`min_radius`).
 #[derive(ToSchema, serde::Serialize)]
 #[schema(as = EnvelopeRequest)]
@@ -308,7 +308,7 @@ pub(crate) enum MapCost {
     EnergyJPerM,
 }
 
-/// Map query (terrain.md §4) as JSON, the DEM inline. As multipart/form-data, the part
+/// Map query (terrain §4) as JSON, the DEM inline. As multipart/form-data, the part
 /// `request` holds this object without `dem`, the part `dem` a GeoTIFF and the optional part
 /// `soil_map` a uint8 GeoTIFF of soil classes.
 #[derive(ToSchema)]
@@ -360,7 +360,7 @@ pub(crate) struct TerrainMapMultipart {
     soil_map: Option<Vec<u8>>,
 }
 
-/// Map answer as JSON (terrain.md §4): row-major, north row first, `null` for unknown.
+/// Map answer as JSON (terrain §4): row-major, north row first, `null` for unknown.
 #[derive(ToSchema)]
 #[schema(as = TerrainMapResponse)]
 pub(crate) struct TerrainMapResponse {
@@ -437,7 +437,7 @@ pub(crate) struct MapSummary {
     cost_range: Option<Vec<f64>>,
 }
 
-/// A GeoJSON LineString (terrain.md §5), in the DEM's CRS.
+/// A GeoJSON LineString (terrain §5), in the DEM's CRS.
 #[derive(ToSchema)]
 #[schema(as = RouteGeometry)]
 pub(crate) struct RouteGeometry {
@@ -457,7 +457,7 @@ pub(crate) enum LineStringType {
     LineString,
 }
 
-/// Route check (terrain.md §5) as JSON, the DEM inline (multipart as for the map).
+/// Route check (terrain §5) as JSON, the DEM inline (multipart as for the map).
 #[derive(ToSchema)]
 #[schema(as = TerrainRouteRequest)]
 pub(crate) struct TerrainRouteRequest {
@@ -692,10 +692,10 @@ const INPUTS: [(&str, &str, Option<&str>); 7] = [
     ("Model", "ModelInput", Some("model")),
 ];
 
-/// The rules between a vehicle's fields that a JSON Schema cannot state (spec §1), as the
+/// The rules between a vehicle's fields that a JSON Schema cannot state (model §1), as the
 /// vehicle's description says them; `tests/openapi/schemathesis_hooks.py` keeps schemathesis'
 /// positive cases within them.
-const CROSS_FIELD_RULES: &str = " Rules between fields, on the vehicle after the merge (spec §1): \
+const CROSS_FIELD_RULES: &str = " Rules between fields, on the vehicle after the merge (model §1): \
      `track.width_m < track.gauge_m`; for each unit `|cg_lateral_offset_m| < track.gauge_m / 2`, \
      `|cg_longitudinal_offset_m| < track.contact_length_m / 2` and \
      `track.contact_length_m / 2 < joint_distance_m ≤ 20`; `steering.rod_m < steering.bore_m`. \
@@ -754,7 +754,7 @@ fn add_inputs(schemas: &mut Map<String, Value>) {
         }
         if full == "Soil" {
             text.push_str(
-                " Rule between fields, on the soil after the merge (spec §1.3): \
+                " Rule between fields, on the soil after the merge (model §1.3): \
                  `shoe_friction_angle_deg ≤ friction_angle_deg` and their sum below 90.",
             );
         }
@@ -771,7 +771,7 @@ fn add_inputs(schemas: &mut Map<String, Value>) {
     }
 }
 
-/// The api.md examples as the request bodies' examples: (path, example).
+/// The docs/api.md examples as the request bodies' examples: (path, example).
 fn examples() -> Vec<(&'static str, Value)> {
     let file = |text: &str| serde_json::from_str::<Value>(text).expect("examples/ is JSON");
     let solve = file(include_str!("../../examples/solve_request.json"));
@@ -988,7 +988,7 @@ fn flatten(schemas: &mut Map<String, Value>, name: &str) {
 /// - the JSON form of a map or route has its `dem`, whose `cell_size_m` and `origin` are pairs;
 ///   a route vertex is `[x, y]` or `[x, y, z]`;
 /// - a batch has at least one cell;
-/// - the soil ranges of spec §1.3 (they hold for a rigid soil's record too), and a soil legend's
+/// - the soil ranges of model §1.3 (they hold for a rigid soil's record too), and a soil legend's
 ///   keys are class codes;
 /// - a count (`dem.rows`, `dem.cols`, `directions.count`, `soil_uncertainty.samples`) may be
 ///   written `52.0`, which JSON Schema's `integer` includes.

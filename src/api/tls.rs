@@ -1,4 +1,4 @@
-//! TLS for the listeners (issue 10): rustls on ring, ALPN `h2` and `http/1.1` (so gRPC and the
+//! TLS for the listeners: rustls on ring, ALPN `h2` and `http/1.1` (so gRPC and the
 //! JSON API share one port as in plain text), optional client certificates (mutual TLS), and
 //! certificate rotation without a restart (cert-manager renews the mounted Secret in place).
 //!

@@ -1,4 +1,4 @@
-//! The web page for people (issue 13): a single-page application at `/`, its files embedded in
+//! The web page for people: a single-page application at `/`, its files embedded in
 //! the binary, talking only to the public HTTP API with `fetch` (so it is also the front-end
 //! example). Its plotting library is Apache ECharts 6.1.0, vendored from the npm registry under
 //! `web/vendor/` with its licence and notice; nothing is loaded from elsewhere, and the
@@ -37,7 +37,7 @@ const FILES: [(&str, &str, &[u8]); 7] = [
         "text/plain; charset=utf-8",
         include_bytes!("../../web/vendor/echarts-NOTICE.txt"),
     ),
-    // The terrain view's bundled example DEM (the README's worked example).
+    // The terrain view's bundled example DEM (the README's terrain example).
     (
         "example-dem.tif",
         "image/tiff",
@@ -52,7 +52,7 @@ const FILES: [(&str, &str, &[u8]); 7] = [
 
 const INDEX: &str = include_str!("../../web/index.html");
 
-/// Same-origin only: scripts, styles, images, `fetch` (issue 13: no request leaves the
+/// Same-origin only: scripts, styles, images, `fetch` (no request leaves the
 /// service's origin).
 const CSP: &str = "default-src 'self'; img-src 'self' data: blob:; style-src 'self' 'unsafe-inline'; \
                    script-src 'self'; connect-src 'self'; frame-ancestors 'none'";

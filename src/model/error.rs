@@ -1,12 +1,12 @@
 //! Typed errors of the physics core.
 //!
 //! Invalid input is the only error the core returns for a question (a turn that the vehicle
-//! cannot hold is an answer, `Status`, spec §5.6, never an error); besides it, a computation can
+//! cannot hold is an answer, `Status`, model §5.6, never an error); besides it, a computation can
 //! be cancelled from outside.
 
 use thiserror::Error;
 
-/// One offending input value: the dotted wire path of the field (api.md "Errors") and the rule
+/// One offending input value: the dotted wire path of the field (docs/api.md "Errors") and the rule
 /// it breaks, e.g. `terrain.slope_deg` / `must be in [0, 60)`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Violation {
@@ -29,7 +29,7 @@ impl Violation {
 /// Errors of the physics core.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ModelError {
-    /// One or more inputs are outside the ranges of spec §1.
+    /// One or more inputs are outside the ranges of model §1.
     #[error("invalid input: {}", summarise(.0))]
     InvalidInput(Vec<Violation>),
     /// A named preset does not exist.

@@ -1,7 +1,7 @@
-//! Typed inputs of the model (spec §1) and their validation.
+//! Typed inputs of the model (model §1) and their validation.
 //!
 //! Everything is SI (kg, m, s, N, Pa, rad). Validation names each field by its dotted wire path
-//! (api.md), with the range in the wire's units (degrees for angles), so a transport can pass the
+//! (docs/api.md), with the range in the wire's units (degrees for angles), so a transport can pass the
 //! violations through unchanged.
 
 use super::error::{ModelError, Violation};
@@ -9,7 +9,7 @@ use super::error::{ModelError, Violation};
 /// Standard gravity used by the paper, m/s² (spec header: `g = 9.8`).
 pub const GRAVITY: f64 = 9.8;
 
-/// One unit (front or rear) of the articulated vehicle (spec §1.1, §1.2).
+/// One unit (front or rear) of the articulated vehicle (model §1.1, §1.2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UnitParams {
     /// Mass `m_k`, kg (100 … 50 000).
@@ -26,7 +26,7 @@ pub struct UnitParams {
     pub joint_distance: f64,
 }
 
-/// Track geometry and drive, identical on all four tracks (spec §1.1).
+/// Track geometry and drive, identical on all four tracks (model §1.1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackParams {
     /// Ground-contact length `L`, m (0.3 … 6).
@@ -41,7 +41,7 @@ pub struct TrackParams {
     pub internal_resistance: f64,
 }
 
-/// Articulation joint (spec §1.2).
+/// Articulation joint (model §1.2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointParams {
     /// Hitch height `h_J`, m (0 … 2); used only with `joint_load_transfer`.
@@ -50,7 +50,7 @@ pub struct JointParams {
     pub max_articulation: f64,
 }
 
-/// One steering cylinder (spec §1.2: `D5/d5` left, `D6/d6` right).
+/// One steering cylinder (model §1.2: `D5/d5` left, `D6/d6` right).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cylinder {
     /// Bore `D`, m (0.02 … 0.2).
@@ -59,7 +59,7 @@ pub struct Cylinder {
     pub rod: f64,
 }
 
-/// Steering hydraulics and cylinder anchor geometry (spec §1.2, §6.4).
+/// Steering hydraulics and cylinder anchor geometry (model §1.2, §6.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SteeringParams {
     /// Left cylinder (paper D5, d5).
@@ -92,7 +92,7 @@ pub struct Vehicle {
 }
 
 impl Vehicle {
-    /// The vehicle's mirror image in its longitudinal plane (spec §2.6): lateral CG offsets
+    /// The vehicle's mirror image in its longitudinal plane (model §2.6): lateral CG offsets
     /// negated, the left and right steering cylinders swapped. Right turns are solved as the
     /// mirrored vehicle's left turn; straight travel's mirror image uses it too.
     pub fn mirrored(&self) -> Vehicle {
@@ -104,7 +104,7 @@ impl Vehicle {
     }
 }
 
-/// Soil (spec §1.3) plus the track–soil friction coefficient `μ1`.
+/// Soil (model §1.3) plus the track–soil friction coefficient `μ1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Soil {
     /// Bekker sinkage exponent `n` (0.1 … 2).
@@ -129,7 +129,7 @@ pub struct Soil {
     pub rigid: bool,
 }
 
-/// Terrain: a plane slope of one soil (spec §1.3).
+/// Terrain: a plane slope of one soil (model §1.3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Terrain {
     /// Slope angle `α`, rad (0 ≤ α < 60°).
@@ -138,7 +138,7 @@ pub struct Terrain {
     pub soil: Soil,
 }
 
-/// How the turn is specified (spec §1.4): input mode A or B. Magnitudes, > 0.
+/// How the turn is specified (model §1.4): input mode A or B. Magnitudes, > 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Steer {
     /// Mode A: articulation angle `|β|`, rad (0 < |β| < 89°).
@@ -146,11 +146,11 @@ pub enum Steer {
     /// Mode B: front-unit centre radius `R_1`, m (> 0).
     Radius(f64),
     /// Mode B by curvature `κ = 1/R_1` of the front-unit centre's path, 1/m (≥ 0; 0 is
-    /// straight travel, terrain.md §1).
+    /// straight travel, terrain §1).
     Curvature(f64),
 }
 
-/// Direction of the turn (spec §2.6).
+/// Direction of the turn (model §2.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Turn {
     /// Counter-clockwise seen from above the slope: the canonical case.
@@ -160,7 +160,7 @@ pub enum Turn {
     Right,
 }
 
-/// Operating point (spec §1.4).
+/// Operating point (model §1.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OperatingPoint {
     /// Heading `θ` of the front unit from straight up-slope, positive in the direction of
@@ -176,7 +176,7 @@ pub struct OperatingPoint {
     pub turn: Turn,
 }
 
-/// Drivetrain closure: the "three other equations" (spec §5.3).
+/// Drivetrain closure: the "three other equations" (model §5.3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Closure {
     /// All four belt speeds equal (rigid drive; the paper's eq. 37 as we read it).
@@ -189,7 +189,7 @@ pub enum Closure {
     Prescribed([f64; 3]),
 }
 
-/// Shear-stress law (spec §4.3).
+/// Shear-stress law (model §4.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ShearLaw {
     /// `τ = μ1 p` (the paper).
@@ -200,7 +200,7 @@ pub enum ShearLaw {
     Mcjh,
 }
 
-/// Unit headings used for gravity (spec §1.5).
+/// Unit headings used for gravity (model §1.5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum AzimuthMode {
     /// `ψ_2 = θ − β`.
@@ -209,7 +209,7 @@ pub enum AzimuthMode {
     Paper,
 }
 
-/// Sinkage model (spec §4.1).
+/// Sinkage model (model §4.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SinkageMode {
     /// One sinkage per track from its mean pressure.
@@ -218,7 +218,7 @@ pub enum SinkageMode {
     Local,
 }
 
-/// Model switches (spec §1.5).
+/// Model switches (model §1.5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModelOptions {
     /// Drivetrain closure.
@@ -252,7 +252,7 @@ pub struct Problem {
     pub model: ModelOptions,
 }
 
-/// Largest valid articulation input, rad (89°, spec §1.2). Computed as the wire converts
+/// Largest valid articulation input, rad (89°, model §1.2). Computed as the wire converts
 /// degrees (`to_radians`), so that 89 on the wire is exactly the bound: `89.0 * PI / 180.0` is
 /// one ulp larger, which let the exclusive bound of `articulation_deg` accept 89 (found by
 /// `tests/openapi.rs`, which holds the documented ranges to the validator's).
@@ -331,7 +331,7 @@ fn show(x: f64) -> f64 {
 }
 
 impl Problem {
-    /// Checks every range of spec §1; returns all violations at once.
+    /// Checks every range of model §1; returns all violations at once.
     pub fn validate(&self) -> Result<(), ModelError> {
         let mut c = Checker { out: Vec::new() };
         let t = &self.vehicle.track;
@@ -432,7 +432,7 @@ impl Problem {
             1.2,
         );
         c.closed("terrain.soil.shear_modulus_m", so.shear_modulus, 0.001, 0.1);
-        // The ranges of spec §1.3 hold for every soil record, a rigid one's too (it ignores
+        // The ranges of model §1.3 hold for every soil record, a rigid one's too (it ignores
         // them, and the hard-surface preset keeps the dry-sand numbers).
         c.closed("terrain.soil.n", so.n, 0.1, 2.0);
         c.closed("terrain.soil.kc", so.kc, 0.0, 1e9);

@@ -1,11 +1,11 @@
-//! Results of one solve (spec §6), in vehicle axes and SI units. Quantities that do not exist
+//! Results of one solve (model §6), in vehicle axes and SI units. Quantities that do not exist
 //! for an answer (e.g. forces when the unit tipped before the solve) are `None`.
 
 use super::inputs::Turn;
 use super::physics::loads::{Contact, PressureStyle};
 use super::solver::newton::Termination;
 
-/// Feasibility status (spec §5.6).
+/// Feasibility status (model §5.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Status {
     /// The steady turn can be held.
@@ -25,7 +25,7 @@ pub enum Status {
 }
 
 impl Status {
-    /// Every status, in the order of their codes (terrain.md §4 status bands).
+    /// Every status, in the order of their codes (terrain §4 status bands).
     pub const ALL: [Status; 7] = [
         Status::Ok,
         Status::TipLateral,
@@ -50,7 +50,7 @@ impl Status {
     }
 }
 
-/// Warnings: informational flags, plus later failure checks that also hold (spec §5.6 order).
+/// Warnings: informational flags, plus later failure checks that also hold (model §5.6 order).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Warning {
     /// Some track is in partial (triangular) contact.
@@ -60,11 +60,11 @@ pub enum Warning {
     /// `v²/R_1 > 0.05 g` with centripetal off.
     CentripetalNeglected,
     /// The solver saw a second equilibrium at the same input; the answer is the one with the
-    /// smaller `max_k |δ_k|` (spec §5.6, two roots).
+    /// smaller `max_k |δ_k|` (model §5.6, two roots).
     MultipleRoots,
     /// Straight travel in which a unit's wedge holds it without sliding: the rigid-plastic
     /// answer is one of a set (the wedge depends on the direction of sliding only), and turns
-    /// however wide carry the wedge's full resisting moment (terrain.md §1).
+    /// however wide carry the wedge's full resisting moment (terrain §1).
     WedgeHeld,
     /// A failure condition that holds in addition to the status.
     Also(Status),
@@ -84,7 +84,7 @@ impl Warning {
     }
 }
 
-/// Per-unit results (spec §6.2).
+/// Per-unit results (model §6.2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UnitResult {
     /// Normal force `N_k`, N.
@@ -111,7 +111,7 @@ pub struct UnitResult {
     pub cg_acceleration_world: Option<[f64; 3]>,
 }
 
-/// The pressure distribution of one track (spec §3.4).
+/// The pressure distribution of one track (model §3.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackPressure {
     /// Load offset `e`, m.
@@ -128,7 +128,7 @@ pub struct TrackPressure {
     pub sinkage: f64,
 }
 
-/// Forces of one track at the solved equilibrium (spec §6.1).
+/// Forces of one track at the solved equilibrium (model §6.1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackEquilibrium {
     /// IC lateral offset `A_i`, m; `None` on straight travel (the IC is at infinity).
@@ -180,7 +180,7 @@ pub struct TrackResult {
     pub forces: Option<TrackEquilibrium>,
 }
 
-/// Steering hydraulics at the solution (spec §6.4).
+/// Steering hydraulics at the solution (model §6.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hydraulics {
     /// Required pressure, Pa.
@@ -197,7 +197,7 @@ pub struct Hydraulics {
     pub arms: [f64; 2],
 }
 
-/// Whole-vehicle results (spec §6.3).
+/// Whole-vehicle results (model §6.3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VehicleResult {
     /// Kinematic (no-skid) front radius (G2) at the solved articulation; without a solution
@@ -207,7 +207,7 @@ pub struct VehicleResult {
     /// `None` on straight travel (where β is a crab angle, not a turn's articulation).
     pub kinematic_radius: Option<f64>,
     /// Path curvature of `O_1`, `κ = 1/R_1`, 1/m: the solved one, or without a solution the
-    /// input (modes B and curvature; terrain.md §1).
+    /// input (modes B and curvature; terrain §1).
     pub curvature: Option<f64>,
     /// Kinematic articulation for the radius (mode B), rad; absent where no no-skid pair exists
     /// (`l2 ≥ sqrt(R² + l1²)`).
@@ -242,7 +242,7 @@ pub struct VehicleResult {
     pub drive_power: Option<f64>,
 }
 
-/// Margins to each failure (spec §5.6); positive = reserve.
+/// Margins to each failure (model §5.6); positive = reserve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Margins {
     /// `min F_z,i/(N_k/2)`.
@@ -282,7 +282,7 @@ pub struct SolverInfo {
 /// The answer to one question.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {
-    /// Status (spec §5.6).
+    /// Status (model §5.6).
     pub status: Status,
     /// `status == Ok`.
     pub feasible: bool,
@@ -303,7 +303,7 @@ pub struct Solution {
 }
 
 impl Solution {
-    /// Mirror a canonical left-turn answer into a right turn (spec §2.6): lateral quantities and
+    /// Mirror a canonical left-turn answer into a right turn (model §2.6): lateral quantities and
     /// yaw moments change sign; inner/outer keep their meaning.
     pub(crate) fn mirror(&mut self) {
         fn f(x: &mut f64) {

@@ -1,14 +1,14 @@
-//! Named parameter sets (spec §7, api.md preset names).
+//! Named parameter sets (model §7, docs/api.md preset names).
 //!
 //! The vehicle and hydraulics are the spec's *proposed* Bv206-class values (the paper's Tables
-//! 1–4 are lost); the soils are Wong's Table 2.3 rows with our `K`, `γ_s`, `φ_w` (spec §7.4).
+//! 1–4 are lost); the soils are Wong's Table 2.3 rows with our `K`, `γ_s`, `φ_w` (model §7.4).
 
 use super::inputs::{
     AzimuthMode, Closure, Cylinder, JointParams, ModelOptions, OperatingPoint, Problem, ShearLaw,
     SinkageMode, Soil, Steer, SteeringParams, Terrain, TrackParams, Turn, UnitParams, Vehicle,
 };
 
-/// The spec §8.2 reference question: Bv206-class vehicle, dry sand, `paper` preset (LOCK),
+/// The model §8.2 reference question: Bv206-class vehicle, dry sand, `paper` preset (LOCK),
 /// left turn at v = 2 m/s, a = 0, at the given slope, heading and articulation (degrees).
 pub fn reference_problem(slope_deg: f64, heading_deg: f64, beta_deg: f64) -> Problem {
     Problem {
@@ -33,7 +33,7 @@ pub const VEHICLE_PRESETS: [&str; 2] = ["bv206_class", "compact"];
 /// Names of the model presets.
 pub const MODEL_PRESETS: [&str; 2] = ["paper", "physical"];
 
-/// The proposed Bv206-class vehicle (spec §7.1 + §7.3).
+/// The proposed Bv206-class vehicle (model §7.1 + §7.3).
 pub fn bv206_class() -> Vehicle {
     let cyl = Cylinder {
         bore: 0.063,
@@ -72,7 +72,7 @@ pub fn bv206_class() -> Vehicle {
     }
 }
 
-/// The compact alternative geometry of the spec §7.1 note (`L = 1.6`, `b = 0.5`, `B = 1.2`,
+/// The compact alternative geometry of the model §7.1 note (`L = 1.6`, `b = 0.5`, `B = 1.2`,
 /// `l1 = l2 = 1.2` m), otherwise as `bv206_class`.
 pub fn compact() -> Vehicle {
     let mut v = bv206_class();
@@ -93,7 +93,7 @@ pub fn vehicle(name: &str) -> Option<Vehicle> {
     }
 }
 
-/// A model preset by name (spec §1.5).
+/// A model preset by name (model §1.5).
 pub fn model(name: &str) -> Option<ModelOptions> {
     match name {
         "paper" => Some(ModelOptions {
@@ -271,12 +271,12 @@ pub fn soil_names() -> Vec<&'static str> {
         .collect()
 }
 
-/// Default track–soil friction coefficient `μ1` of every soil preset (api.md).
+/// Default track–soil friction coefficient `μ1` of every soil preset (docs/api.md).
 pub const PRESET_TRACK_FRICTION: f64 = 0.5;
 
 /// A soil preset by name. `hard_surface` is rigid: its Bekker and wedge numbers are ignored
 /// (they are set to the dry-sand row so that the record stays complete), and its shear strength
-/// is the tracks' friction, `c = 0` and `φ = atan μ1` (spec §7.4; the MCJH law takes them from
+/// is the tracks' friction, `c = 0` and `φ = atan μ1` (model §7.4; the MCJH law takes them from
 /// `μ1` on any rigid surface, whatever the record says).
 pub fn soil(name: &str) -> Option<Soil> {
     if name == "hard_surface" {

@@ -3,10 +3,14 @@
 //! identical request skips parsing, validation and encoding (the hot path of a planner). It
 //! sits in front of the service's cache of solved equilibria, which both transports share.
 
+use std::time::Duration;
+
 use moka::future::Cache;
 
+use super::{CacheStatus, Service, with_deadline};
 use crate::metrics;
-use crate::service::CacheStatus;
+use crate::model::{Problem, Solution};
+use crate::wire::WireError;
 
 /// Encoded answers `V` by request bytes `K`, bounded by weight in bytes.
 #[derive(Debug)]
@@ -33,8 +37,34 @@ where
         }
     }
 
+    /// The encoded answer to the solve request `request`: the one given before to exactly
+    /// these bytes, else `parse`, [`Service::solve`] within `deadline` and `encode`. An answer
+    /// is kept by its bytes only once its problem has been solved before: one asked once (most
+    /// of a planner's uncached traffic) would only cost an insert (in a profile the cache's
+    /// bookkeeping was a tenth of such a request).
+    pub async fn solve(
+        &self,
+        svc: &Service,
+        request: K,
+        deadline: Duration,
+        parse: impl FnOnce(&K) -> Result<Problem, WireError>,
+        encode: impl FnOnce(&Solution) -> Result<V, WireError>,
+    ) -> Result<(V, CacheStatus), WireError> {
+        if let Some(answer) = self.get(&request).await {
+            return Ok((answer, CacheStatus::Hit));
+        }
+        svc.shed_early()?;
+        let problem = parse(&request)?;
+        let (solved, cache) = with_deadline(deadline, svc.solve(problem)).await?;
+        let answer = encode(&solved.solution)?;
+        if cache == CacheStatus::Hit {
+            self.insert(request, answer.clone()).await;
+        }
+        Ok((answer, cache))
+    }
+
     /// The answer to exactly this request, if one was given before (counted as a cache hit).
-    pub async fn get<Q>(&self, request: &Q) -> Option<V>
+    async fn get<Q>(&self, request: &Q) -> Option<V>
     where
         K: std::borrow::Borrow<Q>,
         Q: std::hash::Hash + Eq + ?Sized,
@@ -47,7 +77,7 @@ where
     }
 
     /// Remembers the answer to a request.
-    pub async fn insert(&self, request: K, answer: V) {
+    async fn insert(&self, request: K, answer: V) {
         self.cache.insert(request, answer).await;
     }
 }

@@ -1,4 +1,4 @@
-//! The work budget (issue 10): batch cells in flight, batch bodies being read, open streams, and
+//! The work budget: batch cells in flight, batch bodies being read, open streams, and
 //! the RSS target. Everything here sheds at once (503 / RESOURCE_EXHAUSTED) rather than queue.
 
 use std::sync::Arc;

@@ -30,7 +30,7 @@ impl std::hash::Hash for ProblemKey {
 
 /// The fast hasher of the service's caches: keys are the server's own (bits of validated
 /// inputs, request bytes behind a size limit), and SipHash's protection against chosen
-/// collisions costs more than the rest of a cache lookup (issue 12 profile).
+/// collisions costs more than the rest of a cache lookup (a profile).
 pub type FastHash = foldhash::fast::RandomState;
 
 struct Words {

@@ -1,4 +1,4 @@
-//! The RSS target (issue 10): a sampler reads the process's resident set every
+//! The RSS target: a sampler reads the process's resident set every
 //! [`MemoryGuard::SAMPLE_EVERY`]; while it is above the target, new batch bodies, streams and
 //! batch messages are shed with 503 / RESOURCE_EXHAUSTED before they allocate. Single solves
 //! are not shed by it: their memory is bounded by the caches.
@@ -14,7 +14,7 @@ use std::time::Duration;
 /// Turns transparent huge pages off for this whole process (`prctl(PR_SET_THP_DISABLE)`; it
 /// applies to every later page fault, of mappings made before as well). mimalloc `madvise`s
 /// its arenas for huge pages, and a 2 MiB page is resident as a whole once one byte of it is
-/// touched: under cache churn and batches that kept 40–60 MB more resident (issue 12).
+/// touched: under cache churn and batches that kept 40–60 MB more resident.
 /// Returns whether the kernel took it (Linux only; elsewhere nothing is done).
 pub fn disable_transparent_huge_pages() -> bool {
     #[cfg(target_os = "linux")]

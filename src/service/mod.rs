@@ -3,6 +3,7 @@
 //! validated requests (`crate::wire` parses them) and returning typed answers. The transports
 //! in `crate::api` decode, call these, and encode.
 
+pub mod answers;
 pub mod budget;
 pub mod deadline;
 pub mod key;
@@ -47,7 +48,7 @@ pub fn cache_key(p: &Problem) -> key::ProblemKey {
 }
 
 /// A solve that runs on the request's own thread ([`Service::run_inline`]): the case of the
-/// closed-form Jacobian (spec §4.4, §5.5): mode A (articulation given), COULOMB with MEAN
+/// closed-form Jacobian (model §4.4, §5.5): mode A (articulation given), COULOMB with MEAN
 /// sinkage, loads fixed (no acceleration, no centripetal term, no joint load transfer). Over the
 /// census generator's whole validated domain these take a median of 5 µs and at most 0.8 ms
 /// (`cargo run --release --example inline_solves`, 20 000 requests, seed 5); the other COULOMB
@@ -76,7 +77,7 @@ pub struct Service {
     /// The verdict of each cold solve that a map or a route asked (status, margins, cost
     /// inputs), by a 128-bit digest of its [`cache_key`]: a million-cell map asks up to some
     /// 10⁵ lattice points, whose full answers and keys (kilobytes each) the equilibrium cache
-    /// cannot keep for the next map; a verdict takes a few hundred bytes (terrain.md §4: a
+    /// cannot keep for the next map; a verdict takes a few hundred bytes (terrain §4: a
     /// second map of the same ground solves nothing).
     verdicts: Cache<u128, Arc<crate::model::planning::traverse::Verdict>, key::FastHash>,
     /// Admission: solves running or waiting. Full = shed.
@@ -86,7 +87,7 @@ pub struct Service {
     ready: AtomicBool,
     /// Parent of every job's cancellation flag: set when the drain deadline passes.
     shutdown: Cancel,
-    /// Work budget (issue 10): batch cells (× (samples + 1)) admitted at once, across requests
+    /// Work budget: batch cells (× (samples + 1)) admitted at once, across requests
     /// and streams. What does not fit is shed before any work starts.
     work: Arc<Semaphore>,
     /// Bidirectional traversability streams open at once.
@@ -226,7 +227,7 @@ impl Service {
 
     /// Runs CPU work on a solver thread, bounded: sheds at once when the queue is full. `f` gets
     /// the solver options to use, whose cancellation flag is set when this future is dropped
-    /// (deadline, client gone) or the server's drain deadline passes (issue 10): the work then
+    /// (deadline, client gone) or the server's drain deadline passes: the work then
     /// stops within one solve.
     pub async fn run_blocking<T: Send + 'static>(
         &self,
@@ -279,7 +280,7 @@ impl Service {
 
     /// Runs a short piece of CPU work (a closed-form solve, tens of µs) on the calling runtime
     /// thread: admitted and shed as [`Service::run_blocking`], but without the hand-off to a
-    /// solver thread and back, which cost more than such a solve (issue 12 profile: futex
+    /// solver thread and back, which cost more than such a solve (profile: futex
     /// wake-ups and context switches). Once admitted, the task yields once: it then waits for
     /// the CPU behind the requests that are already ready, holding its admission, so that
     /// requests queued for a saturated runtime count against the same bound as queued solver
@@ -332,7 +333,7 @@ impl Service {
                 .run_inline(|opts| model::solve_with(&p, opts, None))
                 .await?
                 .map_err(WireError::from)?;
-            crate::metrics::solved(&solved.0);
+            crate::metrics::solved(&solved.solution);
             let solved = Arc::new(solved);
             self.cache.insert(key, solved.clone()).await;
             crate::metrics::cache(CacheStatus::Miss);
@@ -346,7 +347,7 @@ impl Service {
                     .run_blocking(move |opts| model::solve_with(&p, opts, None))
                     .await?
                     .map_err(WireError::from)?;
-                let sol = &solved.0;
+                let sol = &solved.solution;
                 crate::metrics::solved(sol);
                 tracing::debug!(
                     status = sol.status.name(),
@@ -368,7 +369,7 @@ impl Service {
     }
 
     /// A run of sweep points, solved together on one solver thread in the fixed chunks of
-    /// [`model::planning::sweep::CHUNK`], each warm-started from its predecessor (spec §5.5(4)). Sweeps
+    /// [`model::planning::sweep::CHUNK`], each warm-started from its predecessor (model §5.5(4)). Sweeps
     /// neither read nor fill the solve cache: a warm-started point can differ from the cold
     /// solve in the last bits, and the same sweep must give the same bytes whatever came
     /// before.
@@ -432,7 +433,7 @@ impl Service {
             let run = async {
                 futures::pin_mut!(answers);
                 loop {
-                    // A reader that goes away cancels the chunk in flight (issue 10).
+                    // A reader that goes away cancels the chunk in flight.
                     let next = tokio::select! {
                         r = answers.next() => r,
                         _ = tx.closed() => return None,
@@ -510,7 +511,7 @@ impl Service {
 
     /// The answers of a batch's cells, numbered from `first_index`, as an ordered stream of
     /// answered groups: the valid cells solved by [`Service::batch_stream`], each invalid one
-    /// (reported, issue 14) answered `invalid` with its violations in its place.
+    /// (reported) answered `invalid` with its violations in its place.
     pub fn batch_cells(
         self: &Arc<Self>,
         cells: Vec<CellInput>,
@@ -603,7 +604,7 @@ impl Service {
             let c = c.map_err(WireError::from)?;
             let (sol, neighbour) = a.map_err(WireError::from)?;
             if fresh[i] {
-                crate::metrics::solved(&c.0);
+                crate::metrics::solved(&c.solution);
                 self.cache.insert(keys[i], c).await;
             }
             let mut v = Verdict::of(&cells[i], &sol);

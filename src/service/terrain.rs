@@ -1,4 +1,4 @@
-//! The terrain use cases: a DEM map (terrain.md §4) solved lattice point by lattice point
+//! The terrain use cases: a DEM map (terrain §4) solved lattice point by lattice point
 //! through the equilibrium cache that `/v1/solve` fills, so a cell's answer is the single
 //! solve's, bit for bit, and a second map of the same region solves nothing; and route checks
 //! (§5), whose samples are solved as chains along the route.
@@ -14,7 +14,7 @@ use crate::model::planning::traverse::{ColdSolve, Verdict};
 use crate::model::{self, MAX_SLOPE};
 use crate::terrain::map::{self, PointAnswer};
 use crate::wire::WireError;
-use crate::wire::terrain_map::{MapAnswer, MapRequest, MapStats};
+use crate::wire::terrain_map::{MapAnswer, MapFormat, MapRequest, MapStats};
 use crate::wire::terrain_route::{AnsweredSample, RouteRequest};
 
 /// Lattice points solved per job on the pool (a job checks its cancellation between solves).
@@ -125,7 +125,7 @@ impl Service {
         let asked: Vec<model::Problem> = rest.iter().map(|(i, _)| problems[*i]).collect();
         let solved = self.cold_solves_cached(&asked).await?;
         for ((i, key), c) in rest.iter().zip(&solved.answers) {
-            let v = Arc::new(Verdict::of(&problems[*i], &c.0));
+            let v = Arc::new(Verdict::of(&problems[*i], &c.solution));
             self.verdicts.insert(*key, v.clone()).await;
             out[*i] = Some(v);
         }
@@ -138,7 +138,7 @@ impl Service {
 }
 
 impl Service {
-    /// The verdicts of a route's samples (terrain.md §5), solved as chains of
+    /// The verdicts of a route's samples (terrain §5), solved as chains of
     /// [`chain::CHAIN`] samples ([`chain::solve_chunk`]: each chunk's first sample cold, each
     /// next one from its predecessor's state). Chained answers are not cold solves, so they stay
     /// out of the equilibrium cache and under keys of their own in the verdict cache: the
@@ -296,7 +296,7 @@ impl Service {
                 for (&i, c) in idx.iter().zip(out) {
                     let c = c.map_err(WireError::from)?;
                     crate::metrics::cache(CacheStatus::Miss);
-                    crate::metrics::solved(&c.0);
+                    crate::metrics::solved(&c.solution);
                     self.cache.insert(keys[i], c.clone()).await;
                     answers[i] = Some(c);
                 }
@@ -315,13 +315,38 @@ impl Service {
         })
     }
 
-    /// A whole map within `deadline` (terrain.md §4).
+    /// A whole map within `deadline` (terrain §4).
     pub async fn terrain_map(
         &self,
         req: MapRequest,
         deadline: Duration,
     ) -> Result<MapAnswer, WireError> {
         with_deadline(deadline, self.terrain_map_unbounded(req)).await
+    }
+
+    /// [`Service::terrain_map`] and its answer encoded as `format` (JSON compact), the
+    /// encoding on the solver pool: a large map's encoding is CPU work in proportion to its
+    /// cells, like the map itself. A JSON answer is checked to fit before anything is solved.
+    pub async fn terrain_map_encoded(
+        &self,
+        req: MapRequest,
+        format: MapFormat,
+        deadline: Duration,
+    ) -> Result<(MapAnswer, Vec<u8>), WireError> {
+        if format == MapFormat::Json {
+            crate::wire::terrain_map::json_answer_fits(&req)?;
+        }
+        let answer = self.terrain_map(req, deadline).await?;
+        self.run_blocking(move |_| {
+            let bytes = if format == MapFormat::Json {
+                serde_json::to_vec(&crate::wire::terrain_map::map_json(&answer))
+                    .map_err(|e| WireError::new(crate::wire::ErrorKind::Internal, e.to_string()))
+            } else {
+                format.encode(&answer)
+            };
+            bytes.map(|b| (answer, b))
+        })
+        .await?
     }
 
     async fn terrain_map_unbounded(&self, req: MapRequest) -> Result<MapAnswer, WireError> {
@@ -377,7 +402,7 @@ impl Service {
 }
 
 impl Service {
-    /// A route check within `deadline` (terrain.md §5): one curvature-mode solve per sample,
+    /// A route check within `deadline` (terrain §5): one curvature-mode solve per sample,
     /// chained along the route ([`Service::route_verdicts`]; the same route asked again solves
     /// nothing).
     /// A route check from its request JSON (with the DEM and soil map when they came as

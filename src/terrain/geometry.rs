@@ -1,4 +1,4 @@
-//! Geometry per cell (terrain.md §3): Horn's 3×3 slope and aspect, as `gdaldem slope` and
+//! Geometry per cell (terrain §3): Horn's 3×3 slope and aspect, as `gdaldem slope` and
 //! `gdaldem aspect` compute them, and the spec heading of a travel azimuth.
 
 use super::grid::Grid;
@@ -15,7 +15,7 @@ pub struct SlopeAspect {
     pub gradient: [f64; 2],
 }
 
-/// Below this slope a cell is flat: heading 0 (terrain.md §3), rad (0.01°).
+/// Below this slope a cell is flat: heading 0 (terrain §3), rad (0.01°).
 pub const FLAT_SLOPE: f64 = 0.01 * std::f64::consts::PI / 180.0;
 
 /// `x.rem_euclid(2π)`, bit for bit, without its `fmod` where `|x| < 4π` (every heading and
@@ -48,7 +48,7 @@ pub fn slope_aspect(g_e: f64, g_n: f64) -> SlopeAspect {
     }
 }
 
-/// Horn's method over the 3×3 window around `(row, col)` (terrain.md §3):
+/// Horn's method over the 3×3 window around `(row, col)` (terrain §3):
 /// `g_E = ((c + 2f + i) − (a + 2d + g)) / (8 dx)`, `g_N = ((a + 2b + c) − (g + 2h + i)) / (8 dy)`
 /// with the window `a b c / d e f / g h i`, north row first. `None` on the grid's edge and
 /// where the window touches no data (`unknown`).
@@ -68,7 +68,7 @@ pub fn horn(grid: &Grid, row: usize, col: usize) -> Option<SlopeAspect> {
     Some(slope_aspect(g_e, g_n))
 }
 
-/// Elevation and slope at a point of the grid (a route sample, terrain.md §5).
+/// Elevation and slope at a point of the grid (a route sample, terrain §5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointSample {
     /// Elevation, m: bilinear between the four surrounding cell centres.
@@ -127,7 +127,7 @@ pub enum Side {
 /// The spec heading θ (rad, counter-clockwise from up-slope, in [0, 2π)) of travel along
 /// azimuth `a` (rad clockwise from grid north) on a cell: with the uphill azimuth
 /// `U = aspect + π`, `θ = (U − A) mod 2π` for straight travel and left turns and
-/// `θ = (A − U) mod 2π` for right turns; 0 on flat cells (terrain.md §3).
+/// `θ = (A − U) mod 2π` for right turns; 0 on flat cells (terrain §3).
 pub fn heading(cell: &SlopeAspect, azimuth: f64, side: Side) -> f64 {
     if cell.slope < FLAT_SLOPE {
         return 0.0;
@@ -191,7 +191,7 @@ mod tests {
         .unwrap()
     }
 
-    /// terrain.md §6: a tilted plane of any aspect gives every interior cell the plane's slope
+    /// terrain §6: a tilted plane of any aspect gives every interior cell the plane's slope
     /// and aspect to 1e-9°.
     #[test]
     fn tilted_planes_of_every_aspect() {

@@ -1,4 +1,4 @@
-//! GeoTIFF elevation models in (terrain.md §2): one band of int16, uint16, int32, float32 or
+//! GeoTIFF elevation models in (terrain §2): one band of int16, uint16, int32, float32 or
 //! float64, stripped or tiled, uncompressed, LZW or Deflate (the `tiff` crate decodes them);
 //! georeferencing from ModelPixelScale + ModelTiepoint or a ModelTransformation without
 //! rotation, the CRS from the GeoKeyDirectory, no data from GDAL_NODATA. Anything else is an
@@ -109,7 +109,7 @@ fn key(keys: &[(u16, u16)], id: u16) -> Option<u16> {
 enum Raster {
     /// Elevations: int16, uint16, int32, float32 or float64.
     Dem,
-    /// Soil classes: uint8 (terrain.md §3).
+    /// Soil classes: uint8 (terrain §3).
     SoilClasses,
 }
 
@@ -119,7 +119,7 @@ pub fn decode(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, GeoTif
     decode_raster(bytes, part, max_cells, Raster::Dem)
 }
 
-/// Decodes a GeoTIFF soil-class map (terrain.md §3): one band of uint8 classes, georeferenced
+/// Decodes a GeoTIFF soil-class map (terrain §3): one band of uint8 classes, georeferenced
 /// like a DEM. The grid's values are the classes (`None` where the GDAL_NODATA value is).
 pub fn decode_soil_classes(
     bytes: &[u8],

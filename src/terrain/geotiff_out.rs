@@ -1,4 +1,4 @@
-//! GeoTIFFs out (terrain.md §4): one band per direction, float32 costs or uint8 status codes,
+//! GeoTIFFs out (terrain §4): one band per direction, float32 costs or uint8 status codes,
 //! with the input grid's georeferencing, CRS keys and a GDAL_NODATA tag, so that `gdalinfo`
 //! and QGIS read them as they read the DEM.
 //!

@@ -1,10 +1,10 @@
-//! An elevation grid (terrain.md §2): north row first, west column first, with its
+//! An elevation grid (terrain §2): north row first, west column first, with its
 //! georeferencing and metric cell sizes. Decoders (the inline JSON grid, GeoTIFF) build it; the
 //! geometry of §3 reads it.
 
 use thiserror::Error;
 
-/// Why a grid cannot be used (terrain.md §2): each names the part or field at fault.
+/// Why a grid cannot be used (terrain §2): each names the part or field at fault.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum GridError {
     /// Fewer than 3 rows or columns: no interior cell has a 3×3 window.
@@ -81,9 +81,9 @@ pub struct Grid {
     pub elevation: Vec<Option<f64>>,
 }
 
-/// Metres per degree of latitude (terrain.md §2).
+/// Metres per degree of latitude (terrain §2).
 pub const M_PER_DEG_LAT: f64 = 110_574.0;
-/// Metres per degree of longitude at the equator (terrain.md §2).
+/// Metres per degree of longitude at the equator (terrain §2).
 pub const M_PER_DEG_LON: f64 = 111_320.0;
 
 impl Grid {
@@ -142,7 +142,7 @@ impl Grid {
     }
 
     /// Cell size `[dx, dy]` in metres for `row`: as given for projected grids; for geographic
-    /// ones `dx = Δλ · 111 320 · cos φ_row`, `dy = Δφ · 110 574` (terrain.md §2).
+    /// ones `dx = Δλ · 111 320 · cos φ_row`, `dy = Δφ · 110 574` (terrain §2).
     pub fn metric_cell_size(&self, row: usize) -> [f64; 2] {
         match self.units {
             Units::Metres => self.cell_size,

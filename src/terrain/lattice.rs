@@ -1,4 +1,4 @@
-//! The map lattice (terrain.md §4): every (cell, direction) is answered by the solution at its
+//! The map lattice (terrain §4): every (cell, direction) is answered by the solution at its
 //! slope rounded to `slope_step` and its heading rounded to `heading_step`, so a map of a
 //! million cells needs only the distinct lattice points solved (and the equilibrium cache
 //! keeps them for the next map). `exact` solves every cell as it is.
@@ -23,7 +23,7 @@ pub enum Lattice {
 }
 
 impl Lattice {
-    /// The default lattice of terrain.md §4: 0.1° of slope, 1° of heading.
+    /// The default lattice of terrain §4: 0.1° of slope, 1° of heading.
     pub fn default_rounded() -> Lattice {
         Lattice::Rounded {
             slope_step_deg: 0.1,

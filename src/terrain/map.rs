@@ -1,4 +1,4 @@
-//! The map query's pure part (terrain.md §4): which problems a DEM map asks, and the per-cell,
+//! The map query's pure part (terrain §4): which problems a DEM map asks, and the per-cell,
 //! per-direction layers made of their answers. The solving itself (through the equilibrium
 //! cache, on the solver pool) belongs to the service.
 
@@ -9,7 +9,7 @@ use super::grid::Grid;
 use super::lattice::{self, Lattice, LatticeMap};
 use super::soil_map::SoilMap;
 
-/// What a map cell costs (terrain.md §4), where the turn is feasible.
+/// What a map cell costs (terrain §4), where the turn is feasible.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CostKind {
     /// `|Σ F_T| / (m g)`: the traction the tracks must develop, per unit weight (default).
@@ -45,7 +45,7 @@ pub struct MapPlan {
     pub problems: Vec<Problem>,
 }
 
-/// The side the map's turn bends to: straight travel uses the left convention (terrain.md §1).
+/// The side the map's turn bends to: straight travel uses the left convention (terrain §1).
 pub fn side_of(base: &Problem) -> Side {
     let straight = matches!(base.operating_point.steer, Steer::Curvature(k) if k == 0.0);
     if base.operating_point.turn == Turn::Right && !straight {
@@ -162,7 +162,7 @@ impl PointAnswer {
     };
 }
 
-/// The status code of the GeoTIFF status band (terrain.md §4); 255 is unknown.
+/// The status code of the GeoTIFF status band (terrain §4); 255 is unknown.
 pub fn status_code(s: Option<Status>) -> u8 {
     match s {
         Some(Status::Ok) => 0,

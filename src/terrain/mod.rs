@@ -1,4 +1,4 @@
-//! Terrain for planners (terrain.md): elevation grids and their geometry, on top of the model.
+//! Terrain for planners (docs/terrain.md): elevation grids and their geometry, on top of the model.
 //! Pure and synchronous like `crate::model`.
 //!
 //! - `grid`: the elevation grid, its georeferencing and metric cell sizes (§2);

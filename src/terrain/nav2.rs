@@ -1,4 +1,4 @@
-//! nav2 `map_server` maps out (terrain.md §4): a PGM (P5, 8-bit) image and its YAML, in
+//! nav2 `map_server` maps out (terrain §4): a PGM (P5, 8-bit) image and its YAML, in
 //! `mode: raw`, so the cell values are the costs themselves: 0–99 the cost scaled over the
 //! request's feasible range, 100 lethal, 255 unknown. The YAML's `origin` is the lower-left
 //! pixel's corner (map_server's rule), and `resolution` needs square metric cells.
@@ -45,7 +45,7 @@ pub fn feasible_range(cells: &[Cell]) -> Option<(f64, f64)> {
     })
 }
 
-/// The `any` layer (terrain.md §4): per cell, the least cost over the directions that are
+/// The `any` layer (terrain §4): per cell, the least cost over the directions that are
 /// feasible; lethal when none is; unknown when the cell has no answer in any direction.
 pub fn any_layer(layers: &[Vec<Cell>]) -> Vec<Cell> {
     combine(layers, |a, b| match (a, b) {
@@ -56,7 +56,7 @@ pub fn any_layer(layers: &[Vec<Cell>]) -> Vec<Cell> {
     })
 }
 
-/// The `all` layer (terrain.md §4): per cell, the worst direction: unknown when any direction
+/// The `all` layer (terrain §4): per cell, the worst direction: unknown when any direction
 /// is, else lethal when any is, else the largest cost.
 pub fn all_layer(layers: &[Vec<Cell>]) -> Vec<Cell> {
     combine(layers, |a, b| match (a, b) {

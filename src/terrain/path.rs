@@ -1,4 +1,4 @@
-//! Route geometry (terrain.md §5): a polyline in the DEM's CRS, its points by distance along
+//! Route geometry (terrain §5): a polyline in the DEM's CRS, its points by distance along
 //! it, and at each sample the travel azimuth and signed curvature from the three points
 //! `P(s − W/2)`, `P(s)`, `P(s + W/2)` (distances clamped to the route's ends), so that a coarse
 //! polygon that follows a circle gives the circle's radius and tangent.
@@ -143,7 +143,7 @@ mod tests {
         assert_eq!(p.sample_distances(5.5), vec![0.0, 5.5, 11.0]);
     }
 
-    /// terrain.md §6: a straight line has zero curvature and its own azimuth everywhere.
+    /// terrain §6: a straight line has zero curvature and its own azimuth everywhere.
     #[test]
     fn straight_line() {
         let p = Polyline::new(&[[0.0, 0.0], [100.0, 100.0], [300.0, 300.0]]).unwrap();
@@ -154,7 +154,7 @@ mod tests {
         }
     }
 
-    /// terrain.md §6: a circle of radius R, given as a polygon, gives κ = 1/R (±1 %) with the
+    /// terrain §6: a circle of radius R, given as a polygon, gives κ = 1/R (±1 %) with the
     /// sign of the turn, and the tangent as the azimuth, when the polygon is fine enough: its
     /// chords lie inside the circle, so the three points are off it. Measured here (R = 40 m,
     /// window 30 m): 1.75 m chords within 1 %, 3.5 m within 1.5 %, 7 m within 3 %.

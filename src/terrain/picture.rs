@@ -1,4 +1,4 @@
-//! The map as a picture for people (terrain.md §4, `image/png`): the `any` layer coloured
+//! The map as a picture for people (terrain §4, `image/png`): the `any` layer coloured
 //! green (cheapest) → yellow → red (dearest feasible), black lethal, grey unknown, north up,
 //! with a legend strip below: the colour bar with its cost range and the two swatches.
 //!

@@ -1,4 +1,4 @@
-//! The route check's pure part (terrain.md §5): the samples along a route over a DEM, and at
+//! The route check's pure part (terrain §5): the samples along a route over a DEM, and at
 //! each the problem to solve in curvature mode.
 
 use crate::model::{Problem, Steer, Turn};
@@ -50,10 +50,10 @@ pub fn meets_extent(grid: &Grid, route: &[[f64; 2]]) -> bool {
     })
 }
 
-/// Below this |κ| a sample is straight travel (terrain.md §5), 1/m.
+/// Below this |κ| a sample is straight travel (terrain §5), 1/m.
 pub const STRAIGHT_CURVATURE: f64 = 1e-6;
 
-/// Metres per degree of latitude and of longitude at the equator (terrain.md §2).
+/// Metres per degree of latitude and of longitude at the equator (terrain §2).
 const M_PER_DEG_LAT: f64 = 110_574.0;
 const M_PER_DEG_LON: f64 = 111_320.0;
 
@@ -255,7 +255,7 @@ mod tests {
         let (cx, cy, r) = (300.0, 300.0, 150.0);
         // Counter-clockwise (a left turn), vertices every 0.5° (chords of 1.3 m, a 23rd of
         // the window: the three-point curvature of a polygon is the circle's to 1 % only with
-        // chords that short, see the README).
+        // chords that short, terrain §5).
         let pts: Vec<[f64; 2]> = (0..=360)
             .map(|k| {
                 let a = (0.5 * k as f64).to_radians();

@@ -1,4 +1,4 @@
-//! Soil per cell (terrain.md §3): a raster of uint8 classes on the DEM's grid and a legend from
+//! Soil per cell (terrain §3): a raster of uint8 classes on the DEM's grid and a legend from
 //! class to soil. Class 0 and no data are unknown soil: such cells are `unknown` in a map, and
 //! route samples on them are `unknown`.
 

@@ -1,5 +1,5 @@
-//! Traversability batches: cells in, verdicts (or probabilities) out (api.md "Sweeps,
-//! traversability, envelope"; issue 4).
+//! Traversability batches: cells in, verdicts (or probabilities) out (docs/api.md "Sweeps,
+//! traversability, envelope").
 
 use std::collections::BTreeMap;
 
@@ -13,7 +13,7 @@ use crate::model::planning::traverse::Verdict;
 use crate::model::planning::uncertain::{CellProbability, SoilUncertainty};
 use crate::model::{Problem, Turn};
 
-use super::setup::*;
+use super::shared::*;
 use super::uncertainty::parse_uncertainty;
 
 /// Default cap on the cells of one traversability request (and on `cells × (samples + 1)`).
@@ -49,18 +49,25 @@ pub struct CellDto {
 
 /// The shared part of a traversability request (everything but the cells).
 #[derive(Debug, Clone, PartialEq)]
-pub struct TraversabilitySetup {
+pub struct BatchShared {
     /// Vehicle, soil and model (its slope and operating point are placeholders).
     pub base: Problem,
     /// Uncertain soil, when given.
     pub uncertainty: Option<SoilUncertainty>,
 }
 
+impl BatchShared {
+    /// Solves each cell costs (see [`solves_per_cell`](crate::model::planning::uncertain::solves_per_cell)).
+    pub fn solves_per_cell(&self) -> usize {
+        crate::model::planning::uncertain::solves_per_cell(self.uncertainty.as_ref())
+    }
+}
+
 /// One cell of a batch as parsed: its problem, or (with `"invalid_cells": "report"`) the
 /// violations that make it invalid.
 pub type CellInput = Result<Problem, Vec<ViolationDto>>;
 
-/// What an invalid cell does to its batch (`invalid_cells`, issue 14).
+/// What an invalid cell does to its batch (`invalid_cells`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum InvalidCells {
     /// The whole request is a 400 naming the cell (default).
@@ -88,8 +95,8 @@ impl InvalidCells {
 /// A parsed, validated traversability request.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParsedTraversability {
-    /// Shared setup.
-    pub setup: TraversabilitySetup,
+    /// What every cell shares: vehicle, soil, model, uncertain soil.
+    pub shared: BatchShared,
     /// One problem per cell (or its violations, when reported), in request order.
     pub cells: Vec<CellInput>,
 }
@@ -107,13 +114,13 @@ impl ParsedTraversability {
 
 const TRAVERSE_KEYS: &str = "vehicle, terrain, model, cells, soil_uncertainty, invalid_cells";
 
-/// Parses the shared setup of a traversability request object (no `cells` key expected;
+/// Parses the shared part of a traversability request object (no `cells` key expected;
 /// `cells` is the number of cells it will serve, for the sampling bound).
-pub fn parse_traversability_setup(
+pub fn parse_batch_shared(
     mut root: Map<String, Value>,
     cells: usize,
     max_cells: usize,
-) -> Result<TraversabilitySetup, WireError> {
+) -> Result<BatchShared, WireError> {
     no_terrain_slope(&root, "slopes are given per cell")?;
     let uncertainty = root
         .remove("soil_uncertainty")
@@ -123,7 +130,7 @@ pub fn parse_traversability_setup(
     op.insert("heading_deg".into(), json!(0.0));
     op.insert("articulation_deg".into(), json!(10.0));
     let base = base_problem(root, 0.0, op, TRAVERSE_KEYS)?;
-    Ok(TraversabilitySetup { base, uncertainty })
+    Ok(BatchShared { base, uncertainty })
 }
 
 /// The problem of cell `i` (its index in the request or stream); errors name `cells[i].…`.
@@ -238,9 +245,9 @@ pub fn parse_traversability_value<T, E: From<WireError>>(
     }
     let admitted = admit(n)?;
     let mode = InvalidCells::parse(root.remove("invalid_cells"))?;
-    let setup = parse_traversability_setup(root, n, max_cells)?;
-    let cells = parse_cell_inputs(&setup.base, cells, 0, mode)?;
-    Ok((ParsedTraversability { setup, cells }, admitted))
+    let shared = parse_batch_shared(root, n, max_cells)?;
+    let cells = parse_cell_inputs(&shared.base, cells, 0, mode)?;
+    Ok((ParsedTraversability { shared, cells }, admitted))
 }
 
 /// One answered cell.
@@ -250,7 +257,7 @@ pub struct CellOut {
     pub index: usize,
     /// Feasible (at the mean soil when the soil is uncertain).
     pub feasible: bool,
-    /// Outcome: `ok` or the spec §5.6 status that makes the turn infeasible (api.md names).
+    /// Outcome: `ok` or the model §5.6 status that makes the turn infeasible (docs/api.md names).
     #[schema(schema_with = super::schema::cell_status)]
     pub status: String,
     /// `none` or the infeasible status.
@@ -259,7 +266,7 @@ pub struct CellOut {
     /// Warnings.
     #[schema(schema_with = super::schema::warnings)]
     pub warnings: Vec<String>,
-    /// Margins (spec §5.6).
+    /// Margins (model §5.6).
     pub margins: MarginsOut,
     /// `p_req`, Pa.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -1,5 +1,5 @@
-//! The heading × slope cost layer, as JSON or as the binary float32 grid (api.md "Sweeps,
-//! traversability, envelope"; issue 4).
+//! The heading × slope cost layer, as JSON or as the binary float32 grid (docs/api.md "Sweeps,
+//! traversability, envelope").
 
 use super::error::WireError;
 use serde::{Deserialize, Serialize};
@@ -11,7 +11,7 @@ use super::sweep::grid;
 use crate::model::Problem;
 use crate::model::planning::costgrid::{CostGrid, CostKind};
 
-use super::setup::*;
+use super::shared::*;
 
 /// A parsed cost-layer request.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,7 +113,7 @@ pub struct CostCellOut {
     pub slope_deg: f64,
     /// Feasible.
     pub feasible: bool,
-    /// Outcome: `ok` or the spec §5.6 status that makes the turn infeasible (api.md names).
+    /// Outcome: `ok` or the model §5.6 status that makes the turn infeasible (docs/api.md names).
     #[schema(schema_with = super::schema::status)]
     pub status: String,
     /// `none` or the infeasible status.

@@ -1,5 +1,5 @@
-//! Envelopes: the largest feasible slope or smallest feasible radius per heading (api.md
-//! "Sweeps, traversability, envelope"; issue 4).
+//! Envelopes: the largest feasible slope or smallest feasible radius per heading (docs/api.md
+//! "Sweeps, traversability, envelope").
 
 use super::error::WireError;
 use serde::{Deserialize, Serialize};
@@ -10,7 +10,7 @@ use super::response::finite_or_none;
 use crate::model::Problem;
 use crate::model::planning::envelope::{Boundary, EnvelopeOptions};
 
-use super::setup::*;
+use super::shared::*;
 
 /// What an envelope bounds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]

@@ -1,10 +1,10 @@
-//! The wire's error shape (api.md "Errors"), shared by the CLI and both transports.
+//! The wire's error shape (docs/api.md "Errors"), shared by the CLI and both transports.
 
 use serde::{Deserialize, Serialize};
 
 use crate::model::{ModelError, Violation};
 
-/// Error classes of api.md; each transport maps them to its status in one place.
+/// Error classes of docs/api.md; each transport maps them to its status in one place.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ErrorKind {
     /// Bad JSON, unknown field, missing field, out-of-range value.
@@ -20,7 +20,7 @@ pub enum ErrorKind {
     /// Load shed.
     Overloaded,
     /// The drain deadline passed while the request was being answered (the server is
-    /// stopping): api.md's `overloaded` code, so a client retries elsewhere.
+    /// stopping): docs/api.md's `overloaded` code, so a client retries elsewhere.
     ShuttingDown,
     /// Deadline passed.
     DeadlineExceeded,
@@ -31,7 +31,7 @@ pub enum ErrorKind {
 }
 
 impl ErrorKind {
-    /// The api.md `error` code.
+    /// The docs/api.md `error` code.
     pub fn code(self) -> &'static str {
         match self {
             ErrorKind::InvalidArgument => "invalid_argument",
@@ -67,10 +67,10 @@ pub struct WireError {
     pub violations: Vec<ViolationDto>,
 }
 
-/// The JSON body of every error (api.md).
+/// The JSON body of every error (docs/api.md).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 pub struct ErrorBody {
-    /// api.md error code.
+    /// docs/api.md error code.
     pub error: &'static str,
     /// Message.
     pub message: String,

@@ -1,4 +1,4 @@
-//! The typed fast path of a SolveRequest (issue 12): JSON text straight into the request DTO,
+//! The typed fast path of a SolveRequest: JSON text straight into the request DTO,
 //! without the `serde_json::Value` tree, the copy of each preset's tree and the merge patch.
 //!
 //! It takes the two shapes planners send: a section (`vehicle`, `terrain.soil`, `model`) that is

@@ -1,5 +1,4 @@
-//! Compact JSON text of the service's answers, equal byte for byte to `serde_json::to_vec`'s
-//! (issue 12).
+//! Compact JSON text of the service's answers, equal byte for byte to `serde_json::to_vec`'s.
 //!
 //! Why not serde_json itself: a solve answer is about 200 named numbers, and serde_json
 //! writes every struct field name as an arbitrary string: a scan of each byte for escapes and

@@ -1,4 +1,4 @@
-//! The JSON wire contract of api.md: request/response DTOs and the error shape, shared by the
+//! The JSON wire contract of docs/api.md: request/response DTOs and the error shape, shared by the
 //! CLI and the transports. Degrees and wire names live here; the core is SI.
 
 pub mod batch;
@@ -10,7 +10,7 @@ pub mod json_out;
 pub mod request;
 pub mod response;
 pub mod schema;
-pub mod setup;
+pub mod shared;
 pub mod strict_json;
 pub mod sweep;
 pub mod terrain;

@@ -1,4 +1,4 @@
-//! Request DTOs of api.md, preset merging (RFC 7396 merge patch over the named preset) and the
+//! Request DTOs of docs/api.md, preset merging (RFC 7396 merge patch over the named preset) and the
 //! conversion to the core's typed [`Problem`](crate::model::Problem) (degrees → radians here, nowhere else).
 
 use serde::de::DeserializeOwned;
@@ -8,7 +8,7 @@ use serde_json::Value;
 use super::error::{ErrorKind, WireError};
 use crate::model::{self, presets};
 
-/// One unit of the vehicle (api.md `vehicle.front` / `vehicle.rear`; spec §1.1).
+/// One unit of the vehicle (docs/api.md `vehicle.front` / `vehicle.rear`; model §1.1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(as = Unit)]
@@ -32,7 +32,7 @@ pub struct UnitDto {
     pub joint_distance_m: f64,
 }
 
-/// Track geometry, the same on all four tracks (api.md `vehicle.track`; spec §1.1).
+/// Track geometry, the same on all four tracks (docs/api.md `vehicle.track`; model §1.1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(as = Track)]
@@ -54,7 +54,7 @@ pub struct TrackDto {
     pub internal_resistance_coefficient: f64,
 }
 
-/// Articulation joint (api.md `vehicle.joint`).
+/// Articulation joint (docs/api.md `vehicle.joint`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(as = Joint)]
@@ -67,7 +67,7 @@ pub struct JointDto {
     pub max_articulation_deg: f64,
 }
 
-/// Steering hydraulics (api.md `vehicle.steering`); both cylinders alike.
+/// Steering hydraulics (docs/api.md `vehicle.steering`); both cylinders alike.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(as = Steering)]
@@ -110,7 +110,7 @@ pub struct VehicleDto {
     pub steering: SteeringDto,
 }
 
-/// Soil, every field given (after the preset merge; spec §1.3, §7.4). The ranges of spec §1.3
+/// Soil, every field given (after the preset merge; model §1.3, §7.4). The ranges of model §1.3
 /// hold for a rigid soil's record too (a hard surface ignores its Bekker and wedge numbers).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -166,13 +166,13 @@ pub enum TurnDto {
     Right,
 }
 
-/// The default speed of the front unit's centre, m/s (api.md).
+/// The default speed of the front unit's centre, m/s (docs/api.md).
 pub(crate) fn default_speed() -> f64 {
     2.0
 }
 
 /// Operating point: exactly one of `articulation_deg` (mode A), `radius_m` (mode B) and
-/// `curvature_per_m` (mode B by curvature; 0 is straight travel, terrain.md §1), unless the
+/// `curvature_per_m` (mode B by curvature; 0 is straight travel, terrain §1), unless the
 /// sweep supplies it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -191,7 +191,7 @@ pub struct OperatingPointDto {
     #[schema(exclusive_minimum = 0.0, maximum = 10000.0)]
     pub radius_m: Option<f64>,
     /// Path curvature κ = 1/R of the front unit's centre (mode B by curvature), 1/m, in
-    /// [0, 10]; 0 is straight travel and needs shear law fjh or mcjh (terrain.md §1).
+    /// [0, 10]; 0 is straight travel and needs shear law fjh or mcjh (terrain §1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(minimum = 0.0, maximum = 10.0)]
     pub curvature_per_m: Option<f64>,
@@ -208,7 +208,7 @@ pub struct OperatingPointDto {
     pub turn: TurnDto,
 }
 
-/// Drive closure: how the four belt speeds are tied together (spec §5.4).
+/// Drive closure: how the four belt speeds are tied together (model §5.4).
 /// `lock`: all four belt speeds equal; `diff`: an open differential in each unit, the units
 /// rigidly coupled; `slip`: equal slip ratio; `prescribed`: belt speed ratios to track 1 given in
 /// `model.prescribed_ratios`.
@@ -226,7 +226,7 @@ pub enum ClosureDto {
     Prescribed,
 }
 
-/// Shear stress law of the track–soil contact (spec §3): `coulomb` (full shear strength at any
+/// Shear stress law of the track–soil contact (model §3): `coulomb` (full shear strength at any
 /// slip), `fjh` (Janosi–Hanamoto), `mcjh` (modified Janosi–Hanamoto). Straight travel needs
 /// `fjh` or `mcjh`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -264,7 +264,7 @@ pub enum SinkageDto {
     Local,
 }
 
-/// Model switches, every field given (after the preset merge; spec §1.5). Presets: `paper`
+/// Model switches, every field given (after the preset merge; model §1.5). Presets: `paper`
 /// (the paper's assumptions) and `physical`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -274,7 +274,7 @@ pub struct ModelDto {
     pub closure: ClosureDto,
     /// Shear law.
     pub shear_law: ShearLawDto,
-    /// Bulldozing resistance of the track sides (spec §4.3).
+    /// Bulldozing resistance of the track sides (model §4.3).
     pub bulldozing: bool,
     /// Compaction (Bekker motion) resistance.
     pub compaction: bool,
@@ -489,7 +489,7 @@ pub fn resolve_presets(root: &mut Value) -> Result<(), WireError> {
     Ok(())
 }
 
-/// Parses JSON text; a syntax error names its line and column (api.md: no violations), and so
+/// Parses JSON text; a syntax error names its line and column (docs/api.md: no violations), and so
 /// does a duplicate key (refused, see [`super::strict_json`]).
 pub fn parse_json(text: &[u8]) -> Result<Value, WireError> {
     super::strict_json::from_slice(text).map_err(|e| {
@@ -596,7 +596,7 @@ impl SolveRequestDto {
         };
         let op = &self.operating_point;
         let heading = match op.heading_deg {
-            // Taken modulo 360 in degrees, so that 360 is exactly 0 (api.md).
+            // Taken modulo 360 in degrees, so that 360 is exactly 0 (docs/api.md).
             Some(x) => x.rem_euclid(360.0).to_radians(),
             None if is("heading_deg") => 0.0,
             None => {
@@ -685,7 +685,7 @@ pub fn parse_solve_value(v: Value) -> Result<model::Problem, WireError> {
     Ok(p)
 }
 
-/// The steer input from the wire's three spellings (api.md, terrain.md §1): exactly one of
+/// The steer input from the wire's three spellings (docs/api.md, terrain §1): exactly one of
 /// `articulation_deg`, `radius_m` and `curvature_per_m`, unless the one missing is `swept`
 /// (then a placeholder that the sweep replaces). Errors name `at`.
 pub(crate) fn steer_of(
@@ -712,7 +712,7 @@ pub(crate) fn steer_of(
 }
 
 /// A slope in degrees to radians, keeping a slope below 60° below it: the degrees just under
-/// 60 (59.99999999999999) round to 60° in radians, which spec §1.3's `[0, 60°)` would then
+/// 60 (59.99999999999999) round to 60° in radians, which model §1.3's `[0, 60°)` would then
 /// refuse although the input was in range.
 pub(crate) fn slope_radians(deg: f64) -> f64 {
     let r = deg.to_radians();
@@ -725,7 +725,7 @@ pub(crate) fn slope_radians(deg: f64) -> f64 {
 }
 
 /// Degrees to radians, keeping a positive angle positive: the smallest degrees a JSON number
-/// can hold underflow to 0 rad, which the `> 0` ranges of spec §1 would then refuse although
+/// can hold underflow to 0 rad, which the `> 0` ranges of model §1 would then refuse although
 /// the input was in range.
 fn positive_radians(deg: f64) -> f64 {
     let r = deg.to_radians();

@@ -1,4 +1,4 @@
-//! SolveResponse of api.md from a core [`Solution`]. Degrees at the edge; every number finite
+//! SolveResponse of docs/api.md from a core [`Solution`]. Degrees at the edge; every number finite
 //! (a non-finite or non-existent quantity is omitted, never `null`).
 
 use serde::{Deserialize, Serialize};
@@ -26,11 +26,11 @@ macro_rules! wire_struct {
 }
 
 wire_struct!(
-    /// Vehicle-level results (spec §6.3, §6.4).
+    /// Vehicle-level results (model §6.3, §6.4).
     VehicleOut {
         /// `R_1`, m (absent on straight travel).
         radius_m: f64,
-        /// `κ = 1/R_1`, 1/m (0 on straight travel; terrain.md §1).
+        /// `κ = 1/R_1`, 1/m (0 on straight travel; terrain §1).
         curvature_per_m: f64,
         /// `R_2`, m.
         rear_radius_m: f64,
@@ -87,7 +87,7 @@ wire_struct!(
 );
 
 wire_struct!(
-    /// Per-unit results (spec §6.2).
+    /// Per-unit results (model §6.2).
     UnitOut {
         /// `front` or `rear`.
         #[schema(schema_with = super::schema::unit_name)]
@@ -129,7 +129,7 @@ wire_struct!(
 );
 
 wire_struct!(
-    /// Per-track results (spec §6.1).
+    /// Per-track results (model §6.1).
     TrackOut {
         /// `front_inner`, `front_outer`, `rear_inner`, `rear_outer`.
         #[schema(schema_with = super::schema::track_name)]
@@ -191,7 +191,7 @@ wire_struct!(
 );
 
 wire_struct!(
-    /// Margins (spec §5.6).
+    /// Margins (model §5.6).
     MarginsOut {
         /// `min F_z/(N/2)`.
         min_load_ratio: f64,
@@ -242,10 +242,10 @@ impl From<&model::Margins> for MarginsOut {
     }
 }
 
-/// SolveResponse (api.md).
+/// SolveResponse (docs/api.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct SolveResponse {
-    /// Outcome: `ok` or the spec §5.6 status that makes the turn infeasible (api.md names).
+    /// Outcome: `ok` or the model §5.6 status that makes the turn infeasible (docs/api.md names).
     #[schema(schema_with = super::schema::status)]
     pub status: String,
     /// Feasible.

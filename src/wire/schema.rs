@@ -1,4 +1,4 @@
-//! OpenAPI schemas of the wire's named values (issue 14.1): every enumeration is listed from
+//! OpenAPI schemas of the wire's named values: every enumeration is listed from
 //! the code that writes or parses it (`Status::ALL`, the sweep's parameter table, …), so the
 //! document cannot drift from the answers. `tests/openapi.rs` validates real answers against
 //! the document.
@@ -29,10 +29,10 @@ fn infeasible_names() -> impl Iterator<Item = &'static str> {
         .map(Status::name)
 }
 
-/// `status` of a solve: `ok` or the spec §5.6 status that makes the turn infeasible.
+/// `status` of a solve: `ok` or the model §5.6 status that makes the turn infeasible.
 pub fn status() -> RefOr<Schema> {
     string_enum(
-        "Outcome: `ok` or the spec §5.6 status that makes the turn infeasible (an infeasible turn \
+        "Outcome: `ok` or the model §5.6 status that makes the turn infeasible (an infeasible turn \
          is an answer: HTTP 200, `feasible: false`).",
         Status::ALL.map(Status::name),
     )
@@ -42,7 +42,7 @@ pub fn status() -> RefOr<Schema> {
 /// `"invalid_cells": "report"`).
 pub fn cell_status() -> RefOr<Schema> {
     string_enum(
-        "Outcome: `ok`, the spec §5.6 status that makes the turn infeasible, or `invalid` (a cell \
+        "Outcome: `ok`, the model §5.6 status that makes the turn infeasible, or `invalid` (a cell \
          refused with `\"invalid_cells\": \"report\"`, see `violations`).",
         Status::ALL.map(Status::name).into_iter().chain(["invalid"]),
     )
@@ -86,7 +86,7 @@ pub fn warnings() -> RefOr<Schema> {
             .into_iter()
             .chain(infeasible_names()),
         ))
-        .description(Some("Warnings (spec §5.6 order)."))
+        .description(Some("Warnings (model §5.6 order)."))
         .into()
 }
 
@@ -116,7 +116,7 @@ pub fn contact() -> RefOr<Schema> {
 /// `units[i].pressure_style`.
 pub fn pressure_style() -> RefOr<Schema> {
     string_enum(
-        "Pressure-distribution case of the unit (spec §4.2: I both tracks trapezoid, II and III \
+        "Pressure-distribution case of the unit (model §3.4: I both tracks trapezoid, II and III \
          partial contact).",
         [PressureStyle::I, PressureStyle::II, PressureStyle::III].map(super::response::style_name),
     )
@@ -148,7 +148,7 @@ pub fn steering_direction() -> RefOr<Schema> {
 /// `sweep.parameter`.
 pub fn sweep_parameter() -> RefOr<Schema> {
     string_enum(
-        "The swept field (api.md list), in its wire units; `soil_preset` takes preset names.",
+        "The swept field (docs/api.md list), in its wire units; `soil_preset` takes preset names.",
         super::sweep::PARAMETERS,
     )
 }

@@ -1,6 +1,6 @@
 //! What the batch, envelope and cost-layer requests share: the top-level object, building the
 //! base problem from `vehicle`, `terrain.soil` and `model`, field renaming, heading grids and
-//! top-level operating-point keys (api.md "Sweeps, traversability, envelope").
+//! top-level operating-point keys (docs/api.md "Sweeps, traversability, envelope").
 
 use super::error::WireError;
 use serde::{Deserialize, Serialize};

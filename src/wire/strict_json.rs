@@ -1,4 +1,4 @@
-//! JSON text to a `serde_json::Value`, refusing duplicate object keys (issue 10).
+//! JSON text to a `serde_json::Value`, refusing duplicate object keys.
 //!
 //! `serde_json` keeps the last of duplicate keys silently, so `{"slope_deg": 5, "slope_deg": 50}`
 //! would answer for 50° while a client (or a proxy that checked the first) meant 5°. RFC 8259

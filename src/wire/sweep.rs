@@ -1,4 +1,4 @@
-//! Sweep requests (api.md "Sweeps"): a SolveRequest plus `sweep` with a grid or a list.
+//! Sweep requests (docs/api.md "Sweeps"): a SolveRequest plus `sweep` with a grid or a list.
 
 use super::error::WireError;
 use serde::{Deserialize, Serialize};
@@ -18,7 +18,7 @@ pub const DEFAULT_MAX_POINTS: usize = 10_000;
 #[serde(deny_unknown_fields)]
 #[schema(as = Sweep)]
 pub struct SweepSpec {
-    /// Parameter name (api.md list): the swept value replaces the one in the base request, in
+    /// Parameter name (docs/api.md list): the swept value replaces the one in the base request, in
     /// that field's wire units; `cg_height_m` sets both units, `soil_preset` takes preset names.
     #[schema(schema_with = crate::wire::schema::sweep_parameter)]
     pub parameter: String,

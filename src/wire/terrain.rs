@@ -1,4 +1,4 @@
-//! terrain.md wire forms (issue 11, in progress): the inline elevation grid
+//! Terrain wire forms (terrain §2, §3): the inline elevation grid
 //! `"dem": { "rows", "cols", "cell_size_m": [dx, dy], "origin": [x_west, y_north], "crs"?,
 //! "elevation_m": [row-major, north row first, null = no data] }` (§2).
 
@@ -106,7 +106,7 @@ pub(crate) fn soil_under_terrain(
 pub const MAX_SOIL_CLASSES: usize = 255;
 
 /// A map or route request's soil legend `"soil_classes": { "3": { "preset": "dry_sand" }, … }`
-/// (terrain.md §3), each class's soil validated as the request's `soil` would be (with the
+/// (terrain §3), each class's soil validated as the request's `soil` would be (with the
 /// request's vehicle, model and motion `op`); errors name `soil_classes.<class>…`. When a
 /// legend is given, the request's `soil` must not be, and the first class's soil stands in for
 /// it in the base problem (every lattice point or sample takes its cell's).
@@ -155,7 +155,7 @@ pub(crate) fn soil_legend(
             }
         }
         m.insert("terrain".into(), serde_json::json!({ "soil": soil }));
-        let p = super::setup::base_problem(m, 0.0, op.clone(), allowed).map_err(|e| {
+        let p = super::shared::base_problem(m, 0.0, op.clone(), allowed).map_err(|e| {
             e.map_fields(|f| f.replace("terrain.soil", &format!("soil_classes.{k}")))
         })?;
         out.push((class, p.terrain.soil));

@@ -1,4 +1,4 @@
-//! The map query on the wire (terrain.md §4): `{ vehicle, soil, model, dem, directions,
+//! The map query on the wire (terrain §4): `{ vehicle, soil, model, dem, directions,
 //! motion, cost, lattice, outputs }` in, the JSON answer out (the binary formats are built from
 //! the same layers).
 
@@ -6,7 +6,7 @@ use serde::Serialize;
 use serde_json::{Map, Value, json};
 
 use super::error::WireError;
-use super::setup::{base_problem, object, rename};
+use super::shared::{base_problem, object, rename};
 use super::terrain::{soil_legend, soil_under_terrain, take_dem, take_soil_map};
 use crate::model::{Problem, Status};
 use crate::terrain::grid::{Grid, Units};
@@ -16,7 +16,7 @@ use crate::terrain::soil_map::SoilMap;
 
 /// Most directions of one map.
 pub const MAX_DIRECTIONS: usize = 72;
-/// Most cell-directions of a JSON answer (terrain.md §4); larger maps use the binary formats.
+/// Most cell-directions of a JSON answer (terrain §4); larger maps use the binary formats.
 pub const MAX_JSON_CELL_DIRECTIONS: usize = 1_000_000;
 
 const MAP_KEYS: &str = "vehicle, soil, soil_classes, soil_map, model, dem, directions, motion, \
@@ -132,7 +132,7 @@ pub fn parse_map_request(
 }
 
 /// A JSON answer carries at most [`MAX_JSON_CELL_DIRECTIONS`] cell-directions of layers
-/// (terrain.md §4): checked before any solve when the answer is to be JSON.
+/// (terrain §4): checked before any solve when the answer is to be JSON.
 pub fn json_answer_fits(req: &MapRequest) -> Result<(), WireError> {
     if req.outputs.layers && req.cell_directions() > MAX_JSON_CELL_DIRECTIONS {
         return Err(WireError::field(
@@ -374,7 +374,7 @@ pub fn rounded_deg(rad: f64) -> f64 {
     rounded(rad.to_degrees())
 }
 
-/// The `application/json` answer (terrain.md §4): row-major, north row first, `null` for
+/// The `application/json` answer (terrain §4): row-major, north row first, `null` for
 /// unknown.
 pub fn map_json(a: &MapAnswer) -> Value {
     let r = &a.request;
@@ -447,7 +447,7 @@ pub fn map_json(a: &MapAnswer) -> Value {
     Value::Object(out)
 }
 
-/// The formats of a map answer (terrain.md §4), one list for every face.
+/// The formats of a map answer (terrain §4), one list for every face.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MapFormat {
     /// `application/json`.
@@ -498,10 +498,10 @@ pub fn decode_soil_map(bytes: &[u8], part: &str, max_cells: usize) -> Result<Gri
         .map_err(|e| WireError::field(part, e.to_string()))
 }
 
-/// No data in the float32 cost GeoTIFF (terrain.md §4).
+/// No data in the float32 cost GeoTIFF (terrain §4).
 pub const COST_NODATA: f32 = -9999.0;
 
-/// The `image/tiff` answer (terrain.md §4): one band per direction with the DEM's
+/// The `image/tiff` answer (terrain §4): one band per direction with the DEM's
 /// georeferencing, float32 costs (NoData −9999 where infeasible or unknown), or with `status`
 /// the uint8 status codes (255 unknown).
 pub fn map_geotiff(a: &MapAnswer, status: bool) -> Result<Vec<u8>, WireError> {
@@ -551,7 +551,7 @@ fn nav2_cells(l: &Layer) -> Vec<crate::terrain::nav2::Cell> {
         .collect()
 }
 
-/// The `application/zip` answer (terrain.md §4): nav2 map_server maps, `dir_NNN.pgm/.yaml` per
+/// The `application/zip` answer (terrain §4): nav2 map_server maps, `dir_NNN.pgm/.yaml` per
 /// direction (NNN its index in `directions_deg`), `any` and `all`, costs scaled to 0–99 over
 /// the request's feasible range (all layers alike), 100 lethal, 255 unknown.
 pub fn map_nav2_zip(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
@@ -589,7 +589,7 @@ pub fn map_nav2_zip(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
     Ok(out.into_inner())
 }
 
-/// The `image/png` answer (terrain.md §4): the `any` layer coloured for people, with a legend.
+/// The `image/png` answer (terrain §4): the `any` layer coloured for people, with a legend.
 pub fn map_png(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
     let layers: Vec<Vec<crate::terrain::nav2::Cell>> = a.layers().iter().map(nav2_cells).collect();
     let any = crate::terrain::nav2::any_layer(&layers);

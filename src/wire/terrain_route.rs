@@ -1,11 +1,11 @@
-//! The route check on the wire (terrain.md §5): `{ vehicle, soil, model, dem, route,
+//! The route check on the wire (terrain §5): `{ vehicle, soil, model, dem, route,
 //! speed_m_per_s?, sample_spacing_m?, curvature_window_m? }` in, a GeoJSON FeatureCollection out.
 
 use serde_json::{Map, Value, json};
 
 use super::error::WireError;
 use super::response::MarginsOut;
-use super::setup::{base_problem, limiting_name, object, rename};
+use super::shared::{base_problem, limiting_name, object, rename};
 use super::terrain::{soil_legend, soil_under_terrain, take_dem, take_soil_map};
 use crate::model::planning::traverse::Verdict;
 use crate::model::{Problem, ShearLaw, Status, Turn};
@@ -17,7 +17,7 @@ use crate::terrain::soil_map::SoilMap;
 const ROUTE_KEYS: &str = "vehicle, soil, soil_classes, soil_map, model, dem, route, \
                           speed_m_per_s, sample_spacing_m, curvature_window_m";
 
-/// Default curvature window, m (the terrain.md §5 example's).
+/// Default curvature window, m (the terrain §5 example's).
 pub const DEFAULT_WINDOW_M: f64 = 30.0;
 
 /// A parsed, validated route check.
@@ -78,7 +78,7 @@ pub fn parse_route_request(
         return Err(WireError::field(
             "model.shear_law",
             "route checks need a slip-dependent shear law, fjh or mcjh: with coulomb straight \
-             travel is statically indeterminate (terrain.md §1)",
+             travel is statically indeterminate (terrain §1)",
         ));
     }
     if !crate::terrain::route::meets_extent(&grid, &coordinates) {
@@ -200,7 +200,7 @@ pub struct AnsweredSample {
     pub verdict: Option<std::sync::Arc<Verdict>>,
 }
 
-/// The GeoJSON FeatureCollection of terrain.md §5.
+/// The GeoJSON FeatureCollection of terrain §5.
 pub fn route_geojson(req: &RouteRequest, samples: &[AnsweredSample]) -> Value {
     let mut features = Vec::with_capacity(samples.len() + 1);
     let mut first_infeasible = None;

@@ -1,5 +1,5 @@
-//! `soil_uncertainty`: distributions of soil parameters for probability answers (api.md
-//! "Sweeps, traversability, envelope"; issue 4).
+//! `soil_uncertainty`: distributions of soil parameters for probability answers (docs/api.md
+//! "Sweeps, traversability, envelope").
 
 use std::collections::BTreeMap;
 

@@ -1,4 +1,4 @@
-//! Random valid SolveRequests over the whole validated input domain (issue 9), and the census
+//! Random valid SolveRequests over the whole validated input domain, and the census
 //! that checks them: no panic, no error, finite numbers in the core's own answer, and a direct
 //! solve equal to the warm-started slope sweep's point wherever either converged.
 //!
@@ -132,7 +132,7 @@ pub fn random_request(rng: &mut ChaCha8Rng) -> Value {
             op["radius_m"] = json!(0.5 * 20_000f64.powf(rng.random_range(0.0..1.0)));
         }
         _ => {
-            // Curvature mode (terrain.md §1): straight travel (not with COULOMB, which is refused
+            // Curvature mode (terrain §1): straight travel (not with COULOMB, which is refused
             // there) or log-uniform over [1e-7, 10] 1/m, the whole valid range but for zero.
             let straight = model["shear_law"] != "coulomb" && rng.random_bool(0.4);
             op["curvature_per_m"] = if straight {

@@ -1,4 +1,4 @@
-//! Shared builders for the model tests: the spec §8.2 reference settings.
+//! Shared builders for the model tests: the model §8.2 reference settings.
 #![allow(dead_code)]
 
 use slopesteer::model::solver::single_unit;
@@ -25,7 +25,7 @@ pub fn temp(suite: &str, name: &str) -> TempDir {
     TempDir(d)
 }
 
-/// Proposed vehicle, dry sand, `paper` preset (LOCK), v = 2 m/s, a = 0 (spec §8.2 settings).
+/// Proposed vehicle, dry sand, `paper` preset (LOCK), v = 2 m/s, a = 0 (model §8.2 settings).
 pub fn reference(slope_deg: f64, heading_deg: f64, beta_deg: f64) -> Problem {
     presets::reference_problem(slope_deg, heading_deg, beta_deg)
 }

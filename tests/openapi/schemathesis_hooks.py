@@ -6,7 +6,7 @@ What the request schemas say in words rather than in JSON Schema, kept out of sc
 * the rules between a request's members (the "Rules between members" of each request schema's
   description, MEMBER_RULES in src/api/openapi.rs);
 
-* the rules between a vehicle's fields that the `VehicleInput` description states (spec §1),
+* the rules between a vehicle's fields that the `VehicleInput` description states (model §1),
   checked on the vehicle after its preset and the request's fields are merged (RFC 7396), and
   for every value of a sweep over a vehicle dimension; and a soil's wall-friction angle at most
   its friction angle (`SoilInput`);
@@ -171,7 +171,7 @@ def grid_values(g, max_points):
     return [a + k * step for k in range(n + 1)]
 
 
-# The domain of each sweep parameter's values (spec §1 ranges), as (low, high, low open, high open).
+# The domain of each sweep parameter's values (model §1 ranges), as (low, high, low open, high open).
 SWEEP_DOMAIN = {
     "slope_deg": (0, 60, False, True),
     "articulation_deg": (0, 89, True, True),
@@ -237,7 +237,7 @@ def member_rules_hold(path, body):
         ratios = model.get("prescribed_ratios")
         if not (isinstance(ratios, list) and all(in_domain(r, (0, 10, True, False)) for r in ratios)):
             return False
-    # Straight travel (curvature 0) needs a slip-dependent law (terrain.md §1).
+    # Straight travel (curvature 0) needs a slip-dependent law (terrain §1).
     if model.get("shear_law") == "coulomb":
         ops = [body, body.get("operating_point")] + (body.get("cells") if isinstance(body.get("cells"), list) else [])
         if any(isinstance(o, dict) and o.get("curvature_per_m") == 0 for o in ops):

@@ -1,4 +1,4 @@
-//! Protobuf ↔ api.md conversions, in one place. Requests become the api.md JSON shape (only
+//! Protobuf ↔ docs/api.md conversions, in one place. Requests become the docs/api.md JSON shape (only
 //! the fields that were set) and go through the very same preset merge and validation as HTTP,
 //! so both transports accept and reject the same inputs with the same field paths. Responses
 //! are copied field by field from the wire DTOs, which carry the same names. Proto enums map to
@@ -11,7 +11,7 @@ use crate::wire::batch::CellOut;
 use crate::wire::costgrid::costgrid_header;
 use crate::wire::envelope::EnvelopeResponse;
 use crate::wire::response::{SolveResponse, TrackOut, UnitOut};
-use crate::wire::setup::limiting_name;
+use crate::wire::shared::limiting_name;
 use crate::wire::{ErrorKind, WireError};
 
 macro_rules! put {
@@ -22,7 +22,7 @@ macro_rules! put {
 
 /// A protobuf value as JSON for the wire parser. JSON has no NaN or infinity (`json!` would make
 /// them `null`, which the parser then reports as a missing field): they go over as their text,
-/// so the parser names the field and says it wants a number (issue 10).
+/// so the parser names the field and says it wants a number.
 fn wire_value<T: serde::Serialize + std::fmt::Debug>(x: T) -> Value {
     match serde_json::to_value(&x) {
         Ok(Value::Null) | Err(_) => Value::String(format!("{x:?}")),
@@ -134,7 +134,7 @@ pub fn preset_request(
 }
 
 /// The request DTO of a protobuf SolveRequest in the shape most clients send, without the JSON
-/// tree and the merge (issue 12): vehicle, soil and model each a preset's name alone, and the
+/// tree and the merge: vehicle, soil and model each a preset's name alone, and the
 /// operating point's numbers finite. `None` means "take the general path" ([`request_json`]
 /// and the preset merge), which gives the same DTO for these requests (tested) and the
 /// canonical errors for all others.
@@ -202,7 +202,7 @@ pub fn request_dto_fast(r: &pb::SolveRequest) -> Option<crate::wire::request::So
     })
 }
 
-/// A protobuf SolveRequest as api.md JSON (only the fields that were given).
+/// A protobuf SolveRequest as docs/api.md JSON (only the fields that were given).
 pub fn request_json(r: &pb::SolveRequest) -> Result<Value, WireError> {
     let mut root = Map::new();
     if let Some(v) = &r.vehicle {
@@ -464,8 +464,8 @@ pub fn response_pb(r: &SolveResponse) -> pb::SolveResponse {
     }
 }
 
-/// The shared `vehicle`, `terrain` and `model` of a request as api.md JSON.
-pub(super) fn setup_json(
+/// The shared `vehicle`, `terrain` and `model` of a request as docs/api.md JSON.
+pub(super) fn shared_json(
     vehicle: &Option<pb::Vehicle>,
     terrain: &Option<pb::Terrain>,
     model: &Option<pb::Model>,
@@ -529,9 +529,9 @@ pub(super) fn uncertainty_json(u: &pb::SoilUncertainty) -> Result<Value, WireErr
     Ok(obj(m))
 }
 
-/// A protobuf TraversabilityRequest as api.md JSON.
+/// A protobuf TraversabilityRequest as docs/api.md JSON.
 pub fn traversability_json(r: &pb::TraversabilityRequest) -> Result<Value, WireError> {
-    let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
+    let mut m = shared_json(&r.vehicle, &r.terrain, &r.model)?;
     m.insert("cells".into(), cells_json(&r.cells, 0)?);
     if let Some(u) = &r.soil_uncertainty {
         m.insert("soil_uncertainty".into(), uncertainty_json(u)?);
@@ -560,7 +560,7 @@ fn grid_json(g: &pb::Grid) -> Value {
 }
 
 /// The steer input, speed, acceleration, turn and heading grid shared by the envelope and
-/// cost-layer requests, as top-level api.md JSON keys.
+/// cost-layer requests, as top-level docs/api.md JSON keys.
 fn steer_json(
     m: &mut Map<String, Value>,
     numbers: [(&str, Option<f64>); 5],
@@ -579,9 +579,9 @@ fn steer_json(
     Ok(())
 }
 
-/// A protobuf EnvelopeRequest as api.md JSON.
+/// A protobuf EnvelopeRequest as docs/api.md JSON.
 pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, WireError> {
-    let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
+    let mut m = shared_json(&r.vehicle, &r.terrain, &r.model)?;
     steer_json(&mut m, steer_numbers!(r), r.turn, &r.headings)?;
     if let Some(q) = enum_name::<pb::EnvelopeQuantity>("quantity", r.quantity)? {
         m.insert("quantity".into(), json!(q));
@@ -592,9 +592,9 @@ pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, WireError> {
     Ok(obj(m))
 }
 
-/// A protobuf CostLayerRequest as api.md JSON.
+/// A protobuf CostLayerRequest as docs/api.md JSON.
 pub fn cost_layer_json(r: &pb::CostLayerRequest) -> Result<Value, WireError> {
-    let mut m = setup_json(&r.vehicle, &r.terrain, &r.model)?;
+    let mut m = shared_json(&r.vehicle, &r.terrain, &r.model)?;
     steer_json(&mut m, steer_numbers!(r), r.turn, &r.headings)?;
     if let Some(g) = &r.slopes {
         m.insert("slopes".into(), grid_json(g));
@@ -717,7 +717,7 @@ pub fn solution_pb(sol: &crate::model::Solution) -> pb::SolveResponse {
     response_pb(&SolveResponse::from(sol))
 }
 
-/// A protobuf SweepRequest as api.md JSON: the base request's fields plus `sweep`.
+/// A protobuf SweepRequest as docs/api.md JSON: the base request's fields plus `sweep`.
 pub fn sweep_json(r: pb::SweepRequest) -> Result<Value, WireError> {
     let mut v = request_json(&pb::SolveRequest {
         vehicle: r.vehicle,

@@ -15,7 +15,7 @@ pub use convert::*;
 
 use super::{Service, with_deadline};
 use crate::pb;
-use crate::wire::batch::{parse_traversability_setup, parse_traversability_value};
+use crate::wire::batch::{parse_batch_shared, parse_traversability_value};
 use crate::wire::costgrid::parse_costgrid_value;
 use crate::wire::envelope::{envelope_response, parse_envelope_value};
 use crate::wire::request::{preset_json, preset_names};
@@ -48,7 +48,7 @@ pub struct Grpc {
 }
 
 /// gRPC's encoded answers of `Solve`.
-type GrpcAnswers = super::answers::AnswerCache<Vec<u8>, Arc<pb::SolveResponse>>;
+type GrpcAnswers = crate::service::answers::AnswerCache<Vec<u8>, Arc<pb::SolveResponse>>;
 
 impl Grpc {
     /// Wraps the shared service; a quarter of the cache budget goes to this transport's
@@ -92,32 +92,21 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                 format!("SolveRequest too large: {} bytes, at most {max}", raw.len()),
             )));
         }
-        let (answer, cache) = match self.answers.get(&raw).await {
-            Some(a) => (a, super::CacheStatus::Hit),
-            None => {
-                self.svc.shed_early().map_err(status)?;
-                let problem = match convert::request_dto_fast(req.get_ref()) {
-                    Some(dto) => {
-                        let p = dto.to_problem(None).map_err(status)?;
-                        p.validate().map_err(|e| status(WireError::from(e)))?;
-                        p
-                    }
-                    None => {
-                        let v = request_json(req.get_ref()).map_err(status)?;
-                        crate::wire::request::parse_solve_value(v).map_err(status)?
-                    }
-                };
-                let (sol, cache) = with_deadline(deadline, self.svc.solve(problem))
-                    .await
-                    .map_err(status)?;
-                let a = Arc::new(solution_pb(&sol.0));
-                // As on HTTP: only an answer asked for a second time is kept by its bytes.
-                if cache == super::CacheStatus::Hit {
-                    self.answers.insert(raw, a.clone()).await;
-                }
-                (a, cache)
+        let parse = |_: &Vec<u8>| match convert::request_dto_fast(req.get_ref()) {
+            Some(dto) => {
+                let p = dto.to_problem(None)?;
+                p.validate()?;
+                Ok(p)
             }
+            None => crate::wire::request::parse_solve_value(request_json(req.get_ref())?),
         };
+        let (answer, cache) = self
+            .answers
+            .solve(&self.svc, raw, deadline, parse, |sol| {
+                Ok(Arc::new(solution_pb(sol)))
+            })
+            .await
+            .map_err(status)?;
         let mut resp = Response::new((*answer).clone());
         resp.metadata_mut()
             .insert("x-cache", cache.as_str().parse().expect("ascii"));
@@ -185,17 +174,13 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             Ok::<(), WireError>(())
         })
         .map_err(status)?;
-        let per_cell = parsed
-            .setup
-            .uncertainty
-            .as_ref()
-            .map_or(1, |u| u.samples + 1);
+        let per_cell = parsed.shared.solves_per_cell();
         self.svc
             .grow_cells(&mut permit, parsed.cells.len(), per_cell)
             .map_err(status)?;
         let cells = self
             .svc
-            .batch_all(parsed.cells, parsed.setup.uncertainty, permit, deadline)
+            .batch_all(parsed.cells, parsed.shared.uncertainty, permit, deadline)
             .await
             .map_err(status)?
             .iter()
@@ -221,7 +206,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             let _stream_permit = stream_permit;
             let started = std::time::Instant::now();
             let max = svc.config.max_batch_cells;
-            let mut setup = None;
+            let mut shared = None;
             let mut mode = crate::wire::batch::InvalidCells::Reject;
             let mut next = 0usize;
             loop {
@@ -266,12 +251,12 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                     }
                 };
                 let step = (|| {
-                    if setup.is_none() {
-                        let mut m = setup_json(&msg.vehicle, &msg.terrain, &msg.model)?;
+                    if shared.is_none() {
+                        let mut m = shared_json(&msg.vehicle, &msg.terrain, &msg.model)?;
                         if let Some(u) = &msg.soil_uncertainty {
                             m.insert("soil_uncertainty".into(), uncertainty_json(u)?);
                         }
-                        setup = Some(parse_traversability_setup(m, 1, max)?);
+                        shared = Some(parse_batch_shared(m, 1, max)?);
                         let name = convert::invalid_cells_name(msg.invalid_cells)?;
                         mode = crate::wire::batch::InvalidCells::parse(name.map(Into::into))?;
                     } else if msg.vehicle.is_some()
@@ -285,8 +270,8 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                             "only the first message of a stream carries vehicle, terrain, model, soil_uncertainty and invalid_cells",
                         ));
                     }
-                    let s = setup.as_ref().expect("set above");
-                    let per_cell = s.uncertainty.as_ref().map_or(1, |u| u.samples + 1);
+                    let s = shared.as_ref().expect("set above");
+                    let per_cell = s.solves_per_cell();
                     if (next + msg.cells.len()).saturating_mul(per_cell) > max {
                         return Err(WireError::field(
                             "cells",
@@ -312,7 +297,8 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                     }
                 };
                 let n = cells.len();
-                let per_cell = uncertainty.as_ref().map_or(1, |u| u.samples + 1);
+                let per_cell =
+                    crate::model::planning::uncertain::solves_per_cell(uncertainty.as_ref());
                 if let Err(e) = svc.grow_cells(&mut permit, n, per_cell) {
                     let _ = tx.send(Err(e.to_status())).await;
                     return;
@@ -320,7 +306,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                 let chunks = svc.batch_cells(cells, uncertainty, next, permit);
                 futures::pin_mut!(chunks);
                 loop {
-                    // A client that goes away cancels the chunks in flight (issue 10).
+                    // A client that goes away cancels the chunks in flight.
                     let r = tokio::select! {
                         r = chunks.next() => r,
                         _ = tx.closed() => return,
@@ -412,24 +398,14 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             .await
             .and_then(|x| x)
             .map_err(status)?;
-        let answer = self
-            .svc
-            .terrain_map(parsed, deadline)
-            .await
-            .map_err(status)?;
+        // JSON is streamed as row blocks of the answer; the other formats as the file's bytes.
         let (answer, file) = if format == crate::wire::terrain_map::MapFormat::Json {
-            (answer, None)
+            let answer = self.svc.terrain_map(parsed, deadline).await;
+            (answer.map_err(status)?, None)
         } else {
-            // Encoding a large map is CPU work: on the solver pool, like the map itself.
-            let (answer, file) = self
-                .svc
-                .run_blocking(move |_| {
-                    let f = format.encode(&answer);
-                    (answer, f)
-                })
-                .await
-                .map_err(status)?;
-            (answer, Some(file.map_err(status)?))
+            let encoded = self.svc.terrain_map_encoded(parsed, format, deadline).await;
+            let (answer, file) = encoded.map_err(status)?;
+            (answer, Some(file))
         };
         let (tx, rx) = tokio::sync::mpsc::channel(4);
         tokio::spawn(async move {
@@ -523,7 +499,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
 }
 
 /// tonic answers a message it cannot decode with INTERNAL and one over the size limit with
-/// OUT_OF_RANGE; both are the client's input, so they become INVALID_ARGUMENT, as the README's
+/// OUT_OF_RANGE; both are the client's input, so they become INVALID_ARGUMENT, as docs/api.md's
 /// code table says (INTERNAL is for our bugs). Applied to every response by the observing
 /// middleware; touches only trailers-only responses (status in the headers), which is how tonic
 /// answers a request it could not decode.

@@ -1,11 +1,11 @@
-//! Protobuf ↔ wire conversions of the terrain calls (terrain.md §4, §5): `TerrainMap` and
-//! `RouteCheck` requests become the api.md JSON shape (and a decoded DEM) and go through the
+//! Protobuf ↔ wire conversions of the terrain calls (terrain §4, §5): `TerrainMap` and
+//! `RouteCheck` requests become the docs/api.md JSON shape (and a decoded DEM) and go through the
 //! same parsers as HTTP; answers are built from the same [`MapAnswer`] and the same GeoJSON
 //! route answer, so both transports say the same thing.
 
 use serde_json::{Map, Value, json};
 
-use super::convert::setup_json;
+use super::convert::shared_json;
 use crate::pb;
 use crate::terrain::grid::Grid;
 use crate::terrain::lattice::Lattice;
@@ -31,13 +31,13 @@ fn numbers(xs: &[f64]) -> Value {
     Value::Array(xs.iter().map(|x| number(*x)).collect())
 }
 
-/// A soil as its api.md JSON.
+/// A soil as its docs/api.md JSON.
 fn soil_json(soil: &pb::Soil) -> Result<Value, WireError> {
     let terrain = pb::Terrain {
         slope_deg: None,
         soil: Some(soil.clone()),
     };
-    Ok(setup_json(&None, &Some(terrain), &None)?
+    Ok(shared_json(&None, &Some(terrain), &None)?
         .remove("terrain")
         .and_then(|mut t| t.get_mut("soil").map(Value::take))
         .unwrap_or_else(|| json!({})))
@@ -49,7 +49,7 @@ type SoilMapPb<'a> = (Option<&'a [u8]>, Option<&'a pb::SoilClasses>);
 
 /// `vehicle`, `soil` (or `soil_classes` and `soil_map`) and `model` as the top-level keys of a
 /// map or route request, and the soil map's file when it came as a GeoTIFF.
-fn setup(
+fn terrain_request_json(
     vehicle: &Option<pb::Vehicle>,
     soil: &Option<pb::Soil>,
     model: &Option<pb::Model>,
@@ -57,7 +57,7 @@ fn setup(
     soil_map: SoilMapPb<'_>,
     max_cells: usize,
 ) -> Result<(Map<String, Value>, Option<Grid>), WireError> {
-    let mut m = setup_json(vehicle, &None, model)?;
+    let mut m = shared_json(vehicle, &None, model)?;
     m.remove("terrain");
     if soil.is_some() || legend.is_empty() {
         m.insert("soil".into(), soil_json(&soil.clone().unwrap_or_default())?);
@@ -86,7 +86,7 @@ fn setup(
     Ok((m, file))
 }
 
-/// The inline grid as its api.md JSON (`NaN` elevations are no data, JSON's `null`).
+/// The inline grid as its docs/api.md JSON (`NaN` elevations are no data, JSON's `null`).
 fn inline_dem(d: &pb::InlineDem) -> Value {
     let mut m = Map::new();
     m.insert("rows".into(), json!(d.rows));
@@ -130,7 +130,7 @@ fn dem(
     }
 }
 
-/// The setup JSON, DEM and soil map of a `TerrainMapRequest` or `RouteCheckRequest` (the same
+/// The request JSON, DEM and soil map of a `TerrainMapRequest` or `RouteCheckRequest` (the same
 /// fields; prost generates their `dem` and `soil_map` oneofs once per message, in `$module`).
 macro_rules! terrain_parts {
     ($r:expr, $module:ident, $max:expr) => {{
@@ -140,7 +140,7 @@ macro_rules! terrain_parts {
             Some(SoilMap::SoilMapClasses(c)) => (None, Some(c)),
             None => (None, None),
         };
-        let (mut m, soil_file) = setup(
+        let (mut m, soil_file) = terrain_request_json(
             &$r.vehicle,
             &$r.soil,
             &$r.model,
@@ -500,7 +500,7 @@ fn text(p: &Value, k: &str) -> String {
     p.get(k).and_then(Value::as_str).unwrap_or("").to_string()
 }
 
-/// The protobuf answer of a route check, from its GeoJSON FeatureCollection (terrain.md §5):
+/// The protobuf answer of a route check, from its GeoJSON FeatureCollection (terrain §5):
 /// the same numbers, field by field.
 pub fn route_pb(geojson: &Value) -> Result<pb::RouteCheckResponse, WireError> {
     let internal = || WireError::new(ErrorKind::Internal, "route answer without features");

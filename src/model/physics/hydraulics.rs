@@ -1,5 +1,5 @@
 //! Steering hydraulics: cylinder arms from the anchor geometry, capacities and the pressure the
-//! steering moment needs (spec §6.4, paper formulas 1–2).
+//! steering moment needs (model §6.4, paper formulas 1–2).
 
 use crate::model::inputs::{Cylinder, SteeringParams};
 use std::f64::consts::PI;
@@ -18,7 +18,7 @@ pub struct CylinderGeometry {
     pub h2: f64,
 }
 
-/// Anchor geometry at articulation `β ≥ 0` (spec §6.4): front anchors `(∓c_w, c_f)`, rear anchors
+/// Anchor geometry at articulation `β ≥ 0` (model §6.4): front anchors `(∓c_w, c_f)`, rear anchors
 /// `Rz(−β)(∓c_w, −c_r)`; the tension moment arm is `m_T = P_f,x u_y − P_f,y u_x`.
 pub fn geometry(s: &SteeringParams, beta: f64) -> CylinderGeometry {
     let (sb, cb) = beta.sin_cos();
@@ -62,7 +62,7 @@ pub fn capacities_per_pa(g: &CylinderGeometry, inner: &Cylinder, outer: &Cylinde
     )
 }
 
-/// What the steering circuit must do to hold the steering moment (spec §6.4).
+/// What the steering circuit must do to hold the steering moment (model §6.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SteeringDemand {
     /// Required pressure `p_req`, Pa.
@@ -134,7 +134,7 @@ mod tests {
     use super::*;
     use crate::model::presets;
 
-    /// H12: the capacity table of spec §7.3, to 1 N m, and lengths/arms to 1e-4 m.
+    /// H12: the capacity table of model §7.3, to 1 N m, and lengths/arms to 1e-4 m.
     #[test]
     fn h12_capacity_table_reproduces() {
         let s = presets::bv206_class().steering;

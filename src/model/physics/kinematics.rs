@@ -1,6 +1,6 @@
-//! Frames and steady-turn kinematics (spec §2), canonical left turn.
+//! Frames and steady-turn kinematics (model §2), canonical left turn.
 
-/// 2-D rotation `Rz(β)` applied to `v`: unit-1 components → unit-2 components (spec §2.3).
+/// 2-D rotation `Rz(β)` applied to `v`: unit-1 components → unit-2 components (model §2.3).
 #[inline]
 pub fn rot(beta: f64, v: [f64; 2]) -> [f64; 2] {
     rot_by(beta.sin_cos(), v)
@@ -38,13 +38,13 @@ pub fn kinematic_articulation(r1: f64, l1: f64, l2: f64) -> Option<f64> {
     (s < 1.0).then(|| l1.atan2(r1) + s.asin())
 }
 
-/// Headings `(ψ_1, ψ_2)` used for gravity (spec §2.1): exact `ψ_2 = θ − β`, or the paper's
+/// Headings `(ψ_1, ψ_2)` used for gravity (model §2.1): exact `ψ_2 = θ − β`, or the paper's
 /// `ψ_1 = ψ_2 = θ`.
 pub fn headings(theta: f64, beta: f64, exact: bool) -> [f64; 2] {
     [theta, if exact { theta - beta } else { theta }]
 }
 
-/// Acceleration of the CG of a unit in its own axes (spec §2.4):
+/// Acceleration of the CG of a unit in its own axes (model §2.4):
 /// `a_G = (−ε r_Gy − κΩ² r_Gx, ε r_Gx − κΩ² r_Gy)`, `r_G = (c_x0 − X_k, c_y0 − Y_k)`. m/s².
 #[inline]
 pub fn cg_acceleration(r_g: [f64; 2], omega: f64, eps: f64, centripetal: bool) -> [f64; 2] {
@@ -61,7 +61,7 @@ pub fn point_velocity(r: [f64; 2], omega: f64) -> [f64; 2] {
 /// Velocity of the rear unit's centre `O_2` per unit speed of `O_1`, rear axes, from that of
 /// the front unit `(û_1, ŵ_1)` (front axes) on a path of curvature `κ` (1/m): (G1) times `κ`,
 /// `û_2 = κ l2 + (û_1 + κ l1) cos β − ŵ_1 sin β`, `ŵ_2 = ŵ_1 cos β + (û_1 + κ l1) sin β`. At
-/// `κ = 0` both units translate with one velocity, `Rz(β)(û_1, ŵ_1)` (terrain.md §1).
+/// `κ = 0` both units translate with one velocity, `Rz(β)(û_1, ŵ_1)` (terrain §1).
 #[inline]
 pub fn rear_velocity(front: [f64; 2], kappa: f64, beta: f64, l1: f64, l2: f64) -> [f64; 2] {
     rear_velocity_by(front, kappa, beta.sin_cos(), l1, l2)
@@ -84,7 +84,7 @@ pub fn rear_velocity_by(
 }
 
 /// Velocity of a point at `c0` from a unit's centre, unit axes, m/s: `Ω ẑ × (c0 − O_s)` in the
-/// form that holds at every curvature, `v (û − κ c0_y, ŵ + κ c0_x)` (spec §2.4, terrain.md §1).
+/// form that holds at every curvature, `v (û − κ c0_y, ŵ + κ c0_x)` (model §2.4, terrain §1).
 #[inline]
 pub fn point_velocity_of(c0: [f64; 2], vel: [f64; 2], kappa: f64, speed: f64) -> [f64; 2] {
     [
@@ -116,7 +116,7 @@ pub fn cg_acceleration_of(
 }
 
 /// Unit-axes in-plane vector → world axes (X contour, Y horizontal up the fall line, Z up):
-/// rotate by `ψ` about the slope normal, then by `α` about X (spec §2.2, `M_α M_θ`).
+/// rotate by `ψ` about the slope normal, then by `α` about X (model §2.2, `M_α M_θ`).
 pub fn to_world(v: [f64; 2], psi: f64, alpha: f64) -> [f64; 3] {
     let (s, c) = psi.sin_cos();
     let slope = [c * v[0] - s * v[1], s * v[0] + c * v[1]];
@@ -142,7 +142,7 @@ mod tests {
         // A rear arm longer than the joint's distance from the centre: no no-skid pair.
         assert_eq!(kinematic_articulation(1.0, 1.2, 1.7), None);
         assert!(kinematic_articulation(1.0, 1.2, 1.5).unwrap() > 80f64.to_radians());
-        // Equal arms: R_kin = l cot(β/2) (spec §2.3).
+        // Equal arms: R_kin = l cot(β/2) (model §2.3).
         let beta = 35f64.to_radians();
         assert!((kinematic_radius(beta, 1.8, 1.8) - 1.8 / (beta / 2.0).tan()).abs() < 1e-12);
         assert!((kinematic_radius(beta, 1.8, 1.8) - 5.709).abs() < 1e-3);

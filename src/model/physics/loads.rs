@@ -1,6 +1,6 @@
-//! Vertical loads of the two tracks of a unit and their pressure distribution (spec §3).
+//! Vertical loads of the two tracks of a unit and their pressure distribution (model §3).
 
-/// Contact type of one track (spec §3.4).
+/// Contact type of one track (model §3.4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Contact {
     /// Full contact, trapezoidal pressure (`|e| ≤ L/6`).
@@ -11,7 +11,7 @@ pub enum Contact {
     RearTriangle,
 }
 
-/// Paper's pressure distribution style of a unit (spec §3.4): I both trapezoid, II only the
+/// Paper's pressure distribution style of a unit (model §3.4): I both trapezoid, II only the
 /// lighter track partial, III both partial.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PressureStyle {
@@ -62,7 +62,7 @@ impl Pressure {
     }
 }
 
-/// Why a unit has no admissible load distribution (spec §5.6).
+/// Why a unit has no admissible load distribution (model §5.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LoadFailure {
     /// A track load `F_z ≤ 0` (0 = inner, 1 = outer): the unit rolls over.
@@ -71,7 +71,7 @@ pub enum LoadFailure {
     Pitch,
 }
 
-/// Loads of one unit (spec §3.3).
+/// Loads of one unit (model §3.3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UnitLoads {
     /// Normal force `N_k = m g cos α`, N.
@@ -124,7 +124,7 @@ fn offset(load: f64, g: f64, b: f64, l: f64) -> f64 {
     }
 }
 
-/// Solves (L3) for the common gradient `G` and returns the two tracks' pressures (spec §3.3–3.4).
+/// Solves (L3) for the common gradient `G` and returns the two tracks' pressures (model §3.3–3.4).
 ///
 /// `F_in e(F_in, G) + F_out e(F_out, G) = N c_y`; the left side is continuous and strictly
 /// increasing in `G`, so a safeguarded bisection on a bracket always converges.
@@ -172,7 +172,7 @@ pub fn pressures(loads: &UnitLoads, b: f64, l: f64) -> Result<[Pressure; 2], Loa
     Ok([track_pressure(fa, g, b, l), track_pressure(fb, g, b, l)])
 }
 
-/// Linear pressure of one track from its load and the unit gradient (spec §3.4).
+/// Linear pressure of one track from its load and the unit gradient (model §3.4).
 pub fn track_pressure(load: f64, g: f64, b: f64, l: f64) -> Pressure {
     let e = offset(load, g, b, l);
     if e.abs() <= l / 6.0 {
@@ -216,7 +216,7 @@ pub fn track_pressure(load: f64, g: f64, b: f64, l: f64) -> Pressure {
     }
 }
 
-/// The paper's style of a unit from its two tracks (spec §3.4).
+/// The paper's style of a unit from its two tracks (model §3.4).
 pub fn style(p: &[Pressure; 2]) -> PressureStyle {
     let partial = |q: &Pressure| q.contact != Contact::Trapezoid;
     match (partial(&p[0]), partial(&p[1])) {

@@ -1,4 +1,4 @@
-//! The physics of spec §2–§4 and §6.4: kinematics, vertical loads and pressures, soil sinkage
+//! The physics of model §2–§4 and §6.4: kinematics, vertical loads and pressures, soil sinkage
 //! and resistances, the track–soil shear laws, one unit's tracks, and the steering cylinders.
 
 pub mod friction;

@@ -1,4 +1,4 @@
-//! Sinkage (spec §4.1), Coulomb-wedge bulldozing (§4.5) and compaction resistance (§4.6).
+//! Sinkage (model §4.1), Coulomb-wedge bulldozing (§4.5) and compaction resistance (§4.6).
 
 use crate::model::inputs::Soil;
 
@@ -16,7 +16,7 @@ pub fn sinkage(soil: &Soil, k_eq: f64, p: f64) -> f64 {
     }
 }
 
-/// The passive Coulomb wedge of one sinkage (spec §4.5) in the variable `u = cot η`.
+/// The passive Coulomb wedge of one sinkage (model §4.5) in the variable `u = cot η`.
 ///
 /// With `a = ½ γ z0²`, `b = c z0 cos φ` and `ψ = φ + φ_w`, multiplying numerator and
 /// denominator of `P(η)` by `sin η` turns it into a quadratic over a linear function,
@@ -70,7 +70,7 @@ impl Wedge {
 }
 
 /// Lateral bulldozing resistance per unit length `R'_b(z0) = cos φ_w · min_η P(η)`, N/m
-/// (spec §4.5).
+/// (model §4.5).
 ///
 /// The spec names golden-section search for the minimum; in `u = cot η` the wedge force is a
 /// quadratic over a linear function (`Wedge`), so its minimum has the closed form of
@@ -84,7 +84,7 @@ pub fn bulldozing_per_length(soil: &Soil, z0: f64) -> f64 {
     soil.shoe_friction_angle.cos() * Wedge::new(soil, z0).minimum().1
 }
 
-/// The wedge force by the formula of spec §4.5 as written (for tests of [`Wedge`]).
+/// The wedge force by the formula of model §4.5 as written (for tests of [`Wedge`]).
 #[cfg(test)]
 fn wedge_as_written(soil: &Soil, z0: f64, eta: f64) -> f64 {
     let (phi, phiw) = (soil.friction_angle, soil.shoe_friction_angle);
@@ -181,7 +181,7 @@ mod tests {
 
     #[test]
     fn rankine_limit_without_wall_friction() {
-        // φ_w = 0: min P = ½ γ z0² K_p + 2 c z0 sqrt(K_p), K_p = tan²(45° + φ/2) (spec §4.5).
+        // φ_w = 0: min P = ½ γ z0² K_p + 2 c z0 sqrt(K_p), K_p = tan²(45° + φ/2) (model §4.5).
         let mut s = presets::soil("dry_sand").unwrap();
         s.shoe_friction_angle = 0.0;
         let z0 = 0.01224;
@@ -195,7 +195,7 @@ mod tests {
 
     #[test]
     fn coulomb_limit_without_cohesion() {
-        // c = 0: min P = ½ γ z0² K_p with Coulomb's passive K_p (spec §4.5); R'_b = cos φ_w · min P.
+        // c = 0: min P = ½ γ z0² K_p with Coulomb's passive K_p (model §4.5); R'_b = cos φ_w · min P.
         let mut s = presets::soil("dry_sand").unwrap();
         s.cohesion = 0.0;
         let (phi, w) = (s.friction_angle, s.shoe_friction_angle);
@@ -313,7 +313,7 @@ mod tests {
 
     #[test]
     fn critical_angle_without_wall_friction_is_rankines() {
-        // φ_w = 0: η* = 45° − φ/2 (spec §4.5 check), for cohesive and cohesionless soils.
+        // φ_w = 0: η* = 45° − φ/2 (model §4.5 check), for cohesive and cohesionless soils.
         for (name, c) in [("dry_sand", 0.0), ("clayey_soil_38", 4.0e3)] {
             let mut s = presets::soil(name).unwrap();
             s.shoe_friction_angle = 0.0;

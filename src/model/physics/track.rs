@@ -1,5 +1,5 @@
 //! One unit's two tracks: load-dependent state (pressures, sinkage, wedge) and the ground forces
-//! for a given slip state (spec §3–§4). Shared by the articulated and single-unit systems.
+//! for a given slip state (model §3–§4). Shared by the articulated and single-unit systems.
 
 use crate::model::inputs::{ShearLaw, SinkageMode, Soil};
 use crate::model::physics::friction::{
@@ -51,7 +51,7 @@ pub fn track_lines(gauge: f64) -> [f64; 2] {
     [-gauge / 2.0, gauge / 2.0]
 }
 
-/// Shear law parameters from the soil (spec §4.3).
+/// Shear law parameters from the soil (model §4.3).
 pub fn law(shear: ShearLaw, s: &Soil) -> Law {
     match shear {
         ShearLaw::Coulomb => Law::Coulomb {
@@ -62,7 +62,7 @@ pub fn law(shear: ShearLaw, s: &Soil) -> Law {
             k: s.shear_modulus,
         },
         // A rigid surface has no soil to shear: the rubber–ground contact is the Coulomb
-        // friction of the tracks, `c = 0`, `φ = atan μ1` (spec §7.4), whatever the soil
+        // friction of the tracks, `c = 0`, `φ = atan μ1` (model §7.4), whatever the soil
         // record's (ignored) cohesion and friction angle.
         ShearLaw::Mcjh if s.rigid => Law::Mcjh {
             c: 0.0,
@@ -83,9 +83,9 @@ pub fn law(shear: ShearLaw, s: &Soil) -> Law {
 pub struct UnitState {
     /// In-plane effective gravity per unit mass `f = g − a_G`, unit axes, m/s².
     pub f: [f64; 2],
-    /// Loads and pressure centre (spec §3.3).
+    /// Loads and pressure centre (model §3.3).
     pub loads: UnitLoads,
-    /// Pressure of the inner and outer track (spec §3.4).
+    /// Pressure of the inner and outer track (model §3.4).
     pub pressure: [Pressure; 2],
     /// Friction patches.
     pub patch: [Patch; 2],
@@ -101,7 +101,7 @@ pub struct UnitState {
     pub internal: [f64; 2],
 }
 
-/// Ground forces on one track for a slip state (spec §4.4–4.6).
+/// Ground forces on one track for a slip state (model §4.4–4.6).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TrackForces {
     /// Shear resultants.
@@ -152,7 +152,7 @@ impl UnitModel {
         )
     }
 
-    /// Full load-dependent state; fails when the unit tips (spec §5.6).
+    /// Full load-dependent state; fails when the unit tips (model §5.6).
     pub fn state(
         &self,
         g_normal: f64,
@@ -211,8 +211,8 @@ impl UnitModel {
         Ok(st)
     }
 
-    /// Ground forces on both tracks (inner, outer) in the slip states `slip` (spec §4.4–4.6,
-    /// terrain.md §1 for straight travel).
+    /// Ground forces on both tracks (inner, outer) in the slip states `slip` (model §4.4–4.6,
+    /// terrain §1 for straight travel).
     pub fn forces(&self, st: &UnitState, slip: [Slip; 2]) -> [TrackForces; 2] {
         self.forces_given(st, slip, None)
     }
@@ -267,7 +267,7 @@ impl UnitModel {
         out
     }
 
-    /// What the ground can give this unit at most, whatever the slip (spec §4.3–4.5), N: the
+    /// What the ground can give this unit at most, whatever the slip (model §4.3–4.5), N: the
     /// tracks' shear capacity `Σ ∫ τ_max dA` (COULOMB and FJH `μ1 F_z`, MCJH `c b L_c + F_z tan φ`:
     /// `1 − e^(−j/K) < 1`) and a bound on the bulldozing force, `Σ R'_b(z0) L_c` (the wedge side
     /// is at most 1 in magnitude; the deepest rut bounds LOCAL sinkage, `R'_b` growing with `z0`).
@@ -290,7 +290,7 @@ impl UnitModel {
         cap
     }
 
-    /// What the ground can give this unit along its tracks, element by element (spec §4.3–4.5),
+    /// What the ground can give this unit along its tracks, element by element (model §4.3–4.5),
     /// for bounds on the moments it can resist ([`GROUND_STRIPS`] Gauss points per track over
     /// its contact): each strip's position `(x_i, y)` in unit axes, its shear capacity `τ_max b
     /// dy` (N, the [`UnitModel::ground_capacity`] integrand) and its wedge weight `R'_b(z) dy`
@@ -327,7 +327,7 @@ impl UnitModel {
         out
     }
 
-    /// External in-plane load on the unit without the joint, about its centre (spec §5.2):
+    /// External in-plane load on the unit without the joint, about its centre (model §5.2):
     /// `(Σ(F_x + F_bx) + m f_x, Σ(F_y − R_c) + m f_y, Σ(M_O + M_b − x_i R_c) + m(c_x0 f_y − c_y0 f_x) − I ε)`.
     pub fn external(&self, st: &UnitState, tf: &[TrackForces; 2], eps: f64) -> [f64; 3] {
         let lines = track_lines(self.gauge);
@@ -346,7 +346,7 @@ impl UnitModel {
     }
 
     /// LOCAL sinkage: `∫ R'_b(z(y)) side(y) dy` by Gauss–Legendre, with the side of
-    /// [`WedgeSide`] (the contact cut where the side starts and ends its blend, spec §4.5).
+    /// [`WedgeSide`] (the contact cut where the side starts and ends its blend, model §4.5).
     fn bulldozing_local(&self, st: &UnitState, i: usize, slip: &Slip) -> (f64, f64) {
         let p = &st.pressure[i];
         let side = WedgeSide::of(slip, self.wedge_blend);
@@ -370,7 +370,7 @@ impl UnitModel {
 
 /// Drift angle (lateral sliding over longitudinal velocity) over which a turn's wedge side is
 /// blended besides its band ([`WEDGE_BAND`]), rad \[D\]: none, so the band of a turn is `ε`
-/// at every radius and the wedge is spec §4.5's `sgn(y − D)` at full value on every valid turn
+/// at every radius and the wedge is model §4.5's `sgn(y − D)` at full value on every valid turn
 /// (a parameter of [`WedgeSide`] all the same: the solver's homotopy widens it on its way to
 /// an answer).
 pub const WEDGE_DRIFT_BLEND: f64 = 0.0;
@@ -378,7 +378,7 @@ pub const WEDGE_DRIFT_BLEND: f64 = 0.0;
 /// Drift blend of the wedge on straight travel, rad \[D\]. At `κ = 0` the lateral sliding is
 /// one number per unit, so the side is one number too, `sgn` of the drift, set-valued where the
 /// drift is zero: a unit whose wedge holds it without sliding (a side inside `(−1, 1)`) is then
-/// statically indeterminate, as COULOMB straight travel is (terrain.md §1, and for the same
+/// statically indeterminate, as COULOMB straight travel is (terrain §1, and for the same
 /// reason: the wedge depends on the direction of sliding only). The blend picks the member in
 /// which the wedge adds no yaw moment, so that level straight travel carries no lateral force;
 /// the `κ → 0+` limit of turns, whose wedge resists their rotation with its full moment however
@@ -386,7 +386,7 @@ pub const WEDGE_DRIFT_BLEND: f64 = 0.0;
 pub const STRAIGHT_WEDGE_BLEND: f64 = 1e-4;
 
 /// Half-width of the band about the line `y = D` of a turn over which the side is blended, m
-/// \[D\] (spec §4.5's smoothed sign, a length and not a drift: the bulldozing force of a turn
+/// \[D\] (model §4.5's smoothed sign, a length and not a drift: the bulldozing force of a turn
 /// is the spec's `sgn(y − D)` wedge whatever the radius).
 pub const WEDGE_BAND: f64 = 1e-3;
 
@@ -410,7 +410,7 @@ fn blended_sign_slope(t: f64) -> f64 {
     }
 }
 
-/// The side the wedge pushes along a track (spec §4.5): `+1` toward `+x` where the track slides
+/// The side the wedge pushes along a track (model §4.5): `+1` toward `+x` where the track slides
 /// toward `−x` (ahead of the IC on a left turn), `−1` where it slides toward `+x` (behind it).
 ///
 /// Spec §4.5 writes it as `sgn(y − D)` on a turn; its LOCAL note allows a smoothed sign. Here
@@ -485,7 +485,7 @@ impl WedgeSide {
 /// Gauss–Legendre points on the blend band: three are exact for its polynomials (degree ≤ 5).
 const BAND_POINTS: usize = 3;
 
-/// Uniform-sinkage bulldozing force and moment about the unit centre (spec §4.5): `R'_b ∫ side`
+/// Uniform-sinkage bulldozing force and moment about the unit centre (model §4.5): `R'_b ∫ side`
 /// and `−R'_b ∫ y side` over the contact, with the side of [`WedgeSide`]: exactly the spec's
 /// `F_bx = R'_b((a2 − a1) − (b2 − b1))` and `M_b` outside the blend band (by pieces, in closed
 /// form), the blend band's cubic by three-point Gauss–Legendre (exact).
@@ -547,7 +547,7 @@ pub fn bulldozing_mean_gradient(rb: f64, y: [f64; 2], slip: &Slip, blend: f64) -
 }
 
 /// `∂(F_bx, M_b)/∂u` and `∂(F_bx, M_b)/∂w` of [`bulldozing_mean`] on straight travel
-/// (`κ = 0`, for the closed-form Jacobian of terrain.md §1): the side `−S(t0)` is one number
+/// (`κ = 0`, for the closed-form Jacobian of terrain §1): the side `−S(t0)` is one number
 /// for the whole track, `t0 = u/(δ₀ ŵ)` with `ŵ = max(|w|, 1e-3)` ([`WedgeSide`] at `κ = 0`), so `F_bx = R'_b side L_c` and
 /// `M_b = −R'_b side (y_hi² − y_lo²)/2`, and only the blend's slope `S'(t0)` moves them.
 pub fn bulldozing_straight_gradient(
@@ -582,7 +582,7 @@ mod tests {
 
     #[test]
     fn bulldozing_full_contact_closed_form() {
-        // Full contact, |D| ≤ L/2: F_bx = −2 R'_b D, M_b = −R'_b (L²/4 − D²) (spec §4.5). The
+        // Full contact, |D| ≤ L/2: F_bx = −2 R'_b D, M_b = −R'_b (L²/4 − D²) (model §4.5). The
         // blend band |y − D| < h, h = ε + δ₀ |X| (1.009 mm here), leaves the force exact (the blend
         // is odd about D) and adds to the moment exactly −R'_b ∫ s (S(s/h) − sgn s) ds =
         // 0.2 R'_b h² (hand integral: ∫₀¹ τ (3τ − τ³)/2 dτ = 0.4 against ∫₀¹ τ dτ = 0.5).
@@ -668,7 +668,7 @@ mod tests {
         assert!(checked >= 8, "{checked} derivatives were not zero");
     }
 
-    /// The wedge of a near-straight turn is spec §4.5's whatever the radius (it does not fade
+    /// The wedge of a near-straight turn is model §4.5's whatever the radius (it does not fade
     /// as `R` grows): with the IC at `D = u/κ` on the track `F_bx = −2 R'_b D` and
     /// `M_b = −R'_b (L²/4 − D²)`, off it the whole track slides one way (`∓R'_b L`); and the
     /// force is continuous in the drift, a ramp across the contact.

@@ -1,4 +1,4 @@
-//! Chains of neighbouring problems: a route's samples (terrain.md §5), each a little way on
+//! Chains of neighbouring problems: a route's samples (terrain §5), each a little way on
 //! from the one before in slope, heading and curvature.
 //!
 //! A chain is solved in order in chunks of [`CHAIN`]: the first problem of a chunk cold (what

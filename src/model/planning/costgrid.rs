@@ -1,4 +1,4 @@
-//! Cost layer (issue 4): a heading × slope grid of verdicts for one vehicle, soil, model and
+//! Cost layer: a heading × slope grid of verdicts for one vehicle, soil, model and
 //! steer input, with a scalar cost per cell for costmap planners (lethal = infeasible).
 
 use rayon::prelude::*;

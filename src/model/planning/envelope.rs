@@ -1,9 +1,9 @@
-//! Envelopes (issue 4, api.md "Envelope"): per heading, the largest slope on which a turn is
+//! Envelopes (docs/api.md "Envelope"): per heading, the largest slope on which a turn is
 //! still feasible, and the smallest feasible radius on a given slope.
 //!
 //! Each heading is scanned on a coarse grid from the easy end (level ground, large radius) to
 //! the hard end, every point warm-started from its feasible predecessor (continuation in slope
-//! or radius, spec §5.5(4)); every feasible band found is refined by bisection at its edges. The
+//! or radius, model §5.5(4)); every feasible band found is refined by bisection at its edges. The
 //! whole grid is scanned, so a boundary that is not monotonic (feasible again above an
 //! infeasible slope) is reported, not hidden. On level ground the answer does not depend on the
 //! heading, so it is solved once and starts every heading (continuation in heading).
@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use crate::model::error::ModelError;
 use crate::model::inputs::{MAX_RADIUS, MAX_SLOPE, Problem, Steer};
-use crate::model::output::{Solution, Status};
+use crate::model::output::Status;
 use crate::model::physics::kinematics;
 use crate::model::solver::solve::{SolveOptions, WarmStart, solve_with};
 
@@ -111,12 +111,15 @@ impl Probe for Scan<'_> {
         let mut p = self.base;
         (self.set)(&mut p, x);
         self.solves += 1;
-        let (mut sol, mut w): (Solution, _) =
-            solve_with(&p, self.opts, warm.filter(|_| self.warm_first))?;
-        if !self.warm_first && sol.status == Status::NoConvergence && warm.is_some() {
+        let mut solved = solve_with(&p, self.opts, warm.filter(|_| self.warm_first))?;
+        if !self.warm_first && solved.solution.status == Status::NoConvergence && warm.is_some() {
             self.solves += 1;
-            (sol, w) = solve_with(&p, self.opts, warm)?;
+            solved = solve_with(&p, self.opts, warm)?;
         }
+        let crate::model::Solved {
+            solution: sol,
+            warm_start: w,
+        } = solved;
         Ok(Point {
             x,
             status: sol.status,
@@ -230,7 +233,7 @@ fn boundary(
 }
 
 /// The slopes scanned: level, then steps up to the friction limit `atan μ1` (beyond which the
-/// slope alone makes the vehicle slide, spec §5.6) or the valid range, the end included; and the
+/// slope alone makes the vehicle slide, model §5.6) or the valid range, the end included; and the
 /// status known beyond the end (`slide` at the friction limit, none at the end of the range).
 fn slope_grid(base: &Problem, step: f64, tolerance: f64) -> (Vec<f64>, Option<Status>) {
     let friction = base.terrain.soil.track_friction.atan();

@@ -1,4 +1,4 @@
-//! Sweeps: a sequence of neighbouring questions solved with warm starts (spec §5.5(4)), in
+//! Sweeps: a sequence of neighbouring questions solved with warm starts (model §5.5(4)), in
 //! parallel chunks whose results are identical to the sequential run.
 
 use rayon::prelude::*;
@@ -13,7 +13,7 @@ use crate::model::solver::solve::{SolveOptions, WarmStart, solve_with};
 /// for bit.
 pub const CHUNK: usize = 24;
 
-/// A swept input (api.md "Sweeps"). Numbers are SI (radians for angles).
+/// A swept input (docs/api.md "Sweeps"). Numbers are SI (radians for angles).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SweepParameter {
     /// Heading θ, rad.
@@ -90,7 +90,10 @@ fn solve_chunk(problems: &[Problem], opts: &SolveOptions) -> Vec<Result<Solution
     problems
         .iter()
         .map(|p| {
-            let (sol, next) = solve_with(p, opts, warm.as_ref())?;
+            let crate::model::Solved {
+                solution: sol,
+                warm_start: next,
+            } = solve_with(p, opts, warm.as_ref())?;
             if next.is_some() {
                 warm = next;
             }

@@ -1,5 +1,5 @@
-//! Traversability verdicts for planners (issue 4, api.md "Traversability"): per cell, whether the
-//! steady turn can be held, the binding constraint when it cannot, the margins of spec §5.6 and
+//! Traversability verdicts for planners (docs/api.md "Traversability"): per cell, whether the
+//! steady turn can be held, the binding constraint when it cannot, the margins of model §5.6 and
 //! the effort it costs; and batches of cells solved in parallel.
 
 use std::sync::Arc;
@@ -15,16 +15,16 @@ use crate::model::solver::solve::{SolveOptions, WarmStart, solve_with};
 /// The answer for one cell: a summary of its [`Solution`] for a planner.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Verdict {
-    /// Status (spec §5.6).
+    /// Status (model §5.6).
     pub status: Status,
     /// `status == Ok`.
     pub feasible: bool,
     /// The binding constraint: `None` when feasible, else the failed status (the first check of
-    /// spec §5.6 that fired; later ones that also hold are in `warnings`).
+    /// model §5.6 that fired; later ones that also hold are in `warnings`).
     pub limiting_factor: Option<Status>,
     /// Warnings of the solve.
     pub warnings: Vec<Warning>,
-    /// Margins to each failure, positive = reserve (spec §5.6).
+    /// Margins to each failure, positive = reserve (model §5.6).
     pub margins: Margins,
     /// Steering pressure needed `p_req`, Pa (absent when no equilibrium was found).
     pub steering_pressure: Option<f64>,
@@ -109,7 +109,7 @@ fn distance(a: &Problem, b: &Problem) -> Option<f64> {
 
 /// A cold solve: the answer and, when it converged, its warm start. This is what a single solve
 /// gives for the cell, whatever else was asked before (the service caches exactly this).
-pub type ColdSolve = (Solution, Option<WarmStart>);
+pub type ColdSolve = crate::model::Solved;
 
 /// Solves the cells of one chunk: each cold, exactly as a single solve (so batch answers equal
 /// single answers); a cell that ends `no_convergence` is retried from the equilibria of its
@@ -150,7 +150,7 @@ pub fn rescue(
     let mut out = Vec::with_capacity(problems.len());
     for (i, r) in cold.iter().enumerate() {
         let sol = match r {
-            Ok(c) => &c.0,
+            Ok(c) => &c.solution,
             Err(e) => {
                 out.push(Err(e.clone()));
                 continue;
@@ -165,15 +165,17 @@ pub fn rescue(
             .enumerate()
             .filter_map(|(j, r)| {
                 let c = r.as_ref().ok()?;
-                let w = c.1.as_ref()?;
-                (j != i && c.0.solver.termination == Some(Termination::Converged)).then_some(())?;
+                let w = c.warm_start.as_ref()?;
+                (j != i && c.solution.solver.termination == Some(Termination::Converged))
+                    .then_some(())?;
                 Some((distance(&problems[i], &problems[j])?, j, w))
             })
             .collect();
         near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let mut best = (sol.clone(), None);
         for (_, j, w) in near.into_iter().take(RESCUE_TRIES) {
-            if let Ok((s, _)) = solve_with(&problems[i], opts, Some(w))
+            if let Ok(crate::model::Solved { solution: s, .. }) =
+                solve_with(&problems[i], opts, Some(w))
                 && s.status != Status::NoConvergence
             {
                 best = (s, Some(j));

@@ -1,4 +1,4 @@
-//! Uncertain soil (issue 4): soil parameters given as ranges or (truncated) normal
+//! Uncertain soil: soil parameters given as ranges or (truncated) normal
 //! distributions; the probability that a cell is feasible, by Monte Carlo or Latin hypercube
 //! sampling with a seeded generator, plus the verdict at the mean soil.
 //!
@@ -43,7 +43,7 @@ pub enum SoilParameter {
     TrackFriction,
 }
 
-/// Every uncertain parameter with its api.md name (under `terrain.soil`).
+/// Every uncertain parameter with its docs/api.md name (under `terrain.soil`).
 pub const SOIL_PARAMETERS: [(SoilParameter, &str); 9] = [
     (SoilParameter::N, "n"),
     (SoilParameter::Kc, "kc"),
@@ -57,7 +57,7 @@ pub const SOIL_PARAMETERS: [(SoilParameter, &str); 9] = [
 ];
 
 impl SoilParameter {
-    /// The valid range of spec §1.3 (SI; the same bounds as [`Problem::validate`]).
+    /// The valid range of model §1.3 (SI; the same bounds as [`Problem::validate`]).
     pub fn valid_range(self) -> (f64, f64) {
         let d = f64::to_radians;
         match self {
@@ -161,8 +161,13 @@ pub struct SoilUncertainty {
     pub method: Sampling,
 }
 
+/// Solves a cell costs under `uncertainty`: one at the mean soil, and one per sample.
+pub fn solves_per_cell(uncertainty: Option<&SoilUncertainty>) -> usize {
+    uncertainty.map_or(1, |u| u.samples + 1)
+}
+
 /// Sets `(parameter, value)` pairs on `base`; the shoe friction angle is then limited to
-/// `min(φ, 90° − φ)` (spec §1.3: `φ_w ≤ φ`, `φ + φ_w < 90°`), since a sampled pair may cross.
+/// `min(φ, 90° − φ)` (model §1.3: `φ_w ≤ φ`, `φ + φ_w < 90°`), since a sampled pair may cross.
 fn apply(base: &Soil, values: impl IntoIterator<Item = (SoilParameter, f64)>) -> Soil {
     let mut s = *base;
     for (p, x) in values {
@@ -271,7 +276,7 @@ pub struct CellProbability {
     pub probability: f64,
     /// 95 % Wilson score interval of that fraction (sampling error only).
     pub interval: [f64; 2],
-    /// Samples per status (statuses that occurred, in spec §5.6 order).
+    /// Samples per status (statuses that occurred, in model §5.6 order).
     pub statuses: Vec<(Status, usize)>,
     /// Samples solved.
     pub samples: usize,

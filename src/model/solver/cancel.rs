@@ -1,4 +1,4 @@
-//! Cooperative cancellation of long computations (issue 10). The service sets the flag when a
+//! Cooperative cancellation of long computations. The service sets the flag when a
 //! request's deadline passes, its client goes away or the server stops draining; every solve
 //! checks it on entry and between continuation stages, so sweeps, batches, envelopes, cost grids
 //! and uncertain-soil runs stop within one Newton solve. Plain atomics: no runtime in the core.

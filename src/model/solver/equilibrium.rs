@@ -1,4 +1,4 @@
-//! The articulated vehicle's equilibrium system: unknowns, residuals (spec §5.1–5.3) and the
+//! The articulated vehicle's equilibrium system: unknowns, residuals (model §5.1–5.3) and the
 //! whole-vehicle balance post-check (§5.5(5)). Canonical left turn.
 
 use crate::model::inputs::{AzimuthMode, Closure, GRAVITY, Problem, Steer, Turn};
@@ -10,7 +10,7 @@ use crate::model::physics::loads::LoadFailure;
 use crate::model::physics::track::{self, TrackForces, UnitModel, UnitState};
 use crate::model::solver::newton::{MAX_DIM, Matrix, NewtonConfig, System, Vector};
 
-/// Why one evaluation of the residuals failed (spec §5.5(2)): the iterate is rejected.
+/// Why one evaluation of the residuals failed (model §5.5(2)): the iterate is rejected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EvalFailure {
     /// Unit `k` (0 front, 1 rear) has no admissible load distribution.
@@ -37,13 +37,13 @@ pub enum Mode {
     Articulation(f64),
     /// `R_1` given, m.
     Radius(f64),
-    /// Curvature `κ = 1/R_1 ≥ 0` given, 1/m (terrain.md §1; 0 is straight travel). Unknowns
+    /// Curvature `κ = 1/R_1 ≥ 0` given, 1/m (terrain §1; 0 is straight travel). Unknowns
     /// `β`, the drift angle `δ_1` and belt speeds per unit speed less 1, `ν_i − 1 = v_i/v − 1`
     /// (SLIP: the slip).
     Curvature(f64),
 }
 
-/// The equilibrium system of one solve (spec §5): everything fixed for it, resolved from a
+/// The equilibrium system of one solve (model §5): everything fixed for it, resolved from a
 /// [`Problem`] (mirrored for right turns), with its unknowns, residuals and Jacobian.
 #[derive(Debug, Clone)]
 pub struct EquilibriumSystem {
@@ -90,7 +90,7 @@ pub struct EquilibriumSystem {
     eval_memo: EvalMemo,
     /// `sin β`, `cos β` of the last articulation asked, with its bits: an evaluation rotates
     /// by the same β in the decoding, the loads, the residuals and every Jacobian column
-    /// (about ten `sin_cos` of one angle; issue 12). A pure function of its key, so a clone
+    /// (about ten `sin_cos` of one angle). A pure function of its key, so a clone
     /// may keep it.
     beta_trig: std::cell::Cell<(u64, f64, f64)>,
     /// In-plane gravity of each unit with the bits of the heading it was taken at: the
@@ -120,13 +120,13 @@ impl Clone for EvalMemo {
 /// A unit's load state with the bits of the loads (`f`, joint force) it was computed from.
 type StateMemo = ([u64; 4], UnitState);
 
-/// Unknowns decoded into kinematics and forces.
+/// The turn the unknowns describe: its kinematics, belt speeds and joint forces.
 ///
-/// The kinematics are kept in the velocity form of terrain.md §1, finite at every curvature:
+/// The kinematics are kept in the velocity form of terrain §1, finite at every curvature:
 /// the turning centre `(X_k, Y_k) = (−ŵ_k, û_k)/κ` and the belts' `λ_i = ν_i/κ` exist only for
-/// `κ > 0` ([`Config::centre`], [`Config::lambda`]).
+/// `κ > 0` ([`TurnState::centre`], [`TurnState::lambda`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Config {
+pub struct TurnState {
     /// Curvature of the path of `O_1`, `κ = 1/R_1`, 1/m (0: straight travel).
     pub kappa: f64,
     /// Velocity of each unit's centre `O_k` per unit speed of `O_1`, unit-k axes:
@@ -145,7 +145,7 @@ pub struct Config {
     pub m_j: f64,
 }
 
-impl Config {
+impl TurnState {
     /// Turning centre `(X_k, Y_k)` of unit `k` in its axes, m; `None` on straight travel.
     pub fn centre(&self, k: usize) -> Option<[f64; 2]> {
         let [u, w] = self.velocity[k];
@@ -163,7 +163,7 @@ impl Config {
     }
 
     /// Drift angle `δ_k` of unit `k`: the direction of `O_k`'s velocity from the unit's
-    /// forward axis, + to the right (spec §6.2 `side_slip_deg`), rad.
+    /// forward axis, + to the right (model §6.2 `side_slip_deg`), rad.
     pub fn drift(&self, k: usize) -> f64 {
         let [u, w] = self.velocity[k];
         u.atan2(w)
@@ -203,7 +203,7 @@ pub struct LoadInputs {
 #[derive(Debug, Clone, Copy)]
 pub struct Eval {
     /// Decoded unknowns (with `J`, `M_J` from the elimination where used).
-    pub cfg: Config,
+    pub cfg: TurnState,
     /// Unit headings used for gravity `ψ_k`, rad.
     pub psi: [f64; 2],
     /// Yaw rate Ω and yaw acceleration ε.
@@ -223,11 +223,11 @@ pub struct Eval {
 }
 
 impl EquilibriumSystem {
-    /// Resolves a validated problem (mirroring right turns, spec §2.6).
+    /// Resolves a validated problem (mirroring right turns, model §2.6).
     pub fn new(p: &Problem) -> EquilibriumSystem {
         let mut problem = *p;
         if matches!(p.operating_point.steer, Steer::Curvature(k) if k == 0.0) {
-            // Straight travel has no side to turn to: the left convention (terrain.md §1).
+            // Straight travel has no side to turn to: the left convention (terrain §1).
             problem.operating_point.turn = Turn::Left;
         }
         if problem.operating_point.turn == Turn::Right {
@@ -333,7 +333,7 @@ impl EquilibriumSystem {
         )
     }
 
-    /// Headings used for gravity (spec §2.1).
+    /// Headings used for gravity (model §2.1).
     pub fn headings(&self, beta: f64) -> [f64; 2] {
         kinematics::headings(
             self.theta,
@@ -371,7 +371,7 @@ impl EquilibriumSystem {
         (s, c)
     }
 
-    /// Kinematic initial guess (spec §5.5(1)); in curvature mode no drift (`δ_1 = 0`) and the
+    /// Kinematic initial guess (model §5.5(1)); in curvature mode no drift (`δ_1 = 0`) and the
     /// belts at the no-skid speeds, so straight travel starts from pure rolling.
     pub fn initial_guess(&self) -> Vector {
         let (l1, l2) = self.arms();
@@ -542,7 +542,7 @@ impl EquilibriumSystem {
         Some(at(b))
     }
 
-    /// Typical magnitude of unknown `j` (spec §5.5(2)). In curvature mode the drift and the
+    /// Typical magnitude of unknown `j` (model §5.5(2)). In curvature mode the drift and the
     /// belt speeds are per unit speed: with COULOMB the tracks' ICs stay at the vehicle's own
     /// distances as the radius grows (the Steeds result), so `δ_1` and the slips scale with
     /// `κ L`; the Janosi–Hanamoto laws keep a finite drift and slip at `κ = 0`.
@@ -594,7 +594,7 @@ impl EquilibriumSystem {
     /// Kinematics and belt speeds from the unknowns; an iterate with no physical articulated
     /// pair (mode B: `|Y_1| ≥ R`; curvature mode: `|δ_1| ≥ 89°`; `|β| ≥ 89°`) is an
     /// evaluation failure.
-    pub fn decode(&self, u: &Vector) -> Result<Config, EvalFailure> {
+    pub fn decode(&self, u: &Vector) -> Result<TurnState, EvalFailure> {
         let max = crate::model::inputs::MAX_ARTICULATION_INPUT;
         let ok = match self.mode {
             Mode::Radius(r) => u[1].abs() < r && u[0].abs() < max,
@@ -607,9 +607,9 @@ impl EquilibriumSystem {
         Ok(self.decode_unchecked(u))
     }
 
-    /// The configuration of the kinematic guess (spec §5.5(1)). Always defined, also where the
+    /// The configuration of the kinematic guess (model §5.5(1)). Always defined, also where the
     /// guess is no physical pair (mode B with `β_kin ≥ 89°`): the pre-checks read loads from it.
-    pub fn kinematic_config(&self) -> Config {
+    pub fn kinematic_state(&self) -> TurnState {
         self.decode_unchecked(&self.initial_guess())
     }
 
@@ -626,7 +626,7 @@ impl EquilibriumSystem {
         [front, rear]
     }
 
-    fn decode_unchecked(&self, u: &Vector) -> Config {
+    fn decode_unchecked(&self, u: &Vector) -> TurnState {
         let (l1, l2) = self.arms();
         // (κ, β, front velocity per unit speed); modes A and B from the turning centre.
         let (kappa, beta, front) = match self.mode {
@@ -712,7 +712,7 @@ impl EquilibriumSystem {
         } else {
             ([u[j0], u[j0 + 1]], u[j0 + 2])
         };
-        Config {
+        TurnState {
             kappa,
             velocity,
             beta,
@@ -723,11 +723,11 @@ impl EquilibriumSystem {
         }
     }
 
-    /// What the unit loads depend on at `cfg` (spec §3.1–3.3): yaw rate and acceleration, the
+    /// What the unit loads depend on at `cfg` (model §3.1–3.3): yaw rate and acceleration, the
     /// gravity headings, each unit's CG acceleration, its effective in-plane gravity per unit
     /// mass `f = g − a_G` and the joint force that enters its loads. The one place these are
     /// assembled, for the residuals and for the classification of a failed solve alike.
-    pub fn load_inputs(&self, cfg: &Config) -> LoadInputs {
+    pub fn load_inputs(&self, cfg: &TurnState) -> LoadInputs {
         let op = &self.problem.operating_point;
         let m = &self.problem.model;
         let omega = op.speed * cfg.kappa;
@@ -802,7 +802,7 @@ impl EquilibriumSystem {
     /// capacity. This returns that distance minus the capacity: positive means no slip state
     /// balances these loads. `None` when a unit has no admissible pressure distribution at
     /// `cfg` (a tip).
-    pub fn ground_deficit(&self, cfg: &Config) -> Option<f64> {
+    pub fn ground_deficit(&self, cfg: &TurnState) -> Option<f64> {
         let li = self.load_inputs(cfg);
         let mut load = [[0.0; 2]; 2];
         let mut shear = 0.0;
@@ -823,7 +823,7 @@ impl EquilibriumSystem {
         Some(distance_to_parallelogram(v, sides) - shear)
     }
 
-    /// How far the ground falls short of holding a turn at `cfg`'s loads, N m (spec §4.5, §5.6),
+    /// How far the ground falls short of holding a turn at `cfg`'s loads, N m (model §4.5, §5.6),
     /// or `None` on straight travel, without the wedge, or where a unit has no admissible
     /// pressure distribution (a tip). Positive means that no slip state holds the turn.
     ///
@@ -834,7 +834,7 @@ impl EquilibriumSystem {
     /// point `P`. The wedge cannot both cancel its own lateral force and leave the turn free: a
     /// line `Y_k` in the middle of a deep rut resists the rotation with the rut's whole moment,
     /// one beyond it pushes the unit sideways with its whole force. The shear opposes the
-    /// sliding (spec §4.2, every law): its lateral part changes side on the same line as the
+    /// sliding (model §4.2, every law): its lateral part changes side on the same line as the
     /// wedge, and its longitudinal part keeps one side along a whole track (the side of
     /// `ξ_i − x_i`, also across the track's width), each at most `τ_max b dy` a strip
     /// ([`UnitModel::ground_strips`]). The joint cancels; gravity, inertia and compaction come
@@ -855,7 +855,7 @@ impl EquilibriumSystem {
     /// condition of an equilibrium only: positive proves that none exists. (A disc `α² + γ² ≤
     /// 1` for the shares in place of the box barely moves the bound on the census cases and
     /// costs a table per side choice.)
-    pub fn turning_deficit(&self, cfg: &Config) -> Option<f64> {
+    pub fn turning_deficit(&self, cfg: &TurnState) -> Option<f64> {
         const STRIPS: usize = 2 * track::GROUND_STRIPS;
         if cfg.kappa <= 0.0 || !self.units.iter().any(|u| u.bulldozing && !u.soil.rigid) {
             return None;
@@ -1013,7 +1013,7 @@ impl EquilibriumSystem {
         Some(least)
     }
 
-    /// Evaluates every force and the scaled residuals at `u` (spec §5.2, Appendix A).
+    /// Evaluates every force and the scaled residuals at `u` (model §5.2, Appendix A).
     pub fn evaluate(&self, u: &Vector) -> Result<Eval, EvalFailure> {
         let key = u.map(f64::to_bits);
         if let Some((seen, ev)) = &*self.eval_memo.0.borrow()
@@ -1046,7 +1046,7 @@ impl EquilibriumSystem {
     /// ([`EquilibriumSystem::fused_jacobian`]), that Jacobian at `u` into `jac[..dim, ..dim]` in
     /// the same pass (returns `true`): the closed form's gradient carries the friction values
     /// (bit for bit those of the plain evaluation), so a Newton step's trial point, once
-    /// accepted, has its Jacobian for little more than its residuals (issue 12: the evaluation
+    /// accepted, has its Jacobian for little more than its residuals (the evaluation
     /// and the Jacobian were each about 45 % of an uncached solve, computing the same corner
     /// functions twice). With `false`, `jac` is not to be read.
     pub fn evaluate_with_jacobian(
@@ -1135,7 +1135,7 @@ impl EquilibriumSystem {
     }
 
     /// Scaled residuals from the units' external loads and the tracks' tractive forces
-    /// (spec §5.2–5.3). Linear in `(external, ft)` when `J`, `M_J` are eliminated, so the same
+    /// (model §5.2–5.3). Linear in `(external, ft)` when `J`, `M_J` are eliminated, so the same
     /// code maps Jacobian columns. Returns the residuals and the joint force and moment.
     fn assemble(
         &self,
@@ -1181,9 +1181,9 @@ impl EquilibriumSystem {
     /// True when the closed-form Jacobian applies: the loads fixed (or, on straight travel,
     /// only the rear unit's turning with β, below), `J` and `M_J` eliminated, the sinkage
     /// MEAN, and the shear COULOMB in closed form, in every steer mode: mode A, mode B and
-    /// curvature-mode turns (`κ > 0`, terrain.md §1); or, on straight travel (`κ = 0`), a
+    /// curvature-mode turns (`κ > 0`, terrain §1); or, on straight travel (`κ = 0`), a
     /// Janosi–Hanamoto law in its uniform-field closed form. In modes B and curvature the loads
-    /// are fixed only with the paper's azimuth (spec §2.1): with the exact one the rear unit's
+    /// are fixed only with the paper's azimuth (model §2.1): with the exact one the rear unit's
     /// gravity heading `θ − β`, so its loads, turn with `β`. On straight travel the β column
     /// alone is then differenced ([`EquilibriumSystem::rear_loads_turn_with_beta`]); turns
     /// difference every column (a closed form with only β differenced moved a COULOMB turn at
@@ -1208,7 +1208,7 @@ impl EquilibriumSystem {
             && self.units.iter().all(|u| {
                 let coulomb = matches!(u.law, Law::Coulomb { .. });
                 let closed_form = if straight {
-                    // The uniform field's closed form (terrain.md §1), exact: not for COULOMB,
+                    // The uniform field's closed form (terrain §1), exact: not for COULOMB,
                     // whose straight travel is indeterminate.
                     !coulomb
                 } else {
@@ -1241,7 +1241,7 @@ impl EquilibriumSystem {
     }
 
     /// Whether the loads are fixed but for the rear unit's, which turn with β: the exact
-    /// azimuth (rear gravity heading `θ − β`, spec §2.1) in modes B and curvature, at rest or
+    /// azimuth (rear gravity heading `θ − β`, model §2.1) in modes B and curvature, at rest or
     /// at steady speed without centripetal loads or joint load transfer. On straight travel
     /// the closed form then holds for every column of the Jacobian but β's, whose load part
     /// (pressures, sinkage, the wedge's minimum) has none: it is differenced
@@ -1310,13 +1310,13 @@ impl EquilibriumSystem {
         Some(d)
     }
 
-    /// Straight travel (`κ = 0`) with joint load transfer (`J`, `M_J` unknowns, spec §3.3):
+    /// Straight travel (`κ = 0`) with joint load transfer (`J`, `M_J` unknowns, model §3.3):
     /// the loads move with `J` and, under the exact azimuth, with β (and with `δ_1` under an
     /// acceleration, whose `a_G` follows the velocity), but not with the slip unknowns. So the
     /// uniform field's closed form holds for the slip columns at the iterate's loads, `M_J`'s
     /// column is linear, and only the load-moving columns are differenced
     /// (`EquilibriumSystem::straight_joint_load_jacobian`): 6 evaluations a Jacobian
-    /// instead of 16 for DIFF's 8 unknowns (the map's `physical` + FJH solve, issue 11).
+    /// instead of 16 for DIFF's 8 unknowns (the map's `physical` + FJH solve).
     /// Janosi–Hanamoto laws in their closed form, MEAN sinkage, not after the fallback.
     pub fn straight_with_joint_loads(&self) -> bool {
         use crate::model::physics::friction::Law;
@@ -1349,7 +1349,7 @@ impl EquilibriumSystem {
             return false;
         }
         let j0 = 2 + self.closure_params;
-        // M_J: `+M_J` in the front moment residual, `−M_J` in the rear one (spec §5.2).
+        // M_J: `+M_J` in the front moment residual, `−M_J` in the rear one (model §5.2).
         let moment = |k: usize| {
             let um = &self.units[k];
             um.mass * GRAVITY * um.length
@@ -1545,7 +1545,7 @@ impl EquilibriumSystem {
         }
     }
 
-    /// [`EquilibriumSystem::track_jacobian`] on straight travel (terrain.md §1): the uniform
+    /// [`EquilibriumSystem::track_jacobian`] on straight travel (terrain §1): the uniform
     /// field's closed form ([`straight_gradient`](crate::model::physics::friction::uniform::straight_gradient)) and the wedge's side
     /// ([`track::bulldozing_straight_gradient`]) in each track's slip state `(u_k, w_k, ν_i)`,
     /// chained through the unknowns `(β, δ_1, closure)`: the front unit's velocity is
@@ -1555,7 +1555,7 @@ impl EquilibriumSystem {
     fn straight_track_jacobian(
         &self,
         u: &Vector,
-        cfg: &Config,
+        cfg: &TurnState,
         states: [&UnitState; 2],
         jac: &mut Matrix,
     ) -> bool {
@@ -1656,7 +1656,7 @@ impl EquilibriumSystem {
     }
 
     /// Whole-vehicle in-plane balance in front-unit (slope-rotated) axes, where the joint terms
-    /// cancel (spec §5.5(5)): `max(|ΣF|, |ΣM|/L)`, N.
+    /// cancel (model §5.5(5)): `max(|ΣF|, |ΣM|/L)`, N.
     ///
     /// The spec takes the moments about `O_s`. Once the forces balance the point does not
     /// matter, but about `O_s` every force carries the arm `R`: at `R` = 10 km, forces of 10 kN
@@ -1681,7 +1681,7 @@ impl EquilibriumSystem {
         fx.hypot(fy).max(mz.abs() / self.units[0].length)
     }
 
-    /// The same balance with the moments about `O_s`, as spec §5.5(5) writes it (for tests).
+    /// The same balance with the moments about `O_s`, as model §5.5(5) writes it (for tests).
     pub fn balance_about_turning_centre(&self, ev: &Eval) -> f64 {
         let mut fx = 0.0;
         let mut fy = 0.0;
@@ -1932,7 +1932,7 @@ mod tests {
         }
     }
 
-    /// Straight travel's closed-form Jacobian (terrain.md §1) equals central differences of
+    /// Straight travel's closed-form Jacobian (terrain §1) equals central differences of
     /// the residuals: FJH and MCJH, every closure, with and without the bulldozing wedge, at
     /// pure rolling (where a solve starts, `V = 0`), with the drift inside the wedge's blend
     /// band and well outside it, and with the articulation and the belts off their rolling

@@ -1,4 +1,4 @@
-//! The equilibrium solver of spec §5: unknowns and residuals (`equilibrium`), damped Newton
+//! The equilibrium solver of model §5: unknowns and residuals (`equilibrium`), damped Newton
 //! (`newton`), pre-checks, continuation and classification (`solve`), the skid-steer validation
 //! mode (`single_unit`), and the cancellation flag every solve checks (`cancel`).
 

@@ -1,4 +1,4 @@
-//! Damped Newton solver with a backtracking line search (spec §5.5).
+//! Damped Newton solver with a backtracking line search (model §5.5).
 //!
 //! Written for systems of at most [`MAX_DIM`] unknowns on fixed-size nalgebra storage (no
 //! allocation per iteration). Non-convergence is a reported [`Termination`], never a panic.
@@ -55,7 +55,7 @@ pub trait System {
 /// Fixed-size Newton matrix; rows/columns past `dim` stay identity.
 pub type Matrix = SMatrix<f64, MAX_DIM, MAX_DIM>;
 
-/// Solver settings (spec §5.5 defaults).
+/// Solver settings (model §5.5 defaults).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NewtonConfig {
     /// Convergence: `‖r‖∞ ≤ tol` and `‖Δ/scale‖∞ ≤ tol`.
@@ -317,7 +317,7 @@ fn solve_inner<S: System>(
 /// at that block's own fixed size (one instance per dimension). The padded `MAX_DIM` matrix
 /// gives the same `δ` (its identity rows and columns past `n` take no pivot and no
 /// elimination), but its LU did the whole 9 × 9 work: 2 600 instructions a step for the
-/// 3 unknowns of a LOCK solve, about a tenth of the solve (issue 12). `None` when the block
+/// 3 unknowns of a LOCK solve, about a tenth of the solve. `None` when the block
 /// is singular or `n` is out of range.
 fn solve_leading_block(
     jac: &Matrix,
@@ -350,7 +350,7 @@ fn solve_leading_block(
     }
 }
 
-/// A chord system (spec §5.5 \[D\]): the residuals of `fine`, and as its Jacobian the central
+/// A chord system (model §5.5 \[D\]): the residuals of `fine`, and as its Jacobian the central
 /// differences of `coarse`, a cheaper model of the same equations in the same unknowns (for the
 /// Janosi–Hanamoto laws: the same integrals on a coarse quadrature). Newton on it converges
 /// linearly at the rate of the two Jacobians' relative difference, at one `fine` evaluation per

@@ -1,4 +1,4 @@
-//! Single-unit (classical skid-steer) mode for validation against Wong/Steeds (spec §5.4).
+//! Single-unit (classical skid-steer) mode for validation against Wong/Steeds (model §5.4).
 //!
 //! One rigid unit on two tracks, no joint, turning radius `R` given (`X_1 = −sqrt(R² − Y_1²)`).
 //! Unknowns `(Y_1, λ_1, λ_2)`, residuals `(E_1x, E_1y, E_1z)`; the belt speeds are outputs.
@@ -149,7 +149,7 @@ impl System for Sys {
     }
 }
 
-/// Solves the single-unit skid-steer equilibrium (spec §5.4).
+/// Solves the single-unit skid-steer equilibrium (model §5.4).
 pub fn solve_single_unit(p: &SingleUnit) -> Result<SingleUnitSolution, ModelError> {
     let mut bad = Vec::new();
     for (f, v) in [

@@ -1,5 +1,5 @@
 //! One steady slope-steering solve: pre-checks, Newton with continuation, classification
-//! (spec §5.5–5.6) and the outputs of spec §6.
+//! (model §5.5–5.6) and the outputs of model §6.
 
 use crate::model::error::ModelError;
 use crate::model::inputs::{Closure, GRAVITY, Problem, ShearLaw, Steer, Turn};
@@ -9,15 +9,15 @@ use crate::model::physics::hydraulics;
 use crate::model::physics::kinematics::{self, rot, to_world};
 use crate::model::physics::loads::{self, Contact, LoadFailure, Pressure, UnitLoads};
 use crate::model::physics::track;
-use crate::model::solver::equilibrium::{Config, EquilibriumSystem, Eval, EvalFailure, Mode};
+use crate::model::solver::equilibrium::{EquilibriumSystem, Eval, EvalFailure, Mode, TurnState};
 use crate::model::solver::newton::{self, Matrix, NewtonConfig, Report, Termination, Vector};
 
-/// Factor on the kinematic radius beyond which a converged turn counts as sliding (spec §5.6,
+/// Factor on the kinematic radius beyond which a converged turn counts as sliding (model §5.6,
 /// a \[D\] choice).
 pub const SLIDE_RADIUS_FACTOR: f64 = 3.0;
 
 /// Curvature mode: a failed solve whose drift angle reached this at its last iterate slides
-/// (terrain.md §1: the drift runs away toward 90°), rad (45°, a \[D\] choice).
+/// (terrain §1: the drift runs away toward 90°), rad (45°, a \[D\] choice).
 pub const RUNAWAY_DRIFT: f64 = std::f64::consts::FRAC_PI_4;
 
 /// Solver options beyond the problem itself.
@@ -27,9 +27,9 @@ pub struct SolveOptions {
     pub newton: NewtonConfig,
     /// Use Gauss–Legendre quadrature for the Coulomb law too (the reference path).
     pub quadrature: Option<Resolution>,
-    /// Allow continuation in slope and articulation when the direct solve fails (spec §5.5(4)).
+    /// Allow continuation in slope and articulation when the direct solve fails (model §5.5(4)).
     pub continuation: bool,
-    /// Stop early (an `Err(ModelError::Cancelled)`) once this is cancelled (issue 10).
+    /// Stop early (an `Err(ModelError::Cancelled)`) once this is cancelled.
     pub cancel: Option<crate::model::solver::cancel::Cancel>,
 }
 
@@ -81,22 +81,34 @@ fn layout(s: &EquilibriumSystem) -> (usize, u8, bool, bool) {
 
 /// Solves one question with default options.
 pub fn solve(p: &Problem) -> Result<Solution, ModelError> {
-    solve_with(p, &SolveOptions::default(), None).map(|(s, _)| s)
+    solve_with(p, &SolveOptions::default(), None).map(|s| s.solution)
+}
+
+/// A solve's answer and, when it converged, the state a neighbouring solve can start from.
+#[derive(Debug, Clone)]
+pub struct Solved {
+    /// The answer.
+    pub solution: Solution,
+    /// The converged equilibrium as a warm start; `None` when the solve did not converge.
+    pub warm_start: Option<WarmStart>,
 }
 
 /// Solves one question; `warm` (from a neighbouring solve) replaces the kinematic guess.
 /// Returns the answer and, when it converged, a warm start for the next neighbour.
 ///
-/// Order (spec §5.6): the checks that need no solve (tips at the kinematic guess, the steer
+/// Order (model §5.6): the checks that need no solve (tips at the kinematic guess, the steer
 /// angle, `tan α ≥ μ1`), then the Newton cascade (`equilibrium_search`), then the
 /// classification of its outcome (`classify_converged` / `classify_failed`).
 pub fn solve_with(
     p: &Problem,
     opts: &SolveOptions,
     warm: Option<&WarmStart>,
-) -> Result<(Solution, Option<WarmStart>), ModelError> {
-    let (sol, next) = solve_seeded(p, opts, warm.map(|w| (w, None)))?;
-    Ok((sol, next.map(|c| c.warm)))
+) -> Result<Solved, ModelError> {
+    let (solution, next) = solve_seeded(p, opts, warm.map(|w| (w, None)))?;
+    Ok(Solved {
+        solution,
+        warm_start: next.map(|c| c.warm),
+    })
 }
 
 /// A warm start with the last Newton matrix of the solve it came from: a chain of neighbouring
@@ -145,17 +157,17 @@ fn solve_seeded(
     if opts.cancelled() {
         return Err(ModelError::Cancelled);
     }
-    let setup = make_setup(p, opts);
-    if let Some(sol) = pre_check(&setup) {
+    let system = equilibrium_system(p, opts);
+    if let Some(sol) = pre_check(&system) {
         return Ok((sol, None));
     }
-    let seed = warm.and_then(|(w, j)| j.filter(|_| w.layout == layout(&setup)));
-    let mut search = equilibrium_search(&setup, p, opts, warm.map(|(w, _)| w), seed);
+    let seed = warm.and_then(|(w, j)| j.filter(|_| w.layout == layout(&system)));
+    let mut search = equilibrium_search(&system, p, opts, warm.map(|(w, _)| w), seed);
     if !search.converged()
         && opts.continuation
-        && matches!(setup.mode, Mode::Curvature(k) if k == 0.0)
+        && matches!(system.mode, Mode::Curvature(k) if k == 0.0)
     {
-        mirror_fallback(&setup, p, opts, &mut search);
+        mirror_fallback(&system, p, opts, &mut search);
     }
     if opts.cancelled() {
         // The search may have been cut short: what it found is no answer.
@@ -175,43 +187,43 @@ fn solve_seeded(
         continuation_slope: None,
     };
     let ev = (search.report.termination == Termination::Converged)
-        .then(|| setup.evaluate(&search.report.u).ok())
+        .then(|| system.evaluate(&search.report.u).ok())
         .flatten();
     let Some(ev) = ev else {
-        let (status, pre) = classify_failed(&setup, &search);
+        let (status, pre) = classify_failed(&system, &search);
         info.continuation_slope = search.fold;
         // A tip comes first; the input's steer-angle rule, when it also holds, is a warning.
         let warnings = if matches!(status, Status::TipLateral | Status::TipPitch)
-            && steer_limit_from_input(&setup)
+            && steer_limit_from_input(&system)
         {
             vec![Warning::Also(Status::SteerAngleLimit)]
         } else {
             Vec::new()
         };
-        return Ok((build(&setup, status, warnings, None, &pre, info), None));
+        return Ok((build(&system, status, warnings, None, &pre, info), None));
     };
-    let (ev, u, second_root) = match second_root(&setup, p, opts, &ev, &mut info) {
+    let (ev, u, second_root) = match second_root(&system, p, opts, &ev, &mut info) {
         Some((other, u_other)) if max_drift(&other) < max_drift(&ev) => (other, u_other, true),
         Some(_) => (ev, search.report.u, true),
         None => (ev, search.report.u, false),
     };
-    let balance = setup.balance_check(&ev);
+    let balance = system.balance_check(&ev);
     info.balance_check = Some(balance);
-    let (status, mut warnings) = classify_converged(&setup, &ev, balance);
+    let (status, mut warnings) = classify_converged(&system, &ev, balance);
     if second_root {
         warnings.push(Warning::MultipleRoots);
     }
-    if wedge_held(&setup, &ev) {
+    if wedge_held(&system, &ev) {
         warnings.push(Warning::WedgeHeld);
     }
     let pre = PreLoads::from_eval(&ev);
-    let sol = build(&setup, status, warnings, Some(&ev), &pre, info);
+    let sol = build(&system, status, warnings, Some(&ev), &pre, info);
     Ok((
         sol,
         Some(ChainStart {
             warm: WarmStart {
                 u,
-                layout: layout(&setup),
+                layout: layout(&system),
             },
             jacobian: search.jacobian,
         }),
@@ -225,12 +237,12 @@ fn solve_seeded(
 /// `κ`, would put the IC far off the track): β from the drifts and the kinematic part
 /// `κ (l1 + l2)` (small angles).
 fn near_straight_start(
-    setup: &EquilibriumSystem,
+    system: &EquilibriumSystem,
     straight: &EquilibriumSystem,
     u: &Vector,
 ) -> Vector {
     let mut out = *u;
-    let (Mode::Curvature(k), Ok(ev)) = (setup.mode, straight.evaluate(u)) else {
+    let (Mode::Curvature(k), Ok(ev)) = (system.mode, straight.evaluate(u)) else {
         return out;
     };
     let held = |j: usize| {
@@ -239,7 +251,7 @@ fn near_straight_start(
     };
     if held(0) || held(1) {
         let drift = |j: usize| if held(j) { 0.0 } else { ev.cfg.drift(j) };
-        let (l1, l2) = setup.arms();
+        let (l1, l2) = system.arms();
         out[0] = drift(0) - drift(1) + k * (l1 + l2);
         out[1] = drift(0);
     }
@@ -250,14 +262,14 @@ fn near_straight_start(
 /// unknowns (`β`, `δ_1`, `ν_i` or the slip, `J`, `M_J`) at `κ = 1/R` are `u`: `Y_1 = R sin δ_1`
 /// (the front velocity per unit speed is `(κ Y_1, κ √(R² − Y_1²))` in mode B, `(sin δ_1, cos δ_1)`
 /// in curvature mode) and `λ = ν R` (curvature mode's unknowns are `ν − 1`).
-fn radius_unknowns(setup: &EquilibriumSystem, u: &Vector) -> Vector {
-    let Mode::Radius(r) = setup.mode else {
+fn radius_unknowns(system: &EquilibriumSystem, u: &Vector) -> Vector {
+    let Mode::Radius(r) = system.mode else {
         return *u;
     };
     let mut out = *u;
     out[1] = r * u[1].sin();
-    if setup.problem.model.closure != Closure::Slip {
-        for j in 2..2 + setup.closure_params {
+    if system.problem.model.closure != Closure::Slip {
+        for j in 2..2 + system.closure_params {
             // Curvature mode's unknowns are `ν_i − 1`.
             out[j] = (1.0 + u[j]) * r;
         }
@@ -269,16 +281,16 @@ fn radius_unknowns(setup: &EquilibriumSystem, u: &Vector) -> Vector {
 /// rigid), `κ = 0`, and the unit's drift inside the side's blend (twice
 /// [`track::STRAIGHT_WEDGE_BLEND`]): the rigid-plastic answer is then one of a set (see
 /// `STRAIGHT_WEDGE_BLEND`), and turns however wide carry the wedge's full resisting moment.
-fn wedge_held(setup: &EquilibriumSystem, ev: &Eval) -> bool {
-    matches!(setup.mode, Mode::Curvature(k) if k == 0.0)
+fn wedge_held(system: &EquilibriumSystem, ev: &Eval) -> bool {
+    matches!(system.mode, Mode::Curvature(k) if k == 0.0)
         && (0..2).any(|k| {
-            let u = &setup.units[k];
+            let u = &system.units[k];
             u.bulldozing && !u.soil.rigid && ev.cfg.drift(k).abs() < 2.0 * u.wedge_blend
         })
 }
 
 /// Side slip beyond which a converged answer is checked against the branch that continuation
-/// follows from level ground (spec §5.6, two roots), rad \[D\]: the reference vehicle's
+/// follows from level ground (model §5.6, two roots), rad \[D\]: the reference vehicle's
 /// sliding answers stay below it, while a second root far out on the slip (one census input had
 /// equilibria at 14° and 81°) lies above.
 pub const SECOND_ROOT_PROBE_DRIFT: f64 = 0.5;
@@ -288,13 +300,13 @@ fn max_drift(ev: &Eval) -> f64 {
     (0..2).map(|k| ev.cfg.drift(k).abs()).fold(0.0, f64::max)
 }
 
-/// Two roots (spec §5.6): when the converged answer `ev` slides sideways by more than
+/// Two roots (model §5.6): when the converged answer `ev` slides sideways by more than
 /// [`SECOND_ROOT_PROBE_DRIFT`], follows the branch from level ground and the kinematic start
 /// (the slope continuation) to the target and returns its equilibrium when that is a different
 /// one (its drift differs by more than 1e-6 rad). The caller keeps the root with the smaller
 /// `max_k |δ_k|` and warns `multiple_roots`. Counted in `info`.
 fn second_root(
-    setup: &EquilibriumSystem,
+    system: &EquilibriumSystem,
     p: &Problem,
     opts: &SolveOptions,
     ev: &Eval,
@@ -308,18 +320,18 @@ fn second_root(
     info.evaluations += c.evaluations;
     info.continuation_stages += c.stages;
     let u = c.reached_target?;
-    let r = newton::solve(setup, &u, &opts.newton);
+    let r = newton::solve(system, &u, &opts.newton);
     info.iterations += r.iterations;
     info.evaluations += r.evaluations;
     if r.termination != Termination::Converged {
         return None;
     }
-    let other = setup.evaluate(&r.u).ok()?;
+    let other = system.evaluate(&r.u).ok()?;
     let distinct = (0..2).any(|k| (other.cfg.drift(k) - ev.cfg.drift(k)).abs() > 1e-6);
     distinct.then_some((other, r.u))
 }
 
-fn make_setup(p: &Problem, opts: &SolveOptions) -> EquilibriumSystem {
+fn equilibrium_system(p: &Problem, opts: &SolveOptions) -> EquilibriumSystem {
     let mut s = EquilibriumSystem::new(p);
     if opts.quadrature.is_some() {
         for u in &mut s.units {
@@ -340,9 +352,9 @@ pub const COARSE_QUADRATURE: Resolution = Resolution {
     x_points: 2,
 };
 
-/// `setup` with the shear integrals on [`COARSE_QUADRATURE`] (unless it is coarser already).
-fn coarse_setup(setup: &EquilibriumSystem) -> EquilibriumSystem {
-    let mut c = setup.clone();
+/// `system` with the shear integrals on [`COARSE_QUADRATURE`] (unless it is coarser already).
+fn coarse_system(system: &EquilibriumSystem) -> EquilibriumSystem {
+    let mut c = system.clone();
     for u in &mut c.units {
         let res = u.quadrature.unwrap_or(Resolution::REFERENCE);
         u.quadrature = Some(Resolution {
@@ -356,17 +368,17 @@ fn coarse_setup(setup: &EquilibriumSystem) -> EquilibriumSystem {
 /// Whether the loads do not depend on the unknowns: both units' load states are fixed (no
 /// acceleration, centripetal or joint load transfer, and a rear heading that does not turn
 /// with an unknown β). Only then are the loads at the kinematic guess the answer's loads.
-fn loads_known(setup: &EquilibriumSystem) -> bool {
-    setup.fixed.iter().all(Option::is_some)
+fn loads_known(system: &EquilibriumSystem) -> bool {
+    system.fixed.iter().all(Option::is_some)
 }
 
-/// The steer-angle rule decided from the input alone (spec §5.6): mode A asks for
+/// The steer-angle rule decided from the input alone (model §5.6): mode A asks for
 /// `β > β_max`; mode B's no-skid articulation `β_kin(R) ≥ β_max` (which also covers radii whose
 /// no-skid articulation reaches 89°, where no articulated pair exists).
-fn steer_limit_from_input(setup: &EquilibriumSystem) -> bool {
-    let beta_max = setup.problem.vehicle.joint.max_articulation;
-    let (l1, l2) = setup.arms();
-    match setup.mode {
+fn steer_limit_from_input(system: &EquilibriumSystem) -> bool {
+    let beta_max = system.problem.vehicle.joint.max_articulation;
+    let (l1, l2) = system.arms();
+    match system.mode {
         Mode::Articulation(b) => b > beta_max,
         Mode::Radius(r) => {
             kinematics::kinematic_articulation(r, l1, l2).is_none_or(|b| b >= beta_max)
@@ -378,24 +390,24 @@ fn steer_limit_from_input(setup: &EquilibriumSystem) -> bool {
     }
 }
 
-/// The checks of spec §5.6 that come before any solve, where they can be decided there: tips
+/// The checks of model §5.6 that come before any solve, where they can be decided there: tips
 /// and the steer angle ([`steer_limit_from_input`]) when the loads are known before the solve
 /// ([`loads_known`]), and `tan α ≥ μ1`. Returns the answer when one fires. Loads that move
-/// with the unknowns are judged where the solve ends (spec §5.6: at the converged solution, or
+/// with the unknowns are judged where the solve ends (model §5.6: at the converged solution, or
 /// the last iterate when it fails), never at the starting guess while a solve could move them:
 /// such a question goes to the solve, unless the friction gate shuts it. Past the gate no
 /// equilibrium exists and no solve runs, so the kinematic guess is the last (and only) iterate,
 /// and a tip there is the answer as on any failed solve.
-fn pre_check(setup: &EquilibriumSystem) -> Option<Solution> {
-    let soil = &setup.problem.terrain.soil;
-    let gate = setup.problem.terrain.slope.tan() >= soil.track_friction;
-    if !loads_known(setup) && !gate {
+fn pre_check(system: &EquilibriumSystem) -> Option<Solution> {
+    let soil = &system.problem.terrain.soil;
+    let gate = system.problem.terrain.slope.tan() >= soil.track_friction;
+    if !loads_known(system) && !gate {
         return None;
     }
-    let pre = PreLoads::at(setup, &setup.kinematic_config());
+    let pre = PreLoads::at(system, &system.kinematic_state());
     let mut status = pre.tip_status();
     let mut warnings = Vec::new();
-    if steer_limit_from_input(setup) {
+    if steer_limit_from_input(system) {
         match status {
             None => status = Some(Status::SteerAngleLimit),
             Some(_) => warnings.push(Warning::Also(Status::SteerAngleLimit)),
@@ -416,7 +428,7 @@ fn pre_check(setup: &EquilibriumSystem) -> Option<Solution> {
         continuation_stages: 0,
         continuation_slope: None,
     };
-    status.map(|st| build(setup, st, warnings, None, &pre, info))
+    status.map(|st| build(system, st, warnings, None, &pre, info))
 }
 
 /// What the Newton cascade found.
@@ -436,17 +448,17 @@ struct Search {
 
 impl Search {
     /// Keeps `r` as the answer when it converged or is closer to equilibrium than the last.
-    fn offer(&mut self, setup: &EquilibriumSystem, r: Report<EvalFailure>) {
+    fn offer(&mut self, system: &EquilibriumSystem, r: Report<EvalFailure>) {
         self.iterations += r.iterations;
         self.evaluations += r.evaluations;
-        self.keep_if_better(setup, r);
+        self.keep_if_better(system, r);
     }
 
     /// Keeps `r` (already counted) when it converged or is closer to equilibrium.
-    fn keep_if_better(&mut self, setup: &EquilibriumSystem, r: Report<EvalFailure>) {
+    fn keep_if_better(&mut self, system: &EquilibriumSystem, r: Report<EvalFailure>) {
         let better = r.termination == Termination::Converged
             || (self.report.termination != Termination::Converged
-                && setup.decode(&r.u).is_ok()
+                && system.decode(&r.u).is_ok()
                 && !(r.residual_inf >= self.report.residual_inf));
         if better {
             self.report = r;
@@ -454,11 +466,11 @@ impl Search {
     }
 
     /// [`Search::offer`], keeping the run's last Newton matrix when it converged.
-    fn offer_with(&mut self, setup: &EquilibriumSystem, r: Report<EvalFailure>, jac: Matrix) {
+    fn offer_with(&mut self, system: &EquilibriumSystem, r: Report<EvalFailure>, jac: Matrix) {
         if r.termination == Termination::Converged {
             self.jacobian = Some(jac);
         }
-        self.offer(setup, r);
+        self.offer(system, r);
     }
 
     fn converged(&self) -> bool {
@@ -466,19 +478,19 @@ impl Search {
     }
 }
 
-/// Newton on the target problem (spec §5.5): from the warm start, then the kinematic guess,
+/// Newton on the target problem (model §5.5): from the warm start, then the kinematic guess,
 /// then continuation in slope from an anchor that solves cold; Janosi–Hanamoto laws start from
 /// the Coulomb answer and a chord iteration first.
 fn equilibrium_search(
-    setup: &EquilibriumSystem,
+    system: &EquilibriumSystem,
     p: &Problem,
     opts: &SolveOptions,
     warm: Option<&WarmStart>,
     seed: Option<&Matrix>,
 ) -> Search {
-    let u0 = setup.initial_guess();
+    let u0 = system.initial_guess();
     let mut start = match warm {
-        Some(w) if w.layout == layout(setup) => w.u,
+        Some(w) if w.layout == layout(system) => w.u,
         _ => u0,
     };
     let janosi = p.model.shear_law != ShearLaw::Coulomb;
@@ -511,27 +523,27 @@ fn equilibrium_search(
     // Coulomb answer (closed form, cheap), then iterate on the Coulomb Jacobian (a chord step
     // costs one quadrature); plain Newton takes over when the chord does not converge.
     // (Not on straight travel: there the COULOMB problem has no unique answer.)
-    let straight = matches!(setup.mode, Mode::Curvature(k) if k == 0.0);
+    let straight = matches!(system.mode, Mode::Curvature(k) if k == 0.0);
     let near_straight =
-        matches!(setup.mode, Mode::Curvature(k) if k > 0.0 && k < NEAR_STRAIGHT_CURVATURE);
+        matches!(system.mode, Mode::Curvature(k) if k > 0.0 && k < NEAR_STRAIGHT_CURVATURE);
     // A wide mode-B turn starts from the same turn in curvature mode (its own near-straight
     // start from straight travel), whose drift and belt speeds per unit speed stay finite as
     // the radius grows, where mode B's IC offset and `λ` grow with it (the chord from the
     // Coulomb answer took 4× the evaluations of R = 100 m at 10 km). Only from a twin that
     // does not crab (`max |δ_k|` within [`SECOND_ROOT_PROBE_DRIFT`]): a crabbing one may lead
     // to another of two roots than the Coulomb start's.
-    let twin_radius = match setup.mode {
+    let twin_radius = match system.mode {
         Mode::Radius(r) if warm.is_none() && 1.0 / r < NEAR_STRAIGHT_CURVATURE => Some(r),
         _ => None,
     };
     let twin_start = twin_radius.and_then(|r| {
-        let mut q = setup.problem;
+        let mut q = system.problem;
         q.operating_point.steer = Steer::Curvature(1.0 / r);
-        // `setup.problem` is already the canonical left turn (its vehicle mirrored for a right
-        // turn, spec §2.6): a twin that still said `Right` would be mirrored back and solve
+        // `system.problem` is already the canonical left turn (its vehicle mirrored for a right
+        // turn, model §2.6): a twin that still said `Right` would be mirrored back and solve
         // the other vehicle.
         q.operating_point.turn = Turn::Left;
-        let twin = make_setup(&q, opts);
+        let twin = equilibrium_system(&q, opts);
         let twin_opts = SolveOptions {
             continuation: false,
             ..opts.clone()
@@ -543,13 +555,14 @@ fn equilibrium_search(
             .converged()
             .then(|| twin.evaluate(&found.report.u).ok())
             .flatten()?;
-        (max_drift(&ev) <= SECOND_ROOT_PROBE_DRIFT).then(|| radius_unknowns(setup, &found.report.u))
+        (max_drift(&ev) <= SECOND_ROOT_PROBE_DRIFT)
+            .then(|| radius_unknowns(system, &found.report.u))
     });
     if let Some(u) = twin_start {
         start = u;
     } else if let Some(u) = (warm.is_none() && !janosi)
         .then(|| {
-            let (u, evaluations) = setup.prescribed_balanced_start();
+            let (u, evaluations) = system.prescribed_balanced_start();
             search.evaluations += evaluations;
             u
         })
@@ -558,14 +571,14 @@ fn equilibrium_search(
         // PRESCRIBED under COULOMB: the belts where the vehicle's forces balance lengthwise.
         start = u;
     } else if warm.is_none() && janosi && near_straight {
-        let mut q = setup.problem;
+        let mut q = system.problem;
         q.operating_point.steer = Steer::Curvature(0.0);
         let s = EquilibriumSystem::new(&q);
         let r = newton::solve(&s, &s.initial_guess(), &opts.newton);
         search.iterations += r.iterations;
         search.evaluations += r.evaluations;
         if r.termination == Termination::Converged {
-            start = near_straight_start(setup, &s, &r.u);
+            start = near_straight_start(system, &s, &r.u);
         }
     } else if warm.is_none() && janosi && !straight {
         let mut q = *p;
@@ -580,7 +593,7 @@ fn equilibrium_search(
     // The Coulomb-Jacobian chord of the Janosi–Hanamoto laws (not built for COULOMB solves,
     // which are the hot path of single requests).
     let chord = janosi.then(|| {
-        let mut c = setup.clone();
+        let mut c = system.clone();
         c.approximate_jacobian = true;
         c
     });
@@ -590,7 +603,7 @@ fn equilibrium_search(
         // close to the answer), then iterate on the reference quadrature with the coarse
         // system's Jacobian (one reference evaluation per step). A chained solve starts on the
         // reference quadrature with its neighbour's matrix.
-        let coarse = coarse_setup(setup);
+        let coarse = coarse_system(system);
         let from = if seed.is_some() {
             start
         } else {
@@ -603,20 +616,20 @@ fn equilibrium_search(
                 start
             }
         };
-        let sys = newton::Chord::new(setup, &coarse, opts.newton.fd_step);
+        let sys = newton::Chord::new(system, &coarse, opts.newton.fd_step);
         let (r, jac) = newton::solve_seeded(&sys, &from, seed, &opts.newton);
         search.evaluations += sys.coarse_evaluations.get();
-        search.offer_with(setup, r, jac);
+        search.offer_with(system, r, jac);
     } else if let Some(chord) = &chord {
         let (r, jac) = newton::solve_seeded(chord, &start, seed, &opts.newton);
-        search.offer_with(setup, r, jac);
+        search.offer_with(system, r, jac);
     } else {
-        let (r, jac) = newton::solve_seeded(setup, &start, seed, &opts.newton);
-        search.offer_with(setup, r, jac);
+        let (r, jac) = newton::solve_seeded(system, &start, seed, &opts.newton);
+        search.offer_with(system, r, jac);
     }
     if !search.converged()
-        && (setup.rear_loads_turn_with_beta() && setup.analytic_jacobian()
-            || setup.straight_with_joint_loads())
+        && (system.rear_loads_turn_with_beta() && system.analytic_jacobian()
+            || system.straight_with_joint_loads())
     {
         // Straight travel under the exact azimuth iterates on the closed form with its β
         // column's load part kept (an approximate Jacobian), and with joint load transfer on
@@ -625,48 +638,48 @@ fn equilibrium_search(
         // the differences get their turn from the same start. (The same hybrid on turns
         // changed census answers twice, see `EquilibriumSystem::analytic_jacobian`; turns no
         // longer take it.)
-        let mut fd = setup.clone();
+        let mut fd = system.clone();
         fd.differenced_jacobian = true;
         let (r, jac) = newton::solve_seeded(&fd, &start, seed, &opts.newton);
-        search.offer_with(setup, r, jac);
+        search.offer_with(system, r, jac);
     }
     if !janosi && !search.converged() && warm.is_none() {
         // PRESCRIBED under COULOMB: each track in turn at its no-skid speed, the others
         // sliding by the fraction of the speed that the ratios fix (`prescribed_starts`).
-        for u in setup.prescribed_starts().iter() {
+        for u in system.prescribed_starts().iter() {
             if search.converged() {
                 break;
             }
             if *u == start {
                 continue;
             }
-            let (r, jac) = newton::solve_seeded(setup, u, None, &opts.newton);
-            search.offer_with(setup, r, jac);
+            let (r, jac) = newton::solve_seeded(system, u, None, &opts.newton);
+            search.offer_with(system, r, jac);
         }
     }
     if janosi && !search.converged() {
         // Plain Newton on the target, from the approximate iteration's last point.
-        let from = if setup.evaluate(&search.report.u).is_ok() {
+        let from = if system.evaluate(&search.report.u).is_ok() {
             search.report.u
         } else {
             start
         };
-        search.offer(setup, newton::solve(setup, &from, &opts.newton));
+        search.offer(system, newton::solve(system, &from, &opts.newton));
     }
-    if !search.converged() && setup.units.iter().any(|u| u.bulldozing && !u.soil.rigid) {
-        blend_homotopy(setup, opts, &start, &mut search);
+    if !search.converged() && system.units.iter().any(|u| u.bulldozing && !u.soil.rigid) {
+        blend_homotopy(system, opts, &start, &mut search);
     }
 
     if !search.converged() && warm.is_some() {
         // A warm start that fails must leave the point no worse off than a cold solve: run the
         // whole cold cascade (with the Coulomb start of the Janosi–Hanamoto laws).
-        let cold = equilibrium_search(setup, p, opts, None, None);
+        let cold = equilibrium_search(system, p, opts, None, None);
         search.iterations += cold.iterations;
         search.evaluations += cold.evaluations;
         search.stages += cold.stages;
         search.fold = cold.fold;
         search.branch_end = cold.branch_end;
-        search.keep_if_better(setup, cold.report);
+        search.keep_if_better(system, cold.report);
         return search;
     }
     if !search.converged() && opts.continuation {
@@ -676,7 +689,7 @@ fn equilibrium_search(
         search.stages = c.stages;
         if let Some(u) = c.reached_target {
             // Finish on the target problem itself.
-            search.offer(setup, newton::solve(setup, &u, &opts.newton));
+            search.offer(system, newton::solve(system, &u, &opts.newton));
         } else if let Some((alpha, u)) = c.branch_end {
             search.fold = Some(alpha);
             search.branch_end = Some(u);
@@ -689,7 +702,7 @@ fn equilibrium_search(
         search.evaluations += c.evaluations;
         search.stages += c.stages;
         if let Some(u) = c.reached_target {
-            search.offer(setup, newton::solve(setup, &u, &opts.newton));
+            search.offer(system, newton::solve(system, &u, &opts.newton));
             if search.converged() {
                 // The branch from rest reaches the target: no fold on it.
                 search.fold = None;
@@ -703,14 +716,14 @@ fn equilibrium_search(
 /// Drift blends of the wedge's side that [`blend_homotopy`] solves on, widest first, rad.
 const HOMOTOPY_BLENDS: [f64; 4] = [1e-5, 1e-6, 1e-7, 1e-8];
 
-/// The wedge's side is a step in the sliding direction (spec §4.5), blended over a band of
+/// The wedge's side is a step in the sliding direction (model §4.5), blended over a band of
 /// [`track::WEDGE_BAND`] plus [`track::WEDGE_DRIFT_BLEND`] in the drift: where an equilibrium
 /// lies on that steep step (a wedge that holds its unit almost without sliding), Newton may not
 /// find it. Solve on wider blends first and narrow them back to the model's, each solve
 /// starting from the last ([`HOMOTOPY_BLENDS`]); the answer is Newton's on the model itself
 /// from there. Counted in `search`.
 fn blend_homotopy(
-    setup: &EquilibriumSystem,
+    system: &EquilibriumSystem,
     opts: &SolveOptions,
     start: &Vector,
     search: &mut Search,
@@ -720,7 +733,7 @@ fn blend_homotopy(
         if opts.cancelled() {
             return;
         }
-        let mut wide = setup.clone();
+        let mut wide = system.clone();
         for unit in &mut wide.units {
             unit.wedge_blend = blend;
         }
@@ -732,10 +745,10 @@ fn blend_homotopy(
         }
         u = r.u;
     }
-    search.offer(setup, newton::solve(setup, &u, &opts.newton));
+    search.offer(system, newton::solve(system, &u, &opts.newton));
 }
 
-/// Straight travel's last resort (terrain.md §1). The mirror image of the question (heading
+/// Straight travel's last resort (terrain §1). The mirror image of the question (heading
 /// `−θ`, the vehicle mirrored: [`mirrored_straight`]) is the same physics, but Newton and the
 /// continuation take other paths on it, and one can find the equilibrium that the other misses
 /// (seen: a side slope under DIFF with joint load transfer converged at θ = 269.4° after seven
@@ -743,7 +756,7 @@ fn blend_homotopy(
 /// back ([`mirror_unknowns`]), starts Newton on this question; so a question and its mirror
 /// image find an equilibrium alike.
 fn mirror_fallback(
-    setup: &EquilibriumSystem,
+    system: &EquilibriumSystem,
     p: &Problem,
     opts: &SolveOptions,
     search: &mut Search,
@@ -752,7 +765,7 @@ fn mirror_fallback(
     if q == *p || opts.cancelled() {
         return;
     }
-    let image = make_setup(&q, opts);
+    let image = equilibrium_system(&q, opts);
     let found = equilibrium_search(&image, &q, opts, None, None);
     search.iterations += found.iterations;
     search.evaluations += found.evaluations;
@@ -761,7 +774,7 @@ fn mirror_fallback(
         return;
     }
     let u = mirror_unknowns(&image, &found.report.u);
-    search.offer(setup, newton::solve(setup, &u, &opts.newton));
+    search.offer(system, newton::solve(system, &u, &opts.newton));
     if search.converged() {
         search.fold = None;
         search.branch_end = None;
@@ -808,7 +821,7 @@ fn mirror_unknowns(image: &EquilibriumSystem, u: &Vector) -> Vector {
     m
 }
 
-/// Continuation in the motion (spec §5.5(4) extended): the centripetal and inertial loads grow
+/// Continuation in the motion (model §5.5(4) extended): the centripetal and inertial loads grow
 /// with `v²` and `a`, so solve the turn at rest on the target slope first, then scale speed and
 /// acceleration up to the target, halving a step that fails. Bounded at 24 stages.
 fn motion_continuation(p: &Problem, opts: &SolveOptions) -> Continued {
@@ -818,7 +831,7 @@ fn motion_continuation(p: &Problem, opts: &SolveOptions) -> Continued {
         let mut q = *p;
         q.operating_point.speed *= f;
         q.operating_point.acceleration *= f;
-        make_setup(&q, opts)
+        equilibrium_system(&q, opts)
     };
     let rest = at(0.0);
     let r = newton::solve(&rest, &rest.initial_guess(), &opts.newton);
@@ -851,20 +864,20 @@ fn motion_continuation(p: &Problem, opts: &SolveOptions) -> Continued {
     c
 }
 
-/// Status and warnings of a converged answer (spec §5.6). The loads there are positive and the
+/// Status and warnings of a converged answer (model §5.6). The loads there are positive and the
 /// pressure centres inside the footprints (else it would not have evaluated); the input's
 /// steer-angle rule, which the pre-check leaves to the solve when the loads move with the
 /// unknowns, comes first. Mode B allows
 /// counter-steer (`β < 0`); the `R_1 > 3 R_kin` slide rule is mode A's.
 fn classify_converged(
-    setup: &EquilibriumSystem,
+    system: &EquilibriumSystem,
     ev: &Eval,
     balance: f64,
 ) -> (Status, Vec<Warning>) {
-    let total_mass = setup.units[0].mass + setup.units[1].mass;
+    let total_mass = system.units[0].mass + system.units[1].mass;
     let mut failed = Vec::new();
     // The input's steer-angle rule (reached here only when the loads waited for the solve).
-    let steer_limit = steer_limit_from_input(setup);
+    let steer_limit = steer_limit_from_input(system);
     if steer_limit {
         failed.push(Status::SteerAngleLimit);
     }
@@ -872,10 +885,10 @@ fn classify_converged(
         failed.push(Status::NoConvergence);
     }
     let beta = ev.cfg.beta;
-    let (l1, l2) = setup.arms();
-    match setup.mode {
+    let (l1, l2) = system.arms();
+    match system.mode {
         Mode::Radius(_) | Mode::Curvature(_) => {
-            if !steer_limit && beta.abs() > setup.problem.vehicle.joint.max_articulation {
+            if !steer_limit && beta.abs() > system.problem.vehicle.joint.max_articulation {
                 failed.push(Status::SteerAngleLimit);
             }
         }
@@ -886,7 +899,7 @@ fn classify_converged(
             }
         }
     }
-    let st = &setup.problem.vehicle.steering;
+    let st = &system.problem.vehicle.steering;
     if hydraulics::demand_signed(st, beta, ev.cfg.m_j).pressure > st.max_pressure {
         failed.push(Status::SteerPressure);
     }
@@ -895,7 +908,7 @@ fn classify_converged(
     (status, warnings)
 }
 
-/// Why a failed solve failed (spec §5.6), from the loads at its last iterate: the end of the
+/// Why a failed solve failed (model §5.6), from the loads at its last iterate: the end of the
 /// continuation branch when it folded below the target, else the iterate of the target problem
 /// closest to equilibrium (never a rejected line-search trial). A tip there is a tip; a branch
 /// that ends below the target, or an iterate whose radius (mode A) or articulation (mode B) ran
@@ -904,33 +917,33 @@ fn classify_converged(
 /// no equilibrium exists there, the spec's "necessary condition" of `SLIDE`, e.g. a vehicle
 /// sunk so deep that its compaction resistance exceeds every track's shear strength), and, in
 /// curvature mode, an iterate whose drift angle ran away (`|δ_k| ≥` [`RUNAWAY_DRIFT`],
-/// terrain.md §1); anything else is numerical.
-fn classify_failed(setup: &EquilibriumSystem, search: &Search) -> (Status, PreLoads) {
+/// terrain §1); anything else is numerical.
+fn classify_failed(system: &EquilibriumSystem, search: &Search) -> (Status, PreLoads) {
     let u = search.branch_end.unwrap_or(search.report.u);
-    let cfg = setup
+    let cfg = system
         .decode(&u)
-        .unwrap_or_else(|_| setup.kinematic_config());
-    let pre = PreLoads::at(setup, &cfg);
+        .unwrap_or_else(|_| system.kinematic_state());
+    let pre = PreLoads::at(system, &cfg);
     if let Some(tip) = pre.tip_status() {
         return (tip, pre);
     }
-    if steer_limit_from_input(setup) {
+    if steer_limit_from_input(system) {
         return (Status::SteerAngleLimit, pre);
     }
     if search.fold.is_some() {
         return (Status::Slide, pre);
     }
-    if setup.ground_deficit(&cfg).is_some_and(|d| d > 0.0) {
+    if system.ground_deficit(&cfg).is_some_and(|d| d > 0.0) {
         // The resistances and gravity outgrow what the ground can give at these loads.
         return (Status::Slide, pre);
     }
-    if setup.turning_deficit(&cfg).is_some_and(|d| d > 0.0) {
+    if system.turning_deficit(&cfg).is_some_and(|d| d > 0.0) {
         // The wedge resists the turn more than the tracks and the slope can turn it.
         return (Status::Slide, pre);
     }
-    let (l1, l2) = setup.arms();
-    let decoded = setup.decode(&u).is_ok();
-    let runaway = match setup.mode {
+    let (l1, l2) = system.arms();
+    let decoded = system.decode(&u).is_ok();
+    let runaway = match system.mode {
         Mode::Curvature(_) => !decoded || (0..2).any(|k| cfg.drift(k).abs() >= RUNAWAY_DRIFT),
         _ => {
             decoded
@@ -963,7 +976,7 @@ struct Continued {
 /// Slope fractions tried cold as anchors of the continuation, after level ground.
 const ANCHORS: [f64; 6] = [0.5, 0.25, 0.75, 0.125, 0.0625, 0.875];
 
-/// Continuation (spec §5.5(4)): find an anchor slope that solves cold (level ground first,
+/// Continuation (model §5.5(4)): find an anchor slope that solves cold (level ground first,
 /// stepping β up when that fails in mode A; then fractions of the slope: gravity can make a
 /// turn easier to find than on level ground; last, level ground reached from the turn at rest),
 /// then step the slope up to the target, halving a step that fails. Bounded at 40 stages.
@@ -974,7 +987,7 @@ fn continuation(p: &Problem, opts: &SolveOptions) -> Continued {
         let mut q = *p;
         q.terrain.slope = alpha;
         q.operating_point.steer = steer;
-        make_setup(&q, opts)
+        equilibrium_system(&q, opts)
     };
     let run = |c: &mut Continued, s: &EquilibriumSystem, u: &Vector| {
         if opts.cancelled() {
@@ -1029,7 +1042,7 @@ fn continuation(p: &Problem, opts: &SolveOptions) -> Continued {
     let mut step = (target - alpha) / 4.0;
     // The last converged step, for the secant predictor: `u` extrapolated along the branch
     // reaches a state that the previous one alone may not (a branch that bends as the slope
-    // grows; spec §5.5(4)).
+    // grows; model §5.5(4)).
     let mut last: Option<(f64, Vector)> = None;
     while alpha < target && c.stages < MAX_STAGES && !opts.cancelled() {
         let next = (alpha + step).min(target);
@@ -1076,12 +1089,12 @@ struct PreLoads {
 }
 
 impl PreLoads {
-    fn at(setup: &EquilibriumSystem, cfg: &Config) -> PreLoads {
-        let li = setup.load_inputs(cfg);
-        let load = |k: usize| setup.units[k].loads(setup.g_normal, li.f[k], li.joint[k]);
+    fn at(system: &EquilibriumSystem, cfg: &TurnState) -> PreLoads {
+        let li = system.load_inputs(cfg);
+        let load = |k: usize| system.units[k].loads(system.g_normal, li.f[k], li.joint[k]);
         let loads = [load(0), load(1)];
         let pressure = [0, 1].map(|k| {
-            let um = &setup.units[k];
+            let um = &system.units[k];
             loads::pressures(&loads[k], um.width, um.length)
         });
         PreLoads {
@@ -1099,7 +1112,7 @@ impl PreLoads {
         }
     }
 
-    /// TIP_LATERAL on any of the four tracks first, then TIP_PITCH on either unit (spec §5.6).
+    /// TIP_LATERAL on any of the four tracks first, then TIP_PITCH on either unit (model §5.6).
     fn tip_status(&self) -> Option<Status> {
         if self
             .loads
@@ -1125,16 +1138,16 @@ fn neg(v: [f64; 2]) -> [f64; 2] {
 
 /// Assembles the answer from what was computed.
 fn build(
-    setup: &EquilibriumSystem,
+    system: &EquilibriumSystem,
     status: Status,
     mut warnings: Vec<Warning>,
     ev: Option<&Eval>,
     pre: &PreLoads,
     solver: SolverInfo,
 ) -> Solution {
-    let p = &setup.problem;
+    let p = &system.problem;
     let v = &p.vehicle;
-    let (l1, l2) = setup.arms();
+    let (l1, l2) = system.arms();
     let lines = track::track_lines(v.track.gauge);
     let half_l = v.track.contact_length / 2.0;
     let mu1 = p.terrain.soil.track_friction;
@@ -1163,12 +1176,12 @@ fn build(
     let mut min_ratio = f64::INFINITY;
     let mut max_e = 0.0f64;
     for k in 0..2 {
-        let um = &setup.units[k];
+        let um = &system.units[k];
         let l = &pre.loads[k];
-        let g = setup.gravity(pre.psi[k]);
+        let g = system.gravity(pre.psi[k]);
         units[k].normal_load = l.normal;
         units[k].pressure_center = [l.cx, l.cy];
-        units[k].gravity_force = [um.mass * g[0], um.mass * g[1], -um.mass * setup.g_normal];
+        units[k].gravity_force = [um.mass * g[0], um.mass * g[1], -um.mass * system.g_normal];
         for i in 0..2 {
             let t = &mut tracks[2 * k + i];
             t.vertical_load = l.track_loads[i];
@@ -1220,7 +1233,7 @@ fn build(
         pressure_margin: None,
         slope_friction_margin: mu1 - alpha.tan(),
     };
-    let (kin_beta, r_kin_input) = match setup.mode {
+    let (kin_beta, r_kin_input) = match system.mode {
         Mode::Articulation(b) => (None, Some(kinematics::kinematic_radius(b, l1, l2))),
         Mode::Radius(r) => (kinematics::kinematic_articulation(r, l1, l2), Some(r)),
         Mode::Curvature(k) if k > 0.0 => (
@@ -1233,7 +1246,7 @@ fn build(
         // Mode B: (G2) at β_kin(R) is R itself.
         kinematic_radius: r_kin_input,
         kinematic_articulation: kin_beta,
-        curvature: match setup.mode {
+        curvature: match system.mode {
             Mode::Radius(r) => Some(1.0 / r),
             Mode::Curvature(k) => Some(k),
             Mode::Articulation(_) => None,
@@ -1242,7 +1255,7 @@ fn build(
         rear_radius: None,
         joint_radius: None,
         understeer_ratio: None,
-        articulation: match setup.mode {
+        articulation: match system.mode {
             Mode::Articulation(b) => Some(b),
             Mode::Radius(_) | Mode::Curvature(_) => None,
         },
@@ -1268,7 +1281,7 @@ fn build(
         vehicle.radius = cfg.radius();
         vehicle.rear_radius = cfg.centre(1).map(|c| c[0].hypot(c[1]));
         vehicle.joint_radius = cfg.centre(0).map(|c| c[0].hypot(c[1] + l1));
-        vehicle.understeer_ratio = match setup.mode {
+        vehicle.understeer_ratio = match system.mode {
             Mode::Articulation(_) => cfg.radius().zip(r_kin).map(|(r, k)| r / k),
             Mode::Radius(_) | Mode::Curvature(_) => {
                 kin_beta.filter(|k| *k != 0.0).map(|k| beta / k)
@@ -1295,14 +1308,14 @@ fn build(
             arms: [d.geometry.h1, d.geometry.h2],
         });
         margins.pressure_margin = Some(st.max_pressure - d.pressure);
-        let true_psi = [setup.theta, setup.theta - beta];
+        let true_psi = [system.theta, system.theta - beta];
         let mut sum_ft = 0.0;
         let mut power = 0.0;
         let mut max_eta = 0.0f64;
         let mut skid = false;
         let mut max_y = 0.0f64;
         for k in 0..2 {
-            let um = &setup.units[k];
+            let um = &system.units[k];
             let centre = cfg.centre(k);
             let vel = cfg.velocity[k];
             let u = &mut units[k];
@@ -1318,7 +1331,7 @@ fn build(
                 kinematics::cg_acceleration_of(c0, vel, cfg.kappa, op.speed, op.acceleration, true);
             u.cg_acceleration_world = Some(to_world(a_true, true_psi[k], alpha));
             // The IC lies off the contact (|Y_k| > L/2): |û_k| > κ L/2, which on straight
-            // travel is any drift at all (terrain.md §1: expected on a side slope).
+            // travel is any drift at all (terrain §1: expected on a side slope).
             skid |= vel[0].abs() > cfg.kappa * half_l + 1e-12;
             if let Some(c) = centre {
                 max_y = max_y.max(c[1].abs());
@@ -1394,9 +1407,9 @@ mod tests {
     use crate::model::inputs::*;
     use crate::model::presets;
 
-    /// The whole-vehicle balance (spec §5.5(5)) about `O_1` and about `O_s` both close on a
+    /// The whole-vehicle balance (model §5.5(5)) about `O_1` and about `O_s` both close on a
     /// tight turn; on a near-straight one (`O_s` 9 km away) the moments about `O_s` lose the
-    /// tolerance to round-off while those about `O_1` close (the issue 9 census found such turns
+    /// tolerance to round-off while those about `O_1` close (the census found such turns
     /// answered `no_convergence`).
     #[test]
     fn balance_check_about_o1_survives_wide_turns() {
@@ -1405,31 +1418,34 @@ mod tests {
             p.operating_point.steer = Steer::Radius(r);
             p.operating_point.acceleration = -1.5;
             p.operating_point.speed = 9.5;
-            let (s, warm) = solve_with(&p, &SolveOptions::default(), None).unwrap();
+            let Solved {
+                solution: s,
+                warm_start: warm,
+            } = solve_with(&p, &SolveOptions::default(), None).unwrap();
             assert_eq!(s.status, Status::Ok, "R {r}");
-            let setup = EquilibriumSystem::new(&p);
-            let ev = setup.evaluate(&warm.unwrap().u).unwrap();
+            let system = EquilibriumSystem::new(&p);
+            let ev = system.evaluate(&warm.unwrap().u).unwrap();
             let mg = (p.vehicle.front.mass + p.vehicle.rear.mass) * GRAVITY;
-            assert!(setup.balance_check(&ev) <= 1e-6 * mg, "R {r}");
+            assert!(system.balance_check(&ev) <= 1e-6 * mg, "R {r}");
             if r < 100.0 {
-                assert!(setup.balance_about_turning_centre(&ev) <= 1e-6 * mg);
+                assert!(system.balance_about_turning_centre(&ev) <= 1e-6 * mg);
             }
         }
         // Off equilibrium the two differ by the moment of the net force: both see it.
         let p = presets::reference_problem(10.0, 60.0, 20.0);
-        let setup = EquilibriumSystem::new(&p);
-        let mut u = setup.initial_guess();
+        let system = EquilibriumSystem::new(&p);
+        let mut u = system.initial_guess();
         u[1] = 0.3;
-        let ev = setup.evaluate(&u).unwrap();
-        assert!(setup.balance_check(&ev) > 1.0);
-        assert!(setup.balance_about_turning_centre(&ev) > 1.0);
+        let ev = system.evaluate(&u).unwrap();
+        assert!(system.balance_check(&ev) > 1.0);
+        assert!(system.balance_about_turning_centre(&ev) > 1.0);
     }
 
     /// The CI case of `right_turn_mirrors_left_turn` that answered `slide` one way and
     /// `no_convergence` the other: a 10.9 t rear unit on 0.71 m shoes over a soil with
     /// `n = 0.2` sinks 200 m (Bekker's law taken at its word), so its compaction resistance
     /// (about 16 MN a track) dwarfs what any track can shear (about 110 kN in all). No
-    /// equilibrium exists at any heading: the answer is `slide` (spec §5.6: the necessary
+    /// equilibrium exists at any heading: the answer is `slide` (model §5.6: the necessary
     /// condition), the same for the mirrored question, on level ground too; never the
     /// numerical `no_convergence`.
     #[test]
@@ -1474,21 +1490,21 @@ mod tests {
         };
         for slope in [0.053894509187455635, 0.0] {
             p.terrain.slope = slope;
-            let setup = EquilibriumSystem::new(&p);
+            let system = EquilibriumSystem::new(&p);
             // Independent of any iterate: at the kinematic configuration already the rear
             // tracks sink 200 m and the load outgrows the capacity by two orders of magnitude.
-            let cfg = setup.kinematic_config();
-            let rear = setup.units[1]
-                .state(setup.g_normal, setup.load_inputs(&cfg).f[1], [0.0; 2])
+            let cfg = system.kinematic_state();
+            let rear = system.units[1]
+                .state(system.g_normal, system.load_inputs(&cfg).f[1], [0.0; 2])
                 .unwrap();
             assert!(rear.sinkage[0] > 100.0, "{:?}", rear.sinkage);
-            let cap = setup.units[1].ground_capacity(&rear).shear;
+            let cap = system.units[1].ground_capacity(&rear).shear;
             assert!(
                 rear.compaction[0] > 100.0 * cap,
                 "{} vs {cap}",
                 rear.compaction[0]
             );
-            assert!(setup.ground_deficit(&cfg).unwrap() > 1e7);
+            assert!(system.ground_deficit(&cfg).unwrap() > 1e7);
             for heading in [0.0, 1.0, 3.1664340519915095, 4.5] {
                 let mut left = p;
                 left.operating_point.heading = heading;
@@ -1622,19 +1638,22 @@ mod tests {
                 p.model.joint_load_transfer = transfer;
                 let q = mirrored_straight(&p);
                 let image = EquilibriumSystem::new(&q);
-                let (s, warm) = solve_with(&q, &SolveOptions::default(), None).unwrap();
+                let Solved {
+                    solution: s,
+                    warm_start: warm,
+                } = solve_with(&q, &SolveOptions::default(), None).unwrap();
                 assert_eq!(s.status, Status::Ok, "{closure:?} {transfer}");
                 let warm = warm.unwrap();
                 let u = mirror_unknowns(&image, warm.unknowns());
-                let setup = EquilibriumSystem::new(&p);
-                let r = setup.evaluate(&u).unwrap().residual;
+                let system = EquilibriumSystem::new(&p);
+                let r = system.evaluate(&u).unwrap().residual;
                 assert!(
                     r.iter().all(|x| x.abs() <= 1e-9),
                     "{closure:?} {transfer}: {r:?}"
                 );
-                let back = mirror_unknowns(&setup, &u);
+                let back = mirror_unknowns(&system, &u);
                 let u0 = warm.unknowns();
-                for j in 0..setup.dim {
+                for j in 0..system.dim {
                     assert!(
                         (back[j] - u0[j]).abs() <= 1e-12 * u0[j].abs().max(1.0),
                         "{j}"
@@ -1644,7 +1663,7 @@ mod tests {
         }
     }
 
-    /// The ground's capacity by hand (spec §4.3): MCJH `c b L_c + F_z tan φ` per track, COULOMB
+    /// The ground's capacity by hand (model §4.3): MCJH `c b L_c + F_z tan φ` per track, COULOMB
     /// and FJH `μ1 F_z`; the bulldozing bound `R'_b L_c` per track, zero when it is off.
     #[test]
     fn ground_capacity_is_the_hand_sum_of_the_tracks() {
@@ -1653,12 +1672,12 @@ mod tests {
         p.terrain.soil.rigid = false;
         for law in [ShearLaw::Coulomb, ShearLaw::Fjh, ShearLaw::Mcjh] {
             p.model.shear_law = law;
-            let setup = EquilibriumSystem::new(&p);
-            let cfg = setup.kinematic_config();
-            let li = setup.load_inputs(&cfg);
+            let system = EquilibriumSystem::new(&p);
+            let cfg = system.kinematic_state();
+            let li = system.load_inputs(&cfg);
             for k in 0..2 {
-                let um = &setup.units[k];
-                let st = um.state(setup.g_normal, li.f[k], li.joint[k]).unwrap();
+                let um = &system.units[k];
+                let st = um.state(system.g_normal, li.f[k], li.joint[k]).unwrap();
                 let soil = &p.terrain.soil;
                 let (mut shear, mut wedge) = (0.0, 0.0);
                 for pr in &st.pressure {
@@ -1690,13 +1709,13 @@ mod tests {
             }
         }
         p.model.bulldozing = false;
-        let setup = EquilibriumSystem::new(&p);
-        let cfg = setup.kinematic_config();
-        let li = setup.load_inputs(&cfg);
-        let st = setup.units[0]
-            .state(setup.g_normal, li.f[0], li.joint[0])
+        let system = EquilibriumSystem::new(&p);
+        let cfg = system.kinematic_state();
+        let li = system.load_inputs(&cfg);
+        let st = system.units[0]
+            .state(system.g_normal, li.f[0], li.joint[0])
             .unwrap();
-        assert_eq!(setup.units[0].ground_capacity(&st).bulldozing, 0.0);
+        assert_eq!(system.units[0].ground_capacity(&st).bulldozing, 0.0);
     }
 
     /// The soil that both CI cases above drew (the property tests' generator: `n = 0.2`, a
@@ -1716,7 +1735,7 @@ mod tests {
         }
     }
 
-    /// Bekker's `k_eq` (spec §4.1) for the hand calculation.
+    /// Bekker's `k_eq` (model §4.1) for the hand calculation.
     fn pr_keq(soil: &Soil, p: &Problem, lc: f64) -> f64 {
         soil.kc / p.vehicle.track.width.min(lc) + soil.kphi
     }

@@ -1,4 +1,4 @@
-//! Coulomb friction over a rectangle with linear pressure, in closed form (spec §4.4).
+//! Coulomb friction over a rectangle with linear pressure, in closed form (model §4.4).
 //!
 //! With `u = x − ξ`, `w = y − D`, `ρ = sqrt(u² + w² + ε²)` and `p = P + p1 w` (`P = p0 + p1 D`):
 //! `F_x = μ ∬ p w/ρ`, `F_y = −μ ∬ p u/ρ`, `M_IC = −μ ∬ p (u² + w²)/ρ`,
@@ -275,7 +275,7 @@ mod tests {
     }
 
     /// The closed form agrees with a converged quadrature of the same integrals to 1e-6 relative
-    /// (issue 2: closed forms checked against the spec's quadrature).
+    /// (closed forms checked against the spec's quadrature).
     #[test]
     fn closed_form_matches_quadrature() {
         let res = Resolution {

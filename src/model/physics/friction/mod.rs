@@ -1,17 +1,17 @@
-//! Track–soil shear forces and moments of one track (spec §4.2–4.4).
+//! Track–soil shear forces and moments of one track (model §4.2–4.4).
 //!
 //! Ground-on-track forces in unit axes for the friction direction of §4.2 (opposite to the
 //! sliding velocity about the track's instantaneous centre `(ξ, D)`, regularised by `ε`).
 //! `closed_form` evaluates the Coulomb law over the linear pressure exactly; `quadrature` is the
 //! spec's Gauss–Legendre reference and the path for the Janosi–Hanamoto laws on a turn;
-//! `uniform` is their closed form on straight travel (terrain.md §1), where the sliding
+//! `uniform` is their closed form on straight travel (terrain §1), where the sliding
 //! velocity is the same over the whole track.
 
 pub mod closed_form;
 pub mod quadrature;
 pub mod uniform;
 
-/// Regularisation of the friction direction `ε`, m (spec §4.2).
+/// Regularisation of the friction direction `ε`, m (model §4.2).
 pub const EPS: f64 = 1e-3;
 
 /// Contact patch of one track with its linear pressure `p(y) = p0 + p1 y` (unit axes, m, Pa).
@@ -27,7 +27,7 @@ pub struct Patch {
     pub p1: f64,
 }
 
-/// Sliding state of one track in velocity form (spec §2.5, §4.2; terrain.md §1), exact for every
+/// Sliding state of one track in velocity form (model §2.5, §4.2; terrain §1), exact for every
 /// path curvature including straight travel.
 ///
 /// The sliding velocity of the contact element at `(x, y)` (unit axes, relative to `O_k`) is
@@ -51,7 +51,7 @@ pub struct Slip {
     /// while this difference is of order `κ L` under COULOMB: as a difference of the two it
     /// would keep only `2e-16/κ` m of the IC's lateral position `ξ = (ν − w)/κ`, and the
     /// forces of a track whose IC lies within it move by `2 μ W/b` per metre of `ξ`
-    /// (terrain.md §1: the turns must reach their limit at every radius).
+    /// (terrain §1: the turns must reach their limit at every radius).
     pub excess: f64,
 }
 
@@ -92,7 +92,7 @@ impl Slip {
     }
 }
 
-/// Resultants of the shear stress on one track (spec §4.4), ground on track, unit axes.
+/// Resultants of the shear stress on one track (model §4.4), ground on track, unit axes.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Friction {
     /// Lateral force `F_x`, N.

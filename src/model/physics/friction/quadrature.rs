@@ -1,4 +1,4 @@
-//! Gauss–Legendre quadrature of the shear resultants (spec §4.4): the reference path, and the
+//! Gauss–Legendre quadrature of the shear resultants (model §4.4): the reference path, and the
 //! path for the Janosi–Hanamoto laws with the exact rigid-rotation shear displacement (§4.3).
 
 use std::sync::OnceLock;
@@ -89,7 +89,7 @@ struct Lines<const CAP: usize> {
 /// The sliding velocity at `(x, y)` is `(u − κ y, w − ν + κ x)`: its first part belongs to the
 /// line, its second to the `x` node. So the loop runs over `x` nodes outside and over the lines
 /// inside, each line summing its own points (`accumulate_lines`); the lines' sums are added up at the
-/// end. This loop is most of the cost of a Janosi–Hanamoto turn (a route's samples, issue 11):
+/// end. This loop is most of the cost of a Janosi–Hanamoto turn (a route's samples):
 /// four tracks × 384 points of two square roots, an exponential and a division per evaluation.
 pub fn integrate(patch: &Patch, law: &Law, slip: &Slip, res: Resolution) -> Friction {
     let (_, ny) = split(
@@ -374,7 +374,7 @@ fn taylor_sin_cos(x: f64) -> (f64, f64) {
 /// cancellation for any curvature: `j(x) = (o x + a, s x + b)` with `o = 1 − cos Φ`,
 /// `s = sin Φ`, `Φ = κ τ`, `τ = (y_in − y)/ν` (the reference distance travelled since the
 /// element entered contact). With `(X_k, Y_k) = (−w, u)/κ` this is the rigid-rotation formula
-/// `j = r − R(−Φ) r_in` of §4.3 term for term; at `κ = 0` it is `τ V_s` (terrain.md §1).
+/// `j = r − R(−Φ) r_in` of §4.3 term for term; at `κ = 0` it is `τ V_s` (terrain §1).
 #[derive(Debug, Clone, Copy)]
 struct Displacement {
     o: f64,
@@ -620,7 +620,7 @@ mod tests {
         assert_eq!(small_sin_cos(-0.05), (-0.05f64).sin_cos());
     }
 
-    /// The cancellation-free displacement equals the rigid-rotation formula of spec §4.3 as the
+    /// The cancellation-free displacement equals the rigid-rotation formula of model §4.3 as the
     /// spec writes it, on tight and wide turns and for belts running either way.
     #[test]
     fn displacement_is_the_rigid_rotation_formula() {
@@ -649,7 +649,7 @@ mod tests {
     }
 
     /// At κ = 0 the displacement is the distance travelled times the uniform sliding velocity
-    /// (terrain.md §1: `j = |V_s| (y_in − y)/ν`).
+    /// (terrain §1: `j = |V_s| (y_in − y)/ν`).
     #[test]
     fn straight_travel_displacement_is_time_times_sliding_velocity() {
         let slip = Slip::new(0.0, 0.03, 0.998, 1.07);

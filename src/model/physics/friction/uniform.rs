@@ -1,4 +1,4 @@
-//! Shear resultants on straight travel in closed form (terrain.md §1, spec §4.3–4.4).
+//! Shear resultants on straight travel in closed form (terrain §1, model §4.3–4.4).
 //!
 //! At `κ = 0` the sliding velocity `V = (u, w − ν)` is the same at every point of the track, so
 //! the stress points along `−V/|V|` everywhere and only its magnitude varies, with the distance
@@ -58,7 +58,7 @@ pub fn mobilised_moment(n: usize, c: f64, l: f64) -> f64 {
 ///
 /// COULOMB is answered too (a uniform stress `μ p` against `V`) so that the function is total,
 /// but a straight-travel solve never uses it: the force split is then statically indeterminate
-/// and the request is refused (terrain.md §1).
+/// and the request is refused (terrain §1).
 pub fn straight(patch: &Patch, law: &Law, slip: &Slip) -> Friction {
     debug_assert!(slip.kappa == 0.0, "uniform slip needs κ = 0");
     let [vx, vy] = slip.velocity_at(0.0, 0.0);
