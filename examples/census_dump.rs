@@ -11,7 +11,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::json;
 use slopesteer::model::solve;
-use slopesteer::wire::request::parse_solve_request;
+use slopesteer::wire::solve::parse_solve_request;
 
 fn main() {
     let mut args = std::env::args().skip(1);

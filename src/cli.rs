@@ -24,7 +24,7 @@ use crate::wire::costgrid::{costgrid_binary, costgrid_response, parse_costgrid_r
 use crate::wire::envelope::{EnvelopeResponse, envelope_response, parse_envelope_request};
 use crate::wire::response::SolveResponse;
 use crate::wire::sweep::{DEFAULT_MAX_POINTS, SweepPointOut, SweepResponse, parse_sweep_request};
-use crate::wire::{WireError, request::parse_solve_request};
+use crate::wire::{ServiceError, solve::parse_solve_request};
 
 /// Steady slope steering of articulated tracked vehicles.
 #[derive(Debug, Parser)]
@@ -138,10 +138,10 @@ fn read_rasters(
         crate::terrain::grid::Grid,
         Option<crate::terrain::grid::Grid>,
     ),
-    WireError,
+    ServiceError,
 > {
     let io = |what: &PathBuf, e: std::io::Error| {
-        WireError::new(
+        ServiceError::new(
             ErrorKind::InvalidArgument,
             format!("cannot read {}: {e}", what.display()),
         )
@@ -166,7 +166,7 @@ fn route(
     request: &PathBuf,
     max_samples: usize,
     soil_map: Option<&PathBuf>,
-) -> Result<String, WireError> {
+) -> Result<String, ServiceError> {
     let (grid, soils) = read_rasters(dem, soil_map, 1 << 28)?;
     let v = read_request_json(request)?;
     let req = crate::wire::terrain_route::parse_route_request(v, Some(grid), soils, max_samples)?;
@@ -204,9 +204,9 @@ impl From<MapFormat> for crate::wire::terrain_map::MapFormat {
 }
 
 /// A request file (or standard input) as a JSON tree; an unreadable file is invalid input.
-fn read_request_json(request: &PathBuf) -> Result<serde_json::Value, WireError> {
+fn read_request_json(request: &PathBuf) -> Result<serde_json::Value, ServiceError> {
     let text = read_input(request).map_err(|e| {
-        WireError::new(
+        ServiceError::new(
             ErrorKind::InvalidArgument,
             format!("cannot read {}: {e}", request.display()),
         )
@@ -249,13 +249,15 @@ fn cli_config() -> crate::config::ServeConfig {
 const CLI_DEADLINE: Duration = Duration::from_secs(30 * 24 * 3600);
 
 /// Runs a use case on a runtime of its own (the solves run on its blocking pool).
-fn block_on<T>(f: impl std::future::Future<Output = Result<T, WireError>>) -> Result<T, WireError> {
+fn block_on<T>(
+    f: impl std::future::Future<Output = Result<T, ServiceError>>,
+) -> Result<T, ServiceError> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
         .enable_all()
         .build()
         .map_err(|e| {
-            WireError::new(
+            ServiceError::new(
                 ErrorKind::Internal,
                 format!("cannot start the runtime: {e}"),
             )
@@ -266,7 +268,7 @@ fn block_on<T>(f: impl std::future::Future<Output = Result<T, WireError>>) -> Re
 }
 
 /// Solves a SolveRequest given as JSON text.
-pub fn solve_json(text: &[u8]) -> Result<SolveResponse, WireError> {
+pub fn solve_json(text: &[u8]) -> Result<SolveResponse, ServiceError> {
     let problem = parse_solve_request(text)?;
     let svc = service(DEFAULT_MAX_CELLS, DEFAULT_MAX_POINTS);
     let (sol, _) = block_on(svc.solve(problem))?;
@@ -274,7 +276,7 @@ pub fn solve_json(text: &[u8]) -> Result<SolveResponse, WireError> {
 }
 
 /// Solves a sweep request given as JSON text (chunks on every solver thread).
-pub fn sweep_json(text: &[u8], max_points: usize) -> Result<SweepResponse, WireError> {
+pub fn sweep_json(text: &[u8], max_points: usize) -> Result<SweepResponse, ServiceError> {
     let parsed = parse_sweep_request(text, max_points)?;
     let svc = service(DEFAULT_MAX_CELLS, max_points);
     let points = block_on(svc.sweep_all(parsed.points, CLI_DEADLINE))?
@@ -291,7 +293,10 @@ pub fn sweep_json(text: &[u8], max_points: usize) -> Result<SweepResponse, WireE
 }
 
 /// Verdicts of a traversability request given as JSON text (chunks on every solver thread).
-pub fn traverse_json(text: &[u8], max_cells: usize) -> Result<TraversabilityResponse, WireError> {
+pub fn traverse_json(
+    text: &[u8],
+    max_cells: usize,
+) -> Result<TraversabilityResponse, ServiceError> {
     let parsed = parse_traversability_request(text, max_cells)?;
     let svc = service(max_cells, DEFAULT_MAX_POINTS);
     let per_cell = parsed.shared.solves_per_cell();
@@ -306,7 +311,7 @@ pub fn traverse_json(text: &[u8], max_cells: usize) -> Result<TraversabilityResp
 }
 
 /// The envelope of a request given as JSON text (headings on every solver thread).
-pub fn envelope_json(text: &[u8]) -> Result<EnvelopeResponse, WireError> {
+pub fn envelope_json(text: &[u8]) -> Result<EnvelopeResponse, ServiceError> {
     let parsed = parse_envelope_request(text)?;
     let svc = service(DEFAULT_MAX_CELLS, DEFAULT_MAX_POINTS);
     let h = parsed.headings_rad();
@@ -382,7 +387,7 @@ pub fn run(cli: Cli) -> i32 {
 }
 
 /// Prints an answer (exit 0) or the error body (exit 2 for invalid input, else 1).
-fn finish(answer: Result<String, WireError>) -> i32 {
+fn finish(answer: Result<String, ServiceError>) -> i32 {
     match answer {
         Ok(json) => {
             use std::io::Write;
@@ -401,7 +406,7 @@ fn finish(answer: Result<String, WireError>) -> i32 {
 }
 
 /// 2 for invalid input (the client's to fix), 1 for anything else (a failed write, a bug).
-fn exit_code(e: &WireError) -> i32 {
+fn exit_code(e: &ServiceError) -> i32 {
     match e.kind {
         crate::wire::ErrorKind::InvalidArgument => 2,
         _ => 1,
@@ -416,7 +421,7 @@ fn map(
     format: Option<MapFormat>,
     max_map_cells: usize,
     soil_map: Option<&PathBuf>,
-) -> Result<String, WireError> {
+) -> Result<String, ServiceError> {
     let (grid, soils) = read_rasters(dem, soil_map, max_map_cells)?;
     let v = read_request_json(request)?;
     let req = crate::wire::terrain_map::parse_map_request(v, Some(grid), soils, max_map_cells)?;
@@ -446,7 +451,7 @@ fn map(
         }
         binary => {
             if out.as_os_str() == "-" {
-                return Err(WireError::field(
+                return Err(ServiceError::field(
                     "out",
                     "a binary answer needs a file: give --out FILE (.tif, .zip, .png)",
                 ));
@@ -455,7 +460,7 @@ fn map(
         }
     };
     std::fs::write(out, &bytes).map_err(|e| {
-        WireError::new(
+        ServiceError::new(
             ErrorKind::Internal,
             format!("cannot write {}: {e}", out.display()),
         )
@@ -468,7 +473,11 @@ fn map(
 }
 
 /// The cost layer: JSON text, or the binary grid written to `binary` (then a one-line summary).
-fn costmap(text: &[u8], max_cells: usize, binary: Option<&PathBuf>) -> Result<String, WireError> {
+fn costmap(
+    text: &[u8],
+    max_cells: usize,
+    binary: Option<&PathBuf>,
+) -> Result<String, ServiceError> {
     let parsed = parse_costgrid_request(text, max_cells)?;
     let svc = service(max_cells, DEFAULT_MAX_POINTS);
     let g = block_on(svc.cost_grid(
@@ -482,7 +491,7 @@ fn costmap(text: &[u8], max_cells: usize, binary: Option<&PathBuf>) -> Result<St
         Some(path) => {
             let bytes = costgrid_binary(&parsed, &g);
             std::fs::write(path, &bytes).map_err(|e| {
-                WireError::new(
+                ServiceError::new(
                     crate::wire::ErrorKind::Internal,
                     format!("cannot write {}: {e}", path.display()),
                 )
@@ -497,9 +506,9 @@ fn costmap(text: &[u8], max_cells: usize, binary: Option<&PathBuf>) -> Result<St
     }
 }
 
-fn to_json<T: serde::Serialize>(v: &T) -> Result<String, WireError> {
+fn to_json<T: serde::Serialize>(v: &T) -> Result<String, ServiceError> {
     serde_json::to_string_pretty(v)
-        .map_err(|e| WireError::new(crate::wire::ErrorKind::Internal, e.to_string()))
+        .map_err(|e| ServiceError::new(crate::wire::ErrorKind::Internal, e.to_string()))
 }
 
 /// `slopesteer serve`: a multi-threaded runtime, logging (and the OTLP export, which lives on

@@ -809,7 +809,7 @@ async fn answers_do_not_depend_on_cache_history() {
         "the batch filled the cache with cold solves"
     );
     let bytes = r.bytes().await.unwrap();
-    let p = slopesteer::wire::request::parse_solve_request(req.to_string().as_bytes()).unwrap();
+    let p = slopesteer::wire::solve::parse_solve_request(req.to_string().as_bytes()).unwrap();
     let cold = slopesteer::model::solve(&p).unwrap();
     let want = serde_json::to_vec(&slopesteer::wire::response::SolveResponse::from(&cold)).unwrap();
     assert_eq!(bytes.as_ref(), want.as_slice());

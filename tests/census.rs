@@ -8,7 +8,7 @@ use serde_json::{Value, json};
 use slopesteer::model::planning::sweep::{SweepParameter, SweepValue, sweep};
 use slopesteer::model::solver::newton::Termination;
 use slopesteer::model::*;
-use slopesteer::wire::request::parse_solve_request;
+use slopesteer::wire::solve::parse_solve_request;
 
 fn parse(v: &Value) -> Problem {
     parse_solve_request(v.to_string().as_bytes()).expect("valid request")

@@ -4,7 +4,7 @@ mod common;
 use common::*;
 use serde_json::{Value, json};
 use slopesteer::model::*;
-use slopesteer::wire::request::parse_solve_request;
+use slopesteer::wire::solve::parse_solve_request;
 use slopesteer::wire::sweep::parse_sweep_request;
 
 fn request() -> Value {

@@ -19,7 +19,7 @@ fn problem() -> impl Strategy<Value = Problem> {
         use rand::SeedableRng;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let req = common::domain::random_request(&mut rng);
-        slopesteer::wire::request::parse_solve_request(req.to_string().as_bytes())
+        slopesteer::wire::solve::parse_solve_request(req.to_string().as_bytes())
             .expect("the generator makes valid requests")
     })
 }

@@ -7,7 +7,7 @@ mod common;
 
 use slopesteer::model::solver::newton::{self, Termination};
 use slopesteer::model::*;
-use slopesteer::wire::request::parse_solve_request;
+use slopesteer::wire::solve::parse_solve_request;
 
 fn problem(json: &str) -> Problem {
     parse_solve_request(json.as_bytes()).expect("valid request")

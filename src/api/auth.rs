@@ -5,7 +5,7 @@
 //! kept and compared as SHA-256 digests, 32 bytes whatever the key's length, in constant time
 //! (`subtle`), so the time of a refusal tells nothing of a key, its length included.
 
-use crate::wire::WireError;
+use crate::wire::ServiceError;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -117,7 +117,7 @@ pub async fn require_key(State(keys): State<Arc<ApiKeys>>, req: Request, next: N
     if grpc {
         tonic::Status::unauthenticated(message).into_http()
     } else {
-        WireError::new(ErrorKind::Unauthenticated, message).into_response()
+        ServiceError::new(ErrorKind::Unauthenticated, message).into_response()
     }
 }
 

@@ -1,4 +1,4 @@
-//! The two mappings of the one error type ([`WireError`], what the wire parsers and the use
+//! The two mappings of the one error type ([`ServiceError`], what the wire parsers and the use
 //! cases return): HTTP status + docs/api.md JSON body, and gRPC status + `google.rpc.BadRequest`
 //! details. Both matches are exhaustive.
 
@@ -6,7 +6,7 @@ use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use tonic_types::{ErrorDetails, StatusExt};
 
-use crate::wire::{ErrorKind, WireError};
+use crate::wire::{ErrorKind, ServiceError};
 
 /// Seconds a shed client is told to wait.
 pub const RETRY_AFTER_S: u64 = 1;
@@ -43,7 +43,7 @@ pub fn grpc_code(kind: ErrorKind) -> tonic::Code {
     }
 }
 
-impl WireError {
+impl ServiceError {
     /// The gRPC status with BadRequest field violations.
     pub fn to_status(&self) -> tonic::Status {
         let e = self;
@@ -59,7 +59,7 @@ impl WireError {
     }
 }
 
-impl IntoResponse for WireError {
+impl IntoResponse for ServiceError {
     fn into_response(self) -> Response {
         let status = http_status(self.kind);
         if status.is_server_error() && self.kind == ErrorKind::Internal {

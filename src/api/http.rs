@@ -13,7 +13,7 @@ use axum::{Extension, Json, Router};
 use futures::StreamExt;
 use serde_json::{Value, json};
 
-use super::openapi::{
+use super::request_schemas::{
     CostmapRequest, EnvelopeRequest, HealthStatus, PresetsResponse, SolveRequest, SweepRequest,
     TerrainMapMultipart, TerrainMapRequest, TerrainMapResponse, TerrainRouteMultipart,
     TerrainRouteRequest, TerrainRouteResponse, TraversabilityRequest,
@@ -26,10 +26,11 @@ use crate::wire::costgrid::{
     parse_costgrid_request,
 };
 use crate::wire::envelope::{EnvelopeResponse, envelope_response, parse_envelope_request};
-use crate::wire::request::{parse_solve_request, preset_json, preset_names};
+use crate::wire::request::{preset_json, preset_names};
 use crate::wire::response::SolveResponse;
+use crate::wire::solve::parse_solve_request;
 use crate::wire::sweep::{SweepPointOut, SweepResponse, parse_sweep_request};
-use crate::wire::{ErrorBody, ErrorKind, WireError, json_out};
+use crate::wire::{ErrorBody, ErrorKind, ServiceError, json_out};
 
 /// The OpenAPI 3.1 document of the HTTP API, generated from the handlers.
 #[derive(utoipa::OpenApi)]
@@ -46,9 +47,9 @@ use crate::wire::{ErrorBody, ErrorKind, WireError, json_out};
     ),
     components(schemas(
         ErrorBody,
-        super::openapi::MapLattice,
-        super::openapi::RouteSampleProperties,
-        super::openapi::RouteSummaryProperties,
+        super::request_schemas::MapLattice,
+        super::request_schemas::RouteSampleProperties,
+        super::request_schemas::RouteSummaryProperties,
         crate::wire::request::VehicleDto,
         crate::wire::request::SoilDto,
         crate::wire::request::ModelDto,
@@ -211,9 +212,9 @@ where
     S: Send + Sync,
     Arc<Service>: axum::extract::FromRef<S>,
 {
-    type Rejection = WireError;
+    type Rejection = ServiceError;
 
-    async fn from_request(req: Request, state: &S) -> Result<Self, WireError> {
+    async fn from_request(req: Request, state: &S) -> Result<Self, ServiceError> {
         let svc = <Arc<Service> as axum::extract::FromRef<S>>::from_ref(state);
         let arrival = req.extensions().get::<Arrival>().copied();
         let (mut parts, body) = req.into_parts();
@@ -229,7 +230,10 @@ where
 }
 
 /// Body must be JSON; its size is limited by the router's body limit.
-fn json_body(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<Bytes, WireError> {
+fn json_body(
+    headers: &HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Bytes, ServiceError> {
     let ct = headers
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
@@ -238,23 +242,26 @@ fn json_body(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result
     // `charset` may follow a `;`.
     let essence = ct.split(';').next().unwrap_or("").trim();
     if !essence.eq_ignore_ascii_case("application/json") {
-        return Err(WireError::new(
+        return Err(ServiceError::new(
             ErrorKind::UnsupportedMediaType,
             format!("content-type must be application/json, got `{ct}`"),
         ));
     }
     body.map_err(|e| {
         if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            WireError::new(ErrorKind::PayloadTooLarge, "request body too large")
+            ServiceError::new(ErrorKind::PayloadTooLarge, "request body too large")
         } else {
-            WireError::new(ErrorKind::InvalidArgument, format!("cannot read body: {e}"))
+            ServiceError::new(ErrorKind::InvalidArgument, format!("cannot read body: {e}"))
         }
     })
 }
 
 /// The JSON text of an answer ([`json_out`]: serde_json's bytes, written faster), in a buffer
 /// of `capacity` bytes to start with.
-fn encode<T: serde::Serialize + ?Sized>(value: &T, capacity: usize) -> Result<Vec<u8>, WireError> {
+fn encode<T: serde::Serialize + ?Sized>(
+    value: &T,
+    capacity: usize,
+) -> Result<Vec<u8>, ServiceError> {
     let mut out = Vec::with_capacity(capacity);
     encode_into(&mut out, value)?;
     Ok(out)
@@ -264,13 +271,13 @@ fn encode<T: serde::Serialize + ?Sized>(value: &T, capacity: usize) -> Result<Ve
 fn encode_into<T: serde::Serialize + ?Sized>(
     out: &mut Vec<u8>,
     value: &T,
-) -> Result<(), WireError> {
+) -> Result<(), ServiceError> {
     json_out::extend(out, value)
-        .map_err(|e| WireError::new(ErrorKind::Internal, format!("cannot encode: {e}")))
+        .map_err(|e| ServiceError::new(ErrorKind::Internal, format!("cannot encode: {e}")))
 }
 
 /// A JSON answer (what axum's `Json` gives, through [`encode`]).
-fn json_answer<T: serde::Serialize + ?Sized>(value: &T) -> Result<Response, WireError> {
+fn json_answer<T: serde::Serialize + ?Sized>(value: &T) -> Result<Response, ServiceError> {
     Ok(json_bytes(Bytes::from(encode(value, 4 * 1024)?)))
 }
 
@@ -292,7 +299,7 @@ async fn solve(
     State(svc): State<Arc<Service>>,
     State(answers): State<Arc<HttpAnswers>>,
     JsonCall { body, deadline, .. }: JsonCall,
-) -> Result<Response, WireError> {
+) -> Result<Response, ServiceError> {
     let (answer, cache) = answers
         .solve(
             &svc,
@@ -311,21 +318,14 @@ async fn solve(
     responses((status = 200, description = "`{ parameter, points }`; with `Accept: application/x-ndjson` one `{ value, result }` object per line (an error after the stream started is a last line in the error shape)",
                content((SweepResponse = "application/json"), (SweepPointOut = "application/x-ndjson"))),
               JsonErrors))]
-async fn sweep(
-    State(svc): State<Arc<Service>>,
-    JsonCall {
-        body,
-        headers,
-        deadline,
-    }: JsonCall,
-) -> Result<Response, WireError> {
-    let parsed = parse_sweep_request(&body, svc.config.max_sweep_points)?;
+async fn sweep(State(svc): State<Arc<Service>>, call: JsonCall) -> Result<Response, ServiceError> {
+    let parsed = parse_sweep_request(&call.body, svc.config.max_sweep_points)?;
     // A sweep's points are solves: they take the work budget as a batch's cells do, until
     // the last one has been answered (also when the client reads slowly).
     let permit = svc.reserve_cells(parsed.points.len(), 1)?;
-    if !accepts(&headers, NDJSON) {
+    if !accepts(&call.headers, NDJSON) {
         let points = svc
-            .sweep_all(parsed.points, deadline)
+            .sweep_all(parsed.points, call.deadline)
             .await?
             .into_iter()
             .map(|(p, s)| SweepPointOut {
@@ -339,14 +339,16 @@ async fn sweep(
         });
     }
     // NDJSON: chunk by chunk, one line per point in order.
-    let lines = svc.sweep_stream(parsed.points, deadline, permit).map(|r| {
-        r.and_then(|chunk| {
-            ndjson_lines(chunk.into_iter().map(|(p, sol)| SweepPointOut {
-                value: p.value,
-                result: SolveResponse::from(&sol),
-            }))
-        })
-    });
+    let lines = svc
+        .sweep_stream(parsed.points, call.deadline, permit)
+        .map(|r| {
+            r.and_then(|chunk| {
+                ndjson_lines(chunk.into_iter().map(|(p, sol)| SweepPointOut {
+                    value: p.value,
+                    result: SolveResponse::from(&sol),
+                }))
+            })
+        });
     Ok(ndjson_response(lines))
 }
 
@@ -373,7 +375,7 @@ async fn admit_terrain_body(State(svc): State<Arc<Service>>, req: Request, next:
 /// still sending is read and dropped, bounded in bytes and time, before answering. Closing a
 /// socket with unread data resets the connection, and a client still uploading its batch then
 /// sees the reset instead of this 503 (tests/memory.rs caught it now and then).
-async fn refuse_upload(req: Request, max_bytes: usize, e: WireError) -> Response {
+async fn refuse_upload(req: Request, max_bytes: usize, e: ServiceError) -> Response {
     discard_body(req.into_body(), max_bytes, LINGER).await;
     let mut r = e.into_response();
     r.headers_mut()
@@ -404,7 +406,7 @@ async fn discard_body(body: Body, max_bytes: usize, max_time: std::time::Duratio
 /// then the `{ "error" }` line), never an empty line.
 fn ndjson_lines<T: serde::Serialize>(
     items: impl IntoIterator<Item = T>,
-) -> Result<Vec<u8>, WireError> {
+) -> Result<Vec<u8>, ServiceError> {
     let mut s = Vec::new();
     for item in items {
         encode_into(&mut s, &item)?;
@@ -416,7 +418,7 @@ fn ndjson_lines<T: serde::Serialize>(
 /// An NDJSON response of `chunks` of lines, in order; a failure after the start is a last line
 /// `{ "error": … }` in the docs/api.md error shape.
 fn ndjson_response(
-    chunks: impl futures::Stream<Item = Result<Vec<u8>, WireError>> + Send + 'static,
+    chunks: impl futures::Stream<Item = Result<Vec<u8>, ServiceError>> + Send + 'static,
 ) -> Response {
     let body = chunks.scan(false, |failed, r| {
         if *failed {
@@ -448,28 +450,29 @@ fn accepts(headers: &HeaderMap, media: &str) -> bool {
               JsonErrors))]
 async fn traversability(
     State(svc): State<Arc<Service>>,
-    JsonCall {
-        body,
-        headers,
-        deadline,
-    }: JsonCall,
-) -> Result<Response, WireError> {
+    call: JsonCall,
+) -> Result<Response, ServiceError> {
     let (parsed, mut permit) =
-        parse_traversability_admitted(&body, svc.config.max_batch_cells, |n| {
+        parse_traversability_admitted(&call.body, svc.config.max_batch_cells, |n| {
             svc.reserve_cells(n, 1)
         })?;
-    drop(body);
+    drop(call.body);
     let per_cell = parsed.shared.solves_per_cell();
     svc.grow_cells(&mut permit, parsed.cells.len(), per_cell)?;
-    if !accepts(&headers, NDJSON) {
+    if !accepts(&call.headers, NDJSON) {
         let cells = svc
-            .batch_all(parsed.cells, parsed.shared.uncertainty, permit, deadline)
+            .batch_all(
+                parsed.cells,
+                parsed.shared.uncertainty,
+                permit,
+                call.deadline,
+            )
             .await?;
         return json_answer(&TraversabilityResponse { cells });
     }
     let stream = svc.batch_cells(parsed.cells, parsed.shared.uncertainty, 0, permit);
     let lines = stream.map(|r| r.and_then(ndjson_lines));
-    Ok(ndjson_response(crate::service::until(lines, deadline)))
+    Ok(ndjson_response(crate::service::until(lines, call.deadline)))
 }
 
 #[utoipa::path(post, path = "/v1/envelope", tag = "traversability",
@@ -479,7 +482,7 @@ async fn traversability(
 async fn envelope(
     State(svc): State<Arc<Service>>,
     JsonCall { body, deadline, .. }: JsonCall,
-) -> Result<Response, WireError> {
+) -> Result<Response, ServiceError> {
     let parsed = parse_envelope_request(&body)?;
     let headings = parsed.headings_rad();
     let b = with_deadline(
@@ -497,15 +500,11 @@ async fn envelope(
               JsonErrors))]
 async fn costmap(
     State(svc): State<Arc<Service>>,
-    JsonCall {
-        body,
-        headers,
-        deadline,
-    }: JsonCall,
-) -> Result<Response, WireError> {
-    let parsed = parse_costgrid_request(&body, svc.config.max_batch_cells)?;
+    call: JsonCall,
+) -> Result<Response, ServiceError> {
+    let parsed = parse_costgrid_request(&call.body, svc.config.max_batch_cells)?;
     let g = with_deadline(
-        deadline,
+        call.deadline,
         svc.cost_grid(
             parsed.base,
             &parsed.headings_rad(),
@@ -514,7 +513,7 @@ async fn costmap(
         ),
     )
     .await?;
-    if accepts(&headers, COSTGRID_MEDIA_TYPE) {
+    if accepts(&call.headers, COSTGRID_MEDIA_TYPE) {
         let mut resp = Response::new(Body::from(costgrid_binary(&parsed, &g)));
         resp.headers_mut().insert(
             header::CONTENT_TYPE,
@@ -560,7 +559,7 @@ async fn terrain_body(
         Option<crate::terrain::grid::Grid>,
         Option<crate::service::budget::WorkPermit>,
     ),
-    WireError,
+    ServiceError,
 > {
     let ct = headers
         .get(header::CONTENT_TYPE)
@@ -589,13 +588,13 @@ async fn terrain_body(
     }
     let body = body.map_err(|e| {
         if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            WireError::new(ErrorKind::PayloadTooLarge, "request body too large")
+            ServiceError::new(ErrorKind::PayloadTooLarge, "request body too large")
         } else {
-            WireError::new(ErrorKind::InvalidArgument, format!("cannot read body: {e}"))
+            ServiceError::new(ErrorKind::InvalidArgument, format!("cannot read body: {e}"))
         }
     })?;
     let boundary = multer::parse_boundary(&ct).map_err(|e| {
-        WireError::new(
+        ServiceError::new(
             ErrorKind::InvalidArgument,
             format!("multipart/form-data without a usable boundary: {e}"),
         )
@@ -604,7 +603,7 @@ async fn terrain_body(
     let mut parts = multer::Multipart::new(stream, boundary);
     let (mut request, mut dem, mut soil_map) = (None, None, None);
     let bad = |e: multer::Error| {
-        WireError::new(
+        ServiceError::new(
             ErrorKind::InvalidArgument,
             format!("malformed multipart body: {e}"),
         )
@@ -618,7 +617,7 @@ async fn terrain_body(
         let slot = match name.as_str() {
             "request" => {
                 if request.is_some() {
-                    return Err(WireError::field(
+                    return Err(ServiceError::field(
                         "request",
                         "given twice: one part of each name",
                     ));
@@ -632,14 +631,14 @@ async fn terrain_body(
                 // The name as given, cut to 64 characters: an error never echoes a large part.
                 let shown: String = other.chars().take(64).collect();
                 let cut = if shown.len() < other.len() { "…" } else { "" };
-                return Err(WireError::field(
+                return Err(ServiceError::field(
                     format!("{shown}{cut}"),
                     "unknown part, expected request, dem and soil_map",
                 ));
             }
         };
         if slot.is_some() {
-            return Err(WireError::field(
+            return Err(ServiceError::field(
                 &name,
                 "given twice: one part of each name",
             ));
@@ -684,8 +683,8 @@ async fn terrain_body(
             .await??,
         );
     }
-    let request = request.ok_or_else(|| WireError::field("request", "missing part"))?;
-    let dem = dem.ok_or_else(|| WireError::field("dem", "missing part"))?;
+    let request = request.ok_or_else(|| ServiceError::field("request", "missing part"))?;
+    let dem = dem.ok_or_else(|| ServiceError::field("dem", "missing part"))?;
     Ok((request, Some(dem), soil_map, held))
 }
 
@@ -720,7 +719,7 @@ async fn terrain_map(
     uri: axum::http::Uri,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, WireError> {
+) -> Result<Response, ServiceError> {
     let (v, dem, soils, _held) = terrain_body(&svc, &headers, body, true).await?;
     // Building the grid of an inline DEM is CPU work in proportion to its cells.
     let max = svc.config.max_map_cells;
@@ -744,7 +743,7 @@ async fn terrain_route(
     arrival: Option<Extension<Arrival>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Response, WireError> {
+) -> Result<Response, ServiceError> {
     let (v, dem, soils, _held) = terrain_body(&svc, &headers, body, false).await?;
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
     let body = svc
@@ -778,10 +777,10 @@ async fn presets() -> Json<Value> {
     params(("kind" = String, Path, description = "`vehicle`, `soil` or `model`", example = "vehicle"), ("name" = String, Path, description = "preset name, e.g. `bv206_class`, `dry_sand`, `paper` (GET /v1/presets lists them)", example = "bv206_class")),
     responses((status = 200, description = "The preset's values: every field of `Vehicle`, `Soil` or `Model`", body = Object),
               (status = 404, description = "no such preset", body = ErrorBody)))]
-async fn preset(Path((kind, name)): Path<(String, String)>) -> Result<Json<Value>, WireError> {
+async fn preset(Path((kind, name)): Path<(String, String)>) -> Result<Json<Value>, ServiceError> {
     preset_json(&kind, &name)
         .map(Json)
-        .ok_or_else(|| WireError::new(ErrorKind::NotFound, format!("no {kind} preset `{name}`")))
+        .ok_or_else(|| ServiceError::new(ErrorKind::NotFound, format!("no {kind} preset `{name}`")))
 }
 
 #[utoipa::path(get, path = "/healthz", tag = "health", responses((status = 200, description = "alive", body = HealthStatus)))]

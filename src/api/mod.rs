@@ -11,6 +11,7 @@ pub mod http;
 pub mod listener;
 pub mod observe;
 pub mod openapi;
+pub mod request_schemas;
 pub mod server;
 pub mod tls;
 pub mod web;

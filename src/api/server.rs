@@ -1,7 +1,7 @@
 //! Assembles both transports on one port (HTTP/1.1 JSON and h2c gRPC, optional separate gRPC
 //! port), health, reflection, grpc-web with CORS, OpenAPI + Swagger UI, and graceful shutdown.
 
-use crate::wire::WireError;
+use crate::wire::ServiceError;
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
@@ -36,7 +36,7 @@ async fn fallback(req: Request<axum::body::Body>) -> Response {
     if grpc {
         tonic::Status::unimplemented(format!("no method {}", req.uri().path())).into_http()
     } else {
-        WireError::new(
+        ServiceError::new(
             ErrorKind::NotFound,
             format!("no route {}", req.uri().path()),
         )
@@ -45,7 +45,7 @@ async fn fallback(req: Request<axum::body::Body>) -> Response {
 }
 
 async fn method_not_allowed(req: Request<axum::body::Body>) -> Response {
-    WireError::new(
+    ServiceError::new(
         ErrorKind::MethodNotAllowed,
         format!(
             "method {} not allowed on {}",

@@ -89,7 +89,7 @@ async fn index() -> Response {
 async fn file(Path(name): Path<String>) -> Response {
     match FILES.iter().find(|(n, _, _)| *n == name) {
         Some((_, media, bytes)) => with_headers(bytes.into_response(), media, "max-age=300"),
-        None => crate::wire::WireError::new(
+        None => crate::wire::ServiceError::new(
             crate::wire::ErrorKind::NotFound,
             format!("no file /web/{name}"),
         )

@@ -10,7 +10,7 @@ use moka::future::Cache;
 use super::{CacheStatus, Service, with_deadline};
 use crate::metrics;
 use crate::model::{Problem, Solution};
-use crate::wire::WireError;
+use crate::wire::ServiceError;
 
 /// Encoded answers `V` by request bytes `K`, bounded by weight in bytes.
 #[derive(Debug)]
@@ -47,9 +47,9 @@ where
         svc: &Service,
         request: K,
         deadline: Duration,
-        parse: impl FnOnce(&K) -> Result<Problem, WireError>,
-        encode: impl FnOnce(&Solution) -> Result<V, WireError>,
-    ) -> Result<(V, CacheStatus), WireError> {
+        parse: impl FnOnce(&K) -> Result<Problem, ServiceError>,
+        encode: impl FnOnce(&Solution) -> Result<V, ServiceError>,
+    ) -> Result<(V, CacheStatus), ServiceError> {
         if let Some(answer) = self.get(&request).await {
             return Ok((answer, CacheStatus::Hit));
         }

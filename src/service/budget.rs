@@ -7,16 +7,16 @@ use tokio::sync::Semaphore;
 
 use super::Service;
 use crate::metrics;
-use crate::wire::{ErrorKind, WireError};
+use crate::wire::{ErrorKind, ServiceError};
 
 /// One permit of `sem`, or `overloaded` (counted as shed) with `why` at once.
-fn admit(sem: &Arc<Semaphore>, why: impl FnOnce() -> String) -> Result<WorkPermit, WireError> {
+fn admit(sem: &Arc<Semaphore>, why: impl FnOnce() -> String) -> Result<WorkPermit, ServiceError> {
     sem.clone()
         .try_acquire_owned()
         .map(WorkPermit)
         .map_err(|_| {
             metrics::shed();
-            WireError::new(ErrorKind::Overloaded, why())
+            ServiceError::new(ErrorKind::Overloaded, why())
         })
 }
 
@@ -27,7 +27,7 @@ pub struct WorkPermit(pub(super) tokio::sync::OwnedSemaphorePermit);
 impl Service {
     /// Reserves `cells × per_cell` units of the work budget (a request larger than the whole
     /// budget takes all of it), or sheds with 503 / RESOURCE_EXHAUSTED at once.
-    pub fn reserve_cells(&self, cells: usize, per_cell: usize) -> Result<WorkPermit, WireError> {
+    pub fn reserve_cells(&self, cells: usize, per_cell: usize) -> Result<WorkPermit, ServiceError> {
         self.memory_ok()?;
         let want = self.budget_units(cells, per_cell);
         match self.work.clone().try_acquire_many_owned(want) {
@@ -43,7 +43,7 @@ impl Service {
         permit: &mut WorkPermit,
         cells: usize,
         per_cell: usize,
-    ) -> Result<(), WireError> {
+    ) -> Result<(), ServiceError> {
         let want = self.budget_units(cells, per_cell) as usize;
         let extra = want.saturating_sub(permit.0.num_permits());
         if extra == 0 {
@@ -65,9 +65,9 @@ impl Service {
         u32::try_from(want).unwrap_or(u32::MAX)
     }
 
-    fn budget_taken(&self) -> WireError {
+    fn budget_taken(&self) -> ServiceError {
         metrics::shed();
-        WireError::new(
+        ServiceError::new(
             ErrorKind::Overloaded,
             format!(
                 "the work budget ({} cells in flight) is taken; retry later",
@@ -78,7 +78,7 @@ impl Service {
 
     /// Admits one more batch body to be read and parsed, or sheds at once past
     /// `--max-concurrent-batches` (before the body is read: up to 32 MiB each).
-    pub fn admit_batch_body(&self) -> Result<WorkPermit, WireError> {
+    pub fn admit_batch_body(&self) -> Result<WorkPermit, ServiceError> {
         self.memory_ok()?;
         admit(&self.batch_bodies, || {
             format!(
@@ -91,7 +91,7 @@ impl Service {
     /// Admits one more terrain request (map or route) to be read and answered, before its body
     /// (up to `--max-map-body-bytes`) is read: at most `--max-concurrent-batches` at once, and
     /// none while the resident set is above its target; else sheds at once.
-    pub fn admit_terrain_request(&self) -> Result<WorkPermit, WireError> {
+    pub fn admit_terrain_request(&self) -> Result<WorkPermit, ServiceError> {
         self.memory_ok()?;
         admit(&self.terrain_requests, || {
             format!(
@@ -109,7 +109,7 @@ impl Service {
         &self,
         cells: TerrainCells,
         directions: u64,
-    ) -> Result<(WorkPermit, Option<WorkPermit>), WireError> {
+    ) -> Result<(WorkPermit, Option<WorkPermit>), ServiceError> {
         let permit = self.admit_terrain_request()?;
         let held = self.reserve_terrain_memory(terrain_bytes(cells, directions), "dem")?;
         Ok((permit, held))
@@ -122,7 +122,7 @@ impl Service {
         &self,
         bytes: u64,
         field: &str,
-    ) -> Result<Option<WorkPermit>, WireError> {
+    ) -> Result<Option<WorkPermit>, ServiceError> {
         let Some((sem, share)) = &self.terrain_memory else {
             return Ok(None);
         };
@@ -130,7 +130,7 @@ impl Service {
             .unwrap_or(u32::MAX)
             .max(1);
         if want > *share {
-            let mut e = WireError::field(
+            let mut e = ServiceError::field(
                 field,
                 format!("needs about {want} MiB decoded, at most {share} MiB"),
             );
@@ -146,7 +146,7 @@ impl Service {
             Ok(p) => Ok(Some(WorkPermit(p))),
             Err(_) => {
                 metrics::shed();
-                Err(WireError::new(
+                Err(ServiceError::new(
                     ErrorKind::Overloaded,
                     format!(
                         "the terrain share of memory ({share} MiB) is taken by other requests; \
@@ -158,7 +158,7 @@ impl Service {
     }
 
     /// Admits one more bidirectional stream, or sheds at once past `--max-streams`.
-    pub fn admit_stream(&self) -> Result<WorkPermit, WireError> {
+    pub fn admit_stream(&self) -> Result<WorkPermit, ServiceError> {
         self.memory_ok()?;
         admit(&self.streams, || {
             format!("{} streams are open; retry later", self.config.max_streams)
@@ -166,12 +166,12 @@ impl Service {
     }
 
     /// Sheds (503 / RESOURCE_EXHAUSTED) while the resident set is above its target.
-    pub fn memory_ok(&self) -> Result<(), WireError> {
+    pub fn memory_ok(&self) -> Result<(), ServiceError> {
         if !self.memory.over() {
             return Ok(());
         }
         metrics::shed();
-        Err(WireError::new(
+        Err(ServiceError::new(
             ErrorKind::Overloaded,
             format!(
                 "memory is above its target ({} MiB resident, target {} MiB); retry later",

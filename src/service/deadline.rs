@@ -5,13 +5,13 @@ use std::time::Duration;
 
 use futures::StreamExt;
 
-use crate::wire::{ErrorKind, WireError};
+use crate::wire::{ErrorKind, ServiceError};
 
 /// Runs `fut` with a deadline; past it the answer is `deadline_exceeded`.
 pub async fn with_deadline<T>(
     deadline: Duration,
-    fut: impl std::future::Future<Output = Result<T, WireError>>,
-) -> Result<T, WireError> {
+    fut: impl std::future::Future<Output = Result<T, ServiceError>>,
+) -> Result<T, ServiceError> {
     // A deadline already spent (the body arrived too late) answers at once: a zero timeout
     // would otherwise race a fast solve against the timer's 1 ms tick.
     let fut = async {
@@ -24,7 +24,7 @@ pub async fn with_deadline<T>(
         Ok(r) => r,
         Err(_) => {
             crate::metrics::deadline();
-            Err(WireError::new(
+            Err(ServiceError::new(
                 ErrorKind::DeadlineExceeded,
                 format!("no answer within {} ms", deadline.as_millis()),
             ))
@@ -35,9 +35,9 @@ pub async fn with_deadline<T>(
 /// Ends `s` with a `deadline_exceeded` item once `deadline` has passed, also while an item is
 /// being computed.
 pub fn until<T: Send + 'static>(
-    s: impl futures::Stream<Item = Result<T, WireError>> + Send + 'static,
+    s: impl futures::Stream<Item = Result<T, ServiceError>> + Send + 'static,
     deadline: std::time::Duration,
-) -> impl futures::Stream<Item = Result<T, WireError>> + Send + 'static {
+) -> impl futures::Stream<Item = Result<T, ServiceError>> + Send + 'static {
     let end = tokio::time::Instant::now() + deadline;
     futures::stream::unfold(Some(Box::pin(s)), move |state| async move {
         let mut s = state?;
@@ -46,7 +46,7 @@ pub fn until<T: Send + 'static>(
             Ok(None) => None,
             Err(_) => {
                 crate::metrics::deadline();
-                let e = WireError::new(
+                let e = ServiceError::new(
                     ErrorKind::DeadlineExceeded,
                     format!("no answer within {} ms", deadline.as_millis()),
                 );

@@ -32,7 +32,7 @@ use crate::model::{self, Problem, Solution, SolveOptions};
 use crate::wire::batch::{CellInput, CellOut};
 use crate::wire::envelope::Quantity;
 use crate::wire::sweep::SweepPoint;
-use crate::wire::{ErrorKind, WireError};
+use crate::wire::{ErrorKind, ServiceError};
 
 /// When a request arrived (set by the observing middleware): deadlines run from here.
 #[derive(Debug, Clone, Copy)]
@@ -124,17 +124,17 @@ pub const SLOW_READER_GRACE: Duration = Duration::from_secs(5);
 const SOLUTION_WEIGHT: u32 = std::mem::size_of::<ColdSolve>() as u32 + 64;
 
 /// The answer of a request shed because the solver queue is full (counted in the metrics).
-fn shed() -> WireError {
+fn shed() -> ServiceError {
     crate::metrics::shed();
-    WireError::new(
+    ServiceError::new(
         ErrorKind::Overloaded,
         "the solver queue is full; retry later",
     )
 }
 
 /// The answer of a solve that panicked (its text is for the log, not for the client).
-fn solver_failed() -> WireError {
-    WireError::new(ErrorKind::Internal, "internal error in the solver")
+fn solver_failed() -> ServiceError {
+    ServiceError::new(ErrorKind::Internal, "internal error in the solver")
 }
 
 impl Service {
@@ -218,7 +218,7 @@ impl Service {
     /// Sheds before any parsing when the solver queue is already full: under overload a request
     /// that would be shed anyway should cost as little as possible (answers of repeated requests
     /// are looked up before this, and still served).
-    pub fn shed_early(&self) -> Result<(), WireError> {
+    pub fn shed_early(&self) -> Result<(), ServiceError> {
         if self.admission.available_permits() == 0 {
             return Err(shed());
         }
@@ -232,7 +232,7 @@ impl Service {
     pub async fn run_blocking<T: Send + 'static>(
         &self,
         f: impl FnOnce(&SolveOptions) -> T + Send + 'static,
-    ) -> Result<T, WireError> {
+    ) -> Result<T, ServiceError> {
         let Ok(admit) = self.admission.clone().try_acquire_owned() else {
             return Err(shed());
         };
@@ -241,7 +241,7 @@ impl Service {
             .clone()
             .acquire_owned()
             .await
-            .map_err(|_| WireError::new(ErrorKind::Internal, "solver pool closed"))?;
+            .map_err(|_| ServiceError::new(ErrorKind::Internal, "solver pool closed"))?;
         let cancel = Cancel::child_of(&self.shutdown);
         let _guard = CancelOnDrop(cancel.clone());
         let opts = SolveOptions {
@@ -267,9 +267,9 @@ impl Service {
 
     /// `out`, or `shutting_down` once the drain deadline has cancelled the work (whose answer
     /// may then be cut short).
-    fn unless_stopping<T>(&self, out: T) -> Result<T, WireError> {
+    fn unless_stopping<T>(&self, out: T) -> Result<T, ServiceError> {
         if self.shutdown.is_cancelled() {
-            return Err(WireError::new(
+            return Err(ServiceError::new(
                 ErrorKind::ShuttingDown,
                 "the server is shutting down (its drain deadline passed); retry on another \
                  replica",
@@ -286,7 +286,10 @@ impl Service {
     /// requests queued for a saturated runtime count against the same bound as queued solver
     /// jobs and overload is shed here too. A panic is caught and answered as an internal
     /// error, as the solver pool does.
-    pub async fn run_inline<T>(&self, f: impl FnOnce(&SolveOptions) -> T) -> Result<T, WireError> {
+    pub async fn run_inline<T>(
+        &self,
+        f: impl FnOnce(&SolveOptions) -> T,
+    ) -> Result<T, ServiceError> {
         let Ok(_admit) = self.admission.try_acquire() else {
             return Err(shed());
         };
@@ -317,12 +320,15 @@ impl Service {
     pub fn solve(
         &self,
         p: Problem,
-    ) -> futures::future::BoxFuture<'_, Result<(Arc<ColdSolve>, CacheStatus), WireError>> {
+    ) -> futures::future::BoxFuture<'_, Result<(Arc<ColdSolve>, CacheStatus), ServiceError>> {
         Box::pin(self.solve_unboxed(p))
     }
 
     /// The body of [`Service::solve`].
-    async fn solve_unboxed(&self, p: Problem) -> Result<(Arc<ColdSolve>, CacheStatus), WireError> {
+    async fn solve_unboxed(
+        &self,
+        p: Problem,
+    ) -> Result<(Arc<ColdSolve>, CacheStatus), ServiceError> {
         let key = cache_key(&p);
         if is_short(&p) {
             if let Some(hit) = self.cache.get(&key).await {
@@ -332,7 +338,7 @@ impl Service {
             let solved = self
                 .run_inline(|opts| model::solve_with(&p, opts, None))
                 .await?
-                .map_err(WireError::from)?;
+                .map_err(ServiceError::from)?;
             crate::metrics::solved(&solved.solution);
             let solved = Arc::new(solved);
             self.cache.insert(key, solved.clone()).await;
@@ -346,7 +352,7 @@ impl Service {
                 let solved = self
                     .run_blocking(move |opts| model::solve_with(&p, opts, None))
                     .await?
-                    .map_err(WireError::from)?;
+                    .map_err(ServiceError::from)?;
                 let sol = &solved.solution;
                 crate::metrics::solved(sol);
                 tracing::debug!(
@@ -355,10 +361,10 @@ impl Service {
                     evaluations = sol.solver.evaluations,
                     "solved"
                 );
-                Ok::<_, WireError>(Arc::new(solved))
+                Ok::<_, ServiceError>(Arc::new(solved))
             })
             .await
-            .map_err(|e: Arc<WireError>| (*e).clone())?;
+            .map_err(|e: Arc<ServiceError>| (*e).clone())?;
         let status = if entry.is_fresh() {
             CacheStatus::Miss
         } else {
@@ -373,14 +379,17 @@ impl Service {
     /// neither read nor fill the solve cache: a warm-started point can differ from the cold
     /// solve in the last bits, and the same sweep must give the same bytes whatever came
     /// before.
-    pub async fn solve_points(&self, problems: Vec<Problem>) -> Result<Vec<Solution>, WireError> {
+    pub async fn solve_points(
+        &self,
+        problems: Vec<Problem>,
+    ) -> Result<Vec<Solution>, ServiceError> {
         let solved = self
             .run_blocking(move |opts| model::planning::sweep::solve_all(&problems, opts, false))
             .await?;
         solved
             .into_iter()
             .map(|r| {
-                let sol = r.map_err(WireError::from)?;
+                let sol = r.map_err(ServiceError::from)?;
                 crate::metrics::solved(&sol);
                 Ok(sol)
             })
@@ -404,7 +413,8 @@ impl Service {
         points: Vec<SweepPoint>,
         deadline: Duration,
         permit: budget::WorkPermit,
-    ) -> impl Stream<Item = Result<Vec<(SweepPoint, Solution)>, WireError>> + Send + 'static {
+    ) -> impl Stream<Item = Result<Vec<(SweepPoint, Solution)>, ServiceError>> + Send + 'static
+    {
         let svc = self.clone();
         let (tx, rx) = tokio::sync::mpsc::channel(SWEEP_AHEAD + 1);
         tokio::spawn(async move {
@@ -451,7 +461,7 @@ impl Service {
             };
             let end = match tokio::time::timeout(deadline + SLOW_READER_GRACE, run).await {
                 Ok(end) => end,
-                Err(_) => Some(WireError::new(
+                Err(_) => Some(ServiceError::new(
                     ErrorKind::DeadlineExceeded,
                     format!(
                         "the answers were not read within {} ms of the deadline; the rest of \
@@ -473,7 +483,7 @@ impl Service {
         &self,
         points: Vec<SweepPoint>,
         deadline: Duration,
-    ) -> Result<Vec<(SweepPoint, Solution)>, WireError> {
+    ) -> Result<Vec<(SweepPoint, Solution)>, ServiceError> {
         let chunk = model::planning::sweep::CHUNK;
         let threads = self.config.solver_threads().max(1);
         let group = points.len().div_ceil(threads).div_ceil(chunk).max(1) * chunk;
@@ -496,7 +506,7 @@ impl Service {
         uncertainty: Option<SoilUncertainty>,
         permit: WorkPermit,
         deadline: Duration,
-    ) -> Result<Vec<CellOut>, WireError> {
+    ) -> Result<Vec<CellOut>, ServiceError> {
         let stream = self.batch_cells(cells, uncertainty, 0, permit);
         with_deadline(deadline, async {
             let mut out = Vec::new();
@@ -518,7 +528,7 @@ impl Service {
         uncertainty: Option<SoilUncertainty>,
         first_index: usize,
         permit: WorkPermit,
-    ) -> impl Stream<Item = Result<Vec<CellOut>, WireError>> + Send + 'static {
+    ) -> impl Stream<Item = Result<Vec<CellOut>, ServiceError>> + Send + 'static {
         let mut positions = Vec::with_capacity(cells.len());
         let mut valid = Vec::with_capacity(cells.len());
         let mut invalid = std::collections::VecDeque::new();
@@ -579,7 +589,7 @@ impl Service {
         &self,
         cells: Vec<Problem>,
         first_index: usize,
-    ) -> Result<Vec<Verdict>, WireError> {
+    ) -> Result<Vec<Verdict>, ServiceError> {
         let keys: Vec<key::ProblemKey> = cells.iter().map(cache_key).collect();
         let mut known = Vec::with_capacity(cells.len());
         for k in &keys {
@@ -601,8 +611,8 @@ impl Service {
             .await?;
         let mut out = Vec::with_capacity(cells.len());
         for (i, (c, a)) in cold.into_iter().zip(answers).enumerate() {
-            let c = c.map_err(WireError::from)?;
-            let (sol, neighbour) = a.map_err(WireError::from)?;
+            let c = c.map_err(ServiceError::from)?;
+            let (sol, neighbour) = a.map_err(ServiceError::from)?;
             if fresh[i] {
                 crate::metrics::solved(&c.solution);
                 self.cache.insert(keys[i], c).await;
@@ -620,12 +630,12 @@ impl Service {
         &self,
         cells: Vec<Problem>,
         uncertainty: Arc<SoilUncertainty>,
-    ) -> Result<Vec<CellProbability>, WireError> {
+    ) -> Result<Vec<CellProbability>, ServiceError> {
         self.run_blocking(move |opts| {
             model::planning::uncertain::probabilities(&cells, &uncertainty, opts, false)
         })
         .await?
-        .map_err(WireError::from)
+        .map_err(ServiceError::from)
     }
 
     /// Cells per group of an uncertain-soil batch: about one [`CELL_CHUNK`] of solves.
@@ -641,7 +651,7 @@ impl Service {
         uncertainty: Option<SoilUncertainty>,
         first_index: usize,
         permit: WorkPermit,
-    ) -> impl Stream<Item = Result<(usize, BatchChunk), WireError>> + Send + 'static {
+    ) -> impl Stream<Item = Result<(usize, BatchChunk), ServiceError>> + Send + 'static {
         let size = match &uncertainty {
             None => CELL_CHUNK,
             Some(u) => Self::probability_group(u.samples),
@@ -684,7 +694,7 @@ impl Service {
         &self,
         items: &[I],
         f: impl Fn(Vec<I>, &SolveOptions) -> T + Send + Sync + 'static,
-    ) -> Result<Vec<T>, WireError>
+    ) -> Result<Vec<T>, ServiceError>
     where
         I: Clone + Send + 'static,
         T: Send + 'static,
@@ -707,7 +717,7 @@ impl Service {
         headings: &[f64],
         quantity: Quantity,
         opts: EnvelopeOptions,
-    ) -> Result<Vec<Boundary>, WireError> {
+    ) -> Result<Vec<Boundary>, ServiceError> {
         let parts = self
             .per_thread(headings, move |h, solve| {
                 let opts = EnvelopeOptions {
@@ -726,7 +736,7 @@ impl Service {
             .await?;
         let mut out = Vec::with_capacity(headings.len());
         for p in parts {
-            out.extend(p.map_err(WireError::from)?);
+            out.extend(p.map_err(ServiceError::from)?);
         }
         Ok(out)
     }
@@ -738,7 +748,7 @@ impl Service {
         headings: &[f64],
         slopes: Vec<f64>,
         kind: CostKind,
-    ) -> Result<CostGrid, WireError> {
+    ) -> Result<CostGrid, ServiceError> {
         let parts = self
             .per_thread(headings, move |h, opts| {
                 model::planning::costgrid::cost_grid(&base, &h, &slopes, kind, opts, false)
@@ -746,7 +756,7 @@ impl Service {
             .await?;
         let mut grid: Option<CostGrid> = None;
         for p in parts {
-            let p = p.map_err(WireError::from)?;
+            let p = p.map_err(ServiceError::from)?;
             match &mut grid {
                 None => grid = Some(p),
                 Some(g) => {
@@ -756,7 +766,7 @@ impl Service {
                 }
             }
         }
-        grid.ok_or_else(|| WireError::new(ErrorKind::InvalidArgument, "no headings"))
+        grid.ok_or_else(|| ServiceError::new(ErrorKind::InvalidArgument, "no headings"))
     }
 }
 

@@ -13,7 +13,7 @@ use crate::model::planning::chain;
 use crate::model::planning::traverse::{ColdSolve, Verdict};
 use crate::model::{self, MAX_SLOPE};
 use crate::terrain::map::{self, PointAnswer};
-use crate::wire::WireError;
+use crate::wire::ServiceError;
 use crate::wire::terrain_map::{MapAnswer, MapFormat, MapRequest, MapStats};
 use crate::wire::terrain_route::{AnsweredSample, RouteRequest};
 
@@ -106,7 +106,7 @@ impl Service {
     pub async fn verdicts_cached(
         &self,
         problems: &[model::Problem],
-    ) -> Result<CachedVerdicts, WireError> {
+    ) -> Result<CachedVerdicts, ServiceError> {
         let mut out: Vec<Option<Arc<Verdict>>> = vec![None; problems.len()];
         let mut rest = Vec::new();
         let mut hits = 0;
@@ -149,7 +149,7 @@ impl Service {
     pub async fn route_verdicts(
         &self,
         problems: &[model::Problem],
-    ) -> Result<CachedVerdicts, WireError> {
+    ) -> Result<CachedVerdicts, ServiceError> {
         let mut keys = VerdictKeys::new();
         let mut route = Vec::with_capacity(16 * problems.len() + 16);
         route.extend_from_slice(b"chain/v1");
@@ -193,7 +193,7 @@ impl Service {
                 let sols = self
                     .run_blocking(move |opts| chain::solve_chunk(&chunk, opts))
                     .await?;
-                Ok::<_, WireError>((range, sols))
+                Ok::<_, ServiceError>((range, sols))
             }
         });
         let results =
@@ -203,10 +203,10 @@ impl Service {
             let (range, sols) = r?;
             if sols.len() != range.len() {
                 // A chain stops early only when it was cancelled.
-                return Err(WireError::from(model::ModelError::Cancelled));
+                return Err(ServiceError::from(model::ModelError::Cancelled));
             }
             for (i, sol) in range.zip(sols) {
-                let sol = sol.map_err(WireError::from)?;
+                let sol = sol.map_err(ServiceError::from)?;
                 crate::metrics::cache(CacheStatus::Miss);
                 crate::metrics::solved(&sol);
                 let v = Arc::new(Verdict::of(&problems[i], &sol));
@@ -244,7 +244,7 @@ impl Service {
     pub async fn cold_solves_cached(
         &self,
         problems: &[model::Problem],
-    ) -> Result<CachedSolves, WireError> {
+    ) -> Result<CachedSolves, ServiceError> {
         let keys: Vec<super::key::ProblemKey> = problems.iter().map(cache_key).collect();
         let mut answers: Vec<Option<Arc<ColdSolve>>> = vec![None; problems.len()];
         let mut first_of: std::collections::HashMap<
@@ -285,7 +285,7 @@ impl Service {
                                 .collect::<Vec<Result<Arc<ColdSolve>, _>>>()
                         })
                         .await?;
-                    Ok::<_, WireError>((idx, out))
+                    Ok::<_, ServiceError>((idx, out))
                 }
             });
             let results =
@@ -294,7 +294,7 @@ impl Service {
             while let Some(r) = results.next().await {
                 let (idx, out) = r?;
                 for (&i, c) in idx.iter().zip(out) {
-                    let c = c.map_err(WireError::from)?;
+                    let c = c.map_err(ServiceError::from)?;
                     crate::metrics::cache(CacheStatus::Miss);
                     crate::metrics::solved(&c.solution);
                     self.cache.insert(keys[i], c.clone()).await;
@@ -320,7 +320,7 @@ impl Service {
         &self,
         req: MapRequest,
         deadline: Duration,
-    ) -> Result<MapAnswer, WireError> {
+    ) -> Result<MapAnswer, ServiceError> {
         with_deadline(deadline, self.terrain_map_unbounded(req)).await
     }
 
@@ -332,7 +332,7 @@ impl Service {
         req: MapRequest,
         format: MapFormat,
         deadline: Duration,
-    ) -> Result<(MapAnswer, Vec<u8>), WireError> {
+    ) -> Result<(MapAnswer, Vec<u8>), ServiceError> {
         if format == MapFormat::Json {
             crate::wire::terrain_map::json_answer_fits(&req)?;
         }
@@ -340,7 +340,7 @@ impl Service {
         self.run_blocking(move |_| {
             let bytes = if format == MapFormat::Json {
                 serde_json::to_vec(&crate::wire::terrain_map::map_json(&answer))
-                    .map_err(|e| WireError::new(crate::wire::ErrorKind::Internal, e.to_string()))
+                    .map_err(|e| ServiceError::new(crate::wire::ErrorKind::Internal, e.to_string()))
             } else {
                 format.encode(&answer)
             };
@@ -349,7 +349,7 @@ impl Service {
         .await?
     }
 
-    async fn terrain_map_unbounded(&self, req: MapRequest) -> Result<MapAnswer, WireError> {
+    async fn terrain_map_unbounded(&self, req: MapRequest) -> Result<MapAnswer, ServiceError> {
         let t0 = Instant::now();
         let (plan, req) = self
             .run_blocking(move |_| {
@@ -414,8 +414,8 @@ impl Service {
         dem: Option<crate::terrain::grid::Grid>,
         soils: Option<crate::terrain::grid::Grid>,
         deadline: Duration,
-        encode: impl FnOnce(&serde_json::Value) -> Result<T, WireError> + Send + 'static,
-    ) -> Result<T, WireError> {
+        encode: impl FnOnce(&serde_json::Value) -> Result<T, ServiceError> + Send + 'static,
+    ) -> Result<T, ServiceError> {
         let max = self.config.max_batch_cells;
         with_deadline(deadline, async {
             let req = self
@@ -437,7 +437,7 @@ impl Service {
         &self,
         req: RouteRequest,
         deadline: Duration,
-    ) -> Result<(RouteRequest, Vec<AnsweredSample>), WireError> {
+    ) -> Result<(RouteRequest, Vec<AnsweredSample>), ServiceError> {
         with_deadline(deadline, async move {
             let (samples, req) = self
                 .run_blocking(move |_| {

@@ -332,6 +332,16 @@ mod tests {
         }
     }
 
+    /// Writes the georeferencing tags: GeoKeyDirectory, pixel scale, tie point.
+    fn write_geo<W: std::io::Write + std::io::Seek, K: tiff::encoder::TiffKind>(
+        dir: &mut tiff::encoder::DirectoryEncoder<'_, W, K>,
+        (keys, scale, tie): &(Vec<u16>, [f64; 3], [f64; 6]),
+    ) {
+        dir.write_tag(Tag::ModelPixelScaleTag, &scale[..]).unwrap();
+        dir.write_tag(Tag::ModelTiepointTag, &tie[..]).unwrap();
+        dir.write_tag(Tag::GeoKeyDirectoryTag, &keys[..]).unwrap();
+    }
+
     /// A single-band GeoTIFF written by the `tiff` encoder.
     fn tiff_f32(
         rows: u32,
@@ -346,16 +356,8 @@ mod tests {
             .unwrap()
             .with_compression(compression);
         let mut img = enc.new_image::<colortype::Gray32Float>(cols, rows).unwrap();
-        if let Some((k, scale, tie)) = geo {
-            img.encoder()
-                .write_tag(Tag::ModelPixelScaleTag, &scale[..])
-                .unwrap();
-            img.encoder()
-                .write_tag(Tag::ModelTiepointTag, &tie[..])
-                .unwrap();
-            img.encoder()
-                .write_tag(Tag::GeoKeyDirectoryTag, &k[..])
-                .unwrap();
+        if let Some(geo) = geo {
+            write_geo(img.encoder(), &geo);
         }
         if let Some(n) = nodata {
             img.encoder().write_tag(Tag::GdalNodata, n).unwrap();
@@ -458,16 +460,7 @@ mod tests {
         let mut out = Cursor::new(Vec::new());
         let mut enc = TiffEncoder::new(&mut out).unwrap();
         let mut img = enc.new_image::<colortype::Gray8>(3, 3).unwrap();
-        let (k, scale, tie) = geo().unwrap();
-        img.encoder()
-            .write_tag(Tag::ModelPixelScaleTag, &scale[..])
-            .unwrap();
-        img.encoder()
-            .write_tag(Tag::ModelTiepointTag, &tie[..])
-            .unwrap();
-        img.encoder()
-            .write_tag(Tag::GeoKeyDirectoryTag, &k[..])
-            .unwrap();
+        write_geo(img.encoder(), &geo().unwrap());
         img.write_data(&[7u8; 9]).unwrap();
         let e = decode(out.get_ref(), "dem", 1 << 20).unwrap_err();
         assert!(e.to_string().contains("sample type uint8"), "{e}");

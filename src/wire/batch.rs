@@ -3,7 +3,7 @@
 
 use std::collections::BTreeMap;
 
-use super::error::{ViolationDto, WireError};
+use super::error::{ServiceError, ViolationDto};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value, json};
 
@@ -79,12 +79,12 @@ pub enum InvalidCells {
 
 impl InvalidCells {
     /// From the wire name.
-    pub fn parse(v: Option<Value>) -> Result<InvalidCells, WireError> {
+    pub fn parse(v: Option<Value>) -> Result<InvalidCells, ServiceError> {
         match v.as_ref().map(|v| v.as_str()) {
             None => Ok(InvalidCells::Reject),
             Some(Some("reject")) => Ok(InvalidCells::Reject),
             Some(Some("report")) => Ok(InvalidCells::Report),
-            Some(_) => Err(WireError::field(
+            Some(_) => Err(ServiceError::field(
                 "invalid_cells",
                 "must be \"reject\" (default: one invalid cell fails the request) or \"report\"",
             )),
@@ -120,7 +120,7 @@ pub fn parse_batch_shared(
     mut root: Map<String, Value>,
     cells: usize,
     max_cells: usize,
-) -> Result<BatchShared, WireError> {
+) -> Result<BatchShared, ServiceError> {
     no_terrain_slope(&root, "slopes are given per cell")?;
     let uncertainty = root
         .remove("soil_uncertainty")
@@ -134,7 +134,7 @@ pub fn parse_batch_shared(
 }
 
 /// The problem of cell `i` (its index in the request or stream); errors name `cells[i].…`.
-pub fn parse_cell(base: &Problem, cell: Value, i: usize) -> Result<Problem, WireError> {
+pub fn parse_cell(base: &Problem, cell: Value, i: usize) -> Result<Problem, ServiceError> {
     let at = format!("cells[{i}]");
     let c: CellDto = typed(cell).map_err(|e| {
         e.map_fields(|field| {
@@ -180,9 +180,9 @@ pub fn parse_cell_inputs(
     cells: Value,
     first: usize,
     mode: InvalidCells,
-) -> Result<Vec<CellInput>, WireError> {
+) -> Result<Vec<CellInput>, ServiceError> {
     let Value::Array(cells) = cells else {
-        return Err(WireError::field("cells", "must be an array of cells"));
+        return Err(ServiceError::field("cells", "must be an array of cells"));
     };
     let mut out = Vec::with_capacity(cells.len());
     for (k, c) in cells.into_iter().enumerate() {
@@ -199,7 +199,11 @@ pub fn parse_cell_inputs(
 }
 
 /// The problems of a `cells` array; errors name `cells[i].…` with `first` added to `i`.
-pub fn parse_cells(base: &Problem, cells: Value, first: usize) -> Result<Vec<Problem>, WireError> {
+pub fn parse_cells(
+    base: &Problem,
+    cells: Value,
+    first: usize,
+) -> Result<Vec<Problem>, ServiceError> {
     parse_cell_inputs(base, cells, first, InvalidCells::Reject)
         .map(|c| c.into_iter().flatten().collect())
 }
@@ -208,14 +212,14 @@ pub fn parse_cells(base: &Problem, cells: Value, first: usize) -> Result<Vec<Pro
 pub fn parse_traversability_request(
     text: &[u8],
     max_cells: usize,
-) -> Result<ParsedTraversability, WireError> {
-    parse_traversability_admitted(text, max_cells, |_| Ok::<(), WireError>(())).map(|(p, ())| p)
+) -> Result<ParsedTraversability, ServiceError> {
+    parse_traversability_admitted(text, max_cells, |_| Ok::<(), ServiceError>(())).map(|(p, ())| p)
 }
 
 /// [`parse_traversability_request`] that calls `admit` with the cell count as soon as it is
 /// known, before the cells are parsed into problems (the bulk of the memory): a batch that the
 /// service sheds costs only its JSON tree.
-pub fn parse_traversability_admitted<T, E: From<WireError>>(
+pub fn parse_traversability_admitted<T, E: From<ServiceError>>(
     text: &[u8],
     max_cells: usize,
     admit: impl FnOnce(usize) -> Result<T, E>,
@@ -224,7 +228,7 @@ pub fn parse_traversability_admitted<T, E: From<WireError>>(
 }
 
 /// [`parse_traversability_admitted`] of an already parsed JSON value.
-pub fn parse_traversability_value<T, E: From<WireError>>(
+pub fn parse_traversability_value<T, E: From<ServiceError>>(
     v: Value,
     max_cells: usize,
     admit: impl FnOnce(usize) -> Result<T, E>,
@@ -232,16 +236,16 @@ pub fn parse_traversability_value<T, E: From<WireError>>(
     let mut root = object(v)?;
     let cells = root
         .remove("cells")
-        .ok_or_else(|| WireError::field("cells", "missing field"))?;
+        .ok_or_else(|| ServiceError::field("cells", "missing field"))?;
     let n = match &cells {
         Value::Array(a) if a.is_empty() => {
-            return Err(WireError::field("cells", "must not be empty").into());
+            return Err(ServiceError::field("cells", "must not be empty").into());
         }
         Value::Array(a) => a.len(),
-        _ => return Err(WireError::field("cells", "must be an array of cells").into()),
+        _ => return Err(ServiceError::field("cells", "must be an array of cells").into()),
     };
     if n > max_cells {
-        return Err(WireError::field("cells", format!("at most {max_cells} cells")).into());
+        return Err(ServiceError::field("cells", format!("at most {max_cells} cells")).into());
     }
     let admitted = admit(n)?;
     let mode = InvalidCells::parse(root.remove("invalid_cells"))?;

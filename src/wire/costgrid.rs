@@ -1,7 +1,7 @@
 //! The heading × slope cost layer, as JSON or as the binary float32 grid (docs/api.md "Sweeps,
 //! traversability, envelope").
 
-use super::error::WireError;
+use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
@@ -47,12 +47,15 @@ impl ParsedCostGrid {
 /// Parses a cost-layer request: `{ vehicle, terrain: { soil }, model, articulation_deg |
 /// radius_m, speed_m_per_s?, acceleration_m_per_s2?, turn?, headings?, slopes?, cost? }`
 /// (headings default 0–355° by 5°, slopes 0–30° by 1°; at most `max_cells` cells).
-pub fn parse_costgrid_request(text: &[u8], max_cells: usize) -> Result<ParsedCostGrid, WireError> {
+pub fn parse_costgrid_request(
+    text: &[u8],
+    max_cells: usize,
+) -> Result<ParsedCostGrid, ServiceError> {
     parse_costgrid_value(parse_json(text)?, max_cells)
 }
 
 /// [`parse_costgrid_request`] of an already parsed JSON value.
-pub fn parse_costgrid_value(v: Value, max_cells: usize) -> Result<ParsedCostGrid, WireError> {
+pub fn parse_costgrid_value(v: Value, max_cells: usize) -> Result<ParsedCostGrid, ServiceError> {
     let mut root = object(v)?;
     no_terrain_slope(
         &root,
@@ -63,7 +66,7 @@ pub fn parse_costgrid_value(v: Value, max_cells: usize) -> Result<ParsedCostGrid
         Some(Value::String(s)) if s == "traction_effort" => CostKind::TractionEffort,
         Some(Value::String(s)) if s == "steering_pressure_ratio" => CostKind::SteeringPressure,
         Some(_) => {
-            return Err(WireError::field(
+            return Err(ServiceError::field(
                 "cost",
                 "must be traction_effort or steering_pressure_ratio",
             ));
@@ -82,13 +85,13 @@ pub fn parse_costgrid_value(v: Value, max_cells: usize) -> Result<ParsedCostGrid
         .enumerate()
         .find(|(_, s)| !(**s >= 0.0 && **s < 60.0))
     {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "slopes",
             format!("every slope must be in [0, 60); value {i} is {s}"),
         ));
     }
     if headings_deg.len() * slopes_deg.len() > max_cells {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "slopes",
             format!("headings × slopes must not exceed {max_cells} cells"),
         ));
@@ -257,7 +260,7 @@ mod tests {
     #[test]
     fn binary_costgrid_round_trips() {
         let req = ParsedCostGrid {
-            base: crate::wire::request::parse_solve_request(
+            base: crate::wire::solve::parse_solve_request(
                 json!({
                     "vehicle": { "preset": "bv206_class" },
                     "terrain": { "slope_deg": 0, "soil": { "preset": "dry_sand" } },

@@ -1,7 +1,7 @@
 //! Envelopes: the largest feasible slope or smallest feasible radius per heading (docs/api.md
 //! "Sweeps, traversability, envelope").
 
-use super::error::WireError;
+use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
@@ -39,30 +39,30 @@ pub struct ParsedEnvelope {
 /// Parses an envelope request: `{ vehicle, terrain: { soil, slope_deg? }, model,
 /// articulation_deg | radius_m | curvature_per_m, speed_m_per_s?, acceleration_m_per_s2?, turn?, headings?,
 /// quantity?: max_slope | min_radius, radius_range_m?: [min, max] }`.
-pub fn parse_envelope_request(text: &[u8]) -> Result<ParsedEnvelope, WireError> {
+pub fn parse_envelope_request(text: &[u8]) -> Result<ParsedEnvelope, ServiceError> {
     parse_envelope_value(parse_json(text)?)
 }
 
 /// [`parse_envelope_request`] of an already parsed JSON value.
-pub fn parse_envelope_value(v: Value) -> Result<ParsedEnvelope, WireError> {
+pub fn parse_envelope_value(v: Value) -> Result<ParsedEnvelope, ServiceError> {
     let mut root = object(v)?;
     let quantity: Quantity = root
         .remove("quantity")
-        .map(|q| typed(q).map_err(|e| WireError::field("quantity", e.message)))
+        .map(|q| typed(q).map_err(|e| ServiceError::field("quantity", e.message)))
         .transpose()?
         .unwrap_or_default();
     let headings_deg = headings(&mut root, MAX_HEADINGS)?;
     let mut options = EnvelopeOptions::default();
     if let Some(r) = root.remove("radius_range_m") {
         if quantity != Quantity::MinRadius {
-            return Err(WireError::field(
+            return Err(ServiceError::field(
                 "radius_range_m",
                 "only with quantity min_radius",
             ));
         }
         let [lo, hi]: [f64; 2] = typed(r).map_err(|e| e.within("radius_range_m"))?;
         if !(lo > 0.0 && lo < hi && hi <= crate::model::MAX_RADIUS) {
-            return Err(WireError::field(
+            return Err(ServiceError::field(
                 "radius_range_m",
                 format!(
                     "must be [min, max] with 0 < min < max <= {}",
@@ -87,7 +87,7 @@ pub fn parse_envelope_value(v: Value) -> Result<ParsedEnvelope, WireError> {
                 .into_iter()
                 .find(|k| op.contains_key(*k))
             {
-                return Err(WireError::field(
+                return Err(ServiceError::field(
                     k,
                     "quantity min_radius scans the radius; give none of articulation_deg, radius_m and curvature_per_m",
                 ));
@@ -98,10 +98,10 @@ pub fn parse_envelope_value(v: Value) -> Result<ParsedEnvelope, WireError> {
                 .and_then(|t| t.as_object_mut())
                 .and_then(|t| t.remove("slope_deg"))
                 .ok_or_else(|| {
-                    WireError::field("terrain.slope_deg", "required with quantity min_radius")
+                    ServiceError::field("terrain.slope_deg", "required with quantity min_radius")
                 })?;
             s.as_f64()
-                .ok_or_else(|| WireError::field("terrain.slope_deg", "must be a number"))?
+                .ok_or_else(|| ServiceError::field("terrain.slope_deg", "must be a number"))?
         }
     };
     let keys = "vehicle, terrain, model, articulation_deg, radius_m, curvature_per_m, speed_m_per_s, acceleration_m_per_s2, turn, headings, quantity, radius_range_m";

@@ -1,4 +1,5 @@
-//! The wire's error shape (docs/api.md "Errors"), shared by the CLI and both transports.
+//! The error of every use case (`ServiceError`: what went wrong, and which fields) and its wire
+//! shape (docs/api.md "Errors"), shared by the service, the CLI and both transports.
 
 use serde::{Deserialize, Serialize};
 
@@ -56,9 +57,10 @@ pub struct ViolationDto {
     pub reason: String,
 }
 
-/// An error with its kind, message and field violations.
+/// What went wrong in a use case: its kind (each transport maps it to its status in one place,
+/// `api::error`), a message and the offending fields.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct WireError {
+pub struct ServiceError {
     /// Class.
     pub kind: ErrorKind,
     /// Human-readable message.
@@ -78,7 +80,7 @@ pub struct ErrorBody {
     pub violations: Vec<ViolationDto>,
 }
 
-impl WireError {
+impl ServiceError {
     /// An error of `kind` without violations.
     pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
         Self {
@@ -139,17 +141,17 @@ impl WireError {
     }
 }
 
-impl From<ModelError> for WireError {
+impl From<ModelError> for ServiceError {
     fn from(e: ModelError) -> Self {
         if e == ModelError::Cancelled {
-            return WireError::new(ErrorKind::DeadlineExceeded, e.to_string());
+            return ServiceError::new(ErrorKind::DeadlineExceeded, e.to_string());
         }
         let violations = e
             .violations()
             .into_iter()
             .map(|Violation { field, reason }| ViolationDto { field, reason })
             .collect();
-        WireError {
+        ServiceError {
             kind: ErrorKind::InvalidArgument,
             message: e.to_string(),
             violations,
@@ -157,10 +159,10 @@ impl From<ModelError> for WireError {
     }
 }
 
-impl std::fmt::Display for WireError {
+impl std::fmt::Display for ServiceError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}: {}", self.kind.code(), self.message)
     }
 }
 
-impl std::error::Error for WireError {}
+impl std::error::Error for ServiceError {}

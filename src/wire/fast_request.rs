@@ -5,7 +5,7 @@
 //! `{ "preset": name }` alone, which is the preset's DTO itself, or a section with every field
 //! and no preset. Anything else (a preset with overrides, a `null`, an unknown preset, any
 //! error at all) is not decided here: the caller falls back to the general path
-//! ([`super::request::parse_solve_request`]), which gives the merge-patch semantics and the
+//! ([`super::solve::parse_solve_request`]), which gives the merge-patch semantics and the
 //! canonical error. So the fast path can only accept what the general path accepts, with the
 //! same DTO (tests pin both: every preset and a fuzzed set of bodies).
 //!

@@ -7,10 +7,12 @@ pub mod envelope;
 pub mod error;
 pub mod fast_request;
 pub mod json_out;
+pub mod names;
 pub mod request;
 pub mod response;
 pub mod schema;
 pub mod shared;
+pub mod solve;
 pub mod strict_json;
 pub mod sweep;
 pub mod terrain;
@@ -18,4 +20,4 @@ pub mod terrain_map;
 pub mod terrain_route;
 pub mod uncertainty;
 
-pub use error::{ErrorBody, ErrorKind, WireError};
+pub use error::{ErrorBody, ErrorKind, ServiceError};

@@ -5,7 +5,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::error::{ErrorKind, WireError};
+use super::error::{ErrorKind, ServiceError};
 use crate::model::{self, presets};
 
 /// One unit of the vehicle (docs/api.md `vehicle.front` / `vehicle.rear`; model §1.1).
@@ -442,7 +442,7 @@ pub fn preset_names(kind: &str) -> Vec<&'static str> {
 
 /// Replaces `{ "preset": name, ...overrides }` at `path` by the preset merged with the overrides
 /// (RFC 7396 via the json-patch crate).
-fn resolve_preset(obj: &mut Value, kind: &str, path: &str) -> Result<(), WireError> {
+fn resolve_preset(obj: &mut Value, kind: &str, path: &str) -> Result<(), ServiceError> {
     let Some(map) = obj.as_object_mut() else {
         return Ok(());
     };
@@ -459,10 +459,10 @@ fn resolve_preset(obj: &mut Value, kind: &str, path: &str) -> Result<(), WireErr
     };
     let name = name
         .as_str()
-        .ok_or_else(|| WireError::field(&field, "must be a preset name (string)"))?
+        .ok_or_else(|| ServiceError::field(&field, "must be a preset name (string)"))?
         .to_string();
     let mut base = preset_json(kind, &name).ok_or_else(|| {
-        WireError::field(
+        ServiceError::field(
             &field,
             format!(
                 "unknown {kind} preset `{name}`; known: {}",
@@ -476,7 +476,7 @@ fn resolve_preset(obj: &mut Value, kind: &str, path: &str) -> Result<(), WireErr
 }
 
 /// Resolves the `vehicle`, `terrain.soil` and `model` presets of a request-shaped object.
-pub fn resolve_presets(root: &mut Value) -> Result<(), WireError> {
+pub fn resolve_presets(root: &mut Value) -> Result<(), ServiceError> {
     if let Some(v) = root.get_mut("vehicle") {
         resolve_preset(v, "vehicle", "vehicle")?;
     }
@@ -491,9 +491,9 @@ pub fn resolve_presets(root: &mut Value) -> Result<(), WireError> {
 
 /// Parses JSON text; a syntax error names its line and column (docs/api.md: no violations), and so
 /// does a duplicate key (refused, see [`super::strict_json`]).
-pub fn parse_json(text: &[u8]) -> Result<Value, WireError> {
+pub fn parse_json(text: &[u8]) -> Result<Value, ServiceError> {
     super::strict_json::from_slice(text).map_err(|e| {
-        WireError::new(
+        ServiceError::new(
             ErrorKind::InvalidArgument,
             format!(
                 "malformed JSON at line {} column {}: {e}",
@@ -505,7 +505,7 @@ pub fn parse_json(text: &[u8]) -> Result<Value, WireError> {
 }
 
 /// Deserialises a typed DTO, naming the dotted path of the offending field.
-pub fn typed<T: DeserializeOwned>(v: Value) -> Result<T, WireError> {
+pub fn typed<T: DeserializeOwned>(v: Value) -> Result<T, ServiceError> {
     serde_path_to_error::deserialize::<_, T>(v).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner().to_string();
@@ -526,19 +526,19 @@ pub fn typed<T: DeserializeOwned>(v: Value) -> Result<T, WireError> {
             .next()
             .unwrap_or(&inner)
             .to_string();
-        WireError::field(field, reason)
+        ServiceError::field(field, reason)
     })
 }
 
 impl SolveRequestDto {
     /// Parses and resolves a SolveRequest from a JSON value.
-    pub fn from_value(mut v: Value) -> Result<Self, WireError> {
+    pub fn from_value(mut v: Value) -> Result<Self, ServiceError> {
         resolve_presets(&mut v)?;
         typed(v)
     }
 
     /// The core problem. `heading`/`slope`/steer may be missing only when `swept` supplies them.
-    pub fn to_problem(&self, swept: Option<&str>) -> Result<model::Problem, WireError> {
+    pub fn to_problem(&self, swept: Option<&str>) -> Result<model::Problem, ServiceError> {
         let v = &self.vehicle;
         let unit = |u: &UnitDto| model::UnitParams {
             mass: u.mass_kg,
@@ -592,7 +592,7 @@ impl SolveRequestDto {
         let slope = match self.terrain.slope_deg {
             Some(x) => slope_radians(x),
             None if is("slope_deg") => 0.0,
-            None => return Err(WireError::field("terrain.slope_deg", "missing field")),
+            None => return Err(ServiceError::field("terrain.slope_deg", "missing field")),
         };
         let op = &self.operating_point;
         let heading = match op.heading_deg {
@@ -600,7 +600,7 @@ impl SolveRequestDto {
             Some(x) => x.rem_euclid(360.0).to_radians(),
             None if is("heading_deg") => 0.0,
             None => {
-                return Err(WireError::field(
+                return Err(ServiceError::field(
                     "operating_point.heading_deg",
                     "missing field",
                 ));
@@ -620,7 +620,7 @@ impl SolveRequestDto {
             ClosureDto::Slip => model::Closure::Slip,
             ClosureDto::Prescribed => {
                 model::Closure::Prescribed(m.prescribed_ratios.ok_or_else(|| {
-                    WireError::field(
+                    ServiceError::field(
                         "model.prescribed_ratios",
                         "required with closure prescribed",
                     )
@@ -665,20 +665,9 @@ impl SolveRequestDto {
     }
 }
 
-/// Parses a SolveRequest (JSON text) into a validated core problem: by the typed fast path
-/// when the body has its shape ([`super::fast_request`]), else through the JSON tree and the
-/// preset merge; both give the same problem.
-pub fn parse_solve_request(text: &[u8]) -> Result<model::Problem, WireError> {
-    if let Some(dto) = super::fast_request::solve_request_dto(text) {
-        let p = dto.to_problem(None)?;
-        p.validate()?;
-        return Ok(p);
-    }
-    parse_solve_value(parse_json(text)?)
-}
-
-/// [`parse_solve_request`] of an already parsed JSON value (the gRPC conversion's output).
-pub fn parse_solve_value(v: Value) -> Result<model::Problem, WireError> {
+/// A SolveRequest's JSON tree into a validated core problem (the general path of
+/// [`super::solve::parse_solve_request`], and the gRPC conversion's).
+pub fn parse_solve_value(v: Value) -> Result<model::Problem, ServiceError> {
     let dto = SolveRequestDto::from_value(v)?;
     let p = dto.to_problem(None)?;
     p.validate()?;
@@ -694,7 +683,7 @@ pub(crate) fn steer_of(
     curvature_per_m: Option<f64>,
     swept: Option<&str>,
     at: &str,
-) -> Result<model::Steer, WireError> {
+) -> Result<model::Steer, ServiceError> {
     Ok(match (articulation_deg, radius_m, curvature_per_m) {
         (Some(b), None, None) => model::Steer::Articulation(positive_radians(b)),
         (None, Some(r), None) => model::Steer::Radius(r),
@@ -703,7 +692,7 @@ pub(crate) fn steer_of(
         (None, None, None) if swept == Some("radius_m") => model::Steer::Radius(10.0),
         (None, None, None) if swept == Some("curvature_per_m") => model::Steer::Curvature(0.1),
         _ => {
-            return Err(WireError::field(
+            return Err(ServiceError::field(
                 at,
                 "exactly one of articulation_deg, radius_m and curvature_per_m is required",
             ));

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::{self, Contact, MODEL_VERSION, PressureStyle, Solution};
+use crate::model::{self, MODEL_VERSION, Solution};
 
 /// `Some(x)` when `x` is finite.
 pub(crate) fn finite(x: f64) -> Option<f64> {
@@ -267,39 +267,9 @@ pub struct SolveResponse {
     pub solver: SolverOut,
 }
 
-pub(crate) fn contact_name(c: Contact) -> &'static str {
-    match c {
-        Contact::Trapezoid => "trapezoid",
-        Contact::FrontTriangle => "front_triangle",
-        Contact::RearTriangle => "rear_triangle",
-    }
-}
-
-pub(crate) fn style_name(s: PressureStyle) -> &'static str {
-    match s {
-        PressureStyle::I => "I",
-        PressureStyle::II => "II",
-        PressureStyle::III => "III",
-    }
-}
-
-pub(crate) fn termination_name(t: model::solver::newton::Termination) -> &'static str {
-    use model::solver::newton::Termination::*;
-    match t {
-        Converged => "converged",
-        MaxIterations => "max_iterations",
-        Stalled => "stalled",
-        SingularJacobian => "singular_jacobian",
-        InvalidStart => "invalid_start",
-    }
-}
-
 fn fin3(v: Option<[f64; 3]>) -> Option<[f64; 3]> {
     v.filter(|a| a.iter().all(|x| x.is_finite()))
 }
-
-/// Track names in spec order.
-pub const TRACK_NAMES: [&str; 4] = ["front_inner", "front_outer", "rear_inner", "rear_outer"];
 
 impl From<&Solution> for SolveResponse {
     fn from(s: &Solution) -> Self {
@@ -349,7 +319,7 @@ impl From<&Solution> for SolveResponse {
                 ic_longitudinal_offset_m: finite_or_none(u.turning_centre.map(|c| c[1])),
                 turning_centre_lateral_m: finite_or_none(u.turning_centre.map(|c| c[0])),
                 side_slip_deg: finite_or_none(u.side_slip.map(f64::to_degrees)),
-                pressure_style: u.style.map(|s| style_name(s).into()),
+                pressure_style: u.style.map(|s| super::names::style_name(s).into()),
                 gravity_force_lateral_n: finite(u.gravity_force[0]),
                 gravity_force_longitudinal_n: finite(u.gravity_force[1]),
                 gravity_force_normal_n: finite(u.gravity_force[2]),
@@ -363,7 +333,7 @@ impl From<&Solution> for SolveResponse {
         let tracks = s
             .tracks
             .iter()
-            .zip(TRACK_NAMES)
+            .zip(super::names::TRACK_NAMES)
             .map(|(t, name)| {
                 let p = t.pressure;
                 let f = t.forces;
@@ -374,7 +344,7 @@ impl From<&Solution> for SolveResponse {
                     front_pressure_pa: finite_or_none(p.map(|p| p.front)),
                     rear_pressure_pa: finite_or_none(p.map(|p| p.rear)),
                     contact_length_m: finite_or_none(p.map(|p| p.contact_length)),
-                    contact: p.map(|p| contact_name(p.contact).into()),
+                    contact: p.map(|p| super::names::contact_name(p.contact).into()),
                     ic_lateral_offset_m: finite_or_none(f.and_then(|f| f.ic_lateral_offset)),
                     ic_longitudinal_offset_m: finite_or_none(
                         f.and_then(|f| f.ic_longitudinal_offset),
@@ -415,7 +385,10 @@ impl From<&Solution> for SolveResponse {
                 evaluations: Some(s.solver.evaluations as u64),
                 residual_inf: finite_or_none(s.solver.residual_inf),
                 balance_check_n: finite_or_none(s.solver.balance_check),
-                termination: s.solver.termination.map(|t| termination_name(t).into()),
+                termination: s
+                    .solver
+                    .termination
+                    .map(|t| super::names::termination_name(t).into()),
                 continuation_stages: Some(s.solver.continuation_stages as u64),
                 continuation_slope_deg: finite_or_none(
                     s.solver.continuation_slope.map(f64::to_degrees),

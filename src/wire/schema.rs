@@ -92,7 +92,7 @@ pub fn warnings() -> RefOr<Schema> {
 
 /// `tracks[i].track`.
 pub fn track_name() -> RefOr<Schema> {
-    string_enum("Track, in spec order 1–4.", super::response::TRACK_NAMES)
+    string_enum("Track, in spec order 1–4.", super::names::TRACK_NAMES)
 }
 
 /// `units[i].unit`.
@@ -109,7 +109,7 @@ pub fn contact() -> RefOr<Schema> {
             Contact::FrontTriangle,
             Contact::RearTriangle,
         ]
-        .map(super::response::contact_name),
+        .map(super::names::contact_name),
     )
 }
 
@@ -118,7 +118,7 @@ pub fn pressure_style() -> RefOr<Schema> {
     string_enum(
         "Pressure-distribution case of the unit (model §3.4: I both tracks trapezoid, II and III \
          partial contact).",
-        [PressureStyle::I, PressureStyle::II, PressureStyle::III].map(super::response::style_name),
+        [PressureStyle::I, PressureStyle::II, PressureStyle::III].map(super::names::style_name),
     )
 }
 
@@ -133,7 +133,7 @@ pub fn termination() -> RefOr<Schema> {
             Termination::SingularJacobian,
             Termination::InvalidStart,
         ]
-        .map(super::response::termination_name),
+        .map(super::names::termination_name),
     )
 }
 
@@ -149,6 +149,6 @@ pub fn steering_direction() -> RefOr<Schema> {
 pub fn sweep_parameter() -> RefOr<Schema> {
     string_enum(
         "The swept field (docs/api.md list), in its wire units; `soil_preset` takes preset names.",
-        super::sweep::PARAMETERS,
+        super::names::SWEEP_PARAMETERS,
     )
 }

@@ -2,7 +2,7 @@
 //! base problem from `vehicle`, `terrain.soil` and `model`, field renaming, heading grids and
 //! top-level operating-point keys (docs/api.md "Sweeps, traversability, envelope").
 
-use super::error::WireError;
+use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value, json};
 
@@ -14,7 +14,7 @@ use crate::model::{Problem, Status};
 pub const MAX_HEADINGS: usize = 3600;
 
 /// The request's top-level object.
-pub(crate) fn object(v: Value) -> Result<Map<String, Value>, WireError> {
+pub(crate) fn object(v: Value) -> Result<Map<String, Value>, ServiceError> {
     match v {
         // A top-level member given as `null` is absent, as in the typed requests (where `null`
         // is `None`) and as the OpenAPI document says (`type: [T, "null"]`).
@@ -22,13 +22,13 @@ pub(crate) fn object(v: Value) -> Result<Map<String, Value>, WireError> {
             m.retain(|_, v| !v.is_null());
             Ok(m)
         }
-        _ => Err(WireError::field("", "the request must be a JSON object")),
+        _ => Err(ServiceError::field("", "the request must be a JSON object")),
     }
 }
 
 /// Renames core field paths of the operating point to the request's own (`cells[3].slope_deg`,
 /// or top-level `articulation_deg`).
-pub(crate) fn rename(e: WireError, slope: &str, op_prefix: &str) -> WireError {
+pub(crate) fn rename(e: ServiceError, slope: &str, op_prefix: &str) -> ServiceError {
     e.map_fields(|field| {
         if field == "terrain.slope_deg" {
             return slope.to_string();
@@ -53,16 +53,16 @@ pub(crate) fn base_problem(
     slope_deg: f64,
     op: Map<String, Value>,
     allowed: &str,
-) -> Result<Problem, WireError> {
+) -> Result<Problem, ServiceError> {
     let vehicle = root.remove("vehicle").unwrap_or(Value::Null);
     let mut terrain = match root.remove("terrain") {
         Some(Value::Object(t)) => t,
-        Some(_) => return Err(WireError::field("terrain", "must be an object")),
-        None => return Err(WireError::field("terrain", "missing field")),
+        Some(_) => return Err(ServiceError::field("terrain", "must be an object")),
+        None => return Err(ServiceError::field("terrain", "missing field")),
     };
     let model = root.remove("model").unwrap_or(Value::Null);
     if let Some(k) = root.keys().next() {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             k.as_str(),
             format!("unknown field `{k}`, expected one of {allowed}"),
         ));
@@ -84,13 +84,13 @@ pub(crate) fn base_problem(
 }
 
 /// Rejects `terrain.slope_deg` where slopes come from elsewhere (cells, an envelope scan).
-pub(crate) fn no_terrain_slope(root: &Map<String, Value>, why: &str) -> Result<(), WireError> {
+pub(crate) fn no_terrain_slope(root: &Map<String, Value>, why: &str) -> Result<(), ServiceError> {
     if root
         .get("terrain")
         .and_then(|t| t.get("slope_deg"))
         .is_some()
     {
-        return Err(WireError::field("terrain.slope_deg", why));
+        return Err(ServiceError::field("terrain.slope_deg", why));
     }
     Ok(())
 }
@@ -110,7 +110,10 @@ pub(crate) struct GridDto {
 }
 
 /// Heading grid, default 0–355° in 5° steps (72 headings, 360 ≡ 0).
-pub(crate) fn headings(root: &mut Map<String, Value>, max: usize) -> Result<Vec<f64>, WireError> {
+pub(crate) fn headings(
+    root: &mut Map<String, Value>,
+    max: usize,
+) -> Result<Vec<f64>, ServiceError> {
     match root.remove("headings") {
         None => grid("headings", 0.0, 355.0, 5.0, max),
         Some(v) => {

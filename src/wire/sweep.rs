@@ -1,6 +1,6 @@
 //! Sweep requests (docs/api.md "Sweeps"): a SolveRequest plus `sweep` with a grid or a list.
 
-use super::error::WireError;
+use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -91,22 +91,6 @@ fn parameter(name: &str) -> Option<(SweepParameter, bool)> {
     })
 }
 
-/// Every sweepable parameter name.
-pub const PARAMETERS: [&str; 12] = [
-    "heading_deg",
-    "slope_deg",
-    "articulation_deg",
-    "radius_m",
-    "curvature_per_m",
-    "cg_height_m",
-    "contact_length_m",
-    "width_m",
-    "gauge_m",
-    "acceleration_m_per_s2",
-    "speed_m_per_s",
-    "soil_preset",
-];
-
 /// The grid `from, from + step, …` up to `to` (included when on the grid, to 1e-9 of a step);
 /// errors name `field` (the grid object) and `field.step`.
 pub(crate) fn grid(
@@ -115,39 +99,42 @@ pub(crate) fn grid(
     to: f64,
     step: f64,
     max: usize,
-) -> Result<Vec<f64>, WireError> {
+) -> Result<Vec<f64>, ServiceError> {
     if !(from.is_finite() && to.is_finite()) {
-        return Err(WireError::field(field, "from and to must be finite"));
+        return Err(ServiceError::field(field, "from and to must be finite"));
     }
     if !(step.is_finite() && step != 0.0 && (to - from) * step >= 0.0) {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             format!("{field}.step"),
             "must be a finite non-zero number with the sign of to - from",
         ));
     }
     let n = ((to - from) / step + 1e-9).floor();
     if !(n < max as f64) {
-        return Err(WireError::field(field, format!("at most {max} points")));
+        return Err(ServiceError::field(field, format!("at most {max} points")));
     }
     Ok((0..=n as usize).map(|k| from + k as f64 * step).collect())
 }
 
 /// Parses a sweep request and validates every point (errors name `sweep.values[i]`).
-pub fn parse_sweep_request(text: &[u8], max_points: usize) -> Result<ParsedSweep, WireError> {
+pub fn parse_sweep_request(text: &[u8], max_points: usize) -> Result<ParsedSweep, ServiceError> {
     parse_sweep_value(super::request::parse_json(text)?, max_points)
 }
 
 /// [`parse_sweep_request`] of an already parsed JSON value.
-pub fn parse_sweep_value(mut v: Value, max_points: usize) -> Result<ParsedSweep, WireError> {
+pub fn parse_sweep_value(mut v: Value, max_points: usize) -> Result<ParsedSweep, ServiceError> {
     let spec = v
         .as_object_mut()
         .and_then(|o| o.remove("sweep"))
-        .ok_or_else(|| WireError::field("sweep", "missing field"))?;
+        .ok_or_else(|| ServiceError::field("sweep", "missing field"))?;
     let spec: SweepSpec = typed(spec).map_err(|e| e.within("sweep"))?;
     let Some((param, degrees)) = parameter(&spec.parameter) else {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "sweep.parameter",
-            format!("must be one of {}", PARAMETERS.join(", ")),
+            format!(
+                "must be one of {}",
+                super::names::SWEEP_PARAMETERS.join(", ")
+            ),
         ));
     };
     let dto = SolveRequestDto::from_value(v)?;
@@ -155,13 +142,13 @@ pub fn parse_sweep_value(mut v: Value, max_points: usize) -> Result<ParsedSweep,
     let raw: Vec<Value> = match (&spec.values, spec.from, spec.to, spec.step) {
         (Some(vals), None, None, None) => {
             if vals.len() > max_points {
-                return Err(WireError::field(
+                return Err(ServiceError::field(
                     "sweep.values",
                     format!("at most {max_points} points"),
                 ));
             }
             if vals.is_empty() {
-                return Err(WireError::field("sweep.values", "must not be empty"));
+                return Err(ServiceError::field("sweep.values", "must not be empty"));
             }
             vals.clone()
         }
@@ -170,7 +157,7 @@ pub fn parse_sweep_value(mut v: Value, max_points: usize) -> Result<ParsedSweep,
             .map(Value::from)
             .collect(),
         _ => {
-            return Err(WireError::field(
+            return Err(ServiceError::field(
                 "sweep",
                 "give either values, or from, to and step (not both)",
             ));
@@ -179,28 +166,27 @@ pub fn parse_sweep_value(mut v: Value, max_points: usize) -> Result<ParsedSweep,
     let mut points = Vec::with_capacity(raw.len());
     for (i, value) in raw.into_iter().enumerate() {
         let field = format!("sweep.values[{i}]");
-        let sv =
-            if param == SweepParameter::Soil {
-                let name = value
-                    .as_str()
-                    .ok_or_else(|| WireError::field(&field, "must be a soil preset name"))?;
-                SweepValue::Soil(presets::soil(name).ok_or_else(|| {
-                    WireError::field(&field, format!("unknown soil preset `{name}`"))
-                })?)
+        let sv = if param == SweepParameter::Soil {
+            let name = value
+                .as_str()
+                .ok_or_else(|| ServiceError::field(&field, "must be a soil preset name"))?;
+            SweepValue::Soil(presets::soil(name).ok_or_else(|| {
+                ServiceError::field(&field, format!("unknown soil preset `{name}`"))
+            })?)
+        } else {
+            let x = value
+                .as_f64()
+                .ok_or_else(|| ServiceError::field(&field, "must be a number"))?;
+            let x = if param == SweepParameter::Heading {
+                x.rem_euclid(360.0)
             } else {
-                let x = value
-                    .as_f64()
-                    .ok_or_else(|| WireError::field(&field, "must be a number"))?;
-                let x = if param == SweepParameter::Heading {
-                    x.rem_euclid(360.0)
-                } else {
-                    x
-                };
-                SweepValue::Number(if degrees { x.to_radians() } else { x })
+                x
             };
+            SweepValue::Number(if degrees { x.to_radians() } else { x })
+        };
         let problem = param.apply(&base, sv);
         problem.validate().map_err(|e| {
-            let mut w = WireError::from(e);
+            let mut w = ServiceError::from(e);
             for v in &mut w.violations {
                 v.reason = format!("{} (at {field})", v.reason);
             }

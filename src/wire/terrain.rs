@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::error::WireError;
+use super::error::ServiceError;
 use super::request::typed;
 use crate::terrain::grid::{Grid, GridError, Units};
 
@@ -48,12 +48,12 @@ pub struct InlineDemDto {
 const GEOGRAPHIC_EPSG: [&str; 4] = ["EPSG:4326", "EPSG:4258", "EPSG:4269", "EPSG:4283"];
 
 /// Parses the inline `dem` object into a checked grid; errors name `dem.<field>`.
-pub fn parse_inline_dem(v: Value) -> Result<Grid, WireError> {
+pub fn parse_inline_dem(v: Value) -> Result<Grid, ServiceError> {
     let d: InlineDemDto = typed(v).map_err(|e| e.within("dem"))?;
     let units = match d.crs.as_deref() {
         Some(c) if GEOGRAPHIC_EPSG.iter().any(|g| g.eq_ignore_ascii_case(c)) => Units::Degrees,
         Some(c) if !c.to_ascii_uppercase().starts_with("EPSG:") => {
-            return Err(WireError::field(
+            return Err(ServiceError::field(
                 "dem.crs",
                 format!("`{c}` is not an EPSG code (EPSG:<number>)"),
             ));
@@ -78,15 +78,15 @@ pub fn parse_inline_dem(v: Value) -> Result<Grid, WireError> {
 pub(crate) fn take_dem(
     root: &mut serde_json::Map<String, Value>,
     file: Option<Grid>,
-) -> Result<Grid, WireError> {
+) -> Result<Grid, ServiceError> {
     match (root.remove("dem"), file) {
-        (Some(_), Some(_)) => Err(WireError::field(
+        (Some(_), Some(_)) => Err(ServiceError::field(
             "dem",
             "given twice: as a file and in the request; send one",
         )),
         (Some(d), None) => parse_inline_dem(d),
         (None, Some(g)) => Ok(g),
-        (None, None) => Err(WireError::field("dem", "missing field")),
+        (None, None) => Err(ServiceError::field("dem", "missing field")),
     }
 }
 
@@ -94,10 +94,10 @@ pub(crate) fn take_dem(
 /// `terrain` object) to `terrain.soil`, where the shared problem builder reads it.
 pub(crate) fn soil_under_terrain(
     root: &mut serde_json::Map<String, Value>,
-) -> Result<(), WireError> {
+) -> Result<(), ServiceError> {
     let soil = root
         .remove("soil")
-        .ok_or_else(|| WireError::field("soil", "missing field"))?;
+        .ok_or_else(|| ServiceError::field("soil", "missing field"))?;
     root.insert("terrain".into(), serde_json::json!({ "soil": soil }));
     Ok(())
 }
@@ -114,24 +114,24 @@ pub(crate) fn soil_legend(
     root: &mut serde_json::Map<String, Value>,
     op: &serde_json::Map<String, Value>,
     allowed: &str,
-) -> Result<Option<Vec<(u8, crate::model::Soil)>>, WireError> {
+) -> Result<Option<Vec<(u8, crate::model::Soil)>>, ServiceError> {
     let Some(legend) = root.remove("soil_classes") else {
         return Ok(None);
     };
     if root.contains_key("soil") {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "soil",
             "give either one soil for the whole map or soil_classes with a soil_map, not both",
         ));
     }
     let Value::Object(legend) = legend else {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "soil_classes",
             "must be an object from class number (1–255) to soil",
         ));
     };
     if legend.is_empty() || legend.len() > MAX_SOIL_CLASSES {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "soil_classes",
             format!("must name 1 to {MAX_SOIL_CLASSES} classes"),
         ));
@@ -143,7 +143,7 @@ pub(crate) fn soil_legend(
             .ok()
             .filter(|c| *c >= 1 && k == &c.to_string())
             .ok_or_else(|| {
-                WireError::field(
+                ServiceError::field(
                     format!("soil_classes.{k}"),
                     "must be a class number 1–255 (0 and no data are unknown soil)",
                 )
@@ -174,18 +174,18 @@ pub(crate) fn take_soil_map(
     dem: &Grid,
     file: Option<Grid>,
     legend: Option<&[(u8, crate::model::Soil)]>,
-) -> Result<Option<crate::terrain::soil_map::SoilMap>, WireError> {
+) -> Result<Option<crate::terrain::soil_map::SoilMap>, ServiceError> {
     use crate::terrain::soil_map::{classes_map, soil_map};
     let inline = root.remove("soil_map");
     let as_wire = |e: crate::terrain::soil_map::SoilMapError| {
-        WireError::field(e.field(), {
+        ServiceError::field(e.field(), {
             let t = e.to_string();
             t.split_once(": ").map_or(t.clone(), |(_, r)| r.to_string())
         })
     };
     let Some(legend) = legend else {
         if inline.is_some() || file.is_some() {
-            return Err(WireError::field(
+            return Err(ServiceError::field(
                 "soil_classes",
                 "missing: a soil_map needs its legend, soil_classes",
             ));
@@ -193,11 +193,11 @@ pub(crate) fn take_soil_map(
         return Ok(None);
     };
     match (inline, file) {
-        (Some(_), Some(_)) => Err(WireError::field(
+        (Some(_), Some(_)) => Err(ServiceError::field(
             "soil_map",
             "given twice: as a file and in the request; send one",
         )),
-        (None, None) => Err(WireError::field(
+        (None, None) => Err(ServiceError::field(
             "soil_map",
             "missing: soil_classes needs a soil_map (a uint8 GeoTIFF part, or an array of classes)",
         )),
@@ -205,13 +205,13 @@ pub(crate) fn take_soil_map(
         (Some(v), None) => {
             let n = dem.rows * dem.cols;
             let Value::Array(a) = v else {
-                return Err(WireError::field(
+                return Err(ServiceError::field(
                     "soil_map",
                     "must be an array of class numbers, one per DEM cell (row-major, north row first)",
                 ));
             };
             if a.len() != n {
-                return Err(WireError::field(
+                return Err(ServiceError::field(
                     "soil_map",
                     format!(
                         "{} classes for the DEM's {} × {} = {n} cells",
@@ -227,7 +227,10 @@ pub(crate) fn take_soil_map(
                 .map(|(i, x)| match x {
                     Value::Null => Ok(None),
                     x => x.as_f64().map(Some).ok_or_else(|| {
-                        WireError::field(format!("soil_map[{i}]"), "must be a class number or null")
+                        ServiceError::field(
+                            format!("soil_map[{i}]"),
+                            "must be a class number or null",
+                        )
                     }),
                 })
                 .collect::<Result<Vec<_>, _>>()?;
@@ -237,7 +240,7 @@ pub(crate) fn take_soil_map(
 }
 
 /// A grid error as a wire error naming its field.
-pub fn grid_error(e: GridError) -> WireError {
+pub fn grid_error(e: GridError) -> ServiceError {
     let field = match &e {
         GridError::TooSmall { .. } => "dem.rows".to_string(),
         GridError::WrongLength { .. } => "dem.elevation_m".to_string(),
@@ -245,7 +248,7 @@ pub fn grid_error(e: GridError) -> WireError {
         GridError::NotFinite { field } => field.clone(),
         GridError::Polar { .. } => "dem.origin".to_string(),
     };
-    WireError::field(field, e.to_string())
+    ServiceError::field(field, e.to_string())
 }
 
 #[cfg(test)]

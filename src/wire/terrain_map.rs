@@ -5,7 +5,7 @@
 use serde::Serialize;
 use serde_json::{Map, Value, json};
 
-use super::error::WireError;
+use super::error::ServiceError;
 use super::shared::{base_problem, object, rename};
 use super::terrain::{soil_legend, soil_under_terrain, take_dem, take_soil_map};
 use crate::model::{Problem, Status};
@@ -79,13 +79,13 @@ pub fn parse_map_request(
     dem: Option<Grid>,
     soil_file: Option<Grid>,
     max_cells: usize,
-) -> Result<MapRequest, WireError> {
+) -> Result<MapRequest, ServiceError> {
     let mut root = object(v)?;
     let grid = take_dem(&mut root, dem)?;
     let directions_deg = directions(root.remove("directions"))?;
     let cells = grid.rows * grid.cols;
     if cells.saturating_mul(directions_deg.len()) > max_cells {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "dem",
             format!(
                 "{} cells × {} directions is more than this server's limit of {max_cells} \
@@ -115,7 +115,7 @@ pub fn parse_map_request(
         .map_err(|e| rename(e, "soil", "motion"))
         .map_err(|e| e.map_fields(|f| f.replace("terrain.soil", "soil")))?;
     if cost == CostKind::EnergyPerMetre && base.operating_point.speed <= 0.0 {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "motion.speed_m_per_s",
             "must be > 0 with cost energy_j_per_m (energy per metre travelled)",
         ));
@@ -133,9 +133,9 @@ pub fn parse_map_request(
 
 /// A JSON answer carries at most [`MAX_JSON_CELL_DIRECTIONS`] cell-directions of layers
 /// (terrain §4): checked before any solve when the answer is to be JSON.
-pub fn json_answer_fits(req: &MapRequest) -> Result<(), WireError> {
+pub fn json_answer_fits(req: &MapRequest) -> Result<(), ServiceError> {
     if req.outputs.layers && req.cell_directions() > MAX_JSON_CELL_DIRECTIONS {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "dem",
             format!(
                 "{} cell-directions is more than a JSON answer carries ({MAX_JSON_CELL_DIRECTIONS}); \
@@ -148,17 +148,17 @@ pub fn json_answer_fits(req: &MapRequest) -> Result<(), WireError> {
     Ok(())
 }
 
-fn cost_error() -> WireError {
-    WireError::field(
+fn cost_error() -> ServiceError {
+    ServiceError::field(
         "cost",
         "must be one of traction_effort, steering_pressure_ratio, energy_j_per_m",
     )
 }
 
 /// `{ "count": N }` (azimuths `k · 360/N`) or `{ "azimuths_deg": [...] }`; default 16.
-fn directions(v: Option<Value>) -> Result<Vec<f64>, WireError> {
+fn directions(v: Option<Value>) -> Result<Vec<f64>, ServiceError> {
     let bad = || {
-        WireError::field(
+        ServiceError::field(
             "directions",
             format!("must be {{ \"count\": 1…{MAX_DIRECTIONS} }} or {{ \"azimuths_deg\": [...] }}"),
         )
@@ -175,7 +175,7 @@ fn directions(v: Option<Value>) -> Result<Vec<f64>, WireError> {
                 .filter(|n| n.fract() == 0.0 && (1.0..=MAX_DIRECTIONS as f64).contains(n))
                 .map(|n| n as u64);
             let n = n.ok_or_else(|| {
-                WireError::field(
+                ServiceError::field(
                     "directions.count",
                     format!("must be a whole number in [1, {MAX_DIRECTIONS}]"),
                 )
@@ -190,14 +190,14 @@ fn directions(v: Option<Value>) -> Result<Vec<f64>, WireError> {
                     .filter(|x| x.is_finite())
                     .map(|x| x.rem_euclid(360.0))
                     .ok_or_else(|| {
-                        WireError::field(
+                        ServiceError::field(
                             format!("directions.azimuths_deg[{i}]"),
                             "must be a finite number of degrees",
                         )
                     })
             })
             .collect(),
-        (None, Some(_), 1) => Err(WireError::field(
+        (None, Some(_), 1) => Err(ServiceError::field(
             "directions.azimuths_deg",
             format!("must be an array of 1 to {MAX_DIRECTIONS} azimuths"),
         )),
@@ -206,7 +206,7 @@ fn directions(v: Option<Value>) -> Result<Vec<f64>, WireError> {
 }
 
 /// `"exact"` or `{ "slope_deg": s, "heading_deg": h }` (default 0.1°, 1°).
-fn lattice(v: Option<Value>) -> Result<Lattice, WireError> {
+fn lattice(v: Option<Value>) -> Result<Lattice, ServiceError> {
     let Some(v) = v else {
         return Ok(Lattice::default_rounded());
     };
@@ -214,13 +214,13 @@ fn lattice(v: Option<Value>) -> Result<Lattice, WireError> {
         return Ok(Lattice::Exact);
     }
     let m = v.as_object().ok_or_else(|| {
-        WireError::field(
+        ServiceError::field(
             "lattice",
             "must be \"exact\" or { \"slope_deg\": …, \"heading_deg\": … }",
         )
     })?;
     if let Some(k) = m.keys().find(|k| *k != "slope_deg" && *k != "heading_deg") {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             format!("lattice.{k}"),
             "unknown field, expected slope_deg, heading_deg",
         ));
@@ -228,7 +228,7 @@ fn lattice(v: Option<Value>) -> Result<Lattice, WireError> {
     let step = |k: &str, default: f64, max: f64| match m.get(k) {
         None => Ok(default),
         Some(x) => x.as_f64().filter(|x| *x > 0.0 && *x <= max).ok_or_else(|| {
-            WireError::field(format!("lattice.{k}"), format!("must be in (0, {max}]"))
+            ServiceError::field(format!("lattice.{k}"), format!("must be in (0, {max}]"))
         }),
     };
     Ok(Lattice::Rounded {
@@ -237,7 +237,7 @@ fn lattice(v: Option<Value>) -> Result<Lattice, WireError> {
     })
 }
 
-fn outputs(v: Option<Value>) -> Result<Outputs, WireError> {
+fn outputs(v: Option<Value>) -> Result<Outputs, ServiceError> {
     let Some(v) = v else {
         return Ok(Outputs {
             summary: true,
@@ -246,7 +246,7 @@ fn outputs(v: Option<Value>) -> Result<Outputs, WireError> {
         });
     };
     let a = v.as_array().ok_or_else(|| {
-        WireError::field("outputs", "must be an array of summary, layers, geometry")
+        ServiceError::field("outputs", "must be an array of summary, layers, geometry")
     })?;
     let mut o = Outputs {
         summary: false,
@@ -259,7 +259,7 @@ fn outputs(v: Option<Value>) -> Result<Outputs, WireError> {
             Some("layers") => o.layers = true,
             Some("geometry") => o.geometry = true,
             _ => {
-                return Err(WireError::field(
+                return Err(ServiceError::field(
                     format!("outputs[{i}]"),
                     "must be one of summary, layers, geometry",
                 ));
@@ -271,14 +271,14 @@ fn outputs(v: Option<Value>) -> Result<Outputs, WireError> {
 
 /// The operating point of every cell: exactly one of `curvature_per_m` (default 0: straight
 /// travel) and `articulation_deg`, plus speed, acceleration and turn; heading per point.
-fn motion(v: Option<Value>) -> Result<Map<String, Value>, WireError> {
+fn motion(v: Option<Value>) -> Result<Map<String, Value>, ServiceError> {
     let mut m = match v {
         None => Map::new(),
         Some(Value::Object(m)) => m,
-        Some(_) => return Err(WireError::field("motion", "must be an object")),
+        Some(_) => return Err(ServiceError::field("motion", "must be an object")),
     };
     if let Some(k) = m.keys().find(|k| !MOTION_KEYS.contains(&k.as_str())) {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             format!("motion.{k}"),
             format!("unknown field, expected one of {}", MOTION_KEYS.join(", ")),
         ));
@@ -474,10 +474,10 @@ impl MapFormat {
     }
 
     /// The answer in this format.
-    pub fn encode(self, a: &MapAnswer) -> Result<Vec<u8>, WireError> {
+    pub fn encode(self, a: &MapAnswer) -> Result<Vec<u8>, ServiceError> {
         match self {
             MapFormat::Json => serde_json::to_vec_pretty(&map_json(a))
-                .map_err(|e| WireError::new(super::ErrorKind::Internal, e.to_string())),
+                .map_err(|e| ServiceError::new(super::ErrorKind::Internal, e.to_string())),
             MapFormat::CostTiff => map_geotiff(a, false),
             MapFormat::StatusTiff => map_geotiff(a, true),
             MapFormat::Nav2Zip => map_nav2_zip(a),
@@ -487,15 +487,15 @@ impl MapFormat {
 }
 
 /// A DEM file (GeoTIFF) as a grid; errors name `part` (the multipart part, the file).
-pub fn decode_dem(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, WireError> {
+pub fn decode_dem(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, ServiceError> {
     crate::terrain::geotiff::decode(bytes, part, max_cells)
-        .map_err(|e| WireError::field(part, e.to_string()))
+        .map_err(|e| ServiceError::field(part, e.to_string()))
 }
 
 /// A soil map file (uint8 GeoTIFF of classes) as a grid of classes; errors name `part`.
-pub fn decode_soil_map(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, WireError> {
+pub fn decode_soil_map(bytes: &[u8], part: &str, max_cells: usize) -> Result<Grid, ServiceError> {
     crate::terrain::geotiff::decode_soil_classes(bytes, part, max_cells)
-        .map_err(|e| WireError::field(part, e.to_string()))
+        .map_err(|e| ServiceError::field(part, e.to_string()))
 }
 
 /// No data in the float32 cost GeoTIFF (terrain §4).
@@ -504,10 +504,10 @@ pub const COST_NODATA: f32 = -9999.0;
 /// The `image/tiff` answer (terrain §4): one band per direction with the DEM's
 /// georeferencing, float32 costs (NoData −9999 where infeasible or unknown), or with `status`
 /// the uint8 status codes (255 unknown).
-pub fn map_geotiff(a: &MapAnswer, status: bool) -> Result<Vec<u8>, WireError> {
+pub fn map_geotiff(a: &MapAnswer, status: bool) -> Result<Vec<u8>, ServiceError> {
     use crate::terrain::geotiff_out::{Strips, encode_strips, strips_of};
     use crate::terrain::map::{status_code, status_codes};
-    let internal = |e: String| WireError::new(super::ErrorKind::Internal, e);
+    let internal = |e: String| ServiceError::new(super::ErrorKind::Internal, e);
     let g = &a.request.grid;
     let layers = a.layers();
     let n = layers.len();
@@ -554,12 +554,12 @@ fn nav2_cells(l: &Layer) -> Vec<crate::terrain::nav2::Cell> {
 /// The `application/zip` answer (terrain §4): nav2 map_server maps, `dir_NNN.pgm/.yaml` per
 /// direction (NNN its index in `directions_deg`), `any` and `all`, costs scaled to 0–99 over
 /// the request's feasible range (all layers alike), 100 lethal, 255 unknown.
-pub fn map_nav2_zip(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
+pub fn map_nav2_zip(a: &MapAnswer) -> Result<Vec<u8>, ServiceError> {
     use crate::terrain::nav2::{all_layer, any_layer, pgm, raw_values, yaml};
     use std::io::Write;
     let g = &a.request.grid;
     // The YAML needs square metric cells in a projected grid: check before building anything.
-    yaml(g, "x.pgm").map_err(|e| WireError::field("dem", e.to_string()))?;
+    yaml(g, "x.pgm").map_err(|e| ServiceError::field("dem", e.to_string()))?;
     let layers: Vec<Vec<crate::terrain::nav2::Cell>> = a.layers().iter().map(nav2_cells).collect();
     let (lo, hi) = a.summary.cost_range.unwrap_or((0.0, 0.0));
     let mut named: Vec<(String, Vec<crate::terrain::nav2::Cell>)> = layers
@@ -569,13 +569,13 @@ pub fn map_nav2_zip(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
         .collect();
     named.push(("any".into(), any_layer(&layers)));
     named.push(("all".into(), all_layer(&layers)));
-    let internal = |e: String| WireError::new(super::ErrorKind::Internal, e);
+    let internal = |e: String| ServiceError::new(super::ErrorKind::Internal, e);
     let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
     let opts = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated);
     for (name, cells) in &named {
         let image = format!("{name}.pgm");
-        let y = yaml(g, &image).map_err(|e| WireError::field("dem", e.to_string()))?;
+        let y = yaml(g, &image).map_err(|e| ServiceError::field("dem", e.to_string()))?;
         zip.start_file(&image, opts)
             .map_err(|e| internal(e.to_string()))?;
         zip.write_all(&pgm(g.rows, g.cols, &raw_values(cells, lo, hi)))
@@ -590,7 +590,7 @@ pub fn map_nav2_zip(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
 }
 
 /// The `image/png` answer (terrain §4): the `any` layer coloured for people, with a legend.
-pub fn map_png(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
+pub fn map_png(a: &MapAnswer) -> Result<Vec<u8>, ServiceError> {
     let layers: Vec<Vec<crate::terrain::nav2::Cell>> = a.layers().iter().map(nav2_cells).collect();
     let any = crate::terrain::nav2::any_layer(&layers);
     let g = &a.request.grid;
@@ -601,7 +601,7 @@ pub fn map_png(a: &MapAnswer) -> Result<Vec<u8>, WireError> {
         a.summary.cost_range,
         a.request.cost.name(),
     )
-    .map_err(|e| WireError::new(super::ErrorKind::Internal, e))
+    .map_err(|e| ServiceError::new(super::ErrorKind::Internal, e))
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 
 use serde_json::{Map, Value, json};
 
-use super::error::WireError;
+use super::error::ServiceError;
 use super::response::MarginsOut;
 use super::shared::{base_problem, limiting_name, object, rename};
 use super::terrain::{soil_legend, soil_under_terrain, take_dem, take_soil_map};
@@ -37,14 +37,14 @@ pub struct RouteRequest {
     pub window: f64,
 }
 
-fn number(root: &mut Map<String, Value>, key: &str) -> Result<Option<f64>, WireError> {
+fn number(root: &mut Map<String, Value>, key: &str) -> Result<Option<f64>, ServiceError> {
     match root.remove(key) {
         None => Ok(None),
         Some(v) => v
             .as_f64()
             .filter(|x| *x > 0.0 && x.is_finite())
             .map(Some)
-            .ok_or_else(|| WireError::field(key, "must be a number > 0 (metres)")),
+            .ok_or_else(|| ServiceError::field(key, "must be a number > 0 (metres)")),
     }
 }
 
@@ -55,7 +55,7 @@ pub fn parse_route_request(
     dem: Option<Grid>,
     soil_file: Option<Grid>,
     max_samples: usize,
-) -> Result<RouteRequest, WireError> {
+) -> Result<RouteRequest, ServiceError> {
     let mut root = object(v)?;
     let grid = take_dem(&mut root, dem)?;
     let coordinates = route(root.remove("route"))?;
@@ -75,7 +75,7 @@ pub fn parse_route_request(
         .map_err(|e| e.map_fields(|f| f.replace("terrain.soil", "soil")))?;
     if base.model.shear_law == ShearLaw::Coulomb {
         // Routes run straight in places; a route check needs the law every sample can use.
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "model.shear_law",
             "route checks need a slip-dependent shear law, fjh or mcjh: with coulomb straight \
              travel is statically indeterminate (terrain §1)",
@@ -97,7 +97,7 @@ pub fn parse_route_request(
         .length();
     let samples = (length / spacing).ceil() + 1.0;
     if !(samples <= max_samples as f64) {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "sample_spacing_m",
             format!(
                 "{samples} samples over {length:.1} m is more than this server's {max_samples}; \
@@ -117,7 +117,7 @@ pub fn parse_route_request(
 
 /// The error of a route that lies entirely outside its DEM, with the DEM's extent, and a hint
 /// when a projected DEM was given what look like longitudes and latitudes.
-fn off_the_dem(grid: &Grid, coordinates: &[[f64; 2]]) -> WireError {
+fn off_the_dem(grid: &Grid, coordinates: &[[f64; 2]]) -> ServiceError {
     let [x0, x1, y0, y1] = grid.extent();
     let units = match grid.units {
         crate::terrain::grid::Units::Metres => "m",
@@ -137,39 +137,39 @@ fn off_the_dem(grid: &Grid, coordinates: &[[f64; 2]]) -> WireError {
              coordinates",
         );
     }
-    WireError::field("route.coordinates", reason)
+    ServiceError::field("route.coordinates", reason)
 }
 
 /// A route error naming `route.coordinates[i]` (or `route.coordinates`).
-pub fn path_error(e: PathError) -> WireError {
+pub fn path_error(e: PathError) -> ServiceError {
     let field = match &e {
         PathError::NotFinite(i) => format!("route.coordinates[{i}]"),
         _ => "route.coordinates".to_string(),
     };
     let text = e.to_string();
     let reason = text.split_once(": ").map_or(text.as_str(), |(_, r)| r);
-    WireError::field(field, reason)
+    ServiceError::field(field, reason)
 }
 
 /// `{ "type": "LineString", "coordinates": [[x, y], …] }`.
-fn route(v: Option<Value>) -> Result<Vec<[f64; 2]>, WireError> {
+fn route(v: Option<Value>) -> Result<Vec<[f64; 2]>, ServiceError> {
     let Some(Value::Object(m)) = v else {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "route",
             "must be a GeoJSON LineString { \"type\": \"LineString\", \"coordinates\": [[x, y], …] }",
         ));
     };
     if m.get("type").and_then(Value::as_str) != Some("LineString") {
-        return Err(WireError::field("route.type", "must be \"LineString\""));
+        return Err(ServiceError::field("route.type", "must be \"LineString\""));
     }
     let Some(Value::Array(c)) = m.get("coordinates") else {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "route.coordinates",
             "must be an array of [x, y]",
         ));
     };
     if c.len() < 2 {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "route.coordinates",
             format!("at least 2 points are needed, got {}", c.len()),
         ));
@@ -182,7 +182,7 @@ fn route(v: Option<Value>) -> Result<Vec<[f64; 2]>, WireError> {
             let y = xy.and_then(|a| a[1].as_f64()).filter(|y| y.is_finite());
             match (x, y) {
                 (Some(x), Some(y)) => Ok([x, y]),
-                _ => Err(WireError::field(
+                _ => Err(ServiceError::field(
                     format!("route.coordinates[{i}]"),
                     "must be [x, y] of finite numbers (a third value, elevation, is ignored)",
                 )),

@@ -3,7 +3,7 @@
 
 use std::collections::BTreeMap;
 
-use super::error::WireError;
+use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -72,22 +72,22 @@ pub fn parse_uncertainty(
     v: Value,
     cells: usize,
     max_cells: usize,
-) -> Result<SoilUncertainty, WireError> {
+) -> Result<SoilUncertainty, ServiceError> {
     let dto: UncertaintyDto = typed(v).map_err(|e| e.within("soil_uncertainty"))?;
     if !(1..=MAX_SAMPLES).contains(&dto.samples) {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "soil_uncertainty.samples",
             format!("must be in [1, {MAX_SAMPLES}]"),
         ));
     }
     if cells.saturating_mul(dto.samples + 1) > max_cells {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "soil_uncertainty.samples",
             format!("cells × (samples + 1) must not exceed {max_cells} (here {cells} cells)"),
         ));
     }
     if dto.parameters.is_empty() {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "soil_uncertainty.parameters",
             "must name at least one soil parameter",
         ));
@@ -97,7 +97,7 @@ pub fn parse_uncertainty(
     for (name, d) in &dto.parameters {
         let field = format!("soil_uncertainty.parameters.{name}");
         let Some((p, _)) = SOIL_PARAMETERS.iter().find(|(_, n)| n == name) else {
-            return Err(WireError::field(
+            return Err(ServiceError::field(
                 field,
                 format!("unknown soil parameter; known: {}", names.join(", ")),
             ));
@@ -122,7 +122,7 @@ pub fn parse_uncertainty(
                 max: b.map_or(hi, conv),
             },
             _ => {
-                return Err(WireError::field(
+                return Err(ServiceError::field(
                     field,
                     "give either min and max (uniform), or mean and sd (normal, optionally truncated by min and max)",
                 ));

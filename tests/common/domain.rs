@@ -14,8 +14,8 @@ use serde_json::{Value, json};
 use slopesteer::model::planning::sweep::{CHUNK, SweepParameter, SweepValue, sweep};
 use slopesteer::model::solver::newton::Termination;
 use slopesteer::model::*;
-use slopesteer::wire::request::parse_solve_request;
 use slopesteer::wire::response::SolveResponse;
+use slopesteer::wire::solve::parse_solve_request;
 
 /// One random valid request: a vehicle preset with random overrides inside the validated
 /// ranges (small and large radii, high CGs, CG offsets, short and long tracks), any soil with

@@ -12,7 +12,7 @@ use crate::wire::costgrid::costgrid_header;
 use crate::wire::envelope::EnvelopeResponse;
 use crate::wire::response::{SolveResponse, TrackOut, UnitOut};
 use crate::wire::shared::limiting_name;
-use crate::wire::{ErrorKind, WireError};
+use crate::wire::{ErrorKind, ServiceError};
 
 macro_rules! put {
     ($map:expr, $src:expr, [$($f:ident),* $(,)?]) => {
@@ -86,14 +86,14 @@ wire_enums!(
 );
 
 /// The wire name of an `InvalidCells` value (`None`: unspecified, the default).
-pub(super) fn invalid_cells_name(v: i32) -> Result<Option<String>, WireError> {
+pub(super) fn invalid_cells_name(v: i32) -> Result<Option<String>, ServiceError> {
     enum_name::<pb::InvalidCells>("invalid_cells", v)
 }
 
 /// The wire name of proto enum value `v` of `E` (`None` for UNSPECIFIED: take the preset's or
 /// the default); an unknown number is an error naming `field`.
-fn enum_name<E: WireEnum>(field: &str, v: i32) -> Result<Option<String>, WireError> {
-    let unknown = || WireError::field(field, format!("unknown enumeration value {v}"));
+fn enum_name<E: WireEnum>(field: &str, v: i32) -> Result<Option<String>, ServiceError> {
+    let unknown = || ServiceError::field(field, format!("unknown enumeration value {v}"));
     let e = E::try_from(v).map_err(|_| unknown())?;
     let name = e.proto_name().strip_prefix(E::PREFIX).ok_or_else(unknown)?;
     Ok((name != "UNSPECIFIED").then(|| name.to_ascii_lowercase()))
@@ -203,7 +203,7 @@ pub fn request_dto_fast(r: &pb::SolveRequest) -> Option<crate::wire::request::So
 }
 
 /// A protobuf SolveRequest as docs/api.md JSON (only the fields that were given).
-pub fn request_json(r: &pb::SolveRequest) -> Result<Value, WireError> {
+pub fn request_json(r: &pb::SolveRequest) -> Result<Value, ServiceError> {
     let mut root = Map::new();
     if let Some(v) = &r.vehicle {
         let mut m = Map::new();
@@ -469,7 +469,7 @@ pub(super) fn shared_json(
     vehicle: &Option<pb::Vehicle>,
     terrain: &Option<pb::Terrain>,
     model: &Option<pb::Model>,
-) -> Result<Map<String, Value>, WireError> {
+) -> Result<Map<String, Value>, ServiceError> {
     let v = request_json(&pb::SolveRequest {
         vehicle: vehicle.clone(),
         terrain: terrain.clone(),
@@ -482,14 +482,14 @@ pub(super) fn shared_json(
     }
 }
 
-fn turn_json(m: &mut Map<String, Value>, field: &str, turn: i32) -> Result<(), WireError> {
+fn turn_json(m: &mut Map<String, Value>, field: &str, turn: i32) -> Result<(), ServiceError> {
     if let Some(t) = enum_name::<pb::Turn>(field, turn)? {
         m.insert("turn".into(), json!(t));
     }
     Ok(())
 }
 
-pub(super) fn cells_json(cells: &[pb::Cell], first: usize) -> Result<Value, WireError> {
+pub(super) fn cells_json(cells: &[pb::Cell], first: usize) -> Result<Value, ServiceError> {
     let mut out = Vec::with_capacity(cells.len());
     for (k, c) in cells.iter().enumerate() {
         let mut m = Map::new();
@@ -512,7 +512,7 @@ pub(super) fn cells_json(cells: &[pb::Cell], first: usize) -> Result<Value, Wire
     Ok(Value::Array(out))
 }
 
-pub(super) fn uncertainty_json(u: &pb::SoilUncertainty) -> Result<Value, WireError> {
+pub(super) fn uncertainty_json(u: &pb::SoilUncertainty) -> Result<Value, ServiceError> {
     let mut params = Map::new();
     for (name, d) in &u.parameters {
         let mut m = Map::new();
@@ -530,7 +530,7 @@ pub(super) fn uncertainty_json(u: &pb::SoilUncertainty) -> Result<Value, WireErr
 }
 
 /// A protobuf TraversabilityRequest as docs/api.md JSON.
-pub fn traversability_json(r: &pb::TraversabilityRequest) -> Result<Value, WireError> {
+pub fn traversability_json(r: &pb::TraversabilityRequest) -> Result<Value, ServiceError> {
     let mut m = shared_json(&r.vehicle, &r.terrain, &r.model)?;
     m.insert("cells".into(), cells_json(&r.cells, 0)?);
     if let Some(u) = &r.soil_uncertainty {
@@ -566,7 +566,7 @@ fn steer_json(
     numbers: [(&str, Option<f64>); 5],
     turn: i32,
     headings: &Option<pb::Grid>,
-) -> Result<(), WireError> {
+) -> Result<(), ServiceError> {
     for (k, v) in numbers {
         if let Some(x) = v {
             m.insert(k.into(), json!(x));
@@ -580,7 +580,7 @@ fn steer_json(
 }
 
 /// A protobuf EnvelopeRequest as docs/api.md JSON.
-pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, WireError> {
+pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, ServiceError> {
     let mut m = shared_json(&r.vehicle, &r.terrain, &r.model)?;
     steer_json(&mut m, steer_numbers!(r), r.turn, &r.headings)?;
     if let Some(q) = enum_name::<pb::EnvelopeQuantity>("quantity", r.quantity)? {
@@ -593,7 +593,7 @@ pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, WireError> {
 }
 
 /// A protobuf CostLayerRequest as docs/api.md JSON.
-pub fn cost_layer_json(r: &pb::CostLayerRequest) -> Result<Value, WireError> {
+pub fn cost_layer_json(r: &pb::CostLayerRequest) -> Result<Value, ServiceError> {
     let mut m = shared_json(&r.vehicle, &r.terrain, &r.model)?;
     steer_json(&mut m, steer_numbers!(r), r.turn, &r.headings)?;
     if let Some(g) = &r.slopes {
@@ -718,7 +718,7 @@ pub fn solution_pb(sol: &crate::model::Solution) -> pb::SolveResponse {
 }
 
 /// A protobuf SweepRequest as docs/api.md JSON: the base request's fields plus `sweep`.
-pub fn sweep_json(r: pb::SweepRequest) -> Result<Value, WireError> {
+pub fn sweep_json(r: pb::SweepRequest) -> Result<Value, ServiceError> {
     let mut v = request_json(&pb::SolveRequest {
         vehicle: r.vehicle,
         terrain: r.terrain,
@@ -745,9 +745,9 @@ pub fn sweep_point_pb(
     index: u32,
     value: &Value,
     sol: &crate::model::Solution,
-) -> Result<pb::SweepPoint, WireError> {
+) -> Result<pb::SweepPoint, ServiceError> {
     if !(value.is_string() || value.is_number()) {
-        return Err(WireError::new(
+        return Err(ServiceError::new(
             ErrorKind::Internal,
             format!("sweep value {value} is neither a number nor a preset"),
         ));
@@ -926,7 +926,7 @@ mod tests {
             if c == "prescribed" {
                 r["model"]["prescribed_ratios"] = json!([1.0, 1.0, 1.0]);
             }
-            crate::wire::request::parse_solve_request(r.to_string().as_bytes())
+            crate::wire::solve::parse_solve_request(r.to_string().as_bytes())
                 .unwrap_or_else(|e| panic!("{c}: {e:?}"));
         }
     }

@@ -20,7 +20,7 @@ use crate::wire::costgrid::parse_costgrid_value;
 use crate::wire::envelope::{envelope_response, parse_envelope_value};
 use crate::wire::request::{preset_json, preset_names};
 use crate::wire::sweep::parse_sweep_value;
-use crate::wire::{ErrorKind, WireError};
+use crate::wire::{ErrorKind, ServiceError};
 
 /// Parses the `grpc-timeout` header (`<digits><H|M|S|m|u|n>`, gRPC over HTTP/2 spec). Written by
 /// hand: tonic parses it only inside its own transport, which the one-port router bypasses.
@@ -71,7 +71,7 @@ impl Grpc {
     }
 }
 
-fn status(e: impl Into<WireError>) -> Status {
+fn status(e: impl Into<ServiceError>) -> Status {
     e.into().to_status()
 }
 
@@ -87,7 +87,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         // batch routes' larger one).
         let max = self.svc.config.max_body_bytes;
         if raw.len() > max {
-            return Err(status(WireError::new(
+            return Err(status(ServiceError::new(
                 ErrorKind::InvalidArgument,
                 format!("SolveRequest too large: {} bytes, at most {max}", raw.len()),
             )));
@@ -171,7 +171,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             .map_err(status)?;
         let v = traversability_json(req.get_ref()).map_err(status)?;
         let (parsed, ()) = parse_traversability_value(v, self.svc.config.max_batch_cells, |_| {
-            Ok::<(), WireError>(())
+            Ok::<(), ServiceError>(())
         })
         .map_err(status)?;
         let per_cell = parsed.shared.solves_per_cell();
@@ -222,7 +222,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                             Err(_) => {
                                 crate::metrics::deadline();
                                 let _ = tx
-                                    .send(Err(status(WireError::new(
+                                    .send(Err(status(ServiceError::new(
                                         ErrorKind::DeadlineExceeded,
                                         format!("stream not finished within {} ms", d.as_millis()),
                                     ))))
@@ -241,7 +241,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                         return;
                     }
                 };
-                let fail = |e: WireError| status(e);
+                let fail = |e: ServiceError| status(e);
                 // Reserve the message's cells before parsing them (a shed message costs nothing).
                 let mut permit = match svc.reserve_cells(msg.cells.len(), 1) {
                     Ok(p) => p,
@@ -265,7 +265,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                         || msg.soil_uncertainty.is_some()
                         || msg.invalid_cells != 0
                     {
-                        return Err(WireError::field(
+                        return Err(ServiceError::field(
                             "vehicle",
                             "only the first message of a stream carries vehicle, terrain, model, soil_uncertainty and invalid_cells",
                         ));
@@ -273,7 +273,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                     let s = shared.as_ref().expect("set above");
                     let per_cell = s.solves_per_cell();
                     if (next + msg.cells.len()).saturating_mul(per_cell) > max {
-                        return Err(WireError::field(
+                        return Err(ServiceError::field(
                             "cells",
                             format!(
                                 "at most {max} cells (× (samples + 1) under uncertain soil) per stream"
@@ -393,7 +393,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                 let ((v, dem, soils), format, rows) = terrain::map_request(&r, max)?;
                 drop(r);
                 let parsed = crate::wire::terrain_map::parse_map_request(v, dem, soils, max)?;
-                Ok::<_, WireError>((parsed, format, rows))
+                Ok::<_, ServiceError>((parsed, format, rows))
             })
             .await
             .and_then(|x| x)
@@ -474,7 +474,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             "" => vec!["vehicle", "soil", "model"],
             "vehicle" | "soil" | "model" => vec![kind.as_str()],
             _ => {
-                return Err(status(WireError::field(
+                return Err(status(ServiceError::field(
                     "kind",
                     "must be vehicle, soil, model or empty",
                 )));

@@ -11,7 +11,7 @@ use crate::terrain::grid::Grid;
 use crate::terrain::lattice::Lattice;
 use crate::terrain::map::status_code;
 use crate::wire::terrain_map::{GridOut, MapAnswer, MapFormat, rounded_deg};
-use crate::wire::{ErrorKind, WireError};
+use crate::wire::{ErrorKind, ServiceError};
 
 /// Target size of one row block or file chunk, bytes: well under gRPC's 4 MiB default message
 /// limit of clients.
@@ -32,7 +32,7 @@ fn numbers(xs: &[f64]) -> Value {
 }
 
 /// A soil as its docs/api.md JSON.
-fn soil_json(soil: &pb::Soil) -> Result<Value, WireError> {
+fn soil_json(soil: &pb::Soil) -> Result<Value, ServiceError> {
     let terrain = pb::Terrain {
         slope_deg: None,
         soil: Some(soil.clone()),
@@ -56,7 +56,7 @@ fn terrain_request_json(
     legend: &std::collections::HashMap<u32, pb::Soil>,
     soil_map: SoilMapPb<'_>,
     max_cells: usize,
-) -> Result<(Map<String, Value>, Option<Grid>), WireError> {
+) -> Result<(Map<String, Value>, Option<Grid>), ServiceError> {
     let mut m = shared_json(vehicle, &None, model)?;
     m.remove("terrain");
     if soil.is_some() || legend.is_empty() {
@@ -112,7 +112,7 @@ fn dem(
     geotiff: Option<&[u8]>,
     grid: Option<&pb::InlineDem>,
     max_cells: usize,
-) -> Result<Option<Grid>, WireError> {
+) -> Result<Option<Grid>, ServiceError> {
     match (geotiff, grid) {
         (Some(bytes), None) => Ok(Some(crate::wire::terrain_map::decode_dem(
             bytes,
@@ -123,7 +123,7 @@ fn dem(
             m.insert("dem".into(), inline_dem(g));
             Ok(None)
         }
-        _ => Err(WireError::field(
+        _ => Err(ServiceError::field(
             "dem",
             "missing: give dem_geotiff (a GeoTIFF file) or dem_grid",
         )),
@@ -216,7 +216,7 @@ pub type TerrainParts = (Value, Option<Grid>, Option<Grid>);
 pub fn map_request(
     r: &pb::TerrainMapRequest,
     max_cells: usize,
-) -> Result<(TerrainParts, MapFormat, Option<usize>), WireError> {
+) -> Result<(TerrainParts, MapFormat, Option<usize>), ServiceError> {
     let (mut m, grid, soil_file) = terrain_parts!(r, terrain_map_request, max_cells);
     if let Some(d) = &r.directions {
         let mut o = Map::new();
@@ -249,7 +249,7 @@ pub fn map_request(
                 o.insert("turn".into(), json!("right"));
             }
             Err(_) => {
-                return Err(WireError::field(
+                return Err(ServiceError::field(
                     "motion.turn",
                     format!("unknown enum value {}", mo.turn),
                 ));
@@ -263,7 +263,7 @@ pub fn map_request(
     if let Some(l) = &r.lattice {
         let v = if l.exact {
             if l.slope_deg.is_some() || l.heading_deg.is_some() {
-                return Err(WireError::field(
+                return Err(ServiceError::field(
                     "lattice",
                     "exact takes no slope_deg or heading_deg",
                 ));
@@ -288,7 +288,7 @@ pub fn map_request(
         Ok(pb::MapFormat::Nav2Zip) => MapFormat::Nav2Zip,
         Ok(pb::MapFormat::Png) => MapFormat::Png,
         Err(_) => {
-            return Err(WireError::field(
+            return Err(ServiceError::field(
                 "format",
                 format!("unknown enum value {}", r.format),
             ));
@@ -296,7 +296,7 @@ pub fn map_request(
     };
     let rows = match r.rows_per_block {
         None => None,
-        Some(0) => return Err(WireError::field("rows_per_block", "must be ≥ 1")),
+        Some(0) => return Err(ServiceError::field("rows_per_block", "must be ≥ 1")),
         Some(n) => Some(n as usize),
     };
     // Only what a JSON answer would carry anyway: the row blocks hold every layer.
@@ -463,10 +463,10 @@ pub fn map_footer(a: &MapAnswer) -> pb::TerrainMapChunk {
 pub fn route_request(
     r: &pb::RouteCheckRequest,
     max_cells: usize,
-) -> Result<TerrainParts, WireError> {
+) -> Result<TerrainParts, ServiceError> {
     let (mut m, grid, soil_file) = terrain_parts!(r, route_check_request, max_cells);
     if !r.coordinates.len().is_multiple_of(2) {
-        return Err(WireError::field(
+        return Err(ServiceError::field(
             "coordinates",
             format!("must be x, y pairs: got {} numbers", r.coordinates.len()),
         ));
@@ -502,8 +502,8 @@ fn text(p: &Value, k: &str) -> String {
 
 /// The protobuf answer of a route check, from its GeoJSON FeatureCollection (terrain §5):
 /// the same numbers, field by field.
-pub fn route_pb(geojson: &Value) -> Result<pb::RouteCheckResponse, WireError> {
-    let internal = || WireError::new(ErrorKind::Internal, "route answer without features");
+pub fn route_pb(geojson: &Value) -> Result<pb::RouteCheckResponse, ServiceError> {
+    let internal = || ServiceError::new(ErrorKind::Internal, "route answer without features");
     let features = geojson
         .get("features")
         .and_then(Value::as_array)

@@ -3,6 +3,7 @@
 //! mode (`single_unit`), and the cancellation flag every solve checks (`cancel`).
 
 pub mod cancel;
+mod classify;
 pub mod equilibrium;
 pub mod newton;
 pub mod single_unit;
