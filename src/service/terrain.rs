@@ -324,8 +324,8 @@ impl Service {
         with_deadline(deadline, self.terrain_map_unbounded(req)).await
     }
 
-    /// [`Service::terrain_map`] and its answer encoded as `format` (JSON compact), the
-    /// encoding on the solver pool: a large map's encoding is CPU work in proportion to its
+    /// [`Service::terrain_map`] and its answer encoded as `format`, the encoding on the solver
+    /// pool: a large map's encoding is CPU work in proportion to its
     /// cells, like the map itself. A JSON answer is checked to fit before anything is solved.
     pub async fn terrain_map_encoded(
         &self,
@@ -337,16 +337,8 @@ impl Service {
             crate::wire::terrain_map::json_answer_fits(&req)?;
         }
         let answer = self.terrain_map(req, deadline).await?;
-        self.run_blocking(move |_| {
-            let bytes = if format == MapFormat::Json {
-                serde_json::to_vec(&crate::wire::terrain_map::map_json(&answer))
-                    .map_err(|e| ServiceError::new(crate::wire::ErrorKind::Internal, e.to_string()))
-            } else {
-                format.encode(&answer)
-            };
-            bytes.map(|b| (answer, b))
-        })
-        .await?
+        self.run_blocking(move |_| format.encode(&answer).map(|b| (answer, b)))
+            .await?
     }
 
     async fn terrain_map_unbounded(&self, req: MapRequest) -> Result<MapAnswer, ServiceError> {

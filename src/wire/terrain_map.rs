@@ -473,10 +473,10 @@ impl MapFormat {
         }
     }
 
-    /// The answer in this format.
+    /// The answer in this format (JSON compact, as the HTTP answer).
     pub fn encode(self, a: &MapAnswer) -> Result<Vec<u8>, ServiceError> {
         match self {
-            MapFormat::Json => serde_json::to_vec_pretty(&map_json(a))
+            MapFormat::Json => serde_json::to_vec(&map_json(a))
                 .map_err(|e| ServiceError::new(super::ErrorKind::Internal, e.to_string())),
             MapFormat::CostTiff => map_geotiff(a, false),
             MapFormat::StatusTiff => map_geotiff(a, true),
