@@ -14,21 +14,25 @@ use futures::StreamExt;
 use serde_json::{Value, json};
 
 use super::request_schemas::{
-    CostmapRequest, EnvelopeRequest, HealthStatus, PresetsResponse, SolveRequest, SweepRequest,
-    TerrainMapMultipart, TerrainMapRequest, TerrainMapResponse, TerrainRouteMultipart,
-    TerrainRouteRequest, TerrainRouteResponse, TraversabilityRequest,
+    HealthStatus, PresetsResponse, TerrainMapMultipart, TerrainMapRequest, TerrainMapResponse,
+    TerrainRouteMultipart, TerrainRouteRequest, TerrainRouteResponse,
 };
 use super::{Arrival, CacheStatus, Service, with_deadline};
 use crate::metrics;
+use crate::wire::batch::TraversabilityRequest;
 use crate::wire::batch::{CellOut, TraversabilityResponse, parse_traversability_admitted};
+use crate::wire::costgrid::CostmapRequest;
 use crate::wire::costgrid::{
     COSTGRID_MEDIA_TYPE, CostGridResponse, costgrid_binary, costgrid_response,
     parse_costgrid_request,
 };
+use crate::wire::envelope::EnvelopeRequest;
 use crate::wire::envelope::{EnvelopeResponse, envelope_response, parse_envelope_request};
+use crate::wire::request::SolveRequestInput as SolveRequest;
 use crate::wire::request::{preset_json, preset_names};
 use crate::wire::response::SolveResponse;
 use crate::wire::solve::parse_solve_request;
+use crate::wire::sweep::SweepRequest;
 use crate::wire::sweep::{SweepPointOut, SweepResponse, parse_sweep_request};
 use crate::wire::{ErrorBody, ErrorKind, ServiceError, json_out};
 

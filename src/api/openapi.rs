@@ -274,39 +274,6 @@ fn legend_keys(v: &mut Value) {
     }
 }
 
-/// The `allOf` of object schemas `name` is made of, as one object schema that refuses unknown
-/// members (`additionalProperties: false` inside an `allOf` part would refuse the other parts'
-/// members).
-fn flatten(schemas: &mut Map<String, Value>, name: &str) {
-    let Some(Value::Array(parts)) = schemas.get(name).and_then(|s| s.get("allOf")).cloned() else {
-        return;
-    };
-    let (mut props, mut required) = (Map::new(), Vec::new());
-    for part in parts {
-        let part = match part.get("$ref").and_then(Value::as_str) {
-            Some(r) => r
-                .strip_prefix("#/components/schemas/")
-                .and_then(|n| schemas.get(n))
-                .cloned()
-                .unwrap_or_default(),
-            None => part,
-        };
-        if let Some(Value::Object(p)) = part.get("properties") {
-            props.extend(p.clone());
-        }
-        if let Some(Value::Array(r)) = part.get("required") {
-            required.extend(r.iter().cloned());
-        }
-    }
-    let s = schemas.get_mut(name).expect("present");
-    let obj = s.as_object_mut().expect("object");
-    obj.remove("allOf");
-    obj.insert("type".into(), json!("object"));
-    obj.insert("properties".into(), Value::Object(props));
-    obj.insert("required".into(), Value::Array(required));
-    obj.insert("additionalProperties".into(), json!(false));
-}
-
 /// What the server enforces of the requests, said in the schema where JSON Schema can say it
 /// without conditionals (which schemathesis does not generate from). The rest is said in
 /// words: between a vehicle's fields and its preset ([`CROSS_FIELD_RULES`]), and between a
@@ -377,8 +344,9 @@ fn request_rules(doc: &mut Value) {
         "SoilInput",
         "ModelInput",
         "TerrainInput",
-        "SoilTerrainInput",
         "OperatingPoint",
+        "EnvelopeRequest",
+        "CostmapRequest",
         "InlineDemDto",
         "MapDirections",
         "MapMotion",
@@ -463,16 +431,11 @@ fn request_rules(doc: &mut Value) {
         let names = crate::model::planning::uncertain::SOIL_PARAMETERS.map(|(_, n)| n);
         p["propertyNames"] = json!({ "enum": names });
     }
-    for name in ["TerrainInput", "SoilTerrainInput"] {
-        if let Some(p) = out
-            .get_mut(name)
-            .and_then(|t| t.pointer_mut("/properties/slope_deg"))
-        {
-            not_null(p);
-        }
-    }
-    for name in ["CostmapRequest", "EnvelopeRequest"] {
-        flatten(out, name);
+    if let Some(p) = out
+        .get_mut("TerrainInput")
+        .and_then(|t| t.pointer_mut("/properties/slope_deg"))
+    {
+        not_null(p);
     }
     for name in ["Soil", "SoilInput"] {
         let Some(Value::Object(props)) = out.get_mut(name).and_then(|s| s.get_mut("properties"))

@@ -5,16 +5,17 @@ use std::collections::BTreeMap;
 
 use super::error::{ServiceError, ViolationDto};
 use serde::{Deserialize, Serialize};
-use serde_json::{Map, Value, json};
+use serde_json::Value;
 
-use super::request::{TurnDto, parse_json, typed};
+use super::input::{ModelInput, VehicleInput};
+use super::request::{TerrainInput, TurnDto, parse_json, typed};
 use super::response::{MarginsOut, finite, finite_or_none};
 use crate::model::planning::traverse::Verdict;
 use crate::model::planning::uncertain::{CellProbability, SoilUncertainty};
 use crate::model::{Problem, Turn};
 
 use super::shared::*;
-use super::uncertainty::parse_uncertainty;
+use super::uncertainty::{UncertaintyDto, parse_uncertainty};
 
 /// Default cap on the cells of one traversability request (and on `cells × (samples + 1)`).
 pub const DEFAULT_MAX_CELLS: usize = 100_000;
@@ -78,18 +79,50 @@ pub enum InvalidCells {
 }
 
 impl InvalidCells {
-    /// From the wire name.
-    pub fn parse(v: Option<Value>) -> Result<InvalidCells, ServiceError> {
-        match v.as_ref().map(|v| v.as_str()) {
-            None => Ok(InvalidCells::Reject),
-            Some(Some("reject")) => Ok(InvalidCells::Reject),
-            Some(Some("report")) => Ok(InvalidCells::Report),
-            Some(_) => Err(ServiceError::field(
-                "invalid_cells",
-                "must be \"reject\" (default: one invalid cell fails the request) or \"report\"",
-            )),
+    /// From the wire value (absent: reject).
+    pub fn of(v: Option<InvalidCellsDto>) -> InvalidCells {
+        match v {
+            None | Some(InvalidCellsDto::Reject) => InvalidCells::Reject,
+            Some(InvalidCellsDto::Report) => InvalidCells::Report,
         }
     }
+}
+
+/// `invalid_cells`: what an invalid cell does to a batch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "lowercase")]
+#[schema(as = InvalidCells)]
+pub enum InvalidCellsDto {
+    /// The whole request is refused (400, every violation listed).
+    Reject,
+    /// The invalid cell is answered `{ status: invalid, violations }`, the rest are solved.
+    Report,
+}
+
+/// Batch traversability (docs/api.md): one vehicle, soil and model, many cells; answers in
+/// request order.
+#[derive(Debug, Clone, PartialEq, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = TraversabilityRequest)]
+pub struct TraversabilityRequest {
+    /// Vehicle: a preset and overrides, or every field.
+    #[schema(schema_with = crate::wire::schema::vehicle_input)]
+    pub vehicle: VehicleInput,
+    /// The soil (slopes are per cell).
+    pub terrain: TerrainInput,
+    /// Model switches: a preset and overrides, or every field.
+    #[schema(schema_with = crate::wire::schema::model_input)]
+    pub model: ModelInput,
+    /// The cells, at most 100 000 by default (`--max-cells`). Each is parsed on its own, so
+    /// that with `invalid_cells: report` a malformed cell is answered `invalid` alone.
+    #[schema(value_type = Vec<CellDto>)]
+    pub cells: Vec<Value>,
+    /// Uncertain soil (optional).
+    #[serde(default)]
+    pub soil_uncertainty: Option<UncertaintyDto>,
+    /// `reject` (default) or `report`.
+    #[serde(default)]
+    pub invalid_cells: Option<InvalidCellsDto>,
 }
 
 /// A parsed, validated traversability request.
@@ -112,31 +145,30 @@ impl ParsedTraversability {
     }
 }
 
-const TRAVERSE_KEYS: &str = "vehicle, terrain, model, cells, soil_uncertainty, invalid_cells";
-
-/// Parses the shared part of a traversability request object (no `cells` key expected;
-/// `cells` is the number of cells it will serve, for the sampling bound).
+/// The shared part of a traversability request (no `terrain.slope_deg`: slopes are per cell);
+/// `cells` is the number of cells it will serve, for the sampling bound.
 pub fn parse_batch_shared(
-    mut root: Map<String, Value>,
+    vehicle: VehicleInput,
+    terrain: TerrainInput,
+    model: ModelInput,
+    uncertainty: Option<UncertaintyDto>,
     cells: usize,
     max_cells: usize,
 ) -> Result<BatchShared, ServiceError> {
-    no_terrain_slope(&root, "slopes are given per cell")?;
-    let uncertainty = root
-        .remove("soil_uncertainty")
+    no_terrain_slope(&terrain, "slopes are given per cell")?;
+    let uncertainty = uncertainty
         .map(|u| parse_uncertainty(u, cells, max_cells))
         .transpose()?;
-    let mut op = Map::new();
-    op.insert("heading_deg".into(), json!(0.0));
-    op.insert("articulation_deg".into(), json!(10.0));
-    let base = base_problem(root, 0.0, op, TRAVERSE_KEYS)?;
+    let sections = Sections::resolve(vehicle, terrain.soil, model)?;
+    let base = sections.problem(0.0, top_level_op(Some(10.0), None, None, None, None, None))?;
     Ok(BatchShared { base, uncertainty })
 }
 
-/// The problem of cell `i` (its index in the request or stream); errors name `cells[i].…`.
-pub fn parse_cell(base: &Problem, cell: Value, i: usize) -> Result<Problem, ServiceError> {
+/// Cell `i` of a JSON request (its index in the request or stream) as its DTO; errors name
+/// `cells[i].…`.
+pub fn json_cell(cell: Value, i: usize) -> Result<CellDto, ServiceError> {
     let at = format!("cells[{i}]");
-    let c: CellDto = typed(cell).map_err(|e| {
+    typed(cell).map_err(|e| {
         e.map_fields(|field| {
             let f = field.trim_start_matches('.');
             if f.is_empty() {
@@ -145,7 +177,13 @@ pub fn parse_cell(base: &Problem, cell: Value, i: usize) -> Result<Problem, Serv
                 format!("{at}.{f}")
             }
         })
-    })?;
+    })
+}
+
+/// The problem of cell `i`: `base` at the cell's slope and operating point; errors name
+/// `cells[i].…`.
+pub fn cell_problem(base: &Problem, c: CellDto, i: usize) -> Result<Problem, ServiceError> {
+    let at = format!("cells[{i}]");
     let steer = crate::wire::request::steer_of(
         c.articulation_deg,
         c.radius_m,
@@ -161,7 +199,9 @@ pub fn parse_cell(base: &Problem, cell: Value, i: usize) -> Result<Problem, Serv
         c.heading_deg
     };
     p.operating_point.steer = steer;
-    p.operating_point.speed = c.speed_m_per_s.unwrap_or(2.0);
+    p.operating_point.speed = c
+        .speed_m_per_s
+        .unwrap_or_else(crate::wire::request::default_speed);
     p.operating_point.acceleration = c.acceleration_m_per_s2.unwrap_or(0.0);
     p.operating_point.turn = match c.turn.unwrap_or_default() {
         TurnDto::Left => Turn::Left,
@@ -172,21 +212,20 @@ pub fn parse_cell(base: &Problem, cell: Value, i: usize) -> Result<Problem, Serv
     Ok(p)
 }
 
-/// The cells of a `cells` array, the first numbered `first`: with [`InvalidCells::Reject`] the
-/// first invalid cell is the error; with [`InvalidCells::Report`] each invalid cell carries its
-/// violations.
-pub fn parse_cell_inputs(
+/// The cells of a batch, the first numbered `first`, each made a DTO by `dto` (from JSON or
+/// protobuf): with [`InvalidCells::Reject`] the first invalid cell is the error; with
+/// [`InvalidCells::Report`] each invalid cell carries its violations.
+pub fn parse_cell_inputs<C>(
     base: &Problem,
-    cells: Value,
+    cells: Vec<C>,
     first: usize,
     mode: InvalidCells,
+    dto: impl Fn(C, usize) -> Result<CellDto, ServiceError>,
 ) -> Result<Vec<CellInput>, ServiceError> {
-    let Value::Array(cells) = cells else {
-        return Err(ServiceError::field("cells", "must be an array of cells"));
-    };
     let mut out = Vec::with_capacity(cells.len());
     for (k, c) in cells.into_iter().enumerate() {
-        match (parse_cell(base, c, first + k), mode) {
+        let i = first + k;
+        match (dto(c, i).and_then(|c| cell_problem(base, c, i)), mode) {
             (Ok(p), _) => out.push(Ok(p)),
             (Err(e), InvalidCells::Reject) => return Err(e),
             (Err(e), InvalidCells::Report) if e.kind == super::ErrorKind::InvalidArgument => {
@@ -196,16 +235,6 @@ pub fn parse_cell_inputs(
         }
     }
     Ok(out)
-}
-
-/// The problems of a `cells` array; errors name `cells[i].…` with `first` added to `i`.
-pub fn parse_cells(
-    base: &Problem,
-    cells: Value,
-    first: usize,
-) -> Result<Vec<Problem>, ServiceError> {
-    parse_cell_inputs(base, cells, first, InvalidCells::Reject)
-        .map(|c| c.into_iter().flatten().collect())
 }
 
 /// Parses a traversability request: `{ vehicle, terrain: { soil }, model, cells, soil_uncertainty? }`.
@@ -233,24 +262,75 @@ pub fn parse_traversability_value<T, E: From<ServiceError>>(
     max_cells: usize,
     admit: impl FnOnce(usize) -> Result<T, E>,
 ) -> Result<(ParsedTraversability, T), E> {
-    let mut root = object(v)?;
-    let cells = root
-        .remove("cells")
-        .ok_or_else(|| ServiceError::field("cells", "missing field"))?;
-    let n = match &cells {
-        Value::Array(a) if a.is_empty() => {
-            return Err(ServiceError::field("cells", "must not be empty").into());
-        }
-        Value::Array(a) => a.len(),
-        _ => return Err(ServiceError::field("cells", "must be an array of cells").into()),
+    parse_traversability(typed(Value::Object(object(v)?))?, max_cells, admit)
+}
+
+/// The validated batch of a typed JSON request, calling `admit` with the cell count before
+/// the cells become problems.
+pub fn parse_traversability<T, E: From<ServiceError>>(
+    r: TraversabilityRequest,
+    max_cells: usize,
+    admit: impl FnOnce(usize) -> Result<T, E>,
+) -> Result<(ParsedTraversability, T), E> {
+    let header = BatchHeader {
+        vehicle: r.vehicle,
+        terrain: r.terrain,
+        model: r.model,
+        soil_uncertainty: r.soil_uncertainty,
+        invalid_cells: r.invalid_cells,
     };
+    parse_batch(header, r.cells, json_cell, max_cells, admit)
+}
+
+/// Everything of a batch but its cells (a stream's first message).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchHeader {
+    /// Vehicle.
+    pub vehicle: VehicleInput,
+    /// Soil (no slope: slopes are per cell).
+    pub terrain: TerrainInput,
+    /// Model switches.
+    pub model: ModelInput,
+    /// Uncertain soil.
+    pub soil_uncertainty: Option<UncertaintyDto>,
+    /// What an invalid cell does.
+    pub invalid_cells: Option<InvalidCellsDto>,
+}
+
+impl BatchHeader {
+    /// The shared part, for `cells` cells.
+    pub fn shared(self, cells: usize, max_cells: usize) -> Result<BatchShared, ServiceError> {
+        parse_batch_shared(
+            self.vehicle,
+            self.terrain,
+            self.model,
+            self.soil_uncertainty,
+            cells,
+            max_cells,
+        )
+    }
+}
+
+/// A validated batch from its header and cells (each made a DTO by `dto`, from JSON or
+/// protobuf), calling `admit` with the cell count before the cells become problems.
+pub fn parse_batch<C, T, E: From<ServiceError>>(
+    header: BatchHeader,
+    cells: Vec<C>,
+    dto: impl Fn(C, usize) -> Result<CellDto, ServiceError>,
+    max_cells: usize,
+    admit: impl FnOnce(usize) -> Result<T, E>,
+) -> Result<(ParsedTraversability, T), E> {
+    let n = cells.len();
+    if n == 0 {
+        return Err(ServiceError::field("cells", "must not be empty").into());
+    }
     if n > max_cells {
         return Err(ServiceError::field("cells", format!("at most {max_cells} cells")).into());
     }
     let admitted = admit(n)?;
-    let mode = InvalidCells::parse(root.remove("invalid_cells"))?;
-    let shared = parse_batch_shared(root, n, max_cells)?;
-    let cells = parse_cell_inputs(&shared.base, cells, 0, mode)?;
+    let mode = InvalidCells::of(header.invalid_cells);
+    let shared = header.shared(n, max_cells)?;
+    let cells = parse_cell_inputs(&shared.base, cells, 0, mode, dto)?;
     Ok((ParsedTraversability { shared, cells }, admitted))
 }
 
@@ -377,6 +457,7 @@ pub struct TraversabilityResponse {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serde_json::json;
 
     fn cells_request(cells: Value) -> Vec<u8> {
         json!({

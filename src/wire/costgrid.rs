@@ -5,7 +5,8 @@ use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use super::request::{parse_json, typed};
+use super::input::{ModelInput, VehicleInput};
+use super::request::{TerrainInput, TurnDto, parse_json, typed};
 use super::response::finite_or_none;
 use super::sweep::grid;
 use crate::model::Problem;
@@ -44,9 +45,66 @@ impl ParsedCostGrid {
     }
 }
 
-/// Parses a cost-layer request: `{ vehicle, terrain: { soil }, model, articulation_deg |
-/// radius_m, speed_m_per_s?, acceleration_m_per_s2?, turn?, headings?, slopes?, cost? }`
-/// (headings default 0–355° by 5°, slopes 0–30° by 1°; at most `max_cells` cells).
+/// Cost of a cost-layer cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+#[schema(as = CostgridCost)]
+pub enum CostgridCostDto {
+    /// `|ΣF_T| / (m g)` (default).
+    TractionEffort,
+    /// `p_req / p_max`.
+    SteeringPressureRatio,
+}
+
+/// Cost layer (heading × slope grid) for planners. The operating point is given at the top
+/// level: exactly one of the three steer inputs.
+#[derive(Debug, Clone, PartialEq, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = CostmapRequest)]
+pub struct CostmapRequest {
+    /// Vehicle: a preset and overrides, or every field.
+    #[schema(schema_with = crate::wire::schema::vehicle_input)]
+    pub vehicle: VehicleInput,
+    /// The soil (the slopes are the grid's columns).
+    pub terrain: TerrainInput,
+    /// Model switches: a preset and overrides, or every field.
+    #[schema(schema_with = crate::wire::schema::model_input)]
+    pub model: ModelInput,
+    /// Articulation angle (mode A), degrees, in (0, 89).
+    #[serde(default)]
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 89.0)]
+    pub articulation_deg: Option<f64>,
+    /// Turning radius (mode B), m, in (0, 10000].
+    #[serde(default)]
+    #[schema(exclusive_minimum = 0.0, maximum = 10000.0)]
+    pub radius_m: Option<f64>,
+    /// Curvature, 1/m, in [0, 10] (0: straight travel, fjh or mcjh only).
+    #[serde(default)]
+    #[schema(minimum = 0.0, maximum = 10.0)]
+    pub curvature_per_m: Option<f64>,
+    /// Speed, m/s, in [0, 10.3]; default 2.
+    #[serde(default)]
+    #[schema(minimum = 0.0, maximum = 10.3)]
+    pub speed_m_per_s: Option<f64>,
+    /// Tangential acceleration, m/s², in [−3, 3]; default 0.
+    #[serde(default)]
+    #[schema(minimum = -3.0, maximum = 3.0)]
+    pub acceleration_m_per_s2: Option<f64>,
+    /// Turn direction; default left.
+    #[serde(default)]
+    pub turn: Option<TurnDto>,
+    /// Rows: headings, degrees; default 0 to 355 in steps of 5.
+    #[serde(default)]
+    pub headings: Option<GridDto>,
+    /// Columns: slopes, degrees, each in [0, 60); default 0 to 30 in steps of 1.
+    #[serde(default)]
+    pub slopes: Option<GridDto>,
+    /// Cost; default `traction_effort`.
+    #[serde(default)]
+    pub cost: Option<CostgridCostDto>,
+}
+
+/// Parses a cost-layer request (JSON text; at most `max_cells` cells).
 pub fn parse_costgrid_request(
     text: &[u8],
     max_cells: usize,
@@ -56,29 +114,24 @@ pub fn parse_costgrid_request(
 
 /// [`parse_costgrid_request`] of an already parsed JSON value.
 pub fn parse_costgrid_value(v: Value, max_cells: usize) -> Result<ParsedCostGrid, ServiceError> {
-    let mut root = object(v)?;
+    parse_costgrid(typed(Value::Object(object(v)?))?, max_cells)
+}
+
+/// The validated cost layer of a typed request (both transports).
+pub fn parse_costgrid(r: CostmapRequest, max_cells: usize) -> Result<ParsedCostGrid, ServiceError> {
     no_terrain_slope(
-        &root,
+        &r.terrain,
         "the grid's columns are the slopes; give slopes instead",
     )?;
-    let kind = match root.remove("cost") {
+    let kind = match r.cost {
         None => CostKind::default(),
-        Some(Value::String(s)) if s == "traction_effort" => CostKind::TractionEffort,
-        Some(Value::String(s)) if s == "steering_pressure_ratio" => CostKind::SteeringPressure,
-        Some(_) => {
-            return Err(ServiceError::field(
-                "cost",
-                "must be traction_effort or steering_pressure_ratio",
-            ));
-        }
+        Some(CostgridCostDto::TractionEffort) => CostKind::TractionEffort,
+        Some(CostgridCostDto::SteeringPressureRatio) => CostKind::SteeringPressure,
     };
-    let headings_deg = headings(&mut root, MAX_HEADINGS)?;
-    let slopes_deg = match root.remove("slopes") {
+    let headings_deg = headings(r.headings, MAX_HEADINGS)?;
+    let slopes_deg = match r.slopes {
         None => grid("slopes", 0.0, 30.0, 1.0, max_cells)?,
-        Some(v) => {
-            let g: GridDto = typed(v).map_err(|e| e.within("slopes"))?;
-            grid("slopes", g.from, g.to, g.step, max_cells)?
-        }
+        Some(g) => grid("slopes", g.from, g.to, g.step, max_cells)?,
     };
     if let Some((i, s)) = slopes_deg
         .iter()
@@ -96,9 +149,17 @@ pub fn parse_costgrid_value(v: Value, max_cells: usize) -> Result<ParsedCostGrid
             format!("headings × slopes must not exceed {max_cells} cells"),
         ));
     }
-    let op = top_level_op(&mut root, &OP_KEYS);
-    let keys = "vehicle, terrain, model, articulation_deg, radius_m, curvature_per_m, speed_m_per_s, acceleration_m_per_s2, turn, headings, slopes, cost";
-    let base = base_problem(root, 0.0, op, keys).map_err(|e| rename(e, "slopes", ""))?;
+    let op = top_level_op(
+        r.articulation_deg,
+        r.radius_m,
+        r.curvature_per_m,
+        r.speed_m_per_s,
+        r.acceleration_m_per_s2,
+        r.turn,
+    );
+    let base = Sections::resolve(r.vehicle, r.terrain.soil, r.model)?
+        .problem(0.0, op)
+        .map_err(|e| rename(e, "slopes", ""))?;
     Ok(ParsedCostGrid {
         base,
         headings_deg,

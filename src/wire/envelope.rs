@@ -3,9 +3,10 @@
 
 use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
-use serde_json::{Value, json};
+use serde_json::Value;
 
-use super::request::{parse_json, typed};
+use super::input::{ModelInput, VehicleInput};
+use super::request::{TerrainInput, TurnDto, parse_json, typed};
 use super::response::finite_or_none;
 use crate::model::Problem;
 use crate::model::planning::envelope::{Boundary, EnvelopeOptions};
@@ -36,31 +37,78 @@ pub struct ParsedEnvelope {
     pub options: EnvelopeOptions,
 }
 
-/// Parses an envelope request: `{ vehicle, terrain: { soil, slope_deg? }, model,
-/// articulation_deg | radius_m | curvature_per_m, speed_m_per_s?, acceleration_m_per_s2?, turn?, headings?,
-/// quantity?: max_slope | min_radius, radius_range_m?: [min, max] }`.
+/// Envelope (docs/api.md): per heading, the largest feasible slope (`max_slope`, default) or the
+/// smallest feasible radius on the given slope (`min_radius`). The operating point is given at
+/// the top level: exactly one of the three steer inputs (none with `quantity: min_radius`).
+#[derive(Debug, Clone, PartialEq, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = EnvelopeRequest)]
+pub struct EnvelopeRequest {
+    /// Vehicle: a preset and overrides, or every field.
+    #[schema(schema_with = crate::wire::schema::vehicle_input)]
+    pub vehicle: VehicleInput,
+    /// The soil; the slope only with `quantity: min_radius` (where it is required).
+    pub terrain: TerrainInput,
+    /// Model switches: a preset and overrides, or every field.
+    #[schema(schema_with = crate::wire::schema::model_input)]
+    pub model: ModelInput,
+    /// Articulation angle (mode A), degrees, in (0, 89).
+    #[serde(default)]
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 89.0)]
+    pub articulation_deg: Option<f64>,
+    /// Turning radius (mode B), m, in (0, 10000].
+    #[serde(default)]
+    #[schema(exclusive_minimum = 0.0, maximum = 10000.0)]
+    pub radius_m: Option<f64>,
+    /// Curvature, 1/m, in [0, 10] (0: straight travel, fjh or mcjh only).
+    #[serde(default)]
+    #[schema(minimum = 0.0, maximum = 10.0)]
+    pub curvature_per_m: Option<f64>,
+    /// Speed, m/s, in [0, 10.3]; default 2.
+    #[serde(default)]
+    #[schema(minimum = 0.0, maximum = 10.3)]
+    pub speed_m_per_s: Option<f64>,
+    /// Tangential acceleration, m/s², in [−3, 3]; default 0.
+    #[serde(default)]
+    #[schema(minimum = -3.0, maximum = 3.0)]
+    pub acceleration_m_per_s2: Option<f64>,
+    /// Turn direction; default left.
+    #[serde(default)]
+    pub turn: Option<TurnDto>,
+    /// Headings, degrees; default 0 to 355 in steps of 5 (at most 3600).
+    #[serde(default)]
+    pub headings: Option<GridDto>,
+    /// What to bound; default `max_slope`.
+    #[serde(default)]
+    pub quantity: Option<Quantity>,
+    /// `[min, max]` radius scanned with `min_radius`, m, 0 < min < max ≤ 10000.
+    #[serde(default)]
+    #[schema(min_items = 2, max_items = 2)]
+    pub radius_range_m: Option<[f64; 2]>,
+}
+
+/// Parses an envelope request (JSON text).
 pub fn parse_envelope_request(text: &[u8]) -> Result<ParsedEnvelope, ServiceError> {
     parse_envelope_value(parse_json(text)?)
 }
 
 /// [`parse_envelope_request`] of an already parsed JSON value.
 pub fn parse_envelope_value(v: Value) -> Result<ParsedEnvelope, ServiceError> {
-    let mut root = object(v)?;
-    let quantity: Quantity = root
-        .remove("quantity")
-        .map(|q| typed(q).map_err(|e| ServiceError::field("quantity", e.message)))
-        .transpose()?
-        .unwrap_or_default();
-    let headings_deg = headings(&mut root, MAX_HEADINGS)?;
+    parse_envelope(typed(Value::Object(object(v)?))?)
+}
+
+/// The validated envelope of a typed request (both transports).
+pub fn parse_envelope(r: EnvelopeRequest) -> Result<ParsedEnvelope, ServiceError> {
+    let quantity = r.quantity.unwrap_or_default();
+    let headings_deg = headings(r.headings, MAX_HEADINGS)?;
     let mut options = EnvelopeOptions::default();
-    if let Some(r) = root.remove("radius_range_m") {
+    if let Some([lo, hi]) = r.radius_range_m {
         if quantity != Quantity::MinRadius {
             return Err(ServiceError::field(
                 "radius_range_m",
                 "only with quantity min_radius",
             ));
         }
-        let [lo, hi]: [f64; 2] = typed(r).map_err(|e| e.within("radius_range_m"))?;
         if !(lo > 0.0 && lo < hi && hi <= crate::model::MAX_RADIUS) {
             return Err(ServiceError::field(
                 "radius_range_m",
@@ -73,40 +121,43 @@ pub fn parse_envelope_value(v: Value) -> Result<ParsedEnvelope, ServiceError> {
         options.radius_min = Some(lo);
         options.radius_max = hi;
     }
-    let mut op = top_level_op(&mut root, &OP_KEYS);
+    let mut op = top_level_op(
+        r.articulation_deg,
+        r.radius_m,
+        r.curvature_per_m,
+        r.speed_m_per_s,
+        r.acceleration_m_per_s2,
+        r.turn,
+    );
     let slope = match quantity {
         Quantity::MaxSlope => {
             no_terrain_slope(
-                &root,
+                &r.terrain,
                 "the envelope scans the slope; give it for quantity min_radius",
             )?;
             0.0
         }
         Quantity::MinRadius => {
-            if let Some(k) = ["articulation_deg", "radius_m", "curvature_per_m"]
-                .into_iter()
-                .find(|k| op.contains_key(*k))
-            {
+            let given = [
+                ("articulation_deg", op.articulation_deg),
+                ("radius_m", op.radius_m),
+                ("curvature_per_m", op.curvature_per_m),
+            ];
+            if let Some((k, _)) = given.into_iter().find(|(_, x)| x.is_some()) {
                 return Err(ServiceError::field(
                     k,
                     "quantity min_radius scans the radius; give none of articulation_deg, radius_m and curvature_per_m",
                 ));
             }
-            op.insert("radius_m".into(), json!(options.radius_max));
-            let s = root
-                .get_mut("terrain")
-                .and_then(|t| t.as_object_mut())
-                .and_then(|t| t.remove("slope_deg"))
-                .ok_or_else(|| {
-                    ServiceError::field("terrain.slope_deg", "required with quantity min_radius")
-                })?;
-            s.as_f64()
-                .ok_or_else(|| ServiceError::field("terrain.slope_deg", "must be a number"))?
+            op.radius_m = Some(options.radius_max);
+            r.terrain.slope_deg.ok_or_else(|| {
+                ServiceError::field("terrain.slope_deg", "required with quantity min_radius")
+            })?
         }
     };
-    let keys = "vehicle, terrain, model, articulation_deg, radius_m, curvature_per_m, speed_m_per_s, acceleration_m_per_s2, turn, headings, quantity, radius_range_m";
-    let base =
-        base_problem(root, slope, op, keys).map_err(|e| rename(e, "terrain.slope_deg", ""))?;
+    let base = Sections::resolve(r.vehicle, r.terrain.soil, r.model)?
+        .problem(slope, op)
+        .map_err(|e| rename(e, "terrain.slope_deg", ""))?;
     Ok(ParsedEnvelope {
         base,
         headings_deg,
@@ -212,6 +263,7 @@ pub fn envelope_response(q: Quantity, headings_deg: &[f64], b: &[Boundary]) -> E
 mod tests {
     use super::*;
     use crate::model::Steer;
+    use serde_json::json;
 
     #[test]
     fn envelope_requests_name_their_fields() {

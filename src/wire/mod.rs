@@ -6,6 +6,7 @@ pub mod costgrid;
 pub mod envelope;
 pub mod error;
 pub mod fast_request;
+pub mod input;
 pub mod json_out;
 pub mod names;
 pub mod request;

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::error::{ErrorKind, ServiceError};
+use super::input::{ModelInput, SoilInput, VehicleInput};
 use crate::model::{self, presets};
 
 /// One unit of the vehicle (docs/api.md `vehicle.front` / `vehicle.rear`; model §1.1).
@@ -310,6 +311,53 @@ pub struct SolveRequestDto {
     pub model: ModelDto,
 }
 
+/// What a request's `terrain` holds: the soil, and the slope where the request takes one
+/// (`/v1/solve`, `/v1/sweep`, an envelope with `quantity: min_radius`).
+#[derive(Debug, Clone, PartialEq, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TerrainInput {
+    /// Slope angle, degrees, in [0, 60); may be omitted when swept, and only given where the
+    /// request takes one.
+    #[serde(default)]
+    #[schema(minimum = 0.0, exclusive_maximum = 60.0)]
+    pub slope_deg: Option<f64>,
+    /// Soil: a preset and overrides, or every field.
+    #[schema(schema_with = crate::wire::schema::soil_input)]
+    pub soil: SoilInput,
+}
+
+/// SolveRequest (docs/api.md): one steady turn on a plane slope, as a request gives it.
+#[derive(Debug, Clone, PartialEq, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = SolveRequest)]
+pub struct SolveRequestInput {
+    /// Vehicle: a preset and overrides, or every field.
+    #[schema(schema_with = crate::wire::schema::vehicle_input)]
+    pub vehicle: VehicleInput,
+    /// Slope and soil.
+    pub terrain: TerrainInput,
+    /// Heading, steer input, speed, acceleration, turn side.
+    pub operating_point: OperatingPointDto,
+    /// Model switches: a preset and overrides, or every field.
+    #[schema(schema_with = crate::wire::schema::model_input)]
+    pub model: ModelInput,
+}
+
+impl SolveRequestInput {
+    /// The request with its presets merged.
+    pub fn resolve(self) -> Result<SolveRequestDto, ServiceError> {
+        Ok(SolveRequestDto {
+            vehicle: self.vehicle.resolve("vehicle")?,
+            terrain: TerrainDto {
+                slope_deg: self.terrain.slope_deg,
+                soil: self.terrain.soil.resolve("terrain.soil")?,
+            },
+            operating_point: self.operating_point,
+            model: self.model.resolve("model")?,
+        })
+    }
+}
+
 impl From<&model::UnitParams> for UnitDto {
     fn from(u: &model::UnitParams) -> Self {
         UnitDto {
@@ -440,55 +488,6 @@ pub fn preset_names(kind: &str) -> Vec<&'static str> {
     }
 }
 
-/// Replaces `{ "preset": name, ...overrides }` at `path` by the preset merged with the overrides
-/// (RFC 7396 via the json-patch crate).
-fn resolve_preset(obj: &mut Value, kind: &str, path: &str) -> Result<(), ServiceError> {
-    let Some(map) = obj.as_object_mut() else {
-        return Ok(());
-    };
-    let Some(name) = map.remove("preset") else {
-        // Without a preset the object is merged onto nothing: a member given as `null` is
-        // absent (RFC 7396), so a defaulted one (`sinkage_mode`) takes its default.
-        map.retain(|_, v| !v.is_null());
-        return Ok(());
-    };
-    let field = if path.is_empty() {
-        "preset".to_string()
-    } else {
-        format!("{path}.preset")
-    };
-    let name = name
-        .as_str()
-        .ok_or_else(|| ServiceError::field(&field, "must be a preset name (string)"))?
-        .to_string();
-    let mut base = preset_json(kind, &name).ok_or_else(|| {
-        ServiceError::field(
-            &field,
-            format!(
-                "unknown {kind} preset `{name}`; known: {}",
-                preset_names(kind).join(", ")
-            ),
-        )
-    })?;
-    json_patch::merge(&mut base, obj);
-    *obj = base;
-    Ok(())
-}
-
-/// Resolves the `vehicle`, `terrain.soil` and `model` presets of a request-shaped object.
-pub fn resolve_presets(root: &mut Value) -> Result<(), ServiceError> {
-    if let Some(v) = root.get_mut("vehicle") {
-        resolve_preset(v, "vehicle", "vehicle")?;
-    }
-    if let Some(s) = root.get_mut("terrain").and_then(|t| t.get_mut("soil")) {
-        resolve_preset(s, "soil", "terrain.soil")?;
-    }
-    if let Some(m) = root.get_mut("model") {
-        resolve_preset(m, "model", "model")?;
-    }
-    Ok(())
-}
-
 /// Parses JSON text; a syntax error names its line and column (docs/api.md: no violations), and so
 /// does a duplicate key (refused, see [`super::strict_json`]).
 pub fn parse_json(text: &[u8]) -> Result<Value, ServiceError> {
@@ -532,9 +531,8 @@ pub fn typed<T: DeserializeOwned>(v: Value) -> Result<T, ServiceError> {
 
 impl SolveRequestDto {
     /// Parses and resolves a SolveRequest from a JSON value.
-    pub fn from_value(mut v: Value) -> Result<Self, ServiceError> {
-        resolve_presets(&mut v)?;
-        typed(v)
+    pub fn from_value(v: Value) -> Result<Self, ServiceError> {
+        typed::<SolveRequestInput>(v)?.resolve()
     }
 
     /// The core problem. `heading`/`slope`/steer may be missing only when `swept` supplies them.

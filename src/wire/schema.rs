@@ -152,3 +152,23 @@ pub fn sweep_parameter() -> RefOr<Schema> {
         super::names::SWEEP_PARAMETERS,
     )
 }
+
+fn input_ref(name: &str) -> RefOr<Schema> {
+    utoipa::openapi::schema::Ref::from_schema_name(name).into()
+}
+
+/// What a request may send for `vehicle` (the `VehicleInput` schema that
+/// `api::openapi` derives from `Vehicle`).
+pub fn vehicle_input() -> RefOr<Schema> {
+    input_ref("VehicleInput")
+}
+
+/// What a request may send for a soil (`SoilInput`).
+pub fn soil_input() -> RefOr<Schema> {
+    input_ref("SoilInput")
+}
+
+/// What a request may send for `model` (`ModelInput`).
+pub fn model_input() -> RefOr<Schema> {
+    input_ref("ModelInput")
+}

@@ -4,16 +4,21 @@
 
 use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
-use serde_json::{Map, Value, json};
+use serde_json::{Map, Value};
 
-use super::request::{SolveRequestDto, typed};
+use super::input::{ModelInput, SoilInput, VehicleInput};
+use super::request::{
+    ModelDto, OperatingPointDto, SoilDto, SolveRequestDto, TerrainDto, TerrainInput, TurnDto,
+    VehicleDto, typed,
+};
 use super::sweep::grid;
 use crate::model::{Problem, Status};
 
 /// Most headings of one envelope.
 pub const MAX_HEADINGS: usize = 3600;
 
-/// The request's top-level object.
+/// The request's top-level object, its `null` members removed (a batch, envelope, cost-layer,
+/// map or route request may send `null` for any member it means to leave out).
 pub(crate) fn object(v: Value) -> Result<Map<String, Value>, ServiceError> {
     match v {
         // A top-level member given as `null` is absent, as in the typed requests (where `null`
@@ -46,53 +51,116 @@ pub(crate) fn rename(e: ServiceError, slope: &str, op_prefix: &str) -> ServiceEr
     })
 }
 
-/// Builds and validates a problem from the shared `vehicle`, `terrain.soil` and `model` plus
-/// an operating point and slope; rejects any other key left in `root`.
+/// The sections a request shares with every problem it poses: `vehicle`, the soil and
+/// `model`, their presets merged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sections {
+    /// Vehicle.
+    pub vehicle: VehicleDto,
+    /// Soil.
+    pub soil: SoilDto,
+    /// Model switches.
+    pub model: ModelDto,
+}
+
+impl Sections {
+    /// Merges the three inputs onto their presets; errors name `vehicle.…`, `terrain.soil.…`
+    /// and `model.…`.
+    pub fn resolve(
+        vehicle: VehicleInput,
+        soil: SoilInput,
+        model: ModelInput,
+    ) -> Result<Sections, ServiceError> {
+        Ok(Sections {
+            vehicle: vehicle.resolve("vehicle")?,
+            soil: soil.resolve("terrain.soil")?,
+            model: model.resolve("model")?,
+        })
+    }
+
+    /// The validated problem of these sections on slope `slope_deg` at the operating point
+    /// `op`; errors name the fields as a SolveRequest does (callers rename them to their own).
+    pub fn problem(&self, slope_deg: f64, op: OperatingPointDto) -> Result<Problem, ServiceError> {
+        let p = SolveRequestDto {
+            vehicle: self.vehicle,
+            terrain: TerrainDto {
+                slope_deg: Some(slope_deg),
+                soil: self.soil,
+            },
+            operating_point: op,
+            model: self.model,
+        }
+        .to_problem(None)?;
+        p.validate()?;
+        Ok(p)
+    }
+}
+
+/// Builds and validates a problem from the JSON members `vehicle`, `terrain.soil` and `model`
+/// of `root` plus an operating point and slope; rejects any other key left in `root` (the
+/// map and route requests, which walk their other members by hand).
 pub(crate) fn base_problem(
     mut root: Map<String, Value>,
     slope_deg: f64,
     op: Map<String, Value>,
     allowed: &str,
 ) -> Result<Problem, ServiceError> {
-    let vehicle = root.remove("vehicle").unwrap_or(Value::Null);
-    let mut terrain = match root.remove("terrain") {
-        Some(Value::Object(t)) => t,
-        Some(_) => return Err(ServiceError::field("terrain", "must be an object")),
-        None => return Err(ServiceError::field("terrain", "missing field")),
-    };
-    let model = root.remove("model").unwrap_or(Value::Null);
+    let vehicle = root.remove("vehicle");
+    let terrain = root.remove("terrain");
+    let model = root.remove("model");
     if let Some(k) = root.keys().next() {
         return Err(ServiceError::field(
             k.as_str(),
             format!("unknown field `{k}`, expected one of {allowed}"),
         ));
     }
-    terrain.insert("slope_deg".into(), json!(slope_deg));
-    let mut req = Map::new();
-    if !vehicle.is_null() {
-        req.insert("vehicle".into(), vehicle);
-    }
-    req.insert("terrain".into(), Value::Object(terrain));
-    req.insert("operating_point".into(), Value::Object(op));
-    if !model.is_null() {
-        req.insert("model".into(), model);
-    }
-    let dto = SolveRequestDto::from_value(Value::Object(req))?;
-    let p = dto.to_problem(None)?;
-    p.validate()?;
-    Ok(p)
+    let section = |v: Option<Value>, name: &str| -> Result<Value, ServiceError> {
+        v.ok_or_else(|| super::input::missing("", name))
+    };
+    let vehicle: VehicleInput =
+        typed(section(vehicle, "vehicle")?).map_err(|e| e.within("vehicle"))?;
+    let terrain = terrain.ok_or_else(|| ServiceError::field("terrain", "missing field"))?;
+    let terrain: SoilOnly = typed(terrain).map_err(|e| e.within("terrain"))?;
+    let model: ModelInput = typed(section(model, "model")?).map_err(|e| e.within("model"))?;
+    let op: OperatingPointDto =
+        typed(Value::Object(op)).map_err(|e| e.within("operating_point"))?;
+    Sections::resolve(vehicle, terrain.soil, model)?.problem(slope_deg, op)
+}
+
+/// A `terrain` that holds the soil only.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SoilOnly {
+    soil: SoilInput,
 }
 
 /// Rejects `terrain.slope_deg` where slopes come from elsewhere (cells, an envelope scan).
-pub(crate) fn no_terrain_slope(root: &Map<String, Value>, why: &str) -> Result<(), ServiceError> {
-    if root
-        .get("terrain")
-        .and_then(|t| t.get("slope_deg"))
-        .is_some()
-    {
+pub(crate) fn no_terrain_slope(t: &TerrainInput, why: &str) -> Result<(), ServiceError> {
+    if t.slope_deg.is_some() {
         return Err(ServiceError::field("terrain.slope_deg", why));
     }
     Ok(())
+}
+
+/// The steer input, speed, acceleration and turn that envelope and cost-layer requests give
+/// at the top level, as an operating point at heading 0.
+pub(crate) fn top_level_op(
+    articulation_deg: Option<f64>,
+    radius_m: Option<f64>,
+    curvature_per_m: Option<f64>,
+    speed_m_per_s: Option<f64>,
+    acceleration_m_per_s2: Option<f64>,
+    turn: Option<TurnDto>,
+) -> OperatingPointDto {
+    OperatingPointDto {
+        heading_deg: Some(0.0),
+        articulation_deg,
+        radius_m,
+        curvature_per_m,
+        speed_m_per_s: speed_m_per_s.unwrap_or_else(super::request::default_speed),
+        acceleration_m_per_s2: acceleration_m_per_s2.unwrap_or(0.0),
+        turn: turn.unwrap_or_default(),
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -100,49 +168,22 @@ pub(crate) fn no_terrain_slope(root: &Map<String, Value>, why: &str) -> Result<(
 #[schema(as = ValueGrid)]
 /// A grid of values `from, from + step, …` up to `to` (included when it falls on the grid), in
 /// the field's units.
-pub(crate) struct GridDto {
+pub struct GridDto {
     /// First value.
-    pub(crate) from: f64,
+    pub from: f64,
     /// Last value (included when on the grid).
-    pub(crate) to: f64,
+    pub to: f64,
     /// Step: finite, non-zero, with the sign of `to − from`.
-    pub(crate) step: f64,
+    pub step: f64,
 }
 
 /// Heading grid, default 0–355° in 5° steps (72 headings, 360 ≡ 0).
-pub(crate) fn headings(
-    root: &mut Map<String, Value>,
-    max: usize,
-) -> Result<Vec<f64>, ServiceError> {
-    match root.remove("headings") {
+pub(crate) fn headings(g: Option<GridDto>, max: usize) -> Result<Vec<f64>, ServiceError> {
+    match g {
         None => grid("headings", 0.0, 355.0, 5.0, max),
-        Some(v) => {
-            let g: GridDto = typed(v).map_err(|e| e.within("headings"))?;
-            grid("headings", g.from, g.to, g.step, max)
-        }
+        Some(g) => grid("headings", g.from, g.to, g.step, max),
     }
 }
-
-/// Moves the operating-point keys of an envelope or cost-layer request into an operating point.
-pub(crate) fn top_level_op(root: &mut Map<String, Value>, keys: &[&str]) -> Map<String, Value> {
-    let mut op = Map::new();
-    for k in keys {
-        if let Some(v) = root.remove(*k) {
-            op.insert((*k).into(), v);
-        }
-    }
-    op.insert("heading_deg".into(), json!(0.0));
-    op
-}
-
-pub(crate) const OP_KEYS: [&str; 6] = [
-    "articulation_deg",
-    "radius_m",
-    "curvature_per_m",
-    "speed_m_per_s",
-    "acceleration_m_per_s2",
-    "turn",
-];
 
 /// The wire name of a limiting factor (`none` when feasible).
 pub fn limiting_name(s: Option<Status>) -> &'static str {

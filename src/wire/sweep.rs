@@ -4,7 +4,8 @@ use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::request::{SolveRequestDto, typed};
+use super::input::{ModelInput, VehicleInput};
+use super::request::{OperatingPointDto, SolveRequestInput, TerrainInput, typed};
 use super::response::SolveResponse;
 use crate::model::planning::sweep::{SweepParameter, SweepValue};
 use crate::model::{Problem, presets};
@@ -116,18 +117,39 @@ pub(crate) fn grid(
     Ok((0..=n as usize).map(|k| from + k as f64 * step).collect())
 }
 
+/// A SolveRequest plus `sweep` (docs/api.md): the swept value replaces the one in the base
+/// request, which may then omit it.
+#[derive(Debug, Clone, PartialEq, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = SweepRequest)]
+pub struct SweepRequest {
+    /// Vehicle: a preset and overrides, or every field.
+    #[schema(schema_with = crate::wire::schema::vehicle_input)]
+    pub vehicle: VehicleInput,
+    /// Slope and soil.
+    pub terrain: TerrainInput,
+    /// Operating point.
+    pub operating_point: OperatingPointDto,
+    /// Model switches: a preset and overrides, or every field.
+    #[schema(schema_with = crate::wire::schema::model_input)]
+    pub model: ModelInput,
+    /// What to sweep.
+    pub sweep: SweepSpec,
+}
+
 /// Parses a sweep request and validates every point (errors name `sweep.values[i]`).
 pub fn parse_sweep_request(text: &[u8], max_points: usize) -> Result<ParsedSweep, ServiceError> {
     parse_sweep_value(super::request::parse_json(text)?, max_points)
 }
 
 /// [`parse_sweep_request`] of an already parsed JSON value.
-pub fn parse_sweep_value(mut v: Value, max_points: usize) -> Result<ParsedSweep, ServiceError> {
-    let spec = v
-        .as_object_mut()
-        .and_then(|o| o.remove("sweep"))
-        .ok_or_else(|| ServiceError::field("sweep", "missing field"))?;
-    let spec: SweepSpec = typed(spec).map_err(|e| e.within("sweep"))?;
+pub fn parse_sweep_value(v: Value, max_points: usize) -> Result<ParsedSweep, ServiceError> {
+    parse_sweep(typed(v)?, max_points)
+}
+
+/// The validated sweep of a typed request (both transports).
+pub fn parse_sweep(r: SweepRequest, max_points: usize) -> Result<ParsedSweep, ServiceError> {
+    let spec = r.sweep;
     let Some((param, degrees)) = parameter(&spec.parameter) else {
         return Err(ServiceError::field(
             "sweep.parameter",
@@ -137,7 +159,13 @@ pub fn parse_sweep_value(mut v: Value, max_points: usize) -> Result<ParsedSweep,
             ),
         ));
     };
-    let dto = SolveRequestDto::from_value(v)?;
+    let dto = SolveRequestInput {
+        vehicle: r.vehicle,
+        terrain: r.terrain,
+        operating_point: r.operating_point,
+        model: r.model,
+    }
+    .resolve()?;
     let base = dto.to_problem(Some(&spec.parameter))?;
     let raw: Vec<Value> = match (&spec.values, spec.from, spec.to, spec.step) {
         (Some(vals), None, None, None) => {

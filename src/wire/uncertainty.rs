@@ -4,11 +4,8 @@
 use std::collections::BTreeMap;
 
 use super::error::ServiceError;
-use serde::{Deserialize, Serialize};
-use serde_json::Value;
-
-use super::request::typed;
 use crate::model::planning::uncertain::{Distribution, SOIL_PARAMETERS, Sampling, SoilUncertainty};
+use serde::{Deserialize, Serialize};
 
 /// Most soil samples per cell.
 pub const MAX_SAMPLES: usize = 1000;
@@ -17,9 +14,11 @@ pub const MAX_SAMPLES: usize = 1000;
 #[serde(rename_all = "snake_case")]
 #[schema(as = SamplingMethod)]
 /// How the soil samples are drawn: `latin_hypercube` (default) or `monte_carlo`.
-pub(crate) enum MethodDto {
+pub enum MethodDto {
+    /// Latin hypercube (default).
     #[default]
     LatinHypercube,
+    /// Independent draws.
     MonteCarlo,
 }
 
@@ -29,19 +28,19 @@ pub(crate) enum MethodDto {
 /// One soil parameter's distribution, in the parameter's wire units: uniform on [`min`, `max`],
 /// or normal (`mean`, `sd`) truncated to the parameter's valid range and to `min`/`max` when
 /// given.
-pub(crate) struct DistDto {
+pub struct DistDto {
     /// Lower bound.
     #[serde(default)]
-    min: Option<f64>,
+    pub min: Option<f64>,
     /// Upper bound.
     #[serde(default)]
-    max: Option<f64>,
+    pub max: Option<f64>,
     /// Mean of a normal distribution.
     #[serde(default)]
-    mean: Option<f64>,
+    pub mean: Option<f64>,
     /// Standard deviation of a normal distribution.
     #[serde(default)]
-    sd: Option<f64>,
+    pub sd: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -49,31 +48,30 @@ pub(crate) struct DistDto {
 #[schema(as = SoilUncertainty)]
 /// Uncertain soil: each cell is solved at the mean soil and at `samples` draws; the answer adds
 /// `probability_feasible`, its interval and the status counts.
-pub(crate) struct UncertaintyDto {
+pub struct UncertaintyDto {
     /// Sampling method.
     #[serde(default)]
-    method: MethodDto,
+    pub method: MethodDto,
     /// Samples per cell, 1 to 1000.
     #[schema(minimum = 1, maximum = 1000)]
     #[serde(deserialize_with = "crate::wire::terrain::integral")]
-    samples: usize,
+    pub samples: usize,
     /// Seed of the pseudo-random draws (the same seed gives the same answer).
     #[serde(default)]
-    seed: u64,
+    pub seed: u64,
     /// Distributions by soil field name (`n`, `kc`, `kphi`, `cohesion_pa`,
     /// `friction_angle_deg`, `shear_modulus_m`, `unit_weight_n_per_m3`,
     /// `shoe_friction_angle_deg`, `track_friction_coefficient`).
-    parameters: BTreeMap<String, DistDto>,
+    pub parameters: BTreeMap<String, DistDto>,
 }
 
 /// Parses `soil_uncertainty` (degrees for `*_deg` parameters). Normal distributions are
 /// truncated to the parameter's valid range unless `min`/`max` narrow it.
 pub fn parse_uncertainty(
-    v: Value,
+    dto: UncertaintyDto,
     cells: usize,
     max_cells: usize,
 ) -> Result<SoilUncertainty, ServiceError> {
-    let dto: UncertaintyDto = typed(v).map_err(|e| e.within("soil_uncertainty"))?;
     if !(1..=MAX_SAMPLES).contains(&dto.samples) {
         return Err(ServiceError::field(
             "soil_uncertainty.samples",
@@ -146,7 +144,11 @@ pub fn parse_uncertainty(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde_json::json;
+    use serde_json::{Value, json};
+
+    fn parse(v: Value, cells: usize, max: usize) -> Result<SoilUncertainty, ServiceError> {
+        parse_uncertainty(crate::wire::request::typed(v)?, cells, max)
+    }
 
     #[test]
     fn uncertainty_is_validated_with_field_paths() {
@@ -170,20 +172,19 @@ mod tests {
             ),
         ];
         for (p, field) in bad {
-            let e = parse_uncertainty(u(p), 1, 1000).expect_err("invalid");
+            let e = parse(u(p), 1, 1000).expect_err("invalid");
             assert_eq!(e.violations[0].field, field);
         }
-        let e =
-            parse_uncertainty(json!({ "samples": 0, "parameters": {} }), 1, 1000).expect_err("0");
+        let e = parse(json!({ "samples": 0, "parameters": {} }), 1, 1000).expect_err("0");
         assert_eq!(e.violations[0].field, "soil_uncertainty.samples");
-        let e = parse_uncertainty(
+        let e = parse(
             json!({ "samples": 100, "parameters": { "n": { "min": 1, "max": 1.2 } } }),
             20,
             1000,
         )
         .expect_err("too many solves");
         assert_eq!(e.violations[0].field, "soil_uncertainty.samples");
-        let ok = parse_uncertainty(
+        let ok = parse(
             json!({ "samples": 8, "method": "monte_carlo", "parameters": { "friction_angle_deg": { "mean": 28, "sd": 2 } } }),
             1,
             1000,

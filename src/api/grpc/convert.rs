@@ -58,7 +58,7 @@ fn unit(u: &pb::Unit) -> Value {
 
 /// A generated proto enum whose value names are `PREFIX` + the wire name in upper case
 /// (`TURN_LEFT` for `left`), with `PREFIX` + `UNSPECIFIED` at 0.
-trait WireEnum: TryFrom<i32> {
+pub(super) trait WireEnum: TryFrom<i32> {
     const PREFIX: &'static str;
     fn proto_name(&self) -> &'static str;
 }
@@ -85,14 +85,9 @@ wire_enums!(
     pb::InvalidCells => "INVALID_CELLS_",
 );
 
-/// The wire name of an `InvalidCells` value (`None`: unspecified, the default).
-pub(super) fn invalid_cells_name(v: i32) -> Result<Option<String>, ServiceError> {
-    enum_name::<pb::InvalidCells>("invalid_cells", v)
-}
-
 /// The wire name of proto enum value `v` of `E` (`None` for UNSPECIFIED: take the preset's or
 /// the default); an unknown number is an error naming `field`.
-fn enum_name<E: WireEnum>(field: &str, v: i32) -> Result<Option<String>, ServiceError> {
+pub(super) fn enum_name<E: WireEnum>(field: &str, v: i32) -> Result<Option<String>, ServiceError> {
     let unknown = || ServiceError::field(field, format!("unknown enumeration value {v}"));
     let e = E::try_from(v).map_err(|_| unknown())?;
     let name = e.proto_name().strip_prefix(E::PREFIX).ok_or_else(unknown)?;
@@ -131,75 +126,6 @@ pub fn preset_request(
             ..Default::default()
         }),
     }
-}
-
-/// The request DTO of a protobuf SolveRequest in the shape most clients send, without the JSON
-/// tree and the merge: vehicle, soil and model each a preset's name alone, and the
-/// operating point's numbers finite. `None` means "take the general path" ([`request_json`]
-/// and the preset merge), which gives the same DTO for these requests (tested) and the
-/// canonical errors for all others.
-pub fn request_dto_fast(r: &pb::SolveRequest) -> Option<crate::wire::request::SolveRequestDto> {
-    use crate::wire::fast_request::{model_preset, soil_preset, vehicle_preset};
-    use crate::wire::request::{OperatingPointDto, SolveRequestDto, TerrainDto, TurnDto};
-    let v = r.vehicle.as_ref()?;
-    let vehicle = vehicle_preset(v.preset.as_deref()?)?;
-    let only = pb::Vehicle {
-        preset: v.preset.clone(),
-        ..Default::default()
-    };
-    let t = r.terrain.as_ref()?;
-    let s = t.soil.as_ref()?;
-    let soil = soil_preset(s.preset.as_deref()?)?;
-    let m = r.model.as_ref()?;
-    let model = model_preset(m.preset.as_deref()?)?;
-    let preset_only = *v == only
-        && *s
-            == (pb::Soil {
-                preset: s.preset.clone(),
-                ..Default::default()
-            })
-        && *m
-            == (pb::Model {
-                preset: m.preset.clone(),
-                ..Default::default()
-            });
-    let o = r.operating_point.as_ref()?;
-    let numbers = [
-        t.slope_deg,
-        o.heading_deg,
-        o.articulation_deg,
-        o.radius_m,
-        o.curvature_per_m,
-        o.speed_m_per_s,
-        o.acceleration_m_per_s2,
-    ];
-    // NaN and infinities go the general way, which names the field.
-    if !preset_only || numbers.iter().flatten().any(|x| !x.is_finite()) {
-        return None;
-    }
-    let turn = match pb::Turn::try_from(o.turn).ok()? {
-        pb::Turn::Unspecified | pb::Turn::Left => TurnDto::Left,
-        pb::Turn::Right => TurnDto::Right,
-    };
-    Some(SolveRequestDto {
-        vehicle,
-        terrain: TerrainDto {
-            slope_deg: t.slope_deg,
-            soil,
-        },
-        operating_point: OperatingPointDto {
-            heading_deg: o.heading_deg,
-            articulation_deg: o.articulation_deg,
-            radius_m: o.radius_m,
-            curvature_per_m: o.curvature_per_m,
-            speed_m_per_s: o
-                .speed_m_per_s
-                .unwrap_or_else(crate::wire::request::default_speed),
-            acceleration_m_per_s2: o.acceleration_m_per_s2.unwrap_or(0.0),
-            turn,
-        },
-        model,
-    })
 }
 
 /// A protobuf SolveRequest as docs/api.md JSON (only the fields that were given).
@@ -482,129 +408,6 @@ pub(super) fn shared_json(
     }
 }
 
-fn turn_json(m: &mut Map<String, Value>, field: &str, turn: i32) -> Result<(), ServiceError> {
-    if let Some(t) = enum_name::<pb::Turn>(field, turn)? {
-        m.insert("turn".into(), json!(t));
-    }
-    Ok(())
-}
-
-pub(super) fn cells_json(cells: &[pb::Cell], first: usize) -> Result<Value, ServiceError> {
-    let mut out = Vec::with_capacity(cells.len());
-    for (k, c) in cells.iter().enumerate() {
-        let mut m = Map::new();
-        put!(
-            m,
-            c,
-            [
-                slope_deg,
-                heading_deg,
-                articulation_deg,
-                radius_m,
-                curvature_per_m,
-                speed_m_per_s,
-                acceleration_m_per_s2
-            ]
-        );
-        turn_json(&mut m, &format!("cells[{}].turn", first + k), c.turn)?;
-        out.push(obj(m));
-    }
-    Ok(Value::Array(out))
-}
-
-pub(super) fn uncertainty_json(u: &pb::SoilUncertainty) -> Result<Value, ServiceError> {
-    let mut params = Map::new();
-    for (name, d) in &u.parameters {
-        let mut m = Map::new();
-        put!(m, d, [min, max, mean, sd]);
-        params.insert(name.clone(), obj(m));
-    }
-    let mut m = Map::new();
-    if let Some(x) = enum_name::<pb::SamplingMethod>("soil_uncertainty.method", u.method)? {
-        m.insert("method".into(), json!(x));
-    }
-    m.insert("samples".into(), json!(u.samples));
-    m.insert("seed".into(), json!(u.seed));
-    m.insert("parameters".into(), obj(params));
-    Ok(obj(m))
-}
-
-/// A protobuf TraversabilityRequest as docs/api.md JSON.
-pub fn traversability_json(r: &pb::TraversabilityRequest) -> Result<Value, ServiceError> {
-    let mut m = shared_json(&r.vehicle, &r.terrain, &r.model)?;
-    m.insert("cells".into(), cells_json(&r.cells, 0)?);
-    if let Some(u) = &r.soil_uncertainty {
-        m.insert("soil_uncertainty".into(), uncertainty_json(u)?);
-    }
-    if let Some(x) = enum_name::<pb::InvalidCells>("invalid_cells", r.invalid_cells)? {
-        m.insert("invalid_cells".into(), json!(x));
-    }
-    Ok(obj(m))
-}
-
-/// The operating-point numbers of an envelope or cost-layer request, by their wire names.
-macro_rules! steer_numbers {
-    ($r:expr) => {
-        [
-            ("articulation_deg", $r.articulation_deg),
-            ("radius_m", $r.radius_m),
-            ("curvature_per_m", $r.curvature_per_m),
-            ("speed_m_per_s", $r.speed_m_per_s),
-            ("acceleration_m_per_s2", $r.acceleration_m_per_s2),
-        ]
-    };
-}
-
-fn grid_json(g: &pb::Grid) -> Value {
-    json!({ "from": g.from, "to": g.to, "step": g.step })
-}
-
-/// The steer input, speed, acceleration, turn and heading grid shared by the envelope and
-/// cost-layer requests, as top-level docs/api.md JSON keys.
-fn steer_json(
-    m: &mut Map<String, Value>,
-    numbers: [(&str, Option<f64>); 5],
-    turn: i32,
-    headings: &Option<pb::Grid>,
-) -> Result<(), ServiceError> {
-    for (k, v) in numbers {
-        if let Some(x) = v {
-            m.insert(k.into(), json!(x));
-        }
-    }
-    turn_json(m, "turn", turn)?;
-    if let Some(g) = headings {
-        m.insert("headings".into(), grid_json(g));
-    }
-    Ok(())
-}
-
-/// A protobuf EnvelopeRequest as docs/api.md JSON.
-pub fn envelope_json(r: &pb::EnvelopeRequest) -> Result<Value, ServiceError> {
-    let mut m = shared_json(&r.vehicle, &r.terrain, &r.model)?;
-    steer_json(&mut m, steer_numbers!(r), r.turn, &r.headings)?;
-    if let Some(q) = enum_name::<pb::EnvelopeQuantity>("quantity", r.quantity)? {
-        m.insert("quantity".into(), json!(q));
-    }
-    if !r.radius_range_m.is_empty() {
-        m.insert("radius_range_m".into(), wire_values(&r.radius_range_m));
-    }
-    Ok(obj(m))
-}
-
-/// A protobuf CostLayerRequest as docs/api.md JSON.
-pub fn cost_layer_json(r: &pb::CostLayerRequest) -> Result<Value, ServiceError> {
-    let mut m = shared_json(&r.vehicle, &r.terrain, &r.model)?;
-    steer_json(&mut m, steer_numbers!(r), r.turn, &r.headings)?;
-    if let Some(g) = &r.slopes {
-        m.insert("slopes".into(), grid_json(g));
-    }
-    if let Some(c) = &r.cost {
-        m.insert("cost".into(), json!(c));
-    }
-    Ok(obj(m))
-}
-
 /// A JSON value as a protobuf `google.protobuf.Value`.
 pub fn value_pb(v: &Value) -> prost_types::Value {
     use prost_types::value::Kind;
@@ -717,29 +520,6 @@ pub fn solution_pb(sol: &crate::model::Solution) -> pb::SolveResponse {
     response_pb(&SolveResponse::from(sol))
 }
 
-/// A protobuf SweepRequest as docs/api.md JSON: the base request's fields plus `sweep`.
-pub fn sweep_json(r: pb::SweepRequest) -> Result<Value, ServiceError> {
-    let mut v = request_json(&pb::SolveRequest {
-        vehicle: r.vehicle,
-        terrain: r.terrain,
-        operating_point: r.operating_point,
-        model: r.model,
-    })?;
-    let spec = r.sweep.unwrap_or_default();
-    let mut s = Map::new();
-    s.insert("parameter".into(), json!(spec.parameter));
-    put!(s, spec, [from, to, step]);
-    if !spec.values.is_empty() {
-        s.insert("values".into(), json!(spec.values));
-    } else if !spec.preset_values.is_empty() {
-        s.insert("values".into(), json!(spec.preset_values));
-    }
-    if let Value::Object(m) = &mut v {
-        m.insert("sweep".into(), obj(s));
-    }
-    Ok(v)
-}
-
 /// One sweep point as protobuf: its index, its value (a number or a preset name) and answer.
 pub fn sweep_point_pb(
     index: u32,
@@ -796,21 +576,28 @@ pub fn cost_layer_pb(
 mod tests {
     use super::*;
 
-    /// The protobuf fast path gives the general path's DTO whenever it answers, and answers
-    /// the preset-only shape: 3 000 requests with drawn operating points (absent, NaN and
-    /// infinite numbers, every turn value and an unknown one), presets (known and not) and,
-    /// one time in four, an override that sends them the general way.
+    /// The typed protobuf conversion ([`super::super::requests`]) poses the problem that the
+    /// request's JSON form poses through the HTTP parser, and refuses what it refuses, naming
+    /// the same field: 3 000 requests with drawn operating points (absent, NaN and infinite
+    /// numbers, every turn value and an unknown one), presets (known and not) and, one time in
+    /// four, an override.
     #[test]
-    fn the_protobuf_fast_path_agrees_with_the_general_path() {
+    fn the_typed_protobuf_conversion_agrees_with_the_json_parser() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand::rngs::StdRng::seed_from_u64(7);
-        let num = |rng: &mut rand::rngs::StdRng| -> Option<f64> {
-            match rng.random_range(0..24) {
+        // Mostly in range (so that most requests are valid), sometimes absent, NaN, infinite
+        // or out of range.
+        let num_in = |rng: &mut rand::rngs::StdRng, lo: f64, hi: f64| -> Option<f64> {
+            match rng.random_range(0..40) {
                 0 => None,
                 1 => Some(f64::NAN),
                 2 => Some(f64::INFINITY),
-                _ => Some(rng.random_range(-10.0..100.0)),
+                3 => Some(rng.random_range(-10.0..100.0)),
+                _ => Some(rng.random_range(lo..hi)),
             }
+        };
+        let rare = |rng: &mut rand::rngs::StdRng| -> Option<f64> {
+            rng.random_bool(0.05).then(|| rng.random_range(0.0..50.0))
         };
         let (mut taken, mut n) = (0, 0);
         for _ in 0..3000 {
@@ -828,19 +615,19 @@ mod tests {
                     ..Default::default()
                 }),
                 terrain: Some(pb::Terrain {
-                    slope_deg: num(&mut rng),
+                    slope_deg: num_in(&mut rng, 0.0, 30.0),
                     soil: Some(pb::Soil {
                         preset: Some(pick(&mut rng, &soils)),
                         ..Default::default()
                     }),
                 }),
                 operating_point: Some(pb::OperatingPoint {
-                    heading_deg: num(&mut rng),
-                    articulation_deg: num(&mut rng),
-                    radius_m: num(&mut rng),
-                    curvature_per_m: num(&mut rng),
-                    speed_m_per_s: num(&mut rng),
-                    acceleration_m_per_s2: num(&mut rng),
+                    heading_deg: num_in(&mut rng, -400.0, 400.0),
+                    articulation_deg: num_in(&mut rng, 1.0, 40.0),
+                    radius_m: rare(&mut rng),
+                    curvature_per_m: rare(&mut rng),
+                    speed_m_per_s: num_in(&mut rng, 0.0, 10.0),
+                    acceleration_m_per_s2: num_in(&mut rng, -2.0, 2.0),
                     turn: rng.random_range(0..4),
                 }),
                 model: Some(pb::Model {
@@ -859,17 +646,32 @@ mod tests {
                 }
                 _ => {}
             }
-            let general = request_json(&r)
-                .ok()
-                .and_then(|v| crate::wire::request::SolveRequestDto::from_value(v).ok());
+            let typed = crate::wire::request::SolveRequestInput::try_from(&r)
+                .and_then(|i| i.resolve())
+                .and_then(|d| {
+                    let p = d.to_problem(None)?;
+                    p.validate()?;
+                    Ok(p)
+                });
+            let json = request_json(&r).and_then(crate::wire::request::parse_solve_value);
             n += 1;
-            if let Some(fast) = request_dto_fast(&r) {
-                taken += 1;
-                assert_eq!(Some(fast), general, "{r:?}");
+            match (typed, json) {
+                (Ok(a), Ok(b)) => {
+                    assert_eq!(a, b, "{r:?}");
+                    taken += 1;
+                }
+                (Err(a), Err(b)) => {
+                    // JSON cannot carry NaN or ±∞: that form names the field as not a number,
+                    // the typed one as out of its range; otherwise the same first field.
+                    if !b.violations[0].reason.contains("invalid type") {
+                        assert_eq!(a.violations[0].field, b.violations[0].field, "{r:?}");
+                    }
+                }
+                (a, b) => panic!("typed {a:?} but JSON {b:?} for {r:?}"),
             }
         }
         assert_eq!(n, 3000);
-        assert!(taken > 300, "the fast path answered {taken} times");
+        assert!(taken > 300, "{taken} requests were valid");
     }
 
     /// The descriptor set that reflection serves holds the imported well-known types, so a

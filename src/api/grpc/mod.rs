@@ -2,6 +2,7 @@
 //! method decodes through [`convert`], calls the service, and encodes through [`convert`].
 
 pub mod convert;
+pub mod requests;
 pub mod terrain;
 
 use std::sync::Arc;
@@ -15,11 +16,11 @@ pub use convert::*;
 
 use super::{Service, with_deadline};
 use crate::pb;
-use crate::wire::batch::{parse_batch_shared, parse_traversability_value};
-use crate::wire::costgrid::parse_costgrid_value;
-use crate::wire::envelope::{envelope_response, parse_envelope_value};
-use crate::wire::request::{preset_json, preset_names};
-use crate::wire::sweep::parse_sweep_value;
+use crate::wire::batch::{BatchHeader, parse_batch};
+use crate::wire::costgrid::{CostmapRequest, parse_costgrid};
+use crate::wire::envelope::{EnvelopeRequest, envelope_response, parse_envelope};
+use crate::wire::request::{SolveRequestInput, preset_json, preset_names};
+use crate::wire::sweep::{SweepRequest, parse_sweep};
 use crate::wire::{ErrorKind, ServiceError};
 
 /// Parses the `grpc-timeout` header (`<digits><H|M|S|m|u|n>`, gRPC over HTTP/2 spec). Written by
@@ -92,13 +93,12 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                 format!("SolveRequest too large: {} bytes, at most {max}", raw.len()),
             )));
         }
-        let parse = |_: &Vec<u8>| match convert::request_dto_fast(req.get_ref()) {
-            Some(dto) => {
-                let p = dto.to_problem(None)?;
-                p.validate()?;
-                Ok(p)
-            }
-            None => crate::wire::request::parse_solve_value(request_json(req.get_ref())?),
+        let parse = |_: &Vec<u8>| {
+            let p = SolveRequestInput::try_from(req.get_ref())?
+                .resolve()?
+                .to_problem(None)?;
+            p.validate()?;
+            Ok(p)
         };
         let (answer, cache) = self
             .answers
@@ -122,8 +122,9 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
     ) -> Result<Response<Self::SweepStream>, Status> {
         let deadline = self.deadline(&req);
         let r = req.into_inner();
-        let v = sweep_json(r).map_err(status)?;
-        let parsed = parse_sweep_value(v, self.svc.config.max_sweep_points).map_err(status)?;
+        let parsed = SweepRequest::try_from(&r)
+            .and_then(|r| parse_sweep(r, self.svc.config.max_sweep_points))
+            .map_err(status)?;
         // A sweep's points take the work budget until its stream ends (see `sweep_stream`: a
         // client that does not read holds it until shortly after the deadline, not beyond).
         let permit = self
@@ -169,10 +170,15 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             .svc
             .reserve_cells(req.get_ref().cells.len(), 1)
             .map_err(status)?;
-        let v = traversability_json(req.get_ref()).map_err(status)?;
-        let (parsed, ()) = parse_traversability_value(v, self.svc.config.max_batch_cells, |_| {
-            Ok::<(), ServiceError>(())
-        })
+        let r = req.get_ref();
+        let header = BatchHeader::try_from(r).map_err(status)?;
+        let (parsed, ()) = parse_batch(
+            header,
+            r.cells.iter().collect(),
+            requests::cell,
+            self.svc.config.max_batch_cells,
+            |_| Ok::<(), ServiceError>(()),
+        )
         .map_err(status)?;
         let per_cell = parsed.shared.solves_per_cell();
         self.svc
@@ -252,13 +258,9 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                 };
                 let step = (|| {
                     if shared.is_none() {
-                        let mut m = shared_json(&msg.vehicle, &msg.terrain, &msg.model)?;
-                        if let Some(u) = &msg.soil_uncertainty {
-                            m.insert("soil_uncertainty".into(), uncertainty_json(u)?);
-                        }
-                        shared = Some(parse_batch_shared(m, 1, max)?);
-                        let name = convert::invalid_cells_name(msg.invalid_cells)?;
-                        mode = crate::wire::batch::InvalidCells::parse(name.map(Into::into))?;
+                        let header = BatchHeader::try_from(&msg)?;
+                        mode = crate::wire::batch::InvalidCells::of(header.invalid_cells);
+                        shared = Some(header.shared(1, max)?);
                     } else if msg.vehicle.is_some()
                         || msg.terrain.is_some()
                         || msg.model.is_some()
@@ -282,9 +284,10 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
                     }
                     let cells = crate::wire::batch::parse_cell_inputs(
                         &s.base,
-                        cells_json(&msg.cells, next)?,
+                        msg.cells.iter().collect(),
                         next,
                         mode,
+                        requests::cell,
                     )?;
                     Ok((cells, s.uncertainty.clone()))
                 })();
@@ -337,8 +340,9 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         req: Request<pb::EnvelopeRequest>,
     ) -> Result<Response<pb::EnvelopeResponse>, Status> {
         let deadline = self.deadline(&req);
-        let v = envelope_json(req.get_ref()).map_err(status)?;
-        let parsed = parse_envelope_value(v).map_err(status)?;
+        let parsed = EnvelopeRequest::try_from(req.get_ref())
+            .and_then(parse_envelope)
+            .map_err(status)?;
         let headings = parsed.headings_rad();
         let b = with_deadline(
             deadline,
@@ -356,8 +360,9 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         req: Request<pb::CostLayerRequest>,
     ) -> Result<Response<pb::CostLayerResponse>, Status> {
         let deadline = self.deadline(&req);
-        let v = cost_layer_json(req.get_ref()).map_err(status)?;
-        let parsed = parse_costgrid_value(v, self.svc.config.max_batch_cells).map_err(status)?;
+        let parsed = CostmapRequest::try_from(req.get_ref())
+            .and_then(|r| parse_costgrid(r, self.svc.config.max_batch_cells))
+            .map_err(status)?;
         let g = with_deadline(
             deadline,
             self.svc.cost_grid(
