@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::input::{ModelInput, VehicleInput};
-use super::request::{TerrainInput, TurnDto, parse_json, typed};
+use super::request::{OperatingPointDto, TerrainInput, TurnDto, parse_json, typed};
 use super::response::{MarginsOut, finite, finite_or_none};
 use crate::model::planning::traverse::Verdict;
 use crate::model::planning::uncertain::{CellProbability, SoilUncertainty};
@@ -160,7 +160,16 @@ pub fn parse_batch_shared(
         .map(|u| parse_uncertainty(u, cells, max_cells))
         .transpose()?;
     let sections = Sections::resolve(vehicle, terrain.soil, model)?;
-    let base = sections.problem(0.0, top_level_op(Some(10.0), None, None, None, None, None))?;
+    let op = OperatingPointDto {
+        heading_deg: Some(0.0),
+        articulation_deg: Some(10.0),
+        radius_m: None,
+        curvature_per_m: None,
+        speed_m_per_s: super::request::default_speed(),
+        acceleration_m_per_s2: 0.0,
+        turn: TurnDto::Left,
+    };
+    let base = sections.problem(0.0, op)?;
     Ok(BatchShared { base, uncertainty })
 }
 

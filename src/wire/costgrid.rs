@@ -5,8 +5,7 @@ use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use super::input::{ModelInput, VehicleInput};
-use super::request::{TerrainInput, TurnDto, parse_json, typed};
+use super::request::{TerrainInput, parse_json, typed};
 use super::response::finite_or_none;
 use super::sweep::grid;
 use crate::model::Problem;
@@ -56,52 +55,23 @@ pub enum CostgridCostDto {
     SteeringPressureRatio,
 }
 
-/// Cost layer (heading × slope grid) for planners. The operating point is given at the top
-/// level: exactly one of the three steer inputs.
-#[derive(Debug, Clone, PartialEq, Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(as = CostmapRequest)]
-pub struct CostmapRequest {
-    /// Vehicle: a preset and overrides, or every field.
-    #[schema(schema_with = crate::wire::schema::vehicle_input)]
-    pub vehicle: VehicleInput,
-    /// The soil (the slopes are the grid's columns).
-    pub terrain: TerrainInput,
-    /// Model switches: a preset and overrides, or every field.
-    #[schema(schema_with = crate::wire::schema::model_input)]
-    pub model: ModelInput,
-    /// Articulation angle (mode A), degrees, in (0, 89).
-    #[serde(default)]
-    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 89.0)]
-    pub articulation_deg: Option<f64>,
-    /// Turning radius (mode B), m, in (0, 10000].
-    #[serde(default)]
-    #[schema(exclusive_minimum = 0.0, maximum = 10000.0)]
-    pub radius_m: Option<f64>,
-    /// Curvature, 1/m, in [0, 10] (0: straight travel, fjh or mcjh only).
-    #[serde(default)]
-    #[schema(minimum = 0.0, maximum = 10.0)]
-    pub curvature_per_m: Option<f64>,
-    /// Speed, m/s, in [0, 10.3]; default 2.
-    #[serde(default)]
-    #[schema(minimum = 0.0, maximum = 10.3)]
-    pub speed_m_per_s: Option<f64>,
-    /// Tangential acceleration, m/s², in [−3, 3]; default 0.
-    #[serde(default)]
-    #[schema(minimum = -3.0, maximum = 3.0)]
-    pub acceleration_m_per_s2: Option<f64>,
-    /// Turn direction; default left.
-    #[serde(default)]
-    pub turn: Option<TurnDto>,
-    /// Rows: headings, degrees; default 0 to 355 in steps of 5.
-    #[serde(default)]
-    pub headings: Option<GridDto>,
-    /// Columns: slopes, degrees, each in [0, 60); default 0 to 30 in steps of 1.
-    #[serde(default)]
-    pub slopes: Option<GridDto>,
-    /// Cost; default `traction_effort`.
-    #[serde(default)]
-    pub cost: Option<CostgridCostDto>,
+top_level_request! {
+    /// Cost layer (heading × slope grid) for planners. The operating point is given at the top
+    /// level: exactly one of the three steer inputs.
+    #[schema(as = CostmapRequest)]
+    CostmapRequest {
+        /// The soil (the slopes are the grid's columns).
+        terrain: TerrainInput,
+        /// Rows: headings, degrees; default 0 to 355 in steps of 5.
+        #[serde(default)]
+        headings: Option<GridDto>,
+        /// Columns: slopes, degrees, each in [0, 60); default 0 to 30 in steps of 1.
+        #[serde(default)]
+        slopes: Option<GridDto>,
+        /// Cost; default `traction_effort`.
+        #[serde(default)]
+        cost: Option<CostgridCostDto>,
+    }
 }
 
 /// Parses a cost-layer request (JSON text; at most `max_cells` cells).
@@ -149,14 +119,7 @@ pub fn parse_costgrid(r: CostmapRequest, max_cells: usize) -> Result<ParsedCostG
             format!("headings × slopes must not exceed {max_cells} cells"),
         ));
     }
-    let op = top_level_op(
-        r.articulation_deg,
-        r.radius_m,
-        r.curvature_per_m,
-        r.speed_m_per_s,
-        r.acceleration_m_per_s2,
-        r.turn,
-    );
+    let op = r.operating_point();
     let base = Sections::resolve(r.vehicle, r.terrain.soil, r.model)?
         .problem(0.0, op)
         .map_err(|e| rename(e, "slopes", ""))?;

@@ -5,8 +5,7 @@ use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::input::{ModelInput, VehicleInput};
-use super::request::{TerrainInput, TurnDto, parse_json, typed};
+use super::request::{TerrainInput, parse_json, typed};
 use super::response::finite_or_none;
 use crate::model::Problem;
 use crate::model::planning::envelope::{Boundary, EnvelopeOptions};
@@ -37,54 +36,26 @@ pub struct ParsedEnvelope {
     pub options: EnvelopeOptions,
 }
 
-/// Envelope (docs/api.md): per heading, the largest feasible slope (`max_slope`, default) or the
-/// smallest feasible radius on the given slope (`min_radius`). The operating point is given at
-/// the top level: exactly one of the three steer inputs (none with `quantity: min_radius`).
-#[derive(Debug, Clone, PartialEq, Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(as = EnvelopeRequest)]
-pub struct EnvelopeRequest {
-    /// Vehicle: a preset and overrides, or every field.
-    #[schema(schema_with = crate::wire::schema::vehicle_input)]
-    pub vehicle: VehicleInput,
-    /// The soil; the slope only with `quantity: min_radius` (where it is required).
-    pub terrain: TerrainInput,
-    /// Model switches: a preset and overrides, or every field.
-    #[schema(schema_with = crate::wire::schema::model_input)]
-    pub model: ModelInput,
-    /// Articulation angle (mode A), degrees, in (0, 89).
-    #[serde(default)]
-    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 89.0)]
-    pub articulation_deg: Option<f64>,
-    /// Turning radius (mode B), m, in (0, 10000].
-    #[serde(default)]
-    #[schema(exclusive_minimum = 0.0, maximum = 10000.0)]
-    pub radius_m: Option<f64>,
-    /// Curvature, 1/m, in [0, 10] (0: straight travel, fjh or mcjh only).
-    #[serde(default)]
-    #[schema(minimum = 0.0, maximum = 10.0)]
-    pub curvature_per_m: Option<f64>,
-    /// Speed, m/s, in [0, 10.3]; default 2.
-    #[serde(default)]
-    #[schema(minimum = 0.0, maximum = 10.3)]
-    pub speed_m_per_s: Option<f64>,
-    /// Tangential acceleration, m/s², in [−3, 3]; default 0.
-    #[serde(default)]
-    #[schema(minimum = -3.0, maximum = 3.0)]
-    pub acceleration_m_per_s2: Option<f64>,
-    /// Turn direction; default left.
-    #[serde(default)]
-    pub turn: Option<TurnDto>,
-    /// Headings, degrees; default 0 to 355 in steps of 5 (at most 3600).
-    #[serde(default)]
-    pub headings: Option<GridDto>,
-    /// What to bound; default `max_slope`.
-    #[serde(default)]
-    pub quantity: Option<Quantity>,
-    /// `[min, max]` radius scanned with `min_radius`, m, 0 < min < max ≤ 10000.
-    #[serde(default)]
-    #[schema(min_items = 2, max_items = 2)]
-    pub radius_range_m: Option<[f64; 2]>,
+top_level_request! {
+    /// Envelope (docs/api.md): per heading, the largest feasible slope (`max_slope`, default)
+    /// or the smallest feasible radius on the given slope (`min_radius`). The operating point
+    /// is given at the top level: exactly one of the three steer inputs (none with
+    /// `quantity: min_radius`).
+    #[schema(as = EnvelopeRequest)]
+    EnvelopeRequest {
+        /// The soil; the slope only with `quantity: min_radius` (where it is required).
+        terrain: TerrainInput,
+        /// Headings, degrees; default 0 to 355 in steps of 5 (at most 3600).
+        #[serde(default)]
+        headings: Option<GridDto>,
+        /// What to bound; default `max_slope`.
+        #[serde(default)]
+        quantity: Option<Quantity>,
+        /// `[min, max]` radius scanned with `min_radius`, m, 0 < min < max ≤ 10000.
+        #[serde(default)]
+        #[schema(min_items = 2, max_items = 2)]
+        radius_range_m: Option<[f64; 2]>,
+    }
 }
 
 /// Parses an envelope request (JSON text).
@@ -121,14 +92,7 @@ pub fn parse_envelope(r: EnvelopeRequest) -> Result<ParsedEnvelope, ServiceError
         options.radius_min = Some(lo);
         options.radius_max = hi;
     }
-    let mut op = top_level_op(
-        r.articulation_deg,
-        r.radius_m,
-        r.curvature_per_m,
-        r.speed_m_per_s,
-        r.acceleration_m_per_s2,
-        r.turn,
-    );
+    let mut op = r.operating_point();
     let slope = match quantity {
         Quantity::MaxSlope => {
             no_terrain_slope(

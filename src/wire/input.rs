@@ -125,14 +125,15 @@ macro_rules! merged {
     };
 }
 
-/// An input struct: every field of `$full` as a [`Patch`] (plus `$extra` fields the merge does
-/// not read, such as `preset`), and its [`Merge`] onto `$full`.
+/// An input struct: every field of `$full` as a [`Patch`] (plus `preset` where the section
+/// names one, which the merge does not read), and its [`Merge`] onto `$full`. Fields come in
+/// groups of one kind: `required` (missing after the merge is an error), `defaulted` (missing
+/// takes the type's default) or `optional` (`$full` holds an `Option`).
 macro_rules! input {
     (
         $(#[$meta:meta])*
-        $input:ident => $full:ident {
-            $($extra:ident : $et:ty,)*
-            $(; $($f:ident : $p:ty = $how:ident),* $(,)?)?
+        $input:ident => $full:ident $(, $preset:ident)? {
+            $($how:ident $p:ty : $($f:ident),+ ;)+
         }
     ) => {
         $(#[$meta])*
@@ -140,20 +141,20 @@ macro_rules! input {
         #[serde(default, deny_unknown_fields)]
         pub struct $input {
             $(
-                #[allow(missing_docs)]
-                pub $extra: $et,
-            )*
+                /// The preset to start from; without one every required field is needed.
+                pub $preset: Option<String>,
+            )?
             $($(
                 #[allow(missing_docs)]
                 pub $f: Patch<$p>,
-            )*)?
+            )+)+
         }
 
         impl Merge for $input {
             type Full = $full;
             fn merge(self, base: Option<&$full>, at: &str) -> Result<$full, ServiceError> {
                 Ok($full {
-                    $($($f: merged!($how, self.$f, base, at, $f),)*)?
+                    $($($f: merged!($how, self.$f, base, at, $f),)+)+
                 })
             }
         }
@@ -163,88 +164,62 @@ macro_rules! input {
 input! {
     /// `vehicle.front` / `vehicle.rear` as a request gives it.
     UnitInput => UnitDto {
-        ; mass_kg: f64 = required,
-        yaw_inertia_kg_m2: f64 = required,
-        cg_height_m: f64 = required,
-        cg_lateral_offset_m: f64 = required,
-        cg_longitudinal_offset_m: f64 = required,
-        joint_distance_m: f64 = required,
+        required f64: mass_kg, yaw_inertia_kg_m2, cg_height_m, cg_lateral_offset_m,
+            cg_longitudinal_offset_m, joint_distance_m;
     }
 }
 
 input! {
     /// `vehicle.track` as a request gives it.
     TrackInput => TrackDto {
-        ; contact_length_m: f64 = required,
-        width_m: f64 = required,
-        gauge_m: f64 = required,
-        sprocket_radius_m: f64 = required,
-        internal_resistance_coefficient: f64 = required,
+        required f64: contact_length_m, width_m, gauge_m, sprocket_radius_m,
+            internal_resistance_coefficient;
     }
 }
 
 input! {
     /// `vehicle.joint` as a request gives it.
     JointInput => JointDto {
-        ; height_m: f64 = required,
-        max_articulation_deg: f64 = required,
+        required f64: height_m, max_articulation_deg;
     }
 }
 
 input! {
     /// `vehicle.steering` as a request gives it.
     SteeringInput => SteeringDto {
-        ; bore_m: f64 = required,
-        rod_m: f64 = required,
-        max_pressure_pa: f64 = required,
-        anchor_lateral_m: f64 = required,
-        anchor_front_m: f64 = required,
-        anchor_rear_m: f64 = required,
+        required f64: bore_m, rod_m, max_pressure_pa, anchor_lateral_m, anchor_front_m,
+            anchor_rear_m;
     }
 }
 
 input! {
     /// `vehicle` as a request gives it: a preset's name and overrides, or every field.
-    VehicleInput => VehicleDto {
-        preset: Option<String>,
-        ; front: UnitInput = required,
-        rear: UnitInput = required,
-        track: TrackInput = required,
-        joint: JointInput = required,
-        steering: SteeringInput = required,
+    VehicleInput => VehicleDto, preset {
+        required UnitInput: front, rear;
+        required TrackInput: track;
+        required JointInput: joint;
+        required SteeringInput: steering;
     }
 }
 
 input! {
     /// `terrain.soil` (or a map's `soil`) as a request gives it.
-    SoilInput => SoilDto {
-        preset: Option<String>,
-        ; n: f64 = required,
-        kc: f64 = required,
-        kphi: f64 = required,
-        cohesion_pa: f64 = required,
-        friction_angle_deg: f64 = required,
-        shear_modulus_m: f64 = required,
-        unit_weight_n_per_m3: f64 = required,
-        shoe_friction_angle_deg: f64 = required,
-        track_friction_coefficient: f64 = required,
-        rigid: bool = required,
+    SoilInput => SoilDto, preset {
+        required f64: n, kc, kphi, cohesion_pa, friction_angle_deg, shear_modulus_m,
+            unit_weight_n_per_m3, shoe_friction_angle_deg, track_friction_coefficient;
+        required bool: rigid;
     }
 }
 
 input! {
     /// `model` as a request gives it.
-    ModelInput => ModelDto {
-        preset: Option<String>,
-        ; closure: ClosureDto = required,
-        shear_law: ShearLawDto = required,
-        bulldozing: bool = required,
-        compaction: bool = required,
-        centripetal: bool = required,
-        joint_load_transfer: bool = required,
-        azimuth_mode: AzimuthDto = required,
-        sinkage_mode: SinkageDto = defaulted,
-        prescribed_ratios: [f64; 3] = optional,
+    ModelInput => ModelDto, preset {
+        required ClosureDto: closure;
+        required ShearLawDto: shear_law;
+        required bool: bulldozing, compaction, centripetal, joint_load_transfer;
+        required AzimuthDto: azimuth_mode;
+        defaulted SinkageDto: sinkage_mode;
+        optional [f64; 3]: prescribed_ratios;
     }
 }
 

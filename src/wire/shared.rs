@@ -8,8 +8,8 @@ use serde_json::{Map, Value};
 
 use super::input::{ModelInput, SoilInput, VehicleInput};
 use super::request::{
-    ModelDto, OperatingPointDto, SoilDto, SolveRequestDto, TerrainDto, TerrainInput, TurnDto,
-    VehicleDto, typed,
+    ModelDto, OperatingPointDto, SoilDto, SolveRequestDto, TerrainDto, TerrainInput, VehicleDto,
+    typed,
 };
 use super::sweep::grid;
 use crate::model::{Problem, Status};
@@ -142,26 +142,70 @@ pub(crate) fn no_terrain_slope(t: &TerrainInput, why: &str) -> Result<(), Servic
     Ok(())
 }
 
-/// The steer input, speed, acceleration and turn that envelope and cost-layer requests give
-/// at the top level, as an operating point at heading 0.
-pub(crate) fn top_level_op(
-    articulation_deg: Option<f64>,
-    radius_m: Option<f64>,
-    curvature_per_m: Option<f64>,
-    speed_m_per_s: Option<f64>,
-    acceleration_m_per_s2: Option<f64>,
-    turn: Option<TurnDto>,
-) -> OperatingPointDto {
-    OperatingPointDto {
-        heading_deg: Some(0.0),
-        articulation_deg,
-        radius_m,
-        curvature_per_m,
-        speed_m_per_s: speed_m_per_s.unwrap_or_else(super::request::default_speed),
-        acceleration_m_per_s2: acceleration_m_per_s2.unwrap_or(0.0),
-        turn: turn.unwrap_or_default(),
-    }
+/// A request that gives its operating point at the top level (envelope, cost layer): `vehicle`,
+/// `model`, exactly one steer input, speed, acceleration and turn, plus the fields listed;
+/// [`operating_point`](Self) makes them the operating point at heading 0.
+macro_rules! top_level_request {
+    (
+        $(#[$meta:meta])*
+        $name:ident { $($(#[$fm:meta])* $f:ident : $t:ty,)* }
+    ) => {
+        #[derive(Debug, Clone, PartialEq, serde::Deserialize, utoipa::ToSchema)]
+        #[serde(deny_unknown_fields)]
+        $(#[$meta])*
+        pub struct $name {
+            /// Vehicle: a preset and overrides, or every field.
+            #[schema(schema_with = crate::wire::schema::vehicle_input)]
+            pub vehicle: crate::wire::input::VehicleInput,
+            /// Model switches: a preset and overrides, or every field.
+            #[schema(schema_with = crate::wire::schema::model_input)]
+            pub model: crate::wire::input::ModelInput,
+            /// Articulation angle (mode A), degrees, in (0, 89).
+            #[serde(default)]
+            #[schema(exclusive_minimum = 0.0, exclusive_maximum = 89.0)]
+            pub articulation_deg: Option<f64>,
+            /// Turning radius (mode B), m, in (0, 10000].
+            #[serde(default)]
+            #[schema(exclusive_minimum = 0.0, maximum = 10000.0)]
+            pub radius_m: Option<f64>,
+            /// Curvature, 1/m, in [0, 10] (0: straight travel, fjh or mcjh only).
+            #[serde(default)]
+            #[schema(minimum = 0.0, maximum = 10.0)]
+            pub curvature_per_m: Option<f64>,
+            /// Speed, m/s, in [0, 10.3]; default 2.
+            #[serde(default)]
+            #[schema(minimum = 0.0, maximum = 10.3)]
+            pub speed_m_per_s: Option<f64>,
+            /// Tangential acceleration, m/s², in [−3, 3]; default 0.
+            #[serde(default)]
+            #[schema(minimum = -3.0, maximum = 3.0)]
+            pub acceleration_m_per_s2: Option<f64>,
+            /// Turn direction; default left.
+            #[serde(default)]
+            pub turn: Option<crate::wire::request::TurnDto>,
+            $($(#[$fm])* pub $f: $t,)*
+        }
+
+        impl $name {
+            /// The top-level steer input, speed, acceleration and turn as an operating point
+            /// at heading 0.
+            pub fn operating_point(&self) -> crate::wire::request::OperatingPointDto {
+                crate::wire::request::OperatingPointDto {
+                    heading_deg: Some(0.0),
+                    articulation_deg: self.articulation_deg,
+                    radius_m: self.radius_m,
+                    curvature_per_m: self.curvature_per_m,
+                    speed_m_per_s: self
+                        .speed_m_per_s
+                        .unwrap_or_else(crate::wire::request::default_speed),
+                    acceleration_m_per_s2: self.acceleration_m_per_s2.unwrap_or(0.0),
+                    turn: self.turn.unwrap_or_default(),
+                }
+            }
+        }
+    };
 }
+pub(crate) use top_level_request;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]

@@ -278,10 +278,31 @@ fn grid(g: &Option<pb::Grid>) -> Option<GridDto> {
     })
 }
 
+/// A top-level-operating-point request (`$T`, see `wire::shared::top_level_request`) from its
+/// protobuf message `$r`, with the family's own fields given.
+macro_rules! top_level_request {
+    ($r:expr, $T:ident { $($f:ident : $v:expr),* $(,)? }) => {{
+        let r = $r;
+        let (vehicle, terrain, model) = sections(&r.vehicle, &r.terrain, &r.model)?;
+        $T {
+            vehicle,
+            terrain,
+            model,
+            articulation_deg: r.articulation_deg,
+            radius_m: r.radius_m,
+            curvature_per_m: r.curvature_per_m,
+            speed_m_per_s: r.speed_m_per_s,
+            acceleration_m_per_s2: r.acceleration_m_per_s2,
+            turn: turn("turn", r.turn)?,
+            headings: grid(&r.headings),
+            $($f: $v,)*
+        }
+    }};
+}
+
 impl TryFrom<&pb::EnvelopeRequest> for EnvelopeRequest {
     type Error = ServiceError;
     fn try_from(r: &pb::EnvelopeRequest) -> Result<Self, ServiceError> {
-        let (vehicle, terrain, model) = sections(&r.vehicle, &r.terrain, &r.model)?;
         let radius_range_m = match r.radius_range_m.as_slice() {
             [] => None,
             [lo, hi] => Some([*lo, *hi]),
@@ -292,27 +313,19 @@ impl TryFrom<&pb::EnvelopeRequest> for EnvelopeRequest {
                 ));
             }
         };
-        Ok(EnvelopeRequest {
-            vehicle,
-            terrain,
-            model,
-            articulation_deg: r.articulation_deg,
-            radius_m: r.radius_m,
-            curvature_per_m: r.curvature_per_m,
-            speed_m_per_s: r.speed_m_per_s,
-            acceleration_m_per_s2: r.acceleration_m_per_s2,
-            turn: turn("turn", r.turn)?,
-            headings: grid(&r.headings),
-            quantity: wire_enum::<pb::EnvelopeQuantity, Quantity>("quantity", r.quantity)?,
-            radius_range_m,
-        })
+        Ok(top_level_request!(
+            r,
+            EnvelopeRequest {
+                quantity: wire_enum::<pb::EnvelopeQuantity, Quantity>("quantity", r.quantity)?,
+                radius_range_m: radius_range_m,
+            }
+        ))
     }
 }
 
 impl TryFrom<&pb::CostLayerRequest> for CostmapRequest {
     type Error = ServiceError;
     fn try_from(r: &pb::CostLayerRequest) -> Result<Self, ServiceError> {
-        let (vehicle, terrain, model) = sections(&r.vehicle, &r.terrain, &r.model)?;
         let cost = r
             .cost
             .as_ref()
@@ -323,19 +336,390 @@ impl TryFrom<&pb::CostLayerRequest> for CostmapRequest {
                     .map_err(|e| ServiceError::field("cost", e.to_string()))
             })
             .transpose()?;
-        Ok(CostmapRequest {
-            vehicle,
-            terrain,
-            model,
-            articulation_deg: r.articulation_deg,
-            radius_m: r.radius_m,
-            curvature_per_m: r.curvature_per_m,
-            speed_m_per_s: r.speed_m_per_s,
-            acceleration_m_per_s2: r.acceleration_m_per_s2,
-            turn: turn("turn", r.turn)?,
-            headings: grid(&r.headings),
-            slopes: grid(&r.slopes),
-            cost,
+        Ok(top_level_request!(
+            r,
+            CostmapRequest {
+                slopes: grid(&r.slopes),
+                cost: cost,
+            }
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Every field of every family, given over protobuf and as JSON, poses the same problem;
+    //! the protobuf-only error paths name their fields.
+    use super::*;
+    use crate::wire::batch::{InvalidCells, parse_batch, parse_traversability_value};
+    use crate::wire::costgrid::{parse_costgrid, parse_costgrid_value};
+    use crate::wire::envelope::{parse_envelope, parse_envelope_value};
+    use crate::wire::sweep::{parse_sweep, parse_sweep_value};
+    use serde_json::{Value, json};
+
+    /// Sections with overrides in every kind of field (number, flag, enum, nested object).
+    fn sections_pb() -> (pb::Vehicle, pb::Terrain, pb::Model) {
+        let vehicle = pb::Vehicle {
+            preset: Some("bv206_class".into()),
+            front: Some(pb::Unit {
+                mass_kg: Some(3100.0),
+                cg_height_m: Some(0.85),
+                ..Default::default()
+            }),
+            joint: Some(pb::Joint {
+                height_m: Some(0.55),
+                ..Default::default()
+            }),
+            ..Default::default()
+        };
+        let terrain = pb::Terrain {
+            slope_deg: None,
+            soil: Some(pb::Soil {
+                preset: Some("dry_sand".into()),
+                kc: Some(1.5),
+                track_friction_coefficient: Some(0.6),
+                ..Default::default()
+            }),
+        };
+        let model = pb::Model {
+            preset: Some("physical".into()),
+            shear_law: pb::ShearLaw::Mcjh as i32,
+            closure: pb::Closure::Prescribed as i32,
+            prescribed_ratios: vec![1.0, 1.02, 1.0],
+            sinkage_mode: pb::SinkageMode::Local as i32,
+            compaction: Some(false),
+            ..Default::default()
+        };
+        (vehicle, terrain, model)
+    }
+
+    fn sections_json() -> Value {
+        json!({
+            "vehicle": { "preset": "bv206_class", "front": { "mass_kg": 3100.0, "cg_height_m": 0.85 },
+                         "joint": { "height_m": 0.55 } },
+            "terrain": { "soil": { "preset": "dry_sand", "kc": 1.5, "track_friction_coefficient": 0.6 } },
+            "model": { "preset": "physical", "shear_law": "mcjh", "closure": "prescribed",
+                       "prescribed_ratios": [1.0, 1.02, 1.0], "sinkage_mode": "local",
+                       "compaction": false },
         })
+    }
+
+    fn merge(mut a: Value, b: Value) -> Value {
+        for (k, v) in b.as_object().unwrap() {
+            a[k] = v.clone();
+        }
+        a
+    }
+
+    #[test]
+    fn sweeps_agree() {
+        let (v, mut t, m) = sections_pb();
+        t.slope_deg = Some(8.0);
+        let op = pb::OperatingPoint {
+            heading_deg: Some(40.0),
+            articulation_deg: Some(18.0),
+            speed_m_per_s: Some(1.5),
+            acceleration_m_per_s2: Some(0.2),
+            turn: pb::Turn::Right as i32,
+            ..Default::default()
+        };
+        let mut j = sections_json();
+        j["terrain"]["slope_deg"] = json!(8.0);
+        j["operating_point"] = json!({ "heading_deg": 40.0, "articulation_deg": 18.0,
+            "speed_m_per_s": 1.5, "acceleration_m_per_s2": 0.2, "turn": "right" });
+        let grid = pb::SweepSpec {
+            parameter: "slope_deg".into(),
+            from: Some(0.0),
+            to: Some(20.0),
+            step: Some(5.0),
+            ..Default::default()
+        };
+        let names = pb::SweepSpec {
+            parameter: "soil_preset".into(),
+            preset_values: vec!["dry_sand".into(), "snow_sweden".into()],
+            ..Default::default()
+        };
+        let numbers = pb::SweepSpec {
+            parameter: "speed_m_per_s".into(),
+            values: vec![0.5, 3.0],
+            ..Default::default()
+        };
+        let wire = [
+            json!({ "parameter": "slope_deg", "from": 0.0, "to": 20.0, "step": 5.0 }),
+            json!({ "parameter": "soil_preset", "values": ["dry_sand", "snow_sweden"] }),
+            json!({ "parameter": "speed_m_per_s", "values": [0.5, 3.0] }),
+        ];
+        for (spec, w) in [grid, names, numbers].into_iter().zip(wire) {
+            let r = pb::SweepRequest {
+                vehicle: Some(v.clone()),
+                terrain: Some(t.clone()),
+                operating_point: Some(op),
+                model: Some(m.clone()),
+                sweep: Some(spec),
+            };
+            let a = SweepRequest::try_from(&r)
+                .and_then(|r| parse_sweep(r, 100))
+                .unwrap();
+            let mut jw = j.clone();
+            jw["sweep"] = w;
+            let b = parse_sweep_value(jw, 100).unwrap();
+            assert_eq!(a, b);
+            assert!(a.points.len() >= 2);
+        }
+    }
+
+    #[test]
+    fn batches_agree() {
+        let (v, t, m) = sections_pb();
+        let cells = vec![
+            pb::Cell {
+                slope_deg: Some(12.0),
+                heading_deg: Some(370.0),
+                articulation_deg: Some(15.0),
+                speed_m_per_s: Some(3.0),
+                acceleration_m_per_s2: Some(-0.5),
+                turn: pb::Turn::Right as i32,
+                ..Default::default()
+            },
+            pb::Cell {
+                slope_deg: Some(5.0),
+                heading_deg: Some(90.0),
+                radius_m: Some(25.0),
+                ..Default::default()
+            },
+            pb::Cell {
+                slope_deg: Some(5.0),
+                heading_deg: Some(90.0),
+                curvature_per_m: Some(0.0),
+                ..Default::default()
+            },
+            // Invalid (two steer inputs): reported.
+            pb::Cell {
+                slope_deg: Some(5.0),
+                heading_deg: Some(0.0),
+                radius_m: Some(25.0),
+                articulation_deg: Some(10.0),
+                ..Default::default()
+            },
+        ];
+        let mut params = std::collections::HashMap::new();
+        params.insert(
+            "kc".to_string(),
+            pb::Distribution {
+                min: Some(0.5),
+                max: Some(2.5),
+                ..Default::default()
+            },
+        );
+        params.insert(
+            "friction_angle_deg".to_string(),
+            pb::Distribution {
+                mean: Some(30.0),
+                sd: Some(2.0),
+                max: Some(34.0),
+                ..Default::default()
+            },
+        );
+        let r = pb::TraversabilityRequest {
+            vehicle: Some(v),
+            terrain: Some(t),
+            model: Some(m),
+            cells,
+            soil_uncertainty: Some(pb::SoilUncertainty {
+                method: pb::SamplingMethod::MonteCarlo as i32,
+                samples: 6,
+                seed: 42,
+                parameters: params,
+            }),
+            invalid_cells: pb::InvalidCells::Report as i32,
+        };
+        let header = BatchHeader::try_from(&r).unwrap();
+        assert_eq!(InvalidCells::of(header.invalid_cells), InvalidCells::Report);
+        let (a, ()) = parse_batch(header, r.cells.iter().collect(), cell, 1000, |_| {
+            Ok::<(), ServiceError>(())
+        })
+        .unwrap();
+        let j = merge(
+            sections_json(),
+            json!({
+                "cells": [
+                    { "slope_deg": 12.0, "heading_deg": 370.0, "articulation_deg": 15.0,
+                      "speed_m_per_s": 3.0, "acceleration_m_per_s2": -0.5, "turn": "right" },
+                    { "slope_deg": 5.0, "heading_deg": 90.0, "radius_m": 25.0 },
+                    { "slope_deg": 5.0, "heading_deg": 90.0, "curvature_per_m": 0.0 },
+                    { "slope_deg": 5.0, "heading_deg": 0.0, "radius_m": 25.0, "articulation_deg": 10.0 },
+                ],
+                "soil_uncertainty": { "method": "monte_carlo", "samples": 6, "seed": 42,
+                    "parameters": { "kc": { "min": 0.5, "max": 2.5 },
+                                    "friction_angle_deg": { "mean": 30.0, "sd": 2.0, "max": 34.0 } } },
+                "invalid_cells": "report",
+            }),
+        );
+        let (b, ()) = parse_traversability_value(j, 1000, |_| Ok::<(), ServiceError>(())).unwrap();
+        assert_eq!(a, b);
+        assert!(a.cells[3].is_err() && a.cells[..3].iter().all(Result::is_ok));
+        assert_eq!(a.shared.uncertainty.as_ref().map(|u| u.samples), Some(6));
+    }
+
+    #[test]
+    fn envelopes_and_cost_layers_agree() {
+        let (v, mut t, m) = sections_pb();
+        let headings = Some(pb::Grid {
+            from: 0.0,
+            to: 90.0,
+            step: 30.0,
+        });
+        let max_slope = pb::EnvelopeRequest {
+            vehicle: Some(v.clone()),
+            terrain: Some(t.clone()),
+            model: Some(m.clone()),
+            curvature_per_m: Some(0.05),
+            speed_m_per_s: Some(2.5),
+            acceleration_m_per_s2: Some(0.1),
+            turn: pb::Turn::Right as i32,
+            headings,
+            ..Default::default()
+        };
+        let a = EnvelopeRequest::try_from(&max_slope)
+            .and_then(parse_envelope)
+            .unwrap();
+        let top = json!({ "curvature_per_m": 0.05, "speed_m_per_s": 2.5,
+            "acceleration_m_per_s2": 0.1, "turn": "right",
+            "headings": { "from": 0.0, "to": 90.0, "step": 30.0 } });
+        let b = parse_envelope_value(merge(sections_json(), top.clone())).unwrap();
+        assert_eq!(a, b);
+        t.slope_deg = Some(9.0);
+        let min_radius = pb::EnvelopeRequest {
+            vehicle: Some(v.clone()),
+            terrain: Some(t.clone()),
+            model: Some(m.clone()),
+            quantity: pb::EnvelopeQuantity::MinRadius as i32,
+            radius_range_m: vec![4.0, 400.0],
+            ..Default::default()
+        };
+        let a = EnvelopeRequest::try_from(&min_radius)
+            .and_then(parse_envelope)
+            .unwrap();
+        let mut j = merge(
+            sections_json(),
+            json!({ "quantity": "min_radius", "radius_range_m": [4.0, 400.0] }),
+        );
+        j["terrain"]["slope_deg"] = json!(9.0);
+        assert_eq!(a, parse_envelope_value(j).unwrap());
+        t.slope_deg = None;
+        let layer = pb::CostLayerRequest {
+            vehicle: Some(v),
+            terrain: Some(t),
+            model: Some(m),
+            radius_m: Some(30.0),
+            speed_m_per_s: Some(2.5),
+            acceleration_m_per_s2: Some(0.1),
+            turn: pb::Turn::Right as i32,
+            headings,
+            slopes: Some(pb::Grid {
+                from: 0.0,
+                to: 20.0,
+                step: 10.0,
+            }),
+            cost: Some("steering_pressure_ratio".into()),
+            ..Default::default()
+        };
+        let a = CostmapRequest::try_from(&layer)
+            .and_then(|r| parse_costgrid(r, 1000))
+            .unwrap();
+        let mut top = top;
+        top.as_object_mut().unwrap().remove("curvature_per_m");
+        top["radius_m"] = json!(30.0);
+        top["slopes"] = json!({ "from": 0.0, "to": 20.0, "step": 10.0 });
+        top["cost"] = json!("steering_pressure_ratio");
+        let b = parse_costgrid_value(merge(sections_json(), top), 1000).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a.slopes_deg, [0.0, 10.0, 20.0]);
+    }
+
+    /// What only protobuf can get wrong names its field.
+    #[test]
+    fn protobuf_errors_name_their_fields() {
+        let field = |e: ServiceError| e.violations[0].field.clone();
+        let (v, t, mut m) = sections_pb();
+        let mut r =
+            crate::api::grpc::preset_request("bv206_class", "dry_sand", "paper", 5.0, 0.0, 20.0);
+        r.operating_point.as_mut().unwrap().turn = 9;
+        assert_eq!(
+            field(SolveRequestInput::try_from(&r).unwrap_err()),
+            "operating_point.turn"
+        );
+        r.vehicle = None;
+        let e = SolveRequestInput::try_from(&r).unwrap_err();
+        assert_eq!(e.violations[0].reason, "missing field `vehicle`");
+        m.prescribed_ratios = vec![1.0, 1.0];
+        let layer = pb::CostLayerRequest {
+            vehicle: Some(v.clone()),
+            terrain: Some(t.clone()),
+            model: Some(m),
+            ..Default::default()
+        };
+        assert_eq!(
+            field(CostmapRequest::try_from(&layer).unwrap_err()),
+            "model.prescribed_ratios"
+        );
+        let (_, _, m) = sections_pb();
+        let layer = pb::CostLayerRequest {
+            vehicle: Some(v.clone()),
+            terrain: Some(t.clone()),
+            model: Some(m.clone()),
+            cost: Some("fuel".into()),
+            ..Default::default()
+        };
+        assert_eq!(field(CostmapRequest::try_from(&layer).unwrap_err()), "cost");
+        let env = pb::EnvelopeRequest {
+            vehicle: Some(v.clone()),
+            terrain: Some(t.clone()),
+            model: Some(m.clone()),
+            radius_range_m: vec![1.0, 2.0, 3.0],
+            ..Default::default()
+        };
+        assert_eq!(
+            field(EnvelopeRequest::try_from(&env).unwrap_err()),
+            "radius_range_m"
+        );
+        let e = cell(
+            &pb::Cell {
+                heading_deg: Some(0.0),
+                ..Default::default()
+            },
+            7,
+        )
+        .unwrap_err();
+        assert_eq!(
+            (field(e.clone()), e.violations[0].reason.as_str()),
+            ("cells[7]".into(), "missing field `slope_deg`")
+        );
+        assert_eq!(
+            field(
+                cell(
+                    &pb::Cell {
+                        slope_deg: Some(1.0),
+                        heading_deg: Some(0.0),
+                        turn: 5,
+                        ..Default::default()
+                    },
+                    2
+                )
+                .unwrap_err()
+            ),
+            "cells[2].turn"
+        );
+        let no_soil = pb::TraversabilityRequest {
+            vehicle: Some(v),
+            terrain: Some(pb::Terrain::default()),
+            model: Some(m),
+            ..Default::default()
+        };
+        let e = BatchHeader::try_from(&no_soil).unwrap_err();
+        assert_eq!(
+            (field(e.clone()), e.violations[0].reason.as_str()),
+            ("terrain".into(), "missing field `soil`")
+        );
     }
 }
