@@ -24,8 +24,14 @@ fn main() {
         .unwrap_or(usize::MAX);
     let tiff = bench_terrain::hills_geotiff(n);
     let dem = decode_dem(&tiff, "dem", 1 << 26).expect("the DEM");
-    let req = parse_route_request(bench_terrain::s_curve_request(n), Some(dem), None, 1 << 20)
-        .expect("the route request");
+    let req = parse_route_request(
+        bench_terrain::s_curve_request(n),
+        None,
+        Some(dem),
+        None,
+        1 << 20,
+    )
+    .expect("the route request");
     let samples = slopesteer::terrain::route::samples(
         &req.grid,
         req.soils.as_ref(),

@@ -39,7 +39,7 @@ fn main() {
         let t0 = Instant::now();
         let dem = decode_dem(&tiff, "dem", 1 << 26).unwrap();
         let t_decode = t0.elapsed();
-        let req = parse_map_request(request.clone(), Some(dem), None, 1 << 26).unwrap();
+        let req = parse_map_request(request.clone(), None, Some(dem), None, 1 << 26).unwrap();
         let answer = rt
             .block_on(svc.terrain_map(req, std::time::Duration::from_secs(3600)))
             .unwrap();
@@ -66,8 +66,14 @@ fn main() {
     // A 10 000-sample route: a gentle S-curve across the DEM.
     for pass in ["uncached", "cached"] {
         let dem = decode_dem(&tiff, "dem", 1 << 26).unwrap();
-        let req = parse_route_request(bench_terrain::s_curve_request(n), Some(dem), None, 1 << 20)
-            .unwrap();
+        let req = parse_route_request(
+            bench_terrain::s_curve_request(n),
+            None,
+            Some(dem),
+            None,
+            1 << 20,
+        )
+        .unwrap();
         let t0 = Instant::now();
         let (_, samples) = rt
             .block_on(svc.route_check(req, std::time::Duration::from_secs(3600)))

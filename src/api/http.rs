@@ -728,7 +728,9 @@ async fn terrain_map(
     // Building the grid of an inline DEM is CPU work in proportion to its cells.
     let max = svc.config.max_map_cells;
     let req = svc
-        .run_blocking(move |_| crate::wire::terrain_map::parse_map_request(v, dem, soils, max))
+        .run_blocking(move |_| {
+            crate::wire::terrain_map::parse_map_request(v, None, dem, soils, max)
+        })
         .await??;
     let format = map_format(&headers, uri.query());
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
@@ -751,7 +753,9 @@ async fn terrain_route(
     let (v, dem, soils, _held) = terrain_body(&svc, &headers, body, false).await?;
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
     let body = svc
-        .route_answer(v, dem, soils, deadline, |geojson| Ok(geojson.to_string()))
+        .route_answer(v, None, dem, soils, deadline, |geojson| {
+            Ok(geojson.to_string())
+        })
         .await?;
     Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
 }

@@ -1,7 +1,8 @@
-//! The OpenAPI shapes of the requests and answers that the parsers read from JSON without a DTO
-//! of their own (the request objects of each route, a map's layers, a route's GeoJSON): they
-//! exist for their schemas, which the handlers' `#[utoipa::path]` annotations name and
-//! [`super::openapi`] completes.
+//! The OpenAPI shapes of the map and route requests and answers, whose members other than the
+//! typed sections the parsers read from JSON by hand (and a map's layers, a route's GeoJSON):
+//! they exist for their schemas, which the handlers' `#[utoipa::path]` annotations name and
+//! [`super::openapi`] completes. Every other request's schema is derived from its own typed
+//! request.
 
 #![allow(dead_code)] // The types below exist for their schemas; nothing constructs them.
 

@@ -397,12 +397,13 @@ impl Service {
     /// A route check within `deadline` (terrain §5): one curvature-mode solve per sample,
     /// chained along the route ([`Service::route_verdicts`]; the same route asked again solves
     /// nothing).
-    /// A route check from its request JSON (with the DEM and soil map when they came as
-    /// files), answered as `encode` makes of its GeoJSON: parsing, planning and encoding all on
+    /// A route check from its request JSON (with its sections when they came typed, the DEM
+    /// and soil map when they came as files), answered as `encode` makes of its GeoJSON: parsing, planning and encoding all on
     /// the solver pool and within `deadline` (a route of a million vertices is CPU work too).
     pub async fn route_answer<T: Send + 'static>(
         &self,
         v: serde_json::Value,
+        sections: Option<crate::wire::terrain::TerrainSections>,
         dem: Option<crate::terrain::grid::Grid>,
         soils: Option<crate::terrain::grid::Grid>,
         deadline: Duration,
@@ -412,7 +413,7 @@ impl Service {
         with_deadline(deadline, async {
             let req = self
                 .run_blocking(move |_| {
-                    crate::wire::terrain_route::parse_route_request(v, dem, soils, max)
+                    crate::wire::terrain_route::parse_route_request(v, sections, dem, soils, max)
                 })
                 .await??;
             let (req, samples) = self.route_check(req, deadline).await?;

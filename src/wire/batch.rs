@@ -159,7 +159,7 @@ pub fn parse_batch_shared(
     let uncertainty = uncertainty
         .map(|u| parse_uncertainty(u, cells, max_cells))
         .transpose()?;
-    let sections = Sections::resolve(vehicle, terrain.soil, model)?;
+    let sections = Sections::resolve(vehicle, terrain.soil, "terrain.soil", model)?;
     let op = OperatingPointDto {
         heading_deg: Some(0.0),
         articulation_deg: Some(10.0),

@@ -120,7 +120,7 @@ pub fn parse_costgrid(r: CostmapRequest, max_cells: usize) -> Result<ParsedCostG
         ));
     }
     let op = r.operating_point();
-    let base = Sections::resolve(r.vehicle, r.terrain.soil, r.model)?
+    let base = Sections::resolve(r.vehicle, r.terrain.soil, "terrain.soil", r.model)?
         .problem(0.0, op)
         .map_err(|e| rename(e, "slopes", ""))?;
     Ok(ParsedCostGrid {

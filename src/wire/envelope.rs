@@ -119,7 +119,7 @@ pub fn parse_envelope(r: EnvelopeRequest) -> Result<ParsedEnvelope, ServiceError
             })?
         }
     };
-    let base = Sections::resolve(r.vehicle, r.terrain.soil, r.model)?
+    let base = Sections::resolve(r.vehicle, r.terrain.soil, "terrain.soil", r.model)?
         .problem(slope, op)
         .map_err(|e| rename(e, "terrain.slope_deg", ""))?;
     Ok(ParsedEnvelope {

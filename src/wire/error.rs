@@ -103,17 +103,20 @@ impl ServiceError {
         }
     }
 
-    /// Prefixes every violation path with `prefix` (e.g. `cells[3]`).
-    pub fn within(mut self, prefix: &str) -> Self {
-        for v in &mut self.violations {
-            v.field = if v.field.is_empty() {
+    /// Prefixes every violation path with `prefix` (e.g. `cells[3]`); the message is then
+    /// written from the violations (or prefixed, when there are none).
+    pub fn within(self, prefix: &str) -> Self {
+        if self.violations.is_empty() {
+            let message = format!("{prefix}: {}", self.message);
+            return Self { message, ..self };
+        }
+        self.map_fields(|field| {
+            if field.is_empty() {
                 prefix.to_string()
             } else {
-                format!("{prefix}.{}", v.field)
-            };
-        }
-        self.message = format!("{prefix}: {}", self.message);
-        self
+                format!("{prefix}.{field}")
+            }
+        })
     }
 
     /// Renames every violation's field with `f` (e.g. core paths to a request's own) and

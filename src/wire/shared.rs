@@ -1,6 +1,7 @@
-//! What the batch, envelope and cost-layer requests share: the top-level object, building the
-//! base problem from `vehicle`, `terrain.soil` and `model`, field renaming, heading grids and
-//! top-level operating-point keys (docs/api.md "Sweeps, traversability, envelope").
+//! What the batch, envelope, cost-layer, map and route requests share: the top-level object,
+//! the merged sections (`vehicle`, the soil, `model`) and the base problem they pose, field
+//! renaming, heading grids and the top-level operating point (docs/api.md "Sweeps,
+//! traversability, envelope").
 
 use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
@@ -9,7 +10,6 @@ use serde_json::{Map, Value};
 use super::input::{ModelInput, SoilInput, VehicleInput};
 use super::request::{
     ModelDto, OperatingPointDto, SoilDto, SolveRequestDto, TerrainDto, TerrainInput, VehicleDto,
-    typed,
 };
 use super::sweep::grid;
 use crate::model::{Problem, Status};
@@ -64,16 +64,17 @@ pub struct Sections {
 }
 
 impl Sections {
-    /// Merges the three inputs onto their presets; errors name `vehicle.…`, `terrain.soil.…`
-    /// and `model.…`.
+    /// Merges the three inputs onto their presets; errors name `vehicle.…`, `soil_at.…` (where
+    /// the request holds the soil) and `model.…`.
     pub fn resolve(
         vehicle: VehicleInput,
         soil: SoilInput,
+        soil_at: &str,
         model: ModelInput,
     ) -> Result<Sections, ServiceError> {
         Ok(Sections {
             vehicle: vehicle.resolve("vehicle")?,
-            soil: soil.resolve("terrain.soil")?,
+            soil: soil.resolve(soil_at)?,
             model: model.resolve("model")?,
         })
     }
@@ -96,42 +97,19 @@ impl Sections {
     }
 }
 
-/// Builds and validates a problem from the JSON members `vehicle`, `terrain.soil` and `model`
-/// of `root` plus an operating point and slope; rejects any other key left in `root` (the
-/// map and route requests, which walk their other members by hand).
-pub(crate) fn base_problem(
-    mut root: Map<String, Value>,
-    slope_deg: f64,
-    op: Map<String, Value>,
+/// Refuses the members of a hand-read request object that are left once every known one is
+/// taken (`allowed` lists them for the error).
+pub(crate) fn no_other_members(
+    root: &Map<String, Value>,
     allowed: &str,
-) -> Result<Problem, ServiceError> {
-    let vehicle = root.remove("vehicle");
-    let terrain = root.remove("terrain");
-    let model = root.remove("model");
-    if let Some(k) = root.keys().next() {
-        return Err(ServiceError::field(
+) -> Result<(), ServiceError> {
+    match root.keys().next() {
+        Some(k) => Err(ServiceError::field(
             k.as_str(),
             format!("unknown field `{k}`, expected one of {allowed}"),
-        ));
+        )),
+        None => Ok(()),
     }
-    let section = |v: Option<Value>, name: &str| -> Result<Value, ServiceError> {
-        v.ok_or_else(|| super::input::missing("", name))
-    };
-    let vehicle: VehicleInput =
-        typed(section(vehicle, "vehicle")?).map_err(|e| e.within("vehicle"))?;
-    let terrain = terrain.ok_or_else(|| ServiceError::field("terrain", "missing field"))?;
-    let terrain: SoilOnly = typed(terrain).map_err(|e| e.within("terrain"))?;
-    let model: ModelInput = typed(section(model, "model")?).map_err(|e| e.within("model"))?;
-    let op: OperatingPointDto =
-        typed(Value::Object(op)).map_err(|e| e.within("operating_point"))?;
-    Sections::resolve(vehicle, terrain.soil, model)?.problem(slope_deg, op)
-}
-
-/// A `terrain` that holds the soil only.
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SoilOnly {
-    soil: SoilInput,
 }
 
 /// Rejects `terrain.slope_deg` where slopes come from elsewhere (cells, an envelope scan).

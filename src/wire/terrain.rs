@@ -5,8 +5,13 @@
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use std::collections::BTreeMap;
+
 use super::error::ServiceError;
-use super::request::typed;
+use super::input::{ModelInput, SoilInput, VehicleInput, missing};
+use super::request::{OperatingPointDto, typed};
+use super::shared::{Sections, rename};
+use crate::model::{Problem, Soil};
 use crate::terrain::grid::{Grid, GridError, Units};
 
 /// A count as JSON Schema's `integer` has it: `52` or `52.0` (serde's `usize` takes only the
@@ -90,80 +95,100 @@ pub(crate) fn take_dem(
     }
 }
 
-/// Moves a map or route request's top-level `soil` (a DEM has no one slope, so there is no
-/// `terrain` object) to `terrain.soil`, where the shared problem builder reads it.
-pub(crate) fn soil_under_terrain(
-    root: &mut serde_json::Map<String, Value>,
-) -> Result<(), ServiceError> {
-    let soil = root
-        .remove("soil")
-        .ok_or_else(|| ServiceError::field("soil", "missing field"))?;
-    root.insert("terrain".into(), serde_json::json!({ "soil": soil }));
-    Ok(())
-}
-
 /// Most classes of a soil legend (uint8 classes, 0 = unknown).
 pub const MAX_SOIL_CLASSES: usize = 255;
 
-/// A map or route request's soil legend `"soil_classes": { "3": { "preset": "dry_sand" }, … }`
-/// (terrain §3), each class's soil validated as the request's `soil` would be (with the
-/// request's vehicle, model and motion `op`); errors name `soil_classes.<class>…`. When a
-/// legend is given, the request's `soil` must not be, and the first class's soil stands in for
-/// it in the base problem (every lattice point or sample takes its cell's).
-pub(crate) fn soil_legend(
-    root: &mut serde_json::Map<String, Value>,
-    op: &serde_json::Map<String, Value>,
-    allowed: &str,
-) -> Result<Option<Vec<(u8, crate::model::Soil)>>, ServiceError> {
-    let Some(legend) = root.remove("soil_classes") else {
-        return Ok(None);
-    };
-    if root.contains_key("soil") {
-        return Err(ServiceError::field(
-            "soil",
-            "give either one soil for the whole map or soil_classes with a soil_map, not both",
-        ));
-    }
-    let Value::Object(legend) = legend else {
-        return Err(ServiceError::field(
-            "soil_classes",
-            "must be an object from class number (1–255) to soil",
-        ));
-    };
-    if legend.is_empty() || legend.len() > MAX_SOIL_CLASSES {
-        return Err(ServiceError::field(
-            "soil_classes",
-            format!("must name 1 to {MAX_SOIL_CLASSES} classes"),
-        ));
-    }
-    let mut out = Vec::with_capacity(legend.len());
-    for (k, soil) in &legend {
-        let class = k
-            .parse::<u8>()
-            .ok()
-            .filter(|c| *c >= 1 && k == &c.to_string())
-            .ok_or_else(|| {
-                ServiceError::field(
-                    format!("soil_classes.{k}"),
-                    "must be a class number 1–255 (0 and no data are unknown soil)",
-                )
-            })?;
-        let mut m = serde_json::Map::new();
-        for key in ["vehicle", "model"] {
-            if let Some(v) = root.get(key) {
-                m.insert(key.into(), v.clone());
-            }
+/// Each class of a soil map (1–255) with its validated soil.
+pub type SoilLegend = Vec<(u8, Soil)>;
+
+/// `vehicle`, the soil (one `soil` for the whole DEM, or the legend `soil_classes` of a soil
+/// map, terrain §3) and `model` of a map or route request, as the request gives them (a DEM
+/// has no one slope, so there is no `terrain` object). Both transports build it: HTTP from the
+/// request's JSON members, gRPC from the protobuf messages.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TerrainSections {
+    /// Vehicle.
+    pub vehicle: Option<VehicleInput>,
+    /// One soil for the whole DEM.
+    pub soil: Option<SoilInput>,
+    /// The soil of each class of the soil map, by class number (1–255).
+    pub soil_classes: Option<BTreeMap<String, SoilInput>>,
+    /// Model switches.
+    pub model: Option<ModelInput>,
+}
+
+impl TerrainSections {
+    /// Takes the sections out of a JSON request object; errors name their member.
+    pub fn take(root: &mut serde_json::Map<String, Value>) -> Result<Self, ServiceError> {
+        fn section<T: serde::de::DeserializeOwned>(
+            root: &mut serde_json::Map<String, Value>,
+            key: &str,
+        ) -> Result<Option<T>, ServiceError> {
+            root.remove(key)
+                .map(|v| typed(v).map_err(|e| e.within(key)))
+                .transpose()
         }
-        m.insert("terrain".into(), serde_json::json!({ "soil": soil }));
-        let p = super::shared::base_problem(m, 0.0, op.clone(), allowed).map_err(|e| {
-            e.map_fields(|f| f.replace("terrain.soil", &format!("soil_classes.{k}")))
-        })?;
-        out.push((class, p.terrain.soil));
+        Ok(TerrainSections {
+            vehicle: section(root, "vehicle")?,
+            soil: section(root, "soil")?,
+            soil_classes: section(root, "soil_classes")?,
+            model: section(root, "model")?,
+        })
     }
-    if let Some(first) = legend.values().next() {
-        root.insert("soil".into(), first.clone());
+
+    /// The base problem at the operating point `op` (its errors named under `op_prefix`) and,
+    /// with a legend, each class's soil, validated as the request's `soil` would be; the base
+    /// problem then takes the first class's soil (every lattice point or sample takes its
+    /// cell's). Errors name `soil.…` or `soil_classes.<class>.…`.
+    pub fn resolve(
+        self,
+        op: OperatingPointDto,
+        op_prefix: &str,
+    ) -> Result<(Problem, Option<SoilLegend>), ServiceError> {
+        let vehicle = self.vehicle.ok_or_else(|| missing("", "vehicle"))?;
+        let model = self.model.ok_or_else(|| missing("", "model"))?;
+        let problem = |soil: SoilInput, at: &str| {
+            Sections::resolve(vehicle.clone(), soil, at, model.clone())?
+                .problem(0.0, op)
+                .map_err(|e| rename(e, at, op_prefix))
+        };
+        let legend = match (self.soil, self.soil_classes) {
+            (Some(_), Some(_)) => {
+                return Err(ServiceError::field(
+                    "soil",
+                    "give either one soil for the whole map or soil_classes with a soil_map, not both",
+                ));
+            }
+            (None, None) => return Err(ServiceError::field("soil", "missing field")),
+            (Some(soil), None) => return Ok((problem(soil, "soil")?, None)),
+            (None, Some(legend)) => legend,
+        };
+        if legend.is_empty() || legend.len() > MAX_SOIL_CLASSES {
+            return Err(ServiceError::field(
+                "soil_classes",
+                format!("must name 1 to {MAX_SOIL_CLASSES} classes"),
+            ));
+        }
+        let mut base = None;
+        let mut out = Vec::with_capacity(legend.len());
+        for (k, soil) in legend {
+            let at = format!("soil_classes.{k}");
+            let class = k
+                .parse::<u8>()
+                .ok()
+                .filter(|c| *c >= 1 && k == c.to_string())
+                .ok_or_else(|| {
+                    ServiceError::field(
+                        &at,
+                        "must be a class number 1–255 (0 and no data are unknown soil)",
+                    )
+                })?;
+            let p = problem(soil, &at)?;
+            out.push((class, p.terrain.soil));
+            base.get_or_insert(p);
+        }
+        Ok((base.expect("a legend has a class"), Some(out)))
     }
-    Ok(Some(out))
 }
 
 /// The soil map of a request with a legend: the inline `"soil_map": [class per cell,

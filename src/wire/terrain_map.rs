@@ -6,8 +6,9 @@ use serde::Serialize;
 use serde_json::{Map, Value, json};
 
 use super::error::ServiceError;
-use super::shared::{base_problem, object, rename};
-use super::terrain::{soil_legend, soil_under_terrain, take_dem, take_soil_map};
+use super::request::{OperatingPointDto, typed};
+use super::shared::{no_other_members, object};
+use super::terrain::{TerrainSections, take_dem, take_soil_map};
 use crate::model::{Problem, Status};
 use crate::terrain::grid::{Grid, Units};
 use crate::terrain::lattice::Lattice;
@@ -76,6 +77,7 @@ impl MapRequest {
 /// `max_cells` bounds cells × directions.
 pub fn parse_map_request(
     v: Value,
+    sections: Option<TerrainSections>,
     dem: Option<Grid>,
     soil_file: Option<Grid>,
     max_cells: usize,
@@ -108,12 +110,14 @@ pub fn parse_map_request(
     let lattice = lattice(root.remove("lattice"))?;
     let outputs = outputs(root.remove("outputs"))?;
     let op = motion(root.remove("motion"))?;
-    let legend = soil_legend(&mut root, &op, MAP_KEYS).map_err(|e| rename(e, "soil", "motion"))?;
+    let op: OperatingPointDto = typed(Value::Object(op)).map_err(|e| e.within("motion"))?;
+    let sections = match sections {
+        Some(s) => s,
+        None => TerrainSections::take(&mut root)?,
+    };
+    let (base, legend) = sections.resolve(op, "motion")?;
     let soils = take_soil_map(&mut root, &grid, soil_file, legend.as_deref())?;
-    soil_under_terrain(&mut root)?;
-    let base = base_problem(root, 0.0, op, MAP_KEYS)
-        .map_err(|e| rename(e, "soil", "motion"))
-        .map_err(|e| e.map_fields(|f| f.replace("terrain.soil", "soil")))?;
+    no_other_members(&root, MAP_KEYS)?;
     if cost == CostKind::EnergyPerMetre && base.operating_point.speed <= 0.0 {
         return Err(ServiceError::field(
             "motion.speed_m_per_s",
@@ -623,7 +627,7 @@ mod tests {
     }
 
     fn field(v: Value) -> String {
-        parse_map_request(v, None, None, 1 << 26)
+        parse_map_request(v, None, None, None, 1 << 26)
             .unwrap_err()
             .violations[0]
             .field
@@ -653,7 +657,7 @@ mod tests {
                      "crs": "EPSG:32616", "elevation_m": z },
             "directions": { "count": 5 }
         }));
-        let request = parse_map_request(v, None, None, 1 << 26).unwrap();
+        let request = parse_map_request(v, None, None, None, 1 << 26).unwrap();
         let plan = map::plan(
             &request.grid,
             None,
@@ -721,7 +725,7 @@ mod tests {
 
     #[test]
     fn defaults_and_choices() {
-        let m = parse_map_request(request(json!({})), None, None, 1 << 26).unwrap();
+        let m = parse_map_request(request(json!({})), None, None, None, 1 << 26).unwrap();
         assert_eq!(m.directions_deg.len(), 16);
         assert_eq!(m.directions_deg[1], 22.5);
         assert_eq!(m.cost, CostKind::TractionEffort);
@@ -736,6 +740,7 @@ mod tests {
                             "motion": { "articulation_deg": 20, "turn": "right" },
                             "cost": "energy_j_per_m", "outputs": ["summary"] }),
             ),
+            None,
             None,
             None,
             1 << 26,
@@ -785,7 +790,7 @@ mod tests {
         let mut no_dem = request(json!({}));
         no_dem.as_object_mut().unwrap().remove("dem");
         assert_eq!(field(no_dem), "dem");
-        let e = parse_map_request(request(json!({})), None, None, 100).unwrap_err();
+        let e = parse_map_request(request(json!({})), None, None, None, 100).unwrap_err();
         assert!(e.violations[0].reason.contains("--max-map-cells"), "{e:?}");
     }
 }

@@ -4,9 +4,10 @@
 use serde_json::{Map, Value, json};
 
 use super::error::ServiceError;
+use super::request::{OperatingPointDto, TurnDto, typed};
 use super::response::MarginsOut;
-use super::shared::{base_problem, limiting_name, object, rename};
-use super::terrain::{soil_legend, soil_under_terrain, take_dem, take_soil_map};
+use super::shared::{limiting_name, no_other_members, object};
+use super::terrain::{TerrainSections, take_dem, take_soil_map};
 use crate::model::planning::traverse::Verdict;
 use crate::model::{Problem, ShearLaw, Status, Turn};
 use crate::terrain::grid::Grid;
@@ -52,6 +53,7 @@ fn number(root: &mut Map<String, Value>, key: &str) -> Result<Option<f64>, Servi
 /// classes. `max_samples` bounds the number of samples.
 pub fn parse_route_request(
     v: Value,
+    sections: Option<TerrainSections>,
     dem: Option<Grid>,
     soil_file: Option<Grid>,
     max_samples: usize,
@@ -61,18 +63,26 @@ pub fn parse_route_request(
     let coordinates = route(root.remove("route"))?;
     let spacing = number(&mut root, "sample_spacing_m")?;
     let window = number(&mut root, "curvature_window_m")?.unwrap_or(DEFAULT_WINDOW_M);
-    let mut op = Map::new();
-    op.insert("heading_deg".into(), json!(0.0));
-    op.insert("curvature_per_m".into(), json!(0.0));
-    if let Some(s) = root.remove("speed_m_per_s") {
-        op.insert("speed_m_per_s".into(), s);
-    }
-    let legend = soil_legend(&mut root, &op, ROUTE_KEYS).map_err(|e| rename(e, "soil", ""))?;
+    let speed = root
+        .remove("speed_m_per_s")
+        .map(|s| typed::<f64>(s).map_err(|e| e.within("speed_m_per_s")))
+        .transpose()?;
+    let op = OperatingPointDto {
+        heading_deg: Some(0.0),
+        articulation_deg: None,
+        radius_m: None,
+        curvature_per_m: Some(0.0),
+        speed_m_per_s: speed.unwrap_or_else(super::request::default_speed),
+        acceleration_m_per_s2: 0.0,
+        turn: TurnDto::Left,
+    };
+    let sections = match sections {
+        Some(s) => s,
+        None => TerrainSections::take(&mut root)?,
+    };
+    let (base, legend) = sections.resolve(op, "")?;
     let soils = take_soil_map(&mut root, &grid, soil_file, legend.as_deref())?;
-    soil_under_terrain(&mut root)?;
-    let base = base_problem(root, 0.0, op, ROUTE_KEYS)
-        .map_err(|e| rename(e, "soil", ""))
-        .map_err(|e| e.map_fields(|f| f.replace("terrain.soil", "soil")))?;
+    no_other_members(&root, ROUTE_KEYS)?;
     if base.model.shear_law == ShearLaw::Coulomb {
         // Routes run straight in places; a route check needs the law every sample can use.
         return Err(ServiceError::field(

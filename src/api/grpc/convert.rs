@@ -1,10 +1,8 @@
-//! Protobuf ↔ docs/api.md conversions, in one place. Requests become the docs/api.md JSON shape (only
-//! the fields that were set) and go through the very same preset merge and validation as HTTP,
-//! so both transports accept and reject the same inputs with the same field paths. Responses
-//! are copied field by field from the wire DTOs, which carry the same names. Proto enums map to
-//! wire names through their own generated names (`TURN_LEFT` → `left`), never by position.
+//! Protobuf answers from the wire DTOs, copied field by field (the same names), and the proto
+//! enums' wire names, matched through their own generated names (`TURN_LEFT` → `left`), never by
+//! position. Requests are converted in [`super::requests`].
 
-use serde_json::{Map, Value, json};
+use serde_json::{Map, Value};
 
 use crate::pb;
 use crate::wire::batch::CellOut;
@@ -13,48 +11,6 @@ use crate::wire::envelope::EnvelopeResponse;
 use crate::wire::response::{SolveResponse, TrackOut, UnitOut};
 use crate::wire::shared::limiting_name;
 use crate::wire::{ErrorKind, ServiceError};
-
-macro_rules! put {
-    ($map:expr, $src:expr, [$($f:ident),* $(,)?]) => {
-        $( if let Some(x) = $src.$f { $map.insert(stringify!($f).into(), wire_value(x)); } )*
-    };
-}
-
-/// A protobuf value as JSON for the wire parser. JSON has no NaN or infinity (`json!` would make
-/// them `null`, which the parser then reports as a missing field): they go over as their text,
-/// so the parser names the field and says it wants a number.
-fn wire_value<T: serde::Serialize + std::fmt::Debug>(x: T) -> Value {
-    match serde_json::to_value(&x) {
-        Ok(Value::Null) | Err(_) => Value::String(format!("{x:?}")),
-        Ok(v) => v,
-    }
-}
-
-/// [`wire_value`] of each element.
-fn wire_values<T: serde::Serialize + std::fmt::Debug + Copy>(xs: &[T]) -> Value {
-    Value::Array(xs.iter().map(|x| wire_value(*x)).collect())
-}
-
-fn obj(m: Map<String, Value>) -> Value {
-    Value::Object(m)
-}
-
-fn unit(u: &pb::Unit) -> Value {
-    let mut m = Map::new();
-    put!(
-        m,
-        u,
-        [
-            mass_kg,
-            yaw_inertia_kg_m2,
-            cg_height_m,
-            cg_lateral_offset_m,
-            cg_longitudinal_offset_m,
-            joint_distance_m
-        ]
-    );
-    obj(m)
-}
 
 /// A generated proto enum whose value names are `PREFIX` + the wire name in upper case
 /// (`TURN_LEFT` for `left`), with `PREFIX` + `UNSPECIFIED` at 0.
@@ -126,149 +82,6 @@ pub fn preset_request(
             ..Default::default()
         }),
     }
-}
-
-/// A protobuf SolveRequest as docs/api.md JSON (only the fields that were given).
-pub fn request_json(r: &pb::SolveRequest) -> Result<Value, ServiceError> {
-    let mut root = Map::new();
-    if let Some(v) = &r.vehicle {
-        let mut m = Map::new();
-        if let Some(p) = &v.preset {
-            m.insert("preset".into(), json!(p));
-        }
-        if let Some(u) = &v.front {
-            m.insert("front".into(), unit(u));
-        }
-        if let Some(u) = &v.rear {
-            m.insert("rear".into(), unit(u));
-        }
-        if let Some(t) = &v.track {
-            let mut x = Map::new();
-            put!(
-                x,
-                t,
-                [
-                    contact_length_m,
-                    width_m,
-                    gauge_m,
-                    sprocket_radius_m,
-                    internal_resistance_coefficient
-                ]
-            );
-            m.insert("track".into(), obj(x));
-        }
-        if let Some(j) = &v.joint {
-            let mut x = Map::new();
-            put!(x, j, [height_m, max_articulation_deg]);
-            m.insert("joint".into(), obj(x));
-        }
-        if let Some(s) = &v.steering {
-            let mut x = Map::new();
-            put!(
-                x,
-                s,
-                [
-                    bore_m,
-                    rod_m,
-                    max_pressure_pa,
-                    anchor_lateral_m,
-                    anchor_front_m,
-                    anchor_rear_m
-                ]
-            );
-            m.insert("steering".into(), obj(x));
-        }
-        root.insert("vehicle".into(), obj(m));
-    }
-    if let Some(t) = &r.terrain {
-        let mut m = Map::new();
-        put!(m, t, [slope_deg]);
-        if let Some(s) = &t.soil {
-            let mut x = Map::new();
-            if let Some(p) = &s.preset {
-                x.insert("preset".into(), json!(p));
-            }
-            put!(
-                x,
-                s,
-                [
-                    n,
-                    kc,
-                    kphi,
-                    cohesion_pa,
-                    friction_angle_deg,
-                    shear_modulus_m,
-                    unit_weight_n_per_m3,
-                    shoe_friction_angle_deg,
-                    track_friction_coefficient,
-                    rigid
-                ]
-            );
-            m.insert("soil".into(), obj(x));
-        }
-        root.insert("terrain".into(), obj(m));
-    }
-    if let Some(o) = &r.operating_point {
-        let mut m = Map::new();
-        put!(
-            m,
-            o,
-            [
-                heading_deg,
-                articulation_deg,
-                radius_m,
-                curvature_per_m,
-                speed_m_per_s,
-                acceleration_m_per_s2
-            ]
-        );
-        if let Some(t) = enum_name::<pb::Turn>("operating_point.turn", o.turn)? {
-            m.insert("turn".into(), json!(t));
-        }
-        root.insert("operating_point".into(), obj(m));
-    }
-    if let Some(md) = &r.model {
-        let mut m = Map::new();
-        if let Some(p) = &md.preset {
-            m.insert("preset".into(), json!(p));
-        }
-        let enums = [
-            (
-                "closure",
-                enum_name::<pb::Closure>("model.closure", md.closure)?,
-            ),
-            (
-                "shear_law",
-                enum_name::<pb::ShearLaw>("model.shear_law", md.shear_law)?,
-            ),
-            (
-                "azimuth_mode",
-                enum_name::<pb::AzimuthMode>("model.azimuth_mode", md.azimuth_mode)?,
-            ),
-            (
-                "sinkage_mode",
-                enum_name::<pb::SinkageMode>("model.sinkage_mode", md.sinkage_mode)?,
-            ),
-        ];
-        for (name, x) in enums {
-            if let Some(x) = x {
-                m.insert(name.into(), json!(x));
-            }
-        }
-        put!(
-            m,
-            md,
-            [bulldozing, compaction, centripetal, joint_load_transfer]
-        );
-        if !md.prescribed_ratios.is_empty() {
-            m.insert(
-                "prescribed_ratios".into(),
-                wire_values(&md.prescribed_ratios),
-            );
-        }
-        root.insert("model".into(), obj(m));
-    }
-    Ok(obj(root))
 }
 
 macro_rules! copy {
@@ -387,24 +200,6 @@ pub fn response_pb(r: &SolveResponse) -> pb::SolveResponse {
                 continuation_slope_deg,
             }
         )),
-    }
-}
-
-/// The shared `vehicle`, `terrain` and `model` of a request as docs/api.md JSON.
-pub(super) fn shared_json(
-    vehicle: &Option<pb::Vehicle>,
-    terrain: &Option<pb::Terrain>,
-    model: &Option<pb::Model>,
-) -> Result<Map<String, Value>, ServiceError> {
-    let v = request_json(&pb::SolveRequest {
-        vehicle: vehicle.clone(),
-        terrain: terrain.clone(),
-        operating_point: None,
-        model: model.clone(),
-    })?;
-    match v {
-        Value::Object(m) => Ok(m),
-        _ => Ok(Map::new()),
     }
 }
 
@@ -575,104 +370,7 @@ pub fn cost_layer_pb(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The typed protobuf conversion ([`super::super::requests`]) poses the problem that the
-    /// request's JSON form poses through the HTTP parser, and refuses what it refuses, naming
-    /// the same field: 3 000 requests with drawn operating points (absent, NaN and infinite
-    /// numbers, every turn value and an unknown one), presets (known and not) and, one time in
-    /// four, an override.
-    #[test]
-    fn the_typed_protobuf_conversion_agrees_with_the_json_parser() {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
-        // Mostly in range (so that most requests are valid), sometimes absent, NaN, infinite
-        // or out of range.
-        let num_in = |rng: &mut rand::rngs::StdRng, lo: f64, hi: f64| -> Option<f64> {
-            match rng.random_range(0..40) {
-                0 => None,
-                1 => Some(f64::NAN),
-                2 => Some(f64::INFINITY),
-                3 => Some(rng.random_range(-10.0..100.0)),
-                _ => Some(rng.random_range(lo..hi)),
-            }
-        };
-        let rare = |rng: &mut rand::rngs::StdRng| -> Option<f64> {
-            rng.random_bool(0.05).then(|| rng.random_range(0.0..50.0))
-        };
-        let (mut taken, mut n) = (0, 0);
-        for _ in 0..3000 {
-            let pick = |rng: &mut rand::rngs::StdRng, names: &[&str]| -> String {
-                if rng.random_bool(0.05) {
-                    "nope".into()
-                } else {
-                    names[rng.random_range(0..names.len())].into()
-                }
-            };
-            let soils = crate::model::presets::soil_names();
-            let mut r = pb::SolveRequest {
-                vehicle: Some(pb::Vehicle {
-                    preset: Some(pick(&mut rng, &crate::model::presets::VEHICLE_PRESETS)),
-                    ..Default::default()
-                }),
-                terrain: Some(pb::Terrain {
-                    slope_deg: num_in(&mut rng, 0.0, 30.0),
-                    soil: Some(pb::Soil {
-                        preset: Some(pick(&mut rng, &soils)),
-                        ..Default::default()
-                    }),
-                }),
-                operating_point: Some(pb::OperatingPoint {
-                    heading_deg: num_in(&mut rng, -400.0, 400.0),
-                    articulation_deg: num_in(&mut rng, 1.0, 40.0),
-                    radius_m: rare(&mut rng),
-                    curvature_per_m: rare(&mut rng),
-                    speed_m_per_s: num_in(&mut rng, 0.0, 10.0),
-                    acceleration_m_per_s2: num_in(&mut rng, -2.0, 2.0),
-                    turn: rng.random_range(0..4),
-                }),
-                model: Some(pb::Model {
-                    preset: Some(pick(&mut rng, &crate::model::presets::MODEL_PRESETS)),
-                    ..Default::default()
-                }),
-            };
-            match rng.random_range(0..12) {
-                0 => r.model.as_mut().unwrap().shear_law = 2,
-                1 => r.terrain.as_mut().unwrap().soil.as_mut().unwrap().kc = Some(5.0),
-                2 => {
-                    r.vehicle.as_mut().unwrap().joint = Some(pb::Joint {
-                        height_m: Some(0.5),
-                        ..Default::default()
-                    })
-                }
-                _ => {}
-            }
-            let typed = crate::wire::request::SolveRequestInput::try_from(&r)
-                .and_then(|i| i.resolve())
-                .and_then(|d| {
-                    let p = d.to_problem(None)?;
-                    p.validate()?;
-                    Ok(p)
-                });
-            let json = request_json(&r).and_then(crate::wire::request::parse_solve_value);
-            n += 1;
-            match (typed, json) {
-                (Ok(a), Ok(b)) => {
-                    assert_eq!(a, b, "{r:?}");
-                    taken += 1;
-                }
-                (Err(a), Err(b)) => {
-                    // JSON cannot carry NaN or ±∞: that form names the field as not a number,
-                    // the typed one as out of its range; otherwise the same first field.
-                    if !b.violations[0].reason.contains("invalid type") {
-                        assert_eq!(a.violations[0].field, b.violations[0].field, "{r:?}");
-                    }
-                }
-                (a, b) => panic!("typed {a:?} but JSON {b:?} for {r:?}"),
-            }
-        }
-        assert_eq!(n, 3000);
-        assert!(taken > 300, "{taken} requests were valid");
-    }
+    use serde_json::json;
 
     /// The descriptor set that reflection serves holds the imported well-known types, so a
     /// reflection client can resolve `google.protobuf.Struct`.

@@ -395,9 +395,15 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         let (parsed, format, rows) = self
             .svc
             .run_blocking(move |_| {
-                let ((v, dem, soils), format, rows) = terrain::map_request(&r, max)?;
+                let ((v, sections, dem, soils), format, rows) = terrain::map_request(&r, max)?;
                 drop(r);
-                let parsed = crate::wire::terrain_map::parse_map_request(v, dem, soils, max)?;
+                let parsed = crate::wire::terrain_map::parse_map_request(
+                    v,
+                    Some(sections),
+                    dem,
+                    soils,
+                    max,
+                )?;
                 Ok::<_, ServiceError>((parsed, format, rows))
             })
             .await
@@ -459,10 +465,10 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             .admit_grpc_terrain(terrain::route_cells(&r), 1)
             .map_err(status)?;
         let answer = with_deadline(deadline, async {
-            let (v, dem, soils) = svc
+            let (v, sections, dem, soils) = svc
                 .run_blocking(move |_| terrain::route_request(&r, max))
                 .await??;
-            svc.route_answer(v, dem, soils, deadline, terrain::route_pb)
+            svc.route_answer(v, Some(sections), dem, soils, deadline, terrain::route_pb)
                 .await
         })
         .await

@@ -637,6 +637,157 @@ mod tests {
         assert_eq!(a.slopes_deg, [0.0, 10.0, 20.0]);
     }
 
+    /// The JSON form of the protobuf SolveRequests drawn below (the fields they set; NaN and
+    /// ±∞, which JSON cannot carry, as their text).
+    fn json_of(r: &pb::SolveRequest) -> Value {
+        fn num(x: Option<f64>) -> Value {
+            match x {
+                Some(x) if x.is_finite() => json!(x),
+                Some(x) => json!(format!("{x:?}")),
+                None => Value::Null,
+            }
+        }
+        let (v, t, o, m) = (
+            r.vehicle.as_ref().unwrap(),
+            r.terrain.as_ref().unwrap(),
+            r.operating_point.as_ref().unwrap(),
+            r.model.as_ref().unwrap(),
+        );
+        let s = t.soil.as_ref().unwrap();
+        let mut j = json!({
+            "vehicle": { "preset": v.preset },
+            "terrain": { "slope_deg": num(t.slope_deg), "soil": { "preset": s.preset } },
+            "operating_point": {
+                "heading_deg": num(o.heading_deg), "articulation_deg": num(o.articulation_deg),
+                "radius_m": num(o.radius_m), "curvature_per_m": num(o.curvature_per_m),
+                "speed_m_per_s": num(o.speed_m_per_s),
+                "acceleration_m_per_s2": num(o.acceleration_m_per_s2),
+            },
+            "model": { "preset": m.preset },
+        });
+        // Absent, not null, where the protobuf field is unset.
+        for section in ["terrain", "operating_point"] {
+            j[section]
+                .as_object_mut()
+                .unwrap()
+                .retain(|_, x| !x.is_null());
+        }
+        match o.turn {
+            0 => {}
+            1 => j["operating_point"]["turn"] = json!("left"),
+            2 => j["operating_point"]["turn"] = json!("right"),
+            other => j["operating_point"]["turn"] = json!(other),
+        }
+        if m.shear_law != 0 {
+            j["model"]["shear_law"] = json!(["", "coulomb", "fjh", "mcjh"][m.shear_law as usize]);
+        }
+        if let Some(kc) = s.kc {
+            j["terrain"]["soil"]["kc"] = json!(kc);
+        }
+        if let Some(h) = v.joint.as_ref().and_then(|j| j.height_m) {
+            j["vehicle"]["joint"] = json!({ "height_m": h });
+        }
+        j
+    }
+
+    /// The typed protobuf conversion ([`super::super::requests`]) poses the problem that the
+    /// request's JSON form poses through the HTTP parser, and refuses what it refuses, naming
+    /// the same field: 3 000 requests with drawn operating points (absent, NaN and infinite
+    /// numbers, every turn value and an unknown one), presets (known and not) and, one time in
+    /// four, an override.
+    #[test]
+    fn the_typed_protobuf_conversion_agrees_with_the_json_parser() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        // Mostly in range (so that most requests are valid), sometimes absent, NaN, infinite
+        // or out of range.
+        let num_in = |rng: &mut rand::rngs::StdRng, lo: f64, hi: f64| -> Option<f64> {
+            match rng.random_range(0..40) {
+                0 => None,
+                1 => Some(f64::NAN),
+                2 => Some(f64::INFINITY),
+                3 => Some(rng.random_range(-10.0..100.0)),
+                _ => Some(rng.random_range(lo..hi)),
+            }
+        };
+        let rare = |rng: &mut rand::rngs::StdRng| -> Option<f64> {
+            rng.random_bool(0.05).then(|| rng.random_range(0.0..50.0))
+        };
+        let (mut taken, mut n) = (0, 0);
+        for _ in 0..3000 {
+            let pick = |rng: &mut rand::rngs::StdRng, names: &[&str]| -> String {
+                if rng.random_bool(0.05) {
+                    "nope".into()
+                } else {
+                    names[rng.random_range(0..names.len())].into()
+                }
+            };
+            let soils = crate::model::presets::soil_names();
+            let mut r = pb::SolveRequest {
+                vehicle: Some(pb::Vehicle {
+                    preset: Some(pick(&mut rng, &crate::model::presets::VEHICLE_PRESETS)),
+                    ..Default::default()
+                }),
+                terrain: Some(pb::Terrain {
+                    slope_deg: num_in(&mut rng, 0.0, 30.0),
+                    soil: Some(pb::Soil {
+                        preset: Some(pick(&mut rng, &soils)),
+                        ..Default::default()
+                    }),
+                }),
+                operating_point: Some(pb::OperatingPoint {
+                    heading_deg: num_in(&mut rng, -400.0, 400.0),
+                    articulation_deg: num_in(&mut rng, 1.0, 40.0),
+                    radius_m: rare(&mut rng),
+                    curvature_per_m: rare(&mut rng),
+                    speed_m_per_s: num_in(&mut rng, 0.0, 10.0),
+                    acceleration_m_per_s2: num_in(&mut rng, -2.0, 2.0),
+                    turn: rng.random_range(0..4),
+                }),
+                model: Some(pb::Model {
+                    preset: Some(pick(&mut rng, &crate::model::presets::MODEL_PRESETS)),
+                    ..Default::default()
+                }),
+            };
+            match rng.random_range(0..12) {
+                0 => r.model.as_mut().unwrap().shear_law = 2,
+                1 => r.terrain.as_mut().unwrap().soil.as_mut().unwrap().kc = Some(5.0),
+                2 => {
+                    r.vehicle.as_mut().unwrap().joint = Some(pb::Joint {
+                        height_m: Some(0.5),
+                        ..Default::default()
+                    })
+                }
+                _ => {}
+            }
+            let typed = SolveRequestInput::try_from(&r)
+                .and_then(|i| i.resolve())
+                .and_then(|d| {
+                    let p = d.to_problem(None)?;
+                    p.validate()?;
+                    Ok(p)
+                });
+            let json = crate::wire::request::parse_solve_value(json_of(&r));
+            n += 1;
+            match (typed, json) {
+                (Ok(a), Ok(b)) => {
+                    assert_eq!(a, b, "{r:?}");
+                    taken += 1;
+                }
+                (Err(a), Err(b)) => {
+                    // JSON cannot carry NaN or ±∞: that form names the field as not a number,
+                    // the typed one as out of its range; otherwise the same first field.
+                    if !b.violations[0].reason.contains("invalid type") {
+                        assert_eq!(a.violations[0].field, b.violations[0].field, "{r:?}");
+                    }
+                }
+                (a, b) => panic!("typed {a:?} but JSON {b:?} for {r:?}"),
+            }
+        }
+        assert_eq!(n, 3000);
+        assert!(taken > 300, "{taken} requests were valid");
+    }
+
     /// What only protobuf can get wrong names its field.
     #[test]
     fn protobuf_errors_name_their_fields() {

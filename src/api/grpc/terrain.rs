@@ -1,15 +1,17 @@
 //! Protobuf ↔ wire conversions of the terrain calls (terrain §4, §5): `TerrainMap` and
-//! `RouteCheck` requests become the docs/api.md JSON shape (and a decoded DEM) and go through the
-//! same parsers as HTTP; answers are built from the same [`MapAnswer`] and the same GeoJSON
-//! route answer, so both transports say the same thing.
+//! `RouteCheck` requests become typed sections (vehicle, soil or legend, model: the same values
+//! HTTP builds), the JSON of their other members and a decoded DEM, and go through the same
+//! parsers as HTTP; answers are built from the same [`MapAnswer`] and the same GeoJSON route
+//! answer, so both transports say the same thing.
 
 use serde_json::{Map, Value, json};
 
-use super::convert::shared_json;
+use super::requests;
 use crate::pb;
 use crate::terrain::grid::Grid;
 use crate::terrain::lattice::Lattice;
 use crate::terrain::map::status_code;
+use crate::wire::terrain::TerrainSections;
 use crate::wire::terrain_map::{GridOut, MapAnswer, MapFormat, rounded_deg};
 use crate::wire::{ErrorKind, ServiceError};
 
@@ -31,46 +33,35 @@ fn numbers(xs: &[f64]) -> Value {
     Value::Array(xs.iter().map(|x| number(*x)).collect())
 }
 
-/// A soil as its docs/api.md JSON.
-fn soil_json(soil: &pb::Soil) -> Result<Value, ServiceError> {
-    let terrain = pb::Terrain {
-        slope_deg: None,
-        soil: Some(soil.clone()),
-    };
-    Ok(shared_json(&None, &Some(terrain), &None)?
-        .remove("terrain")
-        .and_then(|mut t| t.get_mut("soil").map(Value::take))
-        .unwrap_or_else(|| json!({})))
-}
-
 /// The soil map of a request: `soil_map_geotiff` decoded (errors name it), or the classes
 /// into the JSON.
 type SoilMapPb<'a> = (Option<&'a [u8]>, Option<&'a pb::SoilClasses>);
 
-/// `vehicle`, `soil` (or `soil_classes` and `soil_map`) and `model` as the top-level keys of a
-/// map or route request, and the soil map's file when it came as a GeoTIFF.
-fn terrain_request_json(
+/// `vehicle`, `soil` (or `soil_classes`) and `model` of a map or route request as typed
+/// sections, the inline soil map into the JSON `m`, and the soil map's file when it came as a
+/// GeoTIFF.
+fn terrain_sections(
+    m: &mut Map<String, Value>,
     vehicle: &Option<pb::Vehicle>,
     soil: &Option<pb::Soil>,
     model: &Option<pb::Model>,
     legend: &std::collections::HashMap<u32, pb::Soil>,
     soil_map: SoilMapPb<'_>,
     max_cells: usize,
-) -> Result<(Map<String, Value>, Option<Grid>), ServiceError> {
-    let mut m = shared_json(vehicle, &None, model)?;
-    m.remove("terrain");
-    if soil.is_some() || legend.is_empty() {
-        m.insert("soil".into(), soil_json(&soil.clone().unwrap_or_default())?);
-    }
-    if !legend.is_empty() {
-        let mut classes: Vec<(&u32, &pb::Soil)> = legend.iter().collect();
-        classes.sort_by_key(|(k, _)| **k);
-        let mut o = Map::new();
-        for (k, s) in classes {
-            o.insert(k.to_string(), soil_json(s)?);
-        }
-        m.insert("soil_classes".into(), Value::Object(o));
-    }
+) -> Result<(TerrainSections, Option<Grid>), ServiceError> {
+    let sections = TerrainSections {
+        vehicle: vehicle.as_ref().map(requests::vehicle),
+        // Neither a soil nor a legend: the soil is missing, named by its first field.
+        soil: (soil.is_some() || legend.is_empty())
+            .then(|| requests::soil(&soil.clone().unwrap_or_default())),
+        soil_classes: (!legend.is_empty()).then(|| {
+            legend
+                .iter()
+                .map(|(k, s)| (k.to_string(), requests::soil(s)))
+                .collect()
+        }),
+        model: model.as_ref().map(requests::model).transpose()?,
+    };
     let file = match soil_map {
         (Some(bytes), _) => Some(crate::wire::terrain_map::decode_soil_map(
             bytes,
@@ -83,7 +74,7 @@ fn terrain_request_json(
         }
         (None, None) => None,
     };
-    Ok((m, file))
+    Ok((sections, file))
 }
 
 /// The inline grid as its docs/api.md JSON (`NaN` elevations are no data, JSON's `null`).
@@ -140,7 +131,9 @@ macro_rules! terrain_parts {
             Some(SoilMap::SoilMapClasses(c)) => (None, Some(c)),
             None => (None, None),
         };
-        let (mut m, soil_file) = terrain_request_json(
+        let mut m = Map::new();
+        let (sections, soil_file) = terrain_sections(
+            &mut m,
             &$r.vehicle,
             &$r.soil,
             &$r.model,
@@ -154,7 +147,7 @@ macro_rules! terrain_parts {
             None => (None, None),
         };
         let grid = dem(&mut m, geotiff, grid, $max)?;
-        (m, grid, soil_file)
+        (m, sections, grid, soil_file)
     }};
 }
 
@@ -208,8 +201,9 @@ pub fn map_directions(r: &pb::TerrainMapRequest) -> u64 {
     }
 }
 
-/// What a terrain request becomes: its JSON, the DEM and the soil map when they came as files.
-pub type TerrainParts = (Value, Option<Grid>, Option<Grid>);
+/// What a terrain request becomes: its JSON (what is not in the sections), its typed sections,
+/// and the DEM and the soil map when they came as files.
+pub type TerrainParts = (Value, TerrainSections, Option<Grid>, Option<Grid>);
 
 /// A `TerrainMapRequest` as the map request's JSON, DEM and soil map, with its format and
 /// block size.
@@ -217,7 +211,7 @@ pub fn map_request(
     r: &pb::TerrainMapRequest,
     max_cells: usize,
 ) -> Result<(TerrainParts, MapFormat, Option<usize>), ServiceError> {
-    let (mut m, grid, soil_file) = terrain_parts!(r, terrain_map_request, max_cells);
+    let (mut m, sections, grid, soil_file) = terrain_parts!(r, terrain_map_request, max_cells);
     if let Some(d) = &r.directions {
         let mut o = Map::new();
         if let Some(n) = d.count {
@@ -301,7 +295,7 @@ pub fn map_request(
     };
     // Only what a JSON answer would carry anyway: the row blocks hold every layer.
     m.insert("outputs".into(), json!(["summary", "layers", "geometry"]));
-    Ok(((Value::Object(m), grid, soil_file), format, rows))
+    Ok(((Value::Object(m), sections, grid, soil_file), format, rows))
 }
 
 fn format_pb(f: MapFormat) -> pb::MapFormat {
@@ -464,7 +458,7 @@ pub fn route_request(
     r: &pb::RouteCheckRequest,
     max_cells: usize,
 ) -> Result<TerrainParts, ServiceError> {
-    let (mut m, grid, soil_file) = terrain_parts!(r, route_check_request, max_cells);
+    let (mut m, sections, grid, soil_file) = terrain_parts!(r, route_check_request, max_cells);
     if !r.coordinates.len().is_multiple_of(2) {
         return Err(ServiceError::field(
             "coordinates",
@@ -489,7 +483,7 @@ pub fn route_request(
             m.insert(k.into(), number(x));
         }
     }
-    Ok((Value::Object(m), grid, soil_file))
+    Ok((Value::Object(m), sections, grid, soil_file))
 }
 
 fn f(p: &Value, k: &str) -> Option<f64> {
