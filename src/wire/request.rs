@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::error::{ErrorKind, ServiceError};
-use super::input::{ModelInput, SoilInput, VehicleInput};
+use super::input::SoilInput;
 use crate::model::{self, presets};
 
 /// One unit of the vehicle (docs/api.md `vehicle.front` / `vehicle.rear`; model §1.1).
@@ -326,21 +326,38 @@ pub struct TerrainInput {
     pub soil: SoilInput,
 }
 
-/// SolveRequest (docs/api.md): one steady turn on a plane slope, as a request gives it.
-#[derive(Debug, Clone, PartialEq, Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(as = SolveRequest)]
-pub struct SolveRequestInput {
-    /// Vehicle: a preset and overrides, or every field.
-    #[schema(schema_with = crate::wire::schema::vehicle_input)]
-    pub vehicle: VehicleInput,
-    /// Slope and soil.
-    pub terrain: TerrainInput,
-    /// Heading, steer input, speed, acceleration, turn side.
-    pub operating_point: OperatingPointDto,
-    /// Model switches: a preset and overrides, or every field.
-    #[schema(schema_with = crate::wire::schema::model_input)]
-    pub model: ModelInput,
+/// A request struct with the preset-able `vehicle` and `model` (typed inputs, their schemas the
+/// `*Input` ones), plus the fields listed.
+macro_rules! sectioned_request {
+    (
+        $(#[$meta:meta])*
+        $name:ident { $($(#[$fm:meta])* $f:ident : $t:ty,)* }
+    ) => {
+        #[derive(Debug, Clone, PartialEq, serde::Deserialize, utoipa::ToSchema)]
+        #[serde(deny_unknown_fields)]
+        $(#[$meta])*
+        pub struct $name {
+            /// Vehicle: a preset and overrides, or every field.
+            #[schema(schema_with = crate::wire::schema::vehicle_input)]
+            pub vehicle: crate::wire::input::VehicleInput,
+            /// Model switches: a preset and overrides, or every field.
+            #[schema(schema_with = crate::wire::schema::model_input)]
+            pub model: crate::wire::input::ModelInput,
+            $($(#[$fm])* pub $f: $t,)*
+        }
+    };
+}
+pub(crate) use sectioned_request;
+
+sectioned_request! {
+    /// SolveRequest (docs/api.md): one steady turn on a plane slope, as a request gives it.
+    #[schema(as = SolveRequest)]
+    SolveRequestInput {
+        /// Slope and soil.
+        terrain: TerrainInput,
+        /// Heading, steer input, speed, acceleration, turn side.
+        operating_point: OperatingPointDto,
+    }
 }
 
 impl SolveRequestInput {

@@ -128,40 +128,34 @@ macro_rules! top_level_request {
         $(#[$meta:meta])*
         $name:ident { $($(#[$fm:meta])* $f:ident : $t:ty,)* }
     ) => {
-        #[derive(Debug, Clone, PartialEq, serde::Deserialize, utoipa::ToSchema)]
-        #[serde(deny_unknown_fields)]
+        crate::wire::request::sectioned_request! {
         $(#[$meta])*
-        pub struct $name {
-            /// Vehicle: a preset and overrides, or every field.
-            #[schema(schema_with = crate::wire::schema::vehicle_input)]
-            pub vehicle: crate::wire::input::VehicleInput,
-            /// Model switches: a preset and overrides, or every field.
-            #[schema(schema_with = crate::wire::schema::model_input)]
-            pub model: crate::wire::input::ModelInput,
+        $name {
             /// Articulation angle (mode A), degrees, in (0, 89).
             #[serde(default)]
             #[schema(exclusive_minimum = 0.0, exclusive_maximum = 89.0)]
-            pub articulation_deg: Option<f64>,
+            articulation_deg: Option<f64>,
             /// Turning radius (mode B), m, in (0, 10000].
             #[serde(default)]
             #[schema(exclusive_minimum = 0.0, maximum = 10000.0)]
-            pub radius_m: Option<f64>,
+            radius_m: Option<f64>,
             /// Curvature, 1/m, in [0, 10] (0: straight travel, fjh or mcjh only).
             #[serde(default)]
             #[schema(minimum = 0.0, maximum = 10.0)]
-            pub curvature_per_m: Option<f64>,
+            curvature_per_m: Option<f64>,
             /// Speed, m/s, in [0, 10.3]; default 2.
             #[serde(default)]
             #[schema(minimum = 0.0, maximum = 10.3)]
-            pub speed_m_per_s: Option<f64>,
+            speed_m_per_s: Option<f64>,
             /// Tangential acceleration, m/s², in [−3, 3]; default 0.
             #[serde(default)]
             #[schema(minimum = -3.0, maximum = 3.0)]
-            pub acceleration_m_per_s2: Option<f64>,
+            acceleration_m_per_s2: Option<f64>,
             /// Turn direction; default left.
             #[serde(default)]
-            pub turn: Option<crate::wire::request::TurnDto>,
-            $($(#[$fm])* pub $f: $t,)*
+            turn: Option<crate::wire::request::TurnDto>,
+            $($(#[$fm])* $f: $t,)*
+        }
         }
 
         impl $name {

@@ -4,8 +4,9 @@ use super::error::ServiceError;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::input::{ModelInput, VehicleInput};
-use super::request::{OperatingPointDto, SolveRequestInput, TerrainInput, typed};
+use super::request::{
+    OperatingPointDto, SolveRequestInput, TerrainInput, sectioned_request, typed,
+};
 use super::response::SolveResponse;
 use crate::model::planning::sweep::{SweepParameter, SweepValue};
 use crate::model::{Problem, presets};
@@ -117,24 +118,17 @@ pub(crate) fn grid(
     Ok((0..=n as usize).map(|k| from + k as f64 * step).collect())
 }
 
-/// A SolveRequest plus `sweep` (docs/api.md): the swept value replaces the one in the base
-/// request, which may then omit it.
-#[derive(Debug, Clone, PartialEq, Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(as = SweepRequest)]
-pub struct SweepRequest {
-    /// Vehicle: a preset and overrides, or every field.
-    #[schema(schema_with = crate::wire::schema::vehicle_input)]
-    pub vehicle: VehicleInput,
-    /// Slope and soil.
-    pub terrain: TerrainInput,
-    /// Operating point.
-    pub operating_point: OperatingPointDto,
-    /// Model switches: a preset and overrides, or every field.
-    #[schema(schema_with = crate::wire::schema::model_input)]
-    pub model: ModelInput,
-    /// What to sweep.
-    pub sweep: SweepSpec,
+sectioned_request! {
+    /// A SolveRequest plus `sweep` (docs/api.md): the swept value replaces the one in the base
+    /// request, which may then omit it.
+    SweepRequest {
+        /// Slope and soil.
+        terrain: TerrainInput,
+        /// Operating point (the swept value may be left out).
+        operating_point: OperatingPointDto,
+        /// What to sweep.
+        sweep: SweepSpec,
+    }
 }
 
 /// Parses a sweep request and validates every point (errors name `sweep.values[i]`).

@@ -8,7 +8,7 @@ use crate::pb;
 use crate::wire::batch::CellOut;
 use crate::wire::costgrid::costgrid_header;
 use crate::wire::envelope::EnvelopeResponse;
-use crate::wire::response::{SolveResponse, TrackOut, UnitOut};
+use crate::wire::response::{MarginsOut, SolveResponse, TrackOut, UnitOut};
 use crate::wire::shared::limiting_name;
 use crate::wire::{ErrorKind, ServiceError};
 
@@ -135,6 +135,21 @@ fn track_out(t: &TrackOut) -> pb::TrackResult {
     )
 }
 
+/// Margins as protobuf.
+fn margins_pb(m: &MarginsOut) -> pb::Margins {
+    copy!(
+        m,
+        pb::Margins {
+            min_load_ratio,
+            pitch_margin_m,
+            lateral_reserve_m,
+            friction_reserve,
+            pressure_margin_pa,
+            slope_friction_margin,
+        }
+    )
+}
+
 /// The protobuf SolveResponse of a wire SolveResponse (same names, same numbers).
 pub fn response_pb(r: &SolveResponse) -> pb::SolveResponse {
     let v = &r.vehicle;
@@ -177,17 +192,7 @@ pub fn response_pb(r: &SolveResponse) -> pb::SolveResponse {
         )),
         units: r.units.iter().map(unit_out).collect(),
         tracks: r.tracks.iter().map(track_out).collect(),
-        margins: Some(copy!(
-            r.margins,
-            pb::Margins {
-                min_load_ratio,
-                pitch_margin_m,
-                lateral_reserve_m,
-                friction_reserve,
-                pressure_margin_pa,
-                slope_friction_margin,
-            }
-        )),
+        margins: Some(margins_pb(&r.margins)),
         solver: Some(copy!(
             r.solver,
             pb::SolverInfo {
@@ -239,17 +244,7 @@ pub fn cell_pb(c: &CellOut) -> pb::CellVerdict {
         status: c.status.clone(),
         limiting_factor: c.limiting_factor.clone(),
         warnings: c.warnings.clone(),
-        margins: Some(copy!(
-            m,
-            pb::Margins {
-                min_load_ratio,
-                pitch_margin_m,
-                lateral_reserve_m,
-                friction_reserve,
-                pressure_margin_pa,
-                slope_friction_margin,
-            }
-        )),
+        margins: Some(margins_pb(m)),
         steering_pressure_pa: c.steering_pressure_pa,
         total_tractive_force_n: c.total_tractive_force_n,
         drive_power_w: c.drive_power_w,
