@@ -13,7 +13,6 @@ mod bench_terrain;
 use slopesteer::model::planning::chain;
 use slopesteer::model::solver::solve::solve;
 use slopesteer::wire::terrain_map::decode_dem;
-use slopesteer::wire::terrain_route::parse_route_request;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -24,14 +23,7 @@ fn main() {
         .unwrap_or(usize::MAX);
     let tiff = bench_terrain::hills_geotiff(n);
     let dem = decode_dem(&tiff, "dem", 1 << 26).expect("the DEM");
-    let req = parse_route_request(
-        bench_terrain::s_curve_request(n),
-        None,
-        Some(dem),
-        None,
-        1 << 20,
-    )
-    .expect("the route request");
+    let req = bench_terrain::s_curve_route(n, dem);
     let samples = slopesteer::terrain::route::samples(
         &req.grid,
         req.soils.as_ref(),

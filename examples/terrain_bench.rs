@@ -15,7 +15,6 @@ use serde_json::json;
 use slopesteer::config::ServeConfig;
 use slopesteer::service::Service;
 use slopesteer::wire::terrain_map::{decode_dem, map_geotiff, parse_map_request};
-use slopesteer::wire::terrain_route::parse_route_request;
 
 fn main() {
     let n: usize = std::env::args()
@@ -66,14 +65,7 @@ fn main() {
     // A 10 000-sample route: a gentle S-curve across the DEM.
     for pass in ["uncached", "cached"] {
         let dem = decode_dem(&tiff, "dem", 1 << 26).unwrap();
-        let req = parse_route_request(
-            bench_terrain::s_curve_request(n),
-            None,
-            Some(dem),
-            None,
-            1 << 20,
-        )
-        .unwrap();
+        let req = bench_terrain::s_curve_route(n, dem);
         let t0 = Instant::now();
         let (_, samples) = rt
             .block_on(svc.route_check(req, std::time::Duration::from_secs(3600)))

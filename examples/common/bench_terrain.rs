@@ -5,6 +5,7 @@
 use serde_json::{Value, json};
 use slopesteer::terrain::geotiff_out::{Bands, encode};
 use slopesteer::terrain::grid::{Grid, Units};
+use slopesteer::wire::terrain_route::{RouteRequest, parse_route_request};
 
 /// Cell size, m.
 pub const CELL: f64 = 10.0;
@@ -55,4 +56,10 @@ pub fn s_curve_request(n: usize) -> Value {
         "route": { "type": "LineString", "coordinates": coords },
         "speed_m_per_s": 3, "sample_spacing_m": spacing, "curvature_window_m": 60
     })
+}
+
+/// The S-curve route check over the `n × n` DEM `dem`, parsed as the service parses it.
+pub fn s_curve_route(n: usize, dem: Grid) -> RouteRequest {
+    parse_route_request(s_curve_request(n), None, Some(dem), None, 1 << 20)
+        .expect("the route request")
 }

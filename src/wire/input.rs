@@ -46,6 +46,14 @@ impl<T> From<Option<T>> for Patch<T> {
     }
 }
 
+/// A member that may be absent (with `#[serde(default)]`: `None`) but not `null`: the preset's
+/// name, a given slope. The OpenAPI document says so, and `null` there would mean nothing.
+pub(crate) fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    d: D,
+) -> Result<Option<T>, D::Error> {
+    T::deserialize(d).map(Some)
+}
+
 /// A patch that merges onto a value of type `Full`.
 pub trait Merge {
     /// What the patch merges onto.
@@ -142,6 +150,7 @@ macro_rules! input {
         pub struct $input {
             $(
                 /// The preset to start from; without one every required field is needed.
+                #[serde(deserialize_with = "present")]
                 pub $preset: Option<String>,
             )?
             $($(
@@ -340,6 +349,9 @@ mod tests {
 
     #[test]
     fn unknown_presets_and_fields_are_named() {
+        // `null` is not a preset (the document says a string): refused, not "no preset".
+        let e = vehicle(json!({ "preset": null, "front": { "mass_kg": 1.0 } })).unwrap_err();
+        assert_eq!(e.violations[0].field, "preset");
         let e = vehicle(json!({ "preset": "tank" })).unwrap_err();
         assert_eq!(e.violations[0].field, "vehicle.preset");
         assert!(e.violations[0].reason.contains("bv206_class"), "{e:?}");

@@ -318,7 +318,7 @@ pub struct SolveRequestDto {
 pub struct TerrainInput {
     /// Slope angle, degrees, in [0, 60); may be omitted when swept, and only given where the
     /// request takes one.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::wire::input::present")]
     #[schema(minimum = 0.0, exclusive_maximum = 60.0)]
     pub slope_deg: Option<f64>,
     /// Soil: a preset and overrides, or every field.
