@@ -104,7 +104,8 @@ struct FastRequest {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FastTerrain {
-    #[serde(default)]
+    // `null` is refused as by the general path.
+    #[serde(default, deserialize_with = "crate::wire::input::present")]
     slope_deg: Option<f64>,
     soil: Section<SoilDto>,
 }
