@@ -33,12 +33,15 @@ fn wire_enum<E: WireEnum, T: DeserializeOwned>(
     v: i32,
 ) -> Result<Option<T>, ServiceError> {
     enum_name::<E>(field, v)?
-        .map(|name| {
-            let de: serde::de::value::StringDeserializer<serde::de::value::Error> =
-                name.into_deserializer();
-            T::deserialize(de).map_err(|e| ServiceError::field(field, e.to_string()))
-        })
+        .map(|name| from_wire_name(field, &name))
         .transpose()
+}
+
+/// The wire enum named `name` (`left`, `traction_effort`), as JSON would parse it; an unknown
+/// name is an error naming `field`.
+fn from_wire_name<T: DeserializeOwned>(field: &str, name: &str) -> Result<T, ServiceError> {
+    let de: serde::de::value::StrDeserializer<serde::de::value::Error> = name.into_deserializer();
+    T::deserialize(de).map_err(|e| ServiceError::field(field, e.to_string()))
 }
 
 /// A nested message: absent (keep the base's) or merged.
@@ -328,13 +331,8 @@ impl TryFrom<&pb::CostLayerRequest> for CostmapRequest {
     fn try_from(r: &pb::CostLayerRequest) -> Result<Self, ServiceError> {
         let cost = r
             .cost
-            .as_ref()
-            .map(|c| -> Result<CostgridCostDto, ServiceError> {
-                let de: serde::de::value::StrDeserializer<serde::de::value::Error> =
-                    c.as_str().into_deserializer();
-                serde::Deserialize::deserialize(de)
-                    .map_err(|e| ServiceError::field("cost", e.to_string()))
-            })
+            .as_deref()
+            .map(|c| from_wire_name::<CostgridCostDto>("cost", c))
             .transpose()?;
         Ok(top_level_request!(
             r,
