@@ -14,7 +14,7 @@ mod bench_terrain;
 use serde_json::json;
 use slopesteer::config::ServeConfig;
 use slopesteer::service::Service;
-use slopesteer::wire::terrain_map::{decode_dem, map_geotiff, parse_map_request};
+use slopesteer::wire::terrain_map::{decode_dem, map_geotiff, parse_map_value};
 
 fn main() {
     let n: usize = std::env::args()
@@ -38,7 +38,7 @@ fn main() {
         let t0 = Instant::now();
         let dem = decode_dem(&tiff, "dem", 1 << 26).unwrap();
         let t_decode = t0.elapsed();
-        let req = parse_map_request(request.clone(), None, Some(dem), None, 1 << 26).unwrap();
+        let req = parse_map_value(request.clone(), Some(dem), None, 1 << 26).unwrap();
         let answer = rt
             .block_on(svc.terrain_map(req, std::time::Duration::from_secs(3600)))
             .unwrap();

@@ -169,8 +169,7 @@ fn route(
 ) -> Result<String, ServiceError> {
     let (grid, soils) = read_rasters(dem, soil_map, 1 << 28)?;
     let v = read_request_json(request)?;
-    let req =
-        crate::wire::terrain_route::parse_route_request(v, None, Some(grid), soils, max_samples)?;
+    let req = crate::wire::terrain_route::parse_route_value(v, Some(grid), soils, max_samples)?;
     let svc = Service::new(cli_config());
     let (req, samples) = block_on(svc.route_check(req, CLI_DEADLINE))?;
     to_json(&crate::wire::terrain_route::route_geojson(&req, &samples))
@@ -425,8 +424,7 @@ fn map(
 ) -> Result<String, ServiceError> {
     let (grid, soils) = read_rasters(dem, soil_map, max_map_cells)?;
     let v = read_request_json(request)?;
-    let req =
-        crate::wire::terrain_map::parse_map_request(v, None, Some(grid), soils, max_map_cells)?;
+    let req = crate::wire::terrain_map::parse_map_value(v, Some(grid), soils, max_map_cells)?;
     let format = format.unwrap_or_else(|| {
         let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("");
         match ext.to_ascii_lowercase().as_str() {

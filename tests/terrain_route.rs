@@ -228,9 +228,13 @@ async fn bad_routes_name_the_field() {
         field(route_request(dem.clone(), vec![[1.0, 2.0]], "fjh")).await,
         "route.coordinates"
     );
+    // A vertex that is not a pair (or triple) is named; a coordinate that is not a number is
+    // named as itself.
     let mut bad = route_request(dem.clone(), vec![[1.0, 2.0], [3.0, 4.0]], "fjh");
+    bad["route"]["coordinates"][1] = json!([3.0]);
+    assert_eq!(field(bad.clone()).await, "route.coordinates[1]");
     bad["route"]["coordinates"][1] = json!([3.0, "x"]);
-    assert_eq!(field(bad).await, "route.coordinates[1]");
+    assert_eq!(field(bad).await, "route.coordinates[1][1]");
     assert_eq!(
         field(route_request(
             dem.clone(),

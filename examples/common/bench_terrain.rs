@@ -5,7 +5,7 @@
 use serde_json::{Value, json};
 use slopesteer::terrain::geotiff_out::{Bands, encode};
 use slopesteer::terrain::grid::{Grid, Units};
-use slopesteer::wire::terrain_route::{RouteRequest, parse_route_request};
+use slopesteer::wire::terrain_route::{RouteRequest, parse_route_value};
 
 /// Cell size, m.
 pub const CELL: f64 = 10.0;
@@ -60,6 +60,5 @@ pub fn s_curve_request(n: usize) -> Value {
 
 /// The S-curve route check over the `n × n` DEM `dem`, parsed as the service parses it.
 pub fn s_curve_route(n: usize, dem: Grid) -> RouteRequest {
-    parse_route_request(s_curve_request(n), None, Some(dem), None, 1 << 20)
-        .expect("the route request")
+    parse_route_value(s_curve_request(n), Some(dem), None, 1 << 20).expect("the route request")
 }

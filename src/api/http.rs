@@ -14,8 +14,8 @@ use futures::StreamExt;
 use serde_json::{Value, json};
 
 use super::request_schemas::{
-    HealthStatus, PresetsResponse, TerrainMapMultipart, TerrainMapRequest, TerrainMapResponse,
-    TerrainRouteMultipart, TerrainRouteRequest, TerrainRouteResponse,
+    HealthStatus, PresetsResponse, TerrainMapMultipart, TerrainMapResponse, TerrainRouteMultipart,
+    TerrainRouteResponse,
 };
 use super::{Arrival, CacheStatus, Service, with_deadline};
 use crate::metrics;
@@ -34,6 +34,8 @@ use crate::wire::response::SolveResponse;
 use crate::wire::solve::parse_solve_request;
 use crate::wire::sweep::SweepRequest;
 use crate::wire::sweep::{SweepPointOut, SweepResponse, parse_sweep_request};
+use crate::wire::terrain_map::MapRequestDto as TerrainMapRequest;
+use crate::wire::terrain_route::RouteRequestDto as TerrainRouteRequest;
 use crate::wire::{ErrorBody, ErrorKind, ServiceError, json_out};
 
 /// The OpenAPI 3.1 document of the HTTP API, generated from the handlers.
@@ -51,7 +53,7 @@ use crate::wire::{ErrorBody, ErrorKind, ServiceError, json_out};
     ),
     components(schemas(
         ErrorBody,
-        super::request_schemas::MapLattice,
+        crate::wire::terrain_map::LatticeStepsDto,
         super::request_schemas::RouteSampleProperties,
         super::request_schemas::RouteSummaryProperties,
         crate::wire::request::VehicleDto,
@@ -728,9 +730,7 @@ async fn terrain_map(
     // Building the grid of an inline DEM is CPU work in proportion to its cells.
     let max = svc.config.max_map_cells;
     let req = svc
-        .run_blocking(move |_| {
-            crate::wire::terrain_map::parse_map_request(v, None, dem, soils, max)
-        })
+        .run_blocking(move |_| crate::wire::terrain_map::parse_map_value(v, dem, soils, max))
         .await??;
     let format = map_format(&headers, uri.query());
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
@@ -753,9 +753,11 @@ async fn terrain_route(
     let (v, dem, soils, _held) = terrain_body(&svc, &headers, body, false).await?;
     let deadline = svc.deadline_from(arrival.map(|a| a.0));
     let body = svc
-        .route_answer(v, None, dem, soils, deadline, |geojson| {
-            Ok(geojson.to_string())
-        })
+        .route_answer(
+            move |max| crate::wire::terrain_route::parse_route_value(v, dem, soils, max),
+            deadline,
+            |geojson| Ok(geojson.to_string()),
+        )
         .await?;
     Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
 }

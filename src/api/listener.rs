@@ -261,32 +261,28 @@ pub async fn serve(
         tokio::spawn(async move {
             let _permit = permit;
             let _slot = slot;
-            match tls {
-                None => {
-                    let conn = builder.serve_connection_with_upgrades(TokioIo::new(tcp), service);
+            // One connection over plain TCP or TLS: a macro, not a function, because hyper's
+            // bounds on the service and the IO would have to be spelt out for each.
+            macro_rules! serve {
+                ($io:expr) => {
                     drive(
-                        conn.into_owned(),
+                        builder
+                            .serve_connection_with_upgrades(TokioIo::new($io), service)
+                            .into_owned(),
                         &activity,
                         limits.idle_timeout,
                         &mut stopped,
                     )
-                    .await;
-                }
+                    .await
+                };
+            }
+            match tls {
+                None => serve!(tcp),
                 Some(acceptor) => {
                     let handshake =
                         tokio::time::timeout(limits.header_read_timeout, acceptor.accept(tcp));
                     match handshake.await {
-                        Ok(Ok(stream)) => {
-                            let conn = builder
-                                .serve_connection_with_upgrades(TokioIo::new(stream), service);
-                            drive(
-                                conn.into_owned(),
-                                &activity,
-                                limits.idle_timeout,
-                                &mut stopped,
-                            )
-                            .await;
-                        }
+                        Ok(Ok(stream)) => serve!(stream),
                         Ok(Err(e)) => {
                             crate::metrics::tls_handshake_failed();
                             tracing::debug!(error = %e, "TLS handshake failed");

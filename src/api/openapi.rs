@@ -1,7 +1,8 @@
 //! The OpenAPI 3.1 document of the HTTP API: the paths come from the handlers'
 //! `#[utoipa::path]` annotations in `http`, the schemas from the wire DTOs' `ToSchema` derives
-//! (field doc comments are the descriptions, with units and ranges), plus the request shapes
-//! that the parsers read from JSON without a DTO of their own ([`super::request_schemas`]).
+//! (field doc comments are the descriptions, with units and ranges), plus the shapes that have
+//! no typed value of their own: multipart forms, the map's and the route's answers
+//! ([`super::request_schemas`]).
 //!
 //! Two things are added after generation (see [`document`]):
 //! - the `*Input` schemas of what a request may send for `vehicle`, `soil` and `model`: the full
@@ -279,7 +280,7 @@ fn legend_keys(v: &mut Value) {
 /// words: between a vehicle's fields and its preset ([`CROSS_FIELD_RULES`]), and between a
 /// request's members ([`MEMBER_RULES`]); `tests/openapi/schemathesis_hooks.py` keeps the
 /// positive cases within them.
-/// - in the nested objects of the hand-read requests (`directions`, `motion`, a route), a
+/// - in the nested objects of the map and route requests (`directions`, `motion`, a route), a
 ///   member is absent or a value, never `null`;
 /// - a solve's `terrain.slope_deg` and `operating_point.heading_deg` are required, and a solve
 ///   has exactly one of `articulation_deg`, `radius_m` and `curvature_per_m`;
@@ -329,7 +330,7 @@ fn request_rules(doc: &mut Value) {
             "description": "Heading, exactly one steer input, speed, acceleration, turn side.",
         });
     }
-    // The typed and the hand-read requests refuse members they do not know.
+    // The typed requests refuse members they do not know.
     for name in [
         "SolveRequest",
         "SweepRequest",

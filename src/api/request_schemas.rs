@@ -1,8 +1,7 @@
-//! The OpenAPI shapes of the map and route requests and answers, whose members other than the
-//! typed sections the parsers read from JSON by hand (and a map's layers, a route's GeoJSON):
-//! they exist for their schemas, which the handlers' `#[utoipa::path]` annotations name and
-//! [`super::openapi`] completes. Every other request's schema is derived from its own typed
-//! request.
+//! The OpenAPI shapes of what has no typed value of its own: the multipart forms of the map
+//! and route requests, a map's JSON answer, a route's GeoJSON, the presets and health answers.
+//! They exist for their schemas, which the handlers' `#[utoipa::path]` annotations name and
+//! [`super::openapi`] completes. Every request's schema is derived from its own typed request.
 
 #![allow(dead_code)] // The types below exist for their schemas; nothing constructs them.
 
@@ -13,137 +12,7 @@ use utoipa::openapi::schema::Schema;
 
 use crate::wire::request::TurnDto;
 use crate::wire::response::MarginsOut;
-use crate::wire::terrain::InlineDemDto;
-use crate::wire::terrain_map::{GridOut, MapStats};
-
-use crate::wire::schema::{model_input, soil_input, vehicle_input};
-
-/// Travel directions of a map: `{ count }` (azimuths k · 360/N) or `{ azimuths_deg }`; default
-/// 16 directions.
-#[derive(ToSchema)]
-#[schema(as = MapDirections)]
-pub(crate) struct MapDirections {
-    /// N in [1, 72]: azimuths k · 360/N.
-    #[schema(minimum = 1, maximum = 72)]
-    count: Option<u32>,
-    /// Travel azimuths, degrees clockwise from grid north (at most 72).
-    #[schema(max_items = 72)]
-    azimuths_deg: Option<Vec<f64>>,
-}
-
-/// The turn held in every cell: exactly one of `curvature_per_m` (default 0, straight travel)
-/// and `articulation_deg`.
-#[derive(ToSchema)]
-#[schema(as = MapMotion)]
-pub(crate) struct MapMotion {
-    /// Curvature, 1/m, in [0, 10]; default 0.
-    #[schema(minimum = 0.0, maximum = 10.0)]
-    curvature_per_m: Option<f64>,
-    /// Articulation, degrees, in (0, 89).
-    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 89.0)]
-    articulation_deg: Option<f64>,
-    /// Speed, m/s, in [0, 10.3]; default 2.
-    #[schema(minimum = 0.0, maximum = 10.3)]
-    speed_m_per_s: Option<f64>,
-    /// Acceleration, m/s², in [−3, 3]; default 0.
-    #[schema(minimum = -3.0, maximum = 3.0)]
-    acceleration_m_per_s2: Option<f64>,
-    /// Turn side; default left.
-    turn: Option<TurnDto>,
-}
-
-/// The rounding lattice: each (cell, direction) is answered by the solution at its slope and
-/// heading rounded to these steps (defaults 0.1° and 1°); or the string `exact`.
-#[derive(ToSchema)]
-#[schema(as = MapLattice)]
-pub(crate) struct MapLattice {
-    /// Slope step, degrees, in (0, 5].
-    #[schema(exclusive_minimum = 0.0, maximum = 5.0)]
-    slope_deg: Option<f64>,
-    /// Heading step, degrees, in (0, 45].
-    #[schema(exclusive_minimum = 0.0, maximum = 45.0)]
-    heading_deg: Option<f64>,
-}
-
-fn lattice_schema() -> RefOr<Schema> {
-    let v = json!({
-        "description": "`exact` (every cell solved as it is) or the rounding steps.",
-        "oneOf": [
-            { "type": "string", "enum": ["exact"] },
-            { "$ref": "#/components/schemas/MapLattice" }
-        ]
-    });
-    serde_json::from_value(v).expect("static schema")
-}
-
-fn outputs_schema() -> RefOr<Schema> {
-    let v = json!({
-        "type": "array",
-        "description": "What the JSON answer carries besides grid, directions and stats (default: summary and layers).",
-        "items": { "type": "string", "enum": ["summary", "layers", "geometry"] }
-    });
-    serde_json::from_value(v).expect("static schema")
-}
-
-fn soil_classes_schema() -> RefOr<Schema> {
-    let v = json!({
-        "type": "object",
-        "description": "Soil legend: class code (1–255, as a string key; 0 and no data are unknown soil) → soil, with `soil_map`; instead of `soil`.",
-        "additionalProperties": { "$ref": "#/components/schemas/SoilInput" }
-    });
-    serde_json::from_value(v).expect("static schema")
-}
-
-/// Cost of a map cell.
-#[derive(ToSchema)]
-#[schema(as = MapCost)]
-pub(crate) enum MapCost {
-    /// `|ΣF_T| / (m g)` (default).
-    #[schema(rename = "traction_effort")]
-    TractionEffort,
-    /// `p_req / p_max`.
-    #[schema(rename = "steering_pressure_ratio")]
-    SteeringPressureRatio,
-    /// Drive power / speed, J/m.
-    #[schema(rename = "energy_j_per_m")]
-    EnergyJPerM,
-}
-
-/// Map query (terrain §4) as JSON, the DEM inline. As multipart/form-data, the part
-/// `request` holds this object without `dem`, the part `dem` a GeoTIFF and the optional part
-/// `soil_map` a uint8 GeoTIFF of soil classes.
-#[derive(ToSchema)]
-#[schema(as = TerrainMapRequest)]
-pub(crate) struct TerrainMapRequest {
-    /// Vehicle.
-    #[schema(schema_with = vehicle_input)]
-    vehicle: (),
-    /// One soil everywhere (or `soil_classes` with `soil_map`).
-    #[schema(schema_with = soil_input)]
-    soil: Option<()>,
-    /// Soil legend.
-    #[schema(schema_with = soil_classes_schema)]
-    soil_classes: Option<()>,
-    /// Soil class per cell, row-major, north row first (`null` = the DEM's own NoData rule).
-    soil_map: Option<Vec<Option<u8>>>,
-    /// Model switches (straight travel needs shear law fjh or mcjh).
-    #[schema(schema_with = model_input)]
-    model: (),
-    /// The elevation grid (JSON form only).
-    dem: Option<InlineDemDto>,
-    /// Directions.
-    directions: Option<MapDirections>,
-    /// Motion.
-    motion: Option<MapMotion>,
-    /// Cost.
-    cost: Option<MapCost>,
-    /// Lattice.
-    #[schema(schema_with = lattice_schema)]
-    lattice: Option<()>,
-    /// JSON outputs.
-    #[schema(schema_with = outputs_schema)]
-    outputs: Option<()>,
-}
+use crate::wire::terrain_map::{GridOut, MapCostDto as MapCost, MapStats, lattice_schema};
 
 /// A map request with its DEM as a file.
 #[derive(ToSchema)]
@@ -186,20 +55,31 @@ pub(crate) struct TerrainMapResponse {
     stats: MapStats,
 }
 
+/// The wire names of the statuses (`ok` first unless `feasible` names it `none`), then
+/// `last` (`unknown`, or `null` in a map layer).
+fn status_names(feasible: Option<&str>, last: Value) -> Vec<Value> {
+    let mut names: Vec<Value> = feasible.map(|n| json!(n)).into_iter().collect();
+    let statuses = crate::model::Status::ALL.iter();
+    names.extend(
+        statuses
+            .filter(|s| feasible.is_none() || **s != crate::model::Status::Ok)
+            .map(|s| json!(s.name())),
+    );
+    names.push(last);
+    names
+}
+
+/// A schema from its JSON form.
+fn schema(v: Value) -> RefOr<Schema> {
+    serde_json::from_value(v).expect("static schema")
+}
+
 fn map_status_schema() -> RefOr<Schema> {
-    let mut names: Vec<Value> = crate::model::Status::ALL
-        .iter()
-        .map(|s| json!(s.name()))
-        .collect();
-    names.push(json!("unknown"));
-    names.retain(|n| n != "unknown");
-    names.push(Value::Null);
-    let v = json!({
+    schema(json!({
         "type": "array",
         "description": "Status per cell; `null` where unknown (NoData, or the DEM's edge).",
-        "items": { "type": ["string", "null"], "enum": names }
-    });
-    serde_json::from_value(v).expect("static schema")
+        "items": { "type": ["string", "null"], "enum": status_names(None, Value::Null) }
+    }))
 }
 
 /// One direction's layers.
@@ -238,59 +118,6 @@ pub(crate) struct MapSummary {
     cost_range: Option<Vec<f64>>,
 }
 
-/// A GeoJSON LineString (terrain §5), in the DEM's CRS.
-#[derive(ToSchema)]
-#[schema(as = RouteGeometry)]
-pub(crate) struct RouteGeometry {
-    /// `LineString`.
-    #[schema(rename = "type")]
-    geometry_type: LineStringType,
-    /// `[x, y]` pairs, at least 2.
-    #[schema(min_items = 2)]
-    coordinates: Vec<[f64; 2]>,
-}
-
-/// The GeoJSON type `LineString`.
-#[derive(ToSchema)]
-#[schema(as = LineStringType)]
-pub(crate) enum LineStringType {
-    /// LineString.
-    LineString,
-}
-
-/// Route check (terrain §5) as JSON, the DEM inline (multipart as for the map).
-#[derive(ToSchema)]
-#[schema(as = TerrainRouteRequest)]
-pub(crate) struct TerrainRouteRequest {
-    /// Vehicle.
-    #[schema(schema_with = vehicle_input)]
-    vehicle: (),
-    /// One soil everywhere (or `soil_classes` with `soil_map`).
-    #[schema(schema_with = soil_input)]
-    soil: Option<()>,
-    /// Soil legend.
-    #[schema(schema_with = soil_classes_schema)]
-    soil_classes: Option<()>,
-    /// Soil class per cell.
-    soil_map: Option<Vec<Option<u8>>>,
-    /// Model switches (fjh or mcjh: routes run straight in places).
-    #[schema(schema_with = model_input)]
-    model: (),
-    /// The elevation grid (JSON form only).
-    dem: Option<InlineDemDto>,
-    /// The route.
-    route: RouteGeometry,
-    /// Speed, m/s, in [0, 10.3]; default 2.
-    #[schema(minimum = 0.0, maximum = 10.3)]
-    speed_m_per_s: Option<f64>,
-    /// Resampling distance, m, > 0; default half a cell.
-    #[schema(exclusive_minimum = 0.0)]
-    sample_spacing_m: Option<f64>,
-    /// Window of the tangent and curvature, m, > 0; default 30.
-    #[schema(exclusive_minimum = 0.0)]
-    curvature_window_m: Option<f64>,
-}
-
 /// A route request with its DEM as a file.
 #[derive(ToSchema)]
 #[schema(as = TerrainRouteMultipart)]
@@ -306,34 +133,19 @@ pub(crate) struct TerrainRouteMultipart {
 }
 
 fn sample_status_schema() -> RefOr<Schema> {
-    let mut names: Vec<Value> = crate::model::Status::ALL
-        .iter()
-        .map(|s| json!(s.name()))
-        .collect();
-    names.push(json!("unknown"));
-    serde_json::from_value(json!({
+    schema(json!({
         "type": "string",
         "description": "Status at the sample (`unknown`: off the DEM or on NoData).",
-        "enum": names
+        "enum": status_names(None, json!("unknown"))
     }))
-    .expect("static schema")
 }
 
 fn sample_limiting_schema() -> RefOr<Schema> {
-    let mut names: Vec<Value> = vec![json!("none")];
-    names.extend(
-        crate::model::Status::ALL
-            .iter()
-            .filter(|s| **s != crate::model::Status::Ok)
-            .map(|s| json!(s.name())),
-    );
-    names.push(json!("unknown"));
-    serde_json::from_value(json!({
+    schema(json!({
         "type": "string",
         "description": "`none` when feasible, else the infeasible status (`unknown` off the DEM).",
-        "enum": names
+        "enum": status_names(Some("none"), json!("unknown"))
     }))
-    .expect("static schema")
 }
 
 /// Properties of one route sample.

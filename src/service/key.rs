@@ -49,6 +49,16 @@ impl Words {
     }
 }
 
+/// Destructures `$value` into every field of `$ty` (without `..`: a field added to the core
+/// is a compile error here) and writes the fields before the `;` as floats; those after it are
+/// bound for the caller.
+macro_rules! floats {
+    ($k:ident, $ty:ident { $($f:ident),* $(; $($rest:ident),*)? } = $value:expr) => {
+        let $ty { $($f,)* $($($rest,)*)? } = $value;
+        $( $k.f($f); )*
+    };
+}
+
 impl ProblemKey {
     /// The key of `p`.
     pub fn of(p: &Problem) -> ProblemKey {
@@ -70,41 +80,28 @@ impl ProblemKey {
             steering,
         } = vehicle;
         for u in [front, rear] {
-            let UnitParams {
-                mass,
-                yaw_inertia,
-                cg_height,
-                cg_lateral_offset,
-                cg_longitudinal_offset,
-                joint_distance,
-            } = *u;
-            for x in [
-                mass,
-                yaw_inertia,
-                cg_height,
-                cg_lateral_offset,
-                cg_longitudinal_offset,
-                joint_distance,
-            ] {
-                k.f(x);
-            }
+            floats!(
+                k,
+                UnitParams {
+                    mass,
+                    yaw_inertia,
+                    cg_height,
+                    cg_lateral_offset,
+                    cg_longitudinal_offset,
+                    joint_distance
+                } = *u
+            );
         }
-        let TrackParams {
-            contact_length,
-            width,
-            gauge,
-            sprocket_radius,
-            internal_resistance,
-        } = *track;
-        for x in [
-            contact_length,
-            width,
-            gauge,
-            sprocket_radius,
-            internal_resistance,
-        ] {
-            k.f(x);
-        }
+        floats!(
+            k,
+            TrackParams {
+                contact_length,
+                width,
+                gauge,
+                sprocket_radius,
+                internal_resistance
+            } = *track
+        );
         let JointParams {
             height,
             max_articulation,
@@ -129,31 +126,8 @@ impl ProblemKey {
         }
         let Terrain { slope, soil } = *terrain;
         k.f(slope);
-        let Soil {
-            n,
-            kc,
-            kphi,
-            cohesion,
-            friction_angle,
-            shear_modulus,
-            unit_weight,
-            shoe_friction_angle,
-            track_friction,
-            rigid,
-        } = soil;
-        for x in [
-            n,
-            kc,
-            kphi,
-            cohesion,
-            friction_angle,
-            shear_modulus,
-            unit_weight,
-            shoe_friction_angle,
-            track_friction,
-        ] {
-            k.f(x);
-        }
+        floats!(k, Soil { n, kc, kphi, cohesion, friction_angle, shear_modulus, unit_weight,
+                          shoe_friction_angle, track_friction; rigid } = soil);
         k.u(u64::from(rigid));
         let OperatingPoint {
             heading,

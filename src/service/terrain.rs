@@ -397,25 +397,18 @@ impl Service {
     /// A route check within `deadline` (terrain §5): one curvature-mode solve per sample,
     /// chained along the route ([`Service::route_verdicts`]; the same route asked again solves
     /// nothing).
-    /// A route check from its request JSON (with its sections when they came typed, the DEM
-    /// and soil map when they came as files), answered as `encode` makes of its GeoJSON: parsing, planning and encoding all on
-    /// the solver pool and within `deadline` (a route of a million vertices is CPU work too).
+    /// A route check that `parse` builds (given this server's most samples), answered as
+    /// `encode` makes of its GeoJSON: parsing, planning and encoding all on the solver pool
+    /// and within `deadline` (a route of a million vertices is CPU work too).
     pub async fn route_answer<T: Send + 'static>(
         &self,
-        v: serde_json::Value,
-        sections: Option<crate::wire::terrain::TerrainSections>,
-        dem: Option<crate::terrain::grid::Grid>,
-        soils: Option<crate::terrain::grid::Grid>,
+        parse: impl FnOnce(usize) -> Result<RouteRequest, ServiceError> + Send + 'static,
         deadline: Duration,
         encode: impl FnOnce(&serde_json::Value) -> Result<T, ServiceError> + Send + 'static,
     ) -> Result<T, ServiceError> {
         let max = self.config.max_batch_cells;
         with_deadline(deadline, async {
-            let req = self
-                .run_blocking(move |_| {
-                    crate::wire::terrain_route::parse_route_request(v, sections, dem, soils, max)
-                })
-                .await??;
+            let req = self.run_blocking(move |_| parse(max)).await??;
             let (req, samples) = self.route_check(req, deadline).await?;
             self.run_blocking(move |_| {
                 encode(&crate::wire::terrain_route::route_geojson(&req, &samples))

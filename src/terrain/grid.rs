@@ -183,103 +183,58 @@ mod tests {
         vec![Some(100.0); rows * cols]
     }
 
-    /// A grid of `rows × cols` with `n` values, checked.
-    #[allow(clippy::too_many_arguments)]
-    fn grid(
-        rows: usize,
-        cols: usize,
-        cell: [f64; 2],
-        origin: [f64; 2],
-        crs: Option<String>,
-        units: Units,
-        elevation: Vec<Option<f64>>,
-    ) -> Result<Grid, GridError> {
+    /// A metric grid of `rows × cols` cells of `cell` m at the origin (not yet checked).
+    fn metric(rows: usize, cols: usize, cell: [f64; 2], elevation: Vec<Option<f64>>) -> Grid {
         Grid {
             rows,
             cols,
             cell_size: cell,
-            origin,
-            crs,
-            units,
+            origin: [0.0, 0.0],
+            crs: None,
+            units: Units::Metres,
             elevation,
         }
-        .checked("dem")
     }
 
     #[test]
     fn shape_and_values_are_checked_with_the_field_named() {
-        let ok = grid(
-            3,
-            4,
-            [10.0, 10.0],
-            [0.0, 0.0],
-            None,
-            Units::Metres,
-            flat(3, 4),
+        assert!(
+            metric(3, 4, [10.0, 10.0], flat(3, 4))
+                .checked("dem")
+                .is_ok()
         );
-        assert!(ok.is_ok());
-        let e = grid(
-            2,
-            4,
-            [10.0, 10.0],
-            [0.0, 0.0],
-            None,
-            Units::Metres,
-            flat(2, 4),
-        );
+        let e = metric(2, 4, [10.0, 10.0], flat(2, 4)).checked("dem");
         assert!(matches!(e, Err(GridError::TooSmall { rows: 2, .. })));
-        let e = grid(
-            3,
-            3,
-            [10.0, 10.0],
-            [0.0, 0.0],
-            None,
-            Units::Metres,
-            flat(3, 4),
-        );
+        let e = metric(3, 3, [10.0, 10.0], flat(3, 4)).checked("dem");
         assert!(matches!(e, Err(GridError::WrongLength { got: 12, .. })));
-        let e = grid(
-            3,
-            3,
-            [0.0, 10.0],
-            [0.0, 0.0],
-            None,
-            Units::Metres,
-            flat(3, 3),
-        );
+        let e = metric(3, 3, [0.0, 10.0], flat(3, 3)).checked("dem");
         assert!(matches!(e, Err(GridError::BadCellSize { .. })));
         let mut z = flat(3, 3);
         z[4] = Some(f64::NAN);
-        let e = grid(3, 3, [1.0, 1.0], [0.0, 0.0], None, Units::Metres, z);
+        let e = metric(3, 3, [1.0, 1.0], z).checked("dem");
         assert_eq!(
             e.unwrap_err().to_string(),
             "dem.elevation_m[4]: must be finite"
         );
-        let e = grid(
-            3,
-            3,
-            [0.1, 0.1],
-            [0.0, 90.0],
-            None,
-            Units::Degrees,
-            flat(3, 3),
-        );
-        assert!(matches!(e, Err(GridError::Polar { .. })));
+        let polar = Grid {
+            origin: [0.0, 90.0],
+            units: Units::Degrees,
+            ..metric(3, 3, [0.1, 0.1], flat(3, 3))
+        };
+        assert!(matches!(polar.checked("dem"), Err(GridError::Polar { .. })));
     }
 
     #[test]
     fn geographic_cells_in_metres() {
         // 1 arc-second cells whose first row is centred on 60° N.
         let d = 1.0 / 3600.0;
-        let g = grid(
-            3,
-            3,
-            [d, d],
-            [10.0, 60.0 + d / 2.0],
-            Some("EPSG:4326".into()),
-            Units::Degrees,
-            flat(3, 3),
-        )
+        let g = Grid {
+            origin: [10.0, 60.0 + d / 2.0],
+            crs: Some("EPSG:4326".into()),
+            units: Units::Degrees,
+            ..metric(3, 3, [d, d], flat(3, 3))
+        }
+        .checked("dem")
         .unwrap();
         let [dx, dy] = g.metric_cell_size(0);
         assert!((dx - d * 111_320.0 * 0.5).abs() < 1e-9, "{dx}");

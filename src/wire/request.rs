@@ -537,13 +537,19 @@ pub fn typed<T: DeserializeOwned>(v: Value) -> Result<T, ServiceError> {
             None => path,
         };
         let field = field.trim_start_matches('.').to_string();
-        let reason = inner
-            .split(" at line ")
-            .next()
-            .unwrap_or(&inner)
-            .to_string();
-        ServiceError::field(field, reason)
+        let reason = inner.split(" at line ").next().unwrap_or(&inner);
+        ServiceError::field(field, plain_expectation(reason))
     })
+}
+
+/// serde's words for what it expected, in the wire's: `struct GridDto` (a Rust name) is an
+/// object, and a unit enum's `string or map` (its externally tagged form) is a string.
+fn plain_expectation(reason: &str) -> String {
+    match reason.split_once(", expected ") {
+        Some((head, tail)) if tail.starts_with("struct ") => format!("{head}, expected an object"),
+        Some((head, "string or map")) => format!("{head}, expected a string"),
+        _ => reason.to_string(),
+    }
 }
 
 impl SolveRequestDto {

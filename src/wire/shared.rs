@@ -97,21 +97,6 @@ impl Sections {
     }
 }
 
-/// Refuses the members of a hand-read request object that are left once every known one is
-/// taken (`allowed` lists them for the error).
-pub(crate) fn no_other_members(
-    root: &Map<String, Value>,
-    allowed: &str,
-) -> Result<(), ServiceError> {
-    match root.keys().next() {
-        Some(k) => Err(ServiceError::field(
-            k.as_str(),
-            format!("unknown field `{k}`, expected one of {allowed}"),
-        )),
-        None => Ok(()),
-    }
-}
-
 /// Rejects `terrain.slope_deg` where slopes come from elsewhere (cells, an envelope scan).
 pub(crate) fn no_terrain_slope(t: &TerrainInput, why: &str) -> Result<(), ServiceError> {
     if t.slope_deg.is_some() {

@@ -8,11 +8,12 @@ use serde_json::Value;
 use std::collections::BTreeMap;
 
 use super::error::ServiceError;
-use super::input::{ModelInput, SoilInput, VehicleInput, missing};
+use super::input::{ModelInput, SoilInput, VehicleInput};
 use super::request::{OperatingPointDto, typed};
 use super::shared::{Sections, rename};
 use crate::model::{Problem, Soil};
 use crate::terrain::grid::{Grid, GridError, Units};
+use crate::terrain::soil_map::SoilMap;
 
 /// A count as JSON Schema's `integer` has it: `52` or `52.0` (serde's `usize` takes only the
 /// first).
@@ -54,7 +55,11 @@ const GEOGRAPHIC_EPSG: [&str; 4] = ["EPSG:4326", "EPSG:4258", "EPSG:4269", "EPSG
 
 /// Parses the inline `dem` object into a checked grid; errors name `dem.<field>`.
 pub fn parse_inline_dem(v: Value) -> Result<Grid, ServiceError> {
-    let d: InlineDemDto = typed(v).map_err(|e| e.within("dem"))?;
+    inline_grid(typed(v).map_err(|e| e.within("dem"))?)
+}
+
+/// The inline grid as a checked grid; errors name `dem.<field>`.
+pub fn inline_grid(d: InlineDemDto) -> Result<Grid, ServiceError> {
     let units = match d.crs.as_deref() {
         Some(c) if GEOGRAPHIC_EPSG.iter().any(|g| g.eq_ignore_ascii_case(c)) => Units::Degrees,
         Some(c) if !c.to_ascii_uppercase().starts_with("EPSG:") => {
@@ -78,81 +83,139 @@ pub fn parse_inline_dem(v: Value) -> Result<Grid, ServiceError> {
     .map_err(grid_error)
 }
 
-/// The DEM of a map or route request: the inline `dem` object, or `file` when it came as one
-/// (multipart part, gRPC bytes, CLI path); both, or neither, is an error naming `dem`.
-pub(crate) fn take_dem(
-    root: &mut serde_json::Map<String, Value>,
-    file: Option<Grid>,
-) -> Result<Grid, ServiceError> {
-    match (root.remove("dem"), file) {
-        (Some(_), Some(_)) => Err(ServiceError::field(
-            "dem",
-            "given twice: as a file and in the request; send one",
-        )),
-        (Some(d), None) => parse_inline_dem(d),
-        (None, Some(g)) => Ok(g),
-        (None, None) => Err(ServiceError::field("dem", "missing field")),
-    }
-}
-
 /// Most classes of a soil legend (uint8 classes, 0 = unknown).
 pub const MAX_SOIL_CLASSES: usize = 255;
 
 /// Each class of a soil map (1–255) with its validated soil.
 pub type SoilLegend = Vec<(u8, Soil)>;
 
-/// `vehicle`, the soil (one `soil` for the whole DEM, or the legend `soil_classes` of a soil
-/// map, terrain §3) and `model` of a map or route request, as the request gives them (a DEM
-/// has no one slope, so there is no `terrain` object). Both transports build it: HTTP from the
-/// request's JSON members, gRPC from the protobuf messages.
+/// The OpenAPI shape of a soil legend (its keys' pattern is added by the document).
+pub(crate) fn soil_classes_schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+    let v = serde_json::json!({
+        "type": "object",
+        "description": "Soil legend: class code (1–255, as a string key; 0 and no data are unknown soil) → soil, with `soil_map`; instead of `soil`.",
+        "additionalProperties": { "$ref": "#/components/schemas/SoilInput" }
+    });
+    serde_json::from_value(v).expect("static schema")
+}
+
+/// What every map and route request carries besides its own members (terrain §2, §3): the
+/// `vehicle`, the soil (one `soil` for the whole DEM, or the legend `soil_classes` of a
+/// `soil_map`), `model` and the inline `dem` (a DEM has no one slope, so there is no
+/// `terrain` object). Both transports build it: HTTP by deserialising the request, gRPC from
+/// the protobuf messages.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TerrainSections {
     /// Vehicle.
-    pub vehicle: Option<VehicleInput>,
+    pub vehicle: VehicleInput,
+    /// Model switches.
+    pub model: ModelInput,
     /// One soil for the whole DEM.
     pub soil: Option<SoilInput>,
     /// The soil of each class of the soil map, by class number (1–255).
     pub soil_classes: Option<BTreeMap<String, SoilInput>>,
-    /// Model switches.
-    pub model: Option<ModelInput>,
+    /// The inline soil map: a class per cell, row-major, north row first (`None` or 0:
+    /// unknown).
+    pub soil_map: Option<Vec<Option<f64>>>,
+    /// The inline elevation grid.
+    pub dem: Option<InlineDemDto>,
 }
 
-impl TerrainSections {
-    /// Takes the sections out of a JSON request object; errors name their member.
-    pub fn take(root: &mut serde_json::Map<String, Value>) -> Result<Self, ServiceError> {
-        fn section<T: serde::de::DeserializeOwned>(
-            root: &mut serde_json::Map<String, Value>,
-            key: &str,
-        ) -> Result<Option<T>, ServiceError> {
-            root.remove(key)
-                .map(|v| typed(v).map_err(|e| e.within(key)))
-                .transpose()
+/// A map or route request struct: `vehicle`, `model`, the soil, the soil map and the inline
+/// DEM ([`TerrainSections`]), plus the members listed; `sections` takes the first out and
+/// `with_sections` puts them in.
+macro_rules! terrain_request {
+    ($(#[$meta:meta])* $name:ident { $($members:tt)* }) => {
+        crate::wire::request::sectioned_request! { $(#[$meta])* #[derive(Default)] $name {
+            /// One soil everywhere (or `soil_classes` with `soil_map`).
+            #[serde(default)]
+            #[schema(schema_with = crate::wire::schema::soil_input)]
+            soil: Option<crate::wire::input::SoilInput>,
+            /// Soil legend.
+            #[serde(default)]
+            #[schema(schema_with = crate::wire::terrain::soil_classes_schema)]
+            soil_classes: Option<std::collections::BTreeMap<String, crate::wire::input::SoilInput>>,
+            /// Soil class per cell, row-major, north row first (`null` or 0: unknown soil).
+            #[serde(default)]
+            #[schema(value_type = Option<Vec<Option<u8>>>)]
+            soil_map: Option<Vec<Option<f64>>>,
+            /// The elevation grid (JSON form only).
+            #[serde(default)]
+            dem: Option<crate::wire::terrain::InlineDemDto>,
+            $($members)*
+        } }
+
+        impl $name {
+            /// Takes the sections every terrain request carries out of the request.
+            pub fn sections(&mut self) -> crate::wire::terrain::TerrainSections {
+                crate::wire::terrain::TerrainSections {
+                    vehicle: std::mem::take(&mut self.vehicle),
+                    model: std::mem::take(&mut self.model),
+                    soil: self.soil.take(),
+                    soil_classes: self.soil_classes.take(),
+                    soil_map: self.soil_map.take(),
+                    dem: self.dem.take(),
+                }
+            }
+
+            /// The request with `sections` in place of its own.
+            pub fn with_sections(self, s: crate::wire::terrain::TerrainSections) -> Self {
+                $name {
+                    vehicle: s.vehicle,
+                    model: s.model,
+                    soil: s.soil,
+                    soil_classes: s.soil_classes,
+                    soil_map: s.soil_map,
+                    dem: s.dem,
+                    ..self
+                }
+            }
         }
-        Ok(TerrainSections {
-            vehicle: section(root, "vehicle")?,
-            soil: section(root, "soil")?,
-            soil_classes: section(root, "soil_classes")?,
-            model: section(root, "model")?,
-        })
+    };
+}
+pub(crate) use terrain_request;
+
+impl TerrainSections {
+    /// The DEM: the inline `dem`, or `file` when it came as one (multipart part, gRPC bytes,
+    /// CLI path); both, or neither, is an error naming `dem`.
+    pub fn grid(&mut self, file: Option<Grid>) -> Result<Grid, ServiceError> {
+        match (self.dem.take(), file) {
+            (Some(_), Some(_)) => Err(ServiceError::field(
+                "dem",
+                "given twice: as a file and in the request; send one",
+            )),
+            (Some(d), None) => inline_grid(d),
+            (None, Some(g)) => Ok(g),
+            (None, None) => Err(ServiceError::field("dem", "missing field")),
+        }
     }
 
     /// The base problem at the operating point `op` (its errors named under `op_prefix`) and,
-    /// with a legend, each class's soil, validated as the request's `soil` would be; the base
+    /// with a legend, the soil map on `dem` (the inline `soil_map` or the decoded classes of
+    /// `soil_file`), each class's soil validated as the request's `soil` would be; the base
     /// problem then takes the first class's soil (every lattice point or sample takes its
-    /// cell's). Errors name `soil.…` or `soil_classes.<class>.…`.
+    /// cell's). Errors name `soil.…`, `soil_classes.<class>.…` or `soil_map…`.
     pub fn resolve(
         self,
+        dem: &Grid,
+        soil_file: Option<Grid>,
         op: OperatingPointDto,
         op_prefix: &str,
-    ) -> Result<(Problem, Option<SoilLegend>), ServiceError> {
-        let vehicle = self.vehicle.ok_or_else(|| missing("", "vehicle"))?;
-        let model = self.model.ok_or_else(|| missing("", "model"))?;
+    ) -> Result<(Problem, Option<SoilMap>), ServiceError> {
+        let TerrainSections {
+            vehicle,
+            model,
+            soil,
+            soil_classes,
+            soil_map,
+            dem: _,
+        } = self;
         let problem = |soil: SoilInput, at: &str| {
             Sections::resolve(vehicle.clone(), soil, at, model.clone())?
                 .problem(0.0, op)
                 .map_err(|e| rename(e, at, op_prefix))
         };
-        let legend = match (self.soil, self.soil_classes) {
+        let legend = match (soil, soil_classes) {
             (Some(_), Some(_)) => {
                 return Err(ServiceError::field(
                     "soil",
@@ -160,7 +223,16 @@ impl TerrainSections {
                 ));
             }
             (None, None) => return Err(ServiceError::field("soil", "missing field")),
-            (Some(soil), None) => return Ok((problem(soil, "soil")?, None)),
+            (Some(soil), None) => {
+                let base = problem(soil, "soil")?;
+                if soil_map.is_some() || soil_file.is_some() {
+                    return Err(ServiceError::field(
+                        "soil_classes",
+                        "missing: a soil_map needs its legend, soil_classes",
+                    ));
+                }
+                return Ok((base, None));
+            }
             (None, Some(legend)) => legend,
         };
         if legend.is_empty() || legend.len() > MAX_SOIL_CLASSES {
@@ -170,7 +242,7 @@ impl TerrainSections {
             ));
         }
         let mut base = None;
-        let mut out = Vec::with_capacity(legend.len());
+        let mut classes = Vec::with_capacity(legend.len());
         for (k, soil) in legend {
             let at = format!("soil_classes.{k}");
             let class = k
@@ -184,38 +256,28 @@ impl TerrainSections {
                     )
                 })?;
             let p = problem(soil, &at)?;
-            out.push((class, p.terrain.soil));
+            classes.push((class, p.terrain.soil));
             base.get_or_insert(p);
         }
-        Ok((base.expect("a legend has a class"), Some(out)))
+        let base = base.expect("a legend has a class");
+        Ok((base, Some(soil_map_of(dem, soil_map, soil_file, &classes)?)))
     }
 }
 
-/// The soil map of a request with a legend: the inline `"soil_map": [class per cell,
-/// row-major, north row first, null or 0 = unknown]` or the GeoTIFF `file` (decoded
-/// classes), on the DEM's grid. Without a legend neither may be given; with one, one must be.
-pub(crate) fn take_soil_map(
-    root: &mut serde_json::Map<String, Value>,
+/// The soil map of a request with a legend on the DEM's grid: the inline classes or the
+/// decoded GeoTIFF `file`, exactly one of them.
+fn soil_map_of(
     dem: &Grid,
+    inline: Option<Vec<Option<f64>>>,
     file: Option<Grid>,
-    legend: Option<&[(u8, crate::model::Soil)]>,
-) -> Result<Option<crate::terrain::soil_map::SoilMap>, ServiceError> {
+    legend: &[(u8, Soil)],
+) -> Result<SoilMap, ServiceError> {
     use crate::terrain::soil_map::{classes_map, soil_map};
-    let inline = root.remove("soil_map");
     let as_wire = |e: crate::terrain::soil_map::SoilMapError| {
         ServiceError::field(e.field(), {
             let t = e.to_string();
             t.split_once(": ").map_or(t.clone(), |(_, r)| r.to_string())
         })
-    };
-    let Some(legend) = legend else {
-        if inline.is_some() || file.is_some() {
-            return Err(ServiceError::field(
-                "soil_classes",
-                "missing: a soil_map needs its legend, soil_classes",
-            ));
-        }
-        return Ok(None);
     };
     match (inline, file) {
         (Some(_), Some(_)) => Err(ServiceError::field(
@@ -226,40 +288,21 @@ pub(crate) fn take_soil_map(
             "soil_map",
             "missing: soil_classes needs a soil_map (a uint8 GeoTIFF part, or an array of classes)",
         )),
-        (None, Some(g)) => soil_map(dem, &g, legend).map(Some).map_err(as_wire),
-        (Some(v), None) => {
+        (None, Some(g)) => soil_map(dem, &g, legend).map_err(as_wire),
+        (Some(values), None) => {
             let n = dem.rows * dem.cols;
-            let Value::Array(a) = v else {
-                return Err(ServiceError::field(
-                    "soil_map",
-                    "must be an array of class numbers, one per DEM cell (row-major, north row first)",
-                ));
-            };
-            if a.len() != n {
+            if values.len() != n {
                 return Err(ServiceError::field(
                     "soil_map",
                     format!(
                         "{} classes for the DEM's {} × {} = {n} cells",
-                        a.len(),
+                        values.len(),
                         dem.rows,
                         dem.cols
                     ),
                 ));
             }
-            let values = a
-                .iter()
-                .enumerate()
-                .map(|(i, x)| match x {
-                    Value::Null => Ok(None),
-                    x => x.as_f64().map(Some).ok_or_else(|| {
-                        ServiceError::field(
-                            format!("soil_map[{i}]"),
-                            "must be a class number or null",
-                        )
-                    }),
-                })
-                .collect::<Result<Vec<_>, _>>()?;
-            classes_map(&values, legend).map(Some).map_err(as_wire)
+            classes_map(&values, legend).map_err(as_wire)
         }
     }
 }

@@ -2,13 +2,16 @@
 //! motion, cost, lattice, outputs }` in, the JSON answer out (the binary formats are built from
 //! the same layers).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value, json};
+use utoipa::openapi::RefOr;
+use utoipa::openapi::schema::Schema;
 
 use super::error::ServiceError;
-use super::request::{OperatingPointDto, typed};
-use super::shared::{no_other_members, object};
-use super::terrain::{TerrainSections, take_dem, take_soil_map};
+use super::input::present;
+use super::request::{OperatingPointDto, TurnDto, default_speed, typed};
+use super::shared::object;
+use super::terrain::terrain_request;
 use crate::model::{Problem, Status};
 use crate::terrain::grid::{Grid, Units};
 use crate::terrain::lattice::Lattice;
@@ -19,16 +22,6 @@ use crate::terrain::soil_map::SoilMap;
 pub const MAX_DIRECTIONS: usize = 72;
 /// Most cell-directions of a JSON answer (terrain §4); larger maps use the binary formats.
 pub const MAX_JSON_CELL_DIRECTIONS: usize = 1_000_000;
-
-const MAP_KEYS: &str = "vehicle, soil, soil_classes, soil_map, model, dem, directions, motion, \
-                        cost, lattice, outputs";
-const MOTION_KEYS: [&str; 5] = [
-    "curvature_per_m",
-    "articulation_deg",
-    "speed_m_per_s",
-    "acceleration_m_per_s2",
-    "turn",
-];
 
 /// What the JSON answer carries besides grid, directions and stats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,19 +65,224 @@ impl MapRequest {
     }
 }
 
-/// Parses a map request. `dem` is the grid when it came as a file (multipart part, gRPC bytes,
-/// CLI path); the JSON then must not carry one; `soil_file` likewise the soil map's classes.
-/// `max_cells` bounds cells × directions.
-pub fn parse_map_request(
+/// Travel directions of a map: `{ count }` (azimuths k · 360/N) or `{ azimuths_deg }`; default
+/// 16 directions.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = MapDirections)]
+pub struct DirectionsDto {
+    /// N in [1, 72]: azimuths k · 360/N.
+    #[serde(default, deserialize_with = "present")]
+    #[schema(value_type = Option<u32>, minimum = 1, maximum = 72)]
+    pub count: Option<f64>,
+    /// Travel azimuths, degrees clockwise from grid north (at most 72).
+    #[serde(default, deserialize_with = "present")]
+    #[schema(max_items = 72)]
+    pub azimuths_deg: Option<Vec<f64>>,
+}
+
+/// The turn held in every cell: exactly one of `curvature_per_m` (default 0, straight travel)
+/// and `articulation_deg`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = MapMotion)]
+pub struct MotionDto {
+    /// Curvature, 1/m, in [0, 10]; default 0.
+    #[serde(default, deserialize_with = "present")]
+    #[schema(minimum = 0.0, maximum = 10.0)]
+    pub curvature_per_m: Option<f64>,
+    /// Articulation, degrees, in (0, 89).
+    #[serde(default, deserialize_with = "present")]
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 89.0)]
+    pub articulation_deg: Option<f64>,
+    /// Speed, m/s, in [0, 10.3]; default 2.
+    #[serde(default, deserialize_with = "present")]
+    #[schema(minimum = 0.0, maximum = 10.3)]
+    pub speed_m_per_s: Option<f64>,
+    /// Acceleration, m/s², in [−3, 3]; default 0.
+    #[serde(default, deserialize_with = "present")]
+    #[schema(minimum = -3.0, maximum = 3.0)]
+    pub acceleration_m_per_s2: Option<f64>,
+    /// Turn side; default left.
+    #[serde(default, deserialize_with = "present")]
+    pub turn: Option<TurnDto>,
+}
+
+impl MotionDto {
+    /// The operating point of every lattice point before its heading: straight travel unless
+    /// a curvature or an articulation is given.
+    pub fn operating_point(self) -> OperatingPointDto {
+        let straight = self.curvature_per_m.is_none() && self.articulation_deg.is_none();
+        OperatingPointDto {
+            heading_deg: Some(0.0),
+            articulation_deg: self.articulation_deg,
+            radius_m: None,
+            curvature_per_m: if straight {
+                Some(0.0)
+            } else {
+                self.curvature_per_m
+            },
+            speed_m_per_s: self.speed_m_per_s.unwrap_or_else(default_speed),
+            acceleration_m_per_s2: self.acceleration_m_per_s2.unwrap_or(0.0),
+            turn: self.turn.unwrap_or_default(),
+        }
+    }
+}
+
+/// The rounding lattice: each (cell, direction) is answered by the solution at its slope and
+/// heading rounded to these steps (defaults 0.1° and 1°); or the string `exact`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = MapLattice)]
+pub struct LatticeStepsDto {
+    /// Slope step, degrees, in (0, 5].
+    #[serde(default, deserialize_with = "present")]
+    #[schema(exclusive_minimum = 0.0, maximum = 5.0)]
+    pub slope_deg: Option<f64>,
+    /// Heading step, degrees, in (0, 45].
+    #[serde(default, deserialize_with = "present")]
+    #[schema(exclusive_minimum = 0.0, maximum = 45.0)]
+    pub heading_deg: Option<f64>,
+}
+
+/// `lattice`: the string `exact`, or the rounding steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LatticeDto {
+    /// Every cell solved as it is.
+    Exact,
+    /// Slope and heading rounded to these steps.
+    Steps(LatticeStepsDto),
+}
+
+impl<'de> Deserialize<'de> for LatticeDto {
+    /// By the JSON type (serde's untagged enums would lose the steps' own errors).
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Form;
+        impl<'de> serde::de::Visitor<'de> for Form {
+            type Value = LatticeDto;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"exact\" or { \"slope_deg\": …, \"heading_deg\": … }")
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<LatticeDto, E> {
+                match s {
+                    "exact" => Ok(LatticeDto::Exact),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Str(s), &self)),
+                }
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, m: A) -> Result<LatticeDto, A::Error> {
+                LatticeStepsDto::deserialize(serde::de::value::MapAccessDeserializer::new(m))
+                    .map(LatticeDto::Steps)
+            }
+        }
+        d.deserialize_any(Form)
+    }
+}
+
+pub(crate) fn lattice_schema() -> RefOr<Schema> {
+    let v = json!({
+        "description": "`exact` (every cell solved as it is) or the rounding steps.",
+        "oneOf": [
+            { "type": "string", "enum": ["exact"] },
+            { "$ref": "#/components/schemas/MapLattice" }
+        ]
+    });
+    serde_json::from_value(v).expect("static schema")
+}
+
+/// What the JSON answer carries besides grid, directions and stats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum OutputDto {
+    /// `summary`.
+    Summary,
+    /// `layers`.
+    Layers,
+    /// `geometry`.
+    Geometry,
+}
+
+fn outputs_schema() -> RefOr<Schema> {
+    let v = json!({
+        "type": "array",
+        "description": "What the JSON answer carries besides grid, directions and stats (default: summary and layers).",
+        "items": { "type": "string", "enum": ["summary", "layers", "geometry"] }
+    });
+    serde_json::from_value(v).expect("static schema")
+}
+
+/// Cost of a map cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+#[schema(as = MapCost)]
+pub enum MapCostDto {
+    /// `|ΣF_T| / (m g)` (default).
+    TractionEffort,
+    /// `p_req / p_max`.
+    SteeringPressureRatio,
+    /// Drive power / speed, J/m.
+    #[serde(rename = "energy_j_per_m")]
+    #[schema(rename = "energy_j_per_m")]
+    EnergyJPerM,
+}
+
+impl From<MapCostDto> for CostKind {
+    fn from(c: MapCostDto) -> Self {
+        match c {
+            MapCostDto::TractionEffort => CostKind::TractionEffort,
+            MapCostDto::SteeringPressureRatio => CostKind::SteeringPressureRatio,
+            MapCostDto::EnergyJPerM => CostKind::EnergyPerMetre,
+        }
+    }
+}
+
+terrain_request! {
+    /// Map query (terrain §4) as JSON, the DEM inline. As multipart/form-data, the part
+    /// `request` holds this object without `dem`, the part `dem` a GeoTIFF and the optional part
+    /// `soil_map` a uint8 GeoTIFF of soil classes.
+    #[schema(as = TerrainMapRequest)]
+    MapRequestDto {
+        /// Directions.
+        #[serde(default)]
+        directions: Option<DirectionsDto>,
+        /// Motion.
+        #[serde(default)]
+        motion: Option<MotionDto>,
+        /// Cost.
+        #[serde(default)]
+        cost: Option<MapCostDto>,
+        /// Lattice.
+        #[serde(default)]
+        #[schema(schema_with = lattice_schema)]
+        lattice: Option<LatticeDto>,
+        /// JSON outputs.
+        #[serde(default)]
+        #[schema(schema_with = outputs_schema)]
+        outputs: Option<Vec<OutputDto>>,
+    }
+}
+
+/// Parses a map request from its JSON; `dem` is the grid when it came as a file (multipart
+/// part, CLI path), the JSON then must not carry one; `soil_file` likewise the soil map's
+/// classes. `max_cells` bounds cells × directions.
+pub fn parse_map_value(
     v: Value,
-    sections: Option<TerrainSections>,
     dem: Option<Grid>,
     soil_file: Option<Grid>,
     max_cells: usize,
 ) -> Result<MapRequest, ServiceError> {
-    let mut root = object(v)?;
-    let grid = take_dem(&mut root, dem)?;
-    let directions_deg = directions(root.remove("directions"))?;
+    parse_map_request(typed(Value::Object(object(v)?))?, dem, soil_file, max_cells)
+}
+
+/// The validated map request of a typed one (both transports); see [`parse_map_value`].
+pub fn parse_map_request(
+    mut r: MapRequestDto,
+    dem: Option<Grid>,
+    soil_file: Option<Grid>,
+    max_cells: usize,
+) -> Result<MapRequest, ServiceError> {
+    let mut sections = r.sections();
+    let grid = sections.grid(dem)?;
+    let directions_deg = directions(r.directions)?;
     let cells = grid.rows * grid.cols;
     if cells.saturating_mul(directions_deg.len()) > max_cells {
         return Err(ServiceError::field(
@@ -97,27 +295,11 @@ pub fn parse_map_request(
             ),
         ));
     }
-    let cost = match root.remove("cost") {
-        None => CostKind::TractionEffort,
-        Some(Value::String(s)) => match s.as_str() {
-            "traction_effort" => CostKind::TractionEffort,
-            "steering_pressure_ratio" => CostKind::SteeringPressureRatio,
-            "energy_j_per_m" => CostKind::EnergyPerMetre,
-            _ => return Err(cost_error()),
-        },
-        Some(_) => return Err(cost_error()),
-    };
-    let lattice = lattice(root.remove("lattice"))?;
-    let outputs = outputs(root.remove("outputs"))?;
-    let op = motion(root.remove("motion"))?;
-    let op: OperatingPointDto = typed(Value::Object(op)).map_err(|e| e.within("motion"))?;
-    let sections = match sections {
-        Some(s) => s,
-        None => TerrainSections::take(&mut root)?,
-    };
-    let (base, legend) = sections.resolve(op, "motion")?;
-    let soils = take_soil_map(&mut root, &grid, soil_file, legend.as_deref())?;
-    no_other_members(&root, MAP_KEYS)?;
+    let cost = r.cost.map_or(CostKind::TractionEffort, CostKind::from);
+    let lattice = lattice(r.lattice)?;
+    let outputs = outputs(r.outputs.as_deref());
+    let op = r.motion.unwrap_or_default().operating_point();
+    let (base, soils) = sections.resolve(&grid, soil_file, op, "motion")?;
     if cost == CostKind::EnergyPerMetre && base.operating_point.speed <= 0.0 {
         return Err(ServiceError::field(
             "motion.speed_m_per_s",
@@ -152,146 +334,83 @@ pub fn json_answer_fits(req: &MapRequest) -> Result<(), ServiceError> {
     Ok(())
 }
 
-fn cost_error() -> ServiceError {
-    ServiceError::field(
-        "cost",
-        "must be one of traction_effort, steering_pressure_ratio, energy_j_per_m",
-    )
-}
-
 /// `{ "count": N }` (azimuths `k · 360/N`) or `{ "azimuths_deg": [...] }`; default 16.
-fn directions(v: Option<Value>) -> Result<Vec<f64>, ServiceError> {
-    let bad = || {
-        ServiceError::field(
-            "directions",
-            format!("must be {{ \"count\": 1…{MAX_DIRECTIONS} }} or {{ \"azimuths_deg\": [...] }}"),
-        )
-    };
-    let Some(v) = v else {
+fn directions(d: Option<DirectionsDto>) -> Result<Vec<f64>, ServiceError> {
+    let Some(d) = d else {
         return Ok((0..16).map(|k| 22.5 * k as f64).collect());
     };
-    let m = v.as_object().ok_or_else(bad)?;
-    match (m.get("count"), m.get("azimuths_deg"), m.len()) {
-        (Some(n), None, 1) => {
+    match (d.count, d.azimuths_deg) {
+        (Some(n), None) => {
             // A whole number, `8` or `8.0` (JSON Schema's `integer` is both).
-            let n = n
-                .as_f64()
-                .filter(|n| n.fract() == 0.0 && (1.0..=MAX_DIRECTIONS as f64).contains(n))
-                .map(|n| n as u64);
-            let n = n.ok_or_else(|| {
-                ServiceError::field(
+            if !(n.fract() == 0.0 && (1.0..=MAX_DIRECTIONS as f64).contains(&n)) {
+                return Err(ServiceError::field(
                     "directions.count",
                     format!("must be a whole number in [1, {MAX_DIRECTIONS}]"),
-                )
-            })?;
+                ));
+            }
+            let n = n as u64;
             Ok((0..n).map(|k| k as f64 * 360.0 / n as f64).collect())
         }
-        (None, Some(Value::Array(a)), 1) if (1..=MAX_DIRECTIONS).contains(&a.len()) => a
+        (None, Some(a)) if (1..=MAX_DIRECTIONS).contains(&a.len()) => a
             .iter()
             .enumerate()
             .map(|(i, x)| {
-                x.as_f64()
-                    .filter(|x| x.is_finite())
-                    .map(|x| x.rem_euclid(360.0))
-                    .ok_or_else(|| {
-                        ServiceError::field(
-                            format!("directions.azimuths_deg[{i}]"),
-                            "must be a finite number of degrees",
-                        )
-                    })
+                if x.is_finite() {
+                    Ok(x.rem_euclid(360.0))
+                } else {
+                    Err(ServiceError::field(
+                        format!("directions.azimuths_deg[{i}]"),
+                        "must be a finite number of degrees",
+                    ))
+                }
             })
             .collect(),
-        (None, Some(_), 1) => Err(ServiceError::field(
+        (None, Some(_)) => Err(ServiceError::field(
             "directions.azimuths_deg",
             format!("must be an array of 1 to {MAX_DIRECTIONS} azimuths"),
         )),
-        _ => Err(bad()),
+        _ => Err(ServiceError::field(
+            "directions",
+            format!("must be {{ \"count\": 1…{MAX_DIRECTIONS} }} or {{ \"azimuths_deg\": [...] }}"),
+        )),
     }
 }
 
-/// `"exact"` or `{ "slope_deg": s, "heading_deg": h }` (default 0.1°, 1°).
-fn lattice(v: Option<Value>) -> Result<Lattice, ServiceError> {
-    let Some(v) = v else {
-        return Ok(Lattice::default_rounded());
+/// The lattice of `lattice` (default 0.1°, 1°).
+fn lattice(l: Option<LatticeDto>) -> Result<Lattice, ServiceError> {
+    let steps = match l {
+        None => return Ok(Lattice::default_rounded()),
+        Some(LatticeDto::Exact) => return Ok(Lattice::Exact),
+        Some(LatticeDto::Steps(s)) => s,
     };
-    if v == json!("exact") {
-        return Ok(Lattice::Exact);
-    }
-    let m = v.as_object().ok_or_else(|| {
-        ServiceError::field(
-            "lattice",
-            "must be \"exact\" or { \"slope_deg\": …, \"heading_deg\": … }",
-        )
-    })?;
-    if let Some(k) = m.keys().find(|k| *k != "slope_deg" && *k != "heading_deg") {
-        return Err(ServiceError::field(
-            format!("lattice.{k}"),
-            "unknown field, expected slope_deg, heading_deg",
-        ));
-    }
-    let step = |k: &str, default: f64, max: f64| match m.get(k) {
+    let step = |k: &str, x: Option<f64>, default: f64, max: f64| match x {
         None => Ok(default),
-        Some(x) => x.as_f64().filter(|x| *x > 0.0 && *x <= max).ok_or_else(|| {
-            ServiceError::field(format!("lattice.{k}"), format!("must be in (0, {max}]"))
-        }),
+        Some(x) if x > 0.0 && x <= max => Ok(x),
+        Some(_) => Err(ServiceError::field(
+            format!("lattice.{k}"),
+            format!("must be in (0, {max}]"),
+        )),
     };
     Ok(Lattice::Rounded {
-        slope_step_deg: step("slope_deg", 0.1, 5.0)?,
-        heading_step_deg: step("heading_deg", 1.0, 45.0)?,
+        slope_step_deg: step("slope_deg", steps.slope_deg, 0.1, 5.0)?,
+        heading_step_deg: step("heading_deg", steps.heading_deg, 1.0, 45.0)?,
     })
 }
 
-fn outputs(v: Option<Value>) -> Result<Outputs, ServiceError> {
-    let Some(v) = v else {
-        return Ok(Outputs {
+/// The outputs asked for (default all).
+fn outputs(o: Option<&[OutputDto]>) -> Outputs {
+    let Some(o) = o else {
+        return Outputs {
             summary: true,
             layers: true,
             geometry: true,
-        });
+        };
     };
-    let a = v.as_array().ok_or_else(|| {
-        ServiceError::field("outputs", "must be an array of summary, layers, geometry")
-    })?;
-    let mut o = Outputs {
-        summary: false,
-        layers: false,
-        geometry: false,
-    };
-    for (i, x) in a.iter().enumerate() {
-        match x.as_str() {
-            Some("summary") => o.summary = true,
-            Some("layers") => o.layers = true,
-            Some("geometry") => o.geometry = true,
-            _ => {
-                return Err(ServiceError::field(
-                    format!("outputs[{i}]"),
-                    "must be one of summary, layers, geometry",
-                ));
-            }
-        }
+    Outputs {
+        summary: o.contains(&OutputDto::Summary),
+        layers: o.contains(&OutputDto::Layers),
+        geometry: o.contains(&OutputDto::Geometry),
     }
-    Ok(o)
-}
-
-/// The operating point of every cell: exactly one of `curvature_per_m` (default 0: straight
-/// travel) and `articulation_deg`, plus speed, acceleration and turn; heading per point.
-fn motion(v: Option<Value>) -> Result<Map<String, Value>, ServiceError> {
-    let mut m = match v {
-        None => Map::new(),
-        Some(Value::Object(m)) => m,
-        Some(_) => return Err(ServiceError::field("motion", "must be an object")),
-    };
-    if let Some(k) = m.keys().find(|k| !MOTION_KEYS.contains(&k.as_str())) {
-        return Err(ServiceError::field(
-            format!("motion.{k}"),
-            format!("unknown field, expected one of {}", MOTION_KEYS.join(", ")),
-        ));
-    }
-    if !m.contains_key("curvature_per_m") && !m.contains_key("articulation_deg") {
-        m.insert("curvature_per_m".into(), json!(0.0));
-    }
-    m.insert("heading_deg".into(), json!(0.0));
-    Ok(m)
 }
 
 /// The grid block of the answer.
@@ -627,7 +746,7 @@ mod tests {
     }
 
     fn field(v: Value) -> String {
-        parse_map_request(v, None, None, None, 1 << 26)
+        parse_map_value(v, None, None, 1 << 26)
             .unwrap_err()
             .violations[0]
             .field
@@ -657,7 +776,7 @@ mod tests {
                      "crs": "EPSG:32616", "elevation_m": z },
             "directions": { "count": 5 }
         }));
-        let request = parse_map_request(v, None, None, None, 1 << 26).unwrap();
+        let request = parse_map_value(v, None, None, 1 << 26).unwrap();
         let plan = map::plan(
             &request.grid,
             None,
@@ -725,7 +844,7 @@ mod tests {
 
     #[test]
     fn defaults_and_choices() {
-        let m = parse_map_request(request(json!({})), None, None, None, 1 << 26).unwrap();
+        let m = parse_map_value(request(json!({})), None, None, 1 << 26).unwrap();
         assert_eq!(m.directions_deg.len(), 16);
         assert_eq!(m.directions_deg[1], 22.5);
         assert_eq!(m.cost, CostKind::TractionEffort);
@@ -734,13 +853,12 @@ mod tests {
             m.base.operating_point.steer,
             crate::model::Steer::Curvature(0.0)
         );
-        let m = parse_map_request(
+        let m = parse_map_value(
             request(
                 json!({ "directions": { "azimuths_deg": [10, 370] }, "lattice": "exact",
                             "motion": { "articulation_deg": 20, "turn": "right" },
                             "cost": "energy_j_per_m", "outputs": ["summary"] }),
             ),
-            None,
             None,
             None,
             1 << 26,
@@ -787,10 +905,50 @@ mod tests {
             "soil.preset"
         );
         assert_eq!(field(request(json!({ "colour": 1 }))), "colour");
+        // Inside `directions`, `motion` and `lattice` a member is absent or a value, never
+        // `null` (as the OpenAPI document says); at the top level `null` is absent.
+        for (body, at) in [
+            (
+                json!({ "directions": { "count": null } }),
+                "directions.count",
+            ),
+            (
+                json!({ "motion": { "speed_m_per_s": null } }),
+                "motion.speed_m_per_s",
+            ),
+            (json!({ "motion": { "turn": null } }), "motion.turn"),
+            (
+                json!({ "lattice": { "slope_deg": null } }),
+                "lattice.slope_deg",
+            ),
+        ] {
+            let e = parse_map_value(request(body), None, None, 1 << 26).unwrap_err();
+            assert_eq!(e.violations[0].field, at);
+            assert!(e.violations[0].reason.contains("null"), "{e:?}");
+        }
+        let m = parse_map_value(
+            request(json!({ "directions": null, "motion": null, "lattice": null })),
+            None,
+            None,
+            1 << 26,
+        )
+        .unwrap();
+        assert_eq!(m.directions_deg.len(), 16);
+        // serde's words for an object and an enum, in the wire's.
+        let e = parse_map_value(request(json!({ "motion": 5 })), None, None, 1 << 26).unwrap_err();
+        assert_eq!(
+            e.violations[0].reason,
+            "invalid type: integer `5`, expected an object"
+        );
+        let e = parse_map_value(request(json!({ "cost": 5 })), None, None, 1 << 26).unwrap_err();
+        assert_eq!(
+            e.violations[0].reason,
+            "invalid type: integer `5`, expected a string"
+        );
         let mut no_dem = request(json!({}));
         no_dem.as_object_mut().unwrap().remove("dem");
         assert_eq!(field(no_dem), "dem");
-        let e = parse_map_request(request(json!({})), None, None, None, 100).unwrap_err();
+        let e = parse_map_value(request(json!({})), None, None, 100).unwrap_err();
         assert!(e.violations[0].reason.contains("--max-map-cells"), "{e:?}");
     }
 }

@@ -1,13 +1,14 @@
 //! The route check on the wire (terrain §5): `{ vehicle, soil, model, dem, route,
 //! speed_m_per_s?, sample_spacing_m?, curvature_window_m? }` in, a GeoJSON FeatureCollection out.
 
+use serde::Deserialize;
 use serde_json::{Map, Value, json};
 
 use super::error::ServiceError;
-use super::request::{OperatingPointDto, TurnDto, typed};
+use super::request::{OperatingPointDto, TurnDto, default_speed, typed};
 use super::response::MarginsOut;
-use super::shared::{limiting_name, no_other_members, object};
-use super::terrain::{TerrainSections, take_dem, take_soil_map};
+use super::shared::{limiting_name, object};
+use super::terrain::terrain_request;
 use crate::model::planning::traverse::Verdict;
 use crate::model::{Problem, ShearLaw, Status, Turn};
 use crate::terrain::grid::Grid;
@@ -15,11 +16,52 @@ use crate::terrain::path::PathError;
 use crate::terrain::route::RouteSample;
 use crate::terrain::soil_map::SoilMap;
 
-const ROUTE_KEYS: &str = "vehicle, soil, soil_classes, soil_map, model, dem, route, \
-                          speed_m_per_s, sample_spacing_m, curvature_window_m";
-
 /// Default curvature window, m (the terrain §5 example's).
 pub const DEFAULT_WINDOW_M: f64 = 30.0;
+
+/// The GeoJSON type `LineString`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, utoipa::ToSchema)]
+#[schema(as = LineStringType)]
+pub enum LineStringType {
+    /// LineString.
+    #[default]
+    LineString,
+}
+
+/// A GeoJSON LineString (terrain §5), in the DEM's CRS.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = RouteGeometry)]
+pub struct RouteGeometryDto {
+    /// `LineString`.
+    #[serde(rename = "type")]
+    #[schema(rename = "type")]
+    pub geometry_type: LineStringType,
+    /// `[x, y]` pairs, at least 2.
+    #[schema(value_type = Vec<[f64; 2]>, min_items = 2)]
+    pub coordinates: Vec<Vec<f64>>,
+}
+
+terrain_request! {
+    /// Route check (terrain §5) as JSON, the DEM inline (multipart as for the map).
+    #[schema(as = TerrainRouteRequest)]
+    RouteRequestDto {
+        /// The route.
+        route: RouteGeometryDto,
+        /// Speed, m/s, in [0, 10.3]; default 2.
+        #[serde(default)]
+        #[schema(minimum = 0.0, maximum = 10.3)]
+        speed_m_per_s: Option<f64>,
+        /// Resampling distance, m, > 0; default half a cell.
+        #[serde(default)]
+        #[schema(exclusive_minimum = 0.0)]
+        sample_spacing_m: Option<f64>,
+        /// Window of the tangent and curvature, m, > 0; default 30.
+        #[serde(default)]
+        #[schema(exclusive_minimum = 0.0)]
+        curvature_window_m: Option<f64>,
+    }
+}
 
 /// A parsed, validated route check.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,51 +80,54 @@ pub struct RouteRequest {
     pub window: f64,
 }
 
-fn number(root: &mut Map<String, Value>, key: &str) -> Result<Option<f64>, ServiceError> {
-    match root.remove(key) {
-        None => Ok(None),
-        Some(v) => v
-            .as_f64()
-            .filter(|x| *x > 0.0 && x.is_finite())
-            .map(Some)
-            .ok_or_else(|| ServiceError::field(key, "must be a number > 0 (metres)")),
+/// A length of the request, m: absent, or a finite number > 0.
+fn length(x: Option<f64>, field: &str) -> Result<Option<f64>, ServiceError> {
+    match x {
+        Some(x) if !(x > 0.0 && x.is_finite()) => {
+            Err(ServiceError::field(field, "must be a number > 0 (metres)"))
+        }
+        x => Ok(x),
     }
 }
 
-/// Parses a route check; `dem` is the grid when it came as a file, `soil_file` the soil map's
-/// classes. `max_samples` bounds the number of samples.
-pub fn parse_route_request(
+/// Parses a route check from its JSON; `dem` is the grid when it came as a file, `soil_file`
+/// the soil map's classes. `max_samples` bounds the number of samples.
+pub fn parse_route_value(
     v: Value,
-    sections: Option<TerrainSections>,
     dem: Option<Grid>,
     soil_file: Option<Grid>,
     max_samples: usize,
 ) -> Result<RouteRequest, ServiceError> {
-    let mut root = object(v)?;
-    let grid = take_dem(&mut root, dem)?;
-    let coordinates = route(root.remove("route"))?;
-    let spacing = number(&mut root, "sample_spacing_m")?;
-    let window = number(&mut root, "curvature_window_m")?.unwrap_or(DEFAULT_WINDOW_M);
-    let speed = root
-        .remove("speed_m_per_s")
-        .map(|s| typed::<f64>(s).map_err(|e| e.within("speed_m_per_s")))
-        .transpose()?;
+    parse_route_request(
+        typed(Value::Object(object(v)?))?,
+        dem,
+        soil_file,
+        max_samples,
+    )
+}
+
+/// The validated route check of a typed one (both transports); see [`parse_route_value`].
+pub fn parse_route_request(
+    mut r: RouteRequestDto,
+    dem: Option<Grid>,
+    soil_file: Option<Grid>,
+    max_samples: usize,
+) -> Result<RouteRequest, ServiceError> {
+    let mut sections = r.sections();
+    let grid = sections.grid(dem)?;
+    let coordinates = route(&r.route.coordinates)?;
+    let spacing = length(r.sample_spacing_m, "sample_spacing_m")?;
+    let window = length(r.curvature_window_m, "curvature_window_m")?.unwrap_or(DEFAULT_WINDOW_M);
     let op = OperatingPointDto {
         heading_deg: Some(0.0),
         articulation_deg: None,
         radius_m: None,
         curvature_per_m: Some(0.0),
-        speed_m_per_s: speed.unwrap_or_else(super::request::default_speed),
+        speed_m_per_s: r.speed_m_per_s.unwrap_or_else(default_speed),
         acceleration_m_per_s2: 0.0,
         turn: TurnDto::Left,
     };
-    let sections = match sections {
-        Some(s) => s,
-        None => TerrainSections::take(&mut root)?,
-    };
-    let (base, legend) = sections.resolve(op, "")?;
-    let soils = take_soil_map(&mut root, &grid, soil_file, legend.as_deref())?;
-    no_other_members(&root, ROUTE_KEYS)?;
+    let (base, soils) = sections.resolve(&grid, soil_file, op, "")?;
     if base.model.shear_law == ShearLaw::Coulomb {
         // Routes run straight in places; a route check needs the law every sample can use.
         return Err(ServiceError::field(
@@ -161,23 +206,8 @@ pub fn path_error(e: PathError) -> ServiceError {
     ServiceError::field(field, reason)
 }
 
-/// `{ "type": "LineString", "coordinates": [[x, y], …] }`.
-fn route(v: Option<Value>) -> Result<Vec<[f64; 2]>, ServiceError> {
-    let Some(Value::Object(m)) = v else {
-        return Err(ServiceError::field(
-            "route",
-            "must be a GeoJSON LineString { \"type\": \"LineString\", \"coordinates\": [[x, y], …] }",
-        ));
-    };
-    if m.get("type").and_then(Value::as_str) != Some("LineString") {
-        return Err(ServiceError::field("route.type", "must be \"LineString\""));
-    }
-    let Some(Value::Array(c)) = m.get("coordinates") else {
-        return Err(ServiceError::field(
-            "route.coordinates",
-            "must be an array of [x, y]",
-        ));
-    };
+/// The vertices of the LineString: at least 2, each `[x, y]` or `[x, y, z]` of finite numbers.
+fn route(c: &[Vec<f64>]) -> Result<Vec<[f64; 2]>, ServiceError> {
     if c.len() < 2 {
         return Err(ServiceError::field(
             "route.coordinates",
@@ -186,17 +216,12 @@ fn route(v: Option<Value>) -> Result<Vec<[f64; 2]>, ServiceError> {
     }
     c.iter()
         .enumerate()
-        .map(|(i, p)| {
-            let xy = p.as_array().filter(|a| a.len() == 2 || a.len() == 3);
-            let x = xy.and_then(|a| a[0].as_f64()).filter(|x| x.is_finite());
-            let y = xy.and_then(|a| a[1].as_f64()).filter(|y| y.is_finite());
-            match (x, y) {
-                (Some(x), Some(y)) => Ok([x, y]),
-                _ => Err(ServiceError::field(
-                    format!("route.coordinates[{i}]"),
-                    "must be [x, y] of finite numbers (a third value, elevation, is ignored)",
-                )),
-            }
+        .map(|(i, p)| match p.as_slice() {
+            [x, y] | [x, y, _] if x.is_finite() && y.is_finite() => Ok([*x, *y]),
+            _ => Err(ServiceError::field(
+                format!("route.coordinates[{i}]"),
+                "must be [x, y] of finite numbers (a third value, elevation, is ignored)",
+            )),
         })
         .collect()
 }

@@ -395,15 +395,9 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         let (parsed, format, rows) = self
             .svc
             .run_blocking(move |_| {
-                let ((v, sections, dem, soils), format, rows) = terrain::map_request(&r, max)?;
+                let ((request, dem, soils), format, rows) = terrain::map_request(&r, max)?;
                 drop(r);
-                let parsed = crate::wire::terrain_map::parse_map_request(
-                    v,
-                    Some(sections),
-                    dem,
-                    soils,
-                    max,
-                )?;
+                let parsed = crate::wire::terrain_map::parse_map_request(request, dem, soils, max)?;
                 Ok::<_, ServiceError>((parsed, format, rows))
             })
             .await
@@ -465,11 +459,11 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             .admit_grpc_terrain(terrain::route_cells(&r), 1)
             .map_err(status)?;
         let answer = with_deadline(deadline, async {
-            let (v, sections, dem, soils) = svc
-                .run_blocking(move |_| terrain::route_request(&r, max))
-                .await??;
-            svc.route_answer(v, Some(sections), dem, soils, deadline, terrain::route_pb)
-                .await
+            let parse = move |max_samples| {
+                let (request, dem, soils) = terrain::route_request(&r, max)?;
+                crate::wire::terrain_route::parse_route_request(request, dem, soils, max_samples)
+            };
+            svc.route_answer(parse, deadline, terrain::route_pb).await
         })
         .await
         .map_err(status)?;

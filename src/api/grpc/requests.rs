@@ -39,7 +39,10 @@ fn wire_enum<E: WireEnum, T: DeserializeOwned>(
 
 /// The wire enum named `name` (`left`, `traction_effort`), as JSON would parse it; an unknown
 /// name is an error naming `field`.
-fn from_wire_name<T: DeserializeOwned>(field: &str, name: &str) -> Result<T, ServiceError> {
+pub(crate) fn from_wire_name<T: DeserializeOwned>(
+    field: &str,
+    name: &str,
+) -> Result<T, ServiceError> {
     let de: serde::de::value::StrDeserializer<serde::de::value::Error> = name.into_deserializer();
     T::deserialize(de).map_err(|e| ServiceError::field(field, e.to_string()))
 }
@@ -131,7 +134,7 @@ pub fn model(m: &pb::Model) -> Result<ModelInput, ServiceError> {
     })
 }
 
-fn turn(field: &str, v: i32) -> Result<Option<TurnDto>, ServiceError> {
+pub(crate) fn turn(field: &str, v: i32) -> Result<Option<TurnDto>, ServiceError> {
     wire_enum::<pb::Turn, _>(field, v)
 }
 
@@ -149,7 +152,7 @@ pub fn operating_point(o: &pb::OperatingPoint) -> Result<OperatingPointDto, Serv
 }
 
 /// A required top-level message (its absence named as serde names a missing field).
-fn required<'a, T>(x: &'a Option<T>, field: &str) -> Result<&'a T, ServiceError> {
+pub(crate) fn required<'a, T>(x: &'a Option<T>, field: &str) -> Result<&'a T, ServiceError> {
     x.as_ref().ok_or_else(|| missing("", field))
 }
 

@@ -1,56 +1,87 @@
 //! Protobuf ↔ wire conversions of the terrain calls (terrain §4, §5): `TerrainMap` and
-//! `RouteCheck` requests become typed sections (vehicle, soil or legend, model: the same values
-//! HTTP builds), the JSON of their other members and a decoded DEM, and go through the same
-//! parsers as HTTP; answers are built from the same [`MapAnswer`] and the same GeoJSON route
-//! answer, so both transports say the same thing.
+//! `RouteCheck` requests become the typed requests HTTP deserialises (and the DEM and soil map
+//! when they came as files), and go through the same validation; answers are built from the
+//! same [`MapAnswer`] and the same GeoJSON route answer, so both transports say the same thing.
 
-use serde_json::{Map, Value, json};
+use serde_json::Value;
 
-use super::requests;
+use super::requests::{self, required};
 use crate::pb;
 use crate::terrain::grid::Grid;
 use crate::terrain::lattice::Lattice;
 use crate::terrain::map::status_code;
-use crate::wire::terrain::TerrainSections;
-use crate::wire::terrain_map::{GridOut, MapAnswer, MapFormat, rounded_deg};
+use crate::wire::terrain::{InlineDemDto, TerrainSections};
+use crate::wire::terrain_map::{
+    DirectionsDto, GridOut, LatticeDto, LatticeStepsDto, MapAnswer, MapFormat, MapRequestDto,
+    MotionDto, OutputDto, rounded_deg,
+};
+use crate::wire::terrain_route::{LineStringType, RouteGeometryDto, RouteRequestDto};
 use crate::wire::{ErrorKind, ServiceError};
 
 /// Target size of one row block or file chunk, bytes: well under gRPC's 4 MiB default message
 /// limit of clients.
 pub const BLOCK_BYTES: usize = 1 << 20;
 
-/// A number for the wire parser: NaN and ±∞ go over as their text so that the parser names
-/// the field (as `convert::wire_value` does).
-fn number(x: f64) -> Value {
-    if x.is_finite() {
-        json!(x)
-    } else {
-        Value::String(format!("{x:?}"))
+/// The soil map of a request: `soil_map_geotiff`, or the inline classes.
+type SoilMapPb<'a> = (Option<&'a [u8]>, Option<&'a pb::SoilClasses>);
+
+/// A pair of numbers (`cell_size_m`, `origin`); errors name `dem.<field>`.
+fn pair(xs: &[f64], field: &str) -> Result<[f64; 2], ServiceError> {
+    match xs {
+        [a, b] => Ok([*a, *b]),
+        _ => Err(ServiceError::field(
+            format!("dem.{field}"),
+            format!("must be a pair of numbers, got {}", xs.len()),
+        )),
     }
 }
 
-fn numbers(xs: &[f64]) -> Value {
-    Value::Array(xs.iter().map(|x| number(*x)).collect())
+/// The inline grid as HTTP's (`NaN` elevations are no data, JSON's `null`).
+fn inline_dem(d: &pb::InlineDem) -> Result<InlineDemDto, ServiceError> {
+    Ok(InlineDemDto {
+        rows: d.rows as usize,
+        cols: d.cols as usize,
+        cell_size_m: pair(&d.cell_size_m, "cell_size_m")?,
+        origin: pair(&d.origin, "origin")?,
+        crs: d.crs.clone(),
+        elevation_m: d
+            .elevation_m
+            .iter()
+            .map(|z| (!z.is_nan()).then_some(*z))
+            .collect(),
+    })
 }
 
-/// The soil map of a request: `soil_map_geotiff` decoded (errors name it), or the classes
-/// into the JSON.
-type SoilMapPb<'a> = (Option<&'a [u8]>, Option<&'a pb::SoilClasses>);
-
-/// `vehicle`, `soil` (or `soil_classes`) and `model` of a map or route request as typed
-/// sections, the inline soil map into the JSON `m`, and the soil map's file when it came as a
-/// GeoTIFF.
+/// The sections of a map or route request ([`TerrainSections`]), and the DEM and the soil map
+/// when they came as GeoTIFF files (decoded; errors name `dem_geotiff`, `soil_map_geotiff`).
+#[allow(clippy::too_many_arguments)] // The members of two protobuf messages, taken apart once.
 fn terrain_sections(
-    m: &mut Map<String, Value>,
     vehicle: &Option<pb::Vehicle>,
     soil: &Option<pb::Soil>,
     model: &Option<pb::Model>,
     legend: &std::collections::HashMap<u32, pb::Soil>,
+    dem: (Option<&[u8]>, Option<&pb::InlineDem>),
     soil_map: SoilMapPb<'_>,
     max_cells: usize,
-) -> Result<(TerrainSections, Option<Grid>), ServiceError> {
+) -> Result<(TerrainSections, Option<Grid>, Option<Grid>), ServiceError> {
+    use crate::wire::terrain_map::{decode_dem, decode_soil_map};
+    let (dem_file, dem) = match dem {
+        (Some(bytes), None) => (Some(decode_dem(bytes, "dem_geotiff", max_cells)?), None),
+        (None, Some(g)) => (None, Some(inline_dem(g)?)),
+        _ => {
+            return Err(ServiceError::field(
+                "dem",
+                "missing: give dem_geotiff (a GeoTIFF file) or dem_grid",
+            ));
+        }
+    };
+    let soil_file = soil_map
+        .0
+        .map(|bytes| decode_soil_map(bytes, "soil_map_geotiff", max_cells))
+        .transpose()?;
     let sections = TerrainSections {
-        vehicle: vehicle.as_ref().map(requests::vehicle),
+        vehicle: requests::vehicle(required(vehicle, "vehicle")?),
+        model: requests::model(required(model, "model")?)?,
         // Neither a soil nor a legend: the soil is missing, named by its first field.
         soil: (soil.is_some() || legend.is_empty())
             .then(|| requests::soil(&soil.clone().unwrap_or_default())),
@@ -60,69 +91,17 @@ fn terrain_sections(
                 .map(|(k, s)| (k.to_string(), requests::soil(s)))
                 .collect()
         }),
-        model: model.as_ref().map(requests::model).transpose()?,
+        soil_map: soil_map
+            .1
+            .map(|c| c.classes.iter().map(|k| Some(f64::from(*k))).collect()),
+        dem,
     };
-    let file = match soil_map {
-        (Some(bytes), _) => Some(crate::wire::terrain_map::decode_soil_map(
-            bytes,
-            "soil_map_geotiff",
-            max_cells,
-        )?),
-        (None, Some(c)) => {
-            m.insert("soil_map".into(), json!(c.classes));
-            None
-        }
-        (None, None) => None,
-    };
-    Ok((sections, file))
+    Ok((sections, dem_file, soil_file))
 }
 
-/// The inline grid as its docs/api.md JSON (`NaN` elevations are no data, JSON's `null`).
-fn inline_dem(d: &pb::InlineDem) -> Value {
-    let mut m = Map::new();
-    m.insert("rows".into(), json!(d.rows));
-    m.insert("cols".into(), json!(d.cols));
-    m.insert("cell_size_m".into(), numbers(&d.cell_size_m));
-    m.insert("origin".into(), numbers(&d.origin));
-    if let Some(c) = &d.crs {
-        m.insert("crs".into(), json!(c));
-    }
-    let z: Vec<Value> = d
-        .elevation_m
-        .iter()
-        .map(|z| if z.is_nan() { Value::Null } else { number(*z) })
-        .collect();
-    m.insert("elevation_m".into(), Value::Array(z));
-    Value::Object(m)
-}
-
-/// The DEM of a request: the inline grid into the JSON, or the GeoTIFF decoded (errors name
-/// `dem_geotiff`).
-fn dem(
-    m: &mut Map<String, Value>,
-    geotiff: Option<&[u8]>,
-    grid: Option<&pb::InlineDem>,
-    max_cells: usize,
-) -> Result<Option<Grid>, ServiceError> {
-    match (geotiff, grid) {
-        (Some(bytes), None) => Ok(Some(crate::wire::terrain_map::decode_dem(
-            bytes,
-            "dem_geotiff",
-            max_cells,
-        )?)),
-        (None, Some(g)) => {
-            m.insert("dem".into(), inline_dem(g));
-            Ok(None)
-        }
-        _ => Err(ServiceError::field(
-            "dem",
-            "missing: give dem_geotiff (a GeoTIFF file) or dem_grid",
-        )),
-    }
-}
-
-/// The request JSON, DEM and soil map of a `TerrainMapRequest` or `RouteCheckRequest` (the same
-/// fields; prost generates their `dem` and `soil_map` oneofs once per message, in `$module`).
+/// The sections, DEM and soil map files of a `TerrainMapRequest` or `RouteCheckRequest` (the
+/// same fields; prost generates their `dem` and `soil_map` oneofs once per message, in
+/// `$module`).
 macro_rules! terrain_parts {
     ($r:expr, $module:ident, $max:expr) => {{
         use pb::$module::{Dem, SoilMap};
@@ -131,23 +110,20 @@ macro_rules! terrain_parts {
             Some(SoilMap::SoilMapClasses(c)) => (None, Some(c)),
             None => (None, None),
         };
-        let mut m = Map::new();
-        let (sections, soil_file) = terrain_sections(
-            &mut m,
-            &$r.vehicle,
-            &$r.soil,
-            &$r.model,
-            &$r.soil_classes,
-            soil_map,
-            $max,
-        )?;
-        let (geotiff, grid) = match &$r.dem {
+        let dem = match &$r.dem {
             Some(Dem::DemGeotiff(b)) => (Some(b.as_slice()), None),
             Some(Dem::DemGrid(g)) => (None, Some(g)),
             None => (None, None),
         };
-        let grid = dem(&mut m, geotiff, grid, $max)?;
-        (m, sections, grid, soil_file)
+        terrain_sections(
+            &$r.vehicle,
+            &$r.soil,
+            &$r.model,
+            &$r.soil_classes,
+            dem,
+            soil_map,
+            $max,
+        )?
     }};
 }
 
@@ -201,80 +177,63 @@ pub fn map_directions(r: &pb::TerrainMapRequest) -> u64 {
     }
 }
 
-/// What a terrain request becomes: its JSON (what is not in the sections), its typed sections,
-/// and the DEM and the soil map when they came as files.
-pub type TerrainParts = (Value, TerrainSections, Option<Grid>, Option<Grid>);
+/// What a terrain request becomes: its typed request, and the DEM and the soil map when they
+/// came as files.
+pub type TerrainParts<R> = (R, Option<Grid>, Option<Grid>);
 
-/// A `TerrainMapRequest` as the map request's JSON, DEM and soil map, with its format and
-/// block size.
+/// A `TerrainMapRequest` as the map request, DEM and soil map, with its format and block size.
 pub fn map_request(
     r: &pb::TerrainMapRequest,
     max_cells: usize,
-) -> Result<(TerrainParts, MapFormat, Option<usize>), ServiceError> {
-    let (mut m, sections, grid, soil_file) = terrain_parts!(r, terrain_map_request, max_cells);
-    if let Some(d) = &r.directions {
-        let mut o = Map::new();
-        if let Some(n) = d.count {
-            o.insert("count".into(), json!(n));
-        }
-        if !d.azimuths_deg.is_empty() {
-            o.insert("azimuths_deg".into(), numbers(&d.azimuths_deg));
-        }
-        m.insert("directions".into(), Value::Object(o));
-    }
-    if let Some(mo) = &r.motion {
-        let mut o = Map::new();
-        for (k, v) in [
-            ("curvature_per_m", mo.curvature_per_m),
-            ("articulation_deg", mo.articulation_deg),
-            ("speed_m_per_s", mo.speed_m_per_s),
-            ("acceleration_m_per_s2", mo.acceleration_m_per_s2),
-        ] {
-            if let Some(x) = v {
-                o.insert(k.into(), number(x));
-            }
-        }
-        match pb::Turn::try_from(mo.turn) {
-            Ok(pb::Turn::Unspecified) => {}
-            Ok(pb::Turn::Left) => {
-                o.insert("turn".into(), json!("left"));
-            }
-            Ok(pb::Turn::Right) => {
-                o.insert("turn".into(), json!("right"));
-            }
-            Err(_) => {
-                return Err(ServiceError::field(
-                    "motion.turn",
-                    format!("unknown enum value {}", mo.turn),
-                ));
-            }
-        }
-        m.insert("motion".into(), Value::Object(o));
-    }
-    if let Some(c) = &r.cost {
-        m.insert("cost".into(), json!(c));
-    }
-    if let Some(l) = &r.lattice {
-        let v = if l.exact {
+) -> Result<(TerrainParts<MapRequestDto>, MapFormat, Option<usize>), ServiceError> {
+    let (sections, dem, soil_file) = terrain_parts!(r, terrain_map_request, max_cells);
+    let motion = match &r.motion {
+        None => None,
+        Some(mo) => Some(MotionDto {
+            curvature_per_m: mo.curvature_per_m,
+            articulation_deg: mo.articulation_deg,
+            speed_m_per_s: mo.speed_m_per_s,
+            acceleration_m_per_s2: mo.acceleration_m_per_s2,
+            turn: requests::turn("motion.turn", mo.turn)?,
+        }),
+    };
+    let lattice = match &r.lattice {
+        None => None,
+        Some(l) if l.exact => {
             if l.slope_deg.is_some() || l.heading_deg.is_some() {
                 return Err(ServiceError::field(
                     "lattice",
                     "exact takes no slope_deg or heading_deg",
                 ));
             }
-            json!("exact")
-        } else {
-            let mut o = Map::new();
-            if let Some(x) = l.slope_deg {
-                o.insert("slope_deg".into(), number(x));
-            }
-            if let Some(x) = l.heading_deg {
-                o.insert("heading_deg".into(), number(x));
-            }
-            Value::Object(o)
-        };
-        m.insert("lattice".into(), v);
+            Some(LatticeDto::Exact)
+        }
+        Some(l) => Some(LatticeDto::Steps(LatticeStepsDto {
+            slope_deg: l.slope_deg,
+            heading_deg: l.heading_deg,
+        })),
+    };
+    let request = MapRequestDto {
+        directions: r.directions.as_ref().map(|d| DirectionsDto {
+            count: d.count.map(f64::from),
+            azimuths_deg: (!d.azimuths_deg.is_empty()).then(|| d.azimuths_deg.clone()),
+        }),
+        motion,
+        cost: r
+            .cost
+            .as_deref()
+            .map(|c| requests::from_wire_name("cost", c))
+            .transpose()?,
+        lattice,
+        // Only what a JSON answer would carry anyway: the row blocks hold every layer.
+        outputs: Some(vec![
+            OutputDto::Summary,
+            OutputDto::Layers,
+            OutputDto::Geometry,
+        ]),
+        ..Default::default()
     }
+    .with_sections(sections);
     let format = match pb::MapFormat::try_from(r.format) {
         Ok(pb::MapFormat::Unspecified | pb::MapFormat::Rows) => MapFormat::Json,
         Ok(pb::MapFormat::CostGeotiff) => MapFormat::CostTiff,
@@ -293,9 +252,7 @@ pub fn map_request(
         Some(0) => return Err(ServiceError::field("rows_per_block", "must be ≥ 1")),
         Some(n) => Some(n as usize),
     };
-    // Only what a JSON answer would carry anyway: the row blocks hold every layer.
-    m.insert("outputs".into(), json!(["summary", "layers", "geometry"]));
-    Ok(((Value::Object(m), sections, grid, soil_file), format, rows))
+    Ok(((request, dem, soil_file), format, rows))
 }
 
 fn format_pb(f: MapFormat) -> pb::MapFormat {
@@ -453,37 +410,30 @@ pub fn map_footer(a: &MapAnswer) -> pb::TerrainMapChunk {
     }
 }
 
-/// A `RouteCheckRequest` as the route request's JSON, DEM and soil map.
+/// A `RouteCheckRequest` as the route check, DEM and soil map.
 pub fn route_request(
     r: &pb::RouteCheckRequest,
     max_cells: usize,
-) -> Result<TerrainParts, ServiceError> {
-    let (mut m, sections, grid, soil_file) = terrain_parts!(r, route_check_request, max_cells);
+) -> Result<TerrainParts<RouteRequestDto>, ServiceError> {
+    let (sections, dem, soil_file) = terrain_parts!(r, route_check_request, max_cells);
     if !r.coordinates.len().is_multiple_of(2) {
         return Err(ServiceError::field(
             "coordinates",
             format!("must be x, y pairs: got {} numbers", r.coordinates.len()),
         ));
     }
-    let coords: Vec<Value> = r
-        .coordinates
-        .chunks_exact(2)
-        .map(|p| json!([number(p[0]), number(p[1])]))
-        .collect();
-    m.insert(
-        "route".into(),
-        json!({ "type": "LineString", "coordinates": coords }),
-    );
-    for (k, v) in [
-        ("speed_m_per_s", r.speed_m_per_s),
-        ("sample_spacing_m", r.sample_spacing_m),
-        ("curvature_window_m", r.curvature_window_m),
-    ] {
-        if let Some(x) = v {
-            m.insert(k.into(), number(x));
-        }
+    let request = RouteRequestDto {
+        route: RouteGeometryDto {
+            geometry_type: LineStringType::LineString,
+            coordinates: r.coordinates.chunks_exact(2).map(<[f64]>::to_vec).collect(),
+        },
+        speed_m_per_s: r.speed_m_per_s,
+        sample_spacing_m: r.sample_spacing_m,
+        curvature_window_m: r.curvature_window_m,
+        ..Default::default()
     }
-    Ok((Value::Object(m), sections, grid, soil_file))
+    .with_sections(sections);
+    Ok((request, dem, soil_file))
 }
 
 fn f(p: &Value, k: &str) -> Option<f64> {
@@ -552,4 +502,329 @@ pub fn route_pb(geojson: &Value) -> Result<pb::RouteCheckResponse, ServiceError>
         samples,
         route: Some(route),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    //! Every member of the map and route requests, given over protobuf and as JSON, makes the
+    //! same validated request; the protobuf-only error paths name their fields.
+    use super::*;
+    use crate::wire::terrain_map::parse_map_value;
+    use crate::wire::terrain_route::parse_route_value;
+    use serde_json::json;
+
+    const MAX: usize = 1 << 20;
+
+    fn vehicle() -> pb::Vehicle {
+        pb::Vehicle {
+            preset: Some("bv206_class".into()),
+            front: Some(pb::Unit {
+                mass_kg: Some(3100.0),
+                ..Default::default()
+            }),
+            ..Default::default()
+        }
+    }
+
+    fn model() -> pb::Model {
+        pb::Model {
+            preset: Some("physical".into()),
+            shear_law: pb::ShearLaw::Fjh as i32,
+            ..Default::default()
+        }
+    }
+
+    fn soil(preset: &str) -> pb::Soil {
+        pb::Soil {
+            preset: Some(preset.into()),
+            kc: Some(1.5),
+            ..Default::default()
+        }
+    }
+
+    /// A 4 × 4 grid with one NoData cell, over protobuf (NaN) and as JSON (`null`).
+    fn dem_pb() -> pb::InlineDem {
+        let mut z: Vec<f64> = (0..16).map(|i| f64::from(i % 4 + 2 * (i / 4))).collect();
+        z[5] = f64::NAN;
+        pb::InlineDem {
+            rows: 4,
+            cols: 4,
+            cell_size_m: vec![10.0, 12.0],
+            origin: vec![500.0, 1048.0],
+            crs: Some("EPSG:32633".into()),
+            elevation_m: z,
+        }
+    }
+
+    fn dem_json() -> Value {
+        let z: Vec<Value> = (0..16)
+            .map(|i| {
+                if i == 5 {
+                    Value::Null
+                } else {
+                    json!(f64::from(i % 4 + 2 * (i / 4)))
+                }
+            })
+            .collect();
+        json!({ "rows": 4, "cols": 4, "cell_size_m": [10.0, 12.0], "origin": [500.0, 1048.0],
+                "crs": "EPSG:32633", "elevation_m": z })
+    }
+
+    /// The JSON twin of the sections above (the soil `dry_sand`) with `members`.
+    fn json_with(members: Value) -> Value {
+        let mut a = json!({ "vehicle": { "preset": "bv206_class", "front": { "mass_kg": 3100.0 } },
+                "soil": { "preset": "dry_sand", "kc": 1.5 },
+                "model": { "preset": "physical", "shear_law": "fjh" }, "dem": dem_json() });
+        for (k, v) in members.as_object().unwrap() {
+            a[k] = v.clone();
+        }
+        a
+    }
+
+    /// A `$t` (its oneofs in `$module`) with the sections above, the inline grid and `$rest`.
+    macro_rules! terrain_pb {
+        ($t:ident, $module:ident { $($rest:tt)* }) => {
+            pb::$t {
+                vehicle: Some(vehicle()),
+                soil: Some(soil("dry_sand")),
+                model: Some(model()),
+                dem: Some(pb::$module::Dem::DemGrid(dem_pb())),
+                $($rest)*
+            }
+        };
+    }
+
+    #[test]
+    fn maps_agree_member_by_member() {
+        let full = terrain_pb!(
+            TerrainMapRequest,
+            terrain_map_request {
+                directions: Some(pb::Directions {
+                    count: None,
+                    azimuths_deg: vec![10.0, 370.0, -45.0],
+                }),
+                motion: Some(pb::Motion {
+                    curvature_per_m: None,
+                    articulation_deg: Some(20.0),
+                    speed_m_per_s: Some(2.5),
+                    acceleration_m_per_s2: Some(0.1),
+                    turn: pb::Turn::Right as i32,
+                }),
+                cost: Some("energy_j_per_m".into()),
+                lattice: Some(pb::Lattice {
+                    exact: false,
+                    slope_deg: Some(0.5),
+                    heading_deg: Some(5.0),
+                }),
+                ..Default::default()
+            }
+        );
+        let json_of = json_with(json!({
+            "directions": { "azimuths_deg": [10.0, 370.0, -45.0] },
+            "motion": { "articulation_deg": 20.0, "speed_m_per_s": 2.5,
+                        "acceleration_m_per_s2": 0.1, "turn": "right" },
+            "cost": "energy_j_per_m", "lattice": { "slope_deg": 0.5, "heading_deg": 5.0 },
+            "outputs": ["summary", "layers", "geometry"] }));
+        let from_pb = |r: &pb::TerrainMapRequest| {
+            let ((req, dem, soils), _, _) = map_request(r, MAX)?;
+            crate::wire::terrain_map::parse_map_request(req, dem, soils, MAX)
+        };
+        let a = from_pb(&full).unwrap();
+        assert_eq!(
+            a,
+            parse_map_value(json_of.clone(), None, None, MAX).unwrap()
+        );
+        assert_eq!(a.directions_deg, [10.0, 10.0, 315.0]);
+        assert_eq!(a.grid.at(1, 1), None);
+        // A count, the exact lattice, a curvature, and a soil legend with its inline map.
+        let mut legend = std::collections::HashMap::new();
+        legend.insert(1, soil("dry_sand"));
+        legend.insert(7, soil("snow_us"));
+        let classes: Vec<u32> = (0..16).map(|i| [1, 7, 0][i % 3]).collect();
+        let other = pb::TerrainMapRequest {
+            soil: None,
+            soil_classes: legend,
+            soil_map: Some(pb::terrain_map_request::SoilMap::SoilMapClasses(
+                pb::SoilClasses {
+                    classes: classes.clone(),
+                },
+            )),
+            directions: Some(pb::Directions {
+                count: Some(6),
+                azimuths_deg: vec![],
+            }),
+            motion: Some(pb::Motion {
+                curvature_per_m: Some(0.02),
+                ..Default::default()
+            }),
+            cost: None,
+            lattice: Some(pb::Lattice {
+                exact: true,
+                ..Default::default()
+            }),
+            ..full.clone()
+        };
+        let mut other_json = json_with(json!({
+            "soil_classes": { "1": { "preset": "dry_sand", "kc": 1.5 },
+                              "7": { "preset": "snow_us", "kc": 1.5 } },
+            "soil_map": classes, "directions": { "count": 6 },
+            "motion": { "curvature_per_m": 0.02 }, "lattice": "exact" }));
+        other_json.as_object_mut().unwrap().remove("soil");
+        let b = from_pb(&other).unwrap();
+        assert_eq!(b, parse_map_value(other_json, None, None, MAX).unwrap());
+        assert!(b.soils.is_some() && b.lattice == Lattice::Exact);
+        assert_ne!(a, b);
+    }
+
+    #[test]
+    fn routes_agree_member_by_member() {
+        let full = terrain_pb!(
+            RouteCheckRequest,
+            route_check_request {
+                coordinates: vec![505.0, 1040.0, 530.0, 1010.0, 535.0, 1005.0],
+                speed_m_per_s: Some(3.0),
+                sample_spacing_m: Some(2.0),
+                curvature_window_m: Some(12.0),
+                ..Default::default()
+            }
+        );
+        let json_of = json_with(json!({
+            "route": { "type": "LineString",
+                       "coordinates": [[505.0, 1040.0], [530.0, 1010.0], [535.0, 1005.0]] },
+            "speed_m_per_s": 3.0, "sample_spacing_m": 2.0, "curvature_window_m": 12.0 }));
+        let from_pb = |r: &pb::RouteCheckRequest| {
+            let (req, dem, soils) = route_request(r, MAX)?;
+            crate::wire::terrain_route::parse_route_request(req, dem, soils, MAX)
+        };
+        let a = from_pb(&full).unwrap();
+        assert_eq!(a, parse_route_value(json_of, None, None, MAX).unwrap());
+        assert_eq!((a.spacing, a.window), (2.0, 12.0));
+        assert_eq!(a.base.operating_point.speed, 3.0);
+    }
+
+    #[test]
+    fn protobuf_only_errors_name_their_fields() {
+        let field = |e: ServiceError| e.violations[0].field.clone();
+        let map = terrain_pb!(
+            TerrainMapRequest,
+            terrain_map_request {
+                ..Default::default()
+            }
+        );
+        let map_err = |r: pb::TerrainMapRequest| {
+            let e = map_request(&r, MAX)
+                .and_then(|((req, dem, soils), _, _)| {
+                    crate::wire::terrain_map::parse_map_request(req, dem, soils, MAX)
+                })
+                .unwrap_err();
+            field(e)
+        };
+        let mut odd_dem = dem_pb();
+        odd_dem.cell_size_m = vec![10.0];
+        for (r, want) in [
+            (
+                pb::TerrainMapRequest {
+                    dem: Some(pb::terrain_map_request::Dem::DemGrid(odd_dem)),
+                    ..map.clone()
+                },
+                "dem.cell_size_m",
+            ),
+            (
+                pb::TerrainMapRequest {
+                    dem: None,
+                    ..map.clone()
+                },
+                "dem",
+            ),
+            (
+                pb::TerrainMapRequest {
+                    format: 99,
+                    ..map.clone()
+                },
+                "format",
+            ),
+            (
+                pb::TerrainMapRequest {
+                    rows_per_block: Some(0),
+                    ..map.clone()
+                },
+                "rows_per_block",
+            ),
+            (
+                pb::TerrainMapRequest {
+                    motion: Some(pb::Motion {
+                        turn: 9,
+                        ..Default::default()
+                    }),
+                    ..map.clone()
+                },
+                "motion.turn",
+            ),
+            (
+                pb::TerrainMapRequest {
+                    lattice: Some(pb::Lattice {
+                        exact: true,
+                        slope_deg: Some(1.0),
+                        heading_deg: None,
+                    }),
+                    ..map.clone()
+                },
+                "lattice",
+            ),
+            (
+                pb::TerrainMapRequest {
+                    cost: Some("fuel".into()),
+                    ..map.clone()
+                },
+                "cost",
+            ),
+            (
+                pb::TerrainMapRequest {
+                    directions: Some(pb::Directions {
+                        count: Some(8),
+                        azimuths_deg: vec![1.0],
+                    }),
+                    ..map.clone()
+                },
+                "directions",
+            ),
+            (
+                pb::TerrainMapRequest {
+                    directions: Some(pb::Directions {
+                        count: None,
+                        azimuths_deg: vec![1.0, f64::NAN],
+                    }),
+                    ..map.clone()
+                },
+                "directions.azimuths_deg[1]",
+            ),
+        ] {
+            assert_eq!(map_err(r), want);
+        }
+        let route = terrain_pb!(
+            RouteCheckRequest,
+            route_check_request {
+                coordinates: vec![505.0, 1040.0, 530.0],
+                ..Default::default()
+            }
+        );
+        assert_eq!(
+            field(route_request(&route, MAX).unwrap_err()),
+            "coordinates"
+        );
+        let nan = pb::RouteCheckRequest {
+            coordinates: vec![505.0, 1040.0, f64::NAN, 1010.0],
+            ..route.clone()
+        };
+        let (req, dem, soils) = route_request(&nan, MAX).unwrap();
+        let e = crate::wire::terrain_route::parse_route_request(req, dem, soils, MAX).unwrap_err();
+        assert_eq!(field(e), "route.coordinates[1]");
+        let no_vehicle = pb::RouteCheckRequest {
+            vehicle: None,
+            coordinates: vec![505.0, 1040.0, 530.0, 1010.0],
+            ..route
+        };
+        let e = route_request(&no_vehicle, MAX).unwrap_err();
+        assert_eq!(e.violations[0].reason, "missing field `vehicle`");
+    }
 }
