@@ -89,5 +89,41 @@ fn envelopes(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, batch, envelopes);
+/// Straight travel of the reference vehicle on dry sand (`physical` + FJH) at every 5° of
+/// heading and slopes `from`, `from + 0.2`, … (11 slopes): 792 cells.
+fn straight_cells(from: f64) -> Vec<Problem> {
+    let mut model = presets::model("physical").expect("the physical preset");
+    model.shear_law = ShearLaw::Fjh;
+    let soil = presets::soil("dry_sand").expect("the dry sand preset");
+    let mut out = Vec::with_capacity(792);
+    for h in 0..72 {
+        for s in 0..11 {
+            let mut p = presets::reference_problem(from + s as f64 * 0.2, h as f64 * 5.0, 20.0);
+            p.model = model;
+            p.terrain.soil = soil;
+            p.operating_point.steer = Steer::Curvature(0.0);
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// The cost per cell of straight travel where it starts to slide (24–26°) against a gentle
+/// slope (8–10°), every heading, one thread (the ratio is the figure; terrain maps of mountain
+/// DEMs have a quarter of their cells in that band).
+fn straight_band(c: &mut Criterion) {
+    let opts = SolveOptions::default();
+    let mut g = c.benchmark_group("straight");
+    g.sample_size(10).measurement_time(Duration::from_secs(8));
+    for from in [8.0, 24.0] {
+        let cells = straight_cells(from);
+        g.bench_function(
+            format!("792_cells_{from}_to_{}_deg_1_thread", from + 2.0),
+            |b| b.iter(|| verdicts(black_box(&cells), &opts, false)),
+        );
+    }
+    g.finish();
+}
+
+criterion_group!(benches, batch, envelopes, straight_band);
 criterion_main!(benches);

@@ -52,9 +52,15 @@ pub struct ServeConfig {
     /// Largest body of a terrain map or route request (JSON or multipart with the DEM), bytes.
     #[arg(long, env = "SLOPESTEER_MAX_MAP_BODY_BYTES", default_value_t = ServeConfig::default().max_map_body_bytes)]
     pub max_map_body_bytes: usize,
-    /// Default per-request deadline for HTTP (gRPC honours `grpc-timeout`), ms.
+    /// Default per-request deadline, ms: for requests without their own
+    /// (`x-request-timeout-ms` on HTTP, `grpc-timeout` on gRPC).
     #[arg(long, env = "SLOPESTEER_REQUEST_TIMEOUT_MS", default_value_t = ServeConfig::default().request_timeout_ms)]
     pub request_timeout_ms: u64,
+    /// Largest deadline a request may ask for with `x-request-timeout-ms` or `grpc-timeout`, ms
+    /// (a larger one is refused naming the header): long maps of real terrain ask for more than
+    /// the default.
+    #[arg(long, env = "SLOPESTEER_MAX_REQUEST_TIMEOUT_MS", default_value_t = ServeConfig::default().max_request_timeout_ms)]
+    pub max_request_timeout_ms: u64,
     /// After SIGTERM/SIGINT: how long readiness answers 503 (and gRPC health NOT_SERVING)
     /// while requests are still served, so that load balancers stop sending new ones before
     /// the listener closes, ms; 0 closes at once (local runs).
@@ -192,6 +198,7 @@ impl Default for ServeConfig {
             max_map_cells: 67_108_864,
             max_map_body_bytes: 64 << 20,
             request_timeout_ms: 10_000,
+            max_request_timeout_ms: 600_000,
             drain_grace_ms: 5_000,
             drain_timeout_ms: 20_000,
             memory_target_mib: None,

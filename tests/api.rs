@@ -477,6 +477,56 @@ async fn saturated_pool_sheds_with_503_and_resource_exhausted() {
     );
 }
 
+/// A request's own deadline (terrain §8): `x-request-timeout-ms` replaces the server's default
+/// up to `--max-request-timeout-ms`; outside `[1, max]`, or not a number, it is 400 naming the
+/// header; `grpc-timeout` beyond the largest is INVALID_ARGUMENT naming it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn requests_ask_for_their_own_deadline_within_the_largest() {
+    let s = spawn(|c| {
+        c.request_timeout_ms = 50;
+        c.max_request_timeout_ms = 120_000;
+    })
+    .await;
+    let asked = |ms: &'static str| {
+        reqwest::Client::new()
+            .post(url(&s, "/v1/sweep"))
+            .header("x-request-timeout-ms", ms)
+            .json(&slow_sweep())
+            .send()
+    };
+    // The default cuts the slow sweep, and so does a short deadline of its own; asking for two
+    // minutes lets it finish.
+    assert_eq!(post(&s, "/v1/sweep", &slow_sweep()).await.status(), 504);
+    assert_eq!(asked("20").await.unwrap().status(), 504);
+    assert_eq!(asked("120000").await.unwrap().status(), 200);
+    for bad in ["0", "120001", "soon", "-5", "1.5"] {
+        let r = asked(bad).await.unwrap();
+        assert_eq!(r.status(), 400, "{bad}");
+        let e: Value = r.json().await.unwrap();
+        assert_eq!(
+            e["violations"][0]["field"], "x-request-timeout-ms",
+            "{bad}: {e}"
+        );
+        assert!(
+            e["violations"][0]["reason"]
+                .as_str()
+                .unwrap()
+                .contains("120000"),
+            "{e}"
+        );
+    }
+    let mut c = grpc(&s).await;
+    let mut req = tonic::Request::new(pb_request(10.0, 0.0));
+    req.set_timeout(Duration::from_secs(121));
+    let st = c.solve(req).await.unwrap_err();
+    assert_eq!(st.code(), tonic::Code::InvalidArgument);
+    let br = st.get_details_bad_request().expect("BadRequest details");
+    assert_eq!(br.field_violations[0].field, "grpc-timeout");
+    let mut req = tonic::Request::new(pb_request(10.0, 0.0));
+    req.set_timeout(Duration::from_secs(119));
+    assert!(c.solve(req).await.is_ok(), "within the largest deadline");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn deadlines_give_504_and_deadline_exceeded() {
     let s = spawn(|c| c.request_timeout_ms = 50).await;

@@ -527,3 +527,27 @@ async fn grpc_terrain_is_admitted_from_the_geotiff_header() {
     let ok = map_pb_request(pb::terrain_map_request::Dem::DemGrid(dem_pb(5, 5, &z)));
     assert!(map_stream(&mut c, ok).await.is_ok());
 }
+
+/// A `TerrainMap` past its deadline (terrain §8; here the server's default, since a client's
+/// own `grpc-timeout` also stops the client at the same moment) is DEADLINE_EXCEEDED saying
+/// how far it got, with `google.rpc.RetryInfo`: its answered lattice points stay cached for
+/// the retry.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_grpc_map_past_its_deadline_says_how_far_it_got() {
+    let s = spawn(|c| c.request_timeout_ms = 150).await;
+    let (rows, cols) = (24, 24);
+    let z = common::bumpy_elevations(rows, cols);
+    let mut r = map_pb_request(pb::terrain_map_request::Dem::DemGrid(dem_pb(
+        rows, cols, &z,
+    )));
+    r.directions = Some(pb::Directions {
+        count: Some(16),
+        azimuths_deg: vec![],
+    });
+    let st = grpc(&s).await.terrain_map(r).await.unwrap_err();
+    assert_eq!(st.code(), tonic::Code::DeadlineExceeded, "{st:?}");
+    assert!(st.message().contains("lattice points answered"), "{st:?}");
+    assert!(st.message().contains("resumes"), "{st:?}");
+    let retry = st.get_details_retry_info().expect("RetryInfo details");
+    assert_eq!(retry.retry_delay, Some(std::time::Duration::from_secs(1)));
+}

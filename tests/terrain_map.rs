@@ -162,6 +162,47 @@ async fn a_second_map_of_the_same_ground_solves_nothing() {
 }
 
 /// Bad inputs are 400s naming their field.
+/// A map past its deadline (terrain §8) is 504 with how far it got (`progress: { done,
+/// total }`, lattice points) and `retry-after`; the points it answered stay cached, so the same
+/// request again, with a deadline that lets it finish, answers at least those from the cache.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_map_past_its_deadline_says_how_far_it_got_and_resumes() {
+    let s = spawn(|c| c.request_timeout_ms = 150).await;
+    // A bumpy 24 × 24 grid of slopes up to about 30° in 16 directions: seconds of solves.
+    let (rows, cols) = (24, 24);
+    let z = common::bumpy_elevations(rows, cols);
+    let mut req = map_request(json!({ "rows": rows, "cols": cols, "cell_size_m": [10, 10],
+        "origin": [400000, 5000000], "crs": "EPSG:32633", "elevation_m": z }));
+    req["directions"] = json!({ "count": 16 });
+    let r = post(&s, "/v1/terrain/map", &req).await;
+    assert_eq!(r.status(), 504);
+    assert_eq!(r.headers()["retry-after"], "1");
+    let e: Value = r.json().await.unwrap();
+    assert_eq!(e["error"], "deadline_exceeded");
+    let (done, total) = (
+        e["progress"]["done"].as_u64().unwrap(),
+        e["progress"]["total"].as_u64().unwrap(),
+    );
+    assert!(done < total, "{e}");
+    assert!(e["message"].as_str().unwrap().contains("resumes"), "{e}");
+    let r = reqwest::Client::new()
+        .post(common::server::url(&s, "/v1/terrain/map"))
+        .header("x-request-timeout-ms", "300000")
+        .json(&req)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    let m: Value = r.json().await.unwrap();
+    assert_eq!(m["stats"]["lattice_points"].as_u64(), Some(total));
+    let hits = m["stats"]["cache_hits"].as_u64().unwrap();
+    let beyond = m["stats"]["beyond_slope_range"].as_u64().unwrap();
+    assert!(
+        hits + beyond >= done,
+        "resumed: {hits} hits + {beyond} beyond the range, {done} done"
+    );
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn bad_map_requests_name_the_field() {
     let server = spawn(|c| c.max_map_cells = 1000).await;

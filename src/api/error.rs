@@ -48,6 +48,12 @@ impl ServiceError {
     pub fn to_status(&self) -> tonic::Status {
         let e = self;
         let code = grpc_code(e.kind);
+        if e.kind == ErrorKind::DeadlineExceeded && e.progress.is_some() {
+            // Resumable (terrain §8): the message says how far it got; retry at once.
+            let retry = std::time::Duration::from_secs(RETRY_AFTER_S);
+            let details = ErrorDetails::with_retry_info(Some(retry));
+            return tonic::Status::with_error_details(code, e.message.clone(), details);
+        }
         if e.violations.is_empty() {
             return tonic::Status::new(code, e.message.clone());
         }
@@ -72,7 +78,10 @@ impl IntoResponse for ServiceError {
                 HeaderValue::from_static("Bearer realm=\"slopesteer\""),
             );
         }
-        if matches!(self.kind, ErrorKind::Overloaded | ErrorKind::ShuttingDown) {
+        // Overloaded: try again shortly; a long request past its deadline: its answered part
+        // is cached, so the same request again resumes at once (terrain §8).
+        let resumable = self.kind == ErrorKind::DeadlineExceeded && self.progress.is_some();
+        if matches!(self.kind, ErrorKind::Overloaded | ErrorKind::ShuttingDown) || resumable {
             resp.headers_mut().insert(
                 header::RETRY_AFTER,
                 HeaderValue::from_str(&RETRY_AFTER_S.to_string()).expect("digits"),

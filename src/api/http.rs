@@ -225,14 +225,56 @@ where
         let arrival = req.extensions().get::<Arrival>().copied();
         let (mut parts, body) = req.into_parts();
         let headers = std::mem::take(&mut parts.headers);
+        let asked = asked_deadline(&svc, &headers)?;
         let request = Request::from_parts(parts, body);
         let body = <Bytes as axum::extract::FromRequest<S>>::from_request(request, state).await;
         Ok(JsonCall {
             body: json_body(&headers, body)?,
             headers,
-            deadline: svc.deadline_from(arrival),
+            // What is left once the body has arrived: a body that trickles in spends it.
+            deadline: svc.deadline_for(arrival, asked),
         })
     }
+}
+
+/// What is left of a request's deadline: its `x-request-timeout-ms` (terrain §8) or the
+/// server's default, from its arrival.
+fn request_deadline(
+    svc: &Service,
+    arrival: Option<Arrival>,
+    headers: &HeaderMap,
+) -> Result<std::time::Duration, ServiceError> {
+    Ok(svc.deadline_for(arrival, asked_deadline(svc, headers)?))
+}
+
+/// The deadline a request asks for with `x-request-timeout-ms`, when it does: a whole number of
+/// milliseconds in `[1, --max-request-timeout-ms]`, else an error naming the header.
+fn asked_deadline(
+    svc: &Service,
+    headers: &HeaderMap,
+) -> Result<Option<std::time::Duration>, ServiceError> {
+    use crate::service::deadline::{TIMEOUT_HEADER, asked_deadline};
+    let max = svc.config.max_request_timeout_ms;
+    Ok(match headers.get(TIMEOUT_HEADER) {
+        None => None,
+        Some(v) => {
+            let ms = v
+                .to_str()
+                .ok()
+                .and_then(|t| t.trim().parse::<u64>().ok())
+                .ok_or_else(|| {
+                    ServiceError::field(
+                        TIMEOUT_HEADER,
+                        format!("must be a whole number of milliseconds in [1, {max}]"),
+                    )
+                })?;
+            Some(asked_deadline(
+                std::time::Duration::from_millis(ms),
+                max,
+                TIMEOUT_HEADER,
+            )?)
+        }
+    })
 }
 
 /// Body must be JSON; its size is limited by the router's body limit.
@@ -726,15 +768,22 @@ async fn terrain_map(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ServiceError> {
-    let (v, dem, soils, _held) = terrain_body(&svc, &headers, body, true).await?;
-    // Building the grid of an inline DEM is CPU work in proportion to its cells.
-    let max = svc.config.max_map_cells;
-    let req = svc
-        .run_blocking(move |_| crate::wire::terrain_map::parse_map_value(v, dem, soils, max))
-        .await??;
+    // Reading, decoding and parsing count against the deadline too (terrain §8).
+    let deadline = request_deadline(&svc, arrival.map(|a| a.0), &headers)?;
+    let started = std::time::Instant::now();
     let format = map_format(&headers, uri.query());
-    let deadline = svc.deadline_from(arrival.map(|a| a.0));
-    let (_, bytes) = svc.terrain_map_encoded(req, format, deadline).await?;
+    let bytes = with_deadline(deadline, async {
+        let (v, dem, soils, _held) = terrain_body(&svc, &headers, body, true).await?;
+        // Building the grid of an inline DEM is CPU work in proportion to its cells.
+        let max = svc.config.max_map_cells;
+        let req = svc
+            .run_blocking(move |_| crate::wire::terrain_map::parse_map_value(v, dem, soils, max))
+            .await??;
+        let left = deadline.saturating_sub(started.elapsed());
+        let (_, bytes) = svc.terrain_map_encoded(req, format, left).await?;
+        Ok(bytes)
+    })
+    .await?;
     Ok(([(header::CONTENT_TYPE, format.media_type())], bytes).into_response())
 }
 
@@ -750,8 +799,11 @@ async fn terrain_route(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ServiceError> {
-    let (v, dem, soils, _held) = terrain_body(&svc, &headers, body, false).await?;
-    let deadline = svc.deadline_from(arrival.map(|a| a.0));
+    let deadline = request_deadline(&svc, arrival.map(|a| a.0), &headers)?;
+    let started = std::time::Instant::now();
+    let (v, dem, soils, _held) =
+        with_deadline(deadline, terrain_body(&svc, &headers, body, false)).await?;
+    let deadline = deadline.saturating_sub(started.elapsed());
     let body = svc
         .route_answer(
             move |max| crate::wire::terrain_route::parse_route_value(v, dem, soils, max),

@@ -7,6 +7,28 @@ use futures::StreamExt;
 
 use crate::wire::{ErrorKind, ServiceError};
 
+/// The HTTP header of a request's own deadline, whole milliseconds (terrain §8).
+pub const TIMEOUT_HEADER: &str = "x-request-timeout-ms";
+
+/// A request's own deadline (`x-request-timeout-ms` on HTTP, `grpc-timeout` on gRPC) within
+/// the server's largest, `max_ms`; a larger or empty one is an error naming `header`.
+pub fn asked_deadline(
+    asked: Duration,
+    max_ms: u64,
+    header: &str,
+) -> Result<Duration, ServiceError> {
+    if asked.is_zero() || asked > Duration::from_millis(max_ms) {
+        return Err(ServiceError::field(
+            header,
+            format!(
+                "must be a deadline in (0, {max_ms}] ms (--max-request-timeout-ms), got {} ms",
+                asked.as_millis()
+            ),
+        ));
+    }
+    Ok(asked)
+}
+
 /// Runs `fut` with a deadline; past it the answer is `deadline_exceeded`.
 pub async fn with_deadline<T>(
     deadline: Duration,

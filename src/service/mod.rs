@@ -184,7 +184,13 @@ impl Service {
     /// What is left of the request deadline for a request that arrived at `arrival` (the whole
     /// deadline when unknown).
     pub fn deadline_from(&self, arrival: Option<Arrival>) -> Duration {
-        let full = self.config.request_timeout();
+        self.deadline_for(arrival, None)
+    }
+
+    /// What is left of a request's deadline: the one it asked for (already checked against
+    /// `--max-request-timeout-ms`), else the server's default, counted from its arrival.
+    pub fn deadline_for(&self, arrival: Option<Arrival>, asked: Option<Duration>) -> Duration {
+        let full = asked.unwrap_or_else(|| self.config.request_timeout());
         arrival.map_or(full, |a| full.saturating_sub(a.0.elapsed()))
     }
 

@@ -4,6 +4,7 @@
 //! (§5), whose samples are solved as chains along the route.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
@@ -19,6 +20,48 @@ use crate::wire::terrain_route::{AnsweredSample, RouteRequest};
 
 /// Lattice points solved per job on the pool (a job checks its cancellation between solves).
 const MAP_CHUNK: usize = 64;
+
+/// How far a map got (terrain §8): its lattice points answered (from the caches, or solved
+/// and cached) of all of them, counted as the answers arrive.
+#[derive(Debug, Default)]
+pub struct MapProgress {
+    done: AtomicUsize,
+    total: AtomicUsize,
+}
+
+impl MapProgress {
+    /// `n` more lattice points answered.
+    fn add(&self, n: usize) {
+        self.done.fetch_add(n, Ordering::Relaxed);
+    }
+
+    /// Answered and all lattice points so far.
+    pub fn get(&self) -> (usize, usize) {
+        (
+            self.done.load(Ordering::Relaxed),
+            self.total.load(Ordering::Relaxed),
+        )
+    }
+
+    /// A deadline's error with how far the map got: the answered points stay cached, so the
+    /// same request again resumes from them. Other errors pass unchanged.
+    fn on_deadline(&self, mut e: ServiceError) -> ServiceError {
+        let (done, total) = self.get();
+        if e.kind != crate::wire::ErrorKind::DeadlineExceeded || total == 0 {
+            return e;
+        }
+        e.message = format!(
+            "{}: {done} of {total} lattice points answered; they stay cached, so the same \
+             request again resumes from there",
+            e.message
+        );
+        e.progress = Some(crate::wire::ProgressDto {
+            done: done as u64,
+            total: total as u64,
+        });
+        e
+    }
+}
 
 /// Weight of one entry of the verdict cache: digest, verdict and moka's overhead, bytes.
 pub const VERDICT_WEIGHT: u32 = std::mem::size_of::<Verdict>() as u32 + 64;
@@ -106,6 +149,7 @@ impl Service {
     pub async fn verdicts_cached(
         &self,
         problems: &[model::Problem],
+        progress: &MapProgress,
     ) -> Result<CachedVerdicts, ServiceError> {
         let mut out: Vec<Option<Arc<Verdict>>> = vec![None; problems.len()];
         let mut rest = Vec::new();
@@ -122,8 +166,9 @@ impl Service {
                 None => rest.push((i, key)),
             }
         }
+        progress.add(hits);
         let asked: Vec<model::Problem> = rest.iter().map(|(i, _)| problems[*i]).collect();
-        let solved = self.cold_solves_cached(&asked).await?;
+        let solved = self.cold_solves_cached(&asked, progress).await?;
         for ((i, key), c) in rest.iter().zip(&solved.answers) {
             let v = Arc::new(Verdict::of(&problems[*i], &c.solution));
             self.verdicts.insert(*key, v.clone()).await;
@@ -244,6 +289,7 @@ impl Service {
     pub async fn cold_solves_cached(
         &self,
         problems: &[model::Problem],
+        progress: &MapProgress,
     ) -> Result<CachedSolves, ServiceError> {
         let keys: Vec<super::key::ProblemKey> = problems.iter().map(cache_key).collect();
         let mut answers: Vec<Option<Arc<ColdSolve>>> = vec![None; problems.len()];
@@ -271,6 +317,7 @@ impl Service {
             }
         }
         let solved = missing.len();
+        progress.add(hits);
         {
             let groups: Vec<Vec<usize>> =
                 missing.chunks(MAP_CHUNK).map(<[usize]>::to_vec).collect();
@@ -293,6 +340,7 @@ impl Service {
             futures::pin_mut!(results);
             while let Some(r) = results.next().await {
                 let (idx, out) = r?;
+                let n = idx.len();
                 for (&i, c) in idx.iter().zip(out) {
                     let c = c.map_err(ServiceError::from)?;
                     crate::metrics::cache(CacheStatus::Miss);
@@ -300,8 +348,11 @@ impl Service {
                     self.cache.insert(keys[i], c.clone()).await;
                     answers[i] = Some(c);
                 }
+                // Counted once cached: what a retry will find.
+                progress.add(n);
             }
         }
+        progress.add(duplicates.len());
         for (i, j) in duplicates {
             answers[i] = answers[j].clone();
         }
@@ -321,7 +372,10 @@ impl Service {
         req: MapRequest,
         deadline: Duration,
     ) -> Result<MapAnswer, ServiceError> {
-        with_deadline(deadline, self.terrain_map_unbounded(req)).await
+        let progress = MapProgress::default();
+        with_deadline(deadline, self.terrain_map_unbounded(req, &progress))
+            .await
+            .map_err(|e| progress.on_deadline(e))
     }
 
     /// [`Service::terrain_map`] and its answer encoded as `format`, the encoding on the solver
@@ -341,7 +395,11 @@ impl Service {
             .await?
     }
 
-    async fn terrain_map_unbounded(&self, req: MapRequest) -> Result<MapAnswer, ServiceError> {
+    async fn terrain_map_unbounded(
+        &self,
+        req: MapRequest,
+        progress: &MapProgress,
+    ) -> Result<MapAnswer, ServiceError> {
         let t0 = Instant::now();
         let (plan, req) = self
             .run_blocking(move |_| {
@@ -360,7 +418,9 @@ impl Service {
             .filter(|&i| plan.problems[i].terrain.slope < MAX_SLOPE)
             .collect();
         let asked: Vec<model::Problem> = in_range.iter().map(|&i| plan.problems[i]).collect();
-        let got = self.verdicts_cached(&asked).await?;
+        progress.total.store(n, Ordering::Relaxed);
+        progress.add(n - in_range.len());
+        let got = self.verdicts_cached(&asked, progress).await?;
         let mut answers = vec![Some(PointAnswer::BEYOND_SLOPE_RANGE); n];
         for (&i, v) in in_range.iter().zip(&got.verdicts) {
             answers[i] = Some(point_answer(&plan.problems[i], v, req.cost));
@@ -496,10 +556,16 @@ mod tests {
         }
         // Cold verdicts of the samples are not the route's entries: solved afresh, and a
         // service that had them first gives the route the same answer as a fresh one.
-        let cold = fresh.verdicts_cached(&problems).await.unwrap();
+        let cold = fresh
+            .verdicts_cached(&problems, &MapProgress::default())
+            .await
+            .unwrap();
         assert_eq!(cold.solved, problems.len());
         let other = Service::new(crate::config::ServeConfig::default_for_tests());
-        other.verdicts_cached(&problems).await.unwrap();
+        other
+            .verdicts_cached(&problems, &MapProgress::default())
+            .await
+            .unwrap();
         let after = other.route_verdicts(&problems).await.unwrap();
         assert_eq!(after.solved, problems.len());
         for (a, b) in first.verdicts.iter().zip(&after.verdicts) {

@@ -67,6 +67,18 @@ pub struct ServiceError {
     pub message: String,
     /// Field violations (empty for malformed JSON).
     pub violations: Vec<ViolationDto>,
+    /// With `DeadlineExceeded` on a long request: how far it got.
+    pub progress: Option<ProgressDto>,
+}
+
+/// How far a long request got before its deadline (terrain §8): a map's lattice points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct ProgressDto {
+    /// Answered (solved now, or from the cache); they stay cached, so the same request again
+    /// resumes from here.
+    pub done: u64,
+    /// All of the request's.
+    pub total: u64,
 }
 
 /// The JSON body of every error (docs/api.md).
@@ -78,6 +90,9 @@ pub struct ErrorBody {
     pub message: String,
     /// Violations.
     pub violations: Vec<ViolationDto>,
+    /// With `deadline_exceeded` on a map: how far it got.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub progress: Option<ProgressDto>,
 }
 
 impl ServiceError {
@@ -87,6 +102,7 @@ impl ServiceError {
             kind,
             message: message.into(),
             violations: Vec::new(),
+            progress: None,
         }
     }
 
@@ -100,6 +116,7 @@ impl ServiceError {
             kind: ErrorKind::InvalidArgument,
             message: format!("{}: {}", v.field, v.reason),
             violations: vec![v],
+            progress: None,
         }
     }
 
@@ -140,6 +157,7 @@ impl ServiceError {
             error: self.kind.code(),
             message: self.message.clone(),
             violations: self.violations.clone(),
+            progress: self.progress,
         }
     }
 }
@@ -158,6 +176,7 @@ impl From<ModelError> for ServiceError {
             kind: ErrorKind::InvalidArgument,
             message: e.to_string(),
             violations,
+            progress: None,
         }
     }
 }

@@ -21,4 +21,4 @@ pub mod terrain_map;
 pub mod terrain_route;
 pub mod uncertainty;
 
-pub use error::{ErrorBody, ErrorKind, ServiceError};
+pub use error::{ErrorBody, ErrorKind, ProgressDto, ServiceError};

@@ -8,6 +8,19 @@ pub mod domain;
 pub mod server;
 pub mod tls;
 
+/// Elevations of a bumpy slope of `rows × cols` cells of 10 m, row-major: slopes to about
+/// 30°, so that straight travel's map of it takes seconds of solves (a deadline's test ground).
+pub fn bumpy_elevations(rows: usize, cols: usize) -> Vec<f64> {
+    let mut z = Vec::with_capacity(rows * cols);
+    for r in 0..rows {
+        for c in 0..cols {
+            let (x, y) = (10.0 * c as f64, 10.0 * r as f64);
+            z.push(500.0 + 40.0 * (x / 37.0).sin() * (y / 29.0).cos() + 0.3 * x);
+        }
+    }
+    z
+}
+
 /// A folder under the system's temporary directory, removed when dropped.
 pub struct TempDir(pub std::path::PathBuf);
 

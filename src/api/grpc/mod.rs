@@ -62,13 +62,18 @@ impl Grpc {
         Grpc { svc, answers }
     }
 
-    /// The request's deadline, from its arrival: `grpc-timeout` when set, else the service's.
-    fn deadline<T>(&self, r: &Request<T>) -> Duration {
+    /// The request's deadline, from its arrival: `grpc-timeout` when set (at most
+    /// `--max-request-timeout-ms`, else INVALID_ARGUMENT naming it), else the service's.
+    fn deadline<T>(&self, r: &Request<T>) -> Result<Duration, Status> {
         let arrival = r.extensions().get::<super::Arrival>().copied();
-        match grpc_timeout(r.metadata()) {
-            Some(t) => arrival.map_or(t, |a| t.saturating_sub(a.0.elapsed())),
-            None => self.svc.deadline_from(arrival),
-        }
+        let asked = grpc_timeout(r.metadata())
+            .map(|t| {
+                let max = self.svc.config.max_request_timeout_ms;
+                crate::service::deadline::asked_deadline(t, max, "grpc-timeout")
+            })
+            .transpose()
+            .map_err(status)?;
+        Ok(self.svc.deadline_for(arrival, asked))
     }
 }
 
@@ -82,7 +87,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         &self,
         req: Request<pb::SolveRequest>,
     ) -> Result<Response<pb::SolveResponse>, Status> {
-        let deadline = self.deadline(&req);
+        let deadline = self.deadline(&req)?;
         let raw = prost::Message::encode_to_vec(req.get_ref());
         // The same limit as the HTTP body of /v1/solve (the server's message limit is the
         // batch routes' larger one).
@@ -120,7 +125,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         &self,
         req: Request<pb::SweepRequest>,
     ) -> Result<Response<Self::SweepStream>, Status> {
-        let deadline = self.deadline(&req);
+        let deadline = self.deadline(&req)?;
         let r = req.into_inner();
         let parsed = SweepRequest::try_from(&r)
             .and_then(|r| parse_sweep(r, self.svc.config.max_sweep_points))
@@ -164,7 +169,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         &self,
         req: Request<pb::TraversabilityRequest>,
     ) -> Result<Response<pb::TraversabilityResponse>, Status> {
-        let deadline = self.deadline(&req);
+        let deadline = self.deadline(&req)?;
         // The cell count is known before any parsing: a batch that would be shed costs nothing.
         let mut permit = self
             .svc
@@ -339,7 +344,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         &self,
         req: Request<pb::EnvelopeRequest>,
     ) -> Result<Response<pb::EnvelopeResponse>, Status> {
-        let deadline = self.deadline(&req);
+        let deadline = self.deadline(&req)?;
         let parsed = EnvelopeRequest::try_from(req.get_ref())
             .and_then(parse_envelope)
             .map_err(status)?;
@@ -359,7 +364,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         &self,
         req: Request<pb::CostLayerRequest>,
     ) -> Result<Response<pb::CostLayerResponse>, Status> {
-        let deadline = self.deadline(&req);
+        let deadline = self.deadline(&req)?;
         let parsed = CostmapRequest::try_from(req.get_ref())
             .and_then(|r| parse_costgrid(r, self.svc.config.max_batch_cells))
             .map_err(status)?;
@@ -383,7 +388,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         &self,
         req: Request<pb::TerrainMapRequest>,
     ) -> Result<Response<Self::TerrainMapStream>, Status> {
-        let deadline = self.deadline(&req);
+        let deadline = self.deadline(&req)?;
         let max = self.svc.config.max_map_cells;
         let r = req.into_inner();
         // Held until the answer has been streamed: the map stays in memory until then.
@@ -391,18 +396,19 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
             .svc
             .admit_grpc_terrain(terrain::map_cells(&r), terrain::map_directions(&r))
             .map_err(status)?;
-        // Decoding and parsing are CPU work in proportion to the cells: on the solver pool.
-        let (parsed, format, rows) = self
-            .svc
-            .run_blocking(move |_| {
-                let ((request, dem, soils), format, rows) = terrain::map_request(&r, max)?;
-                drop(r);
-                let parsed = crate::wire::terrain_map::parse_map_request(request, dem, soils, max)?;
-                Ok::<_, ServiceError>((parsed, format, rows))
-            })
+        // Decoding and parsing are CPU work in proportion to the cells: on the solver pool,
+        // and within the deadline (terrain §8).
+        let started = std::time::Instant::now();
+        let parsing = self.svc.run_blocking(move |_| {
+            let ((request, dem, soils), format, rows) = terrain::map_request(&r, max)?;
+            drop(r);
+            let parsed = crate::wire::terrain_map::parse_map_request(request, dem, soils, max)?;
+            Ok::<_, ServiceError>((parsed, format, rows))
+        });
+        let (parsed, format, rows) = with_deadline(deadline, async { parsing.await? })
             .await
-            .and_then(|x| x)
             .map_err(status)?;
+        let deadline = deadline.saturating_sub(started.elapsed());
         // JSON is streamed as row blocks of the answer; the other formats as the file's bytes.
         let (answer, file) = if format == crate::wire::terrain_map::MapFormat::Json {
             let answer = self.svc.terrain_map(parsed, deadline).await;
@@ -451,7 +457,7 @@ impl pb::slopesteer_server::Slopesteer for Grpc {
         &self,
         req: Request<pb::RouteCheckRequest>,
     ) -> Result<Response<pb::RouteCheckResponse>, Status> {
-        let deadline = self.deadline(&req);
+        let deadline = self.deadline(&req)?;
         let svc = &self.svc;
         let r = req.into_inner();
         let max = svc.config.max_map_cells;
