@@ -225,7 +225,7 @@ where
         let arrival = req.extensions().get::<Arrival>().copied();
         let (mut parts, body) = req.into_parts();
         let headers = std::mem::take(&mut parts.headers);
-        let asked = asked_deadline(&svc, &headers)?;
+        let asked = header_deadline(&svc, &headers)?;
         let request = Request::from_parts(parts, body);
         let body = <Bytes as axum::extract::FromRequest<S>>::from_request(request, state).await;
         Ok(JsonCall {
@@ -244,12 +244,12 @@ fn request_deadline(
     arrival: Option<Arrival>,
     headers: &HeaderMap,
 ) -> Result<std::time::Duration, ServiceError> {
-    Ok(svc.deadline_for(arrival, asked_deadline(svc, headers)?))
+    Ok(svc.deadline_for(arrival, header_deadline(svc, headers)?))
 }
 
 /// The deadline a request asks for with `x-request-timeout-ms`, when it does: a whole number of
 /// milliseconds in `[1, --max-request-timeout-ms]`, else an error naming the header.
-fn asked_deadline(
+fn header_deadline(
     svc: &Service,
     headers: &HeaderMap,
 ) -> Result<Option<std::time::Duration>, ServiceError> {

@@ -54,7 +54,6 @@ fn inline_dem(d: &pb::InlineDem) -> Result<InlineDemDto, ServiceError> {
 
 /// The sections of a map or route request ([`TerrainSections`]), and the DEM and the soil map
 /// when they came as GeoTIFF files (decoded; errors name `dem_geotiff`, `soil_map_geotiff`).
-#[allow(clippy::too_many_arguments)] // The members of two protobuf messages, taken apart once.
 fn terrain_sections(
     vehicle: &Option<pb::Vehicle>,
     soil: &Option<pb::Soil>,
